@@ -362,6 +362,244 @@ def _f_terminal_as_published(s: Scenario, w: dict[str, Any], certs: list[dict[st
     return "z ∈ X^f ⊖ R_N leaves it under the worst disturbance: Lemma 6 fails (SPEC §9 item 4)"
 
 
+# ---------------------------------------------------------------- dmpc (SPEC §6)
+
+
+def _vec(w: dict[str, Any], key: str) -> tuple[Fraction, ...]:
+    try:
+        return tuple(parse_rational(str(v)) for v in w[key])
+    except (KeyError, ValueError, TypeError) as exc:
+        raise _Bad(f"witness field {key!r} is missing or not a rational vector ({exc})") from None
+
+
+def _dmpc_data(s: Scenario) -> tuple[Matrix, Matrix, Fraction]:
+    _require(s.S2 is not None and s.K is not None and s.beta_s is not None, "not a dmpc scenario")
+    assert s.S2 is not None and s.K is not None and s.beta_s is not None
+    return s.S2, s.K, s.beta_s
+
+
+def _quad(S: Matrix, x: tuple[Fraction, ...]) -> Fraction:
+    from certify.exact import quad_form
+
+    return quad_form(S, x)
+
+
+def _v_s2_lyapunov(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
+    from certify.dmpc_model import lyapunov_defect
+    from certify.exact import inertia
+
+    S2, _K, _b = _dmpc_data(s)
+    _require(is_positive_definite(S2), "S2 is not positive definite")
+    _require(inertia(lyapunov_defect(s.A, S2))[1] == 0, "S2 − AᵀS2A has a negative eigenvalue")
+    return "S2 ≻ 0 and S2 − AᵀS2A ⪰ 0 by exact inertia"
+
+
+def _f_s2_lyapunov(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
+    from certify.dmpc_model import lyapunov_defect
+
+    S2, _K, _b = _dmpc_data(s)
+    x = _vec(w, "x")
+    _require(len(x) == s.n and any(x), "the witness x is not a nonzero n-vector")
+    if w.get("refutation") == "S2_not_pd":
+        _require(_quad(S2, x) <= 0, "xᵀS2x > 0")
+        return "xᵀS2x ≤ 0: S2 is not positive definite"
+    _require(w.get("refutation") == "lyapunov_negative", "unknown refutation")
+    _require(_quad(lyapunov_defect(s.A, S2), x) < 0, "xᵀ(S2 − AᵀS2A)x ≥ 0")
+    return "xᵀ(S2 − AᵀS2A)x < 0"
+
+
+def _v_mode_decrease(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
+    from certify.dmpc_model import mode_matrix
+
+    S2, K, _b = _dmpc_data(s)
+    lo, hi = _q(w, "lambda_lo"), _q(w, "lambda_hi")
+    _require(lambda2_exceeds(s.laplacian, lo), f"λ_lo = {lo} is not proved below λ2")
+    _require(lambda_max_at_most(s.laplacian, hi), f"λ_hi = {hi} is not proved ≥ λM")
+    _require(is_positive_definite(S2), "S2 is not positive definite")
+    for name, lam in (("λ_lo", lo), ("λ_hi", hi)):
+        _require(is_negative_definite(mode_matrix(s.A, s.B, K, S2, lam)), f"F({name}) is not negative definite")
+    return "S2 ≻ 0, F(λ_lo) ≺ 0, F(λ_hi) ≺ 0 by exact LDLᵀ"
+
+
+def _f_mode_decrease(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
+    from certify.dmpc_model import decrease_matrix_on_d
+
+    S2, K, _b = _dmpc_data(s)
+    if w.get("refutation") == "S2_not_pd":
+        x = _vec(w, "x")
+        _require(any(x) and _quad(S2, x) <= 0, "xᵀS2x > 0")
+        return "S2 is not positive definite"
+    _require(w.get("refutation") == "increase_on_D", "unknown refutation")
+    z = _vec(w, "z")
+    _require(len(z) == (s.agents - 1) * s.n and any(z), "z is not a nonzero vector of D's coordinates")
+    _require(_quad(decrease_matrix_on_d(s.A, s.B, K, S2, s.laplacian), z) >= 0, "V decreases along z")
+    return "x = (V⊗I)z ∈ D with V(Φx) ≥ V(x): the modes do not decrease V"
+
+
+def _v_terminal_admissible(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
+    from certify.dmpc_model import admissibility_quantities
+
+    S2, K, beta = _dmpc_data(s)
+    _require(is_positive_definite(S2), "S2 is not positive definite")
+    q = admissibility_quantities(K, S2, s.u_H)
+    dmax = max(s.laplacian[i][i] for i in range(s.agents))
+    for r, (qr, g) in enumerate(zip(q, s.u_h, strict=True)):
+        _require(beta * beta * dmax * qr <= g * g, f"β_s²·d·q_r > g_r² for row {r + 1}")
+    return "β_s²·d_max·(G_rK)S2⁻¹(G_rK)ᵀ ≤ g_r² for every row, exactly"
+
+
+def _f_terminal_admissible(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
+    from certify.exact import matvec, solve
+
+    S2, K, beta = _dmpc_data(s)
+    if w.get("refutation") == "S2_not_pd":
+        x = _vec(w, "x")
+        _require(any(x) and _quad(S2, x) <= 0, "xᵀS2x > 0")
+        return "S2 is not positive definite"
+    _require(w.get("refutation") == "point_in_omega", "unknown refutation")
+    try:
+        i, r = int(w["agent"]) - 1, int(w["row"]) - 1
+    except (KeyError, TypeError, ValueError):
+        raise _Bad("witness agent/row missing") from None
+    _require(0 <= i < s.agents and 0 <= r < len(s.u_H), "agent or row out of range")
+    alpha = _q(w, "alpha")
+    row = s.u_H[r]
+    k = tuple(sum((row[a] * K[a][b] for a in range(s.m)), Fraction(0)) for b in range(s.n))
+    xi = tuple(alpha * v[0] for v in solve(S2, tuple((v,) for v in k)))
+    d = s.laplacian[i][i]
+    _require(d * _quad(S2, xi) <= beta * beta, "the point is not in Ω")  # x = e_i ⊗ x_i: xᵀ(L⊗S2)x = L_ii·x_iᵀS2x_i
+    u = matvec(K, tuple(d * v for v in xi))  # u_i = K Σ_j L_ij x_j = L_ii K x_i
+    _require(sum((a * b for a, b in zip(row, u, strict=True)), Fraction(0)) > s.u_h[r], "the input is within the bound")
+    return f"a point of Ω (agent {i + 1} only) whose linear input breaks row {r + 1}"
+
+
+def _v_inverse_optimality(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
+    from certify.exact import is_symmetric, matmul, scale, sub, transpose
+
+    S2, K, _b = _dmpc_data(s)
+    R = _mat(w, "R")
+    hi = _q(w, "lambda_hi")
+    _require(lambda_max_at_most(s.laplacian, hi), f"λ_hi = {hi} is not proved ≥ λM")
+    _require(is_symmetric(R), "R is not symmetric")
+    BtS2 = matmul(transpose(s.B), S2)
+    _require(matmul(R, K) == tuple(tuple(-v for v in r) for r in matmul(BtS2, s.A)), "RK ≠ −BᵀS2A")
+    _require(is_positive_definite(sub(R, scale(hi, matmul(BtS2, s.B)))), "R − λ_hi·BᵀS2B is not positive definite")
+    return "RK = −BᵀS2A and R ≻ λ_hi·BᵀS2B ⪰ λM·BᵀS2B exactly"
+
+
+def _f_inverse_optimality(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
+    from certify.exact import matmul, matvec, transpose
+
+    S2, K, _b = _dmpc_data(s)
+    _require(w.get("refutation") == "kernel_vector", "unknown refutation")
+    y = _vec(w, "y")
+    _require(len(y) == s.n and all(v == 0 for v in matvec(K, y)), "Ky ≠ 0")
+    _require(any(v != 0 for v in matvec(matmul(matmul(transpose(s.B), S2), s.A), y)), "BᵀS2Ay = 0")
+    return "Ky = 0 but BᵀS2Ay ≠ 0, so no R has RK = −BᵀS2A"
+
+
+def _v_dmpc_tightened(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
+    from certify.dmpc_model import cases, tightening_margins
+
+    _S2, K, _b = _dmpc_data(s)
+    cs = cases(s)
+    stored = w.get("cases")
+    _require(isinstance(stored, list) and len(stored) == len(cs), "the witness cases do not match the graph")
+    assert isinstance(stored, list)
+    for c, st in zip(cs, stored, strict=True):
+        _require(st.get("degree") == c.degree and _q(st, "omega") == c.omega, "a witness case differs from the graph")
+        low = tightening_margins(s.A, s.B, K, s.u_H, s.u_h, c.degree, c.omega, s.horizon)
+        m = min(v for row in low for v in row)
+        _require(m > 0, f"degree {c.degree}: a tightened bound is not positive")
+        _require(m == _q(st, "min_margin"), f"degree {c.degree}: the stored margin differs from the recomputed one")
+    return f"{len(cs)} distinct (d_i, Ω_i) case(s), every tightened bound > 0 (rational upper bounds of the norms)"
+
+
+def _dmpc_k0_plans(s: Scenario, w: dict[str, Any]) -> list[Any]:
+    """Re-verify the k = 0 optima (exact KKT) and return the plans they give."""
+    from certify.dmpc import _k0_data
+    from certify.dmpc_model import k0_kkt_holds, plan
+
+    _dmpc_data(s)
+    k0 = w.get("k0")
+    _require(isinstance(k0, list) and len(k0) == s.agents, "one k0 entry per agent is needed")
+    assert isinstance(k0, list)
+    plans = []
+    for i, (ld, e) in enumerate(zip(_k0_data(s), k0, strict=True)):
+        c = [_vec({"v": row}, "v") for row in e.get("c", [])]
+        lam = _vec(e, "multipliers")
+        try:
+            active = [(int(t), int(r)) for t, r in e["active"]]
+        except (KeyError, TypeError, ValueError):
+            raise _Bad(f"agent {i + 1}: the active set is malformed") from None
+        _require(len(c) == s.horizon, f"agent {i + 1}: c has the wrong length")
+        _require(k0_kkt_holds(s, ld, c, lam, active), f"agent {i + 1}: the k = 0 plan is not the exact optimum (KKT)")
+        plans.append(plan(s, ld, c)[0])
+    return plans
+
+
+def _v_dmpc_initial(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
+    from certify.dmpc import k1_data
+    from certify.dmpc_model import local_violations
+
+    plans = _dmpc_k0_plans(s, w)
+    k1w = w.get("k1")
+    _require(isinstance(k1w, list) and len(k1w) == s.agents, "one k1 entry per agent is needed")
+    assert isinstance(k1w, list)
+    for i, (ld, e) in enumerate(zip(k1_data(s, plans), k1w, strict=True)):
+        c = [_vec({"v": row}, "v") for row in e]
+        _require(len(c) == s.horizon, f"agent {i + 1}: c at k = 1 has the wrong length")
+        bad = local_violations(s, ld, c)
+        _require(not bad, f"agent {i + 1}: P_i at k = 1 is violated ({', '.join(bad[:3])})")
+    return "k = 0 plans are the exact optima (KKT); every P_i at k = 1 holds exactly at the witness"
+
+
+def _f_dmpc_initial(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
+    from certify.dmpc import k1_data
+    from certify.dmpc_model import lagrangian_minimum
+
+    _require(w.get("refutation") == "lagrangian", "unknown refutation")
+    plans = _dmpc_k0_plans(s, w)
+    try:
+        i = int(w["agent"]) - 1
+        lam = [_vec({"v": row}, "v") for row in w["lambda"]]
+    except (KeyError, TypeError, ValueError):
+        raise _Bad("witness agent/lambda malformed") from None
+    _require(0 <= i < s.agents, "agent out of range")
+    low = lagrangian_minimum(s, k1_data(s, plans)[i], lam, _vec(w, "mu"), _q(w, "nu"))
+    _require(low is not None and low > 0, "the Lagrangian is not positive everywhere")
+    assert low is not None
+    return f"P_{i + 1} at k = 1 is infeasible: min ℓ = {float(low):.3g} > 0 with multipliers ≥ 0 (weak duality)"
+
+
+def _f_dmpc_tightened(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
+    from certify.dmpc_model import cases, tightening_margins
+
+    _S2, K, _b = _dmpc_data(s)
+    for c in cases(s):
+        up = tightening_margins(s.A, s.B, K, s.u_H, s.u_h, c.degree, c.omega, s.horizon, upper=True)
+        if any(v <= 0 for row in up for v in row):
+            return f"degree {c.degree}: a tightened bound is ≤ 0 (upper bound of the margin, exact)"
+    raise _Bad("no tightened bound is proved ≤ 0")
+
+
+def _f_terminal_set_as_published(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
+    from certify.exact import matvec
+
+    _S2, K, _b = _dmpc_data(s)
+    try:
+        i, j, r = int(w["agent"]) - 1, int(w["neighbour"]) - 1, int(w["row"]) - 1
+    except (KeyError, TypeError, ValueError):
+        raise _Bad("witness agent/neighbour/row missing") from None
+    _require(0 <= i < s.agents and 0 <= j < s.agents and i != j and s.laplacian[i][j] != 0, "j is not a neighbour of i")
+    _require(0 <= r < len(s.u_H), "row out of range")
+    xj = _vec(w, "x_hat_j")
+    # x_i = 0 satisfies x_iᵀ Σ_j S2(x_i − x̂_j) = 0 ≤ β_s²/M; u_i = K Σ_j (0 − x̂_j) = −K x̂_j
+    u = tuple(-v for v in matvec(K, xj))
+    _require(sum((a * b for a, b in zip(s.u_H[r], u, strict=True)), Fraction(0)) > s.u_h[r], "the input is within U")
+    return "x_i = 0 lies in X_i^f but its linear input leaves U (SPEC §9 item 10)"
+
+
 def _fmt(q: Fraction) -> str:
     from certify.exact import format_rational
 
@@ -385,6 +623,12 @@ _PASS: dict[str, Callable[[Scenario, dict[str, Any], list[dict[str, Any]]], str]
     "system.consensusable": _v_consensusable,
     "gain.riccati": _v_riccati,
     "gain.cost_bound": _v_cost,
+    "dmpc.s2_lyapunov": _v_s2_lyapunov,
+    "dmpc.mode_decrease": _v_mode_decrease,
+    "dmpc.terminal_admissible": _v_terminal_admissible,
+    "dmpc.inverse_optimality": _v_inverse_optimality,
+    "dmpc.tightened_inputs": _v_dmpc_tightened,
+    "dmpc.initial_feasibility": _v_dmpc_initial,
 }
 
 # ---------------------------------------------------------------- exact refutations (FAIL)
@@ -434,6 +678,13 @@ _FAIL: dict[str, Callable[[Scenario, dict[str, Any], list[dict[str, Any]]], str]
     "gain.as_published": _f_as_published,
     "system.controllable": _f_controllable,
     "system.semistable": _f_semistable,
+    "dmpc.s2_lyapunov": _f_s2_lyapunov,
+    "dmpc.mode_decrease": _f_mode_decrease,
+    "dmpc.terminal_admissible": _f_terminal_admissible,
+    "dmpc.inverse_optimality": _f_inverse_optimality,
+    "dmpc.terminal_set.as_published": _f_terminal_set_as_published,
+    "dmpc.initial_feasibility": _f_dmpc_initial,
+    "dmpc.tightened_inputs": _f_dmpc_tightened,
 }
 
 

@@ -46,6 +46,7 @@ class RunResult:
     analysis: dict[str, Any]
     gain: Any = None
     tube: Any = None
+    dmpc: Any = None
 
     @property
     def verdict(self) -> Verdict:
@@ -92,18 +93,22 @@ def run_certificates(s: Scenario, *, progress: Callable[[str], None] | None = No
     certs.append(certify_cost_bound(s, gain))
     if s.audit and s.protocol == "tube":
         certs.append(certify_lemma5_as_published(s, gain, analysis.algebraic_connectivity, analysis.lambda_max))
-    tube = None
+    tube = dmpc = None
     if s.protocol == "tube":
         from certify.tube import certify_tube
 
         tube = certify_tube(s, gain, progress=say)
         certs.extend(tube.certificates)
     else:
-        certs.extend(_pending(i, st) for i, st in PENDING_DMPC)
+        from certify.dmpc import certify_dmpc
+
+        dmpc = certify_dmpc(s, enc, progress=say)
+        certs.extend(dmpc.certificates)
     return RunResult(
         s,
         tuple(certs),
         {"graph": analysis.to_json(), "agents": {"spectral_class": cls}},
         gain,
         tube,
+        dmpc,
     )

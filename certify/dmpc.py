@@ -1,0 +1,798 @@
+"""Certificates of the distributed MPC scheme (thesis Chapter 3, Algorithm 2; SPEC §6).
+
+Floats search (the local problems at k = 0 and k = 1, least-squares R); every PASS
+rests on exact rational arithmetic in :mod:`certify.dmpc_model`.  Local checks are
+computed once per distinct (degree, Ω_i = Σ_{j∈N_i} Δ_j): agents are identical, so a
+1000-agent cycle costs what a 5-agent cycle does (initial feasibility, which depends on
+each agent's initial state, is the exception and is per agent).
+
+The thesis' recursive-feasibility proof (Theorem 3) does not hold (SPEC §9 items 8–10,
+docs/dmpc.md), so dmpc.recursive_feasibility is INCONCLUSIVE unless a proved condition is
+verified; this version has none, and says so.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from certify.certificate import Certificate, Status
+from certify.dmpc_model import (
+    LocalData,
+    admissibility_quantities,
+    cases,
+    decrease_matrix_on_d,
+    k0_optimum,
+    lagrangian_minimum,
+    local_slack,
+    lyapunov_defect,
+    mode_matrix,
+    neighbours,
+    null_space,
+    plan,
+    sqrt_lower,
+    tightening_margins,
+)
+from certify.exact import (
+    Matrix,
+    definiteness_counterexample,
+    format_rational,
+    is_symmetric,
+    matmul,
+    matvec,
+    neg,
+    quad_form,
+    rationalise,
+    scale,
+    sub,
+    transpose,
+)
+from certify.graph import SpectralEnclosure
+from certify.proofs import is_negative_definite, is_positive_definite
+from certify.scenario import Scenario
+
+__all__ = ["DmpcResult", "certify_dmpc", "MAX_REFUTATION_DIM", "K1_MARGIN"]
+
+MAX_REFUTATION_DIM = 240
+"""Largest (M−1)·n for which a failed endpoint check is refuted on D exactly."""
+
+K1_MARGIN = 1e-6
+"""Relative margin μ the k = 1 search shrinks every bound by, so that the rationalised
+solution satisfies the exact constraints."""
+
+
+def _fmt(q: Fraction) -> str:
+    return format_rational(q)
+
+
+def _fvec(v: Any) -> list[str]:
+    return [_fmt(x) for x in v]
+
+
+def _f(m: Any) -> np.ndarray:
+    return np.array([[float(v) for v in r] for r in m], dtype=float)
+
+
+@dataclass(frozen=True, slots=True)
+class DmpcResult:
+    """The dmpc certificates and exact artefacts the cross-checks and reports use."""
+
+    certificates: tuple[Certificate, ...]
+    k0_plans: list[list[tuple[Fraction, ...]]] | None
+    beta_max_sq: Fraction | None
+
+
+def _cert(ident: str, title: str, statement: str, status: Status, t0: float, **kw: Any) -> Certificate:
+    return Certificate(id=ident, title=title, statement=statement, status=status, elapsed=time.perf_counter() - t0, **kw)
+
+
+def _min_eig(m: Matrix) -> float:
+    return float(np.linalg.eigvalsh(_f(m)).min())
+
+
+# ----------------------------------------------------------------- dmpc.s2_lyapunov
+
+
+def certify_s2_lyapunov(s: Scenario) -> Certificate:
+    """S2 ≻ 0 and S2 − AᵀS2A ⪰ 0 (information: the design rule of the thesis' [38])."""
+    assert s.S2 is not None
+    t0 = time.perf_counter()
+    st = "S2 ≻ 0 and S2 − AᵀS2A ⪰ 0"
+    title = "Lyapunov weight S2"
+    method = "exact LDLᵀ inertia of S2 and of S2 − AᵀS2A"
+    D = lyapunov_defect(s.A, s.S2)
+    margin = min(_min_eig(s.S2), _min_eig(D))
+    if not is_positive_definite(s.S2):
+        v = definiteness_counterexample(s.S2)
+        assert v is not None
+        return _cert(
+            "dmpc.s2_lyapunov",
+            title,
+            st,
+            Status.FAIL,
+            t0,
+            margin=margin,
+            method=method,
+            required=False,
+            witness={"refutation": "S2_not_pd", "x": _fvec(v)},
+            reason=f"S2 is not positive definite: xᵀS2x = {float(quad_form(s.S2, v)):.3g} ≤ 0 for the witness x",
+        )
+    from certify.exact import inertia
+
+    _pos, negs, _zero = inertia(D)
+    if negs == 0:
+        return _cert("dmpc.s2_lyapunov", title, st, Status.PASS, t0, margin=margin, method=method, required=False)
+    vec = _strictly_negative_direction(D)
+    if vec is None:
+        return _cert(
+            "dmpc.s2_lyapunov",
+            title,
+            st,
+            Status.INCONCLUSIVE,
+            t0,
+            margin=margin,
+            method=method,
+            required=False,
+            reason="S2 − AᵀS2A has a negative pivot but no rational witness vector was found",
+        )
+    val = quad_form(D, vec)
+    return _cert(
+        "dmpc.s2_lyapunov",
+        title,
+        st,
+        Status.FAIL,
+        t0,
+        margin=margin,
+        method=method,
+        required=False,
+        witness={"refutation": "lyapunov_negative", "x": _fvec(vec)},
+        reason=(
+            f"S2 − AᵀS2A has a negative eigenvalue ({_min_eig(D):.3g}): xᵀ(S2 − AᵀS2A)x = {float(val):.3g} < 0 for the "
+            "witness x.  Information only: the safety claims rest on dmpc.mode_decrease and S2 ≻ 0, not on this"
+            + (
+                " (the printed S2 has 3 decimals; the defect is of rounding size)"
+                if s.audit or s.name.startswith("dmpc5")
+                else ""
+            )
+        ),
+    )
+
+
+def _strictly_negative_direction(D: Matrix) -> tuple[Fraction, ...] | None:
+    """A rational x with xᵀDx < 0 (D symmetric with a negative eigenvalue): the float
+    eigenvector, rationalised, re-checked exactly; then the LDLᵀ pivot direction."""
+    _w, V = np.linalg.eigh(_f(D))
+    for digits in (12, 16, 20):
+        x = tuple(rationalise(float(v), digits=digits) for v in V[:, 0])
+        if quad_form(D, x) < 0:
+            return x
+    from certify.exact import ldl
+
+    f = ldl(D)
+    for idx, vals in f.blocks:
+        if len(idx) == 1 and vals < 0:
+            y = {idx[0]: Fraction(1)}
+            x = f.solve_lt(y)
+            if quad_form(D, x) < 0:
+                return tuple(x)
+    return None
+
+
+# ----------------------------------------------------------------- dmpc.mode_decrease
+
+
+def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
+    """F(λ) ≺ 0 at λ_lo and λ_hi (matrix-convex, so on the interval), S2 ≻ 0."""
+    assert s.S2 is not None and s.K is not None
+    t0 = time.perf_counter()
+    ident, title = "dmpc.mode_decrease", "Decrease of V = xᵀ(L⊗S2)x"
+    st = (
+        "S2 ≻ 0 and (A + λBK)ᵀS2(A + λBK) − S2 ≺ 0 for λ ∈ [λ_lo, λ_hi] ⊇ [λ2, λM]: V strictly decreases on D under "
+        "the linear protocol, so Ω = {x : xᵀ(L⊗S2)x ≤ β_s²} is invariant"
+    )
+    method = "exact LDLᵀ at the endpoints (F is matrix-convex in λ when S2 ⪰ 0)"
+    deps = ("graph.spectrum",)
+    if enc.lower is None or enc.upper is None:
+        return _cert(
+            ident,
+            title,
+            st,
+            Status.INCONCLUSIVE,
+            t0,
+            method=method,
+            depends_on=deps,
+            reason="no proved spectral enclosure [λ_lo, λ_hi]",
+        )
+    lo, hi = enc.lower, enc.upper
+    wit = {"lambda_lo": _fmt(lo), "lambda_hi": _fmt(hi)}
+    if not is_positive_definite(s.S2):
+        v = definiteness_counterexample(s.S2)
+        assert v is not None
+        return _cert(
+            ident,
+            title,
+            st,
+            Status.FAIL,
+            t0,
+            method=method,
+            depends_on=deps,
+            witness={**wit, "refutation": "S2_not_pd", "x": _fvec(v)},
+            reason="S2 is not positive definite",
+        )
+    F_lo, F_hi = mode_matrix(s.A, s.B, s.K, s.S2, lo), mode_matrix(s.A, s.B, s.K, s.S2, hi)
+    margin = min(-float(np.linalg.eigvalsh(_f(F)).max()) for F in (F_lo, F_hi))
+    info: dict[str, Any] = {"endpoint_max_eig": [float(np.linalg.eigvalsh(_f(F)).max()) for F in (F_lo, F_hi)]}
+    if is_negative_definite(F_lo) and is_negative_definite(F_hi):
+        return _cert(
+            ident, title, st, Status.PASS, t0, margin=margin, method=method, depends_on=deps, witness=wit, info=info
+        )
+    dim = (s.agents - 1) * s.n
+    if dim > MAX_REFUTATION_DIM:
+        return _cert(
+            ident,
+            title,
+            st,
+            Status.INCONCLUSIVE,
+            t0,
+            margin=margin,
+            method=method,
+            depends_on=deps,
+            witness=wit,
+            info=info,
+            reason=f"an endpoint check fails; the exact refutation on D is limited to (M−1)n ≤ {MAX_REFUTATION_DIM}",
+        )
+    Dm = decrease_matrix_on_d(s.A, s.B, s.K, s.S2, s.laplacian)
+    z = definiteness_counterexample(neg(Dm))
+    if z is None:  # V does decrease on D; only the enclosure is too loose
+        return _cert(
+            ident,
+            title,
+            st,
+            Status.INCONCLUSIVE,
+            t0,
+            margin=margin,
+            method=method,
+            depends_on=deps,
+            witness=wit,
+            info=info,
+            reason="an endpoint check fails, but V decreases on D: the enclosure [λ_lo, λ_hi] is too loose",
+        )
+    gain = float(quad_form(Dm, z))
+    return _cert(
+        ident,
+        title,
+        st,
+        Status.FAIL,
+        t0,
+        margin=margin,
+        method=method + "; refuted on D",
+        depends_on=deps,
+        witness={**wit, "refutation": "increase_on_D", "z": _fvec(z)},
+        info=info,
+        reason=(
+            f"V does not decrease along the linear protocol: x = (V⊗I)z ∈ D with V(Φx) − V(x) = {gain:.3g} ≥ 0 "
+            "(exact witness z)" + (" — SPEC §9 item 6: K(1,5) = −2.443 as printed" if s.audit else "")
+        ),
+    )
+
+
+# ----------------------------------------------------------------- dmpc.terminal_admissible
+
+
+def certify_terminal_admissible(s: Scenario) -> tuple[Certificate, Fraction | None]:
+    """β_s²·d_i·q_r ≤ g_r² for every degree and input row (SPEC §6); largest β_s."""
+    assert s.S2 is not None and s.K is not None and s.beta_s is not None
+    t0 = time.perf_counter()
+    ident, title = "dmpc.terminal_admissible", "Inputs of the linear protocol inside Ω"
+    st = "β_s²·L_ii·(G_rK)S2⁻¹(G_rK)ᵀ ≤ g_r² for every agent i and input row r: u = (L⊗K)x ∈ U for every x ∈ Ω"
+    method = "exact: the maximum of row r of u_i over Ω is β_s·√(L_ii·q_r)"
+    if not is_positive_definite(s.S2):
+        v = definiteness_counterexample(s.S2)
+        assert v is not None
+        return _cert(
+            ident,
+            title,
+            st,
+            Status.FAIL,
+            t0,
+            method=method,
+            witness={"refutation": "S2_not_pd", "x": _fvec(v)},
+            reason="S2 is not positive definite, so Ω is not bounded on D",
+        ), None
+    q = admissibility_quantities(s.K, s.S2, s.u_H)
+    degs = sorted({len(nb) for nb in neighbours(s.laplacian)})
+    dmax = degs[-1]
+    beta2 = s.beta_s * s.beta_s
+    ratios = [(s.u_h[r] ** 2 / (dmax * qr), r) for r, qr in enumerate(q) if qr > 0]
+    bmax2 = min((v for v, _ in ratios), default=None)
+    bmax_txt = "unbounded (K = 0)" if bmax2 is None else f"β_max² = {_fmt(bmax2)} (β_max ≈ {float(sqrt_lower(bmax2)):.6g})"
+    margin = None if bmax2 is None else float(sqrt_lower(bmax2)) - float(s.beta_s)
+    wit: dict[str, Any] = {"q": _fvec(q), "degree_max": dmax, "beta_max_sq": None if bmax2 is None else _fmt(bmax2)}
+    info = {"beta_max": None if bmax2 is None else float(sqrt_lower(bmax2)), "beta_s": float(s.beta_s), "degrees": degs}
+    if bmax2 is None or beta2 <= bmax2:
+        return _cert(
+            ident, title, st, Status.PASS, t0, margin=margin, method=method + f"; {bmax_txt}", witness=wit, info=info
+        ), bmax2
+    # counterexample: agent i of largest degree, x = α·(e_i ⊗ S2⁻¹k_r) with α²·d·q_r ≤ β², α·d·q_r > g_r
+    _, r = min(ratios)
+    i = next(a for a, nb in enumerate(neighbours(s.laplacian)) if len(nb) == dmax)
+    lo, hi = s.u_h[r] / (dmax * q[r]), sqrt_lower(beta2 / (dmax * q[r]))
+    alpha = (lo + hi) / 2 if hi > lo else hi
+    assert alpha * alpha * dmax * q[r] <= beta2 and alpha * dmax * q[r] > s.u_h[r]
+    return _cert(
+        ident,
+        title,
+        st,
+        Status.FAIL,
+        t0,
+        margin=margin,
+        method=method,
+        info=info,
+        witness={**wit, "refutation": "point_in_omega", "agent": i + 1, "row": r + 1, "alpha": _fmt(alpha)},
+        reason=(
+            f"β_s = {float(s.beta_s):g} is too large: {bmax_txt}.  Counterexample: x with x_i = α·S2⁻¹(G_rK)ᵀ "
+            f"at agent {i + 1} "
+            f"(α = {float(alpha):.4g}), zero elsewhere, lies in Ω and gives input row {r + 1} the value "
+            f"{float(alpha * dmax * q[r]):.4g} > {float(s.u_h[r]):g}" + (" — SPEC §9 item 7" if s.audit else "")
+        ),
+    ), bmax2
+
+
+# ----------------------------------------------------------------- dmpc.inverse_optimality
+
+
+def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certificate:
+    """K = −R⁻¹BᵀS2A for a symmetric R ≻ λM·BᵀS2B (information)."""
+    assert s.S2 is not None and s.K is not None
+    t0 = time.perf_counter()
+    ident, title = "dmpc.inverse_optimality", "Inverse optimality of K"
+    st = "K = −R⁻¹BᵀS2A for some symmetric R ≻ λM·BᵀS2B"
+    Gm = matmul(matmul(transpose(s.B), s.S2), s.A)  # BᵀS2A, m × n
+    H = matmul(matmul(transpose(s.B), s.S2), s.B)
+    Kf, Gf, Hf = _f(s.K), _f(Gm), _f(H)
+    R_ls = -Gf @ np.linalg.pinv(Kf)
+    resid = float(np.linalg.norm(R_ls @ Kf + Gf)) / max(float(np.linalg.norm(Gf)), 1e-300)
+    info = {"R_least_squares": R_ls.tolist(), "relative_residual": resid, "R_over_BtS2B": (R_ls / Hf).tolist()}
+    method = "exact linear algebra: RK = −BᵀS2A is solvable iff BᵀS2A vanishes on ker K"
+    for y in null_space(s.K):
+        gy = matvec(Gm, y)
+        if any(v != 0 for v in gy):
+            return _cert(
+                ident,
+                title,
+                st,
+                Status.FAIL,
+                t0,
+                method=method,
+                required=False,
+                info=info,
+                witness={"refutation": "kernel_vector", "y": _fvec(y)},
+                reason=(
+                    f"no R satisfies RK = −BᵀS2A exactly: the witness y has Ky = 0 but BᵀS2Ay ≠ 0.  The least-squares R "
+                    f"has relative residual {resid:.2g} and R ≈ {np.round(R_ls / Hf, 3).tolist()} ∘ BᵀS2B (entrywise)"
+                ),
+            )
+    # consistent: R = −BᵀS2A·Kᵀ(KKᵀ)⁻¹ is the solution (unique when K has full row rank)
+    from certify.exact import solve
+
+    KKt = matmul(s.K, transpose(s.K))
+    try:
+        R = transpose(solve(KKt, transpose(neg(matmul(Gm, transpose(s.K))))))
+    except (ValueError, ZeroDivisionError):
+        return _cert(
+            ident,
+            title,
+            st,
+            Status.INCONCLUSIVE,
+            t0,
+            method=method,
+            required=False,
+            info=info,
+            reason="K does not have full row rank; R is not unique",
+        )
+    if not is_symmetric(R):
+        return _cert(
+            ident,
+            title,
+            st,
+            Status.FAIL,
+            t0,
+            method=method,
+            required=False,
+            info=info,
+            witness={"refutation": "R_not_symmetric", "R": [_fvec(r) for r in R]},
+            reason="the unique R with RK = −BᵀS2A is not symmetric",
+        )
+    if enc.upper is not None and is_positive_definite(sub(R, scale(enc.upper, H))):
+        return _cert(
+            ident,
+            title,
+            st,
+            Status.PASS,
+            t0,
+            method=method,
+            required=False,
+            info=info,
+            witness={"R": [_fvec(r) for r in R], "lambda_hi": _fmt(enc.upper)},
+            depends_on=("graph.spectrum",),
+        )
+    return _cert(
+        ident,
+        title,
+        st,
+        Status.INCONCLUSIVE,
+        t0,
+        method=method,
+        required=False,
+        info=info,
+        reason="R is exact and symmetric but R − λ_hi·BᵀS2B ≻ 0 is not proved",
+    )
+
+
+# ----------------------------------------------------------------- dmpc.tightened_inputs
+
+
+def certify_tightened_inputs(s: Scenario) -> Certificate:
+    """U_i ⊖ (d_iK·R_t ⊕ K·W_i) keeps 0 inside, per distinct (d_i, Ω_i), t = 0..N−2."""
+    assert s.K is not None
+    t0 = time.perf_counter()
+    ident, title = "dmpc.tightened_inputs", "Tightened local input sets"
+    st = (
+        "g_r − Ω_i(‖G_rK‖₂ + d_i·Σ_{s<t}‖G_rK(A + d_iBK)^{t−1−s}BK‖₂) > 0 for every agent, row r and t = 0..N−2, "
+        "Ω_i = Σ_{j∈N_i} Δ_j"
+    )
+    method = (
+        "exact: squared Euclidean norms, rational upper bounds of their square roots; one computation per distinct "
+        "(d_i, Ω_i); deviations through A + d_iBK and neighbour error Σ_{j∈N_i}Δ_j (SPEC §9 item 8)"
+    )
+    cs = cases(s)
+    per_case = []
+    worst: tuple[Fraction, int, int, int] | None = None
+    refuted = None
+    for c in cs:
+        low = tightening_margins(s.A, s.B, s.K, s.u_H, s.u_h, c.degree, c.omega, s.horizon)
+        m_case = min(v for row in low for v in row)
+        per_case.append({"degree": c.degree, "omega": _fmt(c.omega), "agents": len(c.agents), "min_margin": _fmt(m_case)})
+        t_r = min(((v, t, r) for t, row in enumerate(low) for r, v in enumerate(row)))
+        if worst is None or t_r[0] < worst[0]:
+            worst = (t_r[0], t_r[1], t_r[2], c.degree)
+        if m_case <= 0:
+            up = tightening_margins(s.A, s.B, s.K, s.u_H, s.u_h, c.degree, c.omega, s.horizon, upper=True)
+            if any(v <= 0 for row in up for v in row):
+                refuted = c
+    assert worst is not None
+    info = {"printed_formula_margin": _printed_margin(s), "cases": len(cs)}
+    margin = float(worst[0])
+    where = f"degree {worst[3]}, t = {worst[1]}, row {worst[2] + 1}"
+    if worst[0] > 0:
+        return _cert(ident, title, st, Status.PASS, t0, margin=margin, method=method, witness={"cases": per_case}, info=info)
+    if refuted is not None:
+        return _cert(
+            ident,
+            title,
+            st,
+            Status.FAIL,
+            t0,
+            margin=margin,
+            method=method,
+            witness={"cases": per_case},
+            info=info,
+            reason=f"the tightening exhausts the input bound ({where}; proved with lower bounds of the norms)",
+        )
+    return _cert(
+        ident,
+        title,
+        st,
+        Status.INCONCLUSIVE,
+        t0,
+        margin=margin,
+        method=method,
+        witness={"cases": per_case},
+        info=info,
+        reason=f"the margin at {where} is within the square-root rounding of zero",
+    )
+
+
+def _printed_margin(s: Scenario) -> float:
+    """The same margin with the thesis' printed formula (A + BK, neighbour error d_iΔ_i,
+    no factor d_i): for the record only."""
+    assert s.K is not None and s.delta is not None
+    A, B, K, G, g = _f(s.A), _f(s.B), _f(s.K), _f(s.u_H), np.array([float(v) for v in s.u_h])
+    BK, Acl = B @ K, A + B @ K
+    best = np.inf
+    for i, nb in enumerate(neighbours(s.laplacian)):
+        om = len(nb) * float(s.delta[i])
+        P = np.eye(len(A))
+        acc = np.linalg.norm(G @ K, axis=1) * om
+        for _t in range(max(s.horizon - 1, 1)):
+            best = min(best, float((g - acc).min()))
+            acc = acc + np.linalg.norm(G @ K @ P @ BK, axis=1) * om
+            P = Acl @ P
+    return best
+
+
+# ----------------------------------------------------------------- dmpc.initial_feasibility
+
+
+def _k0_data(s: Scenario) -> list[LocalData]:
+    """The initialisation problems: x̂_j(t|0) = A^t x_j0, no (3.10f)–(3.10g)."""
+    N = s.horizon
+    traj = []
+    for x in s.x0:
+        xs = [tuple(x)]
+        for _ in range(N):
+            xs.append(matvec(s.A, xs[-1]))
+        traj.append(xs)
+    nbrs = neighbours(s.laplacian)
+    assert s.delta is not None
+    out = []
+    for i, nb in enumerate(nbrs):
+        s_hat = tuple(tuple(sum((traj[j][t][a] for j in nb), Fraction(0)) for a in range(s.n)) for t in range(N + 1))
+        out.append(LocalData(tuple(s.x0[i]), s_hat, None, len(nb), s.delta[i], False))
+    return out
+
+
+def k1_data(s: Scenario, plans: list[list[tuple[Fraction, ...]]]) -> list[LocalData]:
+    """The k = 1 problems from the k = 0 plans x_j*(t|0), t = 0..N, by (3.11)."""
+    N = s.horizon
+    assumed = [list(p[1:]) + [matvec(s.A, p[N])] for p in plans]  # x̂_j(1+t|1), t = 0..N
+    assert s.delta is not None
+    out = []
+    for i, nb in enumerate(neighbours(s.laplacian)):
+        s_hat = tuple(tuple(sum((assumed[j][t][a] for j in nb), Fraction(0)) for a in range(s.n)) for t in range(N + 1))
+        out.append(LocalData(plans[i][1], s_hat, tuple(assumed[i][:N]), len(nb), s.delta[i], True))
+    return out
+
+
+def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tuple[Fraction, ...]]] | None]:
+    """Every P_i at k = 0 (exact optimum by KKT) and at k = 1 (exactly feasible point)."""
+    from protocols.dmpc import DmpcData, LocalProblem
+
+    t0 = time.perf_counter()
+    ident, title = "dmpc.initial_feasibility", "Initial feasibility (k = 0 and k = 1)"
+    st = (
+        "at k = 0 every initialisation problem has the exact optimum recorded (KKT verified), and with the plans it "
+        "broadcasts every P_i at k = 1 has an exactly feasible c-sequence"
+    )
+    method = "float Clarabel search; exact KKT (active set, multipliers ≥ 0) at k = 0; exact constraint check at k = 1"
+    deps = ("system.semistable",)
+
+    def undecided(why: str, **kw: Any) -> tuple[Certificate, None]:
+        return _cert(ident, title, st, Status.INCONCLUSIVE, t0, method=method, depends_on=deps, reason=why, **kw), None
+
+    assert s.S2 is not None
+    if not is_positive_definite(s.S2):
+        return undecided("S2 is not positive definite: the terminal constraint (3.10g) is not convex")
+    data = DmpcData.from_scenario(s)
+    problems: dict[tuple[int, float, bool], LocalProblem] = {}
+
+    def prob(d: int, delta: Fraction, full: bool) -> LocalProblem:
+        key = (d, float(delta), full)
+        if key not in problems:
+            problems[key] = LocalProblem(data, d, float(delta), full=full)
+        return problems[key]
+
+    k0 = _k0_data(s)
+    plans: list[list[tuple[Fraction, ...]]] = []
+    w0: list[Any] = []
+    for i, ld in enumerate(k0):
+        sol = prob(ld.degree, ld.delta, False).solve(_fl(ld.x0), np.array([_fl(v) for v in ld.s_hat]))
+        if not sol.ok:
+            return undecided(f"the initialisation problem of agent {i + 1} was not solved ({sol.status})")
+        opt = k0_optimum(s, ld, sol.u.tolist())
+        if opt is None:
+            return undecided(f"agent {i + 1}: the active set of the k = 0 solution does not verify exactly (KKT)")
+        cs, kkt = opt
+        xs, _us = plan(s, ld, cs)
+        plans.append(xs)
+        w0.append({"c": [_fvec(c) for c in cs], "active": kkt["active_set"], "multipliers": kkt["multipliers"]})
+    k1 = k1_data(s, plans)
+    w1: list[Any] = []
+    slacks: list[float] = []
+    for i, ld in enumerate(k1):
+        pb = prob(ld.degree, ld.delta, True)
+        found = None
+        status = ""
+        for mu in (K1_MARGIN, 0.0):
+            assert ld.x_hat is not None
+            sol = pb.solve(_fl(ld.x0), np.array([_fl(v) for v in ld.s_hat]), np.array([_fl(v) for v in ld.x_hat]), mu=mu)
+            status = sol.status
+            if not sol.ok:
+                continue
+            for digits in (12, 15):
+                cs = [tuple(rationalise(float(v), digits=digits) for v in row) for row in sol.c]
+                bad, slack = local_slack(s, ld, cs)
+                if not bad:
+                    found = (cs, slack)
+                    break
+            if found:
+                break
+        if found is None:
+            mult = infeasibility_multipliers(s, ld)
+            if mult is not None:
+                low = lagrangian_minimum(s, ld, *mult)
+                if low is not None and low > 0:
+                    lam, mu_, nu = mult
+                    return _cert(
+                        ident,
+                        title,
+                        st,
+                        Status.FAIL,
+                        t0,
+                        method=method + "; infeasibility by weak duality",
+                        depends_on=deps,
+                        margin=-float(low),
+                        witness={
+                            "k0": w0,
+                            "refutation": "lagrangian",
+                            "agent": i + 1,
+                            "lambda": [_fvec(r) for r in lam],
+                            "mu": _fvec(mu_),
+                            "nu": _fmt(nu),
+                        },
+                        reason=(
+                            f"P_{i + 1} at k = 1 is infeasible: with the exact k = 0 plans, the Lagrangian with the witness "
+                            f"multipliers (all ≥ 0) is ≥ {float(low):.3g} > 0 for every c-sequence (weak duality, exact)"
+                        ),
+                    ), plans
+            return undecided(
+                f"P_{i + 1} at k = 1: no exactly feasible c-sequence was found (Clarabel: {status}); an exact refutation "
+                "of the quadratic constraints is not implemented, so infeasibility is not claimed",
+                info={"agent": i + 1},
+            )
+        w1.append([_fvec(c) for c in found[0]])
+        slacks.append(float(found[1]))
+    return (
+        _cert(
+            ident,
+            title,
+            st,
+            Status.PASS,
+            t0,
+            margin=min(slacks),
+            method=method,
+            depends_on=deps,
+            witness={"k0": w0, "k1": w1},
+            info={"k1_min_relative_slack": min(slacks)},
+        ),
+        plans,
+    )
+
+
+def infeasibility_multipliers(s: Scenario, ld: LocalData) -> tuple[list[list[Fraction]], list[Fraction], Fraction] | None:
+    """Search multipliers (λ, μ, ν) ≥ 0 whose Lagrangian is positive everywhere.
+
+    Phase 1: minimise σ subject to every constraint of P_i relaxed by σ times its scale
+    (inputs g_r, squared deviations Δ², terminal β_s²/M); σ* > 0 means infeasible, and
+    the duals, normalised, give ℓ ≥ σ* > 0.  The duals are rationalised and handed to
+    the exact :func:`lagrangian_minimum`; this function only searches.
+    """
+    import cvxpy as cp
+
+    from certify.dmpc_model import affine_plan
+
+    assert s.S2 is not None and s.beta_s is not None and ld.x_hat is not None
+    X, a, U, b = affine_plan(s, ld)
+    N, nv = s.horizon, s.horizon * s.m
+    c = cp.Variable(nv)
+    sig = cp.Variable()
+    G, g = _f(s.u_H), np.array([float(v) for v in s.u_h])
+    S2 = _f(s.S2)
+    cap = float(s.beta_s * s.beta_s / s.agents)
+    d2 = float(ld.delta * ld.delta)
+    cin, cdev = [], []
+    for t in range(N):
+        u = np.array(b[t], dtype=float) + _f(U[t]) @ c
+        cin.append(G @ u - g <= sig * g)
+        if t > 0:
+            e = np.array(a[t], dtype=float) - np.array(ld.x_hat[t], dtype=float) + _f(X[t]) @ c
+            cdev.append(cp.sum_squares(e) - d2 <= sig * d2)
+    xN = np.array(a[N], dtype=float) + _f(X[N]) @ c
+    sN = S2 @ np.array(ld.s_hat[N], dtype=float)
+    cterm = ld.degree * cp.quad_form(xN, cp.psd_wrap(S2)) - xN @ sN - cap <= sig * cap
+    prob = cp.Problem(cp.Minimize(sig), [*cin, *cdev, cterm, sig >= -1])
+    try:
+        prob.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError:
+        return None
+    if prob.status != cp.OPTIMAL or sig.value is None or float(sig.value) <= 0:
+        return None
+    lam = [[max(rationalise(float(v), digits=12), Fraction(0)) for v in np.atleast_1d(ci.dual_value)] for ci in cin]
+    mu = [Fraction(0)] + [max(rationalise(float(np.squeeze(ci.dual_value)), digits=12), Fraction(0)) for ci in cdev]
+    nu = max(rationalise(float(np.squeeze(cterm.dual_value)), digits=12), Fraction(0))
+    return lam, mu, nu
+
+
+def _fl(v: Any) -> np.ndarray:
+    return np.array([float(x) for x in v], dtype=float)
+
+
+# ----------------------------------------------------------------- recursive feasibility, audit
+
+
+def certify_recursive(s: Scenario) -> Certificate:
+    """INCONCLUSIVE: no proved condition is checked in this version (SPEC §6, §9 item 9)."""
+    return Certificate(
+        id="dmpc.recursive_feasibility",
+        title="Recursive feasibility of Algorithm 2",
+        statement="if every P_i is feasible at k, every P_i is feasible at k + 1",
+        status=Status.INCONCLUSIVE,
+        exact=False,
+        method="none: no sufficient condition is proved (docs/dmpc.md)",
+        depends_on=("dmpc.tightened_inputs", "dmpc.initial_feasibility"),
+        reason=(
+            "the thesis' proof (Theorem 3) does not hold: P_i has no tightened constraints and the Pontryagin differences "
+            "run the wrong way (SPEC §9 item 9); the deviation propagation and neighbour error are misprinted (item 8); the "
+            "local terminal set does not bound the input at the appended step (item 10).  No sufficient condition is "
+            "proved in mascert (docs/dmpc.md), so the claim is neither proved nor refuted; simulations are evidence only"
+        ),
+    )
+
+
+def certify_terminal_set_as_published(s: Scenario) -> Certificate:
+    """SPEC §9 item 10: x_i = 0 always lies in X_i^f, yet its linear input is unbounded."""
+    assert s.K is not None and s.beta_s is not None
+    t0 = time.perf_counter()
+    ident = "dmpc.terminal_set.as_published"
+    st = "the local terminal set X_i^f = {x_i : x_iᵀΣ_j S2(x_i − x̂_j(k+N|k)) ≤ β_s²/M} bounds the linear input (thesis §3.3)"
+    nb = neighbours(s.laplacian)
+    i = next(a for a in range(len(nb)) if nb[a])
+    j = nb[i][0]
+    r, row = max(enumerate(s.u_H), key=lambda p: sum(abs(v) for v in p[1]))
+    kr = tuple(sum((row[a] * s.K[a][b] for a in range(s.m)), Fraction(0)) for b in range(s.n))  # (G_rK)ᵀ
+    nrm = sum((v * v for v in kr), Fraction(0))
+    if nrm == 0:
+        return _cert(
+            ident,
+            "Local terminal set (as published)",
+            st,
+            Status.INCONCLUSIVE,
+            t0,
+            required=False,
+            reason="G_rK = 0 for the chosen row: no counterexample constructed",
+        )
+    alpha = 2 * s.u_h[r] / nrm
+    xhat_j = tuple(-alpha * v for v in kr)
+    return _cert(
+        ident,
+        "Local terminal set (as published)",
+        st,
+        Status.FAIL,
+        t0,
+        required=False,
+        method="exact counterexample",
+        witness={"agent": i + 1, "neighbour": j + 1, "row": r + 1, "x_hat_j": _fvec(xhat_j)},
+        reason=(
+            f"SPEC §9 item 10: x_{i + 1} = 0 satisfies the terminal constraint (0 ≤ β_s²/M) whatever the neighbours "
+            f"predict, but with x̂_{j + 1}(k+N) = the witness and the other neighbours at 0, input row {r + 1} of the linear "
+            f"protocol is {float(2 * s.u_h[r]):g} = 2·g_{r + 1}"
+        ),
+    )
+
+
+# ----------------------------------------------------------------- all of them
+
+
+def certify_dmpc(s: Scenario, enc: SpectralEnclosure, *, progress: Any = None) -> DmpcResult:
+    """Every dmpc.* certificate of SPEC §6 (and the audit findings with ``audit``)."""
+    say = progress or (lambda _m: None)
+    certs: list[Certificate] = []
+    say("dmpc: S2, modes, terminal admissibility")
+    certs.append(certify_s2_lyapunov(s))
+    certs.append(certify_mode_decrease(s, enc))
+    adm, bmax2 = certify_terminal_admissible(s)
+    certs.append(adm)
+    certs.append(certify_inverse_optimality(s, enc))
+    say("dmpc: tightened local input sets")
+    certs.append(certify_tightened_inputs(s))
+    say("dmpc: local problems at k = 0 and k = 1")
+    init, plans = certify_initial_feasibility(s)
+    certs.append(init)
+    certs.append(certify_recursive(s))
+    if s.audit:
+        certs.append(certify_terminal_set_as_published(s))
+    return DmpcResult(tuple(certs), plans, bmax2)

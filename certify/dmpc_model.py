@@ -1,0 +1,529 @@
+"""Exact model of the distributed scheme (thesis Chapter 3; SPEC §6).
+
+Everything here is exact rational arithmetic; ``certify run`` uses it to decide the
+dmpc.* certificates and ``certify check`` uses it again to re-verify their witnesses.
+Agents are identical, so every local check depends on an agent only through its degree
+d_i and the sum Ω_i = Σ_{j∈N_i} Δ_j of its neighbours' deviation bounds; the functions
+take those numbers, and callers compute each distinct case once.
+
+Norms: the deviation bound (3.10f) uses the Euclidean norm (the thesis' ‖·‖); square
+roots are never taken exactly, only bounded above by :func:`sqrt_upper`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+from math import isqrt
+from typing import Any
+
+import flint
+
+from certify.exact import (
+    Matrix,
+    Vector,
+    add,
+    format_rational,
+    identity,
+    kron,
+    matmul,
+    matvec,
+    scale,
+    solve,
+    sub,
+    transpose,
+)
+from certify.scenario import Scenario
+
+__all__ = [
+    "sqrt_upper",
+    "sqrt_lower",
+    "DmpcCase",
+    "cases",
+    "lyapunov_defect",
+    "mode_matrix",
+    "decrease_matrix_on_d",
+    "admissibility_quantities",
+    "tightening_margins",
+    "LocalData",
+    "plan",
+    "local_violations",
+    "k0_optimum",
+    "neighbours",
+]
+
+SQRT_BITS = 64
+
+
+def sqrt_upper(q: Fraction, bits: int = SQRT_BITS) -> Fraction:
+    """A rational r ≥ √q with r − √q ≤ 2^−bits (q ≥ 0)."""
+    if q < 0:
+        raise ValueError("sqrt of a negative number")
+    t = -((-q.numerator * 4**bits) // q.denominator)  # ceil(q · 4^bits)
+    r = isqrt(t)
+    if r * r < t:
+        r += 1
+    return Fraction(r, 2**bits)
+
+
+def sqrt_lower(q: Fraction, bits: int = SQRT_BITS) -> Fraction:
+    """A rational r ≤ √q with √q − r ≤ 2^−bits (q ≥ 0)."""
+    if q < 0:
+        raise ValueError("sqrt of a negative number")
+    return Fraction(isqrt((q.numerator * 4**bits) // q.denominator), 2**bits)
+
+
+def neighbours(L: Matrix) -> list[tuple[int, ...]]:
+    """N_i from the Laplacian (0-based)."""
+    return [tuple(j for j in range(len(L)) if j != i and L[i][j] != 0) for i in range(len(L))]
+
+
+@dataclass(frozen=True, slots=True)
+class DmpcCase:
+    """A distinct local case: degree d and neighbour deviation sum Ω; ``agents`` lists
+    the (0-based) agents it covers."""
+
+    degree: int
+    omega: Fraction
+    agents: tuple[int, ...]
+
+
+def cases(s: Scenario) -> list[DmpcCase]:
+    """The distinct (d_i, Ω_i) of a scenario, each once."""
+    assert s.delta is not None
+    groups: dict[tuple[int, Fraction], list[int]] = {}
+    for i, nb in enumerate(neighbours(s.laplacian)):
+        key = (len(nb), sum((s.delta[j] for j in nb), Fraction(0)))
+        groups.setdefault(key, []).append(i)
+    return [DmpcCase(d, om, tuple(ag)) for (d, om), ag in sorted(groups.items())]
+
+
+# ----------------------------------------------------------------- S2 and the modes
+
+
+def lyapunov_defect(A: Matrix, S2: Matrix) -> Matrix:
+    """S2 − AᵀS2A."""
+    return sub(S2, matmul(matmul(transpose(A), S2), A))
+
+
+def mode_matrix(A: Matrix, B: Matrix, K: Matrix, S2: Matrix, lam: Fraction) -> Matrix:
+    """F(λ) = (A + λBK)ᵀS2(A + λBK) − S2, matrix-convex in λ when S2 ⪰ 0."""
+    F = add(A, scale(lam, matmul(B, K)))
+    return sub(matmul(matmul(transpose(F), S2), F), S2)
+
+
+def decrease_matrix_on_d(A: Matrix, B: Matrix, K: Matrix, S2: Matrix, L: Matrix) -> Matrix:
+    """(V⊗I)ᵀ(Φᵀ(L⊗S2)Φ − L⊗S2)(V⊗I) with V = [I_{M−1}; −1ᵀ]: the change of
+    V(x) = xᵀ(L⊗S2)x along the linear protocol, on the disagreement subspace D."""
+    m, n = len(L), len(A)
+    Vb = tuple(tuple(Fraction(1 if i == j else 0) for j in range(m - 1)) for i in range(m - 1)) + (
+        tuple(Fraction(-1) for _ in range(m - 1)),
+    )
+    T = kron(Vb, identity(n))
+    phi = add(kron(identity(m), A), kron(L, matmul(B, K)))
+    LS = kron(L, S2)
+    PT = matmul(phi, T)
+    return sub(matmul(matmul(transpose(PT), LS), PT), matmul(matmul(transpose(T), LS), T))
+
+
+# ----------------------------------------------------------------- admissibility
+
+
+def admissibility_quantities(K: Matrix, S2: Matrix, G: Matrix) -> list[Fraction]:
+    """q_r = (G_rK) S2⁻¹ (G_rK)ᵀ per input row r: the linear input row r of agent i over
+    Ω = {x : xᵀ(L⊗S2)x ≤ β²} has maximum β·√(L_ii·q_r)."""
+    n = len(S2)
+    out = []
+    for row in G:
+        k = [sum((row[a] * K[a][b] for a in range(len(K))), Fraction(0)) for b in range(n)]
+        y = solve(S2, tuple((v,) for v in k))
+        out.append(sum((k[b] * y[b][0] for b in range(n)), Fraction(0)))
+    return out
+
+
+# ----------------------------------------------------------------- tightening
+
+
+def tightening_margins(
+    A: Matrix,
+    B: Matrix,
+    K: Matrix,
+    G: Matrix,
+    g: Sequence[Fraction],
+    degree: int,
+    omega: Fraction,
+    N: int,
+    *,
+    upper: bool = False,
+) -> list[list[Fraction]]:
+    """Exact lower bounds of the tightened input bounds, per t = 0..N−2 and row r.
+
+    The candidate of the recursive-feasibility argument at k+1 (tail of the plan, a zero
+    appended) differs from the plan of k by e_{t+1} = (A + dBK)e_t − BKω_t, e_0 = 0, and
+    its input by d·K e_t − K ω_t, where ω_t = Σ_{j∈N_i}(x_j*(k+1+t|k) − x̂_j(k+1+t|k))
+    has ‖ω_t‖₂ ≤ Ω (by (3.10f) of the neighbours, t = 0..N−2).  Row r of the input moves
+    by at most σ_{t,r} = Ω(‖G_rK‖₂ + d·Σ_{s<t}‖G_rK(A + dBK)^{t−1−s}BK‖₂); the returned
+    value g_r − σ̄_{t,r} uses rational upper bounds σ̄ ≥ σ, so it is a lower bound
+    (``upper=True``: lower bounds of the norms, so an upper bound of the margin).
+    """
+    root = sqrt_lower if upper else sqrt_upper
+    m = len(K)
+    BK = matmul(B, K)
+    Acl = add(A, scale(Fraction(degree), BK))
+    rows_k = [tuple(sum((row[a] * K[a][b] for a in range(m)), Fraction(0)) for b in range(len(A))) for row in G]
+
+    def norm_up(v: Sequence[Fraction]) -> Fraction:
+        return root(sum((x * x for x in v), Fraction(0)))
+
+    base = [norm_up(rk) for rk in rows_k]
+    # powers: P_s = (A + dBK)^s BK; term_{r,s} = ‖G_rK P_s‖₂
+    terms: list[list[Fraction]] = [[] for _ in G]
+    P = BK
+    for _s in range(max(N - 2, 0)):
+        for r, rk in enumerate(rows_k):
+            terms[r].append(norm_up(matvec(transpose(P), rk)))
+        P = matmul(Acl, P)
+    out = []
+    for t in range(max(N - 1, 1)):
+        out.append([g[r] - omega * (base[r] + degree * sum(terms[r][:t], Fraction(0))) for r in range(len(G))])
+    return out
+
+
+# ----------------------------------------------------------------- local problems
+
+
+@dataclass(frozen=True, slots=True)
+class LocalData:
+    """Exact data of one local problem P_i at one time (3.10).
+
+    ``s_hat[t]`` = Σ_{j∈N_i} x̂_j(k+t|k), t = 0..N; ``x_hat[t]`` = x̂_i(k+t|k), t = 0..N−1
+    (unused when ``full`` is False: the initialisation drops (3.10f)–(3.10g)).
+    """
+
+    x0: Vector
+    s_hat: tuple[Vector, ...]
+    x_hat: tuple[Vector, ...] | None
+    degree: int
+    delta: Fraction
+    full: bool
+
+
+def plan(s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]]) -> tuple[list[Vector], list[Vector]]:
+    """Predicted states x(t), t = 0..N, and inputs u(t), t = 0..N−1, for a c-sequence:
+    u = K(d·x − ŝ) + c, x⁺ = Ax + Bu (3.10b–e)."""
+    assert s.K is not None
+    xs = [tuple(data.x0)]
+    us = []
+    d = Fraction(data.degree)
+    for t in range(s.horizon):
+        arg = tuple(d * xv - sv for xv, sv in zip(xs[-1], data.s_hat[t], strict=True))
+        u = tuple(a + b for a, b in zip(matvec(s.K, arg), c[t], strict=True))
+        us.append(u)
+        xs.append(tuple(a + b for a, b in zip(matvec(s.A, xs[-1]), matvec(s.B, u), strict=True)))
+    return xs, us
+
+
+def local_violations(s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]]) -> list[str]:
+    """The constraints of P_i that the c-sequence breaks, decided exactly (empty = feasible).
+
+    Inputs: G u(t) ≤ g; deviation (3.10f): ‖x(t) − x̂_i(t)‖₂² ≤ Δ², t = 0..N−1; terminal
+    (3.10g): d·x(N)ᵀS2x(N) − x(N)ᵀS2ŝ(N) ≤ β_s²/M.
+    """
+    assert s.S2 is not None and s.beta_s is not None
+    xs, us = plan(s, data, c)
+    bad = []
+    for t, u in enumerate(us):
+        for r, (row, bound) in enumerate(zip(s.u_H, s.u_h, strict=True)):
+            if sum((a * b for a, b in zip(row, u, strict=True)), Fraction(0)) > bound:
+                bad.append(f"input row {r + 1} at t = {t}")
+    if data.full:
+        assert data.x_hat is not None
+        for t in range(s.horizon):
+            dv = [a - b for a, b in zip(xs[t], data.x_hat[t], strict=True)]
+            if sum((v * v for v in dv), Fraction(0)) > data.delta * data.delta:
+                bad.append(f"deviation at t = {t}")
+        xN = xs[-1]
+        S2x = matvec(s.S2, xN)
+        lhs = Fraction(data.degree) * sum((a * b for a, b in zip(xN, S2x, strict=True)), Fraction(0)) - sum(
+            (a * b for a, b in zip(S2x, data.s_hat[s.horizon], strict=True)), Fraction(0)
+        )
+        if lhs > s.beta_s * s.beta_s / s.agents:
+            bad.append("terminal set")
+    return bad
+
+
+def local_slack(s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]]) -> tuple[list[str], Fraction]:
+    """:func:`local_violations` and the smallest relative slack (bound − value)/bound over
+    the constraints (squared norms for the deviation), exactly."""
+    assert s.S2 is not None and s.beta_s is not None
+    bad = local_violations(s, data, c)
+    xs, us = plan(s, data, c)
+    sl: list[Fraction] = []
+    for u in us:
+        for row, bound in zip(s.u_H, s.u_h, strict=True):
+            sl.append((bound - sum((a * b for a, b in zip(row, u, strict=True)), Fraction(0))) / bound)
+    if data.full:
+        assert data.x_hat is not None
+        d2 = data.delta * data.delta
+        for t in range(s.horizon):
+            dv = [a - b for a, b in zip(xs[t], data.x_hat[t], strict=True)]
+            sl.append((d2 - sum((v * v for v in dv), Fraction(0))) / d2)
+        xN = xs[-1]
+        S2x = matvec(s.S2, xN)
+        lhs = Fraction(data.degree) * sum((a * b for a, b in zip(xN, S2x, strict=True)), Fraction(0)) - sum(
+            (a * b for a, b in zip(S2x, data.s_hat[s.horizon], strict=True)), Fraction(0)
+        )
+        cap = s.beta_s * s.beta_s / s.agents
+        sl.append((cap - lhs) / cap)
+    return bad, min(sl)
+
+
+def null_space(K: Matrix) -> list[Vector]:
+    """A basis of ker K (exact, from the reduced row echelon form)."""
+    r, c = len(K), len(K[0])
+    R, rk = flint.fmpq_mat(r, c, [_fq(Fraction(v)) for row in K for v in row]).rref()
+    pivots: list[int] = []
+    for i in range(int(rk)):
+        pivots.append(next(j for j in range(c) if R[i, j] != 0))
+    out = []
+    for f in (j for j in range(c) if j not in pivots):
+        v = [Fraction(0)] * c
+        v[f] = Fraction(1)
+        for i, p in enumerate(pivots):
+            e = R[i, f]
+            v[p] = -Fraction(int(e.p), int(e.q))
+        out.append(tuple(v))
+    return out
+
+
+def _fq(v: Fraction) -> Any:
+    return flint.fmpq(v.numerator, v.denominator)
+
+
+def _affine_c(s: Scenario, data: LocalData) -> tuple[list[list[Fraction]], list[Fraction]]:
+    """c = T·u − q as exact matrices over the stacked inputs u = (u(0), …, u(N−1)):
+    x(t) = A^t x0 + Σ_{s<t} A^{t−1−s}B u(s), c(t) = u(t) − K(d·x(t) − ŝ(t))."""
+    assert s.K is not None
+    N, m = s.horizon, s.m
+    d = Fraction(data.degree)
+    dK = scale(d, s.K)
+    # A^p B for p = 0..N−1 and A^t x0
+    apb = [s.B]
+    for _ in range(N):
+        apb.append(matmul(s.A, apb[-1]))
+    ax = [tuple(data.x0)]
+    for _ in range(N):
+        ax.append(matvec(s.A, ax[-1]))
+    T = [[Fraction(0)] * (N * m) for _ in range(N * m)]
+    q: list[Fraction] = []
+    for t in range(N):
+        for a in range(m):
+            T[t * m + a][t * m + a] = Fraction(1)
+        for s_ in range(t):
+            blk = matmul(dK, apb[t - 1 - s_])  # m × m
+            for a in range(m):
+                for b in range(m):
+                    T[t * m + a][s_ * m + b] -= blk[a][b]
+        arg = tuple(d * xv - sv for xv, sv in zip(ax[t], data.s_hat[t], strict=True))
+        q.extend(matvec(s.K, arg))
+    return T, q
+
+
+def k0_optimum(
+    s: Scenario, data: LocalData, u_guess: Sequence[Sequence[float]]
+) -> tuple[list[Vector], dict[str, Any]] | None:
+    """The exact optimum of the initialisation problem (no (3.10f)–(3.10g)), from a float guess.
+
+    The problem is min ‖T u − q‖² s.t. G u(t) ≤ g: a strictly convex QP (T is unit lower
+    block-triangular).  The rows active at the guess (for a few activity tolerances) fix
+    an equality-constrained QP whose KKT system is solved exactly; a point is accepted
+    only if it is exactly feasible and every multiplier is ≥ 0, which makes it the unique
+    optimum.  Returns the exact c-sequence and the KKT data, or ``None``.
+    """
+    assert not data.full
+    T, q = _affine_c(s, data)
+    scale_g = max(float(v) for v in s.u_h)
+    tried: set[tuple[tuple[int, int], ...]] = set()
+    for tol in (1e-9, 1e-7, 1e-5, 1e-4, 1e-3):
+        active = tuple(
+            (t, r)
+            for t in range(s.horizon)
+            for r, row in enumerate(s.u_H)
+            if sum(float(a) * float(b) for a, b in zip(row, u_guess[t], strict=True)) >= float(s.u_h[r]) - tol * scale_g
+        )
+        if active in tried:
+            continue
+        tried.add(active)
+        got = _kkt_solve(s, T, q, active)
+        if got is not None:
+            return got
+    return None
+
+
+def _kkt_solve(
+    s: Scenario, T: list[list[Fraction]], q: list[Fraction], active: Sequence[tuple[int, int]]
+) -> tuple[list[Vector], dict[str, Any]] | None:
+    N, m = s.horizon, s.m
+    G, g = s.u_H, s.u_h
+    nv, na = N * m, len(active)
+    Tm = flint.fmpq_mat(nv, nv, [_fq(v) for r in T for v in r])
+    H = Tm.transpose() * Tm  # objective ‖Tu − q‖² has gradient 2(TᵀT u − Tᵀq)
+    qv = flint.fmpq_mat(nv, 1, [_fq(v) for v in q])
+    rhs_top = Tm.transpose() * qv
+    KKT = flint.fmpq_mat(nv + na, nv + na)
+    rhs = flint.fmpq_mat(nv + na, 1)
+    for i in range(nv):
+        for j in range(nv):
+            KKT[i, j] = H[i, j]
+        rhs[i, 0] = rhs_top[i, 0]
+    for a, (t, r) in enumerate(active):
+        for b in range(m):
+            KKT[nv + a, t * m + b] = _fq(G[r][b])
+            KKT[t * m + b, nv + a] = _fq(G[r][b]) / 2  # TᵀT u + ½ Σ λ G_rᵀ = Tᵀq
+        rhs[nv + a, 0] = _fq(g[r])
+    try:
+        sol = KKT.solve(rhs)
+    except ZeroDivisionError:
+        return None
+    vals = [Fraction(int(sol[i, 0].p), int(sol[i, 0].q)) for i in range(nv + na)]
+    u, lam = vals[:nv], vals[nv:]
+    if any(v < 0 for v in lam):
+        return None
+    for t in range(N):
+        for r, row in enumerate(G):
+            if sum((row[b] * u[t * m + b] for b in range(m)), Fraction(0)) > g[r]:
+                return None
+    c = [sum((T[i][j] * u[j] for j in range(nv)), Fraction(0)) - q[i] for i in range(nv)]
+    cs = [tuple(c[t * m : (t + 1) * m]) for t in range(N)]
+    return cs, {"active_set": [[t, r] for t, r in active], "multipliers": [format_rational(v) for v in lam]}
+
+
+def k0_kkt_holds(
+    s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]], lam: Sequence[Fraction], active: Sequence[tuple[int, int]]
+) -> bool:
+    """Exact KKT check of the initialisation problem at a c-sequence (for the checker)."""
+    N, m = s.horizon, s.m
+    T, q = _affine_c(s, data)
+    nv = N * m
+    # u from c: T u = c + q (T unit lower-triangular: forward substitution)
+    cq = [v for blk in c for v in blk]
+    u: list[Fraction] = []
+    for i in range(nv):
+        u.append(cq[i] + q[i] - sum((T[i][j] * u[j] for j in range(i)), Fraction(0)))
+    G, g = s.u_H, s.u_h
+    for t in range(N):
+        for r, row in enumerate(G):
+            v = sum((row[b] * u[t * m + b] for b in range(m)), Fraction(0))
+            if v > g[r]:
+                return False
+    if any(x < 0 for x in lam) or len(lam) != len(active):
+        return False
+    for (t, r), _x in zip(active, lam, strict=True):
+        if sum((G[r][b] * u[t * m + b] for b in range(m)), Fraction(0)) != g[r]:
+            return False
+    # stationarity: 2Tᵀc + Σ λ_a G_rᵀ at block t = 0
+    grad = [2 * sum((T[j][i] * cq[j] for j in range(nv)), Fraction(0)) for i in range(nv)]
+    for (t, r), x in zip(active, lam, strict=True):
+        for b in range(m):
+            grad[t * m + b] += x * G[r][b]
+    return all(v == 0 for v in grad)
+
+
+# ----------------------------------------------------------------- exact infeasibility (weak duality)
+
+
+def affine_plan(s: Scenario, data: LocalData) -> tuple[list[list[Vector]], list[Vector], list[list[Vector]], list[Vector]]:
+    """The plan as affine maps of the flattened c: x(t) = a_t + X_t c, u(t) = b_t + U_t c.
+
+    Returned as (X, a, U, b) with X[t] an n × Nm matrix (rows), exactly; built from
+    :func:`plan` at c = 0 and at the unit vectors, so it cannot disagree with it.
+    """
+    N, m = s.horizon, s.m
+    nv = N * m
+    zero = [tuple(Fraction(0) for _ in range(m)) for _ in range(N)]
+    x0s, u0s = plan(s, data, zero)
+    cols_x: list[list[Vector]] = []
+    cols_u: list[list[Vector]] = []
+    for j in range(nv):
+        c = [list(r) for r in zero]
+        c[j // m][j % m] = Fraction(1)
+        xs, us = plan(s, data, [tuple(r) for r in c])
+        cols_x.append([tuple(a - b for a, b in zip(x, x0, strict=True)) for x, x0 in zip(xs, x0s, strict=True)])
+        cols_u.append([tuple(a - b for a, b in zip(u, u0, strict=True)) for u, u0 in zip(us, u0s, strict=True)])
+    X = [[tuple(cols_x[j][t][i] for j in range(nv)) for i in range(s.n)] for t in range(N + 1)]
+    U = [[tuple(cols_u[j][t][i] for j in range(nv)) for i in range(m)] for t in range(N)]
+    return X, list(x0s), U, list(u0s)
+
+
+def lagrangian_minimum(
+    s: Scenario,
+    data: LocalData,
+    lam: Sequence[Sequence[Fraction]],
+    mu: Sequence[Fraction],
+    nu: Fraction,
+) -> Fraction | None:
+    """min over c of ℓ(c) = Σ λ_{t,r}(G_r u(t) − g_r) + Σ_t μ_t(‖x(t) − x̂_i(t)‖² − Δ²)
+    + ν(d·x(N)ᵀS2x(N) − x(N)ᵀS2ŝ(N) − β_s²/M), exactly; ``None`` if ℓ is unbounded below
+    or a multiplier is negative.
+
+    With every multiplier ≥ 0 and S2 ⪰ 0, ℓ is a convex quadratic that is ≤ 0 at every
+    feasible c; a positive minimum therefore proves P_i infeasible (weak duality).
+    """
+    assert s.S2 is not None and s.beta_s is not None and data.full and data.x_hat is not None
+    if nu < 0 or any(v < 0 for v in mu) or any(v < 0 for row in lam for v in row):
+        return None
+    if len(mu) != s.horizon or len(lam) != s.horizon or any(len(row) != len(s.u_H) for row in lam):
+        return None
+    from certify.exact import inertia
+
+    if inertia(s.S2)[1] != 0:  # ℓ must be convex: S2 ⪰ 0
+        return None
+    N, m, n = s.horizon, s.m, s.n
+    nv = N * m
+    X, a, U, b = affine_plan(s, data)
+    Q = [[Fraction(0)] * nv for _ in range(nv)]
+    p = [Fraction(0)] * nv
+    r = Fraction(0)
+
+    def add_square(rows: Sequence[Vector], off: Sequence[Fraction], w: Fraction, S: Matrix | None = None) -> None:
+        """ℓ += w·(off + R c)ᵀ S (off + R c) with S = I when None."""
+        nonlocal r
+        k = len(rows)
+        Sm = S if S is not None else tuple(tuple(Fraction(int(i == j)) for j in range(k)) for i in range(k))
+        SR = [[sum((Sm[i][l] * rows[l][j] for l in range(k)), Fraction(0)) for j in range(nv)] for i in range(k)]
+        So = [sum((Sm[i][l] * off[l] for l in range(k)), Fraction(0)) for i in range(k)]
+        for i in range(nv):
+            for j in range(nv):
+                Q[i][j] += w * sum((rows[l][i] * SR[l][j] for l in range(k)), Fraction(0))
+            p[i] += 2 * w * sum((rows[l][i] * So[l] for l in range(k)), Fraction(0))
+        r += w * sum((off[l] * So[l] for l in range(k)), Fraction(0))
+
+    for t in range(N):
+        for rr, (row, g) in enumerate(zip(s.u_H, s.u_h, strict=True)):
+            w = lam[t][rr]
+            if w:
+                for j in range(nv):
+                    p[j] += w * sum((row[i] * U[t][i][j] for i in range(m)), Fraction(0))
+                r += w * (sum((row[i] * b[t][i] for i in range(m)), Fraction(0)) - g)
+        if mu[t]:
+            add_square(X[t], [a[t][i] - data.x_hat[t][i] for i in range(n)], mu[t])
+            r -= mu[t] * data.delta * data.delta
+    if nu:
+        d = Fraction(data.degree)
+        add_square(X[N], a[N], nu * d, s.S2)
+        S2s = matvec(s.S2, data.s_hat[N])
+        for j in range(nv):
+            p[j] -= nu * sum((X[N][i][j] * S2s[i] for i in range(n)), Fraction(0))
+        r -= nu * sum((a[N][i] * S2s[i] for i in range(n)), Fraction(0))
+        r -= nu * s.beta_s * s.beta_s / s.agents
+    # stationary point: 2Q y = −p (Q ⪰ 0, so a solution is the global minimum)
+    try:
+        sol = flint.fmpq_mat(nv, nv, [_fq(2 * v) for row in Q for v in row]).solve(
+            flint.fmpq_mat(nv, 1, [_fq(-v) for v in p])
+        )
+    except ZeroDivisionError:
+        return None
+    y = [Fraction(int(sol[i, 0].p), int(sol[i, 0].q)) for i in range(nv)]
+    quad = sum((y[i] * Q[i][j] * y[j] for i in range(nv) for j in range(nv) if Q[i][j]), Fraction(0))
+    return quad + sum((p[i] * y[i] for i in range(nv)), Fraction(0)) + r

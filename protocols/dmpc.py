@@ -1,0 +1,406 @@
+"""Algorithm 2 of the thesis (Chapter 3; SPEC §6): distributed MPC with assumed
+neighbour trajectories, simulated with explicit message passing.
+
+Simulation only: nothing here certifies.  Each :class:`Agent` owns its state, its last
+plan and its outbox; at every step it reads the trajectories its neighbours broadcast one
+step earlier, builds the assumed trajectories of (3.11), solves its local problem P_i
+(3.10) and applies the first input.  Then one broadcast round delivers every agent's new
+plan to its neighbours: one message per directed edge per step, no iteration.
+
+The local problem is a convex QCQP (second-order cones for the deviation bound (3.10f),
+the Euclidean norm; a convex quadratic for the terminal set (3.10g), which needs S2 ⪰ 0).
+It is built once per distinct (degree, Δ_i) with cvxpy Parameters and solved with
+Clarabel.  Agents of equal degree and Δ share the compiled problem; each agent writes its
+own parameter values before it solves, so no data passes between agents except through
+the outboxes.
+
+Fallback (documented, never hidden): when P_i is infeasible or the solver fails, the step
+is recorded as infeasible and agent i solves P_i without (3.10f)–(3.10g), as in the
+thesis' initialisation.  That problem is always feasible (u = 0 is admissible because
+0 ∈ U_i), so the applied input stays inside U_i; the plan it broadcasts may break the
+promised deviation bound, and the record says so.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "DmpcData",
+    "LocalProblem",
+    "LocalSolution",
+    "Agent",
+    "DmpcStep",
+    "DmpcTrajectory",
+    "simulate_dmpc",
+    "simulate_linear_dmpc",
+]
+
+
+@dataclass(frozen=True)
+class DmpcData:
+    """Float data of Algorithm 2 (from the exact scenario)."""
+
+    A: np.ndarray
+    B: np.ndarray
+    K: np.ndarray
+    S2: np.ndarray
+    G: np.ndarray  # rows of one agent's U_i = {u : G u ≤ g}
+    g: np.ndarray
+    beta2_over_M: float
+    horizon: int
+    neighbours: tuple[tuple[int, ...], ...]
+    delta: np.ndarray  # Δ_i per agent
+
+    @property
+    def agents(self) -> int:
+        return len(self.neighbours)
+
+    @property
+    def n(self) -> int:
+        return int(self.A.shape[0])
+
+    @property
+    def m(self) -> int:
+        return int(self.B.shape[1])
+
+    @property
+    def laplacian(self) -> np.ndarray:
+        M = self.agents
+        L = np.zeros((M, M))
+        for i, nb in enumerate(self.neighbours):
+            L[i, i] = len(nb)
+            for j in nb:
+                L[i, j] = -1.0
+        return L
+
+    @classmethod
+    def from_scenario(cls, s: Any) -> DmpcData:
+        """From a validated ``protocol = "dmpc"`` scenario."""
+
+        def f(m: Any) -> np.ndarray:
+            return np.array([[float(v) for v in r] for r in m], dtype=float)
+
+        L = s.laplacian
+        nbrs = tuple(tuple(j for j in range(len(L)) if j != i and L[i][j] != 0) for i in range(len(L)))
+        return cls(
+            A=f(s.A),
+            B=f(s.B),
+            K=f(s.K),
+            S2=f(s.S2),
+            G=f(s.u_H),
+            g=np.array([float(v) for v in s.u_h]),
+            beta2_over_M=float(s.beta_s * s.beta_s / len(L)),
+            horizon=s.horizon,
+            neighbours=nbrs,
+            delta=np.array([float(v) for v in s.delta]),
+        )
+
+
+@dataclass
+class LocalSolution:
+    """The outcome of one local solve."""
+
+    ok: bool
+    status: str
+    c: np.ndarray  # N × m
+    x: np.ndarray  # (N+1) × n
+    u: np.ndarray  # N × m
+    solve_time: float
+
+
+class LocalProblem:
+    """P_i (3.10) for one degree d and deviation bound Δ, built once.
+
+    Parameters (set per solve): the measured state x_i(k), the neighbour sum
+    ŝ(t) = Σ_{j∈N_i} x̂_j(k+t|k) for t = 0..N, the agent's own assumed trajectory
+    x̂_i(k+t|k) for t = 0..N−1, and a relative margin μ ≥ 0 that shrinks every bound by the
+    factor (1 − μ) (μ = 0 in simulation; the certificates search with μ > 0 so that a
+    rounded solution still satisfies the exact constraints).
+
+    ``full=False`` drops (3.10f)–(3.10g): the initialisation and fallback problem.
+    """
+
+    def __init__(self, data: DmpcData, degree: int, delta: float, *, full: bool = True) -> None:
+        import cvxpy as cp
+
+        self.data, self.degree, self.delta, self.full = data, degree, delta, full
+        N, n, m = data.horizon, data.n, data.m
+        self.x0 = cp.Parameter(n, name="x0")
+        self.s_hat = cp.Parameter((N + 1, n), name="s_hat")
+        self.x_hat = cp.Parameter((N, n), name="x_hat")
+        self.mu = cp.Parameter(nonneg=True, name="mu", value=0.0)
+        self.c = cp.Variable((N, m), name="c")
+        self.x = cp.Variable((N + 1, n), name="x")
+        u = (degree * self.x[:-1] - self.s_hat[:-1]) @ data.K.T + self.c
+        cons = [
+            self.x[0] == self.x0,
+            self.x[1:] == self.x[:-1] @ data.A.T + u @ data.B.T,
+            u @ data.G.T <= np.ones((N, 1)) @ data.g[None, :] * (1 - self.mu),
+        ]
+        if full:
+            cons.append(cp.norm(self.x[:-1] - self.x_hat, 2, axis=1) <= delta * (1 - self.mu))
+            xN = self.x[N]
+            cons.append(
+                degree * cp.quad_form(xN, cp.psd_wrap(data.S2)) - xN @ (data.S2 @ self.s_hat[N])
+                <= data.beta2_over_M * (1 - self.mu)
+            )
+        self.u = u
+        self.problem = cp.Problem(cp.Minimize(cp.sum_squares(self.c)), cons)
+        self._cp = cp
+
+    def solve(self, x0: np.ndarray, s_hat: np.ndarray, x_hat: np.ndarray | None = None, *, mu: float = 0.0) -> LocalSolution:
+        """Solve for one agent's data; an infeasible or failed solve gives ``ok=False``."""
+        N, n, m = self.data.horizon, self.data.n, self.data.m
+        self.x0.value = np.asarray(x0, dtype=float)
+        self.s_hat.value = np.asarray(s_hat, dtype=float)
+        self.x_hat.value = np.zeros((N, n)) if x_hat is None else np.asarray(x_hat, dtype=float)
+        self.mu.value = float(mu)
+        t0 = time.perf_counter()
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                self.problem.solve(solver=self._cp.CLARABEL)
+            status = str(self.problem.status)
+        except self._cp.error.SolverError as exc:
+            status = f"solver error: {exc}"
+        elapsed = time.perf_counter() - t0
+        if status != self._cp.OPTIMAL or self.c.value is None:
+            return LocalSolution(False, status, np.zeros((N, m)), np.zeros((N + 1, n)), np.zeros((N, m)), elapsed)
+        return LocalSolution(
+            True, status, np.asarray(self.c.value), np.asarray(self.x.value), np.asarray(self.u.value), elapsed
+        )
+
+
+def assumed(message: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """(3.11): from a plan x*(k−1+t|k−1), t = 0..N, the assumed trajectory
+    x̂(k+t|k), t = 0..N: the plan shifted by one step, then A times its last point."""
+    return np.vstack([message[1:], (A @ message[-1])[None, :]])
+
+
+def open_loop(x0: np.ndarray, A: np.ndarray, N: int) -> np.ndarray:
+    """A^t x0 for t = 0..N (the initial assumed trajectories of Algorithm 2)."""
+    out = [np.asarray(x0, dtype=float)]
+    for _ in range(N):
+        out.append(A @ out[-1])
+    return np.array(out)
+
+
+@dataclass
+class Agent:
+    """One agent of Algorithm 2: its state, its last plan, its inbox and outbox."""
+
+    index: int
+    neighbours: tuple[int, ...]
+    x: np.ndarray
+    problem: LocalProblem
+    relaxed: LocalProblem
+    plan: np.ndarray | None = None  # x_i*(k+t|k), t = 0..N, of the last solve
+    outbox: np.ndarray | None = None
+    inbox: dict[int, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def degree(self) -> int:
+        return len(self.neighbours)
+
+    def solve(self, k: int, A: np.ndarray) -> tuple[LocalSolution, bool, np.ndarray, np.ndarray]:
+        """Solve P_i at time k from the inbox; returns (solution, used fallback, ŝ, x̂_i)."""
+        if k == 0:  # initialisation: x̂_j(t|0) = A^t x_j0, received in round 0
+            s_hat = sum((self.inbox[j] for j in self.neighbours), np.zeros_like(self.inbox[self.index]))
+            own = self.inbox[self.index]
+            sol = self.relaxed.solve(self.x, s_hat)
+            return sol, False, s_hat, own
+        N = self.problem.data.horizon
+        s_hat = sum((assumed(self.inbox[j], A) for j in self.neighbours), np.zeros((N + 1, self.x.size)))
+        own = assumed(self.inbox[self.index], A)
+        sol = self.problem.solve(self.x, s_hat, own[:-1])
+        if sol.ok:
+            return sol, False, s_hat, own
+        fb = self.relaxed.solve(self.x, s_hat)
+        fb.status = f"{sol.status}; fallback {fb.status}"
+        return fb, True, s_hat, own
+
+
+@dataclass
+class DmpcStep:
+    """One step of Algorithm 2 (all agents)."""
+
+    k: int
+    feasible: np.ndarray  # per agent: P_i solved (the full problem at k ≥ 1)
+    fallback: np.ndarray  # per agent: the relaxed problem's input was applied
+    status: list[str]
+    u: np.ndarray  # M × m applied inputs
+    c: np.ndarray  # M × m applied c_i(k|k)
+    c_plan_norm: np.ndarray  # ‖c_i*(·|k)‖ over the horizon
+    input_slack: np.ndarray  # per agent min_r (g_r − G_r u_i), relative to max g
+    deviation: np.ndarray  # per agent max_t ‖x_i*(k+t|k) − x̂_i(k+t|k)‖, t = 0..N−1
+    delta: np.ndarray
+    disagreement: float  # ‖Πx‖₂ before the step
+    lyapunov: float  # xᵀ(L⊗S2)x before the step
+    messages: int
+    solve_time: np.ndarray  # per agent, seconds (cvxpy + Clarabel)
+
+
+@dataclass
+class DmpcTrajectory:
+    """A simulated run of Algorithm 2; ``states[k]`` is x(k) (M × n)."""
+
+    states: list[np.ndarray] = field(default_factory=list)
+    steps: list[DmpcStep] = field(default_factory=list)
+    initial_messages: int = 0
+    messages_log: list[dict[int, dict[int, np.ndarray]]] = field(default_factory=list, repr=False)
+
+    def summary(self) -> dict[str, Any]:
+        """Per-run cross-check summary (SPEC §8)."""
+        st = self.steps
+        if not st:
+            return {"steps": 0}
+        return {
+            "steps": len(st),
+            "infeasible_steps": [s.k for s in st if not s.feasible.all()],
+            "infeasible_agent_steps": int(sum(int((~s.feasible).sum()) for s in st)),
+            "fallback_agent_steps": int(sum(int(s.fallback.sum()) for s in st)),
+            "min_input_slack": float(min(s.input_slack.min() for s in st)),
+            "max_abs_u": float(max(np.abs(s.u).max() for s in st)),
+            "max_deviation_ratio": float(max((s.deviation / s.delta).max() for s in st[1:])) if len(st) > 1 else 0.0,
+            "messages_per_step": int(st[-1].messages),
+            "initial_messages": int(self.initial_messages),
+            "mean_solve_ms_per_agent": float(1000 * np.mean([s.solve_time.mean() for s in st])),
+            "disagreement": [s.disagreement for s in st],
+            "lyapunov": [s.lyapunov for s in st],
+            "c_norm": [float(np.linalg.norm(s.c)) for s in st],
+            "max_abs_u_per_step": [float(np.abs(s.u).max()) for s in st],
+            "max_deviation_per_step": [float(s.deviation.max()) for s in st],
+            "final_disagreement": st[-1].disagreement,
+        }
+
+
+def _projector(M: int, n: int) -> np.ndarray:
+    return np.kron(np.eye(M) - np.ones((M, M)) / M, np.eye(n))
+
+
+def make_agents(data: DmpcData, x0: np.ndarray) -> list[Agent]:
+    """One agent per row of ``x0``; problems compiled once per distinct (degree, Δ)."""
+    cache: dict[tuple[int, float, bool], LocalProblem] = {}
+
+    def problem(d: int, delta: float, full: bool) -> LocalProblem:
+        key = (d, delta, full)
+        if key not in cache:
+            cache[key] = LocalProblem(data, d, delta, full=full)
+        return cache[key]
+
+    agents = []
+    for i, nb in enumerate(data.neighbours):
+        dlt = float(data.delta[i])
+        agents.append(Agent(i, nb, np.array(x0[i], dtype=float), problem(len(nb), dlt, True), problem(len(nb), dlt, False)))
+    return agents
+
+
+def _broadcast(agents: list[Agent], keep_log: bool, log: list[dict[int, dict[int, np.ndarray]]]) -> int:
+    """One round: every agent's outbox to each neighbour (and to itself, which is local
+    memory, not a message).  Returns the number of messages sent."""
+    sent = 0
+    round_log: dict[int, dict[int, np.ndarray]] = {}
+    for a in agents:
+        assert a.outbox is not None
+        a.inbox[a.index] = a.outbox
+        for j in a.neighbours:
+            agents[j].inbox[a.index] = a.outbox
+            sent += 1
+            if keep_log:
+                round_log.setdefault(j, {})[a.index] = a.outbox
+    if keep_log:
+        log.append(round_log)
+    return sent
+
+
+def simulate_dmpc(data: DmpcData, x0: np.ndarray, *, steps: int, keep_messages: bool = False) -> DmpcTrajectory:
+    """Run Algorithm 2 for ``steps`` steps from ``x0`` (M × n), undisturbed (SPEC §6)."""
+    M, n, N = data.agents, data.n, data.horizon
+    X0 = np.asarray(x0, dtype=float).reshape(M, n)
+    agents = make_agents(data, X0)
+    L = data.laplacian
+    LS = np.kron(L, data.S2)
+    Pi = _projector(M, n)
+    traj = DmpcTrajectory()
+    for a in agents:  # Require: x̂_i(t|0) = A^t x_i0, transmitted once obtained
+        a.outbox = open_loop(a.x, data.A, N)
+    traj.initial_messages = _broadcast(agents, keep_messages, traj.messages_log)
+    scale = float(np.abs(data.g).max())
+    for k in range(steps):
+        X = np.array([a.x for a in agents])
+        traj.states.append(X.copy())
+        x = X.reshape(-1)
+        feas = np.ones(M, dtype=bool)
+        fb = np.zeros(M, dtype=bool)
+        status, U, C = [], np.zeros((M, data.m)), np.zeros((M, data.m))
+        cn, slack, dev, times = np.zeros(M), np.zeros(M), np.zeros(M), np.zeros(M)
+        for a in agents:
+            sol, used_fb, _s, own = a.solve(k, data.A)
+            i = a.index
+            feas[i] = sol.ok and not used_fb
+            fb[i] = used_fb or not sol.ok
+            status.append(sol.status)
+            if not sol.ok:  # the relaxed problem failed too (solver trouble): u = 0 is admissible
+                sol.u[:] = 0.0
+                sol.c[:] = 0.0
+                x_pl = [a.x]
+                for _t in range(N):
+                    x_pl.append(data.A @ x_pl[-1])
+                sol.x = np.array(x_pl)
+            U[i], C[i] = sol.u[0], sol.c[0]
+            cn[i] = float(np.linalg.norm(sol.c))
+            slack[i] = float((data.g - data.G @ sol.u[0]).min()) / scale
+            dev[i] = float(np.linalg.norm(sol.x[:-1] - own[:-1], axis=1).max()) if k > 0 else 0.0
+            times[i] = sol.solve_time
+            a.plan = sol.x
+        for a in agents:  # apply: x_i(k+1) = A x_i + B u_i, then broadcast the plans
+            a.x = data.A @ a.x + data.B @ U[a.index]
+            a.outbox = a.plan
+        msgs = _broadcast(agents, keep_messages, traj.messages_log)
+        traj.steps.append(
+            DmpcStep(
+                k,
+                feas,
+                fb,
+                status,
+                U,
+                C,
+                cn,
+                slack,
+                dev,
+                data.delta.copy(),
+                float(np.linalg.norm(Pi @ x)),
+                float(x @ LS @ x),
+                msgs,
+                times,
+            )
+        )
+    traj.states.append(np.array([a.x for a in agents]))
+    return traj
+
+
+def simulate_linear_dmpc(data: DmpcData, x0: np.ndarray, *, steps: int) -> dict[str, Any]:
+    """The linear protocol u = (L⊗K)x with exact neighbour states (no constraints
+    enforced): V = xᵀ(L⊗S2)x and the worst input slack per step."""
+    M = data.agents
+    L = data.laplacian
+    LK = np.kron(L, data.K)
+    LS = np.kron(L, data.S2)
+    Phi = np.kron(np.eye(M), data.A) + np.kron(L, data.B @ data.K)
+    Gb = np.kron(np.eye(M), data.G)
+    gb = np.tile(data.g, M)
+    x = np.asarray(x0, dtype=float).reshape(-1)
+    V, slack, umax = [], [], []
+    for _ in range(steps):
+        u = LK @ x
+        V.append(float(x @ LS @ x))
+        slack.append(float((gb - Gb @ u).min()))
+        umax.append(float(np.abs(u).max()))
+        x = Phi @ x
+    return {"steps": steps, "lyapunov": V, "input_slack": slack, "max_abs_u_per_step": umax}
