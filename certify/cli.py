@@ -63,7 +63,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         crosscheck = tube_crosscheck(result, progress=progress)
     else:
-        crosscheck = {"ran": False, "reason": "the Algorithm 2 simulator is not implemented in this version"}
+        from certify.crosscheck import dmpc_crosscheck
+
+        crosscheck = dmpc_crosscheck(result, progress=progress)
     command = "certify run " + shlex.quote(str(args.scenario))
     bundle = make_bundle(result, crosscheck=crosscheck, command=command)
     path = out / "certificate.json"
@@ -80,6 +82,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 f"  simulation {name:12} steps {fam['steps']:4d}  infeasible {len(fam['infeasible_steps']):3d}  "
                 f"max|u| {fam['max_abs_u']:.4g}  tail disagreement {fam['tail_disagreement']:.3g}"
                 + (f" (bound {fam['disagreement_bound']:.3g})" if fam["disagreement_bound"] is not None else "")
+                + (
+                    f"  fallbacks {fam['fallback_agent_steps']}  max dev/Δ {fam['max_deviation_ratio']:.3g}  "
+                    f"messages/step {fam['messages_per_step']}"
+                    if "messages_per_step" in fam
+                    else ""
+                )
             )
     print(f"\nverdict: {result.verdict.value}   ({time.perf_counter() - start:.2f} s)")
     print(f"bundle:  {path}")

@@ -15,7 +15,11 @@ from certify.certificate import Status
 from certify.pipeline import RunResult
 from certify.tube_model import mat_to_rows
 
-__all__ = ["tube_crosscheck", "problem_data", "INPUT_TOLERANCE"]
+__all__ = ["tube_crosscheck", "dmpc_crosscheck", "problem_data", "INPUT_TOLERANCE", "LYAPUNOV_TOLERANCE"]
+
+LYAPUNOV_TOLERANCE = 1e-9
+"""Relative increase of V = xᵀ(L⊗S2)x in one step that counts as an increase (float
+rounding of a strictly decreasing V is ~1e-15 relative)."""
 
 INPUT_TOLERANCE = 1e-6
 """Relative slack below which a simulated input counts as outside U (solver tolerance is
@@ -112,5 +116,117 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None) -> dict[str, Any
             k: linear[k]
             for k in ("steps", "min_input_slack", "max_abs_u", "tail_disagreement", "disagreement", "max_abs_u_per_step")
         },
+        "contradictions": contradictions,
+    }
+
+
+def dmpc_crosscheck(result: RunResult, *, progress: Any = None) -> dict[str, Any]:
+    """Simulate Algorithm 2 from x0 and the linear protocol from a point of ∂Ω.
+
+    Contradictions (exit 4): an infeasible local problem at k = 0 or 1 while
+    dmpc.initial_feasibility is PASS; V increasing along the linear protocol while
+    dmpc.mode_decrease is PASS; a linear input outside U from a point of Ω while
+    dmpc.terminal_admissible and dmpc.mode_decrease are PASS.
+    """
+    from protocols.dmpc import DmpcData, simulate_dmpc, simulate_linear_dmpc
+
+    say = progress or (lambda _m: None)
+    s = result.scenario
+    assert s.S2 is not None and s.beta_s is not None
+    S2 = np.array([[float(v) for v in r] for r in s.S2])
+    if np.linalg.eigvalsh(S2).min() < 0:
+        return {"ran": False, "reason": "S2 is not positive semidefinite: the local terminal constraint is not convex"}
+    byid = {c.id: c for c in result.certificates}
+
+    def passed(i: str) -> bool:
+        return i in byid and byid[i].status is Status.PASS
+
+    data = DmpcData.from_scenario(s)
+    x0 = np.array([[float(v) for v in r] for r in s.x0])
+    say(f"simulating Algorithm 2 ({s.steps} steps, {s.agents} agents)")
+    traj = simulate_dmpc(data, x0, steps=s.steps)
+    summ = traj.summary()
+    k = len(summ["disagreement"])
+    tail = summ["disagreement"][int(0.8 * k) :]
+    summ.update(
+        family="undisturbed",
+        tail_disagreement=float(max(tail)) if tail else None,
+        disagreement_bound=None,
+        input_violation=bool(summ["min_input_slack"] < -INPUT_TOLERANCE),
+    )
+    contradictions: list[dict[str, Any]] = []
+    if passed("dmpc.initial_feasibility"):
+        for st in traj.steps[:2]:
+            if not st.feasible.all():
+                bad = [i + 1 for i in np.flatnonzero(~st.feasible)]
+                contradictions.append(
+                    {
+                        "family": "undisturbed",
+                        "step": st.k,
+                        "claim": "dmpc.initial_feasibility",
+                        "detail": f"P_i of agent(s) {bad} reported {st.status[bad[0] - 1]} at k = {st.k}",
+                    }
+                )
+                break
+    init = byid.get("dmpc.initial_feasibility")
+    if (
+        init is not None
+        and init.status is Status.FAIL
+        and init.witness.get("refutation") == "lagrangian"
+        and len(traj.steps) > 1
+    ):
+        i = int(init.witness["agent"]) - 1
+        if traj.steps[1].feasible[i]:
+            contradictions.append(
+                {
+                    "family": "undisturbed",
+                    "step": 1,
+                    "claim": "dmpc.initial_feasibility (FAIL)",
+                    "detail": f"the refuted P_{i + 1} at k = 1 was solved by the simulator",
+                }
+            )
+    # the linear protocol: from x0, and from x0's disagreement scaled onto the boundary of Ω
+    L = np.array([[float(v) for v in r] for r in s.laplacian])
+    LS = np.kron(L, S2)
+    xv = x0.reshape(-1)
+    V0 = float(xv @ LS @ xv)
+    starts = {"x0": xv}
+    if V0 > 0:
+        starts["boundary_of_omega"] = xv * (float(s.beta_s) / np.sqrt(V0)) * (1 - 1e-9)
+    linear: dict[str, Any] = {}
+    for name, start in starts.items():
+        lin = simulate_linear_dmpc(data, start, steps=s.steps)
+        V = lin["lyapunov"]
+        rises = [t for t in range(1, len(V)) if V[t] > V[t - 1] * (1 + LYAPUNOV_TOLERANCE) + 1e-300]
+        lin["V_increases"] = rises
+        linear[name] = {k_: lin[k_] for k_ in ("steps", "lyapunov", "max_abs_u_per_step", "V_increases")}
+        linear[name]["min_input_slack"] = float(min(lin["input_slack"]))
+        if passed("dmpc.mode_decrease") and rises:
+            contradictions.append(
+                {"family": f"linear from {name}", "step": rises[0], "claim": "dmpc.mode_decrease", "detail": "V increased"}
+            )
+        scale = float(np.abs(data.g).max())
+        if (
+            name == "boundary_of_omega"
+            and passed("dmpc.mode_decrease")
+            and passed("dmpc.terminal_admissible")
+            and min(lin["input_slack"]) < -INPUT_TOLERANCE * scale
+        ):
+            t_bad = int(np.argmin(lin["input_slack"]))
+            contradictions.append(
+                {
+                    "family": "linear from ∂Ω",
+                    "step": t_bad,
+                    "claim": "dmpc.terminal_admissible",
+                    "detail": f"a linear input leaves U by {-min(lin['input_slack']):.3g} inside Ω",
+                }
+            )
+    return {
+        "ran": True,
+        "protocol": (
+            "Algorithm 2 (one broadcast round per step; cvxpy Parameters, Clarabel), fallback: P_i without (3.10f)–(3.10g)"
+        ),
+        "families": {"undisturbed": summ},
+        "linear_protocol": linear,
         "contradictions": contradictions,
     }

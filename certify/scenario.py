@@ -530,7 +530,9 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     sim = _section(doc, "simulation", required=False) or {}
     _no_unknown(sim, ["steps", "disturbances", "seed"], "simulation")
     steps = _integer(sim.get("steps", 60), "simulation.steps", minimum=1)
-    dist = sim.get("disturbances", list(DISTURBANCE_FAMILIES))
+    if protocol == "dmpc" and sim.get("disturbances"):
+        raise ScenarioError("simulation.disturbances", 'not used by protocol = "dmpc" (undisturbed, SPEC §6); remove it')
+    dist = sim.get("disturbances", list(DISTURBANCE_FAMILIES) if protocol == "tube" else [])
     if not isinstance(dist, list) or not all(isinstance(d, str) for d in dist):
         raise ScenarioError("simulation.disturbances", "expected a list of family names")
     for i, d in enumerate(dist):
