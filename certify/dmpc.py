@@ -304,7 +304,7 @@ def certify_terminal_admissible(s: Scenario) -> tuple[Certificate, Fraction | No
             reason="S2 is not positive definite, so Ω is not bounded on D",
         ), None
     q = admissibility_quantities(s.K, s.S2, s.u_H)
-    degs = sorted({len(nb) for nb in neighbours(s.laplacian)})
+    degs = sorted({int(s.laplacian[i][i]) for i in range(s.agents)})
     dmax = degs[-1]
     beta2 = s.beta_s * s.beta_s
     ratios = [(s.u_h[r] ** 2 / (dmax * qr), r) for r, qr in enumerate(q) if qr > 0]
@@ -319,7 +319,7 @@ def certify_terminal_admissible(s: Scenario) -> tuple[Certificate, Fraction | No
         ), bmax2
     # counterexample: agent i of largest degree, x = α·(e_i ⊗ S2⁻¹k_r) with α²·d·q_r ≤ β², α·d·q_r > g_r
     _, r = min(ratios)
-    i = next(a for a, nb in enumerate(neighbours(s.laplacian)) if len(nb) == dmax)
+    i = next(a for a in range(s.agents) if s.laplacian[a][a] == dmax)
     lo, hi = s.u_h[r] / (dmax * q[r]), sqrt_lower(beta2 / (dmax * q[r]))
     alpha = (lo + hi) / 2 if hi > lo else hi
     assert alpha * alpha * dmax * q[r] <= beta2 and alpha * dmax * q[r] > s.u_h[r]
@@ -499,13 +499,13 @@ def certify_tightened_inputs(s: Scenario) -> Certificate:
 
 def _printed_margin(s: Scenario) -> float:
     """The same margin with the thesis' printed formula (A + BK, neighbour error d_iΔ_i,
-    no factor d_i): for the record only."""
+    no factor d_i): for the record only; once per distinct (d_i, Δ_i)."""
     assert s.K is not None and s.delta is not None
     A, B, K, G, g = _f(s.A), _f(s.B), _f(s.K), _f(s.u_H), np.array([float(v) for v in s.u_h])
     BK, Acl = B @ K, A + B @ K
     best = np.inf
-    for i, nb in enumerate(neighbours(s.laplacian)):
-        om = len(nb) * float(s.delta[i])
+    for d, delta in {(int(s.laplacian[i][i]), float(s.delta[i])) for i in range(s.agents)}:
+        om = d * delta
         P = np.eye(len(A))
         acc = np.linalg.norm(G @ K, axis=1) * om
         for _t in range(max(s.horizon - 1, 1)):

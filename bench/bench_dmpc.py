@@ -1,0 +1,71 @@
+"""Distributed scheme (SPEC §6): certificate time and Algorithm 2 step time against the
+number of agents, for cycles and random 3-regular graphs (printed, not asserted).
+
+The agents are the thesis' §3.5 system (dmpc5: A, B, K with K(1,5) = −0.2443, S2, Δ = 0.3,
+N = 10, |u|∞ ≤ 0.3) with β_s = 1.6 (admissible); initial states are uniform in
+[−0.2, 0.2]^5, seeded.  A 3-regular graph needs an even M, so its sizes are 6, 50, 500.
+
+Run: ``python bench/bench_dmpc.py [--sizes 5 50 500] [--steps 5]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import tomllib
+
+import networkx as nx
+import numpy as np
+
+from certify.cli import example_text
+from certify.pipeline import run_certificates
+from certify.scenario import scenario_from_dict
+from protocols.dmpc import DmpcData, simulate_dmpc
+
+
+def scenario(family: str, M: int, seed: int = 0):
+    base = tomllib.loads(example_text("dmpc5"))
+    g = nx.cycle_graph(M) if family == "cycle" else nx.random_regular_graph(3, M, seed=seed)
+    rng = np.random.default_rng(seed)
+    base["name"] = f"bench_{family}_{M}"
+    base["graph"] = {"edges": [[a + 1, b + 1] for a, b in g.edges()]}
+    base["initial"] = {"x0": [[f"{v:.3f}" for v in rng.uniform(-0.2, 0.2, 5)] for _ in range(M)]}
+    base["dmpc"]["beta_s"] = "1.6"
+    base["simulation"] = {"steps": 5}
+    return scenario_from_dict(base)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sizes", type=int, nargs="*", default=[5, 50, 500])
+    ap.add_argument("--steps", type=int, default=5)
+    args = ap.parse_args()
+    print(
+        f"{'graph':10} {'M':>5} {'verdict':>14} {'graph+gain s':>12} {'dmpc local s':>12} {'init feas s':>11} "
+        f"{'cases':>5} {'step s':>8} {'ms/agent-step':>13} {'msgs/step':>9}"
+    )
+    for family in ("cycle", "3-regular"):
+        for M0 in args.sizes:
+            M = M0 + (M0 % 2 if family == "3-regular" else 0)
+            s = scenario(family, M)
+            t0 = time.perf_counter()
+            r = run_certificates(s)
+            total = time.perf_counter() - t0
+            el = {c.id: c.elapsed for c in r.certificates}
+            local = sum(v for k, v in el.items() if k.startswith("dmpc.") and k != "dmpc.initial_feasibility")
+            init = el.get("dmpc.initial_feasibility", 0.0)
+            cases = next(c for c in r.certificates if c.id == "dmpc.tightened_inputs").info.get("cases", "")
+            d = DmpcData.from_scenario(s)
+            x0 = np.array([[float(v) for v in row] for row in s.x0])
+            t1 = time.perf_counter()
+            tr = simulate_dmpc(d, x0, steps=args.steps)
+            per_step = (time.perf_counter() - t1) / args.steps
+            print(
+                f"{family:10} {M:5d} {r.verdict.value:>14} {total - local - init:12.2f} {local:12.3f} {init:11.2f} "
+                f"{cases!s:>5} {per_step:8.3f} {1000 * per_step / M:13.2f} {tr.steps[-1].messages:9d}",
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()
