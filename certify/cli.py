@@ -119,8 +119,12 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from reports import write_report
+    from reports import write_index, write_report
 
+    if Path(args.bundle).is_dir():  # a folder of bundles: the index page
+        folder = Path(args.bundle)
+        print(write_index(folder, Path(args.out) if args.out else None))
+        return 0
     bundle = read_bundle(args.bundle)
     from certify.bundle import validate_bundle
 
@@ -152,8 +156,8 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="re-verify a bundle exactly (no floats, no solver)")
     c.add_argument("bundle")
     c.set_defaults(func=_cmd_check)
-    rep = sub.add_parser("report", help="render the HTML report of a bundle")
-    rep.add_argument("bundle")
+    rep = sub.add_parser("report", help="render the HTML report of a bundle (or, for a folder, an index of its bundles)")
+    rep.add_argument("bundle", help="BUNDLE.json, or a folder holding */certificate.json")
     rep.add_argument("--out", metavar="FILE")
     rep.set_defaults(func=_cmd_report)
     e = sub.add_parser("example", help="list the shipped scenarios, or print one as TOML")

@@ -451,12 +451,14 @@ def certify_tightened_inputs(s: Scenario) -> Certificate:
     )
     cs = cases(s)
     per_case = []
+    figure: list[dict[str, Any]] = []
     worst: tuple[Fraction, int, int, int] | None = None
     refuted = None
     for c in cs:
         low = tightening_margins(s.A, s.B, s.K, s.u_H, s.u_h, c.degree, c.omega, s.horizon)
         m_case = min(v for row in low for v in row)
         per_case.append({"degree": c.degree, "omega": _fmt(c.omega), "agents": len(c.agents), "min_margin": _fmt(m_case)})
+        figure.append({"degree": c.degree, "agents": len(c.agents), "bounds": [[float(v) for v in row] for row in low]})
         t_r = min(((v, t, r) for t, row in enumerate(low) for r, v in enumerate(row)))
         if worst is None or t_r[0] < worst[0]:
             worst = (t_r[0], t_r[1], t_r[2], c.degree)
@@ -465,7 +467,7 @@ def certify_tightened_inputs(s: Scenario) -> Certificate:
             if any(v <= 0 for row in up for v in row):
                 refuted = c
     assert worst is not None
-    info = {"printed_formula_margin": _printed_margin(s), "cases": len(cs)}
+    info = {"printed_formula_margin": _printed_margin(s), "cases": len(cs), "bounds_by_case": figure}
     margin = float(worst[0])
     where = f"degree {worst[3]}, t = {worst[1]}, row {worst[2] + 1}"
     if worst[0] > 0:

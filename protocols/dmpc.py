@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from protocols.tube_mpc import series
+
 __all__ = [
     "DmpcData",
     "LocalProblem",
@@ -277,6 +279,12 @@ class DmpcTrajectory:
             "max_abs_u_per_step": [float(np.abs(s.u).max()) for s in st],
             "max_deviation_per_step": [float(s.deviation.max()) for s in st],
             "final_disagreement": st[-1].disagreement,
+            "states": series(self.states),
+            "inputs": series([s.u for s in st]),
+            "deviation": series([s.deviation for s in st]),
+            "delta": [float(v) for v in st[0].delta],
+            "messages": [int(s.messages) for s in st],
+            "feasible": series([s.feasible.astype(float) for s in st]),
         }
 
 

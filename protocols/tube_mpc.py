@@ -19,7 +19,16 @@ BOUND_TOLERANCE = 1e-6
 """Relative margin within which a simulated value still counts as inside a certified bound
 (solver tolerances are ~1e-8 to 1e-9)."""
 
-__all__ = ["BOUND_TOLERANCE", "TubeProblemData", "StepRecord", "Trajectory", "TubeMPC", "simulate", "simulate_linear"]
+__all__ = [
+    "series",
+    "BOUND_TOLERANCE",
+    "TubeProblemData",
+    "StepRecord",
+    "Trajectory",
+    "TubeMPC",
+    "simulate",
+    "simulate_linear",
+]
 
 
 @dataclass(frozen=True)
@@ -83,7 +92,20 @@ class Trajectory:
             "disagreement": [float(v) for v in dis],
             "c_norm": [float(np.linalg.norm(s.c)) for s in self.steps],
             "max_abs_u_per_step": [float(np.abs(s.u).max()) for s in self.steps],
+            "states": series(self.states),
+            "inputs": series([s.u for s in self.steps]),
         }
+
+
+SERIES_LIMIT = 20000
+"""Most floats a per-step series may hold in a bundle (larger runs keep only summaries)."""
+
+
+def series(arrays: list[np.ndarray], limit: int = SERIES_LIMIT) -> list[list[float]] | None:
+    """Per-step vectors, rounded to 6 significant digits, for reports; ``None`` if too large."""
+    if not arrays or sum(int(np.size(a)) for a in arrays) > limit:
+        return None
+    return [[float(f"{v:.6g}") for v in np.ravel(a)] for a in arrays]
 
 
 def _disagreement(x: np.ndarray, agents: int, n: int) -> float:

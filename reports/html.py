@@ -1,68 +1,213 @@
-"""A standalone HTML report from a bundle: jinja2 with autoescape, inline CSS, no network."""
+"""A standalone HTML audit report from a bundle, and an index page for a folder of them.
+
+jinja2 with autoescape on (every scenario string is escaped), CSS inline, figures inlined
+as SVG, no JavaScript and no network access.  The report renders only: it reads the
+bundle and draws figures from its numbers, nothing else.
+"""
 
 from __future__ import annotations
 
 import json
+import re
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from jinja2 import Environment, select_autoescape
+from jinja2 import Environment, PackageLoader, select_autoescape
 
-__all__ = ["render_report", "write_report"]
+from reports import figures
 
-_TEMPLATE = """<!doctype html>
-<html lang="en"><head><meta charset="utf-8">
-<title>mascert report: {{ s.name }}</title>
-<style>
-body{font-family:system-ui,sans-serif;max-width:70em;margin:1em auto;padding:0 1em;color:#222}
-.banner{padding:.8em 1em;border-radius:6px;font-size:1.3em;font-weight:bold}
-.CERTIFIED{background:#d9f2d9}.NOT{background:#f8d0d0}.INCONCLUSIVE{background:#fbefc8}
-table{border-collapse:collapse;width:100%}td,th{border:1px solid #ccc;padding:.3em .5em;vertical-align:top;text-align:left}
-.PASS{color:#176317;font-weight:bold}.FAIL{color:#a01010;font-weight:bold}.st-INCONCLUSIVE{color:#8a6100;font-weight:bold}
-code,pre{font-size:.85em}pre{white-space:pre-wrap;background:#f6f6f6;padding:.5em}
-</style></head><body>
-<section id="verdict"><h1>mascert audit report — {{ s.name }}</h1>
-<div class="banner {{ b.verdict.split()[0] }}">{{ b.verdict }}</div>
-<p>Deciding certificates (required, not PASS):
-{% for c in deciding %}<code>{{ c.id }}</code> ({{ c.status }}){% if not loop.last %}, {% endif %}{% else %}none{% endfor %}</p>
-</section>
-<section id="scenario"><h2>Scenario</h2>
-<p>{{ s.description }}</p>
-<p>protocol <code>{{ s.protocol }}</code>, sha256 <code>{{ b.scenario_sha256 }}</code></p>
-<p>Reproduce: <code>{{ b.command }}</code></p>
-<pre>{{ scenario_json }}</pre></section>
-<section id="graph"><h2>Graph</h2>
-{% set g = b.analysis.graph %}
-<p>{{ g.agents }} agents, {{ g.edges|length }} links, degrees {{ g.degrees }}, diameter {{ g.diameter }},
-edge connectivity {{ g.edge_connectivity }}, bridges {{ g.bridges }};
-λ2 ≈ {{ '%.6g'|format(g.algebraic_connectivity) }}, λM ≈ {{ '%.6g'|format(g.lambda_max) }}.</p></section>
-<section id="certificates"><h2>Certificates</h2>
-<table><tr><th>id</th><th>status</th><th>statement</th><th>margin</th><th>method</th><th>exact</th><th>reason</th><th>time (s)</th></tr>
-{% for c in b.certificates %}<tr id="cert-{{ c.id }}"><td><code>{{ c.id }}</code>{% if not c.required %} (info){% endif %}</td>
-<td class="{{ 'st-INCONCLUSIVE' if c.status == 'INCONCLUSIVE' else c.status }}">{{ c.status }}</td>
-<td>{{ c.statement }}</td><td>{{ '' if c.margin is none else '%.4g'|format(c.margin) }}</td>
-<td>{{ c.method }}</td><td>{{ 'yes' if c.exact else 'no' }}</td><td>{{ c.reason }}</td><td>{{ '%.3f'|format(c.elapsed) }}</td></tr>
-{% endfor %}</table></section>
-<section id="crosscheck"><h2>Simulation cross-checks</h2><pre>{{ crosscheck_json }}</pre></section>
-<section id="reproducibility"><h2>Reproducibility</h2>
-<p>mascert {{ b.tool_version }}, Python {{ b.environment.python }}</p>
-<pre>{{ packages_json }}</pre></section>
-</body></html>
-"""
+__all__ = ["render_report", "write_report", "render_index", "write_index", "SECTIONS"]
 
-_ENV = Environment(autoescape=select_autoescape(default=True, default_for_string=True))
+SECTIONS = ("verdict", "scenario", "graph", "gain", "certificates", "sets", "crosscheck", "audit", "reproducibility")
+"""The section ids of every report, in reading order."""
+
+_ENV = Environment(
+    loader=PackageLoader("reports", "templates"),
+    autoescape=select_autoescape(default=True, default_for_string=True),
+    trim_blocks=False,
+)
+
+_REFUTATION_KEYS = ("x", "z", "y", "alpha", "agent", "row", "neighbour", "x_hat_j", "component", "refutation", "point")
+
+
+def _round(m: list[list[str]] | None) -> list[list[str]] | None:
+    if not m:
+        return None
+    return [[f"{float(Fraction(v)):.4g}" for v in r] for r in m]
+
+
+def _describe(v: Any) -> str:
+    if isinstance(v, list):
+        if v and isinstance(v[0], list):
+            return f"{len(v)} × {len(v[0]) if v[0] else 0}"
+        return f"{len(v)} entries"
+    if isinstance(v, dict):
+        return f"{len(v)} fields"
+    text = str(v)
+    if len(text) > 40:
+        return (
+            f"a rational with {len(text)} characters (≈ {float(Fraction(text)):.6g})"
+            if "/" in text or text.lstrip("-").isdigit()
+            else text[:40] + "…"
+        )
+    return text
+
+
+def _summary(c: dict[str, Any]) -> dict[str, Any]:
+    w = c.get("witness") or {}
+    entries = [(k, _describe(v)) for k, v in w.items()]
+    counter = ""
+    if c["status"] == "FAIL" and w:
+        data = {k: w[k] for k in _REFUTATION_KEYS if k in w} or w
+        counter = json.dumps(data, indent=1, ensure_ascii=False)
+        if len(counter) > 4000:
+            counter = counter[:4000] + "\n… (truncated; the bundle holds it all)"
+    return {"entries": entries, "counterexample": counter}
+
+
+def _row_label(row: list[str]) -> str:
+    vals = [Fraction(v) for v in row]
+    nz = [(i, v) for i, v in enumerate(vals) if v]
+    if len(nz) == 1:
+        i, v = nz[0]
+        return f"{'+' if v > 0 else '−'}u{i + 1}"
+    return "row"
+
+
+def _audit(certs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    out = []
+    for c in certs:
+        reason = c.get("reason", "")
+        groups = re.findall(r"\bitems? ([0-9][0-9, –and-]*)", reason) if "§9" in reason else []
+        nums = sorted({int(x) for grp in groups for x in re.findall(r"\d+", grp)})
+        if c["id"].endswith(".as_published") or nums:
+            out.append({"id": c["id"], "status": c["status"], "spec_items": [str(v) for v in nums] or ["—"], "reason": c.get("reason", "")})
+    return out
+
+
+def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str, Any], list[str]]:
+    s = b["scenario"]
+    g = b["analysis"]["graph"]
+    M, n = len(s["initial"]["x0"]), len(s["agents"]["A"])
+    fig: dict[str, Any] = {"network": figures.network(g)}
+    spec = by.get("graph.spectrum")
+    sw = spec["witness"] if spec and spec["status"] == "PASS" else {}
+    fig["spectrum"] = figures.spectrum(
+        g.get("eigenvalues", []),
+        sw.get("lambda_lo"),
+        sw.get("lambda_hi"),
+        g.get("algebraic_connectivity", 0.0),
+        g.get("lambda_max", 0.0),
+    )
+    gain = by.get("gain.riccati")
+    radii = (gain or {}).get("info", {}).get("mode_spectral_radii") or []
+    fig["modes"] = figures.mode_radii(radii, g.get("eigenvalues", []))
+    notes: list[str] = []
+    u_rows = s["bounds"].get("u_H")
+    u_h = s["bounds"].get("u_h")
+    if u_rows is None:  # a box: rows +e_j, then −e_j
+        box = [Fraction(v) for v in s["bounds"]["u_inf"]]
+        m = len(box)
+        u_rows = [[str(int(i == j)) for j in range(m)] for i in range(m)] + [
+            [str(-int(i == j)) for j in range(m)] for i in range(m)
+        ]
+        u_h = [str(v) for v in box + box]
+    labels = [_row_label(r) for r in u_rows]
+    tight = by.get("tube.tightened_inputs")
+    if tight and tight["witness"].get("bounds"):
+        bounds = [[float(Fraction(v)) for v in row] for row in tight["witness"]["bounds"]]
+        per = len(labels)
+        lab = [f"agent {r // per + 1}: {labels[r % per]}" for r in range(len(bounds[0]))]
+        fig["tightened"] = figures.tightened_bounds(
+            bounds, [float(Fraction(v)) for v in u_h], lab, "Tightened input bounds U_t (tube.tightened_inputs)"
+        )
+    dt = by.get("dmpc.tightened_inputs")
+    if dt and dt.get("info", {}).get("bounds_by_case"):
+        cases = dt["info"]["bounds_by_case"]
+        cols, lab = [], []
+        for case in cases:
+            for r, name in enumerate(labels):
+                cols.append([row[r] for row in case["bounds"]])
+                lab.append(f"degree {case['degree']}: {name}")
+        rows = [list(x) for x in zip(*cols, strict=True)]
+        fig["tightened"] = figures.tightened_bounds(
+            rows, [float(Fraction(v)) for v in u_h], lab, "Tightened local input bounds (dmpc.tightened_inputs)"
+        )
+    term = by.get("tube.terminal_constraints") or by.get("tube.terminal_nonempty")
+    if term and term["witness"].get("F"):
+        fig["terminal"] = figures.terminal_projection(
+            term["witness"]["F"], term["witness"]["f"], n, "Terminal set X_f projected on agent 1"
+        )
+        info = term.get("info", {})
+        notes.append(
+            f"Terminal set X_f: {len(term['witness']['F'])} inequalities in disagreement coordinates "
+            f"(dimension {(M - 1) * n}), admissible index {info.get('index', '—')}; the figure shows its "
+            "projection on agent 1's deviation from the average state."
+        )
+    db = by.get("tube.disagreement_bound")
+    if db:
+        beta = db.get("info", {}).get("beta")
+        notes.append(
+            f"Disagreement bound (tube.disagreement_bound, {db['status']}): limsup max_(a,b) ‖x_a − x_b‖∞ ≤ "
+            + (f"{beta:.4g}" if isinstance(beta, float) else "—")
+            + "."
+        )
+    ta = by.get("dmpc.terminal_admissible")
+    if ta:
+        bm = ta.get("info", {}).get("beta_max")
+        notes.append(
+            f"Terminal set Ω = {{x : xᵀ(L⊗S2)x ≤ β_s²}} (dmpc.terminal_admissible, {ta['status']}): β_s = "
+            f"{ta.get('info', {}).get('beta_s', '—')}, the largest admissible β_s is "
+            + (f"{bm:.6g}" if isinstance(bm, float) else "—")
+            + "."
+        )
+    cc = b.get("crosscheck") or {}
+    sims = []
+    if cc.get("ran"):
+        u_box: list[float] | None = [float(Fraction(v)) for v in s["bounds"]["u_inf"]] if s["bounds"].get("u_inf") else None
+        for name, fam in cc.get("families", {}).items():
+            label = "‖Πx‖₂ (state units)" if s["protocol"] == "dmpc" else "max_(a,b) ‖x_a − x_b‖∞ (state units)"
+            sims.append((name, figures.simulation(fam, M, u_box, fam.get("disagreement_bound"), name, label)))
+    fig["sims"] = sims
+    fig["timings"] = figures.timings(b["certificates"])
+    return fig, notes
 
 
 def render_report(bundle: dict[str, Any]) -> str:
     """The report HTML of a bundle (every string escaped)."""
-    deciding = [c for c in bundle["certificates"] if c.get("required", True) and c["status"] != "PASS"]
-    return _ENV.from_string(_TEMPLATE).render(
+    certs = bundle["certificates"]
+    by = {c["id"]: c for c in certs}
+    s = bundle["scenario"]
+    required = [c for c in certs if c.get("required", True)]
+    deciding = [c for c in required if c["status"] != "PASS"]
+    gain = by.get("gain.riccati")
+    fig, notes = _figures(bundle, by)
+    cc = bundle.get("crosscheck") or {}
+    return _ENV.get_template("report.html.j2").render(
         b=bundle,
-        s=bundle["scenario"],
+        s=s,
+        M=len(s["initial"]["x0"]),
+        n=len(s["agents"]["A"]),
+        m=len(s["agents"]["B"][0]),
+        required=required,
         deciding=deciding,
-        scenario_json=json.dumps(bundle["scenario"], indent=1, ensure_ascii=False),
-        crosscheck_json=json.dumps(bundle.get("crosscheck", {}), indent=1, ensure_ascii=False),
-        packages_json=json.dumps(bundle["environment"].get("packages", {}), indent=1),
+        alarms=cc.get("contradictions") or [],
+        spec=by.get("graph.spectrum"),
+        gain=gain,
+        cost=by.get("gain.cost_bound"),
+        rounded={
+            "K": _round((gain or {}).get("witness", {}).get("K")),
+            "P": _round((gain or {}).get("witness", {}).get("P")),
+        },
+        summaries={c["id"]: _summary(c) for c in certs},
+        fig=fig,
+        set_notes=notes,
+        cc=cc,
+        audit=_audit(certs),
+        total_time=sum(float(c.get("elapsed", 0.0)) for c in certs),
+        scenario_json=json.dumps(s, indent=1, ensure_ascii=False),
+        linear_json=json.dumps(cc.get("linear_protocol", {}), indent=1, ensure_ascii=False)[:20000],
     )
 
 
@@ -71,3 +216,51 @@ def write_report(bundle: dict[str, Any], path: Path) -> Path:
     from certify.bundle import atomic_write_text
 
     return atomic_write_text(path, render_report(bundle))
+
+
+def _index_rows(folder: Path) -> list[dict[str, Any]]:
+    rows: list[dict[str, Any]] = []
+    for p in sorted(folder.rglob("certificate.json")):
+        try:
+            b = json.loads(p.read_text(encoding="utf-8"))
+            certs = b["certificates"]
+        except (OSError, ValueError, KeyError, TypeError):
+            rows.append(
+                {
+                    "name": str(p.parent.relative_to(folder)),
+                    "verdict": "unreadable bundle",
+                    "margin": None,
+                    "time": None,
+                    "report": None,
+                    "bundle": str(p.relative_to(folder)),
+                }
+            )
+            continue
+        margins = [(c["margin"], c["id"]) for c in certs if c.get("margin") is not None and c.get("required", True)]
+        low = min(margins) if margins else None
+        rep = p.parent / "report.html"
+        rows.append(
+            {
+                "name": b.get("scenario", {}).get("name", p.parent.name),
+                "verdict": b.get("verdict", "?"),
+                "margin": low[0] if low else None,
+                "margin_id": low[1] if low else "",
+                "time": sum(float(c.get("elapsed", 0.0)) for c in certs),
+                "report": str(rep.relative_to(folder)) if rep.exists() else None,
+                "bundle": str(p.relative_to(folder)),
+                "sha": b.get("scenario_sha256", "")[:12],
+            }
+        )
+    return rows
+
+
+def render_index(folder: Path, title: str = "mascert results") -> str:
+    """An index page: one row per bundle under ``folder`` (verdict, smallest margin, time, links)."""
+    return _ENV.get_template("index.html.j2").render(rows=_index_rows(folder), title=title, folder=str(folder))
+
+
+def write_index(folder: Path, path: Path | None = None) -> Path:
+    """Write ``folder/index.html`` (or ``path``) atomically."""
+    from certify.bundle import atomic_write_text
+
+    return atomic_write_text(path or folder / "index.html", render_index(folder))
