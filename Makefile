@@ -34,6 +34,7 @@ bench: $(STAMP)
 	$(VENV)/bin/python bench/bench_sets.py
 	$(VENV)/bin/python bench/bench_tube.py
 	$(VENV)/bin/python bench/bench_dmpc.py
+	$(VENV)/bin/python bench/bench_campaigns.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check certify sets protocols reports tests bench

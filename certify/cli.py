@@ -134,6 +134,77 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_fuzz(args: argparse.Namespace) -> int:
+    from certify.fuzz import PROPERTIES, fuzz
+
+    profiles = {"ci": 10, "deep": 200}
+    examples = args.examples if args.examples is not None else profiles[args.profile]
+    props = args.property or [p for p, (_f, prots) in PROPERTIES.items() if args.protocol in prots]
+    for p in props:
+        if args.protocol not in PROPERTIES[p][1]:
+            raise UsageError(f"--property {p} applies to protocol {', '.join(PROPERTIES[p][1])} only")
+    print(
+        f"certify fuzz: protocol {args.protocol}, {examples} examples per property, seed {args.seed}"
+        + (f", time budget {args.time_budget:g} s" if args.time_budget else "")
+    )
+    results = fuzz(
+        props,
+        protocol=args.protocol,
+        examples=examples,
+        seed=args.seed,
+        out=Path(args.out),
+        budget=args.time_budget,
+        n=args.states,
+        shrink_budget=args.shrink_budget,
+    )
+    found = [r for r in results if r.counterexample is not None]
+    print(f"\n{'property':12} {'examples':>8} {'time s':>8}  verdicts")
+    for r in results:
+        counts = ", ".join(f"{k} {v}" for k, v in sorted(r.verdicts.items()))
+        flag = (
+            "  COUNTEREXAMPLE" if r.counterexample is not None else ("  (time budget reached)" if r.budget_exhausted else "")
+        )
+        print(f"{r.prop:12} {r.examples:8d} {r.seconds:8.1f}  {counts or '—'}{flag}")
+    margins: dict[str, float] = {}
+    for r in results:
+        for k, m in r.smallest_margins.items():
+            margins[k] = min(m, margins.get(k, m))
+    if margins:
+        print(
+            "smallest margins seen: "
+            + ", ".join(f"{k} {v:.3g}" for k, v in sorted(margins.items(), key=lambda kv: kv[1])[:6])
+        )
+    for r in found:
+        print(f"COUNTEREXAMPLE ({r.prop}): {r.message}")
+        for f in r.files:
+            print(f"  written: {f}   (reproduce: certify run {f})")
+    if not found:
+        print("no counterexample found")
+    return 1 if found else 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from certify.sweep import load_grid, sweep
+
+    grid = load_grid(args.grid)
+    if args.out:
+        from dataclasses import replace
+
+        grid = replace(grid, out=Path(args.out))
+    mode = "pool" if args.dask is None else args.dask
+    rows = sweep(grid, mode=mode, workers=args.workers)
+    verdicts: dict[str, int] = {}
+    for r in rows:
+        key = r.get("verdict") or r["status"]
+        verdicts[key] = verdicts.get(key, 0) + 1
+    print(f"{len(rows)} points: " + ", ".join(f"{k} {v}" for k, v in sorted(verdicts.items())))
+    print(f"results: {grid.out / 'results.csv'}")
+    print(f"index:   {grid.out / 'index.html'}")
+    if any(r.get("alarms") for r in rows):
+        return 4
+    return 1 if any(r["status"] == "error" for r in rows) else 0
+
+
 def _cmd_example(args: argparse.Namespace) -> int:
     if args.name is None:
         for n in example_names():
@@ -160,6 +231,34 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("bundle", help="BUNDLE.json, or a folder holding */certificate.json")
     rep.add_argument("--out", metavar="FILE")
     rep.set_defaults(func=_cmd_report)
+    fz = sub.add_parser("fuzz", help="property campaigns over generated scenarios (Hypothesis)")
+    fz.add_argument("--protocol", choices=["tube", "dmpc"], default="tube")
+    fz.add_argument(
+        "--property",
+        action="append",
+        metavar="NAME",
+        help="soundness | check | relabel | coordinates | monotone_w | monotone_u (repeatable; default: all)",
+    )
+    fz.add_argument("--examples", type=int, metavar="N", help="examples per property (default from --profile)")
+    fz.add_argument("--profile", choices=["ci", "deep"], default="ci", help="ci: 10 examples, deep: 200")
+    fz.add_argument("--seed", type=int, default=0)
+    fz.add_argument("--out", default="certify-fuzz", metavar="DIR", help="where counterexamples are written")
+    fz.add_argument("--time-budget", type=float, metavar="SECONDS")
+    fz.add_argument(
+        "--shrink-budget",
+        type=float,
+        default=120.0,
+        metavar="SECONDS",
+        help="time allowed for shrinking a counterexample (default 120)",
+    )
+    fz.add_argument("--states", type=int, default=2, choices=[1, 2, 3], help="state dimension n of the generated agents")
+    fz.set_defaults(func=_cmd_fuzz)
+    sw = sub.add_parser("sweep", help="certify every point of a parameter grid (process pool or Dask)")
+    sw.add_argument("grid", help="GRID.toml: [base], [axes], [options]")
+    sw.add_argument("--out", metavar="DIR", help="override options.out")
+    sw.add_argument("--workers", type=int, default=2, help="processes (pool) or Dask workers (local)")
+    sw.add_argument("--dask", metavar="local|tcp://HOST:PORT", help="run on a Dask LocalCluster or an existing scheduler")
+    sw.set_defaults(func=_cmd_sweep)
     e = sub.add_parser("example", help="list the shipped scenarios, or print one as TOML")
     e.add_argument("name", nargs="?")
     e.set_defaults(func=_cmd_example)

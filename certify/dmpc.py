@@ -560,7 +560,10 @@ def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tup
         "at k = 0 every initialisation problem has the exact optimum recorded (KKT verified), and with the plans it "
         "broadcasts every P_i at k = 1 has an exactly feasible c-sequence"
     )
-    method = "float Clarabel search; exact KKT (active set, multipliers ≥ 0) at k = 0; exact constraint check at k = 1"
+    method = (
+        "float Clarabel search; exact KKT (active set, multipliers ≥ 0) at k = 0; at k = 1 the phase-1 point of largest "
+        "uniform relative slack, rationalised and checked exactly (margin: that slack, smallest over the agents)"
+    )
     deps = ("system.semistable",)
 
     def undecided(why: str, **kw: Any) -> tuple[Certificate, None]:
@@ -571,6 +574,16 @@ def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tup
         return undecided("S2 is not positive definite: the terminal constraint (3.10g) is not convex")
     data = DmpcData.from_scenario(s)
     problems: dict[tuple[int, float, bool], LocalProblem] = {}
+
+    phase1_problems: dict[tuple[int, float], Any] = {}
+
+    def phase1_problem(d: int, delta: Fraction) -> Any:
+        from protocols.dmpc import Phase1Problem
+
+        key = (d, float(delta))
+        if key not in phase1_problems:
+            phase1_problems[key] = Phase1Problem(data, d, float(delta))
+        return phase1_problems[key]
 
     def prob(d: int, delta: Fraction, full: bool) -> LocalProblem:
         key = (d, float(delta), full)
@@ -599,7 +612,21 @@ def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tup
         pb = prob(ld.degree, ld.delta, True)
         found = None
         status = ""
-        for mu in (K1_MARGIN, 0.0):
+        ph = phase1(s, ld, phase1_problem(ld.degree, ld.delta))
+        candidates: list[np.ndarray] = []
+        if ph is not None and ph.sigma < 0:  # the most robust point: largest uniform slack
+            candidates.append(ph.c)
+            status = f"phase 1: σ* = {ph.sigma:.3g}"
+        for cand in candidates:
+            for digits in (12, 15):
+                cs = [tuple(rationalise(float(v), digits=digits) for v in row) for row in cand]
+                bad, slack = local_slack(s, ld, cs)
+                if not bad:
+                    found = (cs, slack)
+                    break
+            if found:
+                break
+        for mu in (K1_MARGIN, 0.0) if found is None else ():
             assert ld.x_hat is not None
             sol = pb.solve(_fl(ld.x0), np.array([_fl(v) for v in ld.s_hat]), np.array([_fl(v) for v in ld.x_hat]), mu=mu)
             status = sol.status
@@ -614,11 +641,9 @@ def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tup
             if found:
                 break
         if found is None:
-            mult = infeasibility_multipliers(s, ld)
-            if mult is not None:
-                low = lagrangian_minimum(s, ld, *mult)
+            if ph is not None and ph.sigma > 0:
+                low = lagrangian_minimum(s, ld, ph.lam, ph.mu, ph.nu)
                 if low is not None and low > 0:
-                    lam, mu_, nu = mult
                     return _cert(
                         ident,
                         title,
@@ -632,9 +657,9 @@ def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tup
                             "k0": w0,
                             "refutation": "lagrangian",
                             "agent": i + 1,
-                            "lambda": [_fvec(r) for r in lam],
-                            "mu": _fvec(mu_),
-                            "nu": _fmt(nu),
+                            "lambda": [_fvec(r) for r in ph.lam],
+                            "mu": _fvec(ph.mu),
+                            "nu": _fmt(ph.nu),
                         },
                         reason=(
                             f"P_{i + 1} at k = 1 is infeasible: with the exact k = 0 plans, the Lagrangian with the witness "
@@ -665,48 +690,38 @@ def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tup
     )
 
 
-def infeasibility_multipliers(s: Scenario, ld: LocalData) -> tuple[list[list[Fraction]], list[Fraction], Fraction] | None:
-    """Search multipliers (λ, μ, ν) ≥ 0 whose Lagrangian is positive everywhere.
+@dataclass(frozen=True, slots=True)
+class Phase1:
+    """The phase-1 optimum of one local problem: σ* and its point and duals (floats,
+    duals rationalised and clipped at 0)."""
 
-    Phase 1: minimise σ subject to every constraint of P_i relaxed by σ times its scale
-    (inputs g_r, squared deviations Δ², terminal β_s²/M); σ* > 0 means infeasible, and
-    the duals, normalised, give ℓ ≥ σ* > 0.  The duals are rationalised and handed to
-    the exact :func:`lagrangian_minimum`; this function only searches.
+    sigma: float
+    c: np.ndarray
+    lam: list[list[Fraction]]
+    mu: list[Fraction]
+    nu: Fraction
+
+
+def phase1(s: Scenario, ld: LocalData, problem: Any) -> Phase1 | None:
+    """Phase 1 of P_i (:class:`protocols.dmpc.Phase1Problem`, built once per degree and Δ):
+    minimise σ with every constraint relaxed by σ times its scale (inputs g_r, squared
+    deviations Δ², terminal β_s²/M).
+
+    σ* < 0: the point satisfies every constraint with relative slack −σ* (the largest
+    uniform slack, which does not depend on how the agents are labelled); σ* > 0: P_i is
+    infeasible, and the duals, normalised, give a Lagrangian ℓ ≥ σ* > 0, handed to the
+    exact :func:`lagrangian_minimum`.  This function only searches.
     """
-    import cvxpy as cp
-
-    from certify.dmpc_model import affine_plan
-
-    assert s.S2 is not None and s.beta_s is not None and ld.x_hat is not None
-    X, a, U, b = affine_plan(s, ld)
-    N, nv = s.horizon, s.horizon * s.m
-    c = cp.Variable(nv)
-    sig = cp.Variable()
-    G, g = _f(s.u_H), np.array([float(v) for v in s.u_h])
-    S2 = _f(s.S2)
-    cap = float(s.beta_s * s.beta_s / s.agents)
-    d2 = float(ld.delta * ld.delta)
-    cin, cdev = [], []
-    for t in range(N):
-        u = np.array(b[t], dtype=float) + _f(U[t]) @ c
-        cin.append(G @ u - g <= sig * g)
-        if t > 0:
-            e = np.array(a[t], dtype=float) - np.array(ld.x_hat[t], dtype=float) + _f(X[t]) @ c
-            cdev.append(cp.sum_squares(e) - d2 <= sig * d2)
-    xN = np.array(a[N], dtype=float) + _f(X[N]) @ c
-    sN = S2 @ np.array(ld.s_hat[N], dtype=float)
-    cterm = ld.degree * cp.quad_form(xN, cp.psd_wrap(S2)) - xN @ sN - cap <= sig * cap
-    prob = cp.Problem(cp.Minimize(sig), [*cin, *cdev, cterm, sig >= -1])
-    try:
-        prob.solve(solver=cp.CLARABEL)
-    except cp.error.SolverError:
+    assert ld.x_hat is not None
+    out = problem.solve(_fl(ld.x0), np.array([_fl(v) for v in ld.s_hat]), np.array([_fl(v) for v in ld.x_hat]))
+    if out is None:
         return None
-    if prob.status != cp.OPTIMAL or sig.value is None or float(sig.value) <= 0:
-        return None
-    lam = [[max(rationalise(float(v), digits=12), Fraction(0)) for v in np.atleast_1d(ci.dual_value)] for ci in cin]
-    mu = [Fraction(0)] + [max(rationalise(float(np.squeeze(ci.dual_value)), digits=12), Fraction(0)) for ci in cdev]
-    nu = max(rationalise(float(np.squeeze(cterm.dual_value)), digits=12), Fraction(0))
-    return lam, mu, nu
+
+    def q(v: float) -> Fraction:
+        return max(rationalise(float(v), digits=12), Fraction(0))
+
+    lam = [[q(v) for v in row] for row in np.atleast_2d(out["lam"])]
+    return Phase1(out["sigma"], out["c"], lam, [Fraction(0)] + [q(v) for v in out["mu"]], q(out["nu"]))
 
 
 def _fl(v: Any) -> np.ndarray:

@@ -40,9 +40,11 @@ __all__ = [
     "Scenario",
     "load_scenario",
     "loads_scenario",
+    "loads_document",
     "scenario_from_dict",
     "canonical_json",
     "scenario_sha256",
+    "scenario_to_toml",
     "DISTURBANCE_FAMILIES",
     "GRAPH_FAMILIES",
 ]
@@ -600,13 +602,17 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     )
 
 
+def loads_document(text: str, *, where: str = "TOML") -> dict[str, Any]:
+    """Parse TOML text without validating it, keeping every float's decimal text exact."""
+    try:
+        return tomllib.loads(text, parse_float=_TomlFloat)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(where, f"syntax error: {exc}") from None
+
+
 def loads_scenario(text: str) -> Scenario:
     """Parse and validate scenario TOML text (numbers exact)."""
-    try:
-        doc = tomllib.loads(text, parse_float=_TomlFloat)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError("TOML", f"syntax error: {exc}") from None
-    return scenario_from_dict(doc)
+    return scenario_from_dict(loads_document(text))
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -629,3 +635,33 @@ def canonical_json(canonical: Mapping[str, Any]) -> str:
 def scenario_sha256(canonical: Mapping[str, Any]) -> str:
     """sha256 hex digest of :func:`canonical_json`."""
     return hashlib.sha256(canonical_json(canonical).encode("utf-8")).hexdigest()
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, Fraction):
+        return json.dumps(format_rational(v))
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def scenario_to_toml(doc: Mapping[str, Any], *, header: str = "") -> str:
+    """A scenario document (e.g. a canonical form) as TOML text that :func:`loads_scenario`
+    reads back to the same scenario.  ``header`` lines become comments."""
+    lines = [f"# {h}" if h else "#" for h in header.splitlines()] if header else []
+    for k, v in doc.items():
+        if not isinstance(v, Mapping):
+            lines.append(f"{k} = {_toml_value(v)}")
+    for k, v in doc.items():
+        if isinstance(v, Mapping):
+            lines.append("")
+            lines.append(f"[{k}]")
+            for kk, vv in v.items():
+                lines.append(f"{kk} = {_toml_value(vv)}")
+    return "\n".join(lines) + "\n"

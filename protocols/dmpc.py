@@ -179,6 +179,66 @@ class LocalProblem:
         )
 
 
+class Phase1Problem:
+    """Phase 1 of P_i for one degree and Δ, built once: minimise σ ≥ −1 subject to every
+    constraint relaxed by σ times its scale — G u ≤ g(1 + σ), ‖x(t) − x̂_i(t)‖² ≤ Δ²(1 + σ)
+    for t = 1..N−1, and the terminal constraint ≤ (β_s²/M)(1 + σ).
+
+    σ* < 0 gives the point with the largest uniform relative slack −σ*; σ* > 0 proves (after
+    the exact check of its duals, in certify.dmpc) that P_i is infeasible.
+    """
+
+    def __init__(self, data: DmpcData, degree: int, delta: float) -> None:
+        import cvxpy as cp
+
+        self.data = data
+        N, n, m = data.horizon, data.n, data.m
+        self.x0 = cp.Parameter(n)
+        self.s_hat = cp.Parameter((N + 1, n))
+        self.x_hat = cp.Parameter((N, n))
+        self.c = cp.Variable((N, m))
+        self.x = cp.Variable((N + 1, n))
+        self.sigma = cp.Variable()
+        u = (degree * self.x[:-1] - self.s_hat[:-1]) @ data.K.T + self.c
+        g = np.ones((N, 1)) @ data.g[None, :]
+        self.inputs = u @ data.G.T - g <= self.sigma * g
+        self.deviation = [cp.sum_squares(self.x[t] - self.x_hat[t]) - delta**2 <= self.sigma * delta**2 for t in range(1, N)]
+        xN = self.x[N]
+        cap = data.beta2_over_M
+        self.terminal = (
+            degree * cp.quad_form(xN, cp.psd_wrap(data.S2)) - xN @ (data.S2 @ self.s_hat[N]) - cap <= self.sigma * cap
+        )
+        cons = [
+            self.x[0] == self.x0,
+            self.x[1:] == self.x[:-1] @ data.A.T + u @ data.B.T,
+            self.inputs,
+            *self.deviation,
+            self.terminal,
+            self.sigma >= -1,
+        ]
+        self.problem = cp.Problem(cp.Minimize(self.sigma), cons)
+        self._cp = cp
+
+    def solve(self, x0: np.ndarray, s_hat: np.ndarray, x_hat: np.ndarray) -> dict[str, Any] | None:
+        """σ*, the c-sequence and the duals (λ: N × rows, μ: t = 1..N−1, ν), or None."""
+        self.x0.value, self.s_hat.value, self.x_hat.value = (np.asarray(v, dtype=float) for v in (x0, s_hat, x_hat))
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                self.problem.solve(solver=self._cp.CLARABEL)
+        except self._cp.error.SolverError:
+            return None
+        if self.problem.status != self._cp.OPTIMAL or self.sigma.value is None or self.c.value is None:
+            return None
+        return {
+            "sigma": float(self.sigma.value),
+            "c": np.asarray(self.c.value),
+            "lam": np.asarray(self.inputs.dual_value),
+            "mu": [float(np.squeeze(d.dual_value)) for d in self.deviation],
+            "nu": float(np.squeeze(self.terminal.dual_value)),
+        }
+
+
 def assumed(message: np.ndarray, A: np.ndarray) -> np.ndarray:
     """(3.11): from a plan x*(k−1+t|k−1), t = 0..N, the assumed trajectory
     x̂(k+t|k), t = 0..N: the plan shifted by one step, then A times its last point."""
