@@ -212,3 +212,9 @@ def test_grid_errors_name_the_field_and_exit_2(tmp_path, capsys):
     bad.write_text(GRID + "\n[extra]\nx = 1\n")
     assert main(["sweep", str(bad)]) == 2
     assert "grid.extra" in capsys.readouterr().err
+
+
+def test_the_shipped_grid_validates():
+    grid = load_grid("examples/grids/oscillators_grid.toml")
+    assert len(grid.points) == 6 and grid.no_sim
+    assert len({p["name"] for p in grid.points}) == 6
