@@ -384,6 +384,12 @@ def _quad(S: Matrix, x: tuple[Fraction, ...]) -> Fraction:
     return quad_form(S, x)
 
 
+def _s2_not_pd(S2: Matrix, w: dict[str, Any]) -> str:
+    x = _vec(w, "x")
+    _require(any(x) and _quad(S2, x) <= 0, "xᵀS2x > 0")
+    return "xᵀS2x ≤ 0: S2 is not positive definite"
+
+
 def _v_s2_lyapunov(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
     from certify.dmpc_model import lyapunov_defect
     from certify.exact import inertia
@@ -401,8 +407,7 @@ def _f_s2_lyapunov(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) 
     x = _vec(w, "x")
     _require(len(x) == s.n and any(x), "the witness x is not a nonzero n-vector")
     if w.get("refutation") == "S2_not_pd":
-        _require(_quad(S2, x) <= 0, "xᵀS2x > 0")
-        return "xᵀS2x ≤ 0: S2 is not positive definite"
+        return _s2_not_pd(S2, w)
     _require(w.get("refutation") == "lyapunov_negative", "unknown refutation")
     _require(_quad(lyapunov_defect(s.A, S2), x) < 0, "xᵀ(S2 − AᵀS2A)x ≥ 0")
     return "xᵀ(S2 − AᵀS2A)x < 0"
@@ -426,9 +431,7 @@ def _f_mode_decrease(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]
 
     S2, K, _b = _dmpc_data(s)
     if w.get("refutation") == "S2_not_pd":
-        x = _vec(w, "x")
-        _require(any(x) and _quad(S2, x) <= 0, "xᵀS2x > 0")
-        return "S2 is not positive definite"
+        return _s2_not_pd(S2, w)
     _require(w.get("refutation") == "increase_on_D", "unknown refutation")
     z = _vec(w, "z")
     _require(len(z) == (s.agents - 1) * s.n and any(z), "z is not a nonzero vector of D's coordinates")
@@ -453,9 +456,7 @@ def _f_terminal_admissible(s: Scenario, w: dict[str, Any], certs: list[dict[str,
 
     S2, K, beta = _dmpc_data(s)
     if w.get("refutation") == "S2_not_pd":
-        x = _vec(w, "x")
-        _require(any(x) and _quad(S2, x) <= 0, "xᵀS2x > 0")
-        return "S2 is not positive definite"
+        return _s2_not_pd(S2, w)
     _require(w.get("refutation") == "point_in_omega", "unknown refutation")
     try:
         i, r = int(w["agent"]) - 1, int(w["row"]) - 1

@@ -14,8 +14,10 @@ verified; this version has none, and says so.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -86,8 +88,13 @@ class DmpcResult:
     beta_max_sq: Fraction | None
 
 
-def _cert(ident: str, title: str, statement: str, status: Status, t0: float, **kw: Any) -> Certificate:
+def _cert(ident: str, title: str, statement: str, t0: float, status: Status, **kw: Any) -> Certificate:
     return Certificate(id=ident, title=title, statement=statement, status=status, elapsed=time.perf_counter() - t0, **kw)
+
+
+def _maker(ident: str, title: str, statement: str, **common: Any) -> Callable[..., Certificate]:
+    """``done(status, **fields)`` for one certificate; keyword fields override ``common``."""
+    return partial(_cert, ident, title, statement, time.perf_counter(), **common)
 
 
 def _min_eig(m: Matrix) -> float:
@@ -100,24 +107,18 @@ def _min_eig(m: Matrix) -> float:
 def certify_s2_lyapunov(s: Scenario) -> Certificate:
     """S2 ≻ 0 and S2 − AᵀS2A ⪰ 0 (information: the design rule of the thesis' [38])."""
     assert s.S2 is not None
-    t0 = time.perf_counter()
     st = "S2 ≻ 0 and S2 − AᵀS2A ⪰ 0"
     title = "Lyapunov weight S2"
     method = "exact LDLᵀ inertia of S2 and of S2 − AᵀS2A"
+    done = _maker("dmpc.s2_lyapunov", title, st, method=method, required=False)
     D = lyapunov_defect(s.A, s.S2)
     margin = min(_min_eig(s.S2), _min_eig(D))
     if not is_positive_definite(s.S2):
         v = definiteness_counterexample(s.S2)
         assert v is not None
-        return _cert(
-            "dmpc.s2_lyapunov",
-            title,
-            st,
+        return done(
             Status.FAIL,
-            t0,
             margin=margin,
-            method=method,
-            required=False,
             witness={"refutation": "S2_not_pd", "x": _fvec(v)},
             reason=f"S2 is not positive definite: xᵀS2x = {float(quad_form(s.S2, v)):.3g} ≤ 0 for the witness x",
         )
@@ -125,30 +126,18 @@ def certify_s2_lyapunov(s: Scenario) -> Certificate:
 
     _pos, negs, _zero = inertia(D)
     if negs == 0:
-        return _cert("dmpc.s2_lyapunov", title, st, Status.PASS, t0, margin=margin, method=method, required=False)
+        return done(Status.PASS, margin=margin)
     vec = _strictly_negative_direction(D)
     if vec is None:
-        return _cert(
-            "dmpc.s2_lyapunov",
-            title,
-            st,
+        return done(
             Status.INCONCLUSIVE,
-            t0,
             margin=margin,
-            method=method,
-            required=False,
             reason="S2 − AᵀS2A has a negative pivot but no rational witness vector was found",
         )
     val = quad_form(D, vec)
-    return _cert(
-        "dmpc.s2_lyapunov",
-        title,
-        st,
+    return done(
         Status.FAIL,
-        t0,
         margin=margin,
-        method=method,
-        required=False,
         witness={"refutation": "lyapunov_negative", "x": _fvec(vec)},
         reason=(
             f"S2 − AᵀS2A has a negative eigenvalue ({_min_eig(D):.3g}): xᵀ(S2 − AᵀS2A)x = {float(val):.3g} < 0 for the "
@@ -188,7 +177,6 @@ def _strictly_negative_direction(D: Matrix) -> tuple[Fraction, ...] | None:
 def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
     """F(λ) ≺ 0 at λ_lo and λ_hi (matrix-convex, so on the interval), S2 ≻ 0."""
     assert s.S2 is not None and s.K is not None
-    t0 = time.perf_counter()
     ident, title = "dmpc.mode_decrease", "Decrease of V = xᵀ(L⊗S2)x"
     st = (
         "S2 ≻ 0 and (A + λBK)ᵀS2(A + λBK) − S2 ≺ 0 for λ ∈ [λ_lo, λ_hi] ⊇ [λ2, λM]: V strictly decreases on D under "
@@ -196,15 +184,10 @@ def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
     )
     method = "exact LDLᵀ at the endpoints (F is matrix-convex in λ when S2 ⪰ 0)"
     deps = ("graph.spectrum",)
+    done = _maker(ident, title, st, method=method, depends_on=deps)
     if enc.lower is None or enc.upper is None:
-        return _cert(
-            ident,
-            title,
-            st,
+        return done(
             Status.INCONCLUSIVE,
-            t0,
-            method=method,
-            depends_on=deps,
             reason="no proved spectral enclosure [λ_lo, λ_hi]",
         )
     lo, hi = enc.lower, enc.upper
@@ -212,14 +195,8 @@ def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
     if not is_positive_definite(s.S2):
         v = definiteness_counterexample(s.S2)
         assert v is not None
-        return _cert(
-            ident,
-            title,
-            st,
+        return done(
             Status.FAIL,
-            t0,
-            method=method,
-            depends_on=deps,
             witness={**wit, "refutation": "S2_not_pd", "x": _fvec(v)},
             reason="S2 is not positive definite",
         )
@@ -227,20 +204,12 @@ def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
     margin = min(-float(np.linalg.eigvalsh(_f(F)).max()) for F in (F_lo, F_hi))
     info: dict[str, Any] = {"endpoint_max_eig": [float(np.linalg.eigvalsh(_f(F)).max()) for F in (F_lo, F_hi)]}
     if is_negative_definite(F_lo) and is_negative_definite(F_hi):
-        return _cert(
-            ident, title, st, Status.PASS, t0, margin=margin, method=method, depends_on=deps, witness=wit, info=info
-        )
+        return done(Status.PASS, margin=margin, witness=wit, info=info)
     dim = (s.agents - 1) * s.n
     if dim > MAX_REFUTATION_DIM:
-        return _cert(
-            ident,
-            title,
-            st,
+        return done(
             Status.INCONCLUSIVE,
-            t0,
             margin=margin,
-            method=method,
-            depends_on=deps,
             witness=wit,
             info=info,
             reason=f"an endpoint check fails; the exact refutation on D is limited to (M−1)n ≤ {MAX_REFUTATION_DIM}",
@@ -248,29 +217,18 @@ def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
     Dm = decrease_matrix_on_d(s.A, s.B, s.K, s.S2, s.laplacian)
     z = definiteness_counterexample(neg(Dm))
     if z is None:  # V does decrease on D; only the enclosure is too loose
-        return _cert(
-            ident,
-            title,
-            st,
+        return done(
             Status.INCONCLUSIVE,
-            t0,
             margin=margin,
-            method=method,
-            depends_on=deps,
             witness=wit,
             info=info,
             reason="an endpoint check fails, but V decreases on D: the enclosure [λ_lo, λ_hi] is too loose",
         )
     gain = float(quad_form(Dm, z))
-    return _cert(
-        ident,
-        title,
-        st,
+    return done(
         Status.FAIL,
-        t0,
         margin=margin,
         method=method + "; refuted on D",
-        depends_on=deps,
         witness={**wit, "refutation": "increase_on_D", "z": _fvec(z)},
         info=info,
         reason=(
@@ -286,20 +244,15 @@ def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
 def certify_terminal_admissible(s: Scenario) -> tuple[Certificate, Fraction | None]:
     """β_s²·d_i·q_r ≤ g_r² for every degree and input row (SPEC §6); largest β_s."""
     assert s.S2 is not None and s.K is not None and s.beta_s is not None
-    t0 = time.perf_counter()
     ident, title = "dmpc.terminal_admissible", "Inputs of the linear protocol inside Ω"
     st = "β_s²·L_ii·(G_rK)S2⁻¹(G_rK)ᵀ ≤ g_r² for every agent i and input row r: u = (L⊗K)x ∈ U for every x ∈ Ω"
     method = "exact: the maximum of row r of u_i over Ω is β_s·√(L_ii·q_r)"
+    done = _maker(ident, title, st, method=method)
     if not is_positive_definite(s.S2):
         v = definiteness_counterexample(s.S2)
         assert v is not None
-        return _cert(
-            ident,
-            title,
-            st,
+        return done(
             Status.FAIL,
-            t0,
-            method=method,
             witness={"refutation": "S2_not_pd", "x": _fvec(v)},
             reason="S2 is not positive definite, so Ω is not bounded on D",
         ), None
@@ -314,23 +267,16 @@ def certify_terminal_admissible(s: Scenario) -> tuple[Certificate, Fraction | No
     wit: dict[str, Any] = {"q": _fvec(q), "degree_max": dmax, "beta_max_sq": None if bmax2 is None else _fmt(bmax2)}
     info = {"beta_max": None if bmax2 is None else float(sqrt_lower(bmax2)), "beta_s": float(s.beta_s), "degrees": degs}
     if bmax2 is None or beta2 <= bmax2:
-        return _cert(
-            ident, title, st, Status.PASS, t0, margin=margin, method=method + f"; {bmax_txt}", witness=wit, info=info
-        ), bmax2
+        return done(Status.PASS, margin=margin, method=method + f"; {bmax_txt}", witness=wit, info=info), bmax2
     # counterexample: agent i of largest degree, x = α·(e_i ⊗ S2⁻¹k_r) with α²·d·q_r ≤ β², α·d·q_r > g_r
     _, r = min(ratios)
     i = next(a for a in range(s.agents) if s.laplacian[a][a] == dmax)
     lo, hi = s.u_h[r] / (dmax * q[r]), sqrt_lower(beta2 / (dmax * q[r]))
     alpha = (lo + hi) / 2 if hi > lo else hi
     assert alpha * alpha * dmax * q[r] <= beta2 and alpha * dmax * q[r] > s.u_h[r]
-    return _cert(
-        ident,
-        title,
-        st,
+    return done(
         Status.FAIL,
-        t0,
         margin=margin,
-        method=method,
         info=info,
         witness={**wit, "refutation": "point_in_omega", "agent": i + 1, "row": r + 1, "alpha": _fmt(alpha)},
         reason=(
@@ -348,7 +294,6 @@ def certify_terminal_admissible(s: Scenario) -> tuple[Certificate, Fraction | No
 def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certificate:
     """K = −R⁻¹BᵀS2A for a symmetric R ≻ λM·BᵀS2B (information)."""
     assert s.S2 is not None and s.K is not None
-    t0 = time.perf_counter()
     ident, title = "dmpc.inverse_optimality", "Inverse optimality of K"
     st = "K = −R⁻¹BᵀS2A for some symmetric R ≻ λM·BᵀS2B"
     Gm = matmul(matmul(transpose(s.B), s.S2), s.A)  # BᵀS2A, m × n
@@ -358,18 +303,12 @@ def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certifica
     resid = float(np.linalg.norm(R_ls @ Kf + Gf)) / max(float(np.linalg.norm(Gf)), 1e-300)
     info = {"R_least_squares": R_ls.tolist(), "relative_residual": resid, "R_over_BtS2B": (R_ls / Hf).tolist()}
     method = "exact linear algebra: RK = −BᵀS2A is solvable iff BᵀS2A vanishes on ker K"
+    done = _maker(ident, title, st, method=method, required=False, info=info)
     for y in null_space(s.K):
         gy = matvec(Gm, y)
         if any(v != 0 for v in gy):
-            return _cert(
-                ident,
-                title,
-                st,
+            return done(
                 Status.FAIL,
-                t0,
-                method=method,
-                required=False,
-                info=info,
                 witness={"refutation": "kernel_vector", "y": _fvec(y)},
                 reason=(
                     f"no R satisfies RK = −BᵀS2A exactly: the witness y has Ky = 0 but BᵀS2Ay ≠ 0.  The least-squares R "
@@ -383,52 +322,24 @@ def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certifica
     try:
         R = transpose(solve(KKt, transpose(neg(matmul(Gm, transpose(s.K))))))
     except (ValueError, ZeroDivisionError):
-        return _cert(
-            ident,
-            title,
-            st,
+        return done(
             Status.INCONCLUSIVE,
-            t0,
-            method=method,
-            required=False,
-            info=info,
             reason="K does not have full row rank; R is not unique",
         )
     if not is_symmetric(R):
-        return _cert(
-            ident,
-            title,
-            st,
+        return done(
             Status.FAIL,
-            t0,
-            method=method,
-            required=False,
-            info=info,
             witness={"refutation": "R_not_symmetric", "R": [_fvec(r) for r in R]},
             reason="the unique R with RK = −BᵀS2A is not symmetric",
         )
     if enc.upper is not None and is_positive_definite(sub(R, scale(enc.upper, H))):
-        return _cert(
-            ident,
-            title,
-            st,
+        return done(
             Status.PASS,
-            t0,
-            method=method,
-            required=False,
-            info=info,
             witness={"R": [_fvec(r) for r in R], "lambda_hi": _fmt(enc.upper)},
             depends_on=("graph.spectrum",),
         )
-    return _cert(
-        ident,
-        title,
-        st,
+    return done(
         Status.INCONCLUSIVE,
-        t0,
-        method=method,
-        required=False,
-        info=info,
         reason="R is exact and symmetric but R − λ_hi·BᵀS2B ≻ 0 is not proved",
     )
 
@@ -439,7 +350,6 @@ def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certifica
 def certify_tightened_inputs(s: Scenario) -> Certificate:
     """U_i ⊖ (d_iK·R_t ⊕ K·W_i) keeps 0 inside, per distinct (d_i, Ω_i), t = 0..N−2."""
     assert s.K is not None
-    t0 = time.perf_counter()
     ident, title = "dmpc.tightened_inputs", "Tightened local input sets"
     st = (
         "g_r − Ω_i(‖G_rK‖₂ + d_i·Σ_{s<t}‖G_rK(A + d_iBK)^{t−1−s}BK‖₂) > 0 for every agent, row r and t = 0..N−2, "
@@ -449,6 +359,7 @@ def certify_tightened_inputs(s: Scenario) -> Certificate:
         "exact: squared Euclidean norms, rational upper bounds of their square roots; one computation per distinct "
         "(d_i, Ω_i); deviations through A + d_iBK and neighbour error Σ_{j∈N_i}Δ_j (SPEC §9 item 8)"
     )
+    done = _maker(ident, title, st, method=method)
     cs = cases(s)
     per_case = []
     figure: list[dict[str, Any]] = []
@@ -471,32 +382,13 @@ def certify_tightened_inputs(s: Scenario) -> Certificate:
     margin = float(worst[0])
     where = f"degree {worst[3]}, t = {worst[1]}, row {worst[2] + 1}"
     if worst[0] > 0:
-        return _cert(ident, title, st, Status.PASS, t0, margin=margin, method=method, witness={"cases": per_case}, info=info)
-    if refuted is not None:
-        return _cert(
-            ident,
-            title,
-            st,
-            Status.FAIL,
-            t0,
-            margin=margin,
-            method=method,
-            witness={"cases": per_case},
-            info=info,
-            reason=f"the tightening exhausts the input bound ({where}; proved with lower bounds of the norms)",
-        )
-    return _cert(
-        ident,
-        title,
-        st,
-        Status.INCONCLUSIVE,
-        t0,
-        margin=margin,
-        method=method,
-        witness={"cases": per_case},
-        info=info,
-        reason=f"the margin at {where} is within the square-root rounding of zero",
-    )
+        status, reason = Status.PASS, ""
+    elif refuted is not None:
+        status = Status.FAIL
+        reason = f"the tightening exhausts the input bound ({where}; proved with lower bounds of the norms)"
+    else:
+        status, reason = Status.INCONCLUSIVE, f"the margin at {where} is within the square-root rounding of zero"
+    return done(status, margin=margin, witness={"cases": per_case}, info=info, reason=reason)
 
 
 def _printed_margin(s: Scenario) -> float:
@@ -554,7 +446,6 @@ def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tup
     """Every P_i at k = 0 (exact optimum by KKT) and at k = 1 (exactly feasible point)."""
     from protocols.dmpc import DmpcData, LocalProblem
 
-    t0 = time.perf_counter()
     ident, title = "dmpc.initial_feasibility", "Initial feasibility (k = 0 and k = 1)"
     st = (
         "at k = 0 every initialisation problem has the exact optimum recorded (KKT verified), and with the plans it "
@@ -565,9 +456,10 @@ def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tup
         "uniform relative slack, rationalised and checked exactly (margin: that slack, smallest over the agents)"
     )
     deps = ("system.semistable",)
+    done = _maker(ident, title, st, method=method, depends_on=deps)
 
     def undecided(why: str, **kw: Any) -> tuple[Certificate, None]:
-        return _cert(ident, title, st, Status.INCONCLUSIVE, t0, method=method, depends_on=deps, reason=why, **kw), None
+        return done(Status.INCONCLUSIVE, reason=why, **kw), None
 
     assert s.S2 is not None
     if not is_positive_definite(s.S2):
@@ -613,45 +505,23 @@ def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tup
         found = None
         status = ""
         ph = phase1(s, ld, phase1_problem(ld.degree, ld.delta))
-        candidates: list[np.ndarray] = []
         if ph is not None and ph.sigma < 0:  # the most robust point: largest uniform slack
-            candidates.append(ph.c)
+            found = _exact_point(s, ld, ph.c)
             status = f"phase 1: σ* = {ph.sigma:.3g}"
-        for cand in candidates:
-            for digits in (12, 15):
-                cs = [tuple(rationalise(float(v), digits=digits) for v in row) for row in cand]
-                bad, slack = local_slack(s, ld, cs)
-                if not bad:
-                    found = (cs, slack)
-                    break
-            if found:
-                break
         for mu in (K1_MARGIN, 0.0) if found is None else ():
             assert ld.x_hat is not None
             sol = pb.solve(_fl(ld.x0), np.array([_fl(v) for v in ld.s_hat]), np.array([_fl(v) for v in ld.x_hat]), mu=mu)
             status = sol.status
-            if not sol.ok:
-                continue
-            for digits in (12, 15):
-                cs = [tuple(rationalise(float(v), digits=digits) for v in row) for row in sol.c]
-                bad, slack = local_slack(s, ld, cs)
-                if not bad:
-                    found = (cs, slack)
-                    break
+            found = _exact_point(s, ld, sol.c) if sol.ok else None
             if found:
                 break
         if found is None:
             if ph is not None and ph.sigma > 0:
                 low = lagrangian_minimum(s, ld, ph.lam, ph.mu, ph.nu)
                 if low is not None and low > 0:
-                    return _cert(
-                        ident,
-                        title,
-                        st,
+                    return done(
                         Status.FAIL,
-                        t0,
                         method=method + "; infeasibility by weak duality",
-                        depends_on=deps,
                         margin=-float(low),
                         witness={
                             "k0": w0,
@@ -674,12 +544,8 @@ def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tup
         w1.append([_fvec(c) for c in found[0]])
         slacks.append(float(found[1]))
     return (
-        _cert(
-            ident,
-            title,
-            st,
+        done(
             Status.PASS,
-            t0,
             margin=min(slacks),
             method=method,
             depends_on=deps,
@@ -724,6 +590,17 @@ def phase1(s: Scenario, ld: LocalData, problem: Any) -> Phase1 | None:
     return Phase1(out["sigma"], out["c"], lam, [Fraction(0)] + [q(v) for v in out["mu"]], q(out["nu"]))
 
 
+def _exact_point(s: Scenario, ld: LocalData, c: np.ndarray) -> tuple[list[tuple[Fraction, ...]], Fraction] | None:
+    """The float c-sequence rationalised (12, then 15 digits) if it satisfies P_i exactly,
+    with its smallest relative slack."""
+    for digits in (12, 15):
+        cs = [tuple(rationalise(float(v), digits=digits) for v in row) for row in c]
+        bad, slack = local_slack(s, ld, cs)
+        if not bad:
+            return cs, slack
+    return None
+
+
 def _fl(v: Any) -> np.ndarray:
     return np.array([float(x) for x in v], dtype=float)
 
@@ -753,9 +630,9 @@ def certify_recursive(s: Scenario) -> Certificate:
 def certify_terminal_set_as_published(s: Scenario) -> Certificate:
     """SPEC §9 item 10: x_i = 0 always lies in X_i^f, yet its linear input is unbounded."""
     assert s.K is not None and s.beta_s is not None
-    t0 = time.perf_counter()
     ident = "dmpc.terminal_set.as_published"
     st = "the local terminal set X_i^f = {x_i : x_iᵀΣ_j S2(x_i − x̂_j(k+N|k)) ≤ β_s²/M} bounds the linear input (thesis §3.3)"
+    done = _maker(ident, "Local terminal set (as published)", st, required=False)
     nb = neighbours(s.laplacian)
     i = next(a for a in range(len(nb)) if nb[a])
     j = nb[i][0]
@@ -763,24 +640,14 @@ def certify_terminal_set_as_published(s: Scenario) -> Certificate:
     kr = tuple(sum((row[a] * s.K[a][b] for a in range(s.m)), Fraction(0)) for b in range(s.n))  # (G_rK)ᵀ
     nrm = sum((v * v for v in kr), Fraction(0))
     if nrm == 0:
-        return _cert(
-            ident,
-            "Local terminal set (as published)",
-            st,
+        return done(
             Status.INCONCLUSIVE,
-            t0,
-            required=False,
             reason="G_rK = 0 for the chosen row: no counterexample constructed",
         )
     alpha = 2 * s.u_h[r] / nrm
     xhat_j = tuple(-alpha * v for v in kr)
-    return _cert(
-        ident,
-        "Local terminal set (as published)",
-        st,
+    return done(
         Status.FAIL,
-        t0,
-        required=False,
         method="exact counterexample",
         witness={"agent": i + 1, "neighbour": j + 1, "row": r + 1, "x_hat_j": _fvec(xhat_j)},
         reason=(
