@@ -53,6 +53,28 @@ def _cert(ident: str, title: str, statement: str, status: Status, t0: float, **k
     return Certificate(id=ident, title=title, statement=statement, status=status, elapsed=time.perf_counter() - t0, **kw)
 
 
+def _float_limit_margin(tm: TubeModel, *, max_terms: int = 5000) -> float:
+    """min_r (g_r − Σ_{s≥0} h_W((G_r(L⊗K)Φ^s)ᵀ)) in floats (steers the exact retries only)."""
+    GLK = np.array(mat_to_rows(tm.G * tm.LK), dtype=float)
+    Phi = np.array(mat_to_rows(tm.Phi), dtype=float)
+    box = tm._w_box
+    g = np.array([float(v) for v in tm.g])
+    # a general W: its ∞-radius bound is enough to steer
+    wv = np.full(Phi.shape[0], float(tm.w_radius)) if box is None else np.array([float(v) for v in box])
+    M, n = tm.M, tm.n
+    Pi = np.kron(np.eye(M) - np.ones((M, M)) / M, np.eye(n))  # rows stay in D (unstable A: no drift along C)
+    step = Phi @ Pi
+    total = np.zeros(len(g))
+    row = GLK @ Pi
+    for _ in range(max_terms):
+        term = np.abs(row) @ wv
+        total += term
+        if term.max() < 1e-15 * max(total.max(), 1e-300):
+            break
+        row = row @ step
+    return float((g - total).min())
+
+
 def initial_lp(tm: TubeModel, F: list[list[Fraction]], f: list[Fraction]) -> tuple[list[list[Fraction]], list[Fraction]]:
     """Problem 2 at x0 as A·c ≤ b over c = (c(0), …, c(N−1)) ∈ R^{N·Mm}, exact.
 
@@ -186,8 +208,13 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
         from certify.tube_model import _mat
 
         GLK = mat_to_rows(tm.G * tm.LK)  # rows in D: (L⊗K) vanishes on C
-        # more exact terms before the geometric tail when the bound is too loose
-        for terms in (TAIL_TERMS, 5 * TAIL_TERMS, 25 * TAIL_TERMS) if tight_ok else (TAIL_TERMS,):
+        # more exact terms before the geometric tail when the bound is too loose — but only
+        # when a float estimate of the limit says there is room (a float only steers the
+        # search: the retries are exact, and skipping them leaves the result INCONCLUSIVE)
+        float_margin = _float_limit_margin(tm)
+        term_info["limit_margin_float"] = float_margin
+        retry = tight_ok and float_margin > 0
+        for terms in (TAIL_TERMS, 5 * TAIL_TERMS, 25 * TAIL_TERMS) if retry else (TAIL_TERMS,):
             sig_inf = [tm.infinite_support_bound(_mat([row]), N + terms, k, gamma) for row in GLK]
             limit_rhs = [g - si for g, si in zip(tm.g, sig_inf, strict=True)]
             term_info["limit_terms"] = N + terms
@@ -198,6 +225,7 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
             term_reason = (
                 "the limit tightened set U ⊖ (L⊗K)R̄∞ has no interior: the disturbance uses up the input "
                 "bound, so no terminal set is found by this construction"
+                + (f" (float estimate of the limit margin: {float_margin:.3g})" if float_margin <= 0 else "")
             )
         else:
             Gr = mat_to_rows(tm.G)
