@@ -26,6 +26,7 @@ __all__ = [
     "mode_radii",
     "tightened_bounds",
     "terminal_projection",
+    "omega_projection",
     "simulation",
     "timings",
 ]
@@ -167,6 +168,38 @@ def terminal_projection(F: Sequence[Sequence[Any]], f: Sequence[Any], n: int, ti
     ax.set_ylabel("agent 1: (x_1 − x̄)[2] (state units)" if n >= 2 else "agent 2: (x_2 − x̄)[1]")
     ax.set_title(title)
     ax.set_aspect("equal", adjustable="datalim")
+    return _svg(fig)
+
+
+def omega_projection(L: Sequence[Sequence[Any]], S2: Sequence[Sequence[Any]], beta: Any, beta_max: float | None) -> str:
+    """Ω = {x : xᵀ(L⊗S2)x ≤ β_s²} on the disagreement subspace, projected on agent 1's
+    first two coordinates of x_1 − x̄ (an ellipse), with the admissible Ω (β_max) inside."""
+    Lf = np.array([[_q(v) for v in r] for r in L])
+    Sf = np.array([[_q(v) for v in r] for r in S2])
+    M, n = Lf.shape[0], Sf.shape[0]
+    if M < 2 or n < 2 or M * n > 600:
+        return ""
+    V = np.kron(np.vstack([np.eye(M - 1), -np.ones((1, M - 1))]), np.eye(n))  # x = V z on D
+    Pi = np.kron(np.eye(M) - np.ones((M, M)) / M, np.eye(n))
+    P = V.T @ np.kron(Lf, Sf) @ V
+    E = (Pi @ V)[:2]  # z ↦ (x_1 − x̄)[1:2]
+    C = E @ np.linalg.inv(P) @ E.T  # the projected ellipse is {y : yᵀC⁻¹y ≤ β²}
+    w, U = np.linalg.eigh(C)
+    t = np.linspace(0, 2 * np.pi, 200)
+    fig, ax = plt.subplots(figsize=(3.8, 3.4))
+    for b, style, lab in (
+        (_q(beta), "-", f"Ω with β_s = {_q(beta):.4g}"),
+        (beta_max, "--", f"largest admissible β_s = {beta_max:.4g}" if beta_max else ""),
+    ):
+        if b is None or not np.isfinite(b):
+            continue
+        pts = U @ (np.sqrt(np.maximum(w, 0))[:, None] * b * np.vstack([np.cos(t), np.sin(t)]))
+        ax.plot(pts[0], pts[1], style, color="#2c5aa0", label=lab)
+    ax.set_xlabel("agent 1: (x_1 − x̄)[1] (state units)")
+    ax.set_ylabel("agent 1: (x_1 − x̄)[2] (state units)")
+    ax.set_title("Terminal region Ω projected on agent 1")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=7, loc="upper right")
     return _svg(fig)
 
 

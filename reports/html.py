@@ -82,7 +82,14 @@ def _audit(certs: list[dict[str, Any]]) -> list[dict[str, Any]]:
         groups = re.findall(r"\bitems? ([0-9][0-9, –and-]*)", reason) if "§9" in reason else []
         nums = sorted({int(x) for grp in groups for x in re.findall(r"\d+", grp)})
         if c["id"].endswith(".as_published") or nums:
-            out.append({"id": c["id"], "status": c["status"], "spec_items": [str(v) for v in nums] or ["—"], "reason": c.get("reason", "")})
+            out.append(
+                {
+                    "id": c["id"],
+                    "status": c["status"],
+                    "spec_items": [str(v) for v in nums] or ["—"],
+                    "reason": c.get("reason", ""),
+                }
+            )
     return out
 
 
@@ -154,6 +161,11 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
             + "."
         )
     ta = by.get("dmpc.terminal_admissible")
+    if ta and s.get("dmpc"):
+        bm = ta.get("info", {}).get("beta_max")
+        fig["terminal"] = figures.omega_projection(
+            s["graph"]["laplacian"], s["dmpc"]["S2"], s["dmpc"]["beta_s"], bm if isinstance(bm, float) else None
+        )
     if ta:
         bm = ta.get("info", {}).get("beta_max")
         notes.append(
