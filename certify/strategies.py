@@ -168,14 +168,20 @@ def scenario_documents(
         doc["agents"] = {"A": _mat(A), "B": _mat(B)}
         doc["bounds"] = {
             "u_inf": format_rational(draw(st.sampled_from((Fraction(1, 5), Fraction(1, 10), Fraction(1, 2))))),
-            "w_inf": format_rational(draw(st.sampled_from((Fraction(1, 1000), Fraction(1, 500), Fraction(3, 1000))))),
+            "w_inf": format_rational(
+                draw(
+                    st.sampled_from(
+                        (Fraction(1, 1000), Fraction(1, 500), Fraction(3, 1000), Fraction(1, 100), Fraction(1, 40))
+                    )
+                )
+            ),
         }
         doc["design"] = {
             "Q": _mat(from_rows([[int(i == j) for j in range(n)] for i in range(n)])),
             "R": [["1"]],
             "epsilon": "1/1000",
         }
-        doc["mpc"] = {"horizon": draw(st.integers(4, 8))}
+        doc["mpc"] = {"horizon": draw(st.integers(3, 8))}
         doc["simulation"] = {"steps": steps, "seed": draw(st.integers(0, 3))}
     elif protocol == "dmpc":
         A, B = draw(systems(n=n, m=1, kind="semistable"))
@@ -201,7 +207,7 @@ def scenario_documents(
         doc["simulation"] = {"steps": steps}
     else:
         raise ValueError('protocol must be "tube" or "dmpc"')
-    x_scale = draw(st.sampled_from((Fraction(0), Fraction(1, 20), Fraction(1, 10))))
+    x_scale = draw(st.sampled_from((Fraction(0), Fraction(1, 20), Fraction(1, 10), Fraction(1, 2), Fraction(2))))
     x0 = [[x_scale * draw(st.sampled_from((0, 1, -1, 2, -2))) / 2 for _ in range(n)] for _ in range(M)]
     doc["initial"] = {"x0": _mat(x0)}
     return doc
