@@ -12,7 +12,7 @@ from certify.agents import (
     certify_semistable,
     spectral_class,
 )
-from certify.certificate import Certificate, Status, Timer, Verdict, verdict_of
+from certify.certificate import Certificate, Timer, Verdict, verdict_of
 from certify.gain import certify_cost_bound, certify_gain, certify_lemma5_as_published
 from certify.graph import (
     analyse_graph,
@@ -23,18 +23,7 @@ from certify.graph import (
 )
 from certify.scenario import Scenario
 
-__all__ = ["RunResult", "run_certificates", "PENDING_DMPC"]
-
-PENDING_DMPC = (
-    ("dmpc.s2_lyapunov", "S2 ≻ 0 and S2 − AᵀS2A ⪰ 0"),
-    ("dmpc.mode_decrease", "(A + λBK)ᵀS2(A + λBK) − S2 ≺ 0 on [λ_lo, λ_hi]"),
-    ("dmpc.terminal_admissible", "β_s²·L_ii·k_lᵀS2⁻¹k_l ≤ ū_l² for every agent i and input row l"),
-    ("dmpc.inverse_optimality", "K = −R⁻¹BᵀS2A for some R ≻ λM·BᵀS2B"),
-    ("dmpc.tightened_inputs", "the tightened local input sets keep 0 in their interior"),
-    ("dmpc.initial_feasibility", "every local problem P_i is feasible at k = 0 and k = 1"),
-    ("dmpc.recursive_feasibility", "Algorithm 2 stays feasible"),
-)
-"""SPEC §6 checks that this version does not decide yet (reported INCONCLUSIVE)."""
+__all__ = ["RunResult", "run_certificates"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -52,18 +41,6 @@ class RunResult:
     def verdict(self) -> Verdict:
         """SPEC §7 verdict."""
         return verdict_of(self.certificates)
-
-
-def _pending(ident: str, statement: str) -> Certificate:
-    return Certificate(
-        id=ident,
-        title=ident,
-        statement=statement,
-        status=Status.INCONCLUSIVE,
-        exact=False,
-        method="not decided",
-        reason="not implemented yet in this version of mascert; the claim is neither proved nor refuted",
-    )
 
 
 def run_certificates(s: Scenario, *, progress: Callable[[str], None] | None = None) -> RunResult:

@@ -1,11 +1,16 @@
-"""Protocol simulations: the linear protocol and Algorithm 1 (tube MPC), with the
-disturbance families of SPEC §8.  Simulations only cross-check certificates; they never
-certify.  (Algorithm 2, the distributed scheme, is still to come.)"""
+"""Protocol simulations: the linear protocol, Algorithm 1 (tube MPC, with the disturbance
+families of SPEC §8) and Algorithm 2 (distributed MPC with explicit message passing,
+:mod:`protocols.dmpc`).  Simulations only cross-check certificates; they never certify."""
 
 from protocols.disturbances import box_vertices, make_family
+from protocols.dmpc import DmpcData, DmpcTrajectory, simulate_dmpc, simulate_linear_dmpc
 from protocols.tube_mpc import StepRecord, Trajectory, TubeMPC, TubeProblemData, simulate, simulate_linear
 
 __all__ = [
+    "DmpcData",
+    "DmpcTrajectory",
+    "simulate_dmpc",
+    "simulate_linear_dmpc",
     "StepRecord",
     "Trajectory",
     "TubeMPC",
