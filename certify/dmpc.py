@@ -501,7 +501,6 @@ def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tup
     w1: list[Any] = []
     slacks: list[float] = []
     for i, ld in enumerate(k1):
-        pb = prob(ld.degree, ld.delta, True)
         found = None
         status = ""
         ph = phase1(s, ld, phase1_problem(ld.degree, ld.delta))
@@ -510,6 +509,7 @@ def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tup
             status = f"phase 1: σ* = {ph.sigma:.3g}"
         for mu in (K1_MARGIN, 0.0) if found is None else ():
             assert ld.x_hat is not None
+            pb = prob(ld.degree, ld.delta, True)  # the fallback search: the problem itself, bounds shrunk by μ
             sol = pb.solve(_fl(ld.x0), np.array([_fl(v) for v in ld.s_hat]), np.array([_fl(v) for v in ld.x_hat]), mu=mu)
             status = sol.status
             found = _exact_point(s, ld, sol.c) if sol.ok else None
