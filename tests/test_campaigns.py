@@ -5,7 +5,7 @@ import csv
 import io
 
 import pytest
-from hypothesis import find, given
+from hypothesis import find, given, settings
 from hypothesis import strategies as st
 
 from certify.cli import main
@@ -15,6 +15,9 @@ from certify.strategies import KINDS, connected_graphs, scenario_documents, syst
 from certify.sweep import TIMING_COLUMNS, load_grid, sweep
 
 # ----------------------------------------------------------------- strategies
+
+FIND = settings(database=None, derandomize=True)
+"""find() shrinks best-effort; derandomised it is the same minimal example on every machine."""
 
 
 @given(st.sampled_from(["tube", "dmpc"]).flatmap(lambda p: scenario_documents(p, max_agents=5, n=2)))
@@ -51,13 +54,13 @@ def test_graphs_are_connected(g):
 
 
 def test_generated_values_shrink_to_small_readable_cases():
-    doc = find(scenario_documents("tube"), lambda d: True)
+    doc = find(scenario_documents("tube"), lambda d: True, settings=FIND)
     assert doc["graph"]["agents"] == 2 and len(doc["graph"]["edges"]) == 1
     assert all(v == "0" for row in doc["initial"]["x0"] for v in row)
 
 
 def test_transformations_give_valid_scenarios_and_identity_is_identity():
-    doc = find(scenario_documents("tube", min_agents=3), lambda d: d["graph"]["agents"] == 3)
+    doc = find(scenario_documents("tube", min_agents=3), lambda d: d["graph"]["agents"] == 3, settings=FIND)
     r = scenario_from_dict(relabel(doc, [2, 0, 1]))
     assert r.agents == 3
     same = scenario_from_dict(transform_coordinates(doc, [0, 1], [1, 1]))
