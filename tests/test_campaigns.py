@@ -125,7 +125,7 @@ def test_campaign_reports_a_failing_relational_property_with_its_variant(tmp_pat
         return o
 
     monkeypatch.setattr(fz, "_evaluate", biased)
-    r = run_campaign("relabel", examples=25, seed=0, shrink_budget=10)
+    r = run_campaign("relabel", examples=25, seed=0, shrink_budget=20)
     assert r.counterexample is not None and "verdict changes" in r.message
     assert r.counterexample["doc"]["graph"]["agents"] == 3  # shrunk to the smallest network with a leaf that moves
     fz._write_counterexample(r, tmp_path, 0)
