@@ -360,14 +360,11 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
     say("initial feasibility")
     if Z is None or not tight_ok:
         certs.append(
-            Certificate(
-                id="tube.initial_feasibility",
+            _undecided(
+                "tube.initial_feasibility",
+                "needs the tightened sets and the terminal set",
+                ("tube.tightened_inputs", "tube.terminal_constraints"),
                 title="Initial feasibility",
-                statement=_STATEMENTS["tube.initial_feasibility"],
-                status=Status.INCONCLUSIVE,
-                exact=False,
-                reason="needs the tightened sets and the terminal set",
-                depends_on=("tube.tightened_inputs", "tube.terminal_constraints"),
             )
         )
     else:
@@ -436,27 +433,14 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
                 )
             )
         except ArithmeticError as exc:
-            certs.append(
-                Certificate(
-                    id="tube.disagreement_bound",
-                    title="Asymptotic disagreement bound",
-                    statement=_STATEMENTS["tube.disagreement_bound"],
-                    status=Status.INCONCLUSIVE,
-                    exact=False,
-                    reason=str(exc),
-                    depends_on=pre,
-                )
-            )
+            certs.append(_undecided("tube.disagreement_bound", str(exc), pre, title="Asymptotic disagreement bound"))
     else:
         certs.append(
-            Certificate(
-                id="tube.disagreement_bound",
+            _undecided(
+                "tube.disagreement_bound",
+                "needs recursive and initial feasibility (c(k) → 0)",
+                pre,
                 title="Asymptotic disagreement bound",
-                statement=_STATEMENTS["tube.disagreement_bound"],
-                status=Status.INCONCLUSIVE,
-                exact=False,
-                reason="needs recursive and initial feasibility (c(k) → 0)",
-                depends_on=pre,
             )
         )
     certs.append(_consensus_mode(s))
@@ -543,11 +527,11 @@ def _terminal_as_published(tm: TubeModel) -> Certificate:
     )
 
 
-def _undecided(ident: str, reason: str, depends_on: tuple[str, ...], **kw: Any) -> Certificate:
+def _undecided(ident: str, reason: str, depends_on: tuple[str, ...], *, title: str | None = None, **kw: Any) -> Certificate:
     """An INCONCLUSIVE tube certificate with its SPEC statement."""
     return Certificate(
         id=ident,
-        title=ident,
+        title=title or ident,
         statement=_STATEMENTS[ident],
         status=Status.INCONCLUSIVE,
         exact=False,
