@@ -208,6 +208,28 @@ def _per_agent(series: Sequence[Sequence[float]], M: int) -> np.ndarray:
     return arr.reshape(arr.shape[0], M, -1)
 
 
+def _panels(
+    X: np.ndarray, width: float, ylabel: str, title: str, *, legend: bool = False, bounds: Sequence[float] | None = None
+) -> str:
+    """One panel per component of a (steps × agents × components) series, one line per
+    agent, with ±bounds dashed where given."""
+    k = X.shape[2]
+    fig, axes = plt.subplots(1, k, figsize=(min(width * k, 12), 2.8), squeeze=False, layout="constrained")
+    for c in range(k):
+        ax = axes[0][c]
+        for i in range(X.shape[1]):
+            ax.plot(X[:, i, c], lw=0.9, label=f"agent {i + 1}" if legend else None)
+        if bounds is not None and c < len(bounds):
+            for sgn in (1, -1):
+                ax.axhline(sgn * bounds[c], color="#c0392b", ls="--", lw=1)
+        ax.set_xlabel("time step k")
+        ax.set_ylabel(ylabel.format(c + 1))
+    if legend:
+        axes[0][0].legend(fontsize=6)
+    fig.suptitle(title)
+    return _svg(fig)
+
+
 def simulation(
     fam: dict[str, Any],
     M: int,
@@ -221,34 +243,19 @@ def simulation(
     out: list[str] = []
     states, inputs = fam.get("states"), fam.get("inputs")
     if states:
-        X = _per_agent(states, M)
-        n = X.shape[2]
-        fig, axes = plt.subplots(1, n, figsize=(min(3.2 * n, 12), 2.8), squeeze=False, layout="constrained")
-        for c in range(n):
-            ax = axes[0][c]
-            for i in range(M):
-                ax.plot(X[:, i, c], lw=0.9, label=f"agent {i + 1}" if M <= 8 else None)
-            ax.set_xlabel("time step k")
-            ax.set_ylabel(f"state x_i[{c + 1}] (state units)")
-        if M <= 8:
-            axes[0][0].legend(fontsize=6)
-        fig.suptitle(f"{name}: states per agent")
-        out.append(_svg(fig))
+        out.append(
+            _panels(_per_agent(states, M), 3.2, "state x_i[{}] (state units)", f"{name}: states per agent", legend=M <= 8)
+        )
     if inputs:
-        U = _per_agent(inputs, M)
-        m = U.shape[2]
-        fig, axes = plt.subplots(1, m, figsize=(min(3.4 * m, 12), 2.8), squeeze=False, layout="constrained")
-        for c in range(m):
-            ax = axes[0][c]
-            for i in range(M):
-                ax.plot(U[:, i, c], lw=0.9)
-            if u_bounds is not None and c < len(u_bounds):
-                for sgn in (1, -1):
-                    ax.axhline(sgn * u_bounds[c], color="#c0392b", ls="--", lw=1)
-            ax.set_xlabel("time step k")
-            ax.set_ylabel(f"input u_i[{c + 1}] (input units)")
-        fig.suptitle(f"{name}: inputs per agent (bounds dashed)")
-        out.append(_svg(fig))
+        out.append(
+            _panels(
+                _per_agent(inputs, M),
+                3.4,
+                "input u_i[{}] (input units)",
+                f"{name}: inputs per agent (bounds dashed)",
+                bounds=u_bounds,
+            )
+        )
     fig, axes = plt.subplots(1, 2, figsize=(9.5, 2.8), layout="constrained")
     cn = fam.get("c_norm") or []
     axes[0].plot(cn, color="#2c5aa0")
