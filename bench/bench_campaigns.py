@@ -11,8 +11,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from certify.fuzz import run_campaign
-from certify.sweep import load_grid, sweep
+from certify.campaigns.fuzz import run_campaign
+from certify.campaigns.sweep import load_grid, sweep
 
 GRID = """
 [base]

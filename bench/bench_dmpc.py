@@ -17,9 +17,9 @@ import tomllib
 import networkx as nx
 import numpy as np
 
-from certify.cli import example_text
+from certify.input.examples import example_text
+from certify.input.scenario import scenario_from_dict
 from certify.pipeline import run_certificates
-from certify.scenario import scenario_from_dict
 from protocols.dmpc import DmpcData, simulate_dmpc
 
 

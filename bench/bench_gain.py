@@ -20,10 +20,10 @@ def _case(kind: str, m: int, q: mp.Queue) -> None:  # type: ignore[type-arg]
     import networkx as nx
     import numpy as np
 
-    from certify.exact import from_rows
-    from certify.gain import certify_gain, design_gain
-    from certify.graph import spectral_enclosure
-    from certify.scenario import scenario_from_dict
+    from certify.analysis.gain import certify_gain, design_gain
+    from certify.analysis.graph import spectral_enclosure
+    from certify.input.scenario import scenario_from_dict
+    from certify.trusted.exact import from_rows
 
     g = nx.path_graph(m) if kind == "path" else nx.random_regular_graph(3, m, seed=1)
     lap = nx.laplacian_matrix(g, nodelist=range(m)).toarray()

@@ -25,8 +25,8 @@ def _system(m: int):  # type: ignore[no-untyped-def]
     import networkx as nx
     import numpy as np
 
-    from certify.exact import rationalise_matrix
-    from certify.gain import design_gain
+    from certify.analysis.gain import design_gain
+    from certify.trusted.exact import rationalise_matrix
 
     L = nx.laplacian_matrix(nx.path_graph(m)).toarray()
     ev = np.linalg.eigvalsh(L.astype(float))

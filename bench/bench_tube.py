@@ -16,8 +16,8 @@ import time
 def _scenario(kind: str, m: int):  # type: ignore[no-untyped-def]
     import tomllib
 
-    from certify.cli import example_text
-    from certify.scenario import scenario_from_dict
+    from certify.input.examples import example_text
+    from certify.input.scenario import scenario_from_dict
 
     doc = tomllib.loads(example_text("oscillators"))
     doc["graph"] = {"family": kind, "agents": m}
@@ -41,10 +41,10 @@ def _case(kind: str, m: int, q: mp.Queue) -> None:  # type: ignore[type-arg]
 
 
 def _end_to_end() -> None:
-    from certify.cli import example_text
     from certify.crosscheck import tube_crosscheck
+    from certify.input.examples import example_text
+    from certify.input.scenario import loads_scenario
     from certify.pipeline import run_certificates
-    from certify.scenario import loads_scenario
 
     t0 = time.perf_counter()
     r = run_certificates(loads_scenario(example_text("oscillators")))
@@ -63,10 +63,10 @@ def _per_step() -> None:
     import cvxpy as cp
     import numpy as np
 
-    from certify.cli import example_text
     from certify.crosscheck import problem_data
+    from certify.input.examples import example_text
+    from certify.input.scenario import loads_scenario
     from certify.pipeline import run_certificates
-    from certify.scenario import loads_scenario
     from protocols import TubeMPC
 
     r = run_certificates(loads_scenario(example_text("oscillators")))

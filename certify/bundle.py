@@ -15,8 +15,8 @@ from typing import Any
 import jsonschema
 
 from certify import __version__
-from certify.errors import BundleError
 from certify.pipeline import RunResult
+from certify.trusted.errors import BundleError
 
 __all__ = [
     "SCHEMA_VERSION",

@@ -10,21 +10,19 @@ import argparse
 import shlex
 import sys
 import time
-from importlib import resources
 from pathlib import Path
 from typing import Any, NoReturn
 
 from certify import __version__
 from certify.bundle import make_bundle, read_bundle, write_json_atomic
-from certify.certificate import Verdict
-from certify.checker import check_bundle
-from certify.errors import MascertError, UsageError
+from certify.exitcodes import EXIT_CODES
+from certify.input.examples import example_names, example_text
+from certify.input.scenario import load_scenario
 from certify.pipeline import run_certificates
-from certify.scenario import load_scenario
+from certify.trusted.checker import check_bundle
+from certify.trusted.errors import MascertError, UsageError
 
-__all__ = ["main", "EXIT_CODES", "example_names", "example_text"]
-
-EXIT_CODES = {Verdict.CERTIFIED: 0, Verdict.NOT_CERTIFIED: 1, Verdict.INCONCLUSIVE: 3}
+__all__ = ["main"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -32,19 +30,6 @@ class _Parser(argparse.ArgumentParser):
         self.print_usage(sys.stderr)
         print(f"certify: error: {message}", file=sys.stderr)
         raise SystemExit(2)
-
-
-def example_names() -> list[str]:
-    """Names of the shipped scenarios."""
-    root = resources.files("certify._examples")
-    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
-
-
-def example_text(name: str) -> str:
-    """The TOML text of a shipped scenario."""
-    if name not in example_names():
-        raise UsageError(f"no example named {name!r} (available: {', '.join(example_names())})")
-    return resources.files("certify._examples").joinpath(f"{name}.toml").read_text(encoding="utf-8")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -135,7 +120,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def _cmd_fuzz(args: argparse.Namespace) -> int:
-    from certify.fuzz import PROPERTIES, fuzz
+    from certify.campaigns.fuzz import PROPERTIES, fuzz
 
     profiles = {"ci": 10, "deep": 200}
     examples = args.examples if args.examples is not None else profiles[args.profile]
@@ -184,7 +169,7 @@ def _cmd_fuzz(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from certify.sweep import load_grid, sweep
+    from certify.campaigns.sweep import load_grid, sweep
 
     grid = load_grid(args.grid)
     if args.out:

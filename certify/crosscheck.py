@@ -13,7 +13,7 @@ import numpy as np
 
 from certify.certificate import Status
 from certify.pipeline import RunResult
-from certify.tube_model import mat_to_rows
+from certify.trusted.tube_model import mat_to_rows
 
 __all__ = ["tube_crosscheck", "dmpc_crosscheck", "problem_data", "INPUT_TOLERANCE", "LYAPUNOV_TOLERANCE"]
 

@@ -6,22 +6,22 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from certify.agents import (
+from certify.analysis.agents import (
     certify_consensusable,
     certify_controllable,
     certify_semistable,
     spectral_class,
 )
-from certify.certificate import Certificate, Timer, Verdict, verdict_of
-from certify.gain import certify_cost_bound, certify_gain, certify_lemma5_as_published
-from certify.graph import (
+from certify.analysis.gain import certify_cost_bound, certify_gain, certify_lemma5_as_published
+from certify.analysis.graph import (
     analyse_graph,
     certify_connected,
     certify_spectrum,
     certify_undirected,
     spectral_enclosure,
 )
-from certify.scenario import Scenario
+from certify.certificate import Certificate, Timer, Verdict, verdict_of
+from certify.input.scenario import Scenario
 
 __all__ = ["RunResult", "run_certificates"]
 
@@ -72,12 +72,12 @@ def run_certificates(s: Scenario, *, progress: Callable[[str], None] | None = No
         certs.append(certify_lemma5_as_published(s, gain, analysis.algebraic_connectivity, analysis.lambda_max))
     tube = dmpc = None
     if s.protocol == "tube":
-        from certify.tube import certify_tube
+        from certify.tube.certificates import certify_tube
 
         tube = certify_tube(s, gain, progress=say)
         certs.extend(tube.certificates)
     else:
-        from certify.dmpc import certify_dmpc
+        from certify.dmpc.certificates import certify_dmpc
 
         dmpc = certify_dmpc(s, enc, progress=say)
         certs.extend(dmpc.certificates)

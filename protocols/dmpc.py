@@ -185,7 +185,7 @@ class Phase1Problem:
     for t = 1..N−1, and the terminal constraint ≤ (β_s²/M)(1 + σ).
 
     σ* < 0 gives the point with the largest uniform relative slack −σ*; σ* > 0 proves (after
-    the exact check of its duals, in certify.dmpc) that P_i is infeasible.
+    the exact check of its duals, in certify.dmpc.certificates) that P_i is infeasible.
     """
 
     def __init__(self, data: DmpcData, degree: int, delta: float) -> None:

@@ -13,10 +13,10 @@ from fractions import Fraction
 
 from sets._errors import EmptySetError, SetError, UnboundedError, VerificationError
 from sets._lp import LPResult, LPStatus, maximize
-from sets.base import ConvexSet
+from sets.base import Containment, ConvexSet, LinearMap, MinkowskiSum
 from sets.box import Box
 from sets.ellipsoid import Ellipsoid
-from sets.hpolytope import Containment, HPolytope, InteriorPoint, Redundancy, SupportCertificate
+from sets.hpolytope import HPolytope, InteriorPoint, Redundancy, SupportCertificate
 from sets.invariant import (
     AdmissibleSet,
     RPIOuterBound,
@@ -25,7 +25,6 @@ from sets.invariant import (
     mrpi_outer_bound,
     reach_support_sum,
 )
-from sets.lazy import LinearMap, MinkowskiSum
 from sets.witness import DualWitness, rebuild_dual, verify_dual
 
 __all__ = [

@@ -8,17 +8,33 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
+from dataclasses import dataclass
 from fractions import Fraction
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from sets.lazy import LinearMap, MinkowskiSum
+from sets._errors import SetError
+from sets._exact import is_exact_number, qmat, to_q
 
-__all__ = ["ConvexSet", "Number"]
+__all__ = ["ConvexSet", "Number", "Containment", "LinearMap", "MinkowskiSum"]
 
 Number = Fraction | float
+
+
+@dataclass(frozen=True, slots=True)
+class Containment:
+    """Result of X ⊆ Y.  When it holds, ``witnesses[j]`` proves row j of Y (a dual
+    witness over X's rows for an H-polytope X, or the exact support value otherwise);
+    when it fails, ``counterexample`` is a point of X outside Y and ``row`` the violated row."""
+
+    holds: bool
+    witnesses: tuple[Any, ...] = ()
+    counterexample: tuple[Number, ...] | None = None
+    row: int | None = None
+
+    def __bool__(self) -> bool:
+        return self.holds
 
 
 class ConvexSet(ABC):
@@ -44,33 +60,26 @@ class ConvexSet(ABC):
 
     def linear_map(self, M: Sequence[Sequence[Any]] | np.ndarray) -> LinearMap:
         """The lazy image M·X."""
-        from sets.lazy import LinearMap
-
         return LinearMap(M, self)
 
     def minkowski_sum(self, other: ConvexSet) -> MinkowskiSum:
         """The lazy sum X ⊕ Y."""
-        from sets.lazy import MinkowskiSum
-
         return MinkowskiSum(self, other)
 
-    def is_subset(self, other: Any) -> Any:
+    def is_subset(self, other: Any) -> Containment:
         """X ⊆ Y for an H-polytope Y, row by row through support values (exact when X is);
         the witnesses are the support values h_X(G_j) ≤ g_j, and a failure names the row
         (subclasses add a counterexample point where they can)."""
-        from sets._exact import to_q
-        from sets.hpolytope import Containment, HPolytope
-
-        if not isinstance(other, HPolytope):
-            raise TypeError("is_subset needs an HPolytope on the right")
+        rows, rhs = getattr(other, "H", None), getattr(other, "h", None)
+        if rows is None or rhs is None:
+            raise TypeError("is_subset needs an H-polytope (rows H, right-hand sides h) on the right")
         if other.dim != self.dim:
-            from sets._errors import SetError
-
             raise SetError(f"dimensions differ: R^{self.dim} and R^{other.dim}")
+        both_exact = self.exact and bool(other.exact)
         vals = []
-        for j, (g, b) in enumerate(zip(other.H, other.h, strict=True)):
+        for j, (g, b) in enumerate(zip(rows, rhs, strict=True)):
             v = self.support(list(g))
-            bad = to_q(v) > to_q(b) if (self.exact and other.exact) else float(v) > float(b) + 1e-9 * (1 + abs(float(b)))
+            bad = to_q(v) > to_q(b) if both_exact else float(v) > float(b) + 1e-9 * (1 + abs(float(b)))
             if bad:
                 return Containment(False, (), self._maximiser(list(g)), j)
             vals.append(v)
@@ -82,6 +91,65 @@ class ConvexSet(ABC):
 
     def _check_direction(self, d: Sequence[Any]) -> None:
         if len(d) != self.dim:
-            from sets._errors import SetError
-
             raise SetError(f"direction has {len(d)} entries; the set lives in R^{self.dim}")
+
+
+class LinearMap(ConvexSet):
+    """M·X = {Mx : x ∈ X}; support(d) = X.support(Mᵀd)."""
+
+    def __init__(self, M: Sequence[Sequence[Any]] | np.ndarray, X: ConvexSet) -> None:
+        rows = [list(r) for r in M]
+        if not rows or any(len(r) != X.dim for r in rows):
+            raise SetError(f"M must have {X.dim} columns to act on a set in R^{X.dim}")
+        self._exact_m = all(is_exact_number(v) for r in rows for v in r)
+        self.M: Any = qmat(rows) if self._exact_m else np.array(rows, dtype=float)
+        self.X = X
+
+    @property
+    def dim(self) -> int:
+        return len(self.M)
+
+    @property
+    def exact(self) -> bool:
+        return self._exact_m and self.X.exact
+
+    def support(self, d: Sequence[Any]) -> Number:
+        self._check_direction(d)
+        if self.exact:
+            dq = [to_q(v) for v in d]
+            md = [sum((self.M[i][j] * dq[i] for i in range(self.dim)), Fraction(0)) for j in range(self.X.dim)]
+            return self.X.support(md)
+        md_f = np.asarray(self.M, dtype=float).T @ np.array([float(v) for v in d])
+        return float(self.X.support(list(md_f)))
+
+    def contains(self, x: Sequence[Any]) -> bool:
+        raise SetError("membership in a lazy linear map needs an LP; use HPolytope.affine_preimage for invertible maps")
+
+
+class MinkowskiSum(ConvexSet):
+    """X ⊕ Y; support(d) = h_X(d) + h_Y(d)."""
+
+    def __init__(self, X: ConvexSet, Y: ConvexSet) -> None:
+        if X.dim != Y.dim:
+            raise SetError(f"dimensions differ: R^{X.dim} and R^{Y.dim}")
+        self.X, self.Y = X, Y
+
+    @property
+    def dim(self) -> int:
+        return self.X.dim
+
+    @property
+    def exact(self) -> bool:
+        return self.X.exact and self.Y.exact
+
+    def support(self, d: Sequence[Any]) -> Number:
+        self._check_direction(d)
+        a, b = self.X.support(d), self.Y.support(d)
+        if self.exact:
+            return to_q(a) + to_q(b)
+        return float(a) + float(b)
+
+    def contains(self, x: Sequence[Any]) -> bool:
+        raise SetError(
+            "membership in a lazy Minkowski sum needs an LP; use HPolytope.minkowski_sum_concrete in low dimension"
+        )

@@ -12,8 +12,8 @@ from typing import Any
 
 from sets._errors import SetError
 from sets._exact import dot, is_exact_number, qmat, qvec, solve_square
-from sets.base import ConvexSet
-from sets.hpolytope import Containment, HPolytope
+from sets.base import Containment, ConvexSet
+from sets.hpolytope import HPolytope
 
 __all__ = ["Ellipsoid"]
 

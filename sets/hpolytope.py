@@ -19,7 +19,7 @@ import numpy as np
 from sets._errors import EmptySetError, SetError, UnboundedError, VerificationError
 from sets._exact import dot, is_exact_number, qvec, to_q
 from sets._lp import LPStatus, maximize
-from sets.base import ConvexSet, Number
+from sets.base import Containment, ConvexSet, Number
 from sets.witness import DualWitness, primal_vertex, rebuild_dual, verify_dual
 
 __all__ = ["HPolytope", "SupportCertificate", "Containment", "InteriorPoint", "Redundancy"]
@@ -32,21 +32,6 @@ class SupportCertificate:
     value: Fraction
     x: tuple[Fraction, ...]
     dual: DualWitness
-
-
-@dataclass(frozen=True, slots=True)
-class Containment:
-    """Result of X ⊆ Y.  When it holds, ``witnesses[j]`` proves row j of Y (a dual
-    witness over X's rows for an H-polytope X, or the exact support value otherwise);
-    when it fails, ``counterexample`` is a point of X outside Y and ``row`` the violated row."""
-
-    holds: bool
-    witnesses: tuple[Any, ...] = ()
-    counterexample: tuple[Number, ...] | None = None
-    row: int | None = None
-
-    def __bool__(self) -> bool:
-        return self.holds
 
 
 @dataclass(frozen=True, slots=True)

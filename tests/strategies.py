@@ -5,7 +5,7 @@ from fractions import Fraction
 import networkx as nx
 from hypothesis import strategies as st
 
-from certify.exact import Matrix, from_rows
+from certify.trusted.exact import Matrix, from_rows
 
 small_q = st.builds(Fraction, st.integers(-6, 6), st.integers(1, 4))
 

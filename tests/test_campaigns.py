@@ -8,11 +8,11 @@ import pytest
 from hypothesis import find, given, settings
 from hypothesis import strategies as st
 
+from certify.campaigns.fuzz import relabel, run_campaign, transform_coordinates
+from certify.campaigns.strategies import KINDS, connected_graphs, scenario_documents, systems
+from certify.campaigns.sweep import TIMING_COLUMNS, load_grid, sweep
 from certify.cli import main
-from certify.fuzz import relabel, run_campaign, transform_coordinates
-from certify.scenario import loads_scenario, scenario_from_dict, scenario_to_toml
-from certify.strategies import KINDS, connected_graphs, scenario_documents, systems
-from certify.sweep import TIMING_COLUMNS, load_grid, sweep
+from certify.input.scenario import loads_scenario, scenario_from_dict, scenario_to_toml
 
 # ----------------------------------------------------------------- strategies
 
@@ -39,7 +39,7 @@ def test_systems_have_the_requested_spectral_class(case):
         assert rho > 1
     else:
         assert abs(rho - 1) < 1e-12
-    from certify.proofs import is_controllable, semistability
+    from certify.trusted.proofs import is_controllable, semistability
 
     assert is_controllable(A, B)
     if kind == "semistable":
@@ -86,8 +86,8 @@ def test_campaign_catches_a_tightening_that_forgets_a_term(tmp_path, monkeypatch
     `check` property, shrunk, and written as a scenario that `certify run` reproduces."""
     from fractions import Fraction
 
-    import certify.tube as tube
-    from certify.tube_model import TubeModel, mat_to_rows
+    import certify.tube.certificates as tube
+    from certify.trusted.tube_model import TubeModel, mat_to_rows
 
     class Mutant(TubeModel):
         def tightening(self, t_max):
@@ -114,7 +114,7 @@ def test_campaign_catches_a_tightening_that_forgets_a_term(tmp_path, monkeypatch
 
 def test_campaign_reports_a_failing_relational_property_with_its_variant(tmp_path, monkeypatch):
     """A deliberately label-dependent verdict (a mutant) is found and both scenarios written."""
-    import certify.fuzz as fz
+    import certify.campaigns.fuzz as fz
 
     real = fz._evaluate
 

@@ -9,10 +9,11 @@ import jsonschema
 import pytest
 
 from certify.bundle import bundle_schema, certificates_sha256, make_bundle
-from certify.checker import check_bundle
-from certify.cli import example_names, example_text, main
+from certify.cli import main
+from certify.input.examples import example_names, example_text
+from certify.input.scenario import loads_scenario, scenario_sha256
 from certify.pipeline import run_certificates
-from certify.scenario import loads_scenario, scenario_sha256
+from certify.trusted.checker import check_bundle
 
 
 def _bundle(name):

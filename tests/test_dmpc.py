@@ -12,13 +12,17 @@ from hypothesis import assume, given, note
 from hypothesis import strategies as st
 from strategies import connected_graphs, laplacian_of
 
+from certify.analysis.graph import analyse_graph, spectral_enclosure
 from certify.bundle import certificates_sha256, make_bundle
 from certify.certificate import Status, Verdict
-from certify.checker import check_bundle
-from certify.cli import example_text, main
+from certify.cli import main
 from certify.crosscheck import dmpc_crosscheck
-from certify.dmpc import _k0_data, certify_mode_decrease, certify_terminal_admissible, k1_data
-from certify.dmpc_model import (
+from certify.dmpc.certificates import _k0_data, certify_mode_decrease, certify_terminal_admissible, k1_data
+from certify.input.examples import example_text
+from certify.input.scenario import loads_scenario, scenario_from_dict
+from certify.pipeline import run_certificates
+from certify.trusted.checker import check_bundle
+from certify.trusted.dmpc_model import (
     k0_kkt_holds,
     lagrangian_minimum,
     local_violations,
@@ -27,10 +31,7 @@ from certify.dmpc_model import (
     sqrt_upper,
     tightening_margins,
 )
-from certify.exact import format_rational
-from certify.graph import analyse_graph, spectral_enclosure
-from certify.pipeline import run_certificates
-from certify.scenario import loads_scenario, scenario_from_dict
+from certify.trusted.exact import format_rational
 
 # ----------------------------------------------------------------- the thesis' §3.5 example
 
@@ -206,7 +207,7 @@ def test_k0_plan_is_the_exact_optimum_and_kkt_rejects_perturbations(dmpc5):
     # an independent float solve of the same QP (scipy SLSQP on u) agrees to solver accuracy
     from scipy.optimize import minimize
 
-    from certify.dmpc_model import _affine_c
+    from certify.trusted.dmpc_model import _affine_c
 
     T, q = _affine_c(s, ld)
     Tf = np.array([[float(v) for v in r] for r in T])

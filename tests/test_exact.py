@@ -9,7 +9,7 @@ from hypothesis import assume, given, note
 from hypothesis import strategies as st
 from strategies import matrices, symmetric_matrices
 
-from certify.exact import (
+from certify.trusted.exact import (
     charpoly,
     definiteness_counterexample,
     format_rational,

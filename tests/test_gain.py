@@ -10,14 +10,14 @@ from hypothesis import assume, given, note
 from hypothesis import strategies as st
 from strategies import connected_graphs, laplacian_of, matrices
 
+from certify.analysis.gain import certify_gain, design_gain
+from certify.analysis.graph import analyse_graph, spectral_enclosure
 from certify.certificate import Status
-from certify.cli import example_text
-from certify.exact import from_rows, identity
-from certify.gain import certify_gain, design_gain
-from certify.graph import analyse_graph, spectral_enclosure
+from certify.input.examples import example_text
+from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
-from certify.proofs import is_controllable
-from certify.scenario import loads_scenario, scenario_from_dict
+from certify.trusted.exact import from_rows, identity
+from certify.trusted.proofs import is_controllable
 
 
 def _by_id(result):

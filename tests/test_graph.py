@@ -8,9 +8,7 @@ from hypothesis import given, note
 from hypothesis import strategies as st
 from strategies import connected_graphs, laplacian_of
 
-from certify.certificate import Status
-from certify.exact import from_rows
-from certify.graph import (
+from certify.analysis.graph import (
     DEFAULT_REL_WIDTH,
     analyse_graph,
     certify_connected,
@@ -18,7 +16,9 @@ from certify.graph import (
     simplest_between,
     spectral_enclosure,
 )
-from certify.proofs import lambda2_at_most, lambda2_exceeds, lambda_max_at_least, lambda_max_at_most
+from certify.certificate import Status
+from certify.trusted.exact import from_rows
+from certify.trusted.proofs import lambda2_at_most, lambda2_exceeds, lambda_max_at_least, lambda_max_at_most
 
 
 @given(connected_graphs())
@@ -92,8 +92,8 @@ def test_simplest_between_is_in_range(lo, width):
 
 @given(st.integers(2, 5), st.data())
 def test_undirected_check_matches_its_definition(n, data):
-    from certify.exact import is_symmetric
-    from certify.proofs import laplacian_is_undirected
+    from certify.trusted.exact import is_symmetric
+    from certify.trusted.proofs import laplacian_is_undirected
 
     vals = st.sampled_from([Fraction(0), Fraction(0), Fraction(-1), Fraction(1, 2), Fraction(-3, 2)])
     rows = [[data.draw(vals) for _ in range(n)] for _ in range(n)]

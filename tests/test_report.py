@@ -12,10 +12,11 @@ from pathlib import Path
 import pytest
 
 from certify.bundle import make_bundle
-from certify.cli import example_text, main
+from certify.cli import main
 from certify.crosscheck import dmpc_crosscheck, tube_crosscheck
+from certify.input.examples import example_text
+from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
-from certify.scenario import loads_scenario, scenario_from_dict
 from reports import SECTIONS, render_index, render_report, write_report
 
 HOSTILE = "<script>alert(1)</script><img src=x onerror=alert(2)>"

@@ -7,9 +7,9 @@ from fractions import Fraction
 
 import pytest
 
-from certify.cli import example_names, example_text
-from certify.errors import ScenarioError
-from certify.scenario import loads_scenario, scenario_from_dict
+from certify.input.examples import example_names, example_text
+from certify.input.scenario import loads_scenario, scenario_from_dict
+from certify.trusted.errors import ScenarioError
 
 BASE = example_text("oscillators")
 

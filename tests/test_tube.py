@@ -9,10 +9,10 @@ import pytest
 
 from certify.bundle import certificates_sha256, make_bundle
 from certify.certificate import Status, Verdict
-from certify.checker import check_bundle
-from certify.cli import example_text
+from certify.input.examples import example_text
+from certify.input.scenario import loads_scenario, scenario_from_dict, scenario_sha256
 from certify.pipeline import run_certificates
-from certify.scenario import loads_scenario, scenario_from_dict, scenario_sha256
+from certify.trusted.checker import check_bundle
 
 TUBE_IDS = [
     "tube.tightened_inputs",
@@ -132,9 +132,9 @@ def test_terminal_set_is_invariant_under_sampled_disturbances():
     r = _run(example_text("oscillators"))
     Z, tm = r.tube.terminal, r.tube.model
     PhiD = np.array(
-        [[float(v) for v in row] for row in __import__("certify.tube_model", fromlist=["x"]).mat_to_rows(tm.Phi_D)]
+        [[float(v) for v in row] for row in __import__("certify.trusted.tube_model", fromlist=["x"]).mat_to_rows(tm.Phi_D)]
     )
-    from certify.tube_model import mat_to_rows
+    from certify.trusted.tube_model import mat_to_rows
 
     DN = np.array(mat_to_rows(tm.phi_d_power(tm.N) * tm.T), dtype=float)
     H, h = np.array(Z.H, dtype=float), np.array(Z.h, dtype=float)

@@ -10,11 +10,12 @@ from hypothesis import strategies as st
 from strategies import connected_graphs, laplacian_of
 
 from certify.certificate import Verdict
-from certify.cli import example_text, main
+from certify.cli import main
 from certify.crosscheck import problem_data, tube_crosscheck
+from certify.input.examples import example_text
+from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
-from certify.proofs import is_controllable
-from certify.scenario import loads_scenario, scenario_from_dict
+from certify.trusted.proofs import is_controllable
 from protocols import TubeMPC, box_vertices, make_family, simulate
 
 
@@ -73,7 +74,7 @@ def test_certified_oscillators_simulate_inside_bounds():
 def test_the_certificates_reject_a_mutant_that_forgets_the_tightening(monkeypatch):
     """A tightening that forgets every term (U_t = U) is caught by the row-by-row check of
     condition (ii), which does not trust how the terminal set was built."""
-    from certify import tube_model
+    from certify.trusted import tube_model
 
     monkeypatch.setattr(tube_model.TubeModel, "tightened_bounds", lambda self, t: list(self.g))
     r = run_certificates(loads_scenario(example_text("oscillators")))
@@ -83,8 +84,8 @@ def test_the_certificates_reject_a_mutant_that_forgets_the_tightening(monkeypatc
 def test_a_false_pass_raises_the_soundness_alarm(tmp_path, monkeypatch):
     """A mutant that claims initial feasibility for an x0 far outside the feasible set is
     contradicted by the simulation at step 0, and the run exits 4 naming the step."""
-    from certify import tube
     from certify.certificate import Certificate, Status
+    from certify.tube import certificates as tube
 
     def fake_initial(tm, F, f, t0):
         return Certificate(id="tube.initial_feasibility", title="x", statement="x", status=Status.PASS, witness={})

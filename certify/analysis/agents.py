@@ -9,10 +9,10 @@ from typing import Any
 
 import flint
 
+from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status, Timer
-from certify.exact import Matrix, charpoly, format_rational, is_schur
-from certify.graph import SpectralEnclosure
-from certify.proofs import (
+from certify.trusted.exact import Matrix, charpoly, format_rational, is_schur
+from certify.trusted.proofs import (
     controllability_matrix,
     is_controllable,
     semistability,

@@ -22,8 +22,8 @@ from typing import Any
 
 import flint
 
-from certify.exact import Matrix
-from certify.scenario import Scenario
+from certify.input.scenario import Scenario
+from certify.trusted.exact import Matrix
 
 __all__ = ["TubeModel", "fq", "to_fraction", "mat_to_rows"]
 

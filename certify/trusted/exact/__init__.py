@@ -6,8 +6,8 @@ Nothing in this package imports a solver or computes with floating point, except
 Every PASS certificate of mascert is, in the end, a statement proved by these functions.
 """
 
-from certify.exact.ldl import LDL, definiteness_counterexample, inertia, ldl
-from certify.exact.linalg import (
+from certify.trusted.exact.ldl import LDL, definiteness_counterexample, inertia, ldl
+from certify.trusted.exact.linalg import (
     Matrix,
     Vector,
     add,
@@ -28,14 +28,14 @@ from certify.exact.linalg import (
     transpose,
     zeros,
 )
-from certify.exact.poly import (
+from certify.trusted.exact.poly import (
     charpoly,
     is_schur,
     poly_deriv,
     poly_divide_linear,
     poly_eval,
 )
-from certify.exact.rational import (
+from certify.trusted.exact.rational import (
     format_rational,
     parse_rational,
     rationalise,

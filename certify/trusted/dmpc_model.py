@@ -20,7 +20,8 @@ from typing import Any
 
 import flint
 
-from certify.exact import (
+from certify.input.scenario import Scenario
+from certify.trusted.exact import (
     Matrix,
     Vector,
     add,
@@ -34,7 +35,6 @@ from certify.exact import (
     sub,
     transpose,
 )
-from certify.scenario import Scenario
 
 __all__ = [
     "sqrt_upper",
@@ -475,7 +475,7 @@ def lagrangian_minimum(
         return None
     if len(mu) != s.horizon or len(lam) != s.horizon or any(len(row) != len(s.u_H) for row in lam):
         return None
-    from certify.exact import inertia
+    from certify.trusted.exact import inertia
 
     if inertia(s.S2)[1] != 0:  # ℓ must be convex: S2 ⪰ 0
         return None

@@ -4,7 +4,7 @@ Everything is exact and small by construction, and shrinks towards readable case
 fewer agents, a path graph, smaller denominators, zero initial states.
 
 >>> from hypothesis import given
->>> from certify.strategies import scenarios
+>>> from certify.campaigns.strategies import scenarios
 >>> @given(scenarios(protocol="tube"))
 ... def test_loads(s):
 ...     assert s.agents >= 2
@@ -21,7 +21,7 @@ systems(n, m, kind)
 scenario_documents(protocol, ...)
     a scenario as a plain dict (what a TOML file holds), valid by construction.
 scenarios(protocol, ...)
-    the same, validated into a :class:`certify.scenario.Scenario`.
+    the same, validated into a :class:`certify.input.scenario.Scenario`.
 """
 
 from __future__ import annotations
@@ -34,9 +34,9 @@ import numpy as np
 from hypothesis import assume
 from hypothesis import strategies as st
 
-from certify.exact import Matrix, format_rational, from_rows
-from certify.proofs import is_controllable
-from certify.scenario import Scenario, scenario_from_dict
+from certify.input.scenario import Scenario, scenario_from_dict
+from certify.trusted.exact import Matrix, format_rational, from_rows
+from certify.trusted.proofs import is_controllable
 
 __all__ = [
     "FAMILIES",

@@ -16,12 +16,12 @@ from typing import Any
 
 import numpy as np
 
-from certify.agents import spectral_class
+from certify.analysis.agents import spectral_class
+from certify.analysis.gain import GainResult
 from certify.certificate import Certificate, Status
-from certify.exact import format_rational
-from certify.gain import GainResult
-from certify.scenario import Scenario
-from certify.tube_model import TubeModel, mat_to_rows
+from certify.input.scenario import Scenario
+from certify.trusted.exact import format_rational
+from certify.trusted.tube_model import TubeModel, mat_to_rows
 from sets import HPolytope, SetError, VerificationError, maximal_admissible_set, verify_dual
 from sets.witness import DualWitness, rebuild_dual
 
@@ -80,7 +80,7 @@ def initial_lp(tm: TubeModel, F: list[list[Fraction]], f: list[Fraction]) -> tup
 
     Rows: G[(L⊗K)x(t) + c(t)] ≤ g − σ_t for t < N, and F·T·x(N) ≤ f, with
     x(t) = Φᵗx0 + Σ_{s<t} Φ^{t−1−s}(I⊗B)c(s)."""
-    from certify.tube_model import _mat
+    from certify.trusted.tube_model import _mat
 
     s = tm.s
     M, n, m, N = tm.M, tm.n, tm.m, tm.N
@@ -205,7 +205,7 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
     try:
         k, gamma = tm.contraction()
         term_info.update(contraction_k=k, contraction_gamma=float(gamma))
-        from certify.tube_model import _mat
+        from certify.trusted.tube_model import _mat
 
         GLK = mat_to_rows(tm.G * tm.LK)  # rows in D: (L⊗K) vanishes on C
         # more exact terms before the geometric tail when the bound is too loose — but only
@@ -453,7 +453,7 @@ def _terminal_as_published(tm: TubeModel) -> Certificate:
     """tube.terminal.as_published: the thesis' construction — the nominal maximal admissible
     set X^f (constant U, no tightening), then X^f_N = X^f ⊖ R_N (Lemma 6) — tested against
     condition (ii).  SPEC §9 items 3 and 4."""
-    from certify.tube_model import _mat
+    from certify.trusted.tube_model import _mat
 
     t0 = time.perf_counter()
     N = tm.N

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from fractions import Fraction
 
-from certify.exact.linalg import Matrix, identity, matmul, shape
+from certify.trusted.exact.linalg import Matrix, identity, matmul, shape
 
 __all__ = ["charpoly", "is_schur", "poly_eval", "poly_deriv", "poly_divide_linear", "trim"]
 
@@ -27,7 +27,7 @@ def trim(p: Sequence[Fraction]) -> Poly:
 def charpoly(a: Matrix) -> Poly:
     """det(zI − A), monic, by the Faddeev–LeVerrier recursion over Q.
 
-    >>> from certify.exact.linalg import from_rows
+    >>> from certify.trusted.exact.linalg import from_rows
     >>> charpoly(from_rows([[0, 1], [-1, 0]]))      # z² + 1
     (Fraction(1, 1), Fraction(0, 1), Fraction(1, 1))
     """

@@ -39,8 +39,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from certify.errors import ScenarioError
-from certify.scenario import loads_document, scenario_from_dict
+from certify.input.scenario import loads_document, scenario_from_dict
+from certify.trusted.errors import ScenarioError
 
 __all__ = ["Grid", "load_grid", "run_point", "sweep", "RESULT_COLUMNS"]
 
@@ -110,7 +110,7 @@ def load_grid(path: str | Path) -> Grid:
     if not isinstance(base, dict) or len(set(base) & {"example", "file"}) != 1 or set(base) - {"example", "file"}:
         raise ScenarioError("base", 'give exactly one of example = "NAME" or file = "PATH"')
     if "example" in base:
-        from certify.cli import example_text
+        from certify.input.examples import example_text
 
         try:
             btext = example_text(str(base["example"]))
@@ -176,7 +176,7 @@ def load_grid(path: str | Path) -> Grid:
 
 def _fit_x0(doc: dict[str, Any]) -> None:
     """Repeat x0's rows cyclically to the point's agent count (options.fit_x0)."""
-    from certify.scenario import _laplacian_from_graph
+    from certify.input.scenario import _laplacian_from_graph
 
     M = len(_laplacian_from_graph(doc["graph"])[0])
     rows = doc["initial"]["x0"]
@@ -226,7 +226,7 @@ def _run_point(canonical_json: str, out_dir: str, no_sim: bool, no_report: bool)
 
 def _row_from_bundle(bundle: dict[str, Any]) -> dict[str, Any]:
     from certify.certificate import Verdict
-    from certify.cli import EXIT_CODES
+    from certify.exitcodes import EXIT_CODES
 
     certs = bundle["certificates"]
     margins = [(c["margin"], c["id"]) for c in certs if c.get("margin") is not None and c.get("required", True)]
@@ -244,7 +244,7 @@ def _row_from_bundle(bundle: dict[str, Any]) -> dict[str, Any]:
 
 def _done(out: Path, point: dict[str, Any]) -> dict[str, Any] | None:
     """The row of a point already certified with the same scenario hash, else None."""
-    from certify.scenario import scenario_sha256
+    from certify.input.scenario import scenario_sha256
 
     p = out / point["name"] / "certificate.json"
     try:

@@ -3,7 +3,7 @@
 No floating point and no solver: the scenario is re-validated from its canonical exact
 form, its sha256 and the certificates' digest are recomputed, the verdict is recomputed
 from the statuses, and every PASS (and every FAIL that carries an exact refutation) is
-re-proved from its witness by :mod:`certify.proofs`.  Any edit to the scenario, a
+re-proved from its witness by :mod:`certify.trusted.proofs`.  Any edit to the scenario, a
 witness, a status or a hash is reported by name.
 """
 
@@ -16,9 +16,10 @@ from typing import Any
 
 from certify.bundle import certificates_sha256, validate_bundle
 from certify.certificate import verdict_of
-from certify.errors import BundleError, MascertError
-from certify.exact import Matrix, charpoly, from_rows, is_schur, parse_rational
-from certify.proofs import (
+from certify.input.scenario import Scenario, scenario_from_dict, scenario_sha256
+from certify.trusted.errors import BundleError, MascertError
+from certify.trusted.exact import Matrix, charpoly, from_rows, is_schur, parse_rational
+from certify.trusted.proofs import (
     disagreement_cost,
     disagreement_matrix,
     is_controllable,
@@ -31,7 +32,6 @@ from certify.proofs import (
     semistability,
     separates,
 )
-from certify.scenario import Scenario, scenario_from_dict, scenario_sha256
 
 __all__ = ["Finding", "check_bundle"]
 
@@ -110,7 +110,7 @@ def _v_semistable(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -
 def _v_consensusable(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
     import flint  # rigorous ball arithmetic, no floats
 
-    from certify.agents import unstable_product
+    from certify.analysis.agents import unstable_product
 
     spec = _find(certs, "graph.spectrum")
     _require(spec is not None and spec.get("status") == "PASS", "graph.spectrum is not PASS")
@@ -167,7 +167,7 @@ def _v_cost(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
 
 
 def _tube_model(s: Scenario, certs: list[dict[str, Any]]) -> Any:
-    from certify.tube_model import TubeModel
+    from certify.trusted.tube_model import TubeModel
 
     gain = _find(certs, "gain.riccati")
     _require(gain is not None and gain.get("status") == "PASS", "gain.riccati is not PASS")
@@ -208,7 +208,7 @@ def _v_tightened(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) ->
 
 
 def _v_terminal_constraints(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.tube_model import mat_to_rows
+    from certify.trusted.tube_model import mat_to_rows
     from sets import verify_dual
 
     tm = _tube_model(s, certs)
@@ -223,8 +223,8 @@ def _v_terminal_constraints(s: Scenario, w: dict[str, Any], certs: list[dict[str
 
 
 def _v_terminal_invariance(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.tube_model import _mat as fmat
-    from certify.tube_model import mat_to_rows
+    from certify.trusted.tube_model import _mat as fmat
+    from certify.trusted.tube_model import mat_to_rows
     from sets import verify_dual
 
     tm = _tube_model(s, certs)
@@ -247,7 +247,7 @@ def _v_terminal_nonempty(s: Scenario, w: dict[str, Any], certs: list[dict[str, A
 
 
 def _initial_system(s: Scenario, certs: list[dict[str, Any]]) -> tuple[Any, list[list[Fraction]], list[Fraction]]:
-    from certify.tube import initial_lp
+    from certify.tube.certificates import initial_lp
 
     tm = _tube_model(s, certs)
     ref = _find(certs, "tube.terminal_constraints")
@@ -289,7 +289,7 @@ def _v_recursive(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) ->
 
 
 def _v_disagreement(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.tube_model import _abs_row_sum
+    from certify.trusted.tube_model import _abs_row_sum
 
     for ident in ("tube.recursive_feasibility", "tube.initial_feasibility"):
         c = _find(certs, ident)
@@ -307,15 +307,15 @@ def _v_disagreement(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]])
 
 
 def _v_consensus_mode(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.agents import spectral_class
+    from certify.analysis.agents import spectral_class
 
     _require(w.get("class") == spectral_class(s.A)["class"], "the spectral class of A differs")
     return f"A is {w.get('class')}"
 
 
 def _f_invariance(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.tube_model import _mat as fmat
-    from certify.tube_model import mat_to_rows
+    from certify.trusted.tube_model import _mat as fmat
+    from certify.trusted.tube_model import mat_to_rows
 
     tm = _tube_model(s, certs)
     F, f = _mat(w, "F"), [parse_rational(str(v)) for v in w.get("f", [])]
@@ -334,8 +334,8 @@ def _f_invariance(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -
 
 
 def _f_terminal_as_published(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.tube_model import _mat as fmat
-    from certify.tube_model import mat_to_rows
+    from certify.trusted.tube_model import _mat as fmat
+    from certify.trusted.tube_model import mat_to_rows
 
     tm = _tube_model(s, certs)
     try:
@@ -379,7 +379,7 @@ def _dmpc_data(s: Scenario) -> tuple[Matrix, Matrix, Fraction]:
 
 
 def _quad(S: Matrix, x: tuple[Fraction, ...]) -> Fraction:
-    from certify.exact import quad_form
+    from certify.trusted.exact import quad_form
 
     return quad_form(S, x)
 
@@ -391,8 +391,8 @@ def _s2_not_pd(S2: Matrix, w: dict[str, Any]) -> str:
 
 
 def _v_s2_lyapunov(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.dmpc_model import lyapunov_defect
-    from certify.exact import inertia
+    from certify.trusted.dmpc_model import lyapunov_defect
+    from certify.trusted.exact import inertia
 
     S2, _K, _b = _dmpc_data(s)
     _require(is_positive_definite(S2), "S2 is not positive definite")
@@ -401,7 +401,7 @@ def _v_s2_lyapunov(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) 
 
 
 def _f_s2_lyapunov(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.dmpc_model import lyapunov_defect
+    from certify.trusted.dmpc_model import lyapunov_defect
 
     S2, _K, _b = _dmpc_data(s)
     x = _vec(w, "x")
@@ -414,7 +414,7 @@ def _f_s2_lyapunov(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) 
 
 
 def _v_mode_decrease(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.dmpc_model import mode_matrix
+    from certify.trusted.dmpc_model import mode_matrix
 
     S2, K, _b = _dmpc_data(s)
     lo, hi = _q(w, "lambda_lo"), _q(w, "lambda_hi")
@@ -427,7 +427,7 @@ def _v_mode_decrease(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]
 
 
 def _f_mode_decrease(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.dmpc_model import decrease_matrix_on_d
+    from certify.trusted.dmpc_model import decrease_matrix_on_d
 
     S2, K, _b = _dmpc_data(s)
     if w.get("refutation") == "S2_not_pd":
@@ -440,7 +440,7 @@ def _f_mode_decrease(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]
 
 
 def _v_terminal_admissible(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.dmpc_model import admissibility_quantities
+    from certify.trusted.dmpc_model import admissibility_quantities
 
     S2, K, beta = _dmpc_data(s)
     _require(is_positive_definite(S2), "S2 is not positive definite")
@@ -452,7 +452,7 @@ def _v_terminal_admissible(s: Scenario, w: dict[str, Any], certs: list[dict[str,
 
 
 def _f_terminal_admissible(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.exact import matvec, solve
+    from certify.trusted.exact import matvec, solve
 
     S2, K, beta = _dmpc_data(s)
     if w.get("refutation") == "S2_not_pd":
@@ -475,7 +475,7 @@ def _f_terminal_admissible(s: Scenario, w: dict[str, Any], certs: list[dict[str,
 
 
 def _v_inverse_optimality(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.exact import is_symmetric, matmul, scale, sub, transpose
+    from certify.trusted.exact import is_symmetric, matmul, scale, sub, transpose
 
     S2, K, _b = _dmpc_data(s)
     R = _mat(w, "R")
@@ -489,7 +489,7 @@ def _v_inverse_optimality(s: Scenario, w: dict[str, Any], certs: list[dict[str, 
 
 
 def _f_inverse_optimality(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.exact import matmul, matvec, transpose
+    from certify.trusted.exact import matmul, matvec, transpose
 
     S2, K, _b = _dmpc_data(s)
     _require(w.get("refutation") == "kernel_vector", "unknown refutation")
@@ -500,7 +500,7 @@ def _f_inverse_optimality(s: Scenario, w: dict[str, Any], certs: list[dict[str, 
 
 
 def _v_dmpc_tightened(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.dmpc_model import cases, tightening_margins
+    from certify.trusted.dmpc_model import cases, tightening_margins
 
     _S2, K, _b = _dmpc_data(s)
     cs = cases(s)
@@ -518,8 +518,8 @@ def _v_dmpc_tightened(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]
 
 def _dmpc_k0_plans(s: Scenario, w: dict[str, Any]) -> list[Any]:
     """Re-verify the k = 0 optima (exact KKT) and return the plans they give."""
-    from certify.dmpc import _k0_data
-    from certify.dmpc_model import k0_kkt_holds, plan
+    from certify.dmpc.certificates import _k0_data
+    from certify.trusted.dmpc_model import k0_kkt_holds, plan
 
     _dmpc_data(s)
     k0 = w.get("k0")
@@ -540,8 +540,8 @@ def _dmpc_k0_plans(s: Scenario, w: dict[str, Any]) -> list[Any]:
 
 
 def _v_dmpc_initial(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.dmpc import k1_data
-    from certify.dmpc_model import local_violations
+    from certify.dmpc.certificates import k1_data
+    from certify.trusted.dmpc_model import local_violations
 
     plans = _dmpc_k0_plans(s, w)
     k1w = w.get("k1")
@@ -556,8 +556,8 @@ def _v_dmpc_initial(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]])
 
 
 def _f_dmpc_initial(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.dmpc import k1_data
-    from certify.dmpc_model import lagrangian_minimum
+    from certify.dmpc.certificates import k1_data
+    from certify.trusted.dmpc_model import lagrangian_minimum
 
     _require(w.get("refutation") == "lagrangian", "unknown refutation")
     plans = _dmpc_k0_plans(s, w)
@@ -574,7 +574,7 @@ def _f_dmpc_initial(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]])
 
 
 def _f_dmpc_tightened(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.dmpc_model import cases, tightening_margins
+    from certify.trusted.dmpc_model import cases, tightening_margins
 
     _S2, K, _b = _dmpc_data(s)
     for c in cases(s):
@@ -585,7 +585,7 @@ def _f_dmpc_tightened(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]
 
 
 def _f_terminal_set_as_published(s: Scenario, w: dict[str, Any], certs: list[dict[str, Any]]) -> str:
-    from certify.exact import matvec
+    from certify.trusted.exact import matvec
 
     _S2, K, _b = _dmpc_data(s)
     try:
@@ -602,7 +602,7 @@ def _f_terminal_set_as_published(s: Scenario, w: dict[str, Any], certs: list[dic
 
 
 def _fmt(q: Fraction) -> str:
-    from certify.exact import format_rational
+    from certify.trusted.exact import format_rational
 
     return format_rational(q)
 

@@ -2,7 +2,7 @@
 
 Every number is read exactly: TOML integers, TOML floats (tomllib hands us the decimal
 *text*), and strings holding a rational or decimal (``"1/3"``, ``"-2.5e-3"``).  Any
-malformed input raises :class:`~certify.errors.ScenarioError` naming the field and what
+malformed input raises :class:`~certify.trusted.errors.ScenarioError` naming the field and what
 was expected; the command line turns it into one line and exit code 2.  A scenario that
 is well formed but fails a check (a disconnected graph, a gain that does not stabilise)
 is *valid*: it becomes FAIL certificates, not an error.
@@ -25,8 +25,8 @@ from typing import Any
 
 import networkx as nx
 
-from certify.errors import ScenarioError
-from certify.exact import (
+from certify.trusted.errors import ScenarioError
+from certify.trusted.exact import (
     Matrix,
     format_rational,
     from_rows,

@@ -1,7 +1,7 @@
 """Certificates of the distributed MPC scheme (thesis Chapter 3, Algorithm 2; SPEC §6).
 
 Floats search (the local problems at k = 0 and k = 1, least-squares R); every PASS
-rests on exact rational arithmetic in :mod:`certify.dmpc_model`.  Local checks are
+rests on exact rational arithmetic in :mod:`certify.trusted.dmpc_model`.  Local checks are
 computed once per distinct (degree, Ω_i = Σ_{j∈N_i} Δ_j): agents are identical, so a
 1000-agent cycle costs what a 5-agent cycle does (initial feasibility, which depends on
 each agent's initial state, is the exception and is per agent).
@@ -22,8 +22,10 @@ from typing import Any
 
 import numpy as np
 
+from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status
-from certify.dmpc_model import (
+from certify.input.scenario import Scenario
+from certify.trusted.dmpc_model import (
     LocalData,
     admissibility_quantities,
     cases,
@@ -39,7 +41,7 @@ from certify.dmpc_model import (
     sqrt_lower,
     tightening_margins,
 )
-from certify.exact import (
+from certify.trusted.exact import (
     Matrix,
     definiteness_counterexample,
     format_rational,
@@ -53,9 +55,7 @@ from certify.exact import (
     sub,
     transpose,
 )
-from certify.graph import SpectralEnclosure
-from certify.proofs import is_negative_definite, is_positive_definite
-from certify.scenario import Scenario
+from certify.trusted.proofs import is_negative_definite, is_positive_definite
 
 __all__ = ["DmpcResult", "certify_dmpc", "MAX_REFUTATION_DIM", "K1_MARGIN"]
 
@@ -122,7 +122,7 @@ def certify_s2_lyapunov(s: Scenario) -> Certificate:
             witness={"refutation": "S2_not_pd", "x": _fvec(v)},
             reason=f"S2 is not positive definite: xᵀS2x = {float(quad_form(s.S2, v)):.3g} ≤ 0 for the witness x",
         )
-    from certify.exact import inertia
+    from certify.trusted.exact import inertia
 
     _pos, negs, _zero = inertia(D)
     if negs == 0:
@@ -159,7 +159,7 @@ def _strictly_negative_direction(D: Matrix) -> tuple[Fraction, ...] | None:
         x = tuple(rationalise(float(v), digits=digits) for v in V[:, 0])
         if quad_form(D, x) < 0:
             return x
-    from certify.exact import ldl
+    from certify.trusted.exact import ldl
 
     f = ldl(D)
     for idx, vals in f.blocks:
@@ -316,7 +316,7 @@ def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certifica
                 ),
             )
     # consistent: R = −BᵀS2A·Kᵀ(KKᵀ)⁻¹ is the solution (unique when K has full row rank)
-    from certify.exact import solve
+    from certify.trusted.exact import solve
 
     KKt = matmul(s.K, transpose(s.K))
     try:

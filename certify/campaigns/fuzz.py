@@ -1,6 +1,6 @@
 """``certify fuzz``: property campaigns over generated scenarios, on Hypothesis.
 
-Each property is one Hypothesis campaign over :mod:`certify.strategies`; a failure is
+Each property is one Hypothesis campaign over :mod:`certify.campaigns.strategies`; a failure is
 shrunk by Hypothesis and written as a scenario TOML (and, for relational properties, the
 transformed variant) that ``certify run`` reproduces.
 
@@ -38,8 +38,8 @@ from hypothesis import seed as hseed
 from hypothesis import strategies as st
 from hypothesis.errors import Flaky, HypothesisException
 
-from certify.scenario import Scenario, scenario_from_dict, scenario_to_toml
-from certify.strategies import scenario_documents
+from certify.campaigns.strategies import scenario_documents
+from certify.input.scenario import Scenario, scenario_from_dict, scenario_to_toml
 
 __all__ = ["PROPERTIES", "CampaignResult", "run_campaign", "fuzz"]
 
@@ -62,9 +62,9 @@ class Outcome:
 
 def _evaluate(s: Scenario, *, sim: bool = False, check: bool = False) -> Outcome:
     from certify.bundle import make_bundle
-    from certify.checker import check_bundle
     from certify.crosscheck import dmpc_crosscheck, tube_crosscheck
     from certify.pipeline import run_certificates
+    from certify.trusted.checker import check_bundle
 
     r = run_certificates(s)
     cc: dict[str, Any] = {"ran": False, "reason": "fuzz"}
@@ -102,7 +102,7 @@ def transform_coordinates(doc: dict[str, Any], perm: list[int], signs: list[int]
     S2 ↦ SS2Sᵀ, K ↦ KSᵀ, a per-state w bound permuted (a box maps to a box)."""
     from fractions import Fraction
 
-    from certify.exact import format_rational
+    from certify.trusted.exact import format_rational
 
     n = len(perm)
 
@@ -158,7 +158,7 @@ def _copy(doc: dict[str, Any]) -> dict[str, Any]:
 def _scaled(doc: dict[str, Any], key: str, factor: Any) -> dict[str, Any]:
     from fractions import Fraction
 
-    from certify.exact import format_rational
+    from certify.trusted.exact import format_rational
 
     d = _copy(doc)
     d["bounds"][key] = format_rational(Fraction(str(doc["bounds"][key])) * factor)

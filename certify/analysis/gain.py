@@ -19,18 +19,18 @@ from typing import Any
 import flint
 import numpy as np
 
+from certify.analysis.graph import SpectralEnclosure, spectral_enclosure
 from certify.certificate import Certificate, Status, Timer
-from certify.exact import Matrix, format_rational, is_schur, rationalise_matrix, zeros
-from certify.exact.poly import charpoly
-from certify.graph import SpectralEnclosure, spectral_enclosure
-from certify.proofs import (
+from certify.input.scenario import Scenario
+from certify.trusted.exact import Matrix, format_rational, is_schur, rationalise_matrix, zeros
+from certify.trusted.exact.poly import charpoly
+from certify.trusted.proofs import (
     disagreement_cost,
     disagreement_matrix,
     is_negative_definite,
     is_positive_definite,
     riccati_lhs,
 )
-from certify.scenario import Scenario
 
 __all__ = [
     "GainDesign",

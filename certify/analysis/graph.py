@@ -16,8 +16,8 @@ import networkx as nx
 import numpy as np
 
 from certify.certificate import Certificate, Status, Timer
-from certify.exact import Matrix, format_rational
-from certify.proofs import (
+from certify.trusted.exact import Matrix, format_rational
+from certify.trusted.proofs import (
     lambda2_exceeds,
     lambda_max_at_most,
     laplacian_is_undirected,

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from fractions import Fraction
 from typing import Any
 
-from certify.exact import (
+from certify.trusted.exact import (
     Matrix,
     add,
     charpoly,
@@ -29,7 +29,7 @@ from certify.exact import (
     sub,
     transpose,
 )
-from certify.exact.ldl import inertia_sparse
+from certify.trusted.exact.ldl import inertia_sparse
 
 __all__ = [
     "laplacian_is_undirected",

@@ -1,0 +1,1 @@
+"""Analysis of the graph, the agents and the consensus gain (float search, exact proof)."""

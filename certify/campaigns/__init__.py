@@ -1,0 +1,1 @@
+"""Property campaigns and parameter sweeps over generated scenarios."""

@@ -1,0 +1,5 @@
+"""Certificates of the distributed MPC with assumed neighbour trajectories (thesis Chapter 3)."""
+
+from certify.dmpc.certificates import DmpcResult, certify_dmpc
+
+__all__ = ["DmpcResult", "certify_dmpc"]

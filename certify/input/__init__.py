@@ -1,0 +1,1 @@
+"""Scenario input: TOML files and Python documents become validated exact scenarios."""
