@@ -22,12 +22,10 @@ def _case(kind: str, m: int, q: mp.Queue) -> None:  # type: ignore[type-arg]
 
     from certify.analysis.gain import certify_gain, design_gain
     from certify.analysis.graph import spectral_enclosure
-    from certify.input.scenario import scenario_from_dict
-    from certify.trusted.exact import from_rows
+    from certify.trusted.scenario import scenario_from_dict  # the bench certifies the gain only
 
     g = nx.path_graph(m) if kind == "path" else nx.random_regular_graph(3, m, seed=1)
     lap = nx.laplacian_matrix(g, nodelist=range(m)).toarray()
-    L = from_rows([[int(v) for v in r] for r in lap])
     # two rational rotations (cos, sin) = (3/5, 4/5) and (5/13, 12/13): marginal, n = 4
     A = [
         ["3/5", "-4/5", "0", "0"],
@@ -40,7 +38,7 @@ def _case(kind: str, m: int, q: mp.Queue) -> None:  # type: ignore[type-arg]
         "name": "bench",
         "protocol": "tube",
         "agents": {"A": A, "B": B},
-        "graph": {"laplacian": [[str(v) for v in r] for r in lap]},
+        "graph": {"edges": sorted([min(a, b) + 1, max(a, b) + 1] for a, b in g.edges), "agents": m},
         "bounds": {"u_inf": "1", "w_inf": "1/1000"},
         "design": {
             "Q": [["1" if i == j else "0" for j in range(4)] for i in range(4)],
@@ -54,12 +52,12 @@ def _case(kind: str, m: int, q: mp.Queue) -> None:  # type: ignore[type-arg]
     t0 = time.perf_counter()
     ev = np.linalg.eigvalsh(lap.astype(float))
     t1 = time.perf_counter()
-    enc = spectral_enclosure(L, float(ev[1]), float(ev[-1]))
+    enc = spectral_enclosure(s.graph, float(ev[1]), float(ev[-1]))
     t2 = time.perf_counter()
     Af, Bf = np.array(s.A, dtype=float), np.array(s.B, dtype=float)
     design_gain(Af, Bf, np.eye(4), np.eye(1), 1e-3, float(ev[1]), float(ev[-1]))
     t3 = time.perf_counter()
-    res = certify_gain(s, enc, float(ev[1]), float(ev[-1]), tuple(float(v) for v in ev))
+    res = certify_gain(s, enc, float(ev[1]), float(ev[-1]), tuple(float(v) for v in ev[1:]))
     t4 = time.perf_counter()
     c = res.certificate
     # certify_gain designs again, so the exact-proof time is its total minus one design

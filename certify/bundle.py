@@ -1,8 +1,14 @@
-"""Certificate bundles (SPEC §7, §11): writing, reading, schema validation."""
+"""Certificate bundles: writing, reading, schema validation.
+
+A bundle is the JSON record of a run: the canonical exact scenario and its sha256, the
+verdict, the certificates with their witnesses and the certificates' digest, the
+simulation cross-checks and the environment.  ``certify/schema/bundle.schema.json``
+documents it; ``certify check`` (:mod:`certify.trusted.checker`) reads it strictly and
+re-derives everything in it.
+"""
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import platform
@@ -10,13 +16,15 @@ import sys
 import tempfile
 from importlib import metadata, resources
 from pathlib import Path
-from typing import Any
-
-import jsonschema
+from typing import TYPE_CHECKING, Any
 
 from certify import __version__
-from certify.pipeline import RunResult
+from certify.trusted.checker import SCHEMA_VERSION
 from certify.trusted.errors import BundleError
+from certify.trusted.jsonio import certificates_sha256, read_json_file
+
+if TYPE_CHECKING:
+    from certify.pipeline import RunResult
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -30,7 +38,6 @@ __all__ = [
     "validate_bundle",
 ]
 
-SCHEMA_VERSION = "1"
 _PACKAGES = (
     "numpy",
     "scipy",
@@ -47,7 +54,7 @@ _PACKAGES = (
 
 def bundle_schema() -> dict[str, Any]:
     """The JSON Schema of a bundle (``certify/schema/bundle.schema.json``)."""
-    text = resources.files("certify").joinpath("schema/bundle.schema.json").read_text(encoding="utf-8")
+    text = resources.files("certify.schema").joinpath("bundle.schema.json").read_text(encoding="utf-8")
     schema: dict[str, Any] = json.loads(text)
     return schema
 
@@ -68,12 +75,6 @@ def environment() -> dict[str, Any]:
     }
 
 
-def certificates_sha256(certs: list[dict[str, Any]]) -> str:
-    """sha256 of the certificates' canonical JSON (detects any edit of a certificate)."""
-    text = json.dumps(certs, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
 def make_bundle(result: RunResult, *, crosscheck: dict[str, Any], command: str) -> dict[str, Any]:
     """The bundle of a run, as a JSON-ready dict."""
     certs = [c.to_json() for c in result.certificates]
@@ -90,12 +91,13 @@ def make_bundle(result: RunResult, *, crosscheck: dict[str, Any], command: str) 
         "crosscheck": crosscheck,
         "environment": environment(),
     }
-    validate_bundle(bundle)
     return bundle
 
 
 def validate_bundle(bundle: Any) -> None:
-    """Raise :class:`BundleError` if the bundle does not match the schema."""
+    """Raise :class:`BundleError` if the bundle does not match the JSON Schema."""
+    import jsonschema
+
     try:
         jsonschema.validate(bundle, bundle_schema())
     except jsonschema.ValidationError as exc:
@@ -122,19 +124,14 @@ def atomic_write_text(path: Path, text: str) -> Path:
 
 
 def write_json_atomic(path: Path, data: Any) -> None:
-    """Write JSON atomically (see :func:`atomic_write_text`)."""
-    atomic_write_text(path, json.dumps(data, indent=1, ensure_ascii=False) + "\n")
+    """Write JSON atomically (see :func:`atomic_write_text`); NaN and infinities are refused."""
+    atomic_write_text(path, json.dumps(data, indent=1, ensure_ascii=False, allow_nan=False) + "\n")
 
 
 def read_bundle(path: str | Path) -> dict[str, Any]:
-    """Read a bundle's JSON (no validation: the checker reports schema problems itself)."""
-    p = Path(path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise BundleError(f"{p}: no such file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise BundleError(f"{p}: not a JSON bundle ({exc})") from None
+    """Read a bundle's JSON strictly (duplicate keys, NaN, oversized numbers and deep
+    nesting are refused); its content is checked by :func:`certify.trusted.checker.check_bundle`."""
+    data = read_json_file(path)
     if not isinstance(data, dict):
-        raise BundleError(f"{p}: a bundle is a JSON object")
+        raise BundleError(f"{path}: a bundle is a JSON object")
     return data

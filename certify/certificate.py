@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
@@ -40,7 +41,9 @@ class Certificate:
     status : Status
         PASS (proved, witness re-verified exactly), FAIL (refuted), INCONCLUSIVE.
     margin : float or None
-        Slack of the claim (positive = slack), for reading; the proof is the witness.
+        Slack of the deciding inequality in the claim's units (positive = slack), exactly
+        re-derived by ``certify check`` from the witness; ``None`` when the claim has no
+        natural slack (and always for INCONCLUSIVE).
     method : str
         How the claim was decided.
     exact : bool
@@ -78,6 +81,10 @@ class Certificate:
             raise ValueError(f"{self.id}: a PASS must rest on an exact re-check")
         if self.status is not Status.PASS and not self.reason:
             raise ValueError(f"{self.id}: a {self.status.value} needs a reason")
+        if self.margin is not None and not math.isfinite(self.margin):
+            raise ValueError(f"{self.id}: a margin must be finite (or None), got {self.margin!r}")
+        if self.status is Status.INCONCLUSIVE and self.margin is not None:
+            raise ValueError(f"{self.id}: an INCONCLUSIVE claim proves nothing, so it has no margin")
 
     def __repr__(self) -> str:
         m = "" if self.margin is None else f" margin={self.margin:.3g}"

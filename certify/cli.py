@@ -1,12 +1,17 @@
-"""The ``certify`` command line (SPEC §11).
+"""The ``certify`` command line.
 
 Exit codes: 0 CERTIFIED (or check passed), 1 NOT CERTIFIED (or check failed), 2 invalid
-input or usage, 3 INCONCLUSIVE, 4 a simulation contradicted a PASS.
+input or usage, 3 INCONCLUSIVE, 4 a simulation contradicted a PASS, 5 an internal error
+(the traceback is written to a log file, whose path is printed).
+
+Only the standard library and the trusted room are imported at start-up: ``certify
+check`` runs without numpy, a solver or networkx ever being loaded.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 import time
@@ -14,12 +19,8 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from certify import __version__
-from certify.bundle import make_bundle, read_bundle, write_json_atomic
-from certify.exitcodes import EXIT_CODES
+from certify.exitcodes import EXIT_CODES, EXIT_INTERNAL, EXIT_USAGE
 from certify.input.examples import example_names, example_text
-from certify.input.scenario import load_scenario
-from certify.pipeline import run_certificates
-from certify.trusted.checker import check_bundle
 from certify.trusted.errors import MascertError, UsageError
 
 __all__ = ["main"]
@@ -32,7 +33,33 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+def _count(text: str) -> int:
+    """An argparse type: an integer ≥ 1."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 1, got {v}")
+    return v
+
+
+def _seconds(text: str) -> float:
+    """An argparse type: a positive finite number of seconds."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not 0 < v < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text}")
+    return v
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    from certify.bundle import make_bundle, write_json_atomic
+    from certify.input.scenario import load_scenario
+    from certify.pipeline import run_certificates
+
     s = load_scenario(args.scenario)
     out = Path(args.out) if args.out else Path("certify-out") / s.name
     start = time.perf_counter()
@@ -77,10 +104,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"\nverdict: {result.verdict.value}   ({time.perf_counter() - start:.2f} s)")
     print(f"bundle:  {path}")
     if not args.no_report:
-        from reports import write_report
+        try:
+            from reports import write_report
 
-        report = write_report(bundle, out / "report.html")
-        print(f"report:  {report}")
+            report = write_report(bundle, out / "report.html")
+            print(f"report:  {report}")
+        except Exception as exc:  # the verdict stands; the report is a rendering of it
+            log = _write_log(exc)
+            print(f"report:  not written ({type(exc).__name__}: {str(exc)[:200]}); traceback in {log}", file=sys.stderr)
     alarms = crosscheck.get("contradictions") or []
     if alarms:
         for a in alarms:
@@ -94,7 +125,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    bundle = read_bundle(args.bundle)
+    from certify.trusted.checker import check_bundle
+    from certify.trusted.jsonio import read_json_file
+
+    bundle = read_json_file(args.bundle)
     findings = check_bundle(bundle)
     for f in findings:
         print(f)
@@ -110,9 +144,9 @@ def _cmd_report(args: argparse.Namespace) -> int:
         folder = Path(args.bundle)
         print(write_index(folder, Path(args.out) if args.out else None))
         return 0
-    bundle = read_bundle(args.bundle)
-    from certify.bundle import validate_bundle
+    from certify.bundle import read_bundle, validate_bundle
 
+    bundle = read_bundle(args.bundle)
     validate_bundle(bundle)
     out = Path(args.out) if args.out else Path(args.bundle).with_name("report.html")
     print(write_report(bundle, out))
@@ -224,14 +258,14 @@ def _parser() -> argparse.ArgumentParser:
         metavar="NAME",
         help="soundness | check | relabel | coordinates | monotone_w | monotone_u (repeatable; default: all)",
     )
-    fz.add_argument("--examples", type=int, metavar="N", help="examples per property (default from --profile)")
+    fz.add_argument("--examples", type=_count, metavar="N", help="examples per property (default from --profile)")
     fz.add_argument("--profile", choices=["ci", "deep"], default="ci", help="ci: 10 examples, deep: 200")
     fz.add_argument("--seed", type=int, default=0)
     fz.add_argument("--out", default="certify-fuzz", metavar="DIR", help="where counterexamples are written")
-    fz.add_argument("--time-budget", type=float, metavar="SECONDS")
+    fz.add_argument("--time-budget", type=_seconds, metavar="SECONDS")
     fz.add_argument(
         "--shrink-budget",
-        type=float,
+        type=_seconds,
         default=120.0,
         metavar="SECONDS",
         help="time allowed for shrinking a counterexample (default 120)",
@@ -241,13 +275,30 @@ def _parser() -> argparse.ArgumentParser:
     sw = sub.add_parser("sweep", help="certify every point of a parameter grid (process pool or Dask)")
     sw.add_argument("grid", help="GRID.toml: [base], [axes], [options]")
     sw.add_argument("--out", metavar="DIR", help="override options.out")
-    sw.add_argument("--workers", type=int, default=2, help="processes (pool) or Dask workers (local)")
+    sw.add_argument("--workers", type=_count, default=2, help="processes (pool) or Dask workers (local)")
     sw.add_argument("--dask", metavar="local|tcp://HOST:PORT", help="run on a Dask LocalCluster or an existing scheduler")
     sw.set_defaults(func=_cmd_sweep)
     e = sub.add_parser("example", help="list the shipped scenarios, or print one as TOML")
     e.add_argument("name", nargs="?")
     e.set_defaults(func=_cmd_example)
     return p
+
+
+def _write_log(exc: BaseException) -> str:
+    """Write the traceback of an unexpected exception to a log file; return its path."""
+    import tempfile
+    import traceback
+
+    folder = Path(tempfile.gettempdir()) / "certify-logs"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / f"certify-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.log"
+        path.write_text(
+            f"mascert {__version__}\nargv: {sys.argv!r}\n\n" + "".join(traceback.format_exception(exc)), encoding="utf-8"
+        )
+        return str(path)
+    except OSError:
+        return "(no log: the temporary folder is not writable)"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -258,10 +309,18 @@ def main(argv: list[str] | None = None) -> int:
         return code
     except MascertError as exc:
         print(f"certify: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     except KeyboardInterrupt:
         print("certify: interrupted", file=sys.stderr)
         return 130
+    except (Exception, RecursionError, MemoryError) as exc:  # an internal error is never a verdict
+        log = _write_log(exc)
+        print(
+            f"certify: internal error ({type(exc).__name__}: {str(exc)[:200]}); this is a bug in mascert, "
+            f"not a verdict. The traceback is in {log}",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":  # pragma: no cover

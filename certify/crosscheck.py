@@ -56,11 +56,7 @@ def problem_data(result: RunResult) -> Any:
 
 
 def _w_vertices(result: RunResult) -> np.ndarray:
-    s = result.scenario
-    assert s.w_H is not None and s.w_h is not None
-    from sets import HPolytope
-
-    return np.array(HPolytope([list(r) for r in s.w_H], list(s.w_h)).vertices(), dtype=float)
+    return np.array(result.tube.model.w_vertices, dtype=float)
 
 
 def tube_crosscheck(result: RunResult, *, progress: Any = None) -> dict[str, Any]:
@@ -186,7 +182,7 @@ def dmpc_crosscheck(result: RunResult, *, progress: Any = None) -> dict[str, Any
                 }
             )
     # the linear protocol: from x0, and from x0's disagreement scaled onto the boundary of Ω
-    L = np.array([[float(v) for v in r] for r in s.laplacian])
+    L = np.array([[float(v) for v in r] for r in s.graph.dense()])
     LS = np.kron(L, S2)
     xv = x0.reshape(-1)
     V0 = float(xv @ LS @ xv)

@@ -1,9 +1,14 @@
-"""scenario → analysis → certificates: the one place that decides what a run certifies."""
+"""scenario → analysis → certificates: the one place that decides what a run certifies.
+
+The list of certificates is the scenario's catalogue (:mod:`certify.trusted.catalogue`):
+the run emits exactly those ids, in that order, with the catalogue's ``required`` flags
+and premises, and the checker derives the same list on its own.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from certify.analysis.agents import (
@@ -14,6 +19,7 @@ from certify.analysis.agents import (
 )
 from certify.analysis.gain import certify_cost_bound, certify_gain, certify_lemma5_as_published
 from certify.analysis.graph import (
+    SpectralEnclosure,
     analyse_graph,
     certify_connected,
     certify_spectrum,
@@ -21,9 +27,10 @@ from certify.analysis.graph import (
     spectral_enclosure,
 )
 from certify.certificate import Certificate, Timer, Verdict, verdict_of
-from certify.input.scenario import Scenario
+from certify.trusted.catalogue import catalogue
+from certify.trusted.scenario import Scenario
 
-__all__ = ["RunResult", "run_certificates"]
+__all__ = ["RunResult", "run_certificates", "conform_to_catalogue"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -39,51 +46,69 @@ class RunResult:
 
     @property
     def verdict(self) -> Verdict:
-        """SPEC §7 verdict."""
+        """CERTIFIED iff every required certificate is PASS, NOT CERTIFIED if one FAILs."""
         return verdict_of(self.certificates)
+
+
+def conform_to_catalogue(s: Scenario, certs: list[Certificate]) -> tuple[Certificate, ...]:
+    """The certificates with the catalogue's ``required`` flags and premises.
+
+    Raises
+    ------
+    AssertionError
+        If the producers did not emit exactly the catalogue's ids in its order (a bug:
+        the checker would refuse such a bundle).
+    """
+    entries = catalogue(s)
+    got = [c.id for c in certs]
+    want = [e.id for e in entries]
+    if got != want:
+        raise AssertionError(f"the certificates {got} differ from the catalogue {want}")
+    return tuple(replace(c, required=e.required, depends_on=e.depends_on) for c, e in zip(certs, entries, strict=True))
 
 
 def run_certificates(s: Scenario, *, progress: Callable[[str], None] | None = None) -> RunResult:
     """Compute every certificate of a scenario (no simulation, no report)."""
     say = progress or (lambda _msg: None)
     certs: list[Certificate] = []
-    L = s.laplacian
-    say("graph analysis")
-    analysis = analyse_graph(L)
-    certs.append(certify_undirected(L))
+    g = s.graph
+    say(f"graph analysis ({g.agents} agents, {len(g.edges)} edges)")
+    analysis = analyse_graph(g)
+    certs.append(certify_undirected(g))
+    certs.append(certify_connected(g))
+    say("spectral enclosure of the Laplacian")
     with Timer() as t:
         if analysis.connected:
-            enc = spectral_enclosure(L, analysis.algebraic_connectivity, analysis.lambda_max)
+            enc = spectral_enclosure(g, analysis.algebraic_connectivity, analysis.lambda_max)
         else:
-            enc = spectral_enclosure(L, 0.0, analysis.lambda_max)
-    certs.append(certify_connected(L, analysis, enc))
-    certs.append(certify_spectrum(L, analysis, enc, t.seconds))
+            enc = SpectralEnclosure(None, None, 0.0, 0)
+    certs.append(certify_spectrum(g, analysis, enc, t.seconds))
     say("agent analysis")
     certs.append(certify_controllable(s.A, s.B))
     cls = spectral_class(s.A)
     if s.protocol == "dmpc":
-        certs.append(certify_semistable(s.A, required=True))
+        certs.append(certify_semistable(s.A))
     certs.append(certify_consensusable(s.A, s.B, enc))
     say("gain certificate")
-    gain = certify_gain(s, enc, analysis.algebraic_connectivity, analysis.lambda_max, analysis.eigenvalues)
+    gain = certify_gain(s, enc, analysis.algebraic_connectivity, analysis.lambda_max, analysis.mode_eigenvalues)
     certs.append(gain.certificate)
     certs.append(certify_cost_bound(s, gain))
     if s.audit and s.protocol == "tube":
         certs.append(certify_lemma5_as_published(s, gain, analysis.algebraic_connectivity, analysis.lambda_max))
     tube = dmpc = None
     if s.protocol == "tube":
-        from certify.tube.certificates import certify_tube
+        from certify.tube import certify_tube
 
         tube = certify_tube(s, gain, progress=say)
         certs.extend(tube.certificates)
     else:
-        from certify.dmpc.certificates import certify_dmpc
+        from certify.dmpc import certify_dmpc
 
         dmpc = certify_dmpc(s, enc, progress=say)
         certs.extend(dmpc.certificates)
     return RunResult(
         s,
-        tuple(certs),
+        conform_to_catalogue(s, certs),
         {"graph": analysis.to_json(), "agents": {"spectral_class": cls}},
         gain,
         tube,

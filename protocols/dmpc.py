@@ -88,8 +88,7 @@ class DmpcData:
         def f(m: Any) -> np.ndarray:
             return np.array([[float(v) for v in r] for r in m], dtype=float)
 
-        L = s.laplacian
-        nbrs = tuple(tuple(j for j in range(len(L)) if j != i and L[i][j] != 0) for i in range(len(L)))
+        nbrs = tuple(s.graph.neighbours(i) for i in range(s.agents))
         return cls(
             A=f(s.A),
             B=f(s.B),
@@ -97,7 +96,7 @@ class DmpcData:
             S2=f(s.S2),
             G=f(s.u_H),
             g=np.array([float(v) for v in s.u_h]),
-            beta2_over_M=float(s.beta_s * s.beta_s / len(L)),
+            beta2_over_M=float(s.beta_s * s.beta_s / s.agents),
             horizon=s.horizon,
             neighbours=nbrs,
             delta=np.array([float(v) for v in s.delta]),

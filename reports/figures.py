@@ -27,6 +27,7 @@ __all__ = [
     "tightened_bounds",
     "terminal_projection",
     "omega_projection",
+    "laplacian",
     "simulation",
     "timings",
 ]
@@ -55,15 +56,16 @@ def _q(v: Any) -> float:
     return float(Fraction(str(v)))
 
 
-def network(graph: dict[str, Any]) -> str:
-    """The communication graph; bridges (links whose loss disconnects it) in red."""
+def network(graph: dict[str, Any], analysis: dict[str, Any]) -> str:
+    """The communication graph (canonical edges); bridges (links whose loss disconnects
+    it, from the analysis) in red."""
     M = graph.get("agents", 0)
     if not M or M > 400:
         return ""
     g = nx.Graph()
     g.add_nodes_from(range(1, M + 1))
     g.add_edges_from(tuple(e) for e in graph["edges"])
-    bridges = {tuple(sorted(b)) for b in graph.get("bridges", [])}
+    bridges = {tuple(sorted(b)) for b in analysis.get("bridges") or []}
     if g.number_of_edges() == M and all(d == 2 for _, d in g.degree()):
         pos = nx.circular_layout(g)
     elif g.number_of_edges() == M - 1 and max((d for _, d in g.degree()), default=0) <= 2:
@@ -110,7 +112,7 @@ def mode_radii(radii: Sequence[float], eigs: Sequence[float]) -> str:
     if not radii:
         return ""
     fig, ax = plt.subplots(figsize=(5.0, 2.4))
-    lam = list(eigs[1 : 1 + len(radii)]) if len(eigs) > len(radii) else list(range(2, 2 + len(radii)))
+    lam = list(eigs[: len(radii)]) if len(eigs) >= len(radii) else list(range(2, 2 + len(radii)))
     ax.plot(lam, radii, "o", color="#2c5aa0")
     ax.axhline(1.0, color="#c0392b", ls="--", lw=1, label="|z| = 1")
     ax.set_xlabel("Laplacian eigenvalue λ_i (dimensionless)")
@@ -171,14 +173,28 @@ def terminal_projection(F: Sequence[Sequence[Any]], f: Sequence[Any], n: int, ti
     return _svg(fig)
 
 
-def omega_projection(L: Sequence[Sequence[Any]], S2: Sequence[Sequence[Any]], beta: Any, beta_max: float | None) -> str:
+def laplacian(graph: dict[str, Any]) -> np.ndarray:
+    """The dense float Laplacian of a bundle's canonical graph (small graphs only)."""
+    M = int(graph["agents"])
+    L = np.zeros((M, M))
+    weights = graph.get("weights") or [1] * len(graph["edges"])
+    for (i, j), w in zip(graph["edges"], weights, strict=True):
+        a, b, v = i - 1, j - 1, _q(w)
+        L[a, b] -= v
+        L[b, a] -= v
+        L[a, a] += v
+        L[b, b] += v
+    return L
+
+
+def omega_projection(graph: dict[str, Any], S2: Sequence[Sequence[Any]], beta: Any, beta_max: float | None) -> str:
     """Ω = {x : xᵀ(L⊗S2)x ≤ β_s²} on the disagreement subspace, projected on agent 1's
     first two coordinates of x_1 − x̄ (an ellipse), with the admissible Ω (β_max) inside."""
-    Lf = np.array([[_q(v) for v in r] for r in L])
     Sf = np.array([[_q(v) for v in r] for r in S2])
-    M, n = Lf.shape[0], Sf.shape[0]
+    M, n = int(graph["agents"]), Sf.shape[0]
     if M < 2 or n < 2 or M * n > 600:
         return ""
+    Lf = laplacian(graph)
     V = np.kron(np.vstack([np.eye(M - 1), -np.ones((1, M - 1))]), np.eye(n))  # x = V z on D
     Pi = np.kron(np.eye(M) - np.ones((M, M)) / M, np.eye(n))
     P = V.T @ np.kron(Lf, Sf) @ V

@@ -97,11 +97,11 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
     s = b["scenario"]
     g = b["analysis"]["graph"]
     M, n = len(s["initial"]["x0"]), len(s["agents"]["A"])
-    fig: dict[str, Any] = {"network": figures.network(g)}
+    fig: dict[str, Any] = {"network": figures.network(s["graph"], g)}
     spec = by.get("graph.spectrum")
     sw = spec["witness"] if spec and spec["status"] == "PASS" else {}
     fig["spectrum"] = figures.spectrum(
-        g.get("eigenvalues", []),
+        g.get("eigenvalues") or [],
         sw.get("lambda_lo"),
         sw.get("lambda_hi"),
         g.get("algebraic_connectivity", 0.0),
@@ -109,7 +109,7 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
     )
     gain = by.get("gain.riccati")
     radii = (gain or {}).get("info", {}).get("mode_spectral_radii") or []
-    fig["modes"] = figures.mode_radii(radii, g.get("eigenvalues", []))
+    fig["modes"] = figures.mode_radii(radii, (g.get("eigenvalues") or [None])[1:])
     notes: list[str] = []
     u_rows = s["bounds"].get("u_H")
     u_h = s["bounds"].get("u_h")
@@ -164,7 +164,7 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
     if ta and s.get("dmpc"):
         bm = ta.get("info", {}).get("beta_max")
         fig["terminal"] = figures.omega_projection(
-            s["graph"]["laplacian"], s["dmpc"]["S2"], s["dmpc"]["beta_s"], bm if isinstance(bm, float) else None
+            s["graph"], s["dmpc"]["S2"], s["dmpc"]["beta_s"], bm if isinstance(bm, float) else None
         )
     if ta:
         bm = ta.get("info", {}).get("beta_max")

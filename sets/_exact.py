@@ -1,6 +1,7 @@
 """Small exact helpers for the set engine (rationals via ``fractions`` and FLINT).
 
-Independent of ``certify``: ``sets/`` knows nothing of agents, graphs or certificates.
+``sets/`` knows nothing of agents, graphs or certificates; it uses only the trusted exact
+core of ``certify`` (its LP-duality witness type and check).
 """
 
 from __future__ import annotations

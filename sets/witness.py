@@ -10,54 +10,19 @@ rows with positive float multipliers when the basis is degenerate or rank-defici
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
 import flint
 import numpy as np
 
+from certify.trusted.lp import DualWitness, verify_dual
 from sets._exact import _fmpq_mat, dot, independent_rows, solve_square
 from sets._lp import LPResult
 
 __all__ = ["DualWitness", "verify_dual", "rebuild_dual", "exact_pivots", "repair_float_dual", "primal_vertex"]
 
 Mat = Sequence[Sequence[Fraction]]
-
-
-@dataclass(frozen=True, slots=True)
-class DualWitness:
-    """y ≥ 0 (sparse: row index → multiplier) with Hᵀy = a; ``bound`` = hᵀy."""
-
-    y: dict[int, Fraction]
-    bound: Fraction
-
-    def to_json(self) -> dict[str, object]:
-        """Rationals as "p/q" strings."""
-
-        def fmt(q: Fraction) -> str:
-            return str(q.numerator) if q.denominator == 1 else f"{q.numerator}/{q.denominator}"
-
-        return {"y": {str(i): fmt(v) for i, v in sorted(self.y.items())}, "bound": fmt(self.bound)}
-
-
-def verify_dual(H: Mat, h: Sequence[Fraction], a: Sequence[Fraction], w: DualWitness, beta: Fraction | None = None) -> bool:
-    """Exact check: y ≥ 0, Hᵀy = a, hᵀy = w.bound and (if given) w.bound ≤ β."""
-    n = len(a)
-    if any(v < 0 for v in w.y.values()) or any(not 0 <= i < len(H) for i in w.y):
-        return False
-    if w.y:
-        idx = sorted(w.y)
-        Hy = _fmpq_mat([H[i] for i in idx])
-        yv = _fmpq_mat([[w.y[i] for i in idx]])
-        prod = yv * Hy
-        if any(prod[0, k] != flint.fmpq(a[k].numerator, a[k].denominator) for k in range(n)):
-            return False
-    elif any(v != 0 for v in a):
-        return False
-    if sum((v * h[i] for i, v in w.y.items()), Fraction(0)) != w.bound:
-        return False
-    return beta is None or w.bound <= beta
 
 
 def _solve_on(H: Mat, a: Sequence[Fraction], rows: list[int]) -> dict[int, Fraction] | None:

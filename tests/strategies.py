@@ -51,3 +51,12 @@ def connected_graphs(draw, min_agents=2, max_agents=8):
 def laplacian_of(g) -> Matrix:
     lap = nx.laplacian_matrix(g, nodelist=sorted(g.nodes)).toarray()
     return from_rows([[int(v) for v in r] for r in lap])
+
+
+def graph_of(g):
+    """The trusted sparse Graph of a networkx graph (nodes relabelled 0..M−1 in sorted order)."""
+    from certify.trusted.graphs import Graph
+
+    idx = {v: i for i, v in enumerate(sorted(g.nodes))}
+    edges = sorted((min(idx[a], idx[b]), max(idx[a], idx[b])) for a, b in g.edges)
+    return Graph(len(idx), tuple(edges))

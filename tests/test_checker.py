@@ -68,9 +68,12 @@ def test_edited_witness_is_detected_even_after_resealing(osc):
     assert any(f.subject == "certificates_sha256" for f in bad)
     _reseal(b)
     bad = _failed(b)
-    # the cost bound was computed from the same P, so it no longer re-verifies either
-    assert [f.subject for f in bad] == ["gain.riccati", "gain.cost_bound"]
-    assert all("does not re-verify" in f.detail for f in bad)
+    # the gain no longer re-verifies, and every claim built on it (the cost bound, the
+    # tube certificates) fails too: a premise that does not verify proves nothing
+    assert bad[0].subject == "gain.riccati" and "does not re-verify" in bad[0].detail
+    later = {f.subject for f in bad[1:]}
+    assert {"gain.cost_bound", "tube.tightened_inputs", "tube.initial_feasibility"} <= later
+    assert all("needs" in f.detail or "premises" in f.detail for f in bad[1:])
 
 
 def test_edited_spectrum_bound_is_detected(osc):
@@ -115,7 +118,7 @@ def test_non_canonical_scenario_is_detected(osc):
 def test_schema_violation_is_reported(osc):
     b = copy.deepcopy(osc)
     _cert(b, "graph.connected")["status"] = "PASSED"
-    assert [f.subject for f in _failed(b)] == ["schema"]
+    assert [f.subject for f in _failed(b)] == ["structure"]
 
 
 def test_pass_without_checker_fails_closed(osc):

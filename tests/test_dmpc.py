@@ -17,13 +17,15 @@ from certify.bundle import certificates_sha256, make_bundle
 from certify.certificate import Status, Verdict
 from certify.cli import main
 from certify.crosscheck import dmpc_crosscheck
-from certify.dmpc.certificates import _k0_data, certify_mode_decrease, certify_terminal_admissible, k1_data
+from certify.dmpc.certificates import certify_mode_decrease, certify_terminal_admissible
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
 from certify.trusted.checker import check_bundle
 from certify.trusted.dmpc_model import (
+    k0_data,
     k0_kkt_holds,
+    k1_data,
     lagrangian_minimum,
     local_violations,
     plan,
@@ -198,7 +200,7 @@ def test_sqrt_bounds_bracket_the_root(q):
 def test_k0_plan_is_the_exact_optimum_and_kkt_rejects_perturbations(dmpc5):
     s = dmpc5.scenario
     init = _by(dmpc5)["dmpc.initial_feasibility"]
-    ld = _k0_data(s)[0]
+    ld = k0_data(s)[0]
     e = init.witness["k0"][0]
     c = [tuple(Fraction(v) for v in row) for row in e["c"]]
     lam = [Fraction(v) for v in e["multipliers"]]
@@ -232,7 +234,7 @@ def test_weak_duality_bound_is_nonpositive_when_a_feasible_point_exists(dmpc5):
     init = _by(dmpc5)["dmpc.initial_feasibility"]
     plans = [
         plan(s, ld, [tuple(Fraction(v) for v in r) for r in e["c"]])[0]
-        for ld, e in zip(_k0_data(s), init.witness["k0"], strict=True)
+        for ld, e in zip(k0_data(s), init.witness["k0"], strict=True)
     ]
     ld = k1_data(s, plans)[0]
     c1 = [tuple(Fraction(v) for v in r) for r in init.witness["k1"][0]]
@@ -316,8 +318,8 @@ def semistable_dmpc(draw):
 
 
 def _enc(s):
-    an = analyse_graph(s.laplacian)
-    return spectral_enclosure(s.laplacian, an.algebraic_connectivity, an.lambda_max)
+    an = analyse_graph(s.graph)
+    return spectral_enclosure(s.graph, an.algebraic_connectivity, an.lambda_max)
 
 
 @given(semistable_dmpc(), st.integers(0, 2**31))

@@ -123,9 +123,9 @@ def test_gain_pass_implies_every_mode_schur(pair, g):
         "initial": {"x0": [["0"] * n for _ in range(len(L))]},
     }
     s = scenario_from_dict(doc)
-    a = analyse_graph(L)
-    enc = spectral_enclosure(L, a.algebraic_connectivity, a.lambda_max)
-    res = certify_gain(s, enc, a.algebraic_connectivity, a.lambda_max, a.eigenvalues)
+    a = analyse_graph(s.graph)
+    enc = spectral_enclosure(s.graph, a.algebraic_connectivity, a.lambda_max)
+    res = certify_gain(s, enc, a.algebraic_connectivity, a.lambda_max, a.mode_eigenvalues)
     note(f"{res.certificate!r} {res.certificate.reason}")
     if res.certificate.status is Status.PASS:
         Af, Bf = np.array(A, dtype=float), np.array(B, dtype=float)

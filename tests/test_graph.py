@@ -6,7 +6,7 @@ import networkx as nx
 import numpy as np
 from hypothesis import given, note
 from hypothesis import strategies as st
-from strategies import connected_graphs, laplacian_of
+from strategies import connected_graphs, graph_of
 
 from certify.analysis.graph import (
     DEFAULT_REL_WIDTH,
@@ -23,7 +23,7 @@ from certify.trusted.proofs import lambda2_at_most, lambda2_exceeds, lambda_max_
 
 @given(connected_graphs())
 def test_enclosures_contain_numpy_eigenvalues_and_are_tight(g):
-    L = laplacian_of(g)
+    L = graph_of(g)
     a = analyse_graph(L)
     ev = np.linalg.eigvalsh(nx.laplacian_matrix(g).toarray().astype(float))
     enc = spectral_enclosure(L, a.algebraic_connectivity, a.lambda_max)
@@ -45,18 +45,33 @@ def test_enclosures_contain_numpy_eigenvalues_and_are_tight(g):
 @given(st.integers(2, 6), st.integers(1, 5))
 def test_disconnected_graphs_fail_connected(m1, m2):
     g = nx.disjoint_union(nx.path_graph(m1), nx.path_graph(m2))
-    L = laplacian_of(g)
-    a = analyse_graph(L)
-    enc = spectral_enclosure(L, 0.0, a.lambda_max)
-    cert = certify_connected(L, a, enc)
+    L = graph_of(g)
+    enc = spectral_enclosure(L, 0.0, analyse_graph(L).lambda_max)
+    assert enc.lower is None and enc.upper is None
+    cert = certify_connected(L)
     assert cert.status is Status.FAIL
     assert "components" in cert.reason
+    assert L.separates([i - 1 for i in cert.witness["component"]])
+    # the exact inertia agrees: no σ > 0 lies below λ2 = 0
     assert not lambda2_exceeds(L, Fraction(1, 10**9))
+
+
+@given(connected_graphs())
+def test_connected_by_search_agrees_with_exact_inertia(g):
+    """graph.connected is decided by breadth-first search; λ2 > 0 ⇔ connected (positive weights)."""
+    L = graph_of(g)
+    assert certify_connected(L).status is Status.PASS
+    assert lambda2_exceeds(L, spectral_enclosure(L, *_extremes(g)).lower)
+
+
+def _extremes(g):
+    ev = np.linalg.eigvalsh(nx.laplacian_matrix(g).toarray().astype(float))
+    return ev[1], ev[-1]
 
 
 def test_large_path_enclosure_is_exact_and_fast():
     m = 1000
-    L = laplacian_of(nx.path_graph(m))
+    L = graph_of(nx.path_graph(m))
     lam2 = 2 * (1 - np.cos(np.pi / m))  # closed form for the path
     lam_max = 2 * (1 + np.cos(np.pi / m))
     enc = spectral_enclosure(L, lam2, lam_max)
@@ -66,16 +81,19 @@ def test_large_path_enclosure_is_exact_and_fast():
 
 def test_bridges_and_connectivity():
     g = nx.barbell_graph(3, 0)  # two triangles joined by one link
-    a = analyse_graph(laplacian_of(g))
+    a = analyse_graph(graph_of(g))
     assert a.bridges == ((2, 3),)
     assert a.edge_connectivity == 1 and a.diameter == 3
     assert a.degrees == (2, 2, 3, 3, 2, 2)
 
 
 def test_weighted_laplacian():
-    L = from_rows([[Fraction(1, 2), Fraction(-1, 2)], [Fraction(-1, 2), Fraction(1, 2)]])  # λ2 = 1
+    from certify.trusted.graphs import Graph
+
+    L = Graph(2, ((0, 1),), (Fraction(1, 2),))  # L = [[1/2, −1/2], [−1/2, 1/2]]: λ2 = 1
     enc = spectral_enclosure(L, 1.0, 1.0)
     assert enc.lower is not None and enc.lower < 1 <= enc.upper
+    assert L.dense() == from_rows([[Fraction(1, 2), Fraction(-1, 2)], [Fraction(-1, 2), Fraction(1, 2)]])
 
 
 @given(st.fractions(min_value=Fraction(1, 1000), max_value=100), st.fractions(min_value=0, max_value=1))
@@ -90,18 +108,32 @@ def test_simplest_between_is_in_range(lo, width):
         assert Fraction(num, den) > hi
 
 
-@given(st.integers(2, 5), st.data())
-def test_undirected_check_matches_its_definition(n, data):
+@given(st.integers(2, 6), st.data())
+def test_simple_graph_check_matches_the_laplacian_definition(n, data):
+    """graph.undirected: the edge-list check agrees with the Laplacian's defining
+    properties (symmetric, zero row sums, non-positive off-diagonal) of its dense form,
+    and rejects duplicated, reversed or out-of-range edges and non-positive weights."""
     from certify.trusted.exact import is_symmetric
-    from certify.trusted.proofs import laplacian_is_undirected
+    from certify.trusted.graphs import Graph
+    from certify.trusted.proofs import graph_is_simple
 
-    vals = st.sampled_from([Fraction(0), Fraction(0), Fraction(-1), Fraction(1, 2), Fraction(-3, 2)])
-    rows = [[data.draw(vals) for _ in range(n)] for _ in range(n)]
-    for i in range(n):  # make rows sum to zero most of the time
-        if data.draw(st.booleans()):
-            rows[i][i] = -sum((v for j, v in enumerate(rows[i]) if j != i), Fraction(0))
-    L = from_rows(rows)
-    naive = (
-        is_symmetric(L) and all(sum(r) == 0 for r in L) and all(L[i][j] <= 0 for i in range(n) for j in range(n) if i != j)
+    pairs = data.draw(st.lists(st.tuples(st.integers(0, n), st.integers(0, n)), min_size=1, max_size=8))
+    weights = data.draw(
+        st.lists(
+            st.sampled_from([Fraction(1), Fraction(1, 2), Fraction(0), Fraction(-1)]),
+            min_size=len(pairs),
+            max_size=len(pairs),
+        )
     )
-    assert laplacian_is_undirected(L) == naive
+    g = Graph(n, tuple(pairs), tuple(weights))
+    expected = (
+        all(0 <= i < j < n for i, j in pairs)
+        and len(set(pairs)) == len(pairs)
+        and list(pairs) == sorted(pairs)
+        and all(w > 0 for w in weights)
+    )
+    assert graph_is_simple(g) == expected
+    if expected:
+        L = g.dense()
+        assert is_symmetric(L) and all(sum(r) == 0 for r in L)
+        assert all(L[i][j] <= 0 for i in range(n) for j in range(n) if i != j)

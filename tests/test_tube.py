@@ -74,11 +74,16 @@ def test_far_initial_state_fails_initial_feasibility_with_a_farkas_certificate()
 def _permuted(text, perm):
     s = loads_scenario(text)
     doc = copy.deepcopy(s.canonical)
-    L = doc["graph"]["laplacian"]
-    doc["graph"]["laplacian"] = [[L[perm[i]][perm[j]] for j in range(len(perm))] for i in range(len(perm))]
-    x0 = doc["initial"]["x0"]
-    doc["initial"]["x0"] = [x0[perm[i]] for i in range(len(perm))]
-    return scenario_from_dict(doc)
+    doc["graph"] = s.graph.relabelled(perm).to_canonical()
+    new = [None] * len(perm)
+    for i, row in enumerate(doc["initial"]["x0"]):
+        new[perm[i]] = row
+    doc["initial"]["x0"] = new
+    relabelled = scenario_from_dict(doc)
+    # the relabelled Laplacian is P L Pᵀ
+    L, L2 = s.laplacian, relabelled.laplacian
+    assert all(L2[perm[i]][perm[j]] == L[i][j] for i in range(len(perm)) for j in range(len(perm)))
+    return relabelled
 
 
 @pytest.mark.parametrize("perm", [(3, 2, 1, 0), (1, 3, 0, 2)])

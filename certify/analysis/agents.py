@@ -3,20 +3,15 @@ and the consensusability condition for single-input agents."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
-from typing import Any
-
-import flint
-
 from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status, Timer
-from certify.trusted.exact import Matrix, charpoly, format_rational, is_schur
+from certify.trusted.exact import Matrix, charpoly, format_rational
 from certify.trusted.proofs import (
     controllability_matrix,
     is_controllable,
     semistability,
 )
+from certify.trusted.roots import below, spectral_class, unstable_product
 
 __all__ = [
     "spectral_class",
@@ -25,55 +20,6 @@ __all__ = [
     "certify_consensusable",
     "unstable_product",
 ]
-
-
-@contextmanager
-def _precision(bits: int) -> Iterator[None]:
-    old = flint.ctx.prec
-    flint.ctx.prec = bits
-    try:
-        yield
-    finally:
-        flint.ctx.prec = old
-
-
-def _roots(A: Matrix) -> list[Any]:
-    """Rigorous Arb enclosures of the eigenvalues of A (call under ``_precision``)."""
-    p = charpoly(A)
-    poly = flint.fmpq_poly([flint.fmpq(c.numerator, c.denominator) for c in p])
-    out: list[Any] = []
-    roots: Any = poly.complex_roots()  # (acb, multiplicity) pairs
-    for z, mult in roots:
-        out.extend([z] * mult)
-    return out
-
-
-def spectral_class(A: Matrix) -> dict[str, Any]:
-    """Classify A as ``"stable"`` (Schur, exact Schur–Cohn), ``"unstable"`` (an eigenvalue
-    proved outside the closed unit disc by rigorous Arb root enclosures), ``"marginal"``
-    (max |λ| = 1: not Schur and every enclosure within 2⁻²⁰⁰ of the closed disc), or
-    ``"undetermined"``."""
-    with _precision(400):
-        return _spectral_class(A)
-
-
-def _spectral_class(A: Matrix) -> dict[str, Any]:
-    p = charpoly(A)
-    roots = _roots(A)
-    moduli = [abs(z) for z in roots]
-    info: dict[str, Any] = {
-        "charpoly": [format_rational(c) for c in p],
-        "eigenvalues": [[float(z.real.mid()), float(z.imag.mid())] for z in roots],
-        "spectral_radius": max(float(m.mid()) for m in moduli) if moduli else 0.0,
-    }
-    if is_schur(p):
-        return {"class": "stable", "method": "exact Schur–Cohn test", **info}
-    if any(m > 1 for m in moduli):
-        return {"class": "unstable", "method": "rigorous root enclosures (Arb)", **info}
-    tol = flint.arb(2) ** -200
-    if all((m - 1).upper() <= tol for m in moduli):
-        return {"class": "marginal", "method": "Schur–Cohn (not Schur) and Arb enclosures", **info}
-    return {"class": "undetermined", "method": "root enclosures did not decide", **info}
 
 
 def certify_controllable(A: Matrix, B: Matrix) -> Certificate:
@@ -93,7 +39,7 @@ def certify_controllable(A: Matrix, B: Matrix) -> Certificate:
     )
 
 
-def certify_semistable(A: Matrix, *, required: bool) -> Certificate:
+def certify_semistable(A: Matrix) -> Certificate:
     """system.semistable (SPEC §3)."""
     with Timer() as t:
         ok, why = semistability(A)
@@ -106,25 +52,7 @@ def certify_semistable(A: Matrix, *, required: bool) -> Certificate:
         witness={"charpoly": [format_rational(c) for c in charpoly(A)]},
         reason="" if ok else why,
         elapsed=t.seconds,
-        required=required,
     )
-
-
-def unstable_product(A: Matrix) -> Any:
-    """Π |λ_u(A)| over eigenvalues outside the closed unit disc, as an Arb ball."""
-    with _precision(400):
-        return _unstable_product(A)
-
-
-def _unstable_product(A: Matrix) -> Any:
-    prod = flint.arb(1)
-    for z in _roots(A):
-        m = abs(z)
-        if m > 1:
-            prod *= m
-        elif not m < 1 and not (m - 1).upper() <= flint.arb(2) ** -200:
-            raise ValueError("an eigenvalue modulus is too close to 1 to classify")
-    return prod
 
 
 def certify_consensusable(A: Matrix, B: Matrix, enc: SpectralEnclosure) -> Certificate:
@@ -156,14 +84,11 @@ def certify_consensusable(A: Matrix, B: Matrix, enc: SpectralEnclosure) -> Certi
             return Certificate(status=Status.INCONCLUSIVE, reason=str(exc), **base)  # type: ignore[arg-type]
         lo, hi = enc.lower, enc.upper
         bound = (hi + lo) / (hi - lo) if hi != lo else None
-        bound_arb = flint.arb(flint.fmpq(bound.numerator, bound.denominator)) if bound else None
-        with _precision(400):
-            ok = bound_arb is None or prod < bound_arb
+        ok = bound is None or below(prod, bound)
     info = {"unstable_product": float(prod.mid()), "bound": float(bound) if bound else None}
     if ok:
         return Certificate(
             status=Status.PASS,
-            margin=(float(bound) - float(prod.mid())) if bound else None,
             witness={"bound": format_rational(bound) if bound else "inf"},
             elapsed=t.seconds,
             info=info,

@@ -24,12 +24,14 @@ from certify.certificate import Certificate, Status, Timer
 from certify.input.scenario import Scenario
 from certify.trusted.exact import Matrix, format_rational, is_schur, rationalise_matrix, zeros
 from certify.trusted.exact.poly import charpoly
+from certify.trusted.margins import search_margin
 from certify.trusted.proofs import (
     disagreement_cost,
     disagreement_matrix,
     is_negative_definite,
     is_positive_definite,
     riccati_lhs,
+    riccati_slack_holds,
 )
 
 __all__ = [
@@ -49,6 +51,10 @@ _MAX_DISAGREEMENT_DIM = 120
 
 def _f(m: Matrix) -> np.ndarray:
     return np.array([[float(v) for v in r] for r in m], dtype=float)
+
+
+def _float_or_none(q: Fraction | None) -> float | None:
+    return None if q is None else float(q)
 
 
 @dataclass(frozen=True, slots=True)
@@ -202,17 +208,17 @@ def lyapunov_lmi(
 
 
 def mode_spectral_radii(A: Matrix, B: Matrix, K: Matrix, eigenvalues: tuple[float, ...]) -> list[float]:
-    """ρ(A + λ_iBK) for the nonzero Laplacian eigenvalues (floats, for reading)."""
+    """ρ(A + λ_iBK) for the given nonzero Laplacian eigenvalues (floats, for reading)."""
     a, bk = _f(A), _f(B) @ _f(K)
-    return [float(max(abs(np.linalg.eigvals(a + lam * bk)))) for lam in eigenvalues[1:]]
+    return [float(max(abs(np.linalg.eigvals(a + lam * bk)))) for lam in eigenvalues]
 
 
 def _refute_modes(s: Scenario, K: Matrix) -> tuple[bool | None, str]:
     """Exact: is Φ restricted to D not Schur?  (True = refuted, None = too large)."""
-    phi_d = disagreement_matrix(s.A, s.B, K, s.laplacian)
-    dim = len(phi_d)
+    dim = (s.agents - 1) * s.n
     if dim > _MAX_DISAGREEMENT_DIM:
         return None, f"Φ|_D has dimension {dim}; the exact refutation is limited to {_MAX_DISAGREEMENT_DIM}"
+    phi_d = disagreement_matrix(s.A, s.B, K, s.graph)
     if dim <= 12:
         p = charpoly(phi_d)
     else:
@@ -243,12 +249,15 @@ def _proof(s: Scenario, K: Matrix, P: Matrix, Q: Matrix, R: Matrix, enc: Spectra
     return None
 
 
-def _margin(s: Scenario, K: Matrix, P: Matrix, Q: Matrix, R: Matrix, enc: SpectralEnclosure) -> float:
+def _margin(s: Scenario, K: Matrix, P: Matrix, Q: Matrix, R: Matrix, enc: SpectralEnclosure) -> Fraction | None:
+    """The bracketed slack of the three exact checks (:mod:`certify.trusted.margins`),
+    searched from the float eigenvalues."""
     assert enc.lower is not None and enc.upper is not None
+    lo, hi = enc.lower, enc.upper
     vals = [float(np.linalg.eigvalsh(_f(P)).min())]
-    for lam in (enc.lower, enc.upper):
+    for lam in (lo, hi):
         vals.append(float(-np.linalg.eigvalsh(_f(riccati_lhs(s.A, s.B, K, P, Q, R, lam))).max()))
-    return min(vals)
+    return search_margin(lambda m: riccati_slack_holds(s.A, s.B, K, P, Q, R, lo, hi, m), min(vals))
 
 
 def certify_gain(
@@ -321,7 +330,7 @@ def certify_gain(
                 return GainResult(
                     done(
                         Status.PASS,
-                        margin=_margin(s, K, P, Q, R, current),
+                        margin=_float_or_none(_margin(s, K, P, Q, R, current)),
                         method=method,
                         witness={
                             "K": [[format_rational(v) for v in r] for r in K],
@@ -348,7 +357,7 @@ def certify_gain(
         if rel / 1000 < _MIN_REL_WIDTH:
             break
         rel /= 1000
-        tighter = spectral_enclosure(s.laplacian, lam2, lam_max, rel_width=rel)
+        tighter = spectral_enclosure(s.graph, lam2, lam_max, rel_width=rel)
         if tighter.lower is None or tighter.upper is None:
             break
         current = tighter
@@ -368,11 +377,10 @@ def certify_gain(
                     "K": [[format_rational(v) for v in r] for r in K],
                     "refutation": "disagreement_not_schur",
                 },
-                margin=1.0 - radii[worst],
                 reason=(
                     "the disagreement modes are not Schur: det(zI − Φ|_D) has a root with |z| ≥ 1 "
                     f"(exact Schur–Cohn), e.g. ρ(A + λ_{worst + 2}BK) ≈ {radii[worst]:.6g} "
-                    f"for λ_{worst + 2} ≈ {eigenvalues[worst + 1]:.6g}; no P can certify this K"
+                    f"for λ_{worst + 2} ≈ {eigenvalues[worst]:.6g}; no P can certify this K"
                     + (f"; {'; '.join(notes)}" if notes else "")
                 ),
             ),
@@ -403,7 +411,6 @@ def certify_cost_bound(s: Scenario, gain: GainResult) -> Certificate:
         rho = disagreement_cost(s.x0, gain.P)
     return Certificate(
         status=Status.PASS,
-        margin=float(rho),
         witness={"rho": format_rational(rho)},
         elapsed=t.seconds,
         info={"rho": float(rho)},

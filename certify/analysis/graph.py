@@ -1,8 +1,14 @@
-"""Graph analysis (networkx) and the graph certificates of SPEC §3.
+"""Graph analysis (float, for reading) and the graph certificates.
 
-graph.undirected and graph.connected are decided exactly; graph.spectrum gives rational
-enclosures 0 < λ_lo < λ2 and λM ≤ λ_hi proved by sparse exact inertia (Sylvester's law).
-Float eigenvalues only choose where to look.
+graph.undirected and graph.connected are decided exactly on the sparse graph
+(connectivity by breadth-first search: for positive weights λ2 > 0 iff the graph is
+connected); graph.spectrum gives rational enclosures 0 < λ_lo < λ2 and λM ≤ λ_hi proved
+by exact sparse inertia (Sylvester's law).  Float eigenvalues only choose where to look.
+
+The analysis stays linear in the number of edges above :data:`DETAIL_LIMIT` agents: the
+diameter, the edge connectivity and the bridges (superlinear in networkx) are skipped
+and the analysis says so, and the float spectrum is reduced to λ2 and λM from a sparse
+eigensolver.
 """
 
 from __future__ import annotations
@@ -16,40 +22,42 @@ import networkx as nx
 import numpy as np
 
 from certify.certificate import Certificate, Status, Timer
-from certify.trusted.exact import Matrix, format_rational
-from certify.trusted.proofs import (
-    lambda2_exceeds,
-    lambda_max_at_most,
-    laplacian_is_undirected,
-    separates,
-)
+from certify.trusted.exact import format_rational
+from certify.trusted.graphs import Graph
+from certify.trusted.proofs import graph_is_simple, lambda2_exceeds, lambda_max_at_most
 
 __all__ = [
     "GraphAnalysis",
     "SpectralEnclosure",
     "analyse_graph",
-    "laplacian_to_graph",
+    "to_networkx",
     "simplest_between",
     "spectral_enclosure",
     "certify_undirected",
     "certify_connected",
     "certify_spectrum",
     "DEFAULT_REL_WIDTH",
+    "DETAIL_LIMIT",
+    "DENSE_SPECTRUM_LIMIT",
 ]
 
 DEFAULT_REL_WIDTH = 1e-6
 """Target relative width of the spectral enclosures: λ_lo ∈ [λ2(1−2w), λ2(1−w)]."""
 
+DETAIL_LIMIT = 2000
+"""Above this many agents the diameter, edge connectivity and bridges are not computed."""
 
-def laplacian_to_graph(L: Matrix) -> nx.Graph:
-    """The weighted undirected graph of a Laplacian (nodes 0..M−1, weight = −L_ij)."""
-    g = nx.Graph()
-    g.add_nodes_from(range(len(L)))
-    for i, row in enumerate(L):
-        for j in range(i + 1, len(row)):
-            if row[j] != 0:
-                g.add_edge(i, j, weight=float(-row[j]))
-    return g
+DENSE_SPECTRUM_LIMIT = 1500
+"""Up to this many agents the whole float spectrum is computed (dense); above, only λ2 and λM."""
+
+
+def to_networkx(g: Graph) -> nx.Graph:
+    """The weighted networkx graph (nodes 0..M−1, weight = w_ij)."""
+    out = nx.Graph()
+    out.add_nodes_from(range(g.agents))
+    for k, (i, j) in enumerate(g.edges):
+        out.add_edge(i, j, weight=float(g.weight(k)))
+    return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,13 +65,16 @@ class GraphAnalysis:
     """What a user wants to know about the network (floats are for reading only)."""
 
     agents: int
-    edges: tuple[tuple[int, int], ...]
-    degrees: tuple[int, ...]
+    edge_count: int
+    degrees: tuple[float, ...]
     components: tuple[tuple[int, ...], ...]
     diameter: int | None
-    edge_connectivity: int
-    bridges: tuple[tuple[int, int], ...]
-    eigenvalues: tuple[float, ...]
+    edge_connectivity: int | None
+    bridges: tuple[tuple[int, int], ...] | None
+    eigenvalues: tuple[float, ...] | None
+    lambda2_float: float
+    lambda_max_float: float
+    skipped: tuple[str, ...] = ()
 
     @property
     def connected(self) -> bool:
@@ -73,46 +84,107 @@ class GraphAnalysis:
     @property
     def algebraic_connectivity(self) -> float:
         """λ2 in floating point."""
-        return self.eigenvalues[1]
+        return self.lambda2_float
 
     @property
     def lambda_max(self) -> float:
         """λM in floating point."""
-        return self.eigenvalues[-1]
+        return self.lambda_max_float
+
+    @property
+    def mode_eigenvalues(self) -> tuple[float, ...]:
+        """The nonzero Laplacian eigenvalues when known, else (λ2, λM)."""
+        if self.eigenvalues is not None:
+            return self.eigenvalues[1:]
+        return (self.lambda2_float, self.lambda_max_float)
 
     def to_json(self) -> dict[str, Any]:
-        """Bundle form (1-based agent labels, as in scenario files)."""
+        """Bundle form (1-based agent labels, as in scenario files; the edges are in the
+        scenario)."""
+        degs = [int(d) if float(d).is_integer() else d for d in self.degrees]
+        hist: dict[str, int] = {}
+        for d in degs:
+            hist[str(d)] = hist.get(str(d), 0) + 1
         return {
             "agents": self.agents,
-            "edges": [[i + 1, j + 1] for i, j in self.edges],
-            "degrees": list(self.degrees),
-            "components": [[i + 1 for i in c] for c in self.components],
+            "edge_count": self.edge_count,
+            "degrees": degs if self.agents <= DETAIL_LIMIT else None,
+            "degree_histogram": hist,
+            "components": [[i + 1 for i in c] for c in self.components] if len(self.components) <= 20 else None,
+            "component_count": len(self.components),
             "connected": self.connected,
             "diameter": self.diameter,
             "edge_connectivity": self.edge_connectivity,
-            "bridges": [[i + 1, j + 1] for i, j in self.bridges],
-            "eigenvalues": list(self.eigenvalues),
+            "bridges": None if self.bridges is None else [[i + 1, j + 1] for i, j in self.bridges],
+            "eigenvalues": None if self.eigenvalues is None else list(self.eigenvalues),
             "algebraic_connectivity": self.algebraic_connectivity,
             "lambda_max": self.lambda_max,
+            "skipped": list(self.skipped),
         }
 
 
-def analyse_graph(L: Matrix) -> GraphAnalysis:
-    """Degrees, components, diameter, edge connectivity, bridges and the float spectrum."""
-    g = laplacian_to_graph(L)
-    comps = tuple(sorted(tuple(sorted(c)) for c in nx.connected_components(g)))
+def _sparse_laplacian(g: Graph) -> Any:
+    import scipy.sparse as sp
+
+    rows, cols, vals = [], [], []
+    for i, r in enumerate(g.laplacian_rows()):
+        for j, v in r.items():
+            rows.append(i)
+            cols.append(j)
+            vals.append(float(v))
+    return sp.csc_matrix((vals, (rows, cols)), shape=(g.agents, g.agents))
+
+
+def _extreme_eigenvalues(g: Graph) -> tuple[float, float]:
+    """λ2 and λM of a connected graph by a sparse eigensolver (shift-invert near 0)."""
+    from scipy.sparse.linalg import eigsh
+
+    L = _sparse_laplacian(g)
+    dmax = float(max(g.degrees))
+    lam_max = float(eigsh(L, k=1, which="LA", return_eigenvectors=False, tol=1e-12)[0])
+    sigma = -1e-6 * max(dmax, 1.0)
+    small = np.sort(eigsh(L, k=2, sigma=sigma, which="LM", return_eigenvectors=False, tol=1e-14))
+    return float(small[1]), lam_max
+
+
+def analyse_graph(g: Graph) -> GraphAnalysis:
+    """Degrees, components, diameter, edge connectivity, bridges and the float spectrum
+    (reduced above :data:`DETAIL_LIMIT` / :data:`DENSE_SPECTRUM_LIMIT` agents)."""
+    comps = g.components
     connected = len(comps) == 1
-    lap = np.array([[float(v) for v in r] for r in L])
-    eig = np.linalg.eigvalsh(lap)
+    skipped: list[str] = []
+    diameter = conn = None
+    bridges: tuple[tuple[int, int], ...] | None = None
+    if g.agents <= DETAIL_LIMIT:
+        nxg = to_networkx(g)
+        diameter = nx.diameter(nxg) if connected else None
+        conn = nx.edge_connectivity(nxg) if connected else 0
+        bridges = tuple(sorted((min(e), max(e)) for e in nx.bridges(nxg)))
+    else:
+        skipped.append(f"diameter, edge connectivity and bridges (superlinear; skipped above {DETAIL_LIMIT} agents)")
+    eig: tuple[float, ...] | None = None
+    if g.agents <= DENSE_SPECTRUM_LIMIT:
+        lap = np.zeros((g.agents, g.agents))
+        for i, r in enumerate(g.laplacian_rows()):
+            for j, v in r.items():
+                lap[i, j] = float(v)
+        eig = tuple(float(v) for v in np.linalg.eigvalsh(lap))
+        lam2, lam_max = eig[1], eig[-1]
+    else:
+        skipped.append(f"the full float spectrum (only λ2 and λM are computed above {DENSE_SPECTRUM_LIMIT} agents)")
+        lam2, lam_max = _extreme_eigenvalues(g) if connected else (0.0, float(2 * max(g.degrees, default=0)))
     return GraphAnalysis(
-        agents=len(L),
-        edges=tuple(sorted((min(e), max(e)) for e in g.edges)),
-        degrees=tuple(int(d) for _, d in sorted(g.degree)),
+        agents=g.agents,
+        edge_count=len(g.edges),
+        degrees=tuple(float(d) for d in g.degrees),
         components=comps,
-        diameter=nx.diameter(g) if connected else None,
-        edge_connectivity=nx.edge_connectivity(g) if connected else 0,
-        bridges=tuple(sorted((min(e), max(e)) for e in nx.bridges(g))),
-        eigenvalues=tuple(float(v) for v in eig),
+        diameter=diameter,
+        edge_connectivity=conn,
+        bridges=bridges,
+        eigenvalues=eig,
+        lambda2_float=lam2 if connected else 0.0,
+        lambda_max_float=lam_max,
+        skipped=tuple(skipped),
     )
 
 
@@ -143,106 +215,106 @@ class SpectralEnclosure:
     attempts: int
 
 
-def spectral_enclosure(L: Matrix, lam2: float, lam_max: float, *, rel_width: float = DEFAULT_REL_WIDTH) -> SpectralEnclosure:
+def spectral_enclosure(g: Graph, lam2: float, lam_max: float, *, rel_width: float = DEFAULT_REL_WIDTH) -> SpectralEnclosure:
     """Rational λ_lo just below λ2 and λ_hi just above λM, each proved by exact inertia.
 
     The float estimates place the candidates; when a float estimate is off by more than
-    the width, the proof fails and the width grows tenfold (up to 5 times).
+    the width, the proof fails and the width grows tenfold (up to 5 times).  A graph
+    without a positive λ2 (disconnected) gets no enclosure.
     """
     lower = upper = None
     attempts = 0
     w = rel_width
-    if lam2 > 0:
-        for _ in range(6):
-            attempts += 1
-            cand = simplest_between(Fraction(lam2 * (1 - 2 * w)), Fraction(lam2 * (1 - w)))
-            if lambda2_exceeds(L, cand):
-                lower = cand
-                break
-            w *= 10
+    if not (lam2 > 0 and lam_max > 0 and g.is_connected):
+        return SpectralEnclosure(None, None, rel_width, 0)
+    for _ in range(6):
+        attempts += 1
+        cand = simplest_between(Fraction(lam2 * (1 - 2 * w)), Fraction(lam2 * (1 - w)))
+        if lambda2_exceeds(g, cand):
+            lower = cand
+            break
+        w *= 10
     w_hi = rel_width
     for _ in range(6):
         attempts += 1
         cand = simplest_between(Fraction(lam_max * (1 + w_hi)), Fraction(lam_max * (1 + 2 * w_hi)))
-        if lambda_max_at_most(L, cand):
+        if lambda_max_at_most(g, cand):
             upper = cand
             break
         w_hi *= 10
     return SpectralEnclosure(lower, upper, max(w, w_hi), attempts)
 
 
-def certify_undirected(L: Matrix) -> Certificate:
-    """graph.undirected (exact; the scenario loader already rejects other matrices)."""
+def certify_undirected(g: Graph) -> Certificate:
+    """graph.undirected (exact; the scenario reader already refuses other graphs)."""
     with Timer() as t:
-        ok = laplacian_is_undirected(L)
+        ok = graph_is_simple(g)
     return Certificate(
         id="graph.undirected",
         title="Undirected simple graph",
         statement="L = Lᵀ, L·1 = 0, L_ij ≤ 0 for i ≠ j",
         status=Status.PASS if ok else Status.FAIL,
-        method="exact rational comparison of the Laplacian entries",
+        method="exact: every edge {i, j} once with i < j and a positive weight, so L = D − W has these properties",
         witness={},
-        reason="" if ok else "L is not a symmetric Laplacian",
+        reason="" if ok else "the edge list is not a simple undirected graph with positive weights",
         elapsed=t.seconds,
     )
 
 
-def certify_connected(L: Matrix, analysis: GraphAnalysis, enc: SpectralEnclosure) -> Certificate:
-    """graph.connected: λ2 > 0, proved by inertia of L − σI for 0 < σ (or refuted by a
-    separating agent set)."""
+def certify_connected(g: Graph) -> Certificate:
+    """graph.connected: λ2 > 0, decided by breadth-first search (for positive weights the
+    kernel of L is spanned by the components' indicator vectors), refuted by a component
+    with no link to the rest."""
+    base: dict[str, Any] = dict(id="graph.connected", title="Connected graph", statement="λ2(L) > 0")
     with Timer() as t:
-        if not analysis.connected:
-            part = analysis.components[0]
-            assert separates(L, part)
-            return Certificate(
-                id="graph.connected",
-                title="Connected graph",
-                statement="λ2(L) > 0",
-                status=Status.FAIL,
-                margin=0.0,
-                method="a component S with no link to the rest: 1_S − |S|/M·1 ∈ ker L, so λ2 = 0",
-                witness={"component": [i + 1 for i in part]},
-                reason=(
-                    f"the graph has {len(analysis.components)} components; agents "
-                    f"{[i + 1 for i in part]} have no link to the others, so consensus is impossible"
-                ),
-                elapsed=t.seconds,
-            )
-        ok = enc.lower is not None
+        comps = g.components
+    if len(comps) > 1:
+        part = comps[0]
+        assert g.separates(part)
+        shown = [i + 1 for i in part[:20]] + (["…"] if len(part) > 20 else [])
+        return Certificate(
+            status=Status.FAIL,
+            method="a component S with no link to the rest: 1_S − |S|/M·1 ∈ ker L, so λ2 = 0",
+            witness={"component": [i + 1 for i in part]},
+            reason=(
+                f"the graph has {len(comps)} components; agents {shown} have no link to the others, "
+                "so consensus is impossible"
+            ),
+            elapsed=t.seconds,
+            **base,
+        )
     return Certificate(
-        id="graph.connected",
-        title="Connected graph",
-        statement="λ2(L) > 0",
-        status=Status.PASS if ok else Status.INCONCLUSIVE,
-        margin=float(enc.lower) if enc.lower is not None else None,
-        method="exact sparse LDLᵀ: L − σI has exactly one negative and no zero eigenvalue, so λ2 > σ > 0",
-        witness={"sigma": format_rational(enc.lower)} if enc.lower is not None else {},
-        depends_on=("graph.undirected",),
-        reason="" if ok else "no σ > 0 with a proved inertia was found",
+        status=Status.PASS,
+        method="breadth-first search reaches every agent; xᵀLx = Σ_ij w_ij(x_i − x_j)² with w > 0 vanishes only on "
+        "vectors constant on each component, so λ2 > 0",
+        witness={},
         elapsed=t.seconds,
+        **base,
     )
 
 
-def certify_spectrum(L: Matrix, analysis: GraphAnalysis, enc: SpectralEnclosure, seconds: float) -> Certificate:
+def certify_spectrum(g: Graph, analysis: GraphAnalysis, enc: SpectralEnclosure, seconds: float) -> Certificate:
     """graph.spectrum: 0 < λ_lo < λ2 and λM ≤ λ_hi, exact."""
     ok = enc.lower is not None and enc.upper is not None
     witness: dict[str, Any] = {}
-    if enc.lower is not None:
-        witness["lambda_lo"] = format_rational(enc.lower)
-    if enc.upper is not None:
-        witness["lambda_hi"] = format_rational(enc.upper)
+    if ok:
+        assert enc.lower is not None and enc.upper is not None
+        witness = {"lambda_lo": format_rational(enc.lower), "lambda_hi": format_rational(enc.upper)}
     return Certificate(
         id="graph.spectrum",
         title="Laplacian spectrum enclosure",
         statement="0 < λ_lo < λ2 and λM ≤ λ_hi",
         status=Status.PASS if ok else (Status.FAIL if not analysis.connected else Status.INCONCLUSIVE),
-        margin=float(enc.lower) if enc.lower is not None else None,
+        exact=ok or not analysis.connected,
         method="Sylvester inertia of L − λ_lo·I and λ_hi·I − L by exact sparse LDLᵀ (minimum-degree order)",
         witness=witness,
-        depends_on=("graph.connected",),
         reason=""
         if ok
-        else ("λ2 = 0: the graph is disconnected" if not analysis.connected else "an enclosure could not be proved"),
+        else (
+            "λ2 = 0: the graph is disconnected (graph.connected FAIL), so no λ_lo > 0 lies below it"
+            if not analysis.connected
+            else "an enclosure could not be proved"
+        ),
         elapsed=seconds,
         info={
             "lambda2": analysis.algebraic_connectivity,

@@ -82,17 +82,24 @@ def _evaluate(s: Scenario, *, sim: bool = False, check: bool = False) -> Outcome
 
 
 def relabel(doc: dict[str, Any], perm: list[int]) -> dict[str, Any]:
-    """Agent i becomes agent perm[i] (edges and initial states follow)."""
+    """Agent i becomes agent perm[i] (edges, weights, initial states and per-agent
+    deviation bounds follow); ``doc`` is a canonical scenario or a document whose graph
+    is given as edges or a Laplacian."""
+    from certify.trusted.scenario import graph_from_section
+
     out = _copy(doc)
-    out["graph"] = {
-        "edges": sorted(sorted([perm[a - 1] + 1, perm[b - 1] + 1]) for a, b in doc["graph"]["edges"]),
-        "agents": doc["graph"]["agents"],
-    }
-    x0 = doc["initial"]["x0"]
-    new = [None] * len(x0)
-    for i, row in enumerate(x0):
-        new[perm[i]] = row
-    out["initial"] = {"x0": new}
+    graph, _canon = graph_from_section(doc["graph"])
+    out["graph"] = graph.relabelled(perm).to_canonical()
+
+    def move(rows: list[Any]) -> list[Any]:
+        new: list[Any] = [None] * len(rows)
+        for i, row in enumerate(rows):
+            new[perm[i]] = row
+        return new
+
+    out["initial"] = {"x0": move(doc["initial"]["x0"])}
+    if isinstance(doc.get("dmpc", {}).get("delta"), list):
+        out["dmpc"]["delta"] = move(doc["dmpc"]["delta"])
     out["name"] = doc["name"] + "-relabelled"
     return out
 

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from certify.input.scenario import loads_document, scenario_from_dict
+from certify.input.scenario import loads_document, read_text_file, scenario_from_dict
 from certify.trusted.errors import ScenarioError
 
 __all__ = ["Grid", "load_grid", "run_point", "sweep", "RESULT_COLUMNS"]
@@ -98,11 +98,7 @@ def _set(doc: dict[str, Any], path: str, value: Any) -> None:
 def load_grid(path: str | Path) -> Grid:
     """Read and validate a grid file (every point is a valid scenario)."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError("grid", f"cannot read {p}: {exc.strerror}") from None
-    g = loads_document(text, where="grid")
+    g = loads_document(read_text_file(p, where="grid"), where="grid")
     unknown = set(g) - {"base", "axes", "options"}
     if unknown:
         raise ScenarioError(f"grid.{sorted(unknown)[0]}", "unknown key (expected [base], [axes], [options])")
@@ -118,10 +114,7 @@ def load_grid(path: str | Path) -> Grid:
             raise ScenarioError("base.example", str(exc)) from None
     else:
         bp = (p.parent / str(base["file"])).resolve()
-        try:
-            btext = bp.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ScenarioError("base.file", f"cannot read {bp}: {exc.strerror}") from None
+        btext = read_text_file(bp, where="base.file")
     bdoc = loads_document(btext, where="base")
     base_s = scenario_from_dict(bdoc)
     axes_t = g.get("axes")
@@ -176,9 +169,10 @@ def load_grid(path: str | Path) -> Grid:
 
 def _fit_x0(doc: dict[str, Any]) -> None:
     """Repeat x0's rows cyclically to the point's agent count (options.fit_x0)."""
-    from certify.input.scenario import _laplacian_from_graph
+    from certify.input.scenario import expand_graph
+    from certify.trusted.scenario import graph_from_section
 
-    M = len(_laplacian_from_graph(doc["graph"])[0])
+    M = graph_from_section(expand_graph(doc["graph"]))[0].agents
     rows = doc["initial"]["x0"]
     doc["initial"]["x0"] = [rows[i % len(rows)] for i in range(M)]
 

@@ -27,15 +27,18 @@ from certify.certificate import Certificate, Status
 from certify.input.scenario import Scenario
 from certify.trusted.dmpc_model import (
     LocalData,
-    admissibility_quantities,
+    admissibility_margin,
+    beta_max_sq,
     cases,
     decrease_matrix_on_d,
+    k0_data,
     k0_optimum,
+    k1_data,
     lagrangian_minimum,
     local_slack,
     lyapunov_defect,
     mode_matrix,
-    neighbours,
+    mode_slack_holds,
     null_space,
     plan,
     sqrt_lower,
@@ -55,6 +58,7 @@ from certify.trusted.exact import (
     sub,
     transpose,
 )
+from certify.trusted.margins import search_margin
 from certify.trusted.proofs import is_negative_definite, is_positive_definite
 
 __all__ = ["DmpcResult", "certify_dmpc", "MAX_REFUTATION_DIM", "K1_MARGIN"]
@@ -112,13 +116,11 @@ def certify_s2_lyapunov(s: Scenario) -> Certificate:
     method = "exact LDLᵀ inertia of S2 and of S2 − AᵀS2A"
     done = _maker("dmpc.s2_lyapunov", title, st, method=method, required=False)
     D = lyapunov_defect(s.A, s.S2)
-    margin = min(_min_eig(s.S2), _min_eig(D))
     if not is_positive_definite(s.S2):
         v = definiteness_counterexample(s.S2)
         assert v is not None
         return done(
             Status.FAIL,
-            margin=margin,
             witness={"refutation": "S2_not_pd", "x": _fvec(v)},
             reason=f"S2 is not positive definite: xᵀS2x = {float(quad_form(s.S2, v)):.3g} ≤ 0 for the witness x",
         )
@@ -126,18 +128,16 @@ def certify_s2_lyapunov(s: Scenario) -> Certificate:
 
     _pos, negs, _zero = inertia(D)
     if negs == 0:
-        return done(Status.PASS, margin=margin)
+        return done(Status.PASS)
     vec = _strictly_negative_direction(D)
     if vec is None:
         return done(
             Status.INCONCLUSIVE,
-            margin=margin,
             reason="S2 − AᵀS2A has a negative pivot but no rational witness vector was found",
         )
     val = quad_form(D, vec)
     return done(
         Status.FAIL,
-        margin=margin,
         witness={"refutation": "lyapunov_negative", "x": _fvec(vec)},
         reason=(
             f"S2 − AᵀS2A has a negative eigenvalue ({_min_eig(D):.3g}): xᵀ(S2 − AᵀS2A)x = {float(val):.3g} < 0 for the "
@@ -201,25 +201,25 @@ def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
             reason="S2 is not positive definite",
         )
     F_lo, F_hi = mode_matrix(s.A, s.B, s.K, s.S2, lo), mode_matrix(s.A, s.B, s.K, s.S2, hi)
-    margin = min(-float(np.linalg.eigvalsh(_f(F)).max()) for F in (F_lo, F_hi))
+    estimate = min([_min_eig(s.S2)] + [-float(np.linalg.eigvalsh(_f(F)).max()) for F in (F_lo, F_hi)])
     info: dict[str, Any] = {"endpoint_max_eig": [float(np.linalg.eigvalsh(_f(F)).max()) for F in (F_lo, F_hi)]}
     if is_negative_definite(F_lo) and is_negative_definite(F_hi):
-        return done(Status.PASS, margin=margin, witness=wit, info=info)
+        K, S2 = s.K, s.S2
+        m = search_margin(lambda x: mode_slack_holds(s.A, s.B, K, S2, lo, hi, x), estimate)
+        return done(Status.PASS, margin=None if m is None else float(m), witness=wit, info=info)
     dim = (s.agents - 1) * s.n
     if dim > MAX_REFUTATION_DIM:
         return done(
             Status.INCONCLUSIVE,
-            margin=margin,
             witness=wit,
             info=info,
             reason=f"an endpoint check fails; the exact refutation on D is limited to (M−1)n ≤ {MAX_REFUTATION_DIM}",
         )
-    Dm = decrease_matrix_on_d(s.A, s.B, s.K, s.S2, s.laplacian)
+    Dm = decrease_matrix_on_d(s.A, s.B, s.K, s.S2, s.graph.dense())
     z = definiteness_counterexample(neg(Dm))
     if z is None:  # V does decrease on D; only the enclosure is too loose
         return done(
             Status.INCONCLUSIVE,
-            margin=margin,
             witness=wit,
             info=info,
             reason="an endpoint check fails, but V decreases on D: the enclosure [λ_lo, λ_hi] is too loose",
@@ -227,7 +227,6 @@ def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
     gain = float(quad_form(Dm, z))
     return done(
         Status.FAIL,
-        margin=margin,
         method=method + "; refuted on D",
         witness={**wit, "refutation": "increase_on_D", "z": _fvec(z)},
         info=info,
@@ -256,21 +255,19 @@ def certify_terminal_admissible(s: Scenario) -> tuple[Certificate, Fraction | No
             witness={"refutation": "S2_not_pd", "x": _fvec(v)},
             reason="S2 is not positive definite, so Ω is not bounded on D",
         ), None
-    q = admissibility_quantities(s.K, s.S2, s.u_H)
-    degs = sorted({int(s.laplacian[i][i]) for i in range(s.agents)})
-    dmax = degs[-1]
+    q, dmax, bmax2 = beta_max_sq(s)
+    degs = sorted({int(d) for d in s.graph.degrees})
     beta2 = s.beta_s * s.beta_s
     ratios = [(s.u_h[r] ** 2 / (dmax * qr), r) for r, qr in enumerate(q) if qr > 0]
-    bmax2 = min((v for v, _ in ratios), default=None)
     bmax_txt = "unbounded (K = 0)" if bmax2 is None else f"β_max² = {_fmt(bmax2)} (β_max ≈ {float(sqrt_lower(bmax2)):.6g})"
-    margin = None if bmax2 is None else float(sqrt_lower(bmax2)) - float(s.beta_s)
+    margin = admissibility_margin(bmax2, s.beta_s)
     wit: dict[str, Any] = {"q": _fvec(q), "degree_max": dmax, "beta_max_sq": None if bmax2 is None else _fmt(bmax2)}
     info = {"beta_max": None if bmax2 is None else float(sqrt_lower(bmax2)), "beta_s": float(s.beta_s), "degrees": degs}
     if bmax2 is None or beta2 <= bmax2:
         return done(Status.PASS, margin=margin, method=method + f"; {bmax_txt}", witness=wit, info=info), bmax2
     # counterexample: agent i of largest degree, x = α·(e_i ⊗ S2⁻¹k_r) with α²·d·q_r ≤ β², α·d·q_r > g_r
     _, r = min(ratios)
-    i = next(a for a in range(s.agents) if s.laplacian[a][a] == dmax)
+    i = next(a for a in range(s.agents) if s.graph.degree(a) == dmax)
     lo, hi = s.u_h[r] / (dmax * q[r]), sqrt_lower(beta2 / (dmax * q[r]))
     alpha = (lo + hi) / 2 if hi > lo else hi
     assert alpha * alpha * dmax * q[r] <= beta2 and alpha * dmax * q[r] > s.u_h[r]
@@ -388,7 +385,13 @@ def certify_tightened_inputs(s: Scenario) -> Certificate:
         reason = f"the tightening exhausts the input bound ({where}; proved with lower bounds of the norms)"
     else:
         status, reason = Status.INCONCLUSIVE, f"the margin at {where} is within the square-root rounding of zero"
-    return done(status, margin=margin, witness={"cases": per_case}, info=info, reason=reason)
+    return done(
+        status,
+        margin=None if status is Status.INCONCLUSIVE else margin,
+        witness={"cases": per_case},
+        info=info,
+        reason=reason,
+    )
 
 
 def _printed_margin(s: Scenario) -> float:
@@ -398,7 +401,7 @@ def _printed_margin(s: Scenario) -> float:
     A, B, K, G, g = _f(s.A), _f(s.B), _f(s.K), _f(s.u_H), np.array([float(v) for v in s.u_h])
     BK, Acl = B @ K, A + B @ K
     best = np.inf
-    for d, delta in {(int(s.laplacian[i][i]), float(s.delta[i])) for i in range(s.agents)}:
+    for d, delta in {(int(s.graph.degree(i)), float(s.delta[i])) for i in range(s.agents)}:
         om = d * delta
         P = np.eye(len(A))
         acc = np.linalg.norm(G @ K, axis=1) * om
@@ -410,36 +413,6 @@ def _printed_margin(s: Scenario) -> float:
 
 
 # ----------------------------------------------------------------- dmpc.initial_feasibility
-
-
-def _k0_data(s: Scenario) -> list[LocalData]:
-    """The initialisation problems: x̂_j(t|0) = A^t x_j0, no (3.10f)–(3.10g)."""
-    N = s.horizon
-    traj = []
-    for x in s.x0:
-        xs = [tuple(x)]
-        for _ in range(N):
-            xs.append(matvec(s.A, xs[-1]))
-        traj.append(xs)
-    nbrs = neighbours(s.laplacian)
-    assert s.delta is not None
-    out = []
-    for i, nb in enumerate(nbrs):
-        s_hat = tuple(tuple(sum((traj[j][t][a] for j in nb), Fraction(0)) for a in range(s.n)) for t in range(N + 1))
-        out.append(LocalData(tuple(s.x0[i]), s_hat, None, len(nb), s.delta[i], False))
-    return out
-
-
-def k1_data(s: Scenario, plans: list[list[tuple[Fraction, ...]]]) -> list[LocalData]:
-    """The k = 1 problems from the k = 0 plans x_j*(t|0), t = 0..N, by (3.11)."""
-    N = s.horizon
-    assumed = [list(p[1:]) + [matvec(s.A, p[N])] for p in plans]  # x̂_j(1+t|1), t = 0..N
-    assert s.delta is not None
-    out = []
-    for i, nb in enumerate(neighbours(s.laplacian)):
-        s_hat = tuple(tuple(sum((assumed[j][t][a] for j in nb), Fraction(0)) for a in range(s.n)) for t in range(N + 1))
-        out.append(LocalData(plans[i][1], s_hat, tuple(assumed[i][:N]), len(nb), s.delta[i], True))
-    return out
 
 
 def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tuple[Fraction, ...]]] | None]:
@@ -483,7 +456,7 @@ def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tup
             problems[key] = LocalProblem(data, d, float(delta), full=full)
         return problems[key]
 
-    k0 = _k0_data(s)
+    k0 = k0_data(s)
     plans: list[list[tuple[Fraction, ...]]] = []
     w0: list[Any] = []
     for i, ld in enumerate(k0):
@@ -633,7 +606,7 @@ def certify_terminal_set_as_published(s: Scenario) -> Certificate:
     ident = "dmpc.terminal_set.as_published"
     st = "the local terminal set X_i^f = {x_i : x_iᵀΣ_j S2(x_i − x̂_j(k+N|k)) ≤ β_s²/M} bounds the linear input (thesis §3.3)"
     done = _maker(ident, "Local terminal set (as published)", st, required=False)
-    nb = neighbours(s.laplacian)
+    nb = [s.graph.neighbours(a) for a in range(s.agents)]
     i = next(a for a in range(len(nb)) if nb[a])
     j = nb[i][0]
     r, row = max(enumerate(s.u_H), key=lambda p: sum(abs(v) for v in p[1]))

@@ -20,7 +20,6 @@ from typing import Any
 
 import flint
 
-from certify.input.scenario import Scenario
 from certify.trusted.exact import (
     Matrix,
     Vector,
@@ -35,6 +34,8 @@ from certify.trusted.exact import (
     sub,
     transpose,
 )
+from certify.trusted.proofs import is_negative_definite, is_positive_definite
+from certify.trusted.scenario import Scenario
 
 __all__ = [
     "sqrt_upper",
@@ -43,14 +44,18 @@ __all__ = [
     "cases",
     "lyapunov_defect",
     "mode_matrix",
+    "mode_slack_holds",
     "decrease_matrix_on_d",
     "admissibility_quantities",
+    "beta_max_sq",
+    "admissibility_margin",
     "tightening_margins",
     "LocalData",
     "plan",
     "local_violations",
     "k0_optimum",
-    "neighbours",
+    "k0_data",
+    "k1_data",
 ]
 
 SQRT_BITS = 64
@@ -74,11 +79,6 @@ def sqrt_lower(q: Fraction, bits: int = SQRT_BITS) -> Fraction:
     return Fraction(isqrt((q.numerator * 4**bits) // q.denominator), 2**bits)
 
 
-def neighbours(L: Matrix) -> list[tuple[int, ...]]:
-    """N_i from the Laplacian (0-based)."""
-    return [tuple(j for j in range(len(L)) if j != i and L[i][j] != 0) for i in range(len(L))]
-
-
 @dataclass(frozen=True, slots=True)
 class DmpcCase:
     """A distinct local case: degree d and neighbour deviation sum Ω; ``agents`` lists
@@ -93,7 +93,8 @@ def cases(s: Scenario) -> list[DmpcCase]:
     """The distinct (d_i, Ω_i) of a scenario, each once."""
     assert s.delta is not None
     groups: dict[tuple[int, Fraction], list[int]] = {}
-    for i, nb in enumerate(neighbours(s.laplacian)):
+    for i in range(s.agents):
+        nb = s.graph.neighbours(i)
         key = (len(nb), sum((s.delta[j] for j in nb), Fraction(0)))
         groups.setdefault(key, []).append(i)
     return [DmpcCase(d, om, tuple(ag)) for (d, om), ag in sorted(groups.items())]
@@ -127,6 +128,16 @@ def decrease_matrix_on_d(A: Matrix, B: Matrix, K: Matrix, S2: Matrix, L: Matrix)
     return sub(matmul(matmul(transpose(PT), LS), PT), matmul(matmul(transpose(T), LS), T))
 
 
+def mode_slack_holds(A: Matrix, B: Matrix, K: Matrix, S2: Matrix, lo: Fraction, hi: Fraction, m: Fraction) -> bool:
+    """dmpc.mode_decrease with slack m: S2 − mI ≻ 0, F(λ_lo) + mI ≺ 0 and F(λ_hi) + mI ≺ 0."""
+    mI = scale(m, identity(len(A)))
+    return (
+        is_positive_definite(sub(S2, mI))
+        and is_negative_definite(add(mode_matrix(A, B, K, S2, lo), mI))
+        and is_negative_definite(add(mode_matrix(A, B, K, S2, hi), mI))
+    )
+
+
 # ----------------------------------------------------------------- admissibility
 
 
@@ -140,6 +151,23 @@ def admissibility_quantities(K: Matrix, S2: Matrix, G: Matrix) -> list[Fraction]
         y = solve(S2, tuple((v,) for v in k))
         out.append(sum((k[b] * y[b][0] for b in range(n)), Fraction(0)))
     return out
+
+
+def beta_max_sq(s: Scenario) -> tuple[list[Fraction], int, Fraction | None]:
+    """(q_r per input row, the largest degree d, β_max²): β_s is admissible iff
+    β_s² ≤ β_max² = min over rows with q_r > 0 of g_r²/(d·q_r) (None when every q_r = 0,
+    i.e. K = 0 on the rows: any β_s).  S2 must be positive definite."""
+    assert s.S2 is not None and s.K is not None
+    q = admissibility_quantities(s.K, s.S2, s.u_H)
+    dmax = int(max(s.graph.degrees))
+    ratios = [s.u_h[r] ** 2 / (dmax * qr) for r, qr in enumerate(q) if qr > 0]
+    return q, dmax, min(ratios) if ratios else None
+
+
+def admissibility_margin(bmax2: Fraction | None, beta: Fraction) -> float | None:
+    """The margin of dmpc.terminal_admissible: β_max − β_s, with β_max rounded down to
+    a rational (2⁻⁶⁴) before it is converted."""
+    return None if bmax2 is None else float(sqrt_lower(bmax2)) - float(beta)
 
 
 # ----------------------------------------------------------------- tightening
@@ -527,3 +555,37 @@ def lagrangian_minimum(
     y = [Fraction(int(sol[i, 0].p), int(sol[i, 0].q)) for i in range(nv)]
     quad = sum((y[i] * Q[i][j] * y[j] for i in range(nv) for j in range(nv) if Q[i][j]), Fraction(0))
     return quad + sum((p[i] * y[i] for i in range(nv)), Fraction(0)) + r
+
+
+# ----------------------------------------------------------------- the local problems at k = 0 and k = 1
+
+
+def k0_data(s: Scenario) -> list[LocalData]:
+    """The initialisation problems: x̂_j(t|0) = A^t x_j0, no (3.10f)–(3.10g)."""
+    N = s.horizon
+    traj = []
+    for x in s.x0:
+        xs = [tuple(x)]
+        for _ in range(N):
+            xs.append(matvec(s.A, xs[-1]))
+        traj.append(xs)
+    nbrs = [s.graph.neighbours(i) for i in range(s.agents)]
+    assert s.delta is not None
+    out = []
+    for i, nb in enumerate(nbrs):
+        s_hat = tuple(tuple(sum((traj[j][t][a] for j in nb), Fraction(0)) for a in range(s.n)) for t in range(N + 1))
+        out.append(LocalData(tuple(s.x0[i]), s_hat, None, len(nb), s.delta[i], False))
+    return out
+
+
+def k1_data(s: Scenario, plans: list[list[tuple[Fraction, ...]]]) -> list[LocalData]:
+    """The k = 1 problems from the k = 0 plans x_j*(t|0), t = 0..N, by (3.11)."""
+    N = s.horizon
+    assumed = [list(p[1:]) + [matvec(s.A, p[N])] for p in plans]  # x̂_j(1+t|1), t = 0..N
+    assert s.delta is not None
+    out = []
+    for i in range(s.agents):
+        nb = s.graph.neighbours(i)
+        s_hat = tuple(tuple(sum((assumed[j][t][a] for j in nb), Fraction(0)) for a in range(s.n)) for t in range(N + 1))
+        out.append(LocalData(plans[i][1], s_hat, tuple(assumed[i][:N]), len(nb), s.delta[i], True))
+    return out

@@ -7,9 +7,7 @@ exact core only: no floats, no solver.  ``certify run`` calls them to decide PAS
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from fractions import Fraction
-from typing import Any
 
 from certify.trusted.exact import (
     Matrix,
@@ -30,15 +28,14 @@ from certify.trusted.exact import (
     transpose,
 )
 from certify.trusted.exact.ldl import inertia_sparse
+from certify.trusted.graphs import Graph
 
 __all__ = [
-    "laplacian_is_undirected",
-    "sparse_rows",
+    "graph_is_simple",
     "lambda2_exceeds",
     "lambda_max_at_most",
     "lambda2_at_most",
     "lambda_max_at_least",
-    "separates",
     "controllability_matrix",
     "is_controllable",
     "semistability",
@@ -48,73 +45,53 @@ __all__ = [
     "disagreement_cost",
     "closed_loop",
     "disagreement_matrix",
+    "riccati_slack_holds",
 ]
 
 
-def laplacian_is_undirected(L: Matrix) -> bool:
-    """L symmetric, zero row sums, non-positive off-diagonal (SPEC §3 graph.undirected)."""
-    n = len(L)
-    for i, row in enumerate(L):
-        if len(row) != n:
+def graph_is_simple(g: Graph) -> bool:
+    """The graph data describe a simple undirected graph with positive weights: every
+    edge {i, j} has 0 ≤ i < j < M, the edge list is strictly increasing (so no edge is
+    listed twice) and every weight is positive.  Its Laplacian L = D − W is then
+    symmetric with zero row sums and non-positive off-diagonal entries (graph.undirected)."""
+    if g.agents < 2:
+        return False
+    prev: tuple[int, int] | None = None
+    for i, j in g.edges:
+        if not 0 <= i < j < g.agents or (prev is not None and (i, j) <= prev):
             return False
-        nonzero = [(j, v) for j, v in enumerate(row) if v]
-        if sum((v for _, v in nonzero), Fraction(0)) != 0:
-            return False
-        # symmetry: each nonzero L_ij needs L_ji equal (a zero L_ij is matched from row j)
-        if any(j != i and (v > 0 or L[j][i] != v) for j, v in nonzero):
-            return False
-    return True
+        prev = (i, j)
+    return g.weights is None or (len(g.weights) == len(g.edges) and all(w > 0 for w in g.weights))
 
 
-def sparse_rows(L: Matrix, shift: Fraction = Fraction(0), sign: int = 1) -> list[dict[int, Any]]:
-    """Rows of ``sign·L − shift·I`` as sparse dicts (zeros dropped)."""
-    out: list[dict[int, Any]] = []
-    for i, r in enumerate(L):
-        row = {j: sign * v for j, v in enumerate(r) if v != 0}
-        d = row.get(i, Fraction(0)) - shift
-        if d != 0:
-            row[i] = d
-        else:
-            row.pop(i, None)
-        out.append(row)
-    return out
-
-
-def lambda2_exceeds(L: Matrix, sigma: Fraction) -> bool:
+def lambda2_exceeds(g: Graph, sigma: Fraction) -> bool:
     """True iff 0 < σ < λ2(L), proved by inertia: L − σI has exactly one negative and no
     zero eigenvalue (the negative one belongs to λ1 = 0).  In particular λ2 > 0, so the
     graph is connected."""
     if sigma <= 0:
         return False
-    return inertia_sparse(sparse_rows(L, sigma)) == (len(L) - 1, 1, 0)
+    return inertia_sparse(g.laplacian_rows(sigma)) == (g.agents - 1, 1, 0)
 
 
-def lambda_max_at_most(L: Matrix, sigma: Fraction) -> bool:
-    """True iff λM(L) ≤ σ, proved by inertia: σI − L has no negative eigenvalue."""
-    return inertia_sparse(sparse_rows(L, -sigma, sign=-1))[1] == 0
+def lambda_max_at_most(g: Graph, sigma: Fraction) -> bool:
+    """True iff λM(L) ≤ σ, proved by inertia: σI − L has no negative eigenvalue.  When
+    σ ≥ 2·max_i d_i this also follows from Gershgorin's theorem (every eigenvalue lies
+    within d_i of d_i), which is checked first and costs O(M)."""
+    if g.degrees and sigma >= 2 * max(g.degrees):
+        return True
+    return inertia_sparse(g.laplacian_rows(-sigma, sign=-1))[1] == 0
 
 
-def lambda2_at_most(L: Matrix, sigma: Fraction) -> bool:
+def lambda2_at_most(g: Graph, sigma: Fraction) -> bool:
     """True iff λ2(L) ≤ σ: L − σI has at least two nonpositive eigenvalues."""
-    _, neg, zero = inertia_sparse(sparse_rows(L, sigma))
+    _, neg, zero = inertia_sparse(g.laplacian_rows(sigma))
     return neg + zero >= 2
 
 
-def lambda_max_at_least(L: Matrix, sigma: Fraction) -> bool:
+def lambda_max_at_least(g: Graph, sigma: Fraction) -> bool:
     """True iff λM(L) ≥ σ: L − σI has a nonnegative eigenvalue."""
-    pos, _, zero = inertia_sparse(sparse_rows(L, sigma))
+    pos, _, zero = inertia_sparse(g.laplacian_rows(sigma))
     return pos + zero >= 1
-
-
-def separates(L: Matrix, part: Sequence[int]) -> bool:
-    """True iff the agent set ``part`` (0-based) is a nonempty proper subset with no
-    Laplacian entry linking it to the rest: then 1_S − (|S|/M)·1 is a nonzero vector in
-    the kernel of L orthogonal to 1, so λ2 = 0 and the graph is disconnected."""
-    s = set(part)
-    n = len(L)
-    if not s or len(s) >= n or not s <= set(range(n)):
-        return False
-    return all(L[i][j] == 0 for i in s for j in range(n) if j not in s)
 
 
 def controllability_matrix(A: Matrix, B: Matrix) -> Matrix:
@@ -182,10 +159,11 @@ def disagreement_cost(x0: Matrix, P: Matrix) -> Fraction:
     return total
 
 
-def disagreement_matrix(A: Matrix, B: Matrix, K: Matrix, L: Matrix) -> Matrix:
+def disagreement_matrix(A: Matrix, B: Matrix, K: Matrix, g: Graph) -> Matrix:
     """Φ restricted to the disagreement subspace D in the rational basis
     x = (V ⊗ I_n) z, V = [I_{M−1}; −1ᵀ] (SPEC §2): Φ_D = (W ⊗ I)Φ(V ⊗ I) where
     W = [I_{M−1}, 0] picks the first M − 1 agents (a left inverse of V on D)."""
+    L = g.dense()
     m = len(L)
     V = tuple(tuple(Fraction(1 if i == j else 0) for j in range(m - 1)) for i in range(m - 1)) + (
         tuple(Fraction(-1) for _ in range(m - 1)),
@@ -195,3 +173,16 @@ def disagreement_matrix(A: Matrix, B: Matrix, K: Matrix, L: Matrix) -> Matrix:
     eye_n = identity(n)
     phi = add(kron(identity(m), A), kron(L, matmul(B, K)))
     return matmul(matmul(kron(W, eye_n), phi), kron(V, eye_n))
+
+
+def riccati_slack_holds(
+    A: Matrix, B: Matrix, K: Matrix, P: Matrix, Q: Matrix, R: Matrix, lo: Fraction, hi: Fraction, m: Fraction
+) -> bool:
+    """gain.riccati with slack m: P − mI ≻ 0, M(λ_lo) + mI ≺ 0 and M(λ_hi) + mI ≺ 0 (the
+    margin of the certificate is the largest grid value m for which this holds)."""
+    mI = scale(m, identity(len(A)))
+    return (
+        is_positive_definite(sub(P, mI))
+        and is_negative_definite(add(riccati_lhs(A, B, K, P, Q, R, lo), mI))
+        and is_negative_definite(add(riccati_lhs(A, B, K, P, Q, R, hi), mI))
+    )

@@ -7,7 +7,8 @@ TΦ = Φ_D T, Φ_D = TΦ(V⊗I).  The input is u = (L⊗K)x + c; on a D-cylinder
 (L⊗K)x = C_D z with C_D = (L⊗K)(V⊗I).
 
 Disturbance supports are exact: for a box W = Π_i [−w̄, w̄] the support of W along v is the
-weighted 1-norm Σ_j |v_j|·w̄_j; for a polytope W_i it is an exact LP value (sets/).
+weighted 1-norm Σ_j |v_j|·w̄_j; for a general polytope W_i it is the largest value over
+its exactly enumerated vertices (:mod:`certify.trusted.polytope`), so no LP is solved.
 Infinite sums of support values are bounded with an exact geometric tail: for a row e ∈ D
 and γ = ‖ΠΦ^k‖_∞ < 1, Σ_{s≥S} ‖eΦ^s‖₁ ≤ Σ_{r<k} ‖eΦ^{S+r}‖₁ / (1 − γ).
 """
@@ -22,10 +23,16 @@ from typing import Any
 
 import flint
 
-from certify.input.scenario import Scenario
 from certify.trusted.exact import Matrix
+from certify.trusted.polytope import is_box, support_by_vertices, vertices
+from certify.trusted.scenario import Scenario
 
-__all__ = ["TubeModel", "fq", "to_fraction", "mat_to_rows"]
+__all__ = ["TAIL_TERMS", "TubeModel", "fq", "to_fraction", "fmat", "mat_to_rows", "abs_row_sum", "initial_lp"]
+
+
+TAIL_TERMS = 40
+"""Support terms summed exactly before the geometric tail bound of the disagreement bound
+takes over (fixed, so the checker does not take it from a witness)."""
 
 
 def fq(v: Fraction | int) -> Any:
@@ -39,7 +46,8 @@ def to_fraction(v: Any) -> Fraction:
     return Fraction(int(v.p), int(v.q))
 
 
-def _mat(rows: Sequence[Sequence[Any]]) -> Any:
+def fmat(rows: Sequence[Sequence[Any]]) -> Any:
+    """Rows of rationals → a FLINT rational matrix."""
     r, c = len(rows), len(rows[0])
     return flint.fmpq_mat(r, c, [fq(v) if not isinstance(v, flint.fmpq) else v for row in rows for v in row])
 
@@ -61,7 +69,7 @@ def _eye(n: int) -> list[list[Fraction]]:
     return [[Fraction(int(i == j)) for j in range(n)] for i in range(n)]
 
 
-def _abs_row_sum(m: Any) -> Fraction:
+def abs_row_sum(m: Any) -> Fraction:
     """‖m‖_∞ = max_i Σ_j |m_ij| (exact)."""
     best = Fraction(0)
     for i in range(m.nrows()):
@@ -104,23 +112,28 @@ class TubeModel:
         ]
 
     @cached_property
+    def L(self) -> Matrix:
+        """The Laplacian, dense (the tube scheme is limited to small networks)."""
+        return self.s.graph.dense()
+
+    @cached_property
     def Phi(self) -> Any:
         """Φ = I⊗A + L⊗BK."""
         a = _kron(_eye(self.M), self.s.A)
-        b = _kron(self.s.laplacian, self.BK)
-        return _mat([[x + y for x, y in zip(ra, rb, strict=True)] for ra, rb in zip(a, b, strict=True)])
+        b = _kron(self.L, self.BK)
+        return fmat([[x + y for x, y in zip(ra, rb, strict=True)] for ra, rb in zip(a, b, strict=True)])
 
     @cached_property
     def LK(self) -> Any:
         """L⊗K (Mm × Mn)."""
-        return _mat(_kron(self.s.laplacian, self.K))
+        return fmat(_kron(self.L, self.K))
 
     @cached_property
     def VI(self) -> Any:
         """V⊗I_n: z ↦ x ∈ D."""
         M = self.M
         V = [[Fraction(int(i == j)) for j in range(M - 1)] for i in range(M - 1)] + [[Fraction(-1)] * (M - 1)]
-        return _mat(_kron(V, _eye(self.n)))
+        return fmat(_kron(V, _eye(self.n)))
 
     @cached_property
     def T(self) -> Any:
@@ -129,7 +142,7 @@ class TubeModel:
         Wm = [[Fraction(int(i == j)) for j in range(M)] for i in range(M - 1)]
         Pi = [[Fraction(int(i == j)) - Fraction(1, M) for j in range(M)] for i in range(M)]
         WPi = [[sum((Wm[i][k] * Pi[k][j] for k in range(M)), Fraction(0)) for j in range(M)] for i in range(M - 1)]
-        return _mat(_kron(WPi, _eye(self.n)))
+        return fmat(_kron(WPi, _eye(self.n)))
 
     @cached_property
     def Phi_D(self) -> Any:
@@ -149,7 +162,7 @@ class TubeModel:
         for a in range(self.M):
             for r in range(p):
                 rows.append([self.s.u_H[r][j] if a == b else Fraction(0) for b in range(self.M) for j in range(m)])
-        return _mat(rows)
+        return fmat(rows)
 
     @cached_property
     def g(self) -> list[Fraction]:
@@ -158,7 +171,7 @@ class TubeModel:
     def phi_power(self, t: int) -> Any:
         """Φ^t (cached)."""
         if not self._powers:
-            self._powers.append(_mat(_eye(self.M * self.n)))
+            self._powers.append(fmat(_eye(self.M * self.n)))
         while len(self._powers) <= t:
             self._powers.append(self._powers[-1] * self.Phi)
         return self._powers[t]
@@ -166,7 +179,7 @@ class TubeModel:
     def phi_d_power(self, t: int) -> Any:
         """Φ_D^t (cached)."""
         if not self._powers_d:
-            self._powers_d.append(_mat(_eye((self.M - 1) * self.n)))
+            self._powers_d.append(fmat(_eye((self.M - 1) * self.n)))
         while len(self._powers_d) <= t:
             self._powers_d.append(self._powers_d[-1] * self.Phi_D)
         return self._powers_d[t]
@@ -174,36 +187,31 @@ class TubeModel:
     # ------------------------------------------------------------ disturbance supports
     @cached_property
     def _w_box(self) -> list[Fraction] | None:
-        """w̄ per stacked coordinate when every W_i is a box, else None."""
+        """w̄ per stacked coordinate when every W_i is a symmetric box, else None."""
         s = self.s
-        if s.w_H is None or s.w_h is None:
-            return None
-        n = self.n
-        # a box H = [I; −I], h = [b; b]
-        eye = _eye(n)
-        if (
-            len(s.w_H) == 2 * n
-            and [list(r) for r in s.w_H] == eye + [[-v for v in r] for r in eye]
-            and list(s.w_h[:n]) == list(s.w_h[n:])
-        ):
-            return list(s.w_h[:n]) * self.M
-        return None
+        assert s.w_H is not None and s.w_h is not None
+        b = is_box(s.w_H, s.w_h)
+        return None if b is None else list(b) * self.M
+
+    @cached_property
+    def w_vertices(self) -> list[tuple[Fraction, ...]]:
+        """The vertices of one agent's disturbance set W_i (exact)."""
+        s = self.s
+        assert s.w_H is not None and s.w_h is not None
+        return vertices(s.w_H, s.w_h)
 
     def support_w(self, v: Sequence[Fraction]) -> Fraction:
-        """h_W(v) for v ∈ R^{Mn}, exact."""
+        """h_W(v) for v ∈ R^{Mn}, exact: a weighted 1-norm for a box, else the sum over the
+        agents of the largest value of their block of v over the vertices of W_i."""
         box = self._w_box
         if box is not None:
             return sum((abs(x) * b for x, b in zip(v, box, strict=True)), Fraction(0))
-        from sets import HPolytope
-
-        assert self.s.w_H is not None and self.s.w_h is not None
-        Wi = HPolytope([list(r) for r in self.s.w_H], list(self.s.w_h))
         n = self.n
         total = Fraction(0)
         for a in range(self.M):
-            part = list(v[a * n : (a + 1) * n])
+            part = v[a * n : (a + 1) * n]
             if any(part):
-                total += Fraction(Wi.support(part))
+                total += support_by_vertices(self.w_vertices, part)
         return total
 
     @cached_property
@@ -212,15 +220,7 @@ class TubeModel:
         box = self._w_box
         if box is not None:
             return max(box)
-        from sets import HPolytope
-
-        assert self.s.w_H is not None and self.s.w_h is not None
-        Wi = HPolytope([list(r) for r in self.s.w_H], list(self.s.w_h))
-        return max(
-            Fraction(Wi.support([Fraction(int(j == k)) * sg for j in range(self.n)]))
-            for k in range(self.n)
-            for sg in (1, -1)
-        )
+        return max(abs(x) for v in self.w_vertices for x in v)
 
     # ------------------------------------------------------------ tightening
     @cached_property
@@ -245,7 +245,7 @@ class TubeModel:
     def Pi(self) -> Any:
         """Π = (I − 11ᵀ/M) ⊗ I_n, the projector onto D along C (symmetric)."""
         M = self.M
-        return _mat(_kron([[Fraction(int(i == j)) - Fraction(1, M) for j in range(M)] for i in range(M)], _eye(self.n)))
+        return fmat(_kron([[Fraction(int(i == j)) - Fraction(1, M) for j in range(M)] for i in range(M)], _eye(self.n)))
 
     def contraction(self, *, max_k: int = 2000) -> tuple[int, Fraction]:
         """The smallest k with γ = ‖ΠΦ^k‖_∞ ≤ 1/2 (or the best γ < 1 up to max_k), exact.
@@ -259,7 +259,7 @@ class TubeModel:
         """
         best: tuple[int, Fraction] | None = None
         for k in range(1, max_k + 1):
-            gamma = _abs_row_sum(self.Pi * self.phi_power(k))
+            gamma = abs_row_sum(self.Pi * self.phi_power(k))
             if gamma < 1 and (best is None or gamma < best[1]):
                 best = (k, gamma)
             if gamma <= Fraction(1, 2):
@@ -283,7 +283,7 @@ class TubeModel:
     def interior_radius(self, F: Sequence[Sequence[Fraction]], f: Sequence[Fraction]) -> Fraction:
         """The largest r with {x : ‖x‖∞ ≤ r} ⊆ X_f = {x : F T x ≤ f}: min_i f_i/‖F_i T‖₁
         (independent of the agents' labels, unlike a radius in z-coordinates)."""
-        rows = mat_to_rows(_mat(F) * self.T)
+        rows = mat_to_rows(fmat(F) * self.T)
         vals = [b / sum((abs(v) for v in r), Fraction(0)) for r, b in zip(rows, f, strict=True) if any(r)]
         if any(b < 0 for r, b in zip(rows, f, strict=True) if not any(r)):
             return Fraction(-1)
@@ -299,5 +299,53 @@ class TubeModel:
                     d = [Fraction(0)] * (M * n)
                     d[a * n + i] += 1
                     d[b * n + i] -= 1
-                    out.append((a, b, i, _mat([d])))
+                    out.append((a, b, i, fmat([d])))
         return out
+
+
+def initial_lp(
+    tm: TubeModel, F: Sequence[Sequence[Fraction]], f: Sequence[Fraction]
+) -> tuple[list[list[Fraction]], list[Fraction]]:
+    """Problem 2 at x0 as A·c ≤ b over c = (c(0), …, c(N−1)) ∈ R^{N·Mm}, exact.
+
+    Rows: G[(L⊗K)x(t) + c(t)] ≤ g − σ_t for t < N, and F·T·x(N) ≤ f, with
+    x(t) = Φᵗx0 + Σ_{s<t} Φ^{t−1−s}(I⊗B)c(s)."""
+    s = tm.s
+    M, n, m, N = tm.M, tm.n, tm.m, tm.N
+    Bbig = fmat(
+        [[s.B[i][j] if a == b else Fraction(0) for b in range(M) for j in range(m)] for a in range(M) for i in range(n)]
+    )
+    x0 = fmat([[v] for row in s.x0 for v in row])
+    GLK = tm.G * tm.LK
+    FT = fmat(F) * tm.T
+    cols = N * M * m
+    A: list[list[Fraction]] = []
+    b: list[Fraction] = []
+    # the response of the input at t to c(s): G·LK·Φ^{t−1−s}·B for s < t, G for s = t
+    for t in range(N):
+        blocks: list[list[list[Fraction]] | None] = []
+        for s_ in range(N):
+            if s_ < t:
+                blocks.append(mat_to_rows(GLK * tm.phi_power(t - 1 - s_) * Bbig))
+            elif s_ == t:
+                blocks.append(mat_to_rows(tm.G))
+            else:
+                blocks.append(None)
+        const = mat_to_rows(GLK * tm.phi_power(t) * x0)
+        rhs = tm.tightened_bounds(t)
+        for r in range(len(tm.g)):
+            row: list[Fraction] = []
+            for blk in blocks:
+                row += blk[r] if blk is not None else [Fraction(0)] * (M * m)
+            A.append(row)
+            b.append(rhs[r] - const[r][0])
+    term_blocks = [mat_to_rows(FT * tm.phi_power(N - 1 - s_) * Bbig) for s_ in range(N)]
+    term_const = mat_to_rows(FT * tm.phi_power(N) * x0)
+    for r in range(len(F)):
+        row = []
+        for blk in term_blocks:
+            row += blk[r]
+        A.append(row)
+        b.append(f[r] - term_const[r][0])
+    assert all(len(r) == cols for r in A)
+    return A, b

@@ -16,19 +16,16 @@ from typing import Any
 
 import numpy as np
 
-from certify.analysis.agents import spectral_class
 from certify.analysis.gain import GainResult
 from certify.certificate import Certificate, Status
 from certify.input.scenario import Scenario
 from certify.trusted.exact import format_rational
-from certify.trusted.tube_model import TubeModel, mat_to_rows
+from certify.trusted.roots import spectral_class
+from certify.trusted.tube_model import TAIL_TERMS, TubeModel, fmat, initial_lp, mat_to_rows
 from sets import HPolytope, SetError, VerificationError, maximal_admissible_set, verify_dual
 from sets.witness import DualWitness, rebuild_dual
 
-__all__ = ["TubeResult", "certify_tube", "initial_lp", "TAIL_TERMS"]
-
-TAIL_TERMS = 40
-"""Support terms summed exactly before the geometric tail bound takes over."""
+__all__ = ["TubeResult", "certify_tube", "TAIL_TERMS"]
 
 
 def _fmt(q: Fraction) -> str:
@@ -75,54 +72,6 @@ def _float_limit_margin(tm: TubeModel, *, max_terms: int = 5000) -> float:
     return float((g - total).min())
 
 
-def initial_lp(tm: TubeModel, F: list[list[Fraction]], f: list[Fraction]) -> tuple[list[list[Fraction]], list[Fraction]]:
-    """Problem 2 at x0 as A·c ≤ b over c = (c(0), …, c(N−1)) ∈ R^{N·Mm}, exact.
-
-    Rows: G[(L⊗K)x(t) + c(t)] ≤ g − σ_t for t < N, and F·T·x(N) ≤ f, with
-    x(t) = Φᵗx0 + Σ_{s<t} Φ^{t−1−s}(I⊗B)c(s)."""
-    from certify.trusted.tube_model import _mat
-
-    s = tm.s
-    M, n, m, N = tm.M, tm.n, tm.m, tm.N
-    Bbig = _mat(
-        [[s.B[i][j] if a == b else Fraction(0) for b in range(M) for j in range(m)] for a in range(M) for i in range(n)]
-    )
-    x0 = _mat([[v] for row in s.x0 for v in row])
-    GLK = tm.G * tm.LK
-    FT = _mat(F) * tm.T
-    cols = N * M * m
-    A: list[list[Fraction]] = []
-    b: list[Fraction] = []
-    # the response of the input at t to c(s): G·LK·Φ^{t−1−s}·B for s < t, G for s = t
-    for t in range(N):
-        blocks: list[list[list[Fraction]] | None] = []
-        for s_ in range(N):
-            if s_ < t:
-                blocks.append(mat_to_rows(GLK * tm.phi_power(t - 1 - s_) * Bbig))
-            elif s_ == t:
-                blocks.append(mat_to_rows(tm.G))
-            else:
-                blocks.append(None)
-        const = mat_to_rows(GLK * tm.phi_power(t) * x0)
-        rhs = tm.tightened_bounds(t)
-        for r in range(len(tm.g)):
-            row: list[Fraction] = []
-            for blk in blocks:
-                row += blk[r] if blk is not None else [Fraction(0)] * (M * m)
-            A.append(row)
-            b.append(rhs[r] - const[r][0])
-    term_blocks = [mat_to_rows(FT * tm.phi_power(N - 1 - s_) * Bbig) for s_ in range(N)]
-    term_const = mat_to_rows(FT * tm.phi_power(N) * x0)
-    for r in range(len(F)):
-        row = []
-        for blk in term_blocks:
-            row += blk[r]
-        A.append(row)
-        b.append(f[r] - term_const[r][0])
-    assert all(len(r) == cols for r in A)
-    return A, b
-
-
 def _rational_point(x: np.ndarray, A: list[list[Fraction]], b: list[Fraction]) -> list[Fraction] | None:
     """Round a float point to short rationals and keep it only if A·c ≤ b holds exactly."""
     for den in (10**6, 10**9, 10**12):
@@ -165,6 +114,17 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
         reason = "gain.riccati is not PASS: the tube construction needs a certified gain with Schur disagreement modes"
         certs.extend(_undecided(ident, reason, ("gain.riccati",)) for ident, _ in _PENDING)
         certs.append(_consensus_mode(s))
+        if s.audit:
+            certs.append(
+                Certificate(
+                    id="tube.terminal.as_published",
+                    title="Thesis terminal set X^f ⊖ R_N (Lemma 6)",
+                    statement="Φ X^f_N ⊕ Φ^N W ⊆ X^f_N for X^f_N = X^f ⊖ R_N, X^f the nominal maximal admissible set",
+                    status=Status.INCONCLUSIVE,
+                    exact=False,
+                    reason="needs a certified gain (gain.riccati is not PASS): the nominal set is built from its modes",
+                )
+            )
         return TubeResult(tuple(certs), None, None, None)
     tm = TubeModel(s, gain.K)
 
@@ -205,8 +165,6 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
     try:
         k, gamma = tm.contraction()
         term_info.update(contraction_k=k, contraction_gamma=float(gamma))
-        from certify.trusted.tube_model import _mat
-
         GLK = mat_to_rows(tm.G * tm.LK)  # rows in D: (L⊗K) vanishes on C
         # more exact terms before the geometric tail when the bound is too loose — but only
         # when a float estimate of the limit says there is room (a float only steers the
@@ -215,7 +173,7 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
         term_info["limit_margin_float"] = float_margin
         retry = tight_ok and float_margin > 0
         for terms in (TAIL_TERMS, 5 * TAIL_TERMS, 25 * TAIL_TERMS) if retry else (TAIL_TERMS,):
-            sig_inf = [tm.infinite_support_bound(_mat([row]), N + terms, k, gamma) for row in GLK]
+            sig_inf = [tm.infinite_support_bound(fmat([row]), N + terms, k, gamma) for row in GLK]
             limit_rhs = [g - si for g, si in zip(tm.g, sig_inf, strict=True)]
             term_info["limit_terms"] = N + terms
             if min(limit_rhs) > 0:
@@ -281,9 +239,8 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
                 Status.PASS if ok_i else Status.INCONCLUSIVE,
                 t0 - t_terminal,
                 exact=ok_i,
-                margin=float(min(beta - Fraction(w["bound"]) for beta, w in zip(UN, wit_i, strict=False))) if ok_i else None,
                 method="one LP per input row over X_f = {Fz ≤ f} with an exact LP-duality witness",
-                witness={"F": Fj, "f": fj, "duals": wit_i} if ok_i else {},
+                witness={"F": Fj, "f": fj, "duals": wit_i} if ok_i else {"F": Fj, "f": fj},
                 depends_on=("tube.tightened_inputs",),
                 reason="" if ok_i else f"not proved: {fail_i[1] if fail_i else ''}",
                 info=term_info,
@@ -292,10 +249,9 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
         # (ii) Φ X_f ⊕ Φ^N W ⊆ X_f, row by row
         t0 = time.perf_counter()
         say("terminal invariance, row by row")
-        FPhi = mat_to_rows(_mat(F) * tm.Phi_D)
-        FPN = mat_to_rows(_mat(F) * tm.phi_d_power(N) * tm.T)
+        FPhi = mat_to_rows(fmat(F) * tm.Phi_D)
+        FPN = mat_to_rows(fmat(F) * tm.phi_d_power(N) * tm.T)
         wit_ii: list[Any] = []
-        slack_ii: list[Fraction] = []
         fail_ii = None
         counter = None
         for i in range(len(F)):
@@ -315,7 +271,6 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
                 fail_ii = f"row {i}: max of F_iΦ_D z over X_f is {float(w.bound):.6g} > {float(beta):.6g}"
                 break
             wit_ii.append(_witness_json(w))
-            slack_ii.append(beta - w.bound)
         ok_ii = fail_ii is None
         st_ii = Status.PASS if ok_ii else (Status.FAIL if counter is not None else Status.INCONCLUSIVE)
         certs.append(
@@ -326,7 +281,6 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
                 st_ii,
                 t0,
                 exact=ok_ii or counter is not None,
-                margin=float(min(slack_ii)) if ok_ii and slack_ii else None,
                 method="one LP per facet: max F_iΦ_D z over X_f ≤ f_i − h_W((F_iΦ_D^N T)ᵀ), exact dual witnesses",
                 witness={"F": Fj, "f": fj, "duals": wit_ii}
                 if ok_ii
@@ -416,7 +370,6 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
                     "limsup_k max_{a,b} ‖x_a(k) − x_b(k)‖∞ ≤ β",
                     Status.PASS,
                     t0,
-                    margin=float(dis_bound),
                     method=(
                         f"c(k) → 0 (Theorem 2's cost decrease), so the disagreement tends to R∞ = ⊕ Φ_D^s T W; "
                         f"β = max over pairs of Σ_{{s<{TAIL_TERMS}}} h_W exactly + a geometric tail with ‖ΠΦ^{k}‖∞ = γ < 1"
@@ -453,8 +406,6 @@ def _terminal_as_published(tm: TubeModel) -> Certificate:
     """tube.terminal.as_published: the thesis' construction — the nominal maximal admissible
     set X^f (constant U, no tightening), then X^f_N = X^f ⊖ R_N (Lemma 6) — tested against
     condition (ii).  SPEC §9 items 3 and 4."""
-    from certify.trusted.tube_model import _mat
-
     t0 = time.perf_counter()
     N = tm.N
     base: dict[str, Any] = dict(
@@ -481,7 +432,7 @@ def _terminal_as_published(tm: TubeModel) -> Certificate:
         )
     F = [list(r) for r in O.polytope.H]
     f = list(O.polytope.h)
-    Fm = _mat(F)
+    Fm = fmat(F)
     # X^f ⊖ R_N: f_i − Σ_{s<N} h_W((F_i Φ_D^s T)ᵀ)
     fN = list(f)
     for s_ in range(N):
@@ -512,11 +463,15 @@ def _terminal_as_published(tm: TubeModel) -> Certificate:
     gap, i, z = worst
     return Certificate(
         status=Status.FAIL,
-        margin=-float(gap),
         elapsed=time.perf_counter() - t0,
         method="nominal maximal admissible set (exact witnesses), Pontryagin difference by exact support sums, "
         "then one exact LP per facet of X^f_N",
-        witness={"nominal_index": O.index, "row": i, "z": [_fmt(v) for v in z]},
+        witness={
+            "nominal_index": O.index,
+            "implied": [r.witness.to_json() for r in O.implied],
+            "row": i,
+            "z": [_fmt(v) for v in z],
+        },
         reason=(
             f"condition (ii) fails for the thesis' terminal set: a point z ∈ X^f_N and the worst disturbance "
             f"leave facet {i} "
@@ -568,7 +523,7 @@ def _initial(tm: TubeModel, F: list[list[Fraction]], f: list[Fraction], t0: floa
             )
             return Certificate(
                 status=Status.PASS,
-                margin=float(lp.value),
+                margin=float(slack),
                 elapsed=time.perf_counter() - t0,
                 method="LP with an interior margin (HiGHS), rational c-sequence checked exactly against every constraint",
                 witness={"c": [_fmt(v) for v in c]},
@@ -580,7 +535,6 @@ def _initial(tm: TubeModel, F: list[list[Fraction]], f: list[Fraction], t0: floa
         return Certificate(
             status=Status.FAIL,
             elapsed=time.perf_counter() - t0,
-            margin=float(far.bound),
             method="Farkas certificate y ≥ 0, Aᵀy = 0, bᵀy < 0 for Problem 2 at x0, verified exactly",
             witness={"farkas": far.to_json()},
             reason="Problem 2 is infeasible at x0: x0 is too far from consensus for this horizon and these bounds",

@@ -17,7 +17,7 @@ _DECIMAL = re.compile(r"^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
 _RATIO = re.compile(r"^[+-]?\d+\s*/\s*[+-]?\d+$")
 
 
-def parse_rational(text: str) -> Fraction:
+def parse_rational(text: str, *, max_chars: int = 20_000, max_exponent: int = 100) -> Fraction:
     """Read a rational from decimal or ``p/q`` text, exactly.
 
     Parameters
@@ -25,6 +25,11 @@ def parse_rational(text: str) -> Fraction:
     text : str
         ``"3"``, ``"-2.5e-3"``, ``"1/3"``.  No ``nan``, ``inf``, hexadecimal or spaces
         inside a number.
+    max_chars : int
+        Longest accepted text (checked first).
+    max_exponent : int
+        Largest |e| of a decimal exponent, checked on the text before the exact value is
+        built: ``"1e999999999"`` is refused at once instead of computing 10^999999999.
 
     Returns
     -------
@@ -33,7 +38,7 @@ def parse_rational(text: str) -> Fraction:
     Raises
     ------
     ValueError
-        If the text is not a finite rational number.
+        If the text is not a finite rational number or breaks a limit.
 
     Examples
     --------
@@ -42,15 +47,20 @@ def parse_rational(text: str) -> Fraction:
     >>> parse_rational("-6/4")
     Fraction(-3, 2)
     """
+    if len(text) > max_chars:
+        raise ValueError(f"a number of {len(text)} characters is longer than the limit of {max_chars}")
     s = text.strip().replace("_", "")
-    if _DECIMAL.match(s):
+    m = _DECIMAL.match(s)
+    if m:
+        if m.group(3) and abs(int(m.group(3)[1:])) > max_exponent:
+            raise ValueError(f"{text[:40]!r}: the exponent is beyond ±{max_exponent}")
         return Fraction(s)
     if _RATIO.match(s):
         num, den = (part.strip() for part in s.split("/"))
         if int(den) == 0:
             raise ValueError(f"{text!r} has a zero denominator")
         return Fraction(int(num), int(den))
-    raise ValueError(f"{text!r} is not a rational number (expected e.g. 3, -2.5e-3 or 1/3)")
+    raise ValueError(f"{text[:60]!r} is not a rational number (expected e.g. 3, -2.5e-3 or 1/3)")
 
 
 def format_rational(q: Fraction | int) -> str:

@@ -1,0 +1,731 @@
+"""The exact scenario: validation of a scenario document and its canonical form.
+
+This is the one definition of what a valid scenario is.  ``certify run`` reaches it
+through :mod:`certify.input.scenario` (which reads TOML and expands graph families into
+edges first); ``certify check`` calls it directly on the canonical form stored in a
+bundle, and requires that form to be a fixed point (validating it gives it back).
+
+Every number is read exactly: integers, decimal text (TOML floats reach us as their
+text) and ``"p/q"`` strings.  Numbers, sizes and nesting are held to the documented
+limits (:mod:`certify.trusted.limits`) before any work is done.  Any malformed input
+raises :class:`~certify.trusted.errors.ScenarioError` naming the field.
+
+The canonical form keeps the sections and keys of the scenario file with every number
+as a ``"p/q"`` string, except the graph, which is always stored as its realised edge
+list (``{"agents": M, "edges": [[i, j], ...]}`` with 1-based agents, and ``"weights"``
+when some weight is not 1), so a check never depends on a graph generator.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+from certify.trusted.errors import ScenarioError
+from certify.trusted.exact import Matrix, format_rational, from_rows, identity, inertia, is_symmetric, parse_rational
+from certify.trusted.graphs import Graph
+from certify.trusted.jsonio import canonical_text, sha256_of
+from certify.trusted.limits import (
+    MAX_AGENTS,
+    MAX_DENSE_LAPLACIAN,
+    MAX_DEPTH,
+    MAX_EDGES,
+    MAX_EXPONENT,
+    MAX_HORIZON,
+    MAX_INPUT_DIM,
+    MAX_MAGNITUDE_EXP10,
+    MAX_NUMBER_CHARS,
+    MAX_POLYTOPE_ROWS,
+    MAX_STATE_DIM,
+    MAX_STEPS,
+    MAX_VERTEX_SUBSETS,
+    nesting_depth,
+)
+from certify.trusted.polytope import enumeration_size, recession_direction
+
+__all__ = [
+    "Scenario",
+    "FloatText",
+    "exact_number",
+    "graph_from_section",
+    "scenario_from_dict",
+    "canonical_json",
+    "scenario_sha256",
+    "DISTURBANCE_FAMILIES",
+    "TOP_LEVEL_KEYS",
+    "SECTION_KEYS",
+]
+
+DISTURBANCE_FAMILIES = ("random", "vertex", "adversarial")
+_NAME = re.compile(r"[A-Za-z0-9_.-]{1,100}")
+TOP_LEVEL_KEYS = (
+    "name",
+    "description",
+    "protocol",
+    "audit",
+    "agents",
+    "graph",
+    "bounds",
+    "design",
+    "mpc",
+    "initial",
+    "dmpc",
+    "simulation",
+)
+SECTION_KEYS: dict[str, tuple[str, ...]] = {
+    "agents": ("A", "B"),
+    "bounds": ("u_inf", "u_H", "u_h", "w_inf", "w_H", "w_h"),
+    "design": ("Q", "R", "epsilon", "K", "P"),
+    "mpc": ("horizon",),
+    "initial": ("x0",),
+    "dmpc": ("S2", "beta_s", "delta"),
+    "simulation": ("steps", "disturbances", "seed"),
+}
+"""The keys each section accepts (``graph`` has its own forms)."""
+
+
+class FloatText(str):
+    """The decimal text of a TOML float, kept so that it is read exactly (and so that
+    ``3.0`` is not taken where an integer is required)."""
+
+
+_LIMIT_HI = Fraction(10) ** MAX_MAGNITUDE_EXP10
+_LIMIT_LO = Fraction(1, 10**MAX_MAGNITUDE_EXP10)
+_MAX_DESCRIPTION = 10_000
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    """A validated scenario; all numbers exact.
+
+    ``canonical`` is the scenario as a plain dict with every number a ``"p/q"`` string
+    and the graph as its edge list (what a bundle stores and hashes); the other
+    attributes are its parsed values.
+    """
+
+    name: str
+    description: str
+    protocol: str
+    A: Matrix
+    B: Matrix
+    graph: Graph
+    u_H: Matrix
+    u_h: tuple[Fraction, ...]
+    u_is_box: bool
+    w_H: Matrix | None
+    w_h: tuple[Fraction, ...] | None
+    Q: Matrix | None
+    R: Matrix | None
+    epsilon: Fraction | None
+    K: Matrix | None
+    P: Matrix | None
+    horizon: int
+    x0: Matrix
+    S2: Matrix | None
+    beta_s: Fraction | None
+    delta: tuple[Fraction, ...] | None
+    steps: int
+    disturbances: tuple[str, ...]
+    seed: int
+    audit: bool
+    canonical: dict[str, Any] = field(repr=False, compare=False)
+
+    @property
+    def n(self) -> int:
+        """State dimension of one agent."""
+        return len(self.A)
+
+    @property
+    def m(self) -> int:
+        """Input dimension of one agent."""
+        return len(self.B[0])
+
+    @property
+    def agents(self) -> int:
+        """Number of agents M."""
+        return self.graph.agents
+
+    @property
+    def laplacian(self) -> Matrix:
+        """The Laplacian as a dense exact matrix (built on each call; small graphs only —
+        use :attr:`graph` for anything that scales)."""
+        return self.graph.dense()
+
+    @property
+    def sha256(self) -> str:
+        """sha256 of the canonical JSON form."""
+        return scenario_sha256(self.canonical)
+
+
+# --------------------------------------------------------------------------- numbers
+
+
+def exact_number(value: Any, where: str, *, integer: bool = False, bounded: bool = True) -> Fraction:
+    """An exact number from an int, a decimal or ``p/q`` string, a Fraction or (from
+    Python callers only) a finite float, within the documented limits."""
+    if isinstance(value, bool):
+        raise ScenarioError(where, f"expected a number, got the boolean {value!r}")
+    if isinstance(value, int):
+        q = Fraction(value)
+    elif isinstance(value, Fraction):
+        q = value
+    elif isinstance(value, str):
+        text = str(value)
+        low = text.strip().lower().lstrip("+-")
+        if low in {"nan", "inf", "infinity"}:
+            raise ScenarioError(where, f"expected a finite number, got {text}")
+        try:
+            q = parse_rational(text, max_chars=MAX_NUMBER_CHARS, max_exponent=MAX_EXPONENT)
+        except ValueError as exc:
+            if len(text) > MAX_NUMBER_CHARS or "exponent" in str(exc):
+                raise ScenarioError(
+                    where, f"{exc} (numbers have at most {MAX_NUMBER_CHARS} characters and |exponent| ≤ {MAX_EXPONENT})"
+                ) from None
+            raise ScenarioError(where, f'expected a number (e.g. 3, -2.5e-3 or "1/3"), got {text[:60]!r}') from None
+        if integer and (q.denominator != 1 or isinstance(value, FloatText)):
+            raise ScenarioError(where, f"expected an integer, got {text[:60]}")
+    elif isinstance(value, float):  # only from dicts built in Python, never from TOML
+        if value != value or value in (float("inf"), float("-inf")):
+            raise ScenarioError(where, f"expected a finite number, got {value!r}")
+        q = Fraction(repr(value))
+    else:
+        raise ScenarioError(where, f"expected a number, got {type(value).__name__} {str(value)[:60]}")
+    if integer and q.denominator != 1:
+        raise ScenarioError(where, f"expected an integer, got {format_rational(q)}")
+    if bounded and q != 0 and not _LIMIT_LO <= abs(q) <= _LIMIT_HI:
+        raise ScenarioError(
+            where,
+            f"|{float(q):.3g}| is outside the accepted range 1e-{MAX_MAGNITUDE_EXP10} … 1e{MAX_MAGNITUDE_EXP10} (or 0)",
+        )
+    return q
+
+
+def _positive(value: Any, where: str) -> Fraction:
+    q = exact_number(value, where)
+    if q <= 0:
+        raise ScenarioError(where, f"must be positive, got {format_rational(q)}")
+    return q
+
+
+def _integer(value: Any, where: str, *, minimum: int, maximum: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | str | Fraction):
+        raise ScenarioError(where, f"expected an integer, got {str(value)[:60]!r}")
+    if isinstance(value, int) and maximum is not None and value.bit_length() > 64:
+        raise ScenarioError(where, f"must be an integer ≤ {maximum}, got one with {len(str(value))} digits")
+    q = exact_number(value, where, integer=True, bounded=False)
+    if q < minimum:
+        raise ScenarioError(where, f"must be an integer ≥ {minimum}, got {format_rational(q)}")
+    if maximum is not None and q > maximum:
+        shown = format_rational(q) if abs(q) < 10**30 else f"about 1e{len(str(q.numerator)) - 1}"
+        raise ScenarioError(where, f"must be an integer ≤ {maximum} (the documented limit), got {shown}")
+    return int(q)
+
+
+def _vector(value: Any, where: str, length: int | None = None, *, max_length: int | None = None) -> tuple[Fraction, ...]:
+    if not isinstance(value, list) or not value:
+        raise ScenarioError(where, f"expected a non-empty list of numbers, got {str(value)[:60]!r}")
+    if length is not None and len(value) != length:
+        raise ScenarioError(where, f"expected {length} entries, got {len(value)}")
+    if max_length is not None and len(value) > max_length:
+        raise ScenarioError(where, f"has {len(value)} entries; at most {max_length} are accepted")
+    return tuple(exact_number(v, f"{where}[{i}]") for i, v in enumerate(value))
+
+
+def _matrix(value: Any, where: str, *, max_rows: int | None = None, max_cols: int | None = None) -> Matrix:
+    if not isinstance(value, list) or not value or not all(isinstance(r, list) for r in value):
+        raise ScenarioError(where, "expected a matrix as a non-empty list of rows, e.g. [[1, 0], [0, 1]]")
+    if max_rows is not None and len(value) > max_rows:
+        raise ScenarioError(where, f"has {len(value)} rows; at most {max_rows} are accepted")
+    widths = {len(r) for r in value}
+    if len(widths) != 1 or 0 in widths:
+        raise ScenarioError(where, f"rows have different lengths {sorted(widths)[:5]}; every row needs the same")
+    if max_cols is not None and len(value[0]) > max_cols:
+        raise ScenarioError(where, f"has {len(value[0])} columns; at most {max_cols} are accepted")
+    return from_rows([exact_number(v, f"{where}[{i}][{j}]") for j, v in enumerate(r)] for i, r in enumerate(value))
+
+
+def _dims(m: Matrix) -> str:
+    return f"{len(m)}×{len(m[0])}"
+
+
+def _shape(m: Matrix, where: str, rows: int, cols: int, why: str) -> None:
+    if (len(m), len(m[0])) != (rows, cols):
+        raise ScenarioError(where, f"is {_dims(m)}; {why}, so it must be {rows}×{cols}")
+
+
+def _symmetric(m: Matrix, where: str) -> None:
+    if len(m) != len(m[0]):
+        raise ScenarioError(where, f"must be square, got {_dims(m)}")
+    if not is_symmetric(m):
+        i, j = next((i, j) for i in range(len(m)) for j in range(i) if m[i][j] != m[j][i])
+        raise ScenarioError(
+            where,
+            f"must be symmetric; entry [{i}][{j}] = {format_rational(m[i][j])} but [{j}][{i}] = {format_rational(m[j][i])}",
+        )
+
+
+def _fmt_matrix(m: Matrix) -> list[list[str]]:
+    return [[format_rational(v) for v in r] for r in m]
+
+
+# --------------------------------------------------------------------------- sections
+
+
+def _section(doc: Mapping[str, Any], key: str, *, required: bool) -> dict[str, Any] | None:
+    if key not in doc:
+        if required:
+            raise ScenarioError(f"[{key}]", "missing section")
+        return None
+    sec = doc[key]
+    if not isinstance(sec, dict):
+        raise ScenarioError(key, f"expected a table [{key}], got {type(sec).__name__}")
+    if key in SECTION_KEYS:
+        _no_unknown(sec, SECTION_KEYS[key], key)
+    return sec
+
+
+def _no_unknown(sec: Mapping[str, Any], allowed: Sequence[str], where: str) -> None:
+    unknown = sorted(str(k) for k in set(sec) - set(allowed))
+    if unknown:
+        prefix = f"{where}." if where else ""
+        raise ScenarioError(
+            f"{prefix}{unknown[0][:60]}",
+            f"unknown key (allowed here: {', '.join(sorted(allowed))})",
+        )
+
+
+def _graph_from_laplacian(value: Any) -> Graph:
+    if isinstance(value, list) and len(value) > MAX_DENSE_LAPLACIAN:
+        raise ScenarioError(
+            "graph.laplacian",
+            f"a dense Laplacian is accepted for at most {MAX_DENSE_LAPLACIAN} agents (got {len(value)}); give edges instead",
+        )
+    lap = _matrix(value, "graph.laplacian")
+    _symmetric(lap, "graph.laplacian")
+    size = len(lap)
+    if size < 2:
+        raise ScenarioError("graph.laplacian", "needs at least 2 agents")
+    edges: list[tuple[int, int]] = []
+    weights: list[Fraction] = []
+    for i in range(size):
+        for j in range(size):
+            if i != j and lap[i][j] > 0:
+                raise ScenarioError(
+                    "graph.laplacian",
+                    f"off-diagonal entry [{i}][{j}] = {format_rational(lap[i][j])} is "
+                    "positive; a Laplacian has non-positive off-diagonal entries",
+                )
+        if sum(lap[i]) != 0:
+            raise ScenarioError(
+                "graph.laplacian",
+                f"row {i} sums to {format_rational(sum(lap[i]))}; Laplacian rows sum to 0",
+            )
+        for j in range(i + 1, size):
+            if lap[i][j] != 0:
+                edges.append((i, j))
+                weights.append(-lap[i][j])
+    unit = all(w == 1 for w in weights)
+    return Graph(size, tuple(edges), None if unit else tuple(weights))
+
+
+def _graph_from_edges(g: Mapping[str, Any]) -> Graph:
+    edges = g["edges"]
+    if not isinstance(edges, list) or not edges:
+        raise ScenarioError("graph.edges", "expected a non-empty list of [i, j] pairs")
+    if len(edges) > MAX_EDGES:
+        raise ScenarioError("graph.edges", f"has {len(edges)} edges; at most {MAX_EDGES} are accepted")
+    pairs: list[tuple[int, int]] = []
+    for k, e in enumerate(edges):
+        if not isinstance(e, list) or len(e) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) for v in e):
+            raise ScenarioError(f"graph.edges[{k}]", f"expected a pair of integers, got {str(e)[:60]}")
+        i, j = e
+        if i < 1 or j < 1:
+            raise ScenarioError(f"graph.edges[{k}]", f"agent indices are 1-based, got {e!r}")
+        if i > MAX_AGENTS or j > MAX_AGENTS:
+            raise ScenarioError(f"graph.edges[{k}]", f"names agent {max(i, j)}; at most {MAX_AGENTS} agents are accepted")
+        if i == j:
+            raise ScenarioError(f"graph.edges[{k}]", f"self loop at agent {i}")
+        pairs.append((min(i, j) - 1, max(i, j) - 1))
+    top = max(j for _, j in pairs) + 1
+    size = top
+    if "agents" in g:
+        size = _integer(g["agents"], "graph.agents", minimum=2, maximum=MAX_AGENTS)
+        if top > size:
+            raise ScenarioError("graph.edges", f"names agent {top} but graph.agents = {size}")
+    if size < 2:
+        raise ScenarioError("graph.edges", "needs at least 2 agents")
+    weights: list[Fraction] | None = None
+    if "weights" in g:
+        weights = list(_vector(g["weights"], "graph.weights", len(pairs)))
+        for k, w in enumerate(weights):
+            if w <= 0:
+                raise ScenarioError(f"graph.weights[{k}]", f"must be positive, got {format_rational(w)}")
+    order = sorted(range(len(pairs)), key=lambda k: pairs[k])
+    for a, b in zip(order, order[1:], strict=False):
+        if pairs[a] == pairs[b]:
+            raise ScenarioError(f"graph.edges[{b}]", f"edge {[v + 1 for v in pairs[b]]} is listed twice")
+    sp = tuple(pairs[k] for k in order)
+    sw = None if weights is None or all(w == 1 for w in weights) else tuple(weights[k] for k in order)
+    return Graph(size, sp, sw)
+
+
+def _provenance(value: Any) -> dict[str, Any]:
+    """The family a graph was generated from (recorded for readers, never used by a
+    proof): a flat table of names and integers."""
+    if not isinstance(value, dict) or not value or len(value) > 8:
+        raise ScenarioError("graph.generated_from", "expected a small table describing the generator")
+    for k, v in value.items():
+        ok = isinstance(v, str) and len(v) <= 100 or isinstance(v, int) and not isinstance(v, bool) and abs(v) < 2**63
+        ok = ok or isinstance(v, list) and len(v) <= 3 and all(isinstance(x, int) and not isinstance(x, bool) for x in v)
+        if not (isinstance(k, str) and len(k) <= 40 and ok):
+            raise ScenarioError(
+                f"graph.generated_from.{str(k)[:40]}", "expected a name, an integer or a short list of integers"
+            )
+    return dict(value)
+
+
+def graph_from_section(g: Mapping[str, Any]) -> tuple[Graph, dict[str, Any]]:
+    """The graph of a ``[graph]`` table given as ``laplacian`` or ``edges`` (families are
+    expanded to edges by :mod:`certify.input.scenario` before this is called), and its
+    canonical form."""
+    forms = [k for k in ("laplacian", "edges") if k in g]
+    if len(forms) != 1:
+        raise ScenarioError(
+            "graph",
+            "give exactly one of laplacian, edges or family" + (f" (got {', '.join(forms)})" if len(forms) > 1 else ""),
+        )
+    if forms[0] == "laplacian":
+        _no_unknown(g, ["laplacian"], "graph")
+        graph = _graph_from_laplacian(g["laplacian"])
+    else:
+        _no_unknown(g, ["edges", "agents", "weights", "generated_from"], "graph")
+        graph = _graph_from_edges(g)
+    canon = graph.to_canonical()
+    if "generated_from" in g:
+        canon["generated_from"] = _provenance(g["generated_from"])
+    return graph, canon
+
+
+def _polytope(
+    sec: Mapping[str, Any], prefix: str, dim: int, what: str
+) -> tuple[Matrix, tuple[Fraction, ...], bool, dict[str, Any]] | None:
+    key_inf, key_H, key_h = f"{prefix}_inf", f"{prefix}_H", f"{prefix}_h"
+    has_inf = key_inf in sec
+    has_poly = key_H in sec or key_h in sec
+    if has_inf and has_poly:
+        raise ScenarioError(f"bounds.{key_inf}", f"give either {key_inf} or {key_H}/{key_h}, not both")
+    if has_inf:
+        raw = sec[key_inf]
+        if isinstance(raw, list):
+            bound = _vector(raw, f"bounds.{key_inf}", dim)
+            for i, b in enumerate(bound):
+                if b <= 0:
+                    raise ScenarioError(f"bounds.{key_inf}[{i}]", f"must be positive, got {format_rational(b)}")
+        else:
+            bound = (_positive(raw, f"bounds.{key_inf}"),) * dim
+        eye = identity(dim)
+        H = tuple(eye) + tuple(tuple(-v for v in r) for r in eye)
+        h = bound + bound
+        canon: dict[str, Any] = {key_inf: [format_rational(b) for b in bound]}
+        return H, h, True, canon
+    if has_poly:
+        if key_H not in sec or key_h not in sec:
+            raise ScenarioError(f"bounds.{key_H}", f"{key_H} and {key_h} go together")
+        H = _matrix(sec[key_H], f"bounds.{key_H}", max_rows=MAX_POLYTOPE_ROWS)
+        if len(H[0]) != dim:
+            raise ScenarioError(f"bounds.{key_H}", f"has {len(H[0])} columns; {what} has dimension {dim}")
+        h = _vector(sec[key_h], f"bounds.{key_h}", len(H))
+        for i, b in enumerate(h):
+            if b <= 0:
+                raise ScenarioError(
+                    f"bounds.{key_h}[{i}]",
+                    f"must be positive so that 0 is in the interior, got {format_rational(b)}",
+                )
+        for i, row in enumerate(H):
+            if not any(row):
+                raise ScenarioError(f"bounds.{key_H}[{i}]", "is a zero row: it constrains nothing")
+        if max(enumeration_size(len(H), dim), enumeration_size(len(H), dim - 1)) > MAX_VERTEX_SUBSETS:
+            raise ScenarioError(
+                f"bounds.{key_H}",
+                f"{len(H)} rows in dimension {dim} are beyond the exact vertex enumeration "
+                f"(C({len(H)}, {dim}) subsets); give a box as {key_inf} or fewer rows",
+            )
+        d = recession_direction(H)
+        if d is not None:
+            raise ScenarioError(
+                f"bounds.{key_H}",
+                f"{what} set {{{key_H}·v ≤ {key_h}}} is unbounded: it contains the ray "
+                f"t·({', '.join(format_rational(v) for v in d)}), t ≥ 0; a bounded polytope is needed",
+            )
+        canon = {
+            key_H: [[format_rational(v) for v in r] for r in H],
+            key_h: [format_rational(v) for v in h],
+        }
+        return H, h, False, canon
+    return None
+
+
+# --------------------------------------------------------------------------- entry point
+
+
+def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
+    """Validate a scenario document (TOML-shaped; graph as ``laplacian`` or ``edges``).
+
+    Raises
+    ------
+    ScenarioError
+        naming the first offending field.
+    """
+    if not isinstance(doc, Mapping):
+        raise ScenarioError("", "a scenario is a TOML table")
+    if nesting_depth(dict(doc)) > MAX_DEPTH:
+        raise ScenarioError("", f"nested deeper than the limit of {MAX_DEPTH} levels")
+    _no_unknown(doc, TOP_LEVEL_KEYS, "")
+    name, description, protocol, audit = _header(doc)
+    A, B = _agents(doc)
+    n, m = len(A), len(B[0])
+    graph_sec = _section(doc, "graph", required=True)
+    assert graph_sec is not None
+    graph, graph_canon = graph_from_section(graph_sec)
+    size = graph.agents
+    u_H, u_h, u_box, u_canon, w_H, w_h, w_canon = _bounds(doc, protocol, n, m)
+    Q, R, epsilon, K, P, design_canon = _design(doc, protocol, n, m)
+    mpc = _section(doc, "mpc", required=True)
+    assert mpc is not None
+    if "horizon" not in mpc:
+        raise ScenarioError("mpc.horizon", "missing")
+    horizon = _integer(mpc["horizon"], "mpc.horizon", minimum=1, maximum=MAX_HORIZON)
+    if protocol == "dmpc" and not graph.is_unweighted:
+        raise ScenarioError(
+            "graph", 'protocol = "dmpc" needs an unweighted graph (its local problems use plain neighbour sums)'
+        )
+    x0 = _initial(doc, size, n)
+    S2, beta, delta, dmpc_canon = _dmpc(doc, protocol, n, size)
+    steps, dist, seed = _simulation(doc, protocol)
+    canonical: dict[str, Any] = {
+        "name": name,
+        "description": description,
+        "protocol": protocol,
+        "audit": audit,
+        "agents": {"A": _fmt_matrix(A), "B": _fmt_matrix(B)},
+        "graph": graph_canon,
+        "bounds": {**u_canon, **w_canon},
+        "design": design_canon,
+        "mpc": {"horizon": horizon},
+        "initial": {"x0": _fmt_matrix(x0)},
+        "simulation": {"steps": steps, "disturbances": list(dist), "seed": seed},
+    }
+    if dmpc_canon:
+        canonical["dmpc"] = dmpc_canon
+    return Scenario(
+        name=name,
+        description=description,
+        protocol=protocol,
+        A=A,
+        B=B,
+        graph=graph,
+        u_H=u_H,
+        u_h=u_h,
+        u_is_box=u_box,
+        w_H=w_H,
+        w_h=w_h,
+        Q=Q,
+        R=R,
+        epsilon=epsilon,
+        K=K,
+        P=P,
+        horizon=horizon,
+        x0=x0,
+        S2=S2,
+        beta_s=beta,
+        delta=delta,
+        steps=steps,
+        disturbances=tuple(dist),
+        seed=seed,
+        audit=audit == "thesis",
+        canonical=canonical,
+    )
+
+
+def _header(doc: Mapping[str, Any]) -> tuple[str, str, str, str]:
+    if "name" not in doc:
+        raise ScenarioError("name", "missing (a name made of [A-Za-z0-9_.-])")
+    name = doc["name"]
+    if not isinstance(name, str) or not _NAME.fullmatch(name) or name in {".", ".."}:
+        raise ScenarioError("name", f"{str(name)[:60]!r} is not a safe name (use 1–100 characters of A-Z a-z 0-9 _ . -)")
+    description = doc.get("description", "")
+    if not isinstance(description, str):
+        raise ScenarioError("description", "expected a string")
+    if len(description) > _MAX_DESCRIPTION:
+        raise ScenarioError("description", f"has {len(description)} characters; at most {_MAX_DESCRIPTION} are accepted")
+    protocol = doc.get("protocol", "tube")
+    if protocol not in ("tube", "dmpc"):
+        raise ScenarioError("protocol", f'expected "tube" or "dmpc", got {str(protocol)[:60]!r}')
+    audit = doc.get("audit", "none")
+    if audit not in ("none", "thesis"):
+        raise ScenarioError("audit", f'expected "thesis" or "none", got {str(audit)[:60]!r}')
+    return name, description, protocol, audit
+
+
+def _agents(doc: Mapping[str, Any]) -> tuple[Matrix, Matrix]:
+    agents = _section(doc, "agents", required=True)
+    assert agents is not None
+    for k in ("A", "B"):
+        if k not in agents:
+            raise ScenarioError(f"agents.{k}", "missing")
+    A = _matrix(agents["A"], "agents.A", max_rows=MAX_STATE_DIM, max_cols=MAX_STATE_DIM)
+    if len(A) != len(A[0]):
+        raise ScenarioError("agents.A", f"must be square, got {_dims(A)}")
+    n = len(A)
+    B = _matrix(agents["B"], "agents.B", max_rows=MAX_STATE_DIM, max_cols=MAX_INPUT_DIM)
+    if len(B) != n:
+        raise ScenarioError("agents.B", f"has {len(B)} rows; A is {n}×{n}, so B needs {n}")
+    return A, B
+
+
+def _bounds(
+    doc: Mapping[str, Any], protocol: str, n: int, m: int
+) -> tuple[Matrix, tuple[Fraction, ...], bool, dict[str, Any], Matrix | None, tuple[Fraction, ...] | None, dict[str, Any]]:
+    bounds = _section(doc, "bounds", required=True)
+    assert bounds is not None
+    u = _polytope(bounds, "u", m, "the input")
+    if u is None:
+        raise ScenarioError("bounds.u_inf", "missing (or give u_H and u_h)")
+    w = _polytope(bounds, "w", n, "the disturbance")
+    if protocol == "tube" and w is None:
+        raise ScenarioError("bounds.w_inf", "missing: the tube scheme needs a disturbance bound")
+    if protocol == "dmpc" and w is not None:
+        raise ScenarioError(
+            "bounds.w_inf", 'not used by protocol = "dmpc" (the distributed scheme is undisturbed); remove it'
+        )
+    u_H, u_h, u_box, u_canon = u
+    if w is None:
+        return u_H, u_h, u_box, u_canon, None, None, {}
+    return u_H, u_h, u_box, u_canon, w[0], w[1], w[3]
+
+
+def _design(
+    doc: Mapping[str, Any], protocol: str, n: int, m: int
+) -> tuple[Matrix | None, Matrix | None, Fraction | None, Matrix | None, Matrix | None, dict[str, Any]]:
+    design = _section(doc, "design", required=True)
+    assert design is not None
+    Q = R = K = P = None
+    epsilon = None
+    if protocol == "tube" or "Q" in design or "R" in design:
+        for k in ("Q", "R"):
+            if k not in design:
+                raise ScenarioError(f"design.{k}", "missing (Q and R are always given)")
+        Q = _matrix(design["Q"], "design.Q", max_rows=MAX_STATE_DIM, max_cols=MAX_STATE_DIM)
+        _shape(Q, "design.Q", n, n, f"A is {n}×{n}")
+        _symmetric(Q, "design.Q")
+        if inertia(Q)[1] > 0:
+            raise ScenarioError("design.Q", "must be positive semidefinite (it has a negative eigenvalue)")
+        R = _matrix(design["R"], "design.R", max_rows=MAX_INPUT_DIM, max_cols=MAX_INPUT_DIM)
+        _shape(R, "design.R", m, m, f"B has {m} column(s)")
+        _symmetric(R, "design.R")
+        if inertia(R)[0] != m:
+            raise ScenarioError("design.R", "must be positive definite")
+    if "epsilon" in design and "K" in design:
+        raise ScenarioError("design", "give epsilon (design a gain) or K (certify a gain), not both")
+    if "epsilon" in design:
+        epsilon = _positive(design["epsilon"], "design.epsilon")
+        if "P" in design:
+            raise ScenarioError("design.P", "P goes with a given K, not with epsilon")
+    elif "K" in design:
+        K = _matrix(design["K"], "design.K", max_rows=MAX_INPUT_DIM, max_cols=MAX_STATE_DIM)
+        _shape(K, "design.K", m, n, f"u_i = K Σ(x_i − x_j) maps R^{n} to R^{m}")
+        if "P" in design:
+            P = _matrix(design["P"], "design.P", max_rows=MAX_STATE_DIM, max_cols=MAX_STATE_DIM)
+            _shape(P, "design.P", n, n, f"A is {n}×{n}")
+            _symmetric(P, "design.P")
+    else:
+        raise ScenarioError("design.epsilon", "missing: give epsilon (design K) or K (certify it)")
+    if protocol == "dmpc" and K is None:
+        raise ScenarioError("design.K", 'protocol = "dmpc" certifies a given gain K')
+    canon: dict[str, Any] = {}
+    if Q is not None and R is not None:
+        canon.update(Q=_fmt_matrix(Q), R=_fmt_matrix(R))
+    if epsilon is not None:
+        canon["epsilon"] = format_rational(epsilon)
+    if K is not None:
+        canon["K"] = _fmt_matrix(K)
+    if P is not None:
+        canon["P"] = _fmt_matrix(P)
+    return Q, R, epsilon, K, P, canon
+
+
+def _initial(doc: Mapping[str, Any], size: int, n: int) -> Matrix:
+    initial = _section(doc, "initial", required=True)
+    assert initial is not None
+    if "x0" not in initial:
+        raise ScenarioError("initial.x0", "missing")
+    raw = initial["x0"]
+    if isinstance(raw, list) and len(raw) != size:
+        raise ScenarioError("initial.x0", f"has {len(raw)} rows; the graph has {size} agents, so it needs {size}")
+    x0 = _matrix(raw, "initial.x0", max_cols=MAX_STATE_DIM)
+    if len(x0[0]) != n:
+        raise ScenarioError("initial.x0", f"rows have {len(x0[0])} entries; the state dimension is {n}")
+    return x0
+
+
+def _dmpc(
+    doc: Mapping[str, Any], protocol: str, n: int, size: int
+) -> tuple[Matrix | None, Fraction | None, tuple[Fraction, ...] | None, dict[str, Any]]:
+    dmpc = _section(doc, "dmpc", required=False)
+    if protocol != "dmpc":
+        if dmpc is not None:
+            raise ScenarioError("[dmpc]", 'only allowed with protocol = "dmpc"')
+        return None, None, None, {}
+    if dmpc is None:
+        raise ScenarioError("[dmpc]", 'missing section: protocol = "dmpc" needs S2, beta_s, delta')
+    for k in ("S2", "beta_s", "delta"):
+        if k not in dmpc:
+            raise ScenarioError(f"dmpc.{k}", "missing")
+    S2 = _matrix(dmpc["S2"], "dmpc.S2", max_rows=MAX_STATE_DIM, max_cols=MAX_STATE_DIM)
+    _shape(S2, "dmpc.S2", n, n, f"A is {n}×{n}")
+    _symmetric(S2, "dmpc.S2")
+    beta = _positive(dmpc["beta_s"], "dmpc.beta_s")
+    if isinstance(dmpc["delta"], list):
+        delta = _vector(dmpc["delta"], "dmpc.delta", size)
+        for i, d in enumerate(delta):
+            if d <= 0:
+                raise ScenarioError(f"dmpc.delta[{i}]", f"must be positive, got {format_rational(d)}")
+    else:
+        delta = (_positive(dmpc["delta"], "dmpc.delta"),) * size
+    canon = {"S2": _fmt_matrix(S2), "beta_s": format_rational(beta), "delta": [format_rational(d) for d in delta]}
+    return S2, beta, delta, canon
+
+
+def _simulation(doc: Mapping[str, Any], protocol: str) -> tuple[int, list[str], int]:
+    sim = _section(doc, "simulation", required=False) or {}
+    steps = _integer(sim.get("steps", 60), "simulation.steps", minimum=1, maximum=MAX_STEPS)
+    if protocol == "dmpc" and sim.get("disturbances"):
+        raise ScenarioError(
+            "simulation.disturbances", 'not used by protocol = "dmpc" (the distributed scheme is undisturbed); remove it'
+        )
+    dist = sim.get("disturbances", list(DISTURBANCE_FAMILIES) if protocol == "tube" else [])
+    if not isinstance(dist, list) or not all(isinstance(d, str) for d in dist):
+        raise ScenarioError("simulation.disturbances", "expected a list of family names")
+    for i, d in enumerate(dist):
+        if d not in DISTURBANCE_FAMILIES:
+            raise ScenarioError(
+                f"simulation.disturbances[{i}]",
+                f"unknown family {d[:40]!r} (expected {', '.join(DISTURBANCE_FAMILIES)})",
+            )
+    if len(set(dist)) != len(dist):
+        raise ScenarioError("simulation.disturbances", "lists a family twice")
+    seed = _integer(sim.get("seed", 0), "simulation.seed", minimum=0, maximum=2**63 - 1)
+    return steps, list(dist), seed
+
+
+def canonical_json(canonical: Mapping[str, Any]) -> str:
+    """The canonical JSON text of a scenario (sorted keys, no spaces)."""
+    return canonical_text(dict(canonical))
+
+
+def scenario_sha256(canonical: Mapping[str, Any]) -> str:
+    """sha256 hex digest of :func:`canonical_json`."""
+    return sha256_of(dict(canonical))

@@ -1,0 +1,160 @@
+"""What every verifier of ``certify check`` shares: reading witness fields strictly, the
+context of already-verified certificates, and the result type.
+
+A verifier receives the validated scenario, one certificate as stored in the bundle and
+the context, and either returns :class:`Verified` (what was proved, and the margin it
+re-derived) or raises :class:`Refused` with the reason.  Witness fields are read with
+their shapes and sizes checked first, so a malformed witness is a refusal, never a
+crash and never an unbounded computation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+from certify.trusted.exact import Matrix, from_rows, parse_rational
+from certify.trusted.limits import MAX_WITNESS_DIGITS
+from certify.trusted.scenario import Scenario
+
+__all__ = [
+    "Refused",
+    "Verified",
+    "Context",
+    "Rule",
+    "require",
+    "rational",
+    "rational_list",
+    "matrix",
+    "integer",
+    "stored_margin",
+]
+
+_MAX_CHARS = 2 * MAX_WITNESS_DIGITS + 2
+
+
+class Refused(Exception):  # noqa: N818 - a verdict of the checker, not a program error
+    """The witness does not prove the claim (the message says why)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Verified:
+    """A claim re-proved: what was shown, and the margin re-derived from the witness
+    (``None`` when the claim has no natural margin)."""
+
+    detail: str
+    margin: Fraction | None = None
+
+
+@dataclass
+class Context:
+    """The scenario and the certificates verified so far (by id → status)."""
+
+    scenario: Scenario
+    certificates: dict[str, dict[str, Any]]
+    verified: dict[str, str] = field(default_factory=dict)
+    cache: dict[str, Any] = field(default_factory=dict)
+
+    def passed(self, ident: str) -> dict[str, Any]:
+        """The witness of ``ident``, which must have been verified as PASS."""
+        if self.verified.get(ident) != "PASS":
+            raise Refused(f"it needs {ident} PASS (re-verified), which it is not")
+        return self.certificates[ident]["witness"]
+
+    def status(self, ident: str) -> str | None:
+        """The verified status of ``ident`` (None when it did not verify)."""
+        return self.verified.get(ident)
+
+
+Verifier = Callable[[Scenario, dict[str, Any], Context], Verified]
+
+
+@dataclass(frozen=True, slots=True)
+class Rule:
+    """How ``certify check`` treats one certificate id.
+
+    ``on_pass`` and ``on_fail`` re-prove a PASS or a FAIL from its witness (missing: the
+    status cannot be re-proved, so the check fails closed).  ``decide`` is set for claims
+    the checker decides outright from the scenario and the verified premises; then the
+    stored status must equal the decided one, INCONCLUSIVE included (``decide`` may
+    return ``None`` where it has no outright answer).
+    """
+
+    on_pass: Verifier | None = None
+    on_fail: Verifier | None = None
+    decide: Callable[[Scenario, Context], str | None] | None = None
+
+
+def require(cond: bool, msg: str) -> None:
+    """Refuse unless ``cond``."""
+    if not cond:
+        raise Refused(msg)
+
+
+def _text(v: Any, what: str) -> str:
+    if isinstance(v, bool) or not isinstance(v, str | int):
+        raise Refused(f"{what} is not a rational (got {type(v).__name__})")
+    s = str(v)
+    if len(s) > _MAX_CHARS:
+        raise Refused(f"{what} has {len(s)} characters, beyond the limit")
+    return s
+
+
+def rational(w: Any, key: str) -> Fraction:
+    """The rational witness field ``key``."""
+    if not isinstance(w, dict) or key not in w:
+        raise Refused(f"witness field {key!r} is missing")
+    try:
+        return parse_rational(_text(w[key], f"witness field {key!r}"))
+    except ValueError as exc:
+        raise Refused(f"witness field {key!r} is not a rational ({exc})") from None
+
+
+def rational_list(v: Any, what: str, *, length: int | None = None, max_length: int = 10_000_000) -> list[Fraction]:
+    """A list of rationals (of the given length)."""
+    if not isinstance(v, list):
+        raise Refused(f"{what} is not a list")
+    if length is not None and len(v) != length:
+        raise Refused(f"{what} has {len(v)} entries; {length} are needed")
+    if len(v) > max_length:
+        raise Refused(f"{what} has {len(v)} entries, beyond the limit of {max_length}")
+    try:
+        return [parse_rational(_text(x, what)) for x in v]
+    except ValueError as exc:
+        raise Refused(f"{what} holds a value that is not a rational ({exc})") from None
+
+
+def matrix(v: Any, what: str, *, rows: int | None = None, cols: int | None = None, max_rows: int = 1_000_000) -> Matrix:
+    """A rational matrix with the given shape (rows and columns checked first)."""
+    if not isinstance(v, list) or not v or not all(isinstance(r, list) for r in v):
+        raise Refused(f"{what} is not a non-empty matrix")
+    if rows is not None and len(v) != rows:
+        raise Refused(f"{what} has {len(v)} rows; {rows} are needed")
+    if len(v) > max_rows:
+        raise Refused(f"{what} has {len(v)} rows, beyond the limit of {max_rows}")
+    width = len(v[0])
+    if width == 0 or any(len(r) != width for r in v):
+        raise Refused(f"{what} has rows of different lengths")
+    if cols is not None and width != cols:
+        raise Refused(f"{what} has {width} columns; {cols} are needed")
+    return from_rows(rational_list(r, what) for r in v)
+
+
+def integer(w: Any, key: str, *, minimum: int, maximum: int) -> int:
+    """An integer witness field within [minimum, maximum]."""
+    if not isinstance(w, dict) or key not in w:
+        raise Refused(f"witness field {key!r} is missing")
+    v = w[key]
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise Refused(f"witness field {key!r} is not an integer")
+    if not minimum <= v <= maximum:
+        raise Refused(f"witness field {key!r} = {v} is outside [{minimum}, {maximum}]")
+    return v
+
+
+def stored_margin(cert: dict[str, Any]) -> Fraction | None:
+    """The stored margin as the exact rational value of its double (None stays None)."""
+    m = cert.get("margin")
+    return None if m is None else Fraction(m)

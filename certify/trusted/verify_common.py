@@ -1,0 +1,205 @@
+"""``certify check`` rules for the graph, the agents and the consensus gain."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Any
+
+from certify.trusted.exact import Matrix, charpoly, is_schur, zeros
+from certify.trusted.margins import bracket_holds
+from certify.trusted.proofs import (
+    disagreement_cost,
+    disagreement_matrix,
+    graph_is_simple,
+    is_controllable,
+    is_negative_definite,
+    is_positive_definite,
+    lambda2_exceeds,
+    lambda_max_at_most,
+    riccati_lhs,
+    riccati_slack_holds,
+    semistability,
+)
+from certify.trusted.roots import below, spectral_class, unstable_product
+from certify.trusted.scenario import Scenario
+from certify.trusted.verify_base import Context, Refused, Rule, Verified, matrix, rational, require, stored_margin
+
+__all__ = ["RULES", "enclosure", "gain_data", "MAX_REFUTATION_DIM"]
+
+MAX_REFUTATION_DIM = 120
+"""Largest (M−1)·n for which the checker recomputes det(zI − Φ|_D) exactly."""
+
+
+def _decide_undirected(s: Scenario, ctx: Context) -> str:
+    return "PASS" if graph_is_simple(s.graph) else "FAIL"
+
+
+def _v_undirected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    return Verified("every edge once, i < j, positive weights: L symmetric, zero row sums, L_ij ≤ 0")
+
+
+def _decide_connected(s: Scenario, ctx: Context) -> str:
+    return "PASS" if s.graph.is_connected else "FAIL"
+
+
+def _v_connected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    return Verified("breadth-first search reaches every agent, so λ2 > 0 (positive weights)")
+
+
+def _f_connected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    comp = c["witness"].get("component")
+    require(isinstance(comp, list) and 0 < len(comp) < s.agents, "witness 'component' is missing or malformed")
+    require(all(isinstance(i, int) and not isinstance(i, bool) for i in comp), "witness 'component' is not a list of agents")
+    require(s.graph.separates([i - 1 for i in comp]), "the component is linked to the other agents")
+    return Verified(f"agents {comp[:10]}{'…' if len(comp) > 10 else ''} have no link to the rest: λ2 = 0")
+
+
+def enclosure(s: Scenario, w: dict[str, Any], ctx: Context) -> tuple[Fraction, Fraction]:
+    """λ_lo and λ_hi from a witness, re-proved once per pair (cached in the context)."""
+    lo, hi = rational(w, "lambda_lo"), rational(w, "lambda_hi")
+    key = f"enclosure:{lo}:{hi}"
+    if key not in ctx.cache:
+        require(lo > 0 and lambda2_exceeds(s.graph, lo), f"λ_lo = {lo} is not proved below λ2")
+        require(lambda_max_at_most(s.graph, hi), f"λ_hi = {hi} is not proved ≥ λM")
+        ctx.cache[key] = True
+    return lo, hi
+
+
+def _v_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    lo, hi = enclosure(s, c["witness"], ctx)
+    return Verified(f"{float(lo):.6g} < λ2 and λM ≤ {float(hi):.6g}, by exact inertia")
+
+
+def _decide_spectrum(s: Scenario, ctx: Context) -> str | None:
+    return "FAIL" if ctx.status("graph.connected") == "FAIL" else None
+
+
+def _f_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    require(ctx.status("graph.connected") == "FAIL", "FAIL needs graph.connected FAIL (λ2 = 0)")
+    return Verified("λ2 = 0 (graph.connected FAIL), so no λ_lo > 0 lies below it")
+
+
+def _decide_controllable(s: Scenario, ctx: Context) -> str:
+    return "PASS" if is_controllable(s.A, s.B) else "FAIL"
+
+
+def _v_controllable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    return Verified("rank [B, AB, …, A^{n−1}B] = n over Q")
+
+
+def _f_controllable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    return Verified("rank [B, AB, …, A^{n−1}B] < n over Q")
+
+
+def _decide_semistable(s: Scenario, ctx: Context) -> str:
+    return "PASS" if semistability(s.A)[0] else "FAIL"
+
+
+def _v_semistable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    return Verified(semistability(s.A)[1])
+
+
+def _v_consensusable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    require(s.m == 1, "the criterion is stated for m = 1")
+    lo, hi = enclosure(s, ctx.passed("graph.spectrum"), ctx)
+    w = c["witness"]
+    if w.get("bound") == "inf":
+        require(lo == hi, "bound 'inf' needs λ_lo = λ_hi")
+        return Verified("λ_lo = λ_hi: any Π|λ_u| satisfies the condition")
+    bound = rational(w, "bound")
+    require(hi > lo and bound == (hi + lo) / (hi - lo), "the bound is not (λ_hi + λ_lo)/(λ_hi − λ_lo)")
+    try:
+        prod = unstable_product(s.A)
+    except ValueError as exc:
+        raise Refused(str(exc)) from None
+    require(below(prod, bound), "Π|λ_u(A)| is not proved below the bound")
+    return Verified("Π|λ_u(A)| < (λ_hi + λ_lo)/(λ_hi − λ_lo), rigorous Arb balls")
+
+
+def gain_data(s: Scenario, w: dict[str, Any]) -> tuple[Matrix, Matrix]:
+    """K and P of a gain.riccati witness (shapes checked; K must be the scenario's when
+    given, and P too when marked as given)."""
+    K = matrix(w.get("K"), "witness K", rows=s.m, cols=s.n)
+    P = matrix(w.get("P"), "witness P", rows=s.n, cols=s.n)
+    if s.K is not None:
+        require(K == s.K, "witness K differs from the scenario's K")
+    if w.get("P_source") == "given":
+        require(s.P is not None and P == s.P, "witness P is marked 'given' but differs from the scenario's P")
+    return K, P
+
+
+def _QR(s: Scenario) -> tuple[Matrix, Matrix]:
+    Q = s.Q if s.Q is not None else zeros(s.n, s.n)
+    R = s.R if s.R is not None else zeros(s.m, s.m)
+    return Q, R
+
+
+def _v_riccati(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    w = c["witness"]
+    K, P = gain_data(s, w)
+    lo, hi = enclosure(s, w, ctx)
+    Q, R = _QR(s)
+    require(is_positive_definite(P), "P is not positive definite")
+    require(is_negative_definite(riccati_lhs(s.A, s.B, K, P, Q, R, lo)), "M(λ_lo) is not negative definite")
+    require(is_negative_definite(riccati_lhs(s.A, s.B, K, P, Q, R, hi)), "M(λ_hi) is not negative definite")
+    m = stored_margin(c)
+    require(m is not None, "a PASS of gain.riccati carries its bracketed margin")
+    assert m is not None
+    require(
+        bracket_holds(lambda x: riccati_slack_holds(s.A, s.B, K, P, Q, R, lo, hi, x), m),
+        "the margin is not the slack of P ≻ 0, M(λ_lo) ≺ 0, M(λ_hi) ≺ 0 rounded down to the grid",
+    )
+    return Verified("P ≻ 0, M(λ_lo) ≺ 0, M(λ_hi) ≺ 0 by exact LDLᵀ (margin bracketed exactly)", m)
+
+
+def _f_riccati(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    w = c["witness"]
+    require(w.get("refutation") == "disagreement_not_schur", "no exact refutation recorded")
+    K = matrix(w.get("K"), "witness K", rows=s.m, cols=s.n)
+    if s.K is not None:
+        require(K == s.K, "witness K differs from the scenario's K")
+    require((s.agents - 1) * s.n <= MAX_REFUTATION_DIM, "Φ|_D is too large for the exact refutation")
+    require(not is_schur(charpoly(disagreement_matrix(s.A, s.B, K, s.graph))), "Φ|_D is Schur")
+    return Verified("Φ|_D is not Schur (exact Schur–Cohn test of its characteristic polynomial)")
+
+
+def _decide_cost(s: Scenario, ctx: Context) -> str:
+    return "PASS" if ctx.status("gain.riccati") == "PASS" else "INCONCLUSIVE"
+
+
+def _v_cost(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    P = matrix(ctx.passed("gain.riccati").get("P"), "gain.riccati's P", rows=s.n, cols=s.n)
+    require(rational(c["witness"], "rho") == disagreement_cost(s.x0, P), "ρ ≠ x0ᵀ((I − 11ᵀ/M)⊗P)x0")
+    return Verified("ρ = x0ᵀ((I − 11ᵀ/M)⊗P)x0 recomputed exactly")
+
+
+def _decide_as_published(s: Scenario, ctx: Context) -> str:
+    return "INCONCLUSIVE" if is_schur(charpoly(s.A)) else "FAIL"
+
+
+def _f_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    return Verified("A is not Schur, so the printed Lemma 5 inequality has no solution")
+
+
+def _decide_consensus_mode(s: Scenario, ctx: Context) -> str:
+    return "PASS"
+
+
+def _v_consensus_mode(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    kind = spectral_class(s.A)["class"]
+    require(c["witness"].get("class") == kind, f"the spectral class of A is {kind}")
+    return Verified(f"A is {kind}")
+
+
+RULES: dict[str, Rule] = {
+    "graph.undirected": Rule(_v_undirected, _v_undirected, _decide_undirected),
+    "graph.connected": Rule(_v_connected, _f_connected, _decide_connected),
+    "graph.spectrum": Rule(_v_spectrum, _f_spectrum, _decide_spectrum),
+    "system.controllable": Rule(_v_controllable, _f_controllable, _decide_controllable),
+    "system.semistable": Rule(_v_semistable, _v_semistable, _decide_semistable),
+    "system.consensusable": Rule(_v_consensusable),
+    "gain.riccati": Rule(_v_riccati, _f_riccati),
+    "gain.cost_bound": Rule(_v_cost, None, _decide_cost),
+    "gain.as_published": Rule(None, _f_as_published, _decide_as_published),
+    "tube.consensus_mode": Rule(_v_consensus_mode, None, _decide_consensus_mode),
+}

@@ -1,0 +1,328 @@
+"""``certify check`` rules for the distributed MPC scheme (thesis Chapter 3)."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Any
+
+from certify.trusted.dmpc_model import (
+    LocalData,
+    admissibility_margin,
+    beta_max_sq,
+    cases,
+    decrease_matrix_on_d,
+    k0_data,
+    k0_kkt_holds,
+    k1_data,
+    lagrangian_minimum,
+    local_slack,
+    lyapunov_defect,
+    mode_matrix,
+    mode_slack_holds,
+    plan,
+    tightening_margins,
+)
+from certify.trusted.exact import (
+    Matrix,
+    inertia,
+    is_symmetric,
+    matmul,
+    matvec,
+    neg,
+    quad_form,
+    scale,
+    solve,
+    sub,
+    transpose,
+)
+from certify.trusted.margins import bracket_holds
+from certify.trusted.proofs import is_negative_definite, is_positive_definite, lambda_max_at_most
+from certify.trusted.scenario import Scenario
+from certify.trusted.verify_base import (
+    Context,
+    Refused,
+    Rule,
+    Verified,
+    integer,
+    matrix,
+    rational,
+    rational_list,
+    require,
+    stored_margin,
+)
+from certify.trusted.verify_common import enclosure
+
+__all__ = ["RULES", "MAX_REFUTATION_DIM"]
+
+MAX_REFUTATION_DIM = 240
+"""Largest (M−1)·n for which a refutation vector on D is checked."""
+
+
+def _data(s: Scenario) -> tuple[Matrix, Matrix, Fraction]:
+    require(s.S2 is not None and s.K is not None and s.beta_s is not None, "not a dmpc scenario")
+    assert s.S2 is not None and s.K is not None and s.beta_s is not None
+    return s.S2, s.K, s.beta_s
+
+
+def _vec(w: dict[str, Any], key: str, length: int) -> tuple[Fraction, ...]:
+    return tuple(rational_list(w.get(key), f"witness {key}", length=length))
+
+
+def _s2_not_pd(s: Scenario, S2: Matrix, w: dict[str, Any]) -> Verified:
+    x = _vec(w, "x", s.n)
+    require(any(x) and quad_form(S2, x) <= 0, "xᵀS2x > 0")
+    return Verified("xᵀS2x ≤ 0: S2 is not positive definite")
+
+
+def _decide_s2(s: Scenario, ctx: Context) -> str:
+    S2, _K, _b = _data(s)
+    ok = is_positive_definite(S2) and inertia(lyapunov_defect(s.A, S2))[1] == 0
+    return "PASS" if ok else "FAIL"
+
+
+def _v_s2(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    return Verified("S2 ≻ 0 and S2 − AᵀS2A ⪰ 0 by exact inertia")
+
+
+def _f_s2(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    S2, _K, _b = _data(s)
+    w = c["witness"]
+    if w.get("refutation") == "S2_not_pd":
+        return _s2_not_pd(s, S2, w)
+    if w.get("refutation") == "lyapunov_negative":
+        x = _vec(w, "x", s.n)
+        require(any(x) and quad_form(lyapunov_defect(s.A, S2), x) < 0, "xᵀ(S2 − AᵀS2A)x ≥ 0")
+        return Verified("xᵀ(S2 − AᵀS2A)x < 0 for the witness x")
+    return Verified("S2 − AᵀS2A has a negative eigenvalue (exact inertia)")
+
+
+def _v_mode_decrease(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    S2, K, _b = _data(s)
+    lo, hi = enclosure(s, c["witness"], ctx)
+    require(is_positive_definite(S2), "S2 is not positive definite")
+    for name, lam in (("λ_lo", lo), ("λ_hi", hi)):
+        require(is_negative_definite(mode_matrix(s.A, s.B, K, S2, lam)), f"F({name}) is not negative definite")
+    m = stored_margin(c)
+    require(m is not None, "a PASS of dmpc.mode_decrease carries its bracketed margin")
+    assert m is not None
+    require(
+        bracket_holds(lambda x: mode_slack_holds(s.A, s.B, K, S2, lo, hi, x), m),
+        "the margin is not the slack of S2 ≻ 0, F(λ_lo) ≺ 0, F(λ_hi) ≺ 0 rounded down to the grid",
+    )
+    return Verified("S2 ≻ 0, F(λ_lo) ≺ 0, F(λ_hi) ≺ 0 by exact LDLᵀ (margin bracketed exactly)", m)
+
+
+def _f_mode_decrease(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    S2, K, _b = _data(s)
+    w = c["witness"]
+    if w.get("refutation") == "S2_not_pd":
+        return _s2_not_pd(s, S2, w)
+    require(w.get("refutation") == "increase_on_D", "unknown refutation")
+    dim = (s.agents - 1) * s.n
+    require(dim <= MAX_REFUTATION_DIM, "D is too large for the exact refutation")
+    z = _vec(w, "z", dim)
+    require(any(z), "z is zero")
+    require(quad_form(decrease_matrix_on_d(s.A, s.B, K, S2, s.graph.dense()), z) >= 0, "V decreases along z")
+    return Verified("x = (V⊗I)z ∈ D with V(Φx) ≥ V(x): the modes do not decrease V")
+
+
+def _admissible(s: Scenario) -> tuple[bool, Fraction | None, list[Fraction], int]:
+    S2, _K, beta = _data(s)
+    if not is_positive_definite(S2):
+        return False, None, [], 0
+    q, dmax, bmax2 = beta_max_sq(s)
+    return bmax2 is None or beta * beta <= bmax2, bmax2, q, dmax
+
+
+def _decide_admissible(s: Scenario, ctx: Context) -> str:
+    return "PASS" if _admissible(s)[0] else "FAIL"
+
+
+def _admissible_margin(s: Scenario, c: dict[str, Any], bmax2: Fraction | None) -> Fraction | None:
+    m = admissibility_margin(bmax2, s.beta_s if s.beta_s is not None else Fraction(0))
+    return None if m is None else Fraction(m)
+
+
+def _v_admissible(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    _ok, bmax2, _q, _d = _admissible(s)
+    return Verified("β_s²·d_max·(G_rK)S2⁻¹(G_rK)ᵀ ≤ g_r² for every row, exactly", _admissible_margin(s, c, bmax2))
+
+
+def _f_admissible(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    S2, K, beta = _data(s)
+    w = c["witness"]
+    if w.get("refutation") == "S2_not_pd":
+        return _s2_not_pd(s, S2, w)
+    _ok, bmax2, _q, _d = _admissible(s)
+    require(w.get("refutation") == "point_in_omega", "unknown refutation")
+    i = integer(w, "agent", minimum=1, maximum=s.agents) - 1
+    r = integer(w, "row", minimum=1, maximum=len(s.u_H)) - 1
+    alpha = rational(w, "alpha")
+    row = s.u_H[r]
+    k = tuple(sum((row[a] * K[a][b] for a in range(s.m)), Fraction(0)) for b in range(s.n))
+    xi = tuple(alpha * v[0] for v in solve(S2, tuple((v,) for v in k)))
+    d = s.graph.degree(i)
+    require(d * quad_form(S2, xi) <= beta * beta, "the point is not in Ω")  # x = e_i ⊗ x_i: xᵀ(L⊗S2)x = L_ii·x_iᵀS2x_i
+    u = matvec(K, tuple(d * v for v in xi))  # u_i = K Σ_j L_ij x_j = L_ii K x_i
+    require(sum((a * b for a, b in zip(row, u, strict=True)), Fraction(0)) > s.u_h[r], "the input is within the bound")
+    return Verified(
+        f"a point of Ω (agent {i + 1} only) whose linear input breaks row {r + 1}", _admissible_margin(s, c, bmax2)
+    )
+
+
+def _v_inverse(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    S2, K, _b = _data(s)
+    w = c["witness"]
+    R = matrix(w.get("R"), "witness R", rows=s.m, cols=s.m)
+    hi = rational(w, "lambda_hi")
+    require(lambda_max_at_most(s.graph, hi), f"λ_hi = {hi} is not proved ≥ λM")
+    require(is_symmetric(R), "R is not symmetric")
+    BtS2 = matmul(transpose(s.B), S2)
+    require(matmul(R, K) == neg(matmul(BtS2, s.A)), "RK ≠ −BᵀS2A")
+    require(is_positive_definite(sub(R, scale(hi, matmul(BtS2, s.B)))), "R − λ_hi·BᵀS2B is not positive definite")
+    return Verified("RK = −BᵀS2A and R ≻ λ_hi·BᵀS2B ⪰ λM·BᵀS2B exactly")
+
+
+def _f_inverse(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    S2, K, _b = _data(s)
+    w = c["witness"]
+    G = matmul(matmul(transpose(s.B), S2), s.A)
+    if w.get("refutation") == "kernel_vector":
+        y = _vec(w, "y", s.n)
+        require(all(v == 0 for v in matvec(K, y)), "Ky ≠ 0")
+        require(any(v != 0 for v in matvec(G, y)), "BᵀS2Ay = 0")
+        return Verified("Ky = 0 but BᵀS2Ay ≠ 0, so no R has RK = −BᵀS2A")
+    require(w.get("refutation") == "R_not_symmetric", "unknown refutation")
+    try:  # K of full row rank: R = −BᵀS2A·Kᵀ(KKᵀ)⁻¹ is the only solution of RK = −BᵀS2A
+        R = transpose(solve(matmul(K, transpose(K)), transpose(neg(matmul(G, transpose(K))))))
+    except ValueError:
+        raise Refused("K does not have full row rank, so R is not unique") from None
+    require(matmul(R, K) == neg(G) and not is_symmetric(R), "the unique R is symmetric (or does not solve RK = −BᵀS2A)")
+    return Verified("the only R with RK = −BᵀS2A is not symmetric")
+
+
+def _tightening(s: Scenario, c: dict[str, Any], *, upper: bool) -> tuple[Fraction, bool]:
+    """(smallest lower bound of the tightened margins over the cases, whether some
+    upper bound is ≤ 0); the witness's case list must match the graph."""
+    _S2, K, _b = _data(s)
+    cs = cases(s)
+    stored = c["witness"].get("cases")
+    require(isinstance(stored, list) and len(stored) == len(cs), "the witness cases do not match the graph")
+    assert isinstance(stored, list)
+    worst: Fraction | None = None
+    refuted = False
+    for case, st in zip(cs, stored, strict=True):
+        require(isinstance(st, dict), "a witness case is malformed")
+        require(
+            st.get("degree") == case.degree and rational(st, "omega") == case.omega, "a witness case differs from the graph"
+        )
+        low = tightening_margins(s.A, s.B, K, s.u_H, s.u_h, case.degree, case.omega, s.horizon)
+        m = min(v for row in low for v in row)
+        require(rational(st, "min_margin") == m, f"degree {case.degree}: the stored margin differs from the recomputed one")
+        worst = m if worst is None else min(worst, m)
+        if upper and m <= 0:
+            up = tightening_margins(s.A, s.B, K, s.u_H, s.u_h, case.degree, case.omega, s.horizon, upper=True)
+            refuted = refuted or any(v <= 0 for row in up for v in row)
+    assert worst is not None
+    return worst, refuted
+
+
+def _v_tightened(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    worst, _ = _tightening(s, c, upper=False)
+    require(worst > 0, "a tightened bound is not positive")
+    return Verified("every tightened local bound > 0 (rational upper bounds of the norms), per (d_i, Ω_i) case", worst)
+
+
+def _f_tightened(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    worst, refuted = _tightening(s, c, upper=True)
+    require(refuted, "no tightened bound is proved ≤ 0")
+    return Verified("a tightened bound is ≤ 0 (upper bound of the margin, exact)", worst)
+
+
+def _k0_plans(s: Scenario, w: dict[str, Any]) -> list[list[tuple[Fraction, ...]]]:
+    """Re-verify the k = 0 optima (exact KKT) and return the plans they give."""
+    k0 = w.get("k0")
+    require(isinstance(k0, list) and len(k0) == s.agents, "one k0 entry per agent is needed")
+    assert isinstance(k0, list)
+    plans = []
+    for i, (ld, e) in enumerate(zip(k0_data(s), k0, strict=True)):
+        require(isinstance(e, dict), f"agent {i + 1}: the k0 entry is malformed")
+        c = [tuple(rational_list(row, "c", length=s.m)) for row in _rows(e.get("c"), s.horizon, f"agent {i + 1}: c")]
+        active_raw = e.get("active")
+        require(
+            isinstance(active_raw, list)
+            and all(isinstance(p, list) and len(p) == 2 and all(type(v) is int for v in p) for p in active_raw),
+            f"agent {i + 1}: the active set is malformed",
+        )
+        assert isinstance(active_raw, list)
+        active = [(t, r) for t, r in active_raw]
+        require(
+            all(0 <= t < s.horizon and 0 <= r < len(s.u_H) for t, r in active), f"agent {i + 1}: active set out of range"
+        )
+        lam = rational_list(e.get("multipliers"), f"agent {i + 1}: multipliers", length=len(active))
+        require(k0_kkt_holds(s, ld, c, lam, active), f"agent {i + 1}: the k = 0 plan is not the exact optimum (KKT)")
+        plans.append(plan(s, ld, c)[0])
+    return plans
+
+
+def _rows(v: Any, count: int, what: str) -> list[Any]:
+    require(isinstance(v, list) and len(v) == count, f"{what} needs {count} entries")
+    assert isinstance(v, list)
+    return v
+
+
+def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    w = c["witness"]
+    plans = _k0_plans(s, w)
+    k1w = _rows(w.get("k1"), s.agents, "k1")
+    slacks: list[Fraction] = []
+    ld: LocalData
+    for i, (ld, e) in enumerate(zip(k1_data(s, plans), k1w, strict=True)):
+        cs = [tuple(rational_list(row, "c", length=s.m)) for row in _rows(e, s.horizon, f"agent {i + 1}: c at k = 1")]
+        bad, slack = local_slack(s, ld, cs)
+        require(not bad, f"agent {i + 1}: P_i at k = 1 is violated ({', '.join(bad[:3])})")
+        slacks.append(slack)
+    return Verified("k = 0 plans are the exact optima (KKT); every P_i at k = 1 holds exactly at the witness", min(slacks))
+
+
+def _f_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    w = c["witness"]
+    require(w.get("refutation") == "lagrangian", "unknown refutation")
+    plans = _k0_plans(s, w)
+    i = integer(w, "agent", minimum=1, maximum=s.agents) - 1
+    lam = [rational_list(row, "lambda", length=len(s.u_H)) for row in _rows(w.get("lambda"), s.horizon, "lambda")]
+    mu = rational_list(w.get("mu"), "mu", length=s.horizon)
+    low = lagrangian_minimum(s, k1_data(s, plans)[i], lam, mu, rational(w, "nu"))
+    require(low is not None and low > 0, "the Lagrangian is not positive everywhere")
+    assert low is not None
+    return Verified(f"P_{i + 1} at k = 1 is infeasible: min ℓ = {float(low):.3g} > 0 with multipliers ≥ 0", -low)
+
+
+def _decide_recursive(s: Scenario, ctx: Context) -> str:
+    return "INCONCLUSIVE"
+
+
+def _f_terminal_set_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    _S2, K, _b = _data(s)
+    w = c["witness"]
+    i = integer(w, "agent", minimum=1, maximum=s.agents) - 1
+    j = integer(w, "neighbour", minimum=1, maximum=s.agents) - 1
+    r = integer(w, "row", minimum=1, maximum=len(s.u_H)) - 1
+    require(j in s.graph.neighbours(i), "j is not a neighbour of i")
+    xj = _vec(w, "x_hat_j", s.n)
+    # x_i = 0 satisfies x_iᵀ Σ_j S2(x_i − x̂_j) = 0 ≤ β_s²/M; u_i = K Σ_j (0 − x̂_j) = −K x̂_j
+    u = tuple(-v for v in matvec(K, xj))
+    require(sum((a * b for a, b in zip(s.u_H[r], u, strict=True)), Fraction(0)) > s.u_h[r], "the input is within U")
+    return Verified("x_i = 0 lies in X_i^f but its linear input leaves U")
+
+
+RULES: dict[str, Rule] = {
+    "dmpc.s2_lyapunov": Rule(_v_s2, _f_s2, _decide_s2),
+    "dmpc.mode_decrease": Rule(_v_mode_decrease, _f_mode_decrease),
+    "dmpc.terminal_admissible": Rule(_v_admissible, _f_admissible, _decide_admissible),
+    "dmpc.inverse_optimality": Rule(_v_inverse, _f_inverse),
+    "dmpc.tightened_inputs": Rule(_v_tightened, _f_tightened),
+    "dmpc.initial_feasibility": Rule(_v_initial, _f_initial),
+    "dmpc.recursive_feasibility": Rule(None, None, _decide_recursive),
+    "dmpc.terminal_set.as_published": Rule(None, _f_terminal_set_as_published),
+}
