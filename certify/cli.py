@@ -21,7 +21,7 @@ from typing import Any, NoReturn
 from certify import __version__
 from certify.exitcodes import EXIT_CODES, EXIT_INTERNAL, EXIT_USAGE
 from certify.input.examples import example_names, example_text
-from certify.trusted.errors import MascertError, UsageError
+from certify.trusted.errors import BundleError, MascertError, UsageError
 
 __all__ = ["main"]
 
@@ -56,11 +56,13 @@ def _seconds(text: str) -> float:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from certify.bundle import make_bundle, write_json_atomic
     from certify.input.scenario import load_scenario
+
+    s = load_scenario(args.scenario)  # validated before anything heavy is imported
+
+    from certify.bundle import make_bundle, write_json_atomic
     from certify.pipeline import run_certificates
 
-    s = load_scenario(args.scenario)
     out = Path(args.out) if args.out else Path("certify-out") / s.name
     start = time.perf_counter()
 
@@ -129,6 +131,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from certify.trusted.jsonio import read_json_file
 
     bundle = read_json_file(args.bundle)
+    if not isinstance(bundle, dict):
+        raise BundleError(f"{args.bundle}: not a bundle (a bundle is a JSON object)")
     findings = check_bundle(bundle)
     for f in findings:
         print(f)
@@ -144,12 +148,27 @@ def _cmd_report(args: argparse.Namespace) -> int:
         folder = Path(args.bundle)
         print(write_index(folder, Path(args.out) if args.out else None))
         return 0
-    from certify.bundle import read_bundle, validate_bundle
+    from certify.bundle import read_bundle
+    from certify.trusted.checker import check_bundle
 
     bundle = read_bundle(args.bundle)
-    validate_bundle(bundle)
+    failures = [(f.subject, f.detail) for f in check_bundle(bundle) if not f.ok]
     out = Path(args.out) if args.out else Path(args.bundle).with_name("report.html")
-    print(write_report(bundle, out))
+    try:
+        print(write_report(bundle, out, check_failures=failures))
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        if not failures:
+            raise
+        raise BundleError(
+            f"{args.bundle}: the check failed ({failures[0][0]}: {failures[0][1]}) and the bundle cannot be drawn ({exc!r})"
+        ) from None
+    if failures:
+        print(
+            f"the bundle does not pass certify check ({len(failures)} findings failed, e.g. {failures[0][0]}); "
+            "the report says so",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 

@@ -186,8 +186,11 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
     return fig, notes
 
 
-def render_report(bundle: dict[str, Any]) -> str:
-    """The report HTML of a bundle (every string escaped)."""
+def render_report(bundle: dict[str, Any], *, check_failures: list[tuple[str, str]] | None = None) -> str:
+    """The report HTML of a bundle (every string escaped).
+
+    ``check_failures`` lists the findings of a failed ``certify check`` (subject, detail);
+    the report then says, before anything else, that the bundle is not evidence."""
     certs = bundle["certificates"]
     by = {c["id"]: c for c in certs}
     s = bundle["scenario"]
@@ -220,14 +223,15 @@ def render_report(bundle: dict[str, Any]) -> str:
         total_time=sum(float(c.get("elapsed", 0.0)) for c in certs),
         scenario_json=json.dumps(s, indent=1, ensure_ascii=False),
         linear_json=json.dumps(cc.get("linear_protocol", {}), indent=1, ensure_ascii=False)[:20000],
+        check_failures=check_failures or [],
     )
 
 
-def write_report(bundle: dict[str, Any], path: Path) -> Path:
+def write_report(bundle: dict[str, Any], path: Path, *, check_failures: list[tuple[str, str]] | None = None) -> Path:
     """Render and write atomically (temporary file, then rename)."""
     from certify.bundle import atomic_write_text
 
-    return atomic_write_text(path, render_report(bundle))
+    return atomic_write_text(path, render_report(bundle, check_failures=check_failures))
 
 
 def _index_rows(folder: Path) -> list[dict[str, Any]]:

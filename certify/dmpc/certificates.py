@@ -24,6 +24,7 @@ import numpy as np
 
 from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status
+from certify.dmpc.search import k0_optimum, null_space
 from certify.input.scenario import Scenario
 from certify.trusted.dmpc_model import (
     LocalData,
@@ -32,14 +33,12 @@ from certify.trusted.dmpc_model import (
     cases,
     decrease_matrix_on_d,
     k0_data,
-    k0_optimum,
     k1_data,
     lagrangian_minimum,
     local_slack,
     lyapunov_defect,
     mode_matrix,
     mode_slack_holds,
-    null_space,
     plan,
     sqrt_lower,
     tightening_margins,

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import random
+import re
 import tomllib
 from collections.abc import Mapping
 from fractions import Fraction
@@ -211,6 +212,7 @@ def loads_document(text: str, *, where: str = "TOML") -> dict[str, Any]:
     """Parse TOML text without validating it, keeping every float's decimal text exact."""
     if len(text) > MAX_SCENARIO_BYTES:
         raise ScenarioError(where, f"{len(text)} characters is larger than the limit of {MAX_SCENARIO_BYTES}")
+    text = text.removeprefix("\ufeff")  # a byte-order mark some editors write
     try:
         return tomllib.loads(text, parse_float=FloatText)
     except tomllib.TOMLDecodeError as exc:
@@ -218,6 +220,13 @@ def loads_document(text: str, *, where: str = "TOML") -> dict[str, Any]:
     except RecursionError:
         raise ScenarioError(where, f"arrays or tables are nested deeper than the limit of {MAX_DEPTH} levels") from None
     except ValueError as exc:  # e.g. an integer with more digits than Python converts
+        long = re.search(r"\d{1000,}", text)
+        if long:
+            line = text.count("\n", 0, long.start()) + 1
+            raise ScenarioError(
+                f"{where} line {line}",
+                f"a number with {len(long.group())} digits is beyond the limit (at most 200 characters)",
+            ) from None
         raise ScenarioError(where, f"cannot be read: {str(exc)[:200]}") from None
 
 

@@ -24,7 +24,6 @@ from certify.trusted.exact import (
     Matrix,
     Vector,
     add,
-    format_rational,
     identity,
     kron,
     matmul,
@@ -53,7 +52,6 @@ __all__ = [
     "LocalData",
     "plan",
     "local_violations",
-    "k0_optimum",
     "k0_data",
     "k1_data",
 ]
@@ -307,24 +305,6 @@ def local_slack(s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]]) -
     return bad, min(sl)
 
 
-def null_space(K: Matrix) -> list[Vector]:
-    """A basis of ker K (exact, from the reduced row echelon form)."""
-    r, c = len(K), len(K[0])
-    R, rk = flint.fmpq_mat(r, c, [_fq(Fraction(v)) for row in K for v in row]).rref()
-    pivots: list[int] = []
-    for i in range(int(rk)):
-        pivots.append(next(j for j in range(c) if R[i, j] != 0))
-    out = []
-    for f in (j for j in range(c) if j not in pivots):
-        v = [Fraction(0)] * c
-        v[f] = Fraction(1)
-        for i, p in enumerate(pivots):
-            e = R[i, f]
-            v[p] = -Fraction(int(e.p), int(e.q))
-        out.append(tuple(v))
-    return out
-
-
 def _fq(v: Fraction) -> Any:
     return flint.fmpq(v.numerator, v.denominator)
 
@@ -356,75 +336,6 @@ def _affine_c(s: Scenario, data: LocalData) -> tuple[list[list[Fraction]], list[
         arg = tuple(d * xv - sv for xv, sv in zip(ax[t], data.s_hat[t], strict=True))
         q.extend(matvec(s.K, arg))
     return T, q
-
-
-def k0_optimum(
-    s: Scenario, data: LocalData, u_guess: Sequence[Sequence[float]]
-) -> tuple[list[Vector], dict[str, Any]] | None:
-    """The exact optimum of the initialisation problem (no (3.10f)–(3.10g)), from a float guess.
-
-    The problem is min ‖T u − q‖² s.t. G u(t) ≤ g: a strictly convex QP (T is unit lower
-    block-triangular).  The rows active at the guess (for a few activity tolerances) fix
-    an equality-constrained QP whose KKT system is solved exactly; a point is accepted
-    only if it is exactly feasible and every multiplier is ≥ 0, which makes it the unique
-    optimum.  Returns the exact c-sequence and the KKT data, or ``None``.
-    """
-    assert not data.full
-    T, q = _affine_c(s, data)
-    scale_g = max(float(v) for v in s.u_h)
-    tried: set[tuple[tuple[int, int], ...]] = set()
-    for tol in (1e-9, 1e-7, 1e-5, 1e-4, 1e-3):
-        active = tuple(
-            (t, r)
-            for t in range(s.horizon)
-            for r, row in enumerate(s.u_H)
-            if sum(float(a) * float(b) for a, b in zip(row, u_guess[t], strict=True)) >= float(s.u_h[r]) - tol * scale_g
-        )
-        if active in tried:
-            continue
-        tried.add(active)
-        got = _kkt_solve(s, T, q, active)
-        if got is not None:
-            return got
-    return None
-
-
-def _kkt_solve(
-    s: Scenario, T: list[list[Fraction]], q: list[Fraction], active: Sequence[tuple[int, int]]
-) -> tuple[list[Vector], dict[str, Any]] | None:
-    N, m = s.horizon, s.m
-    G, g = s.u_H, s.u_h
-    nv, na = N * m, len(active)
-    Tm = flint.fmpq_mat(nv, nv, [_fq(v) for r in T for v in r])
-    H = Tm.transpose() * Tm  # objective ‖Tu − q‖² has gradient 2(TᵀT u − Tᵀq)
-    qv = flint.fmpq_mat(nv, 1, [_fq(v) for v in q])
-    rhs_top = Tm.transpose() * qv
-    KKT = flint.fmpq_mat(nv + na, nv + na)
-    rhs = flint.fmpq_mat(nv + na, 1)
-    for i in range(nv):
-        for j in range(nv):
-            KKT[i, j] = H[i, j]
-        rhs[i, 0] = rhs_top[i, 0]
-    for a, (t, r) in enumerate(active):
-        for b in range(m):
-            KKT[nv + a, t * m + b] = _fq(G[r][b])
-            KKT[t * m + b, nv + a] = _fq(G[r][b]) / 2  # TᵀT u + ½ Σ λ G_rᵀ = Tᵀq
-        rhs[nv + a, 0] = _fq(g[r])
-    try:
-        sol = KKT.solve(rhs)
-    except ZeroDivisionError:
-        return None
-    vals = [Fraction(int(sol[i, 0].p), int(sol[i, 0].q)) for i in range(nv + na)]
-    u, lam = vals[:nv], vals[nv:]
-    if any(v < 0 for v in lam):
-        return None
-    for t in range(N):
-        for r, row in enumerate(G):
-            if sum((row[b] * u[t * m + b] for b in range(m)), Fraction(0)) > g[r]:
-                return None
-    c = [sum((T[i][j] * u[j] for j in range(nv)), Fraction(0)) - q[i] for i in range(nv)]
-    cs = [tuple(c[t * m : (t + 1) * m]) for t in range(N)]
-    return cs, {"active_set": [[t, r] for t, r in active], "multipliers": [format_rational(v) for v in lam]}
 
 
 def k0_kkt_holds(
