@@ -372,3 +372,13 @@ def test_a_mutated_bundle_never_checks_with_a_better_verdict(case: tuple[str, di
             assert original["verdict"] == "CERTIFIED"
         if b["verdict"] == "NOT CERTIFIED":
             assert original["verdict"] == "NOT CERTIFIED"
+
+
+def test_the_trusted_base_table_is_current():
+    """docs/trusted.md lists every file of the trusted room with its line count
+    (``python scripts/trusted_base.py --write`` updates it)."""
+    proc = subprocess.run(
+        [sys.executable, "scripts/trusted_base.py"], capture_output=True, text=True, cwd=Path(__file__).parents[1]
+    )
+    assert proc.returncode == 0, "docs/trusted.md is out of date:\n" + proc.stdout
+    assert "TODO" not in proc.stdout

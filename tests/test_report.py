@@ -195,3 +195,19 @@ def test_report_in_headless_chromium(tmp_path, bundles):
     hist = im.histogram()
     non_white = sum(hist[:240]) / (im.width * im.height)
     assert im.height > 3000 and non_white > 0.01  # a long page with real content, not blank
+
+
+@pytest.mark.parametrize("graph", ['family = "cycle"\nagents = 5', "edges = [[1, 2], [2, 3], [3, 5], [5, 4], [4, 1]]"])
+def test_a_distributed_scenario_given_by_family_or_edges_gets_its_report(tmp_path, graph):
+    """The report reads the graph from the canonical edges (it crashed on a missing
+    'laplacian' before), and its Ω figure is drawn from them."""
+    lap = example_text("dmpc5")
+    start = lap.index("laplacian = ")
+    end = lap.index("[bounds]")
+    scen = tmp_path / "d.toml"
+    scen.write_text(lap[:start] + graph + "\n\n" + lap[end:])
+    out = tmp_path / "out"
+    assert main(["run", str(scen), "--out", str(out), "--no-sim"]) == 1  # NOT CERTIFIED, as dmpc5
+    html = (out / "report.html").read_text()
+    assert "Terminal region Ω projected on agent 1" in html
+    assert main(["check", str(out / "certificate.json")]) == 0

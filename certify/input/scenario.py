@@ -33,7 +33,15 @@ from typing import Any
 
 from certify.trusted.errors import ScenarioError
 from certify.trusted.exact import format_rational
-from certify.trusted.limits import MAX_AGENTS, MAX_DEPTH, MAX_EDGES, MAX_SCENARIO_BYTES, MAX_TUBE_STATES
+from certify.trusted.limits import (
+    MAX_AGENTS,
+    MAX_DEPTH,
+    MAX_EDGES,
+    MAX_LOCAL_VARIABLES,
+    MAX_SCENARIO_BYTES,
+    MAX_TUBE_PROBLEM_ENTRIES,
+    MAX_TUBE_STATES,
+)
 from certify.trusted.scenario import (
     DISTURBANCE_FAMILIES,
     FloatText,
@@ -184,12 +192,27 @@ def expand_graph(graph: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _check_workload(s: Scenario) -> Scenario:
-    """Refuse a valid scenario that the exact methods could not finish."""
-    if s.protocol == "tube" and s.agents * s.n > MAX_TUBE_STATES:
+    """Refuse a valid scenario that the exact methods could not finish (estimated from
+    its sizes before anything is allocated)."""
+    if s.protocol == "tube":
+        if s.agents * s.n > MAX_TUBE_STATES:
+            raise ScenarioError(
+                "graph",
+                f'protocol = "tube" with {s.agents} agents of state dimension {s.n} has {s.agents * s.n} states; '
+                f"the exact tube certificates handle at most {MAX_TUBE_STATES}",
+            )
+        entries = (s.horizon * s.agents * len(s.u_H)) * (s.horizon * s.agents * s.m)
+        if entries > MAX_TUBE_PROBLEM_ENTRIES:
+            raise ScenarioError(
+                "mpc.horizon",
+                f"N = {s.horizon} makes the exact initial problem {entries} entries "
+                f"(N·M·rows × N·M·m); at most {MAX_TUBE_PROBLEM_ENTRIES} are handled",
+            )
+    elif s.horizon * s.m > MAX_LOCAL_VARIABLES:
         raise ScenarioError(
-            "graph",
-            f'protocol = "tube" with {s.agents} agents of state dimension {s.n} has {s.agents * s.n} states; '
-            f"the exact tube certificates handle at most {MAX_TUBE_STATES}",
+            "mpc.horizon",
+            f"N·m = {s.horizon * s.m} variables in each local problem; "
+            f"its exact KKT check handles at most {MAX_LOCAL_VARIABLES}",
         )
     return s
 

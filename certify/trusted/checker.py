@@ -168,8 +168,11 @@ def _verify(s: Scenario, cert: dict[str, Any], ctx: Context) -> Finding:
         return Finding(ident, True, f"{status} re-verified: {got.detail}")
     except Refused as exc:
         return Finding(ident, False, f"{status} does not re-verify: {exc}")
-    except (ValueError, ArithmeticError) as exc:  # malformed data the verifier did not anticipate
-        return Finding(ident, False, f"{status} does not re-verify: the witness is malformed ({str(exc)[:200]})")
+    except (ValueError, ArithmeticError, KeyError, IndexError, TypeError, AttributeError) as exc:
+        # malformed data a verifier did not anticipate: the check fails closed
+        return Finding(
+            ident, False, f"{status} does not re-verify: the witness is malformed ({type(exc).__name__}: {str(exc)[:200]})"
+        )
 
 
 def check_bundle(bundle: Any) -> list[Finding]:

@@ -11,6 +11,7 @@ admit what the scale work needs (10⁵ agents, scenario files of tens of MB).  T
 
 from __future__ import annotations
 
+import sys
 from typing import Any
 
 __all__ = [
@@ -31,6 +32,8 @@ __all__ = [
     "MAX_HORIZON",
     "MAX_STEPS",
     "MAX_TUBE_STATES",
+    "MAX_TUBE_PROBLEM_ENTRIES",
+    "MAX_LOCAL_VARIABLES",
     "MAX_SIM_WORK",
     "MAX_TAIL_TERMS",
     "MAX_CONTRACTION_K",
@@ -57,9 +60,11 @@ MAX_MAGNITUDE_EXP10 = 30
 """Scenario numbers satisfy 10⁻³⁰ ≤ |x| ≤ 10³⁰ (or x = 0): the float search must be able
 to represent them and their products without overflow."""
 
-MAX_WITNESS_DIGITS = 4300
-"""Longest numerator or denominator in a bundle witness (Python's own default limit on
-converting integer text)."""
+MAX_WITNESS_DIGITS = 50_000
+"""Longest numerator or denominator in a bundle witness.  Exact products over a long
+horizon carry denominators that grow like qᵗ, so this is above Python's default limit on
+converting integer text (4300 digits); importing this module raises the interpreter's
+limit to it (parsing 50,000 digits takes about 10 ms), and the readers check it first."""
 
 MAX_AGENTS = 100_000
 """Most agents a scenario may have."""
@@ -92,6 +97,14 @@ MAX_TUBE_STATES = 400
 """Largest M·n for the centralised tube scheme's exact polytope certificates (dense
 rational Mn × Mn matrices)."""
 
+MAX_TUBE_PROBLEM_ENTRIES = 4_000_000
+"""Largest (N·M·p) × (N·M·m) of the centralised scheme's exact initial problem (its
+dense constraint matrix over the stacked corrections c)."""
+
+MAX_LOCAL_VARIABLES = 200
+"""Largest N·m of one agent's local problem in the distributed scheme (its exact KKT
+system is dense in N·m)."""
+
 MAX_SIM_WORK = 50_000_000
 """Largest steps · M · N of a simulation (one local problem per agent and step)."""
 
@@ -100,6 +113,10 @@ MAX_TAIL_TERMS = 5000
 
 MAX_CONTRACTION_K = 2000
 """Largest power k in a contraction witness ‖ΠΦ^k‖∞ < 1 (a bundle witness ``k``)."""
+
+
+if 0 < sys.get_int_max_str_digits() < MAX_WITNESS_DIGITS:
+    sys.set_int_max_str_digits(MAX_WITNESS_DIGITS)
 
 
 def nesting_depth(value: Any, *, limit: int = MAX_DEPTH) -> int:

@@ -196,9 +196,11 @@ def exact_number(value: Any, where: str, *, integer: bool = False, bounded: bool
     if integer and q.denominator != 1:
         raise ScenarioError(where, f"expected an integer, got {format_rational(q)}")
     if bounded and q != 0 and not _LIMIT_LO <= abs(q) <= _LIMIT_HI:
+        e10 = len(str(abs(q.numerator))) - len(str(q.denominator))
         raise ScenarioError(
             where,
-            f"|{float(q):.3g}| is outside the accepted range 1e-{MAX_MAGNITUDE_EXP10} … 1e{MAX_MAGNITUDE_EXP10} (or 0)",
+            f"a number of magnitude about 1e{e10} is outside the accepted range "
+            f"1e-{MAX_MAGNITUDE_EXP10} … 1e{MAX_MAGNITUDE_EXP10} (or 0)",
         )
     return q
 

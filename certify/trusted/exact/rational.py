@@ -17,7 +17,7 @@ _DECIMAL = re.compile(r"^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
 _RATIO = re.compile(r"^[+-]?\d+\s*/\s*[+-]?\d+$")
 
 
-def parse_rational(text: str, *, max_chars: int = 20_000, max_exponent: int = 100) -> Fraction:
+def parse_rational(text: str, *, max_chars: int = 100_002, max_exponent: int = 100) -> Fraction:
     """Read a rational from decimal or ``p/q`` text, exactly.
 
     Parameters
