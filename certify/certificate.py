@@ -9,7 +9,7 @@ from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Any
 
-__all__ = ["Status", "Verdict", "Certificate", "verdict_of", "Timer"]
+__all__ = ["Status", "Verdict", "Certificate", "verdict_of", "Timer", "issue"]
 
 
 class Status(StrEnum):
@@ -111,6 +111,16 @@ class Certificate:
             "required": self.required,
             "info": self.info,
         }
+
+
+def issue(ident: str, status: Status, started: float, *, title: str, statement: str, **fields: Any) -> Certificate:
+    """The one constructor the certificate makers share: the elapsed time since
+    ``started`` (a :func:`time.perf_counter` reading), and ``exact`` unless the status is
+    INCONCLUSIVE (override with ``exact=``)."""
+    fields.setdefault("exact", status is not Status.INCONCLUSIVE)
+    return Certificate(
+        id=ident, title=title, statement=statement, status=status, elapsed=time.perf_counter() - started, **fields
+    )
 
 
 def verdict_of(certs: Iterable[Certificate | dict[str, Any]]) -> Verdict:

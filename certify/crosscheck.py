@@ -35,10 +35,17 @@ def problem_data(result: RunResult) -> Any:
     from protocols import TubeProblemData
 
     tube = result.tube
-    tm, Z = tube.model, tube.terminal
+    tm, term = tube.model, tube.terminal
     s = result.scenario
     M, n, N = tm.M, tm.n, tm.N
     Bbig = np.kron(np.eye(M), np.array(s.B, dtype=float))
+    F = f = P = alpha = None
+    if term.kind == "polytope":
+        F = np.array(term.data["F"], dtype=float) / term.data["scale"]
+        f = np.array(term.data["f"], dtype=float) / term.data["scale"]
+    else:
+        P = np.array([[float(v) for v in r] for r in term.data["P"]])
+        alpha = float(term.data["alpha"])
     return TubeProblemData(
         Phi=_f(tm.Phi),
         Bbig=Bbig,
@@ -46,12 +53,14 @@ def problem_data(result: RunResult) -> Any:
         G=_f(tm.G),
         g=np.array(tm.g, dtype=float),
         tightened=np.array([[float(v) for v in tm.tightened_bounds(t)] for t in range(N + 1)]),
-        F=np.array(Z.H, dtype=float),
-        f=np.array(Z.h, dtype=float),
+        F=F,
+        f=f,
         T=_f(tm.T),
         horizon=N,
         agents=M,
         n=n,
+        P=P,
+        alpha=alpha,
     )
 
 

@@ -41,12 +41,14 @@ class TubeProblemData:
     G: np.ndarray  # rows of U (stacked over agents)
     g: np.ndarray
     tightened: np.ndarray  # (N+1) × rows: g − σ_t
-    F: np.ndarray  # terminal set rows in z-coordinates
-    f: np.ndarray
+    F: np.ndarray | None  # polytopic terminal set: rows in z-coordinates
+    f: np.ndarray | None
     T: np.ndarray  # x ↦ z
     horizon: int
     agents: int
     n: int
+    P: np.ndarray | None = None  # ellipsoidal terminal set {x : (Πx)ᵀ(I⊗P)(Πx) ≤ α}
+    alpha: float | None = None
 
 
 @dataclass
@@ -129,7 +131,13 @@ class TubeMPC:
             u = d.LK @ x + self.c[t]
             cons.append(d.G @ u <= d.tightened[t])
             x = d.Phi @ x + d.Bbig @ self.c[t]
-        cons.append(d.F @ (d.T @ x) <= d.f)
+        if d.F is not None and d.f is not None:
+            cons.append(d.F @ (d.T @ x) <= d.f)
+        else:  # one second-order cone: ‖(I⊗R)ᵀΠx‖ ≤ √α with P = RRᵀ
+            assert d.P is not None and d.alpha is not None
+            R = np.linalg.cholesky((d.P + d.P.T) / 2)
+            Pi = _projector(d)
+            cons.append(cp.norm(np.kron(np.eye(d.agents), R.T) @ (Pi @ x)) <= np.sqrt(d.alpha))
         self.problem = cp.Problem(cp.Minimize(cp.sum_squares(self.c)), cons)
         self._cp = cp
 

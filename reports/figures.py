@@ -143,31 +143,38 @@ def tightened_bounds(bounds: Sequence[Sequence[float]], original: Sequence[float
     return _svg(fig)
 
 
-def terminal_projection(F: Sequence[Sequence[Any]], f: Sequence[Any], n: int, title: str) -> str:
-    """The terminal set {z : Fz ≤ f} projected on agent 1's disagreement coordinates
-    (z_1, z_2) = the first two components of x_1 − x̄, from 96 support directions."""
-    from scipy.optimize import linprog
-
-    if not F or len(F[0]) < 2:
+def terminal_projection(witness: dict[str, Any], M: int, n: int, title: str) -> str:
+    """The terminal set projected on agent 1's deviation from the average, (x_1 − x̄)[1:2]:
+    a polytope {z : Fz ≤ f} (z_1, z_2 are those coordinates) outlined from 96 support
+    directions, or the ellipsoid {x : V(Πx) ≤ α}, whose projection is the ellipse with
+    support √(α(1 − 1/M)·dᵀ[P⁻¹]d)."""
+    if n < 2:
         return ""
-    A = np.array([[_q(v) for v in r] for r in F])
-    b = np.array([_q(v) for v in f])
-    pts = []
-    for a in np.linspace(0, 2 * np.pi, 96, endpoint=False):
-        c = np.zeros(A.shape[1])
-        c[0], c[1] = -np.cos(a), -np.sin(a)
-        res = linprog(c, A_ub=A, b_ub=b, bounds=[(None, None)] * A.shape[1], method="highs")
-        if res.status != 0:
+    kind = witness.get("kind")
+    if kind == "polytope" and witness.get("F"):
+        from sets import HPolytope
+
+        scale = 2.0 ** int(witness.get("scale_bits", 0))
+        A = np.array(witness["F"], dtype=float) / scale
+        b = np.array(witness["f"], dtype=float) / scale
+        P = HPolytope(A, b).project_2d(0, 1, directions=96)
+        if len(P) < 3:
             return ""
-        pts.append(res.x[:2])
-    P = np.array(pts)
+    elif kind == "ellipsoid" and witness.get("P"):
+        Pm = np.array([[_q(v) for v in r] for r in witness["P"]])
+        C = (1 - 1 / M) * _q(witness["alpha"]) * np.linalg.inv(Pm)[:2, :2]
+        w, U = np.linalg.eigh((C + C.T) / 2)
+        t = np.linspace(0, 2 * np.pi, 200)
+        P = (U @ (np.sqrt(np.maximum(w, 0))[:, None] * np.vstack([np.cos(t), np.sin(t)]))).T
+    else:
+        return ""
     ang = np.arctan2(P[:, 1] - P[:, 1].mean(), P[:, 0] - P[:, 0].mean())
     P = P[np.argsort(ang)]
     fig, ax = plt.subplots(figsize=(3.6, 3.4))
     ax.fill(P[:, 0], P[:, 1], color="#2c5aa0", alpha=0.25)
     ax.plot(np.r_[P[:, 0], P[0, 0]], np.r_[P[:, 1], P[0, 1]], color="#2c5aa0", lw=1)
     ax.set_xlabel("agent 1: (x_1 − x̄)[1] (state units)")
-    ax.set_ylabel("agent 1: (x_1 − x̄)[2] (state units)" if n >= 2 else "agent 2: (x_2 − x̄)[1]")
+    ax.set_ylabel("agent 1: (x_1 − x̄)[2] (state units)")
     ax.set_title(title)
     ax.set_aspect("equal", adjustable="datalim")
     return _svg(fig)

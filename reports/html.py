@@ -141,17 +141,27 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
         fig["tightened"] = figures.tightened_bounds(
             rows, [float(Fraction(v)) for v in u_h], lab, "Tightened local input bounds (dmpc.tightened_inputs)"
         )
-    term = by.get("tube.terminal_constraints") or by.get("tube.terminal_nonempty")
-    if term and term["witness"].get("F"):
+    term = by.get("tube.terminal_constraints")
+    tw = (term or {}).get("witness") or {}
+    if tw.get("kind"):
+        inv = (by.get("tube.terminal_invariance") or {}).get("witness") or {}
         fig["terminal"] = figures.terminal_projection(
-            term["witness"]["F"], term["witness"]["f"], n, "Terminal set X_f projected on agent 1"
+            {**inv, **tw}, M, n, f"Terminal set X_f ({tw['kind']}) projected on agent 1"
         )
-        info = term.get("info", {})
-        notes.append(
-            f"Terminal set X_f: {len(term['witness']['F'])} inequalities in disagreement coordinates "
-            f"(dimension {(M - 1) * n}), admissible index {info.get('index', '—')}; the figure shows its "
-            "projection on agent 1's deviation from the average state."
-        )
+        info = term.get("info", {}) if term else {}
+        if tw["kind"] == "polytope":
+            notes.append(
+                f"Terminal set X_f: a polytope of {len(tw['F'])} inequalities in disagreement coordinates "
+                f"(dimension {(M - 1) * n}), found by a float Gilbert–Tan search to step {info.get('index', '—')} and proved "
+                "row by row; the figure shows its projection on agent 1's deviation from the average state."
+            )
+        else:
+            notes.append(
+                f"Terminal set X_f: the ellipsoid V(Πx) ≤ α with α = {float(Fraction(tw['alpha'])):.4g} and a common "
+                f"contraction ρ = {info.get('rho', float('nan')):.4g} of the disagreement modes; (ii) leaves "
+                f"{info.get('room', float('nan')):.3g}× the disturbance's share of α; the figure shows its projection on "
+                "agent 1's deviation from the average state."
+            )
     db = by.get("tube.disagreement_bound")
     if db:
         beta = db.get("info", {}).get("beta")

@@ -50,27 +50,35 @@ class LPResult:
 _SOLVER: highspy.Highs | None = None
 
 
+def quiet_highs() -> highspy.Highs:
+    """A fresh HiGHS instance with its banner and logging kept off our stdout, simplex
+    without presolve (so bases refer to the original rows) and tight tolerances: bases
+    are rebuilt exactly afterwards, and a basis optimal only to 1e-7 is often infeasible
+    over Q when the deciding rows are close."""
+    # HiGHS prints a banner from C++ when constructed
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        h = highspy.Highs()
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("log_to_console", False)
+    h.setOptionValue("presolve", "off")
+    h.setOptionValue("solver", "simplex")
+    h.setOptionValue("primal_feasibility_tolerance", 1e-10)
+    h.setOptionValue("dual_feasibility_tolerance", 1e-10)
+    return h
+
+
 def _solver() -> highspy.Highs:
     global _SOLVER
     if _SOLVER is None:
-        # HiGHS prints a banner from C++ when constructed; keep it off our stdout
-        sys.stdout.flush()
-        saved = os.dup(1)
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        try:
-            os.dup2(devnull, 1)
-            h = highspy.Highs()
-        finally:
-            os.dup2(saved, 1)
-            os.close(saved)
-            os.close(devnull)
-        h.setOptionValue("output_flag", False)
-        h.setOptionValue("log_to_console", False)
-        # tight tolerances: the basis is rebuilt exactly afterwards, and a basis that is
-        # optimal only to 1e-7 is often infeasible over Q when the deciding rows are close
-        h.setOptionValue("primal_feasibility_tolerance", 1e-10)
-        h.setOptionValue("dual_feasibility_tolerance", 1e-10)
-        _SOLVER = h
+        _SOLVER = quiet_highs()
     return _SOLVER
 
 

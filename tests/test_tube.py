@@ -117,10 +117,12 @@ def test_edited_tube_witness_fails_the_check():
     r = _run(example_text("oscillators"))
     b = make_bundle(r, crosscheck={}, command="test")
     for ident, mutate in [
-        ("tube.terminal_invariance", lambda w: w["duals"][0]["y"].update({k: "1/3" for k in list(w["duals"][0]["y"])[:1]})),
+        ("tube.terminal_invariance", lambda w: w["rows"][0]["y"].update({k: "3" for k in list(w["rows"][0]["y"])[:1]})),
+        ("tube.terminal_constraints", lambda w: w["f"].__setitem__(0, w["f"][0] * 4)),
         ("tube.initial_feasibility", lambda w: w["c"].__setitem__(0, "1")),
         ("tube.disagreement_bound", lambda w: w.__setitem__("beta", "1/1000")),
         ("tube.tightened_inputs", lambda w: w["bounds"][3].__setitem__(0, "1/10")),
+        ("tube.tightened_inputs", lambda w: w["min_bounds"].__setitem__(3, "1/10")),
     ]:
         bb = copy.deepcopy(b)
         cert = next(c for c in bb["certificates"] if c["id"] == ident)
@@ -133,23 +135,21 @@ def test_edited_tube_witness_fails_the_check():
 
 def test_terminal_set_is_invariant_under_sampled_disturbances():
     """Brute force: points of X_f (in z-coordinates), pushed by Φ_D and a disturbance
-    vertex, stay in X_f (condition (ii), SPEC §5)."""
-    r = _run(example_text("oscillators"))
-    Z, tm = r.tube.terminal, r.tube.model
-    PhiD = np.array(
-        [[float(v) for v in row] for row in __import__("certify.trusted.tube_model", fromlist=["x"]).mat_to_rows(tm.Phi_D)]
-    )
+    vertex, stay in X_f (condition (ii))."""
     from certify.trusted.tube_model import mat_to_rows
 
+    r = _run(example_text("oscillators"))
+    term, tm = r.tube.terminal, r.tube.model
+    assert term.kind == "polytope"
+    PhiD = np.array(mat_to_rows(tm.Phi_D), dtype=float)
     DN = np.array(mat_to_rows(tm.phi_d_power(tm.N) * tm.T), dtype=float)
-    H, h = np.array(Z.H, dtype=float), np.array(Z.h, dtype=float)
+    scale = term.data["scale"]
+    H, h = np.array(term.data["F"], dtype=float) / scale, np.array(term.data["f"], dtype=float) / scale
     rng = np.random.default_rng(1)
-    ip = Z.interior_point()
-    z0 = np.array([float(v) for v in ip.x])
     wbar = 0.003
     checked = 0
-    for _ in range(400):
-        z = z0 + rng.uniform(-1, 1, Z.dim) * 0.05
+    for _ in range(2000):
+        z = rng.uniform(-1, 1, H.shape[1]) * 0.05
         if np.any(H @ z > h):
             continue
         w = rng.choice([-wbar, wbar], size=DN.shape[1])
@@ -172,7 +172,7 @@ def test_thesis_terminal_set_fails_condition_ii():
     c = _ids(r)
     pub = c["tube.terminal.as_published"]
     assert pub.status is Status.FAIL and not pub.required
-    assert "SPEC §9 item 4" in pub.reason and "item 3" in pub.reason
+    assert "erratum 4" in pub.reason and "erratum 3" in pub.reason
     assert c["gain.as_published"].status is Status.FAIL
     assert r.verdict is Verdict.CERTIFIED
     findings = {f.subject: f for f in check_bundle(make_bundle(r, crosscheck={}, command="test"))}

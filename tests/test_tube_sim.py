@@ -71,14 +71,19 @@ def test_certified_oscillators_simulate_inside_bounds():
     assert cc["linear_protocol"]["min_input_slack"] < 0
 
 
-def test_the_certificates_reject_a_mutant_that_forgets_the_tightening(monkeypatch):
-    """A tightening that forgets every term (U_t = U) is caught by the row-by-row check of
-    condition (ii), which does not trust how the terminal set was built."""
+def test_the_checker_rejects_a_mutant_that_forgets_the_tightening(monkeypatch):
+    """A producer whose tightening forgets every term (U_t = U) writes a bundle that
+    `certify check` refuses: the checker recomputes the exact support sums itself."""
+    from certify.bundle import make_bundle
     from certify.trusted import tube_model
+    from certify.trusted.checker import check_bundle
 
-    monkeypatch.setattr(tube_model.TubeModel, "tightened_bounds", lambda self, t: list(self.g))
-    r = run_certificates(loads_scenario(example_text("oscillators")))
-    assert r.verdict is not Verdict.CERTIFIED
+    with monkeypatch.context() as mp:
+        mp.setattr(tube_model.TubeModel, "tightened_bounds", lambda self, t: list(self.g))
+        r = run_certificates(loads_scenario(example_text("oscillators")))
+        b = make_bundle(r, crosscheck={}, command="mutant")
+    bad = {f.subject for f in check_bundle(b) if not f.ok}
+    assert "tube.tightened_inputs" in bad
 
 
 def test_a_false_pass_raises_the_soundness_alarm(tmp_path, monkeypatch):
@@ -87,10 +92,10 @@ def test_a_false_pass_raises_the_soundness_alarm(tmp_path, monkeypatch):
     from certify.certificate import Certificate, Status
     from certify.tube import certificates as tube
 
-    def fake_initial(tm, F, f, t0):
+    def fake_initial(tm, terminal, ready, *, say):
         return Certificate(id="tube.initial_feasibility", title="x", statement="x", status=Status.PASS, witness={})
 
-    monkeypatch.setattr(tube, "_initial", fake_initial)
+    monkeypatch.setattr(tube, "certify_initial", fake_initial)
     far = "x0 = [[-8, 11], [12, -8], [-9, -14], [-12, 4]]"
     text = example_text("oscillators").replace("x0 = [[-0.08, 0.11], [0.12, -0.08], [-0.09, -0.14], [-0.12, 0.04]]", far)
     scen = tmp_path / "mutant.toml"

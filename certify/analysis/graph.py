@@ -31,6 +31,7 @@ __all__ = [
     "SpectralEnclosure",
     "analyse_graph",
     "to_networkx",
+    "sparse_laplacian",
     "simplest_between",
     "spectral_enclosure",
     "certify_undirected",
@@ -123,7 +124,7 @@ class GraphAnalysis:
         }
 
 
-def _sparse_laplacian(g: Graph) -> Any:
+def sparse_laplacian(g: Graph) -> Any:
     import scipy.sparse as sp
 
     rows, cols, vals = [], [], []
@@ -139,7 +140,7 @@ def _extreme_eigenvalues(g: Graph) -> tuple[float, float]:
     """λ2 and λM of a connected graph by a sparse eigensolver (shift-invert near 0)."""
     from scipy.sparse.linalg import eigsh
 
-    L = _sparse_laplacian(g)
+    L = sparse_laplacian(g)
     dmax = float(max(g.degrees))
     lam_max = float(eigsh(L, k=1, which="LA", return_eigenvectors=False, tol=1e-12)[0])
     sigma = -1e-6 * max(dmax, 1.0)

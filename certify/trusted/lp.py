@@ -3,7 +3,10 @@
 For P = {x : Hx ≤ h} and a direction a, a vector y ≥ 0 with Hᵀy = a proves
 max_{x∈P} aᵀx ≤ hᵀy for every x ∈ P (weak duality: aᵀx = yᵀHx ≤ yᵀh).  With a = 0 and
 hᵀy < 0 the same y proves P empty (Farkas' lemma).  The producer finds y with a float
-LP and rebuilds it over the rationals; here it is only checked.
+LP and rebuilds it over the rationals; here it is only checked.  Two cheaper forms are
+re-derived instead of stored: the multipliers of a basis (solved exactly from the basis
+rows), and a safe bound from any nonnegative multipliers whose residual is charged
+against a proved box around the set.
 """
 
 from __future__ import annotations
@@ -13,9 +16,11 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
+import flint
+
 from certify.trusted.exact import format_rational, parse_rational
 
-__all__ = ["DualWitness", "verify_dual", "dual_from_json"]
+__all__ = ["DualWitness", "verify_dual", "dual_from_json", "basis_dual", "safe_bound"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,3 +82,53 @@ def verify_dual(
     if sum((v * h[i] for i, v in w.y.items()), Fraction(0)) != w.bound:
         return False
     return beta is None or w.bound <= beta
+
+
+def basis_dual(
+    H: Sequence[Sequence[int | Fraction]], a: Sequence[Fraction], basis: Sequence[int]
+) -> dict[int, Fraction] | None:
+    """The multipliers y supported on ``basis`` with Σ_{k∈basis} y_k H_k = a, solved
+    exactly (FLINT), or ``None`` when those rows are not independent and square."""
+    n = len(a)
+    if len(basis) != n or len(set(basis)) != n or any(not 0 <= k < len(H) for k in basis):
+        return None
+    try:
+        HB = flint.fmpq_mat(n, n, [_q(H[k][c]) for c in range(n) for k in basis])  # column k = row H_k
+        sol = HB.solve(flint.fmpq_mat(n, 1, [_q(v) for v in a]))
+    except ZeroDivisionError:
+        return None
+    return {k: Fraction(int(sol[i, 0].p), int(sol[i, 0].q)) for i, k in enumerate(basis) if sol[i, 0] != 0}
+
+
+def safe_bound(
+    H: Sequence[Sequence[int | Fraction]],
+    h: Sequence[int | Fraction],
+    a: Sequence[Fraction],
+    y: dict[int, Fraction],
+    box: Sequence[Fraction],
+) -> Fraction | None:
+    """An exact upper bound of max aᵀx over P = {Hx ≤ h}, given P ⊆ {|x_c| ≤ box_c} and any
+    y ≥ 0 (Neumaier & Shcherbina, Math. Program. 99, 2004):
+
+        aᵀx = yᵀHx + (a − Hᵀy)ᵀx ≤ yᵀh + Σ_c |a_c − (Hᵀy)_c| · box_c.
+
+    The multipliers need not be optimal or exact duals: their residual is charged against
+    the box.  Returns ``None`` if some y_k is negative or names no row."""
+    if any(v < 0 for v in y.values()) or any(not 0 <= k < len(H) for k in y):
+        return None
+    n = len(a)
+    resid = list(a)
+    for k, v in y.items():
+        if v:
+            row = H[k]
+            for c in range(n):
+                if row[c]:
+                    resid[c] -= v * row[c]
+    return sum((v * h[k] for k, v in y.items()), Fraction(0)) + sum(
+        (abs(e) * b for e, b in zip(resid, box, strict=True)), Fraction(0)
+    )
+
+
+def _q(v: int | Fraction) -> Any:
+    f = Fraction(v)
+    return flint.fmpq(f.numerator, f.denominator)

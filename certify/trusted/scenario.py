@@ -55,11 +55,13 @@ __all__ = [
     "canonical_json",
     "scenario_sha256",
     "DISTURBANCE_FAMILIES",
+    "TERMINAL_KINDS",
     "TOP_LEVEL_KEYS",
     "SECTION_KEYS",
 ]
 
 DISTURBANCE_FAMILIES = ("random", "vertex", "adversarial")
+TERMINAL_KINDS = ("auto", "polytope", "ellipsoid")
 _NAME = re.compile(r"[A-Za-z0-9_.-]{1,100}")
 TOP_LEVEL_KEYS = (
     "name",
@@ -79,7 +81,7 @@ SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "agents": ("A", "B"),
     "bounds": ("u_inf", "u_H", "u_h", "w_inf", "w_H", "w_h"),
     "design": ("Q", "R", "epsilon", "K", "P"),
-    "mpc": ("horizon",),
+    "mpc": ("horizon", "terminal"),
     "initial": ("x0",),
     "dmpc": ("S2", "beta_s", "delta"),
     "simulation": ("steps", "disturbances", "seed"),
@@ -123,6 +125,7 @@ class Scenario:
     K: Matrix | None
     P: Matrix | None
     horizon: int
+    terminal: str
     x0: Matrix
     S2: Matrix | None
     beta_s: Fraction | None
@@ -500,6 +503,11 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     if "horizon" not in mpc:
         raise ScenarioError("mpc.horizon", "missing")
     horizon = _integer(mpc["horizon"], "mpc.horizon", minimum=1, maximum=MAX_HORIZON)
+    terminal = mpc.get("terminal", "auto")
+    if terminal not in TERMINAL_KINDS:
+        raise ScenarioError("mpc.terminal", f"expected one of {', '.join(TERMINAL_KINDS)}, got {str(terminal)[:40]!r}")
+    if protocol == "dmpc" and "terminal" in mpc:
+        raise ScenarioError("mpc.terminal", 'only for protocol = "tube" (the distributed scheme has its own terminal sets)')
     if protocol == "dmpc" and not graph.is_unweighted:
         raise ScenarioError(
             "graph", 'protocol = "dmpc" needs an unweighted graph (its local problems use plain neighbour sums)'
@@ -516,7 +524,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         "graph": graph_canon,
         "bounds": {**u_canon, **w_canon},
         "design": design_canon,
-        "mpc": {"horizon": horizon},
+        "mpc": {"horizon": horizon, "terminal": terminal} if protocol == "tube" else {"horizon": horizon},
         "initial": {"x0": _fmt_matrix(x0)},
         "simulation": {"steps": steps, "disturbances": list(dist), "seed": seed},
     }
@@ -540,6 +548,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         K=K,
         P=P,
         horizon=horizon,
+        terminal=terminal if protocol == "tube" else "none",
         x0=x0,
         S2=S2,
         beta_s=beta,

@@ -15,6 +15,7 @@ and γ = ‖ΠΦ^k‖_∞ < 1, Σ_{s≥S} ‖eΦ^s‖₁ ≤ Σ_{r<k} ‖eΦ^{S+
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -26,8 +27,19 @@ import flint
 from certify.trusted.exact import Matrix
 from certify.trusted.polytope import is_box, support_by_vertices, vertices
 from certify.trusted.scenario import Scenario
+from certify.trusted.tightening import tightening_sums
 
-__all__ = ["TAIL_TERMS", "TubeModel", "fq", "to_fraction", "fmat", "mat_to_rows", "abs_row_sum", "initial_lp"]
+__all__ = [
+    "TAIL_TERMS",
+    "TubeModel",
+    "integer_rows",
+    "fq",
+    "to_fraction",
+    "fmat",
+    "mat_to_rows",
+    "abs_row_sum",
+    "initial_lp",
+]
 
 
 TAIL_TERMS = 40
@@ -67,6 +79,24 @@ def _kron(a: Sequence[Sequence[Any]], b: Sequence[Sequence[Any]]) -> list[list[F
 
 def _eye(n: int) -> list[list[Fraction]]:
     return [[Fraction(int(i == j)) for j in range(n)] for i in range(n)]
+
+
+def integer_rows(m: Any) -> tuple[list[list[int]], int]:
+    """A FLINT rational matrix as integer rows over one common denominator."""
+    e = m.entries()
+    den = 1
+    for x in e:
+        q = int(x.q)
+        den = den * q // math.gcd(den, q)
+    c = m.ncols()
+    vals = [int(x.p) * (den // int(x.q)) for x in e]
+    return [vals[i * c : (i + 1) * c] for i in range(m.nrows())], den
+
+
+def _int_rows(m: Any) -> list[list[int]]:
+    e = m.entries()
+    c = m.ncols()
+    return [[int(x) for x in e[i * c : (i + 1) * c]] for i in range(m.nrows())]
 
 
 def abs_row_sum(m: Any) -> Fraction:
@@ -129,6 +159,12 @@ class TubeModel:
         return fmat(_kron(self.L, self.K))
 
     @cached_property
+    def LV(self) -> list[list[Fraction]]:
+        """L·V with V = [I_{M−1}; −1ᵀ]: (LV)_ik = L_ik − L_{i,M−1} (M × (M−1))."""
+        L, M = self.L, self.M
+        return [[L[i][k] - L[i][M - 1] for k in range(M - 1)] for i in range(M)]
+
+    @cached_property
     def VI(self) -> Any:
         """V⊗I_n: z ↦ x ∈ D."""
         M = self.M
@@ -137,22 +173,26 @@ class TubeModel:
 
     @cached_property
     def T(self) -> Any:
-        """T = (W⊗I)Π: x ↦ z (coordinates of the disagreement part)."""
+        """T = (WΠ)⊗I_n: x ↦ z, with (WΠ)_ik = δ_ik − 1/M (the first M − 1 agents' deviation
+        from the average)."""
         M = self.M
-        Wm = [[Fraction(int(i == j)) for j in range(M)] for i in range(M - 1)]
-        Pi = [[Fraction(int(i == j)) - Fraction(1, M) for j in range(M)] for i in range(M)]
-        WPi = [[sum((Wm[i][k] * Pi[k][j] for k in range(M)), Fraction(0)) for j in range(M)] for i in range(M - 1)]
+        WPi = [[Fraction(int(i == k)) - Fraction(1, M) for k in range(M)] for i in range(M - 1)]
         return fmat(_kron(WPi, _eye(self.n)))
 
     @cached_property
     def Phi_D(self) -> Any:
-        """Φ restricted to D in z-coordinates."""
-        return self.T * self.Phi * self.VI
+        """Φ restricted to D in z-coordinates: I_{M−1}⊗A + L_D⊗BK with L_D = W L V (the
+        first M − 1 rows of LV), because ΠL = L."""
+        M = self.M
+        LD = self.LV[: M - 1]
+        a = _kron(_eye(M - 1), self.s.A)
+        b = _kron(LD, self.BK)
+        return fmat([[x + y for x, y in zip(ra, rb, strict=True)] for ra, rb in zip(a, b, strict=True)])
 
     @cached_property
     def C_D(self) -> Any:
-        """(L⊗K)(V⊗I): the linear input on a D-cylinder as a function of z."""
-        return self.LK * self.VI
+        """(L⊗K)(V⊗I) = (LV)⊗K: the linear input on a D-cylinder as a function of z."""
+        return fmat(_kron(self.LV, self.K))
 
     @cached_property
     def G(self) -> Any:
@@ -228,14 +268,11 @@ class TubeModel:
         return [[Fraction(0)] * len(self.g)]
 
     def tightening(self, t_max: int) -> list[list[Fraction]]:
-        """σ[t][r] = Σ_{s<t} h_W((G_r (L⊗K) Φ^s)ᵀ) for t = 0..t_max (exact, cached)."""
-        out = self._sigma
-        GLK = self.G * self.LK
-        while len(out) <= t_max:
-            s_ = len(out) - 1
-            rows = mat_to_rows(GLK * self.phi_power(s_))
-            out.append([out[-1][r] + self.support_w(rows[r]) for r in range(len(self.g))])
-        return out[: t_max + 1]
+        """σ[t][r] = Σ_{s<t} h_W((G_r (L⊗K) Φ^s)ᵀ) for t = 0..t_max (exact, cached; from
+        the sparse block products of :mod:`certify.trusted.tightening`)."""
+        if len(self._sigma) <= t_max:
+            self._sigma[:] = tightening_sums(self.s, self.K, t_max)
+        return self._sigma[: t_max + 1]
 
     def tightened_bounds(self, t: int) -> list[Fraction]:
         """Right-hand sides of U_t = {u : G u ≤ g − σ_t}."""
@@ -280,11 +317,34 @@ class TubeModel:
             head += sum((abs(x) for x in mat_to_rows(e * self.phi_power(S + r))[0]), Fraction(0))
         return total + head * self.w_radius / (1 - gamma)
 
-    def interior_radius(self, F: Sequence[Sequence[Fraction]], f: Sequence[Fraction]) -> Fraction:
+    def invariance_rows(self, F: Sequence[Sequence[int]]) -> tuple[list[list[int]], int, list[Fraction]]:
+        """For integer rows F of a terminal set {Fz ≤ f}: the integer numerators of F_iΦ_D
+        over their common denominator, and h_W((F_iΦ_D^N T)ᵀ) for each row, exactly (two
+        FLINT integer products; condition (ii) for row i reads
+        max F_iΦ_D z ≤ f_i − h_W((F_iΦ_D^N T)ᵀ))."""
+        Fz = flint.fmpz_mat([list(r) for r in F])
+        phi, d1 = integer_rows(self.Phi_D)
+        A = Fz * flint.fmpz_mat(phi)
+        q, d2 = integer_rows(self.phi_d_power(self.N) * self.T)
+        Bm = Fz * flint.fmpz_mat(q)
+        rows_a = _int_rows(A)
+        rows_b = _int_rows(Bm)
+        box = self._w_box
+        if box is not None:
+            wden = 1
+            for b in box:
+                wden = wden * b.denominator // math.gcd(wden, b.denominator)
+            wnum = [int(b * wden) for b in box]
+            sup = [Fraction(sum(abs(v) * w for v, w in zip(r, wnum, strict=True)), d2 * wden) for r in rows_b]
+        else:
+            sup = [self.support_w([Fraction(v, d2) for v in r]) for r in rows_b]
+        return rows_a, d1, sup
+
+    def interior_radius(self, F: Sequence[Sequence[Fraction | int]], f: Sequence[Fraction | int]) -> Fraction:
         """The largest r with {x : ‖x‖∞ ≤ r} ⊆ X_f = {x : F T x ≤ f}: min_i f_i/‖F_i T‖₁
         (independent of the agents' labels, unlike a radius in z-coordinates)."""
         rows = mat_to_rows(fmat(F) * self.T)
-        vals = [b / sum((abs(v) for v in r), Fraction(0)) for r, b in zip(rows, f, strict=True) if any(r)]
+        vals = [Fraction(b) / sum((abs(v) for v in r), Fraction(0)) for r, b in zip(rows, f, strict=True) if any(r)]
         if any(b < 0 for r, b in zip(rows, f, strict=True) if not any(r)):
             return Fraction(-1)
         return min(vals) if vals else Fraction(10**9)

@@ -1,9 +1,10 @@
 """``certify check`` rules for the centralised tube-based robust MPC (thesis Chapter 2).
 
 All on the exact model :class:`certify.trusted.tube_model.TubeModel`, rebuilt from the
-scenario and the verified gain; the checker derives every parameter it can (the
-contraction power k, the number of exact tail terms) from the scenario itself, so a
-witness cannot steer it into an unbounded computation.
+scenario and the verified gain.  The checker derives every parameter it can (the
+tightened bounds, the contraction power and the number of tail terms, the images of the
+terminal rows) from the scenario itself, so a witness cannot steer it into an unbounded
+computation; a terminal set is read once, from ``tube.terminal_constraints``.
 """
 
 from __future__ import annotations
@@ -11,20 +12,34 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
+from certify.trusted.dmpc_model import sqrt_lower, sqrt_upper
 from certify.trusted.exact import format_rational
 from certify.trusted.lp import dual_from_json, verify_dual
 from certify.trusted.scenario import Scenario
-from certify.trusted.tube_model import TAIL_TERMS, TubeModel, abs_row_sum, fmat, initial_lp, mat_to_rows
+from certify.trusted.tightening import support_increments
+from certify.trusted.tube_model import TAIL_TERMS, TubeModel, abs_row_sum, fmat, initial_lp, integer_rows, mat_to_rows
+from certify.trusted.tube_plan import disagreement_part, input_slack, simulate_plan
+from certify.trusted.tube_terminal import (
+    box_from_bases,
+    disagreement_bound_sq,
+    ellipsoid_alpha_max,
+    ellipsoid_alpha_min,
+    modal_contraction_holds,
+    round_up,
+    row_gaps,
+)
 from certify.trusted.verify_base import Context, Refused, Rule, Verified, integer, matrix, rational, rational_list, require
-from certify.trusted.verify_common import gain_data
+from certify.trusted.verify_common import enclosure, gain_data
 
 __all__ = ["RULES", "MAX_TERMINAL_ROWS", "MAX_NOMINAL_INDEX"]
 
 MAX_TERMINAL_ROWS = 200_000
-"""Most rows of a terminal set X_f = {Fz ≤ f} the checker reads."""
+"""Most rows of a polytopic terminal set X_f = {Fz ≤ f} the checker reads."""
 
 MAX_NOMINAL_INDEX = 300
 """Largest admissible index of the thesis' nominal terminal set the checker rebuilds."""
+
+POLYTOPE_BITS = 32
 
 
 def _model(s: Scenario, ctx: Context) -> TubeModel:
@@ -35,137 +50,225 @@ def _model(s: Scenario, ctx: Context) -> TubeModel:
     return tm
 
 
-def _bounds(s: Scenario, ctx: Context) -> list[list[Fraction]]:
+def _dot(a: Any, b: Any) -> Fraction:
+    return sum((x * y for x, y in zip(a, b, strict=True)), Fraction(0))
+
+
+# ---------------------------------------------------------------- tightened inputs
+
+
+def _bounds(s: Scenario, ctx: Context, c: dict[str, Any]) -> tuple[list[list[Fraction]], Fraction]:
     tm = _model(s, ctx)
-    return [tm.tightened_bounds(t) for t in range(s.horizon + 1)]
-
-
-def _stored_bounds(c: dict[str, Any], bounds: list[list[Fraction]]) -> None:
-    stored = c["witness"].get("bounds")
+    bounds = [tm.tightened_bounds(t) for t in range(s.horizon + 1)]
+    w = c["witness"]
     require(
-        stored == [[format_rational(v) for v in row] for row in bounds],
-        "the stored tightened bounds differ from the exact support sums",
+        w.get("min_bounds") == [format_rational(min(row)) for row in bounds],
+        "the stored smallest tightened bounds differ from the exact support sums",
     )
+    if "bounds" in w:
+        require(
+            w["bounds"] == [[format_rational(v) for v in row] for row in bounds],
+            "the stored tightened bounds differ from the exact support sums",
+        )
+    return bounds, min(v for row in bounds for v in row)
 
 
 def _v_tightened(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    bounds = _bounds(s, ctx)
-    _stored_bounds(c, bounds)
-    low = min(v for row in bounds for v in row)
+    _b, low = _bounds(s, ctx, c)
     require(low > 0, "some U_t does not contain 0 in its interior")
     return Verified(f"U_0..U_{s.horizon} recomputed exactly, smallest bound {float(low):.6g} > 0", low)
 
 
 def _f_tightened(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    bounds = _bounds(s, ctx)
-    _stored_bounds(c, bounds)
-    low = min(v for row in bounds for v in row)
+    _b, low = _bounds(s, ctx, c)
     require(low <= 0, "every tightened bound is positive")
     return Verified(f"a tightened bound is {float(low):.6g} ≤ 0: some U_t loses 0 from its interior", low)
 
 
-def _terminal(s: Scenario, c: dict[str, Any], ctx: Context) -> tuple[list[list[Fraction]], list[Fraction]]:
-    """X_f of a witness; it must be the set of tube.terminal_constraints (itself checked)."""
-    w = c["witness"]
-    dim = (s.agents - 1) * s.n
-    F = [list(r) for r in matrix(w.get("F"), "witness F", cols=dim, max_rows=MAX_TERMINAL_ROWS)]
-    f = rational_list(w.get("f"), "witness f", length=len(F))
-    if c["id"] != "tube.terminal_constraints":
-        ref = ctx.certificates.get("tube.terminal_constraints", {}).get("witness", {})
+# ---------------------------------------------------------------- the terminal set
+
+
+def _terminal(s: Scenario, ctx: Context) -> dict[str, Any]:
+    """The terminal set of tube.terminal_constraints' witness, read and checked once:
+    its kind and exact data (a polytope with its proved box, or an ellipsoid)."""
+    if "terminal" in ctx.cache:
+        got: dict[str, Any] = ctx.cache["terminal"]
+        return got
+    w = ctx.certificates["tube.terminal_constraints"]["witness"]
+    kind = w.get("kind")
+    if kind == "polytope":
+        require(w.get("scale_bits") == POLYTOPE_BITS, f"a polytopic terminal set has scale_bits = {POLYTOPE_BITS}")
+        dim = (s.agents - 1) * s.n
+        F = w.get("F")
+        f = w.get("f")
+        require(isinstance(F, list) and 0 < len(F) <= MAX_TERMINAL_ROWS, "witness F is missing or too large")
+        assert isinstance(F, list)
         require(
-            ref.get("F") == w.get("F") and ref.get("f") == w.get("f"),
-            "the terminal set differs from tube.terminal_constraints'",
+            all(isinstance(r, list) and len(r) == dim and all(type(v) is int for v in r) for r in F),
+            f"witness F must be {dim} integer columns per row",
         )
-    return F, f
+        require(isinstance(f, list) and len(f) == len(F) and all(type(v) is int for v in f), "witness f must be integers")
+        assert isinstance(f, list)
+        bases = (w.get("box") or {}).get("bases") if isinstance(w.get("box"), dict) else None
+        require(
+            isinstance(bases, list)
+            and len(bases) == 2 * dim
+            and all(isinstance(b, list) and all(type(k) is int for k in b) for b in bases),
+            "the box bases are malformed",
+        )
+        assert isinstance(bases, list)
+        box = box_from_bases(F, f, bases)
+        require(box is not None, "the box around X_f is not proved by its bases")
+        assert box is not None
+        got = {"kind": "polytope", "F": F, "f": f, "box": [round_up(b) for b in box]}
+    elif kind == "ellipsoid":
+        P = matrix(w.get("P"), "witness P", rows=s.n, cols=s.n)
+        got = {"kind": "ellipsoid", "P": P, "alpha": rational(w, "alpha")}
+    else:
+        raise Refused("the terminal set's kind must be 'polytope' or 'ellipsoid'")
+    ctx.cache["terminal"] = got
+    return got
 
 
-def _duals(w: dict[str, Any], count: int, rows: int) -> list[Any]:
-    duals = w.get("duals")
-    require(isinstance(duals, list) and len(duals) == count, f"{count} dual witnesses are needed")
-    assert isinstance(duals, list)
-    try:
-        return [dual_from_json(d, rows) for d in duals]
-    except ValueError as exc:
-        raise Refused(f"a dual witness is malformed ({exc})") from None
+def _row_witnesses(raw: Any, count: int, rows: int, dim: int) -> list[dict[int, Fraction] | list[int]]:
+    """Per-row witnesses: multipliers {"y": {row: rational}} or an LP basis {"basis": [rows]}."""
+    require(isinstance(raw, list) and len(raw) == count, f"{count} row witnesses are needed")
+    assert isinstance(raw, list)
+    out: list[dict[int, Fraction] | list[int]] = []
+    for d in raw:
+        require(isinstance(d, dict) and len(d) == 1 and ("y" in d or "basis" in d), "a row witness is malformed")
+        if "basis" in d:
+            basis = d["basis"]
+            require(
+                isinstance(basis, list) and len(basis) == dim and all(type(k) is int and 0 <= k < rows for k in basis),
+                "a basis is malformed",
+            )
+            out.append(list(basis))
+            continue
+        y = d["y"]
+        require(isinstance(y, dict) and len(y) <= dim + 1, "a multiplier vector is malformed")
+        parsed: dict[int, Fraction] = {}
+        for k, v in y.items():
+            require(isinstance(k, str) and k.isdigit() and int(k) < rows, "a multiplier names no row")
+            parsed[int(k)] = rational({"v": v}, "v")
+        out.append(parsed)
+    return out
+
+
+def _all_proved(gaps: list[Fraction | None], what: str) -> None:
+    for i, g in enumerate(gaps):
+        require(g is not None and g >= 0, f"{what} {i}: the witness does not prove the bound")
 
 
 def _v_terminal_constraints(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     tm = _model(s, ctx)
-    F, f = _terminal(s, c, ctx)
-    rows = mat_to_rows(tm.G * tm.C_D)
-    UN = tm.tightened_bounds(s.horizon)
-    for r, (row, beta, d) in enumerate(zip(rows, UN, _duals(c["witness"], len(rows), len(F)), strict=True)):
-        require(verify_dual(F, f, row, d, beta), f"the dual witness of input row {r} does not verify")
-    return Verified(f"{len(rows)} exact LP-duality witnesses: max over X_f of every input row ≤ its bound in U_N")
-
-
-def _invariance_rows(
-    s: Scenario, ctx: Context, F: list[list[Fraction]], f: list[Fraction]
-) -> tuple[list[Any], list[Fraction]]:
-    tm = _model(s, ctx)
-    FPhi = mat_to_rows(fmat(F) * tm.Phi_D)
-    FPN = mat_to_rows(fmat(F) * tm.phi_d_power(s.horizon) * tm.T)
-    return FPhi, [fi - tm.support_w(r) for fi, r in zip(f, FPN, strict=True)]
+    term = _terminal(s, ctx)
+    uN = tm.tightened_bounds(s.horizon)
+    if term["kind"] == "ellipsoid":
+        amax = ellipsoid_alpha_max(s, tm.K, term["P"], uN)
+        require(
+            term["alpha"] > 0 and amax is not None and term["alpha"] <= amax, "α‖L_j‖²k_rP⁻¹k_rᵀ > ū_{N,j,r}² for some row"
+        )
+        return Verified("α‖L_j‖²k_rP⁻¹k_rᵀ ≤ ū_{N,j,r}² for every agent and input row, exactly")
+    F, f = term["F"], term["f"]
+    gcd, den = integer_rows(tm.G * tm.C_D)
+    wits = _row_witnesses(c["witness"].get("rows"), len(gcd), len(F), len(F[0]))
+    _all_proved(row_gaps(F, f, term["box"], gcd, den, uN, wits), "input row")
+    return Verified(f"{len(gcd)} input rows bounded over X_f (safe bounds with a proved box, or exact bases)")
 
 
 def _v_terminal_invariance(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    F, f = _terminal(s, c, ctx)
-    FPhi, beta = _invariance_rows(s, ctx, F, f)
-    for i, d in enumerate(_duals(c["witness"], len(F), len(F))):
-        require(verify_dual(F, f, FPhi[i], d, beta[i]), f"the dual witness of facet {i} does not verify")
-    return Verified(f"{len(F)} facets: max F_iΦ_D z over X_f ≤ f_i − h_W((F_iΦ_D^N T)ᵀ), exact witnesses")
+    tm = _model(s, ctx)
+    term = _terminal(s, ctx)
+    w = c["witness"]
+    require(w.get("kind") == term["kind"], "the kind differs from tube.terminal_constraints'")
+    if term["kind"] == "ellipsoid":
+        P = matrix(w.get("P"), "witness P", rows=s.n, cols=s.n)
+        require(term["P"] == P and rational(w, "alpha") == term["alpha"], "P or α differs from tube.terminal_constraints'")
+        rho = rational(w, "rho")
+        lo, hi = enclosure(s, w, ctx)
+        require(modal_contraction_holds(s.A, s.B, tm.K, P, rho, lo, hi), "S(λ_lo) ⪰ 0, S(λ_hi) ⪰ 0, P ≻ 0, 0 < ρ < 1 fail")
+        amin = ellipsoid_alpha_min(s, P, rho)
+        require(amin <= term["alpha"], "ρ^{2N}σ_W² > (1 − ρ)²α")
+        return Verified(
+            "V(Φz) ≤ ρ²V(z) on D (exact inertia at λ_lo, λ_hi) and ρ^{2N}σ_W² ≤ (1 − ρ)²α", 1 - amin / term["alpha"]
+        )
+    F, f = term["F"], term["f"]
+    wits = _row_witnesses(w.get("rows"), len(F), len(F), len(F[0]))
+    images, den, sup = tm.invariance_rows(F)
+    betas = [Fraction(f[i]) - sup[i] for i in range(len(F))]
+    _all_proved(row_gaps(F, f, term["box"], images, den, betas, wits), "row")
+    return Verified(f"{len(F)} rows: max F_iΦ_D z ≤ f_i − h_W((F_iΦ_D^N T)ᵀ) over X_f (safe bounds, proved box)")
 
 
-def _f_terminal_invariance(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    F, f = _terminal(s, c, ctx)
-    ce = c["witness"].get("counterexample")
-    require(isinstance(ce, dict), "the counterexample is missing")
-    assert isinstance(ce, dict)
-    i = integer(ce, "row", minimum=0, maximum=len(F) - 1)
-    z = rational_list(ce.get("z"), "counterexample z", length=(s.agents - 1) * s.n)
-    require(all(_dot(r, z) <= b for r, b in zip(F, f, strict=True)), "z ∉ X_f")
-    FPhi, beta = _invariance_rows(s, ctx, [F[i]], [f[i]])
-    require(_dot(FPhi[0], z) > beta[0], "the counterexample does not leave X_f")
-    return Verified(f"z ∈ X_f with F_{i}Φ_D z + h_W(…) > f_{i}: condition (ii) fails")
+def _nonempty_margin(s: Scenario, c: dict[str, Any], ctx: Context) -> Fraction:
+    tm = _model(s, ctx)
+    term = _terminal(s, ctx)
+    w = c["witness"]
+    require(w.get("kind") == term["kind"], "the kind differs from tube.terminal_constraints'")
+    if term["kind"] == "polytope":
+        margin = tm.interior_radius(term["F"], term["f"])
+        require(rational(w, "margin") == margin, "the interior radius differs from min_i f_i/‖F_i T‖₁")
+        return margin
+    r2 = term["alpha"] / (s.agents * sum((abs(v) for row in term["P"] for v in row), Fraction(0)))
+    require(rational(w, "margin_sq") == r2, "the stored radius² differs from α/(M·Σ|P_cd|)")
+    return sqrt_lower(r2) if r2 > 0 else r2
 
 
 def _v_terminal_nonempty(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    F, f = _terminal(s, c, ctx)
-    margin = _model(s, ctx).interior_radius(F, f)
-    require(margin > 0 and rational(c["witness"], "margin") == margin, "the interior radius min_i f_i/‖F_i T‖₁ is not > 0")
+    if c["witness"].get("refutation") == "negative_bound":
+        raise Refused("a refutation is stored under a PASS")
+    margin = _nonempty_margin(s, c, ctx)
+    require(margin > 0, "the ∞-ball radius around 0 inside X_f is not positive")
     return Verified(f"0 ∈ int X_f: the ∞-ball of radius {float(margin):.6g} lies inside", margin)
 
 
 def _f_terminal_nonempty(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    F, f = _terminal(s, c, ctx)
-    margin = _model(s, ctx).interior_radius(F, f)
-    require(margin <= 0 and rational(c["witness"], "margin") == margin, "the interior radius is positive")
+    w = c["witness"]
+    if w.get("refutation") == "negative_bound":
+        tm = _model(s, ctx)
+        j = integer(w, "j", minimum=1, maximum=2 * MAX_NOMINAL_INDEX)
+        r = integer(w, "row", minimum=0, maximum=len(tm.g) - 1)
+        h = support_increments(s, tm.K, s.horizon + j)
+        bound = tm.g[r] - sum((step[r] for step in h), Fraction(0))
+        require(rational(w, "bound") == bound and bound < 0, "the tightened bound ū_{N+j} is not the stored negative value")
+        return Verified(f"ū_(N+{j}) of row {r} is exactly {float(bound):.4g} < 0: no X_f with (i), (ii) contains 0")
+    margin = _nonempty_margin(s, c, ctx)
+    require(margin <= 0, "the radius is positive")
     return Verified("0 is not an interior point of X_f", margin)
 
 
-def _dot(a: list[Fraction], b: list[Fraction]) -> Fraction:
-    return sum((x * y for x, y in zip(a, b, strict=True)), Fraction(0))
-
-
-def _problem2(s: Scenario, ctx: Context) -> tuple[list[list[Fraction]], list[Fraction]]:
-    w = ctx.passed("tube.terminal_constraints")
-    dim = (s.agents - 1) * s.n
-    F = [list(r) for r in matrix(w.get("F"), "terminal F", cols=dim, max_rows=MAX_TERMINAL_ROWS)]
-    f = rational_list(w.get("f"), "terminal f", length=len(F))
-    return initial_lp(_model(s, ctx), F, f)
+# ---------------------------------------------------------------- initial feasibility
 
 
 def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     ctx.passed("tube.tightened_inputs")
-    A, b = _problem2(s, ctx)
-    cseq = rational_list(c["witness"].get("c"), "witness c", length=len(A[0]))
-    slack = min(bb - _dot(row, cseq) for row, bb in zip(A, b, strict=True))
-    require(slack >= 0, "a constraint of Problem 2 fails at x0")
-    return Verified(f"a rational c-sequence satisfies all {len(A)} constraints of Problem 2 exactly", slack)
+    ctx.passed("tube.terminal_constraints")
+    tm = _model(s, ctx)
+    term = _terminal(s, ctx)
+    N, M, m = s.horizon, s.agents, s.m
+    flat = rational_list(c["witness"].get("c"), "witness c", length=N * M * m)
+    plan = [[tuple(flat[(t * M + i) * m : (t * M + i + 1) * m]) for i in range(M)] for t in range(N)]
+    xs, us = simulate_plan(s, tm.K, plan)
+    slack = input_slack(s, us, tm.tightened_bounds)
+    require(slack >= 0, "an input bound of Problem 2 fails along the plan")
+    d = disagreement_part(xs[N])
+    if term["kind"] == "polytope":
+        z = [v for row in d[:-1] for v in row]
+        require(all(_dot(row, z) <= b for row, b in zip(term["F"], term["f"], strict=True)), "x(N) leaves X_f")
+    else:
+        P = term["P"]
+        V = sum((row[a] * P[a][b] * row[b] for row in d for a in range(s.n) for b in range(s.n)), Fraction(0))
+        require(term["alpha"] >= V, "V(Πx(N)) > α")
+    return Verified("the rational plan, simulated exactly from x0, keeps every input bound and ends in X_f", slack)
 
 
 def _f_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    A, b = _problem2(s, ctx)
+    tm = _model(s, ctx)
+    term = _terminal(s, ctx)
+    require(term["kind"] == "polytope", "a Farkas certificate needs a polytopic terminal set")
+    require(s.horizon * s.agents * s.m <= 400 and len(term["F"]) <= 4000, "the exact LP of this size is not rebuilt")
+    A, b = initial_lp(tm, [[Fraction(v) for v in r] for r in term["F"]], [Fraction(v) for v in term["f"]])
     try:
         far = dual_from_json(c["witness"].get("farkas"), len(A))
     except ValueError as exc:
@@ -173,6 +276,8 @@ def _f_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     require(verify_dual(A, b, [Fraction(0)] * len(A[0]), far) and far.bound < 0, "the Farkas certificate does not verify")
     return Verified("y ≥ 0, Aᵀy = 0, bᵀy < 0: Problem 2 is infeasible at x0")
 
+
+# ---------------------------------------------------------------- recursive feasibility, disagreement
 
 _PREMISES = ("tube.tightened_inputs", "tube.terminal_constraints", "tube.terminal_invariance")
 
@@ -202,14 +307,23 @@ def _v_disagreement(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     ctx.passed("tube.initial_feasibility")
     w = c["witness"]
     tm = _model(s, ctx)
+    if w.get("method") == "modal":
+        P = matrix(w.get("P"), "witness P", rows=s.n, cols=s.n)
+        rho = rational(w, "rho")
+        lo, hi = enclosure(s, w, ctx)
+        require(modal_contraction_holds(s.A, s.B, tm.K, P, rho, lo, hi), "(P, ρ) is not a common contraction of the modes")
+        beta = rational(w, "beta")
+        require(beta == sqrt_upper(disagreement_bound_sq(s, P, rho), bits=32), "β is not the rounded-up √β²")
+        return Verified(f"β = {float(beta):.6g}: limsup √V(Πx) ≤ σ_W/(1 − ρ) and |x_a − x_b|_i ≤ √(2(P⁻¹)_ii)·√V(Πx)")
+    require(w.get("method") == "tail", "the method must be 'tail' or 'modal'")
+    require(s.agents * s.n <= 16, "the exact tail bound is used for M·n ≤ 16 only")
     require(integer(w, "terms", minimum=0, maximum=10**9) == TAIL_TERMS, f"the tail bound uses {TAIL_TERMS} exact terms")
     try:
         k, gamma = tm.contraction()
     except ArithmeticError as exc:
         raise Refused(str(exc)) from None
-    require(
-        integer(w, "k", minimum=1, maximum=10**9) == k and rational(w, "gamma") == gamma, f"the contraction is ‖ΠΦ^{k}‖∞"
-    )
+    same = integer(w, "k", minimum=1, maximum=10**9) == k and rational(w, "gamma") == gamma
+    require(same, f"the contraction is ‖ΠΦ^{k}‖∞ (the first k with γ ≤ 1/2, else the best up to the limit)")
     require(gamma < 1 and abs_row_sum(tm.Pi * tm.phi_power(k)) == gamma, "γ is not ‖ΠΦ^k‖∞ < 1")
     per = [tm.infinite_support_bound(e, TAIL_TERMS, k, gamma) for _, _, _, e in tm.disagreement_directions()]
     beta = max(per)
@@ -217,10 +331,14 @@ def _v_disagreement(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified(f"β = {float(beta):.6g} recomputed exactly (tail with γ = ‖ΠΦ^{k}‖∞)")
 
 
+# ---------------------------------------------------------------- the published-design audit
+
+
 def _f_terminal_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     tm = _model(s, ctx)
     w = c["witness"]
     idx = integer(w, "nominal_index", minimum=0, maximum=MAX_NOMINAL_INDEX)
+    require((s.agents - 1) * s.n <= 16, "the audit's nominal set is rebuilt for (M − 1)·n ≤ 16 only")
     # the thesis' rows G C_D Φ_D^j ≤ g for j = 0..index (constant U), proved to be the
     # maximal admissible set by the implied rows of step index + 1 (Gilbert–Tan)
     GCD = tm.G * tm.C_D
@@ -245,15 +363,16 @@ def _f_terminal_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Ve
     i = integer(w, "row", minimum=0, maximum=len(F) - 1)
     z = rational_list(w.get("z"), "witness z", length=(s.agents - 1) * s.n)
     require(all(_dot(r, z) <= b for r, b in zip(F, f, strict=True)), "z ∉ X^f ⊖ R_N")
-    FPhi, beta = _invariance_rows(s, ctx, [F[i]], [f[i]])
-    require(_dot(FPhi[0], z) > beta[0], "z does not violate condition (ii)")
+    row_phi = mat_to_rows(fmat([F[i]]) * tm.Phi_D)[0]
+    beta = f[i] - tm.support_w(mat_to_rows(fmat([F[i]]) * tm.phi_d_power(s.horizon) * tm.T)[0])
+    require(_dot(row_phi, z) > beta, "z does not violate condition (ii)")
     return Verified("z ∈ X^f ⊖ R_N leaves it under the worst disturbance: Lemma 6's set is not invariant")
 
 
 RULES: dict[str, Rule] = {
     "tube.tightened_inputs": Rule(_v_tightened, _f_tightened),
     "tube.terminal_constraints": Rule(_v_terminal_constraints),
-    "tube.terminal_invariance": Rule(_v_terminal_invariance, _f_terminal_invariance),
+    "tube.terminal_invariance": Rule(_v_terminal_invariance),
     "tube.terminal_nonempty": Rule(_v_terminal_nonempty, _f_terminal_nonempty),
     "tube.initial_feasibility": Rule(_v_initial, _f_initial),
     "tube.recursive_feasibility": Rule(_v_recursive, _f_recursive, _decide_recursive),

@@ -1,0 +1,205 @@
+"""Exact tightened input bounds of the tube scheme, from sparse products.
+
+The tightened input sets are U_t = {u : G u ≤ g − σ_t} with, for the stacked input row
+(j, r) (agent j, row r of one agent's G),
+
+    σ_t[j, r] = Σ_{s<t} h_W((G_r (L⊗K) Φ^s)_{row j}ᵀ),     Φ = I⊗A + L⊗BK.
+
+Computing the rows G(L⊗K)Φ^s as dense Mn-vectors costs O(M²) memory and O(M³) time per
+step.  Two facts make it sparse and linear in the number of edges per step:
+
+1. *Blocks.*  Write a row as its n-blocks v = (v_1, …, v_M).  Then
+   (vΦ)_i = v_i A + Σ_k L_ki v_k BK = v_i (A + d_i BK) − Σ_{k∈N_i} w_ik v_k BK.
+2. *Symmetry.*  (L⊗K)Φ^s = Σ_q L^{q+1} ⊗ K C_{s,q} for n×n matrices C_{s,q} (Φ is a
+   polynomial in L with matrix coefficients, and polynomials in L commute), and L is
+   symmetric, so block i of row (j, r) equals block j of row (i, r).  Hence, with V_j the
+   (Mp × n) matrix whose row (i, r) is block j of row (i, r), the support of row (j, r)
+   is Σ_i h_{W_1}(V_j[(i, r), :]) — a reduction over one agent's own block matrix.
+
+All V_j are exact FLINT rational matrices; one step is one small product per agent and
+one sum over its neighbours.  For a box W_1 = {|w_c| ≤ w̄_c}, h_{W_1}(v) = Σ_c w̄_c|v_c|;
+for a general polytope it is the largest value over its exact vertices.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from fractions import Fraction
+from typing import Any, cast
+
+import flint
+
+from certify.trusted.exact import Matrix
+from certify.trusted.polytope import is_box, vertices
+from certify.trusted.scenario import Scenario
+
+__all__ = ["support_increments", "tightening_sums"]
+
+
+BALL_BITS = 80
+"""Working precision of the ball variant of the tightening (bits)."""
+
+
+def _upper(b: Any) -> Fraction:
+    """A rational upper bound of a (nonnegative) Arb ball: its upper end."""
+    u = b.upper()
+    m, e = u.man_exp()
+    return Fraction(int(m)) * (Fraction(2) ** int(e))
+
+
+def _lcm_den(values: Sequence[Fraction]) -> int:
+    d = 1
+    for v in values:
+        d = d * v.denominator // math.gcd(d, v.denominator)
+    return d
+
+
+def support_increments(
+    s: Scenario,
+    K: Matrix,
+    steps: int,
+    *,
+    balls: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[list[Fraction]]:
+    """h[s][(j, r)] = h_W((G_r(L⊗K)Φ^s)_{row j}ᵀ) for s = 0..steps−1, exactly.
+
+    Rows are indexed j·p + r (agent-major, p = rows of one agent's G).  The block
+    matrices are kept as integer matrices times one common denominator (den0·D^s), so
+    every step is FLINT integer arithmetic.  With ``balls=True`` they are Arb ball
+    matrices at :data:`BALL_BITS` bits instead (constant cost per step however large the
+    exact denominators grow), and each returned value is a rational *upper bound* of the
+    support (the upper end of its ball), which is all the tightening needs."""
+    assert s.w_H is not None and s.w_h is not None
+    old_prec = flint.ctx.prec
+    if balls:
+        flint.ctx.prec = BALL_BITS
+    try:
+        return _increments(s, K, steps, balls, progress)
+    finally:
+        flint.ctx.prec = old_prec
+
+
+def _increments(
+    s: Scenario, K: Matrix, steps: int, balls: bool, progress: Callable[[int, int], None] | None
+) -> list[list[Fraction]]:
+    assert s.w_H is not None and s.w_h is not None
+    g = s.graph
+    M, n, m, p = g.agents, s.n, s.m, len(s.u_H)
+    GK = [[sum((s.u_H[r][a] * K[a][c] for a in range(m)), Fraction(0)) for c in range(n)] for r in range(p)]
+    BK = [[sum((s.B[i][a] * K[a][c] for a in range(m)), Fraction(0)) for c in range(n)] for i in range(n)]
+    degrees = g.degrees
+    own = {d: [[s.A[i][c] + d * BK[i][c] for c in range(n)] for i in range(n)] for d in set(degrees)}
+    weights = {g.weight(k) for k in range(len(g.edges))}
+    mixes = {w: [[w * BK[i][c] for c in range(n)] for i in range(n)] for w in weights}
+    D = _lcm_den([v for mat in (*own.values(), *mixes.values()) for row in mat for v in row])
+    Mat = flint.arb_mat if balls else flint.fmpz_mat
+    own_z = {d: Mat([[int(v * D) for v in row] for row in mat]) for d, mat in own.items()}
+    mix_z = {w: Mat([[int(v * D) for v in row] for row in mat]) for w, mat in mixes.items()}
+    init = [degrees[j] * v for j in range(M) for row in GK for v in row]
+    init += [w * v for w in weights for row in GK for v in row]
+    den0 = _lcm_den(init)
+    box = is_box(s.w_H, s.w_h)
+    verts = None if box is not None else vertices(s.w_H, s.w_h)
+    if balls and box is None:
+        raise ValueError("the ball variant of the tightening handles box disturbance sets only")
+    # rows that are negatives of each other have the same support when W = −W (a box,
+    # or a polytope whose vertices come in pairs ±v): propagate one of each pair
+    symmetric = box is not None or (verts is not None and set(verts) == {tuple(-x for x in v) for v in verts})
+    uniq: list[list[Fraction]] = []
+    which: list[int] = []
+    for row in GK:
+        neg = [-v for v in row]
+        k = next((q for q, u in enumerate(uniq) if u == row or (symmetric and u == neg)), None)
+        if k is None:
+            uniq.append(row)
+            k = len(uniq) - 1
+        which.append(k)
+    h = _propagate(g, len(uniq), n, uniq, degrees, own_z, mix_z, den0, D, box, verts, Mat, steps, balls, progress)
+    pu = len(uniq)
+    return [[step[j * pu + which[r]] for j in range(M) for r in range(p)] for step in h]
+
+
+def _propagate(
+    g: Any,
+    p: int,
+    n: int,
+    GK: list[list[Fraction]],
+    degrees: tuple[Fraction, ...],
+    own_z: dict[Fraction, Any],
+    mix_z: dict[Fraction, Any],
+    den0: int,
+    D: int,
+    box: list[Fraction] | None,
+    verts: list[Any] | None,
+    Mat: Any,
+    steps: int,
+    balls: bool,
+    progress: Callable[[int, int], None] | None,
+) -> list[list[Fraction]]:
+    M = g.agents
+    # V_j at s = 0: row (i, r) = L_ij G_r K, times den0
+    V: list[Any] = []
+    for j in range(M):
+        lrow: dict[int, Fraction] = {j: degrees[j]}
+        for i, w in g.adjacency[j]:
+            lrow[i] = -w
+        mat = Mat(M * p, n)
+        for i, lij in lrow.items():
+            for r in range(p):
+                for c in range(n):
+                    if GK[r][c]:
+                        mat[i * p + r, c] = int(lij * GK[r][c] * den0)
+        V.append(mat)
+    out: list[list[Fraction]] = []
+    stride = p * n
+    scale = Fraction(den0)
+    zero = flint.arb(0) if balls else flint.fmpz(0)
+    for step in range(steps):
+        row_h: list[Fraction] = []
+        for j in range(M):
+            e = V[j].entries()
+            for r in range(p):
+                if box is not None:
+                    total = Fraction(0)
+                    for c in range(n):
+                        if box[c]:
+                            col = sum(map(abs, e[r * n + c :: stride]), zero)
+                            total += (_upper(col) if balls else Fraction(int(cast(Any, col)))) * box[c]
+                    row_h.append(total / scale)
+                else:
+                    assert verts is not None
+                    acc = Fraction(0)
+                    for i in range(M):
+                        blk = [int(x) for x in e[(i * p + r) * n : (i * p + r + 1) * n]]
+                        if any(blk):
+                            acc += max(sum((b * v for b, v in zip(blk, vert, strict=True)), Fraction(0)) for vert in verts)
+                    row_h.append(acc / scale)
+        out.append(row_h)
+        if progress:
+            progress(step + 1, steps)
+        if step == steps - 1:
+            break
+        new = []
+        for i in range(M):
+            acc = V[i] * own_z[degrees[i]]
+            by_w: dict[Fraction, Any] = {}
+            for k, w in g.adjacency[i]:
+                by_w[w] = V[k] if w not in by_w else by_w[w] + V[k]
+            for w, total_k in by_w.items():
+                acc = acc - total_k * mix_z[w]
+            new.append(acc)
+        V = new
+        scale *= D
+    return out
+
+
+def tightening_sums(s: Scenario, K: Matrix, t_max: int) -> list[list[Fraction]]:
+    """σ_t for t = 0..t_max: σ_0 = 0 and σ_{t+1} = σ_t + h[t], per stacked input row."""
+    h = support_increments(s, K, t_max) if t_max > 0 else []
+    rows = s.agents * len(s.u_H)
+    out = [[Fraction(0)] * rows]
+    for inc in h:
+        out.append([a + b for a, b in zip(out[-1], inc, strict=True)])
+    return out

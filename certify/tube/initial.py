@@ -1,0 +1,135 @@
+"""Initial feasibility of the tube scheme's Problem 2: a float plan, checked exactly.
+
+The float problem is sparse (states as variables, x_{t+1} = Φx_t + (I⊗B)c_t, one row per
+input bound), solved with Clarabel through cvxpy at the disagreement part Πx0 (the
+constraints only see it).  Its bounds are shrunk by a small margin so that rounding the
+plan to short rationals keeps it feasible; the rational plan is then simulated exactly
+from x0 (:mod:`certify.trusted.tube_plan`) and kept only if every input bound and the
+terminal condition hold exactly.  For a polytopic terminal set an infeasible problem
+gets a Farkas certificate from the exact LP (small problems only).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from certify.analysis.graph import sparse_laplacian
+from certify.trusted.exact import Matrix, rationalise
+from certify.trusted.scenario import Scenario
+from certify.trusted.tube_plan import disagreement_part, input_slack, simulate_plan
+
+__all__ = ["Plan", "find_plan", "terminal_holds", "MARGINS"]
+
+MARGINS = (1e-3, 1e-6, 3e-2)
+"""Relative shrinking of the bounds tried by the float search, in order."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    """An exactly admissible rational plan c[t][i] and its smallest input slack."""
+
+    c: list[list[tuple[Fraction, ...]]]
+    slack: Fraction
+    status: str
+
+
+def terminal_holds(s: Scenario, x_N: list[tuple[Fraction, ...]], terminal: dict[str, Any]) -> bool:
+    """The predicted disagreement at N lies in X_f, exactly."""
+    d = disagreement_part(x_N)
+    if terminal["kind"] == "polytope":
+        z = [v for row in d[:-1] for v in row]
+        for row, b in zip(terminal["F"], terminal["f"], strict=True):
+            if sum((a * v for a, v in zip(row, z, strict=True)), Fraction(0)) > b:
+                return False
+        return True
+    P, alpha = terminal["P"], terminal["alpha"]
+    n = len(P)
+    V = sum((row[c] * P[c][e] * row[e] for row in d for c in range(n) for e in range(n)), Fraction(0))
+    return alpha >= V
+
+
+def _sparse_model(s: Scenario, K: Matrix) -> tuple[Any, Any, Any]:
+    import scipy.sparse as sp
+
+    g = s.graph
+    L = sparse_laplacian(g).tocsr()
+    A = np.array(s.A, dtype=float)
+    B = np.array(s.B, dtype=float)
+    Kf = np.array(K, dtype=float)
+    eye = sp.identity(g.agents, format="csr")
+    Phi = sp.kron(eye, A) + sp.kron(L, B @ Kf)
+    LK = sp.kron(L, Kf)
+    Bbig = sp.kron(eye, B)
+    return Phi.tocsr(), LK.tocsr(), Bbig.tocsr()
+
+
+def find_plan(
+    s: Scenario,
+    K: Matrix,
+    bounds: Callable[[int], list[Fraction]],
+    terminal: dict[str, Any],
+    *,
+    progress: Callable[[str], None] | None = None,
+) -> Plan | str:
+    """An exactly admissible plan, or why none was found."""
+    import cvxpy as cp
+    import scipy.sparse as sp
+
+    say = progress or (lambda _m: None)
+    M, n, m, N = s.agents, s.n, s.m, s.horizon
+    Phi, LK, Bbig = _sparse_model(s, K)
+    G = sp.kron(sp.identity(M), np.array(s.u_H, dtype=float)).tocsr()
+    x0 = np.array([float(v) for row in s.x0 for v in row])
+    mean = x0.reshape(M, n).mean(axis=0)
+    x0d = x0 - np.tile(mean, M)
+    ub = [np.array([float(v) for v in bounds(t)]) for t in range(N)]
+    last = "not solved"
+    for mu in MARGINS:
+        X = cp.Variable((N + 1, M * n))
+        C = cp.Variable((N, M * m))
+        cons = [X[0] == x0d]
+        for t in range(N):
+            cons.append(X[t + 1] == Phi @ X[t] + Bbig @ C[t])
+            cons.append(G @ (LK @ X[t] + C[t]) <= ub[t] - mu * np.abs(ub[t]).max())
+        if terminal["kind"] == "polytope":
+            Ff = np.array(terminal["F"], dtype=float) / terminal["scale"]
+            ff = np.array(terminal["f"], dtype=float) / terminal["scale"]
+            z = X[N][: (M - 1) * n] - cp.hstack([cp.sum(cp.reshape(X[N], (M, n), order="C"), axis=0) / M] * (M - 1))
+            cons.append(Ff @ z <= ff - mu * np.abs(ff).max() * 1e-3)
+        else:
+            Pf = np.array([[float(v) for v in r] for r in terminal["P"]])
+            R = np.linalg.cholesky(Pf + Pf.T) / np.sqrt(2)  # P = R Rᵀ
+            dev = cp.reshape(X[N], (M, n), order="C")
+            dev = dev - cp.vstack([cp.sum(dev, axis=0) / M] * M)
+            cons.append(cp.norm(dev @ R, "fro") <= np.sqrt(float(terminal["alpha"])) * (1 - mu))
+        prob = cp.Problem(cp.Minimize(cp.sum_squares(C)), cons)
+        say(f"initial feasibility: Problem 2 ({N}·{M * m} corrections, margin {mu:g})")
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                prob.solve(solver=cp.CLARABEL)
+        except (cp.error.SolverError, ValueError) as exc:
+            last = f"solver error: {str(exc)[:120]}"
+            continue
+        last = str(prob.status)
+        if prob.status != cp.OPTIMAL or C.value is None:
+            if prob.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+                break
+            continue
+        cf = np.asarray(C.value)
+        for digits in (12, 15):
+            c = [
+                [tuple(rationalise(float(v), digits=digits) for v in cf[t, i * m : (i + 1) * m]) for i in range(M)]
+                for t in range(N)
+            ]
+            xs, us = simulate_plan(s, K, c)
+            slack = input_slack(s, us, bounds)
+            if slack >= 0 and terminal_holds(s, xs[N], terminal):
+                return Plan(c, slack, last)
+    return f"no exactly admissible plan was found (Clarabel: {last})"

@@ -1,0 +1,300 @@
+"""A polytopic terminal set for the tube scheme: found in floats, proved exactly.
+
+1. *Search.*  The Gilbert–Tan iteration (:func:`sets.admissible_search`) on the
+   disagreement dynamics z⁺ = Φ_D z with the input rows G C_D and the tightened bounds
+   ū_{N+j}, computed in floats with the disturbance inflated by a factor 1 + κ.  The
+   inflation gives every row of (ii) a real slack (κ times its disturbance term), which
+   absorbs the rounding below.  The search stops at the first step none of whose rows
+   cut; then the kept rows of steps 0..j* form a set that is robustly invariant (the
+   rows of step j* + 1, which invariance needs, are implied).
+2. *Rounding.*  Each row (unit ∞-norm) is rounded to the grid 2^-B and written with
+   integers: F = round(2^B·row), f = floor(2^B·bound).  No exact power Φ^t with growing
+   denominators is built on the search path.
+3. *Proof.*  A box around X_f = {Fz ≤ f} is proved by exact LP-basis multipliers; then
+   (i) and (ii) are proved row by row with the search's float multipliers as safe bounds
+   (:mod:`certify.trusted.tube_terminal`).  A row whose safe bound fails gets an exact
+   LP-basis witness instead.
+
+If the search finds a tightened bound ≤ 0, that bound is decided exactly: an exactly
+negative ū_{N+j} means no nonempty terminal set with 0 inside satisfies (i) and (ii)
+(every x in such a set keeps (L⊗K)Φ^j x ∈ U_{N+j}; at x = 0 that needs ū_{N+j} ≥ 0).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from certify.trusted.exact import format_rational
+from certify.trusted.lp import basis_dual
+from certify.trusted.tightening import support_increments
+from certify.trusted.tube_model import TubeModel, integer_rows, mat_to_rows
+from certify.trusted.tube_terminal import box_from_bases, round_up, row_gaps
+from sets._exact import independent_rows
+from sets._lp import LPStatus
+from sets.admissible_search import Implied, admissible_search
+from sets.session import LPSession
+
+__all__ = ["BITS", "KAPPAS", "PolytopeTerminal", "NegativeBound", "search_polytope", "prove_polytope", "float_model"]
+
+BITS = 32
+"""Rows are rounded to the grid 2^-BITS (after scaling to unit ∞-norm)."""
+
+KAPPAS = (1e-2, 1e-3)
+"""Disturbance inflations tried by the search, largest first."""
+
+
+@dataclass(frozen=True)
+class FloatModel:
+    """Float copies of the tube model for the search (moderate sizes: dense)."""
+
+    Phi: np.ndarray
+    Phi_D: np.ndarray
+    GLK: np.ndarray
+    GCD: np.ndarray
+    T: np.ndarray
+    g: np.ndarray
+    w_box: np.ndarray | None
+    w_vertices: np.ndarray | None
+    n: int
+
+
+def _f(m: Any) -> np.ndarray:
+    return np.array(mat_to_rows(m), dtype=float)
+
+
+def float_model(tm: TubeModel) -> FloatModel:
+    """The float matrices of a tube model."""
+    box = tm._w_box
+    return FloatModel(
+        Phi=_f(tm.Phi),
+        Phi_D=_f(tm.Phi_D),
+        GLK=_f(tm.G * tm.LK),
+        GCD=_f(tm.G * tm.C_D),
+        T=_f(tm.T),
+        g=np.array([float(v) for v in tm.g]),
+        w_box=None if box is None else np.array([float(v) for v in box]),
+        w_vertices=None if box is not None else np.array(tm.w_vertices, dtype=float),
+        n=tm.n,
+    )
+
+
+def _float_supports(fm: FloatModel, R: np.ndarray) -> np.ndarray:
+    """h_W of every row of R (float)."""
+    if fm.w_box is not None:
+        return np.abs(R) @ fm.w_box
+    assert fm.w_vertices is not None
+    M = R.shape[1] // fm.n
+    blocks = R.reshape(R.shape[0], M, fm.n)
+    return np.einsum("rmc,vc->rmv", blocks, fm.w_vertices).max(axis=2).sum(axis=1)
+
+
+@dataclass
+class NegativeBound:
+    """A tightened bound ū_{N+j} at or below zero (exact when ``exact`` is set)."""
+
+    j: int
+    row: int
+    float_value: float
+    exact: Fraction | None = None
+
+
+@dataclass
+class PolytopeTerminal:
+    """A proved (or attempted) polytopic terminal set and its witnesses."""
+
+    F: list[list[int]]
+    f: list[int]
+    index: int
+    kappa: float
+    box_bases: list[list[int]] = field(default_factory=list)
+    box: list[Fraction] | None = None
+    first: list[dict[str, Any]] = field(default_factory=list)
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    first_ok: bool = False
+    rows_ok: bool = False
+    failures: list[str] = field(default_factory=list)
+    lps: int = 0
+    float_F: np.ndarray | None = None
+    float_f: np.ndarray | None = None
+
+    def witness_set(self) -> dict[str, Any]:
+        """The terminal set's part of the bundle."""
+        return {"kind": "polytope", "scale_bits": BITS, "F": self.F, "f": self.f, "box": {"bases": self.box_bases}}
+
+
+def search_polytope(
+    tm: TubeModel, fm: FloatModel, *, max_steps: int = 400, progress: Callable[[str], None] | None = None
+) -> tuple[Any, float] | NegativeBound | str:
+    """The float search (largest inflation first): (searched set, κ), a bound ≤ 0, or why
+    it failed."""
+    say = progress or (lambda _m: None)
+    N = tm.N
+    reason = ""
+    negative: NegativeBound | None = None
+    for kappa in KAPPAS:
+        sig = [np.zeros(fm.g.size)]
+        R = fm.GLK.copy()
+
+        def bounds(j: int, sig: list[np.ndarray] = sig, kappa: float = kappa) -> np.ndarray:
+            nonlocal R
+            while len(sig) <= N + j:
+                sig.append(sig[-1] + (1 + kappa) * _float_supports(fm, R))
+                R = R @ fm.Phi
+            return np.asarray(fm.g - sig[N + j])
+
+        def tick(j: int, rows: int, kappa: float = kappa) -> None:
+            if j % 10 == 0:
+                say(f"terminal set search (κ = {kappa:g}): step {j}, {rows} rows")
+
+        found = admissible_search(fm.Phi_D, fm.GCD, bounds, max_steps=max_steps, progress=tick)
+        if found.stopped == "redundant":
+            return found, kappa
+        if found.stopped == "empty":
+            j = found.index + 1
+            b = bounds(j)
+            r = int(np.argmin(b))
+            negative = NegativeBound(j, r, float(b[r]))
+            reason = f"the tightened bound of input row {r} at step N + {j} is {float(b[r]):.3g} ≤ 0 (κ = {kappa:g})"
+            continue
+        reason = f"the search did not stop within {max_steps} steps ({len(found.f)} rows)"
+    if negative is not None:
+        return _decide_negative(tm, negative)
+    return reason
+
+
+def _decide_negative(tm: TubeModel, nb: NegativeBound) -> NegativeBound | str:
+    """The exact tightened bound of the offending row (one sparse exact product)."""
+    t = tm.N + nb.j
+    h = support_increments(tm.s, tm.K, t)
+    sigma = sum((step[nb.row] for step in h), Fraction(0))
+    nb.exact = tm.g[nb.row] - sigma
+    if nb.exact < 0:
+        return nb
+    return (
+        f"the float search lost the terminal set at step N + {nb.j} (bound {nb.float_value:.3g} with the inflation), "
+        f"but the exact bound is {float(nb.exact):.3g} ≥ 0"
+    )
+
+
+class _ExactLP:
+    """Float LPs over the rounded set, with exact basis multipliers."""
+
+    def __init__(self, F: list[list[int]], f: list[int]) -> None:
+        self.F, self.f = F, f
+        self.session = LPSession(len(F[0]))
+        self.session.add_rows(np.array(F, dtype=float) / 2**BITS, np.array(f, dtype=float) / 2**BITS)
+        self.lps = 0
+
+    def basis_bound(self, a: list[Fraction]) -> tuple[list[int], Fraction] | None:
+        res = self.session.maximize(np.array([float(v) for v in a]))
+        self.lps += 1
+        if res.status is not LPStatus.OPTIMAL or res.x is None:
+            return None
+        basis = list(res.active)
+        if len(basis) < len(a):  # a degenerate basis: complete it with rows tight at x
+            Ff = np.array(self.F, dtype=float) / 2**BITS
+            slack = np.array(self.f, dtype=float) / 2**BITS - Ff @ res.x
+            order = basis + [int(i) for i in np.argsort(slack)[: 4 * len(a)] if int(i) not in basis]
+            sub = [[Fraction(v) for v in self.F[i]] for i in order]
+            basis = [order[k] for k in independent_rows(sub, range(len(order)))]
+        if len(basis) != len(a):
+            return None
+        y = basis_dual(self.F, a, basis)
+        if y is None or any(v < 0 for v in y.values()):
+            return None
+        return basis, sum((v * self.f[k] for k, v in y.items()), Fraction(0))
+
+
+def _witness(how: Implied, mu: float) -> dict[int, Fraction]:
+    """μ·y as exact dyadics (a float multiplier is exactly a dyadic rational)."""
+    out: dict[int, Fraction] = {}
+    for k, v in how.y.items():
+        val = Fraction(mu * v)
+        if val > 0:
+            out[k] = val
+    return out
+
+
+def _json(w: dict[int, Fraction] | list[int]) -> dict[str, Any]:
+    if isinstance(w, list):
+        return {"basis": w}
+    return {"y": {str(k): format_rational(v) for k, v in sorted(w.items())}}
+
+
+def _prove_rows(
+    lp: _ExactLP,
+    F: list[list[int]],
+    f: list[int],
+    box: list[Fraction],
+    objectives: list[list[int]],
+    den: int,
+    betas: list[Fraction],
+    guesses: list[dict[int, Fraction]],
+) -> tuple[list[dict[str, Any]], list[Fraction | None]]:
+    """Safe bounds from the guesses; an exact basis where a guess does not prove the row."""
+    gaps = row_gaps(F, f, box, objectives, den, betas, guesses)
+    wits: list[dict[int, Fraction] | list[int]] = list(guesses)
+    for i, gap in enumerate(gaps):
+        if gap is not None and gap >= 0:
+            continue
+        got = lp.basis_bound([Fraction(v, den) for v in objectives[i]])
+        if got is None:
+            continue
+        again = row_gaps(F, f, box, [objectives[i]], den, [betas[i]], [got[0]])[0]
+        if again is not None and again >= 0:
+            wits[i], gaps[i] = got[0], again
+    return [_json(w) for w in wits], gaps
+
+
+def prove_polytope(
+    tm: TubeModel, found: Any, kappa: float, *, progress: Callable[[str], None] | None = None
+) -> PolytopeTerminal:
+    """Round the searched set and prove (i) and (ii) exactly (see the module docstring)."""
+    say = progress or (lambda _m: None)
+    F = [[int(round(v * 2**BITS)) for v in row] for row in found.F]
+    f = [int(np.floor(b * 2**BITS)) for b in found.f]
+    out = PolytopeTerminal(F, f, found.index, kappa, float_F=found.F, float_f=found.f, lps=found.lps)
+    dim = len(F[0])
+    lp = _ExactLP(F, f)
+    say(f"terminal set: proving a box around {len(F)} rows")
+    for c in range(dim):
+        for sign in (1, -1):
+            a = [Fraction(sign if k == c else 0) for k in range(dim)]
+            got = lp.basis_bound(a)
+            if got is None:
+                out.failures.append(f"the box side {'+' if sign > 0 else '−'}z_{c} was not proved")
+                return out
+            out.box_bases.append(got[0])
+    exact_box = box_from_bases(F, f, out.box_bases)
+    if exact_box is None:
+        out.failures.append("the box around X_f did not verify")
+        return out
+    out.box = [round_up(b) for b in exact_box]
+    # (i): each input row, from its step-0 record (a = scale·v ≈ (scale/2^B)·Σ y_k F_k)
+    uN = tm.tightened_bounds(tm.N)
+    gcd, den_i = integer_rows(tm.G * tm.C_D)
+    guesses_i = []
+    for r in range(len(gcd)):
+        how, scale = found.first.get(r, (Implied({}), 0.0))
+        guesses_i.append(_witness(how, scale / 2**BITS))
+    out.first, gaps_i = _prove_rows(lp, F, f, out.box, gcd, den_i, uN, guesses_i)
+    out.first_ok = all(g is not None and g >= 0 for g in gaps_i)
+    out.failures += [f"(i) input row {r}: not proved" for r, g in enumerate(gaps_i) if g is None or g < 0][:5]
+    # (ii): each kept row, from the record of its successor (F_iΦ_D ≈ λ·F_succ ≈ λ·Σ y_k F_k)
+    say(f"terminal invariance: {len(F)} rows, exact images and safe bounds")
+    images, den_ii, sup = tm.invariance_rows(F)
+    betas = [Fraction(f[i]) - sup[i] for i in range(len(F))]
+    guesses_ii = []
+    for i in range(len(F)):
+        how_mu = found.successor.get(i)
+        guesses_ii.append(_witness(how_mu[0], how_mu[1]) if how_mu is not None else {})
+    out.rows, gaps_ii = _prove_rows(lp, F, f, out.box, images, den_ii, betas, guesses_ii)
+    out.rows_ok = all(g is not None and g >= 0 for g in gaps_ii)
+    out.failures += [f"(ii) row {i}: not proved" for i, g in enumerate(gaps_ii) if g is None or g < 0][:5]
+    out.lps += lp.lps
+    return out
