@@ -2,8 +2,10 @@
 
 For x⁺ = Φx and output rows C, the admissible set of a constraint sequence b_0, b_1, …
 is O_t = {x : C Φ^j x ≤ b_j, j = 0..t}.  The Gilbert–Tan iteration adds the rows of step
-j that are not implied by the rows kept so far, and stops at the first step none of
-whose rows cut (Gilbert & Tan, IEEE TAC 36, 1991).  Here every LP is a float LP
+j and stops at the first step none of whose rows cut (Gilbert & Tan, IEEE TAC 36, 1991).
+Deciding that a step is *not* final takes one cutting row, and a known point of the set
+that violates a row shows it cuts without any LP; so LPs are spent almost only on the
+final step, whose rows all need one (their multipliers are the evidence).  Here every LP is a float LP
 (:class:`sets.session.LPSession`, warm-started), rows are normalised to unit ∞-norm, and
 for every row the search records *why* the next step's row for the same output is
 satisfied — it was kept (its index) or it was implied (the LP's float multipliers).
@@ -110,56 +112,73 @@ def admissible_search(
     step_of: list[int] = []
     out_of: list[int] = []
     scale_of: list[float] = []
-    kept: dict[tuple[int, int], int] = {}
     implied: dict[tuple[int, int], tuple[Implied, float]] = {}
     R = np.array(C, dtype=float)
     lps = 0
-    # points known to lie in the current set (LP maximisers): a row that one of them
-    # violates cuts, and is kept without an LP
+    # points known to lie in the current set (LP maximisers pulled back onto the row
+    # they violated): a row one of them violates cuts, and needs no LP
     pool = np.zeros((0, d))
     index, stopped = -1, "max_steps"
+
+    def keep(j: int, r: int, vn: np.ndarray, bn: float, nrm: float) -> None:
+        nonlocal pool
+        session.add_rows(vn[None, :], np.array([bn]))
+        if pool.shape[0]:
+            pool = pool[pool @ vn <= bn + tol]
+        implied[(j, r)] = (Implied({len(rows): 1.0}), nrm)
+        rows.append(vn)
+        rhs.append(bn)
+        step_of.append(j)
+        out_of.append(r)
+        scale_of.append(nrm)
+
     for j in range(max_steps + 2):
         b = np.asarray(bounds(j), dtype=float)
         if j > 0 and float(b.min()) <= 0:
             index, stopped = j - 1, "empty"
             break
-        added = 0
+        norms = np.abs(R).max(axis=1)
+        live = [r for r in range(p) if norms[r] > 0.0]
         for r in range(p):
-            v = R[r]
-            nrm = float(np.abs(v).max())
-            if nrm == 0.0:
+            if norms[r] == 0.0:
                 implied[(j, r)] = (Implied({}), 0.0)
-                continue
-            vn, bn = v / nrm, float(b[r]) / nrm
-            cuts = pool.shape[0] > 0 and float((pool @ vn).max()) > bn + tol
-            if session.rows and not cuts:
-                res = session.maximize(vn)
+        V = R[live] / norms[live, None]
+        bn = b[live] / norms[live]
+        # the step is final only if every row is implied; one row that cuts settles that
+        # it is not, and then the step's rows are kept without LPs (a redundant row
+        # costs the later LPs a little, an LP per row costs far more)
+        cuts = bool(pool.shape[0]) and bool(((pool @ V.T).max(axis=0) > bn + tol).any())
+        proved: dict[int, Implied] = {}
+        if not cuts and session.rows:
+            slack = bn - ((pool @ V.T).max(axis=0) if pool.shape[0] else np.zeros(len(live)))
+            for k in np.argsort(slack):
+                res = session.maximize(V[k])
                 lps += 1
-                if res.status is LPStatus.OPTIMAL and res.value is not None and res.value <= bn - tol:
+                if res.status is LPStatus.OPTIMAL and res.value is not None and res.value <= bn[k] - tol:
                     assert res.duals is not None
-                    implied[(j, r)] = (Implied(_sparse(res.duals)), nrm)
+                    proved[int(k)] = Implied(_sparse(res.duals))
                     continue
-                if res.x is not None and float(vn @ res.x) > 0:
-                    # the maximiser violates only the new row: pulled back towards 0 onto
-                    # it, it is a point of the new set, deep in the direction of v
-                    back = res.x * (bn / float(vn @ res.x)) * (1 - 1e-9)
+                cuts = True
+                if res.x is not None and float(V[k] @ res.x) > 0:
+                    back = res.x * (bn[k] / float(V[k] @ res.x)) * (1 - 1e-9)
                     pool = np.vstack([pool[-(POOL - 1) :], back[None, :]]) if pool.size else back[None, :]
-            session.add_rows(vn[None, :], np.array([bn]))
-            if pool.shape[0]:
-                pool = pool[pool @ vn <= bn + tol]
-            kept[(j, r)] = len(rows)
-            implied[(j, r)] = (Implied({len(rows): 1.0}), nrm)
-            rows.append(vn)
-            rhs.append(bn)
-            step_of.append(j)
-            out_of.append(r)
-            scale_of.append(nrm)
-            added += 1
+                break
+        elif not session.rows:
+            cuts = True
+        if not cuts:
+            for k, how in proved.items():
+                implied[(j, live[k])] = (how, float(norms[live[k]]))
+            index, stopped = j - 1, "redundant"
+            if progress:
+                progress(j, len(rows))
+            break
+        for k, r in enumerate(live):
+            if k in proved:
+                implied[(j, r)] = (proved[k], float(norms[r]))
+            else:
+                keep(j, r, V[k], float(bn[k]), float(norms[r]))
         if progress:
             progress(j, len(rows))
-        if j > 0 and added == 0:
-            index, stopped = j - 1, "redundant"
-            break
         R = R @ Phi
     out = SearchedSet(
         F=np.array(rows).reshape(len(rows), d),

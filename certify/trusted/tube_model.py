@@ -99,6 +99,17 @@ def _int_rows(m: Any) -> list[list[int]]:
     return [[int(x) for x in e[i * c : (i + 1) * c]] for i in range(m.nrows())]
 
 
+def rows_hold(F: Sequence[Sequence[int]], f: Sequence[int], z: Sequence[Fraction]) -> bool:
+    """Whether Fz ≤ f for integer rows F, f and a rational point z, exactly (one FLINT
+    integer product over z's common denominator)."""
+    den = 1
+    for v in z:
+        den = den * v.denominator // math.gcd(den, v.denominator)
+    col = flint.fmpz_mat(len(z), 1, [int(v * den) for v in z])
+    vals = (flint.fmpz_mat([list(r) for r in F]) * col).entries()
+    return all(int(v) <= b * den for v, b in zip(vals, f, strict=True))
+
+
 def abs_row_sum(m: Any) -> Fraction:
     """‖m‖_∞ = max_i Σ_j |m_ij| (exact)."""
     best = Fraction(0)
@@ -343,11 +354,20 @@ class TubeModel:
     def interior_radius(self, F: Sequence[Sequence[Fraction | int]], f: Sequence[Fraction | int]) -> Fraction:
         """The largest r with {x : ‖x‖∞ ≤ r} ⊆ X_f = {x : F T x ≤ f}: min_i f_i/‖F_i T‖₁
         (independent of the agents' labels, unlike a radius in z-coordinates)."""
-        rows = mat_to_rows(fmat(F) * self.T)
-        vals = [Fraction(b) / sum((abs(v) for v in r), Fraction(0)) for r, b in zip(rows, f, strict=True) if any(r)]
-        if any(b < 0 for r, b in zip(rows, f, strict=True) if not any(r)):
-            return Fraction(-1)
-        return min(vals) if vals else Fraction(10**9)
+        fnum, fden = integer_rows(fmat(F))
+        t, tden = integer_rows(self.T)
+        rows = _int_rows(flint.fmpz_mat(fnum) * flint.fmpz_mat(t))  # F T = rows/(fden·tden)
+        best: Fraction | None = None
+        for r, b in zip(rows, f, strict=True):
+            norm = sum(abs(v) for v in r)
+            if norm == 0:
+                if b < 0:
+                    return Fraction(-1)
+                continue
+            val = Fraction(b) * fden * tden / norm
+            if best is None or val < best:
+                best = val
+        return Fraction(10**9) if best is None else best
 
     def disagreement_directions(self) -> list[tuple[int, int, int, Any]]:
         """(a, b, i, d): d = ((e_a − e_b) ⊗ e_i)ᵀ, the row vector of x ↦ (x_a − x_b)_i (it lies in D)."""

@@ -17,7 +17,16 @@ from certify.trusted.exact import format_rational
 from certify.trusted.lp import dual_from_json, verify_dual
 from certify.trusted.scenario import Scenario
 from certify.trusted.tightening import support_increments
-from certify.trusted.tube_model import TAIL_TERMS, TubeModel, abs_row_sum, fmat, initial_lp, integer_rows, mat_to_rows
+from certify.trusted.tube_model import (
+    TAIL_TERMS,
+    TubeModel,
+    abs_row_sum,
+    fmat,
+    initial_lp,
+    integer_rows,
+    mat_to_rows,
+    rows_hold,
+)
 from certify.trusted.tube_plan import disagreement_part, input_slack, simulate_plan
 from certify.trusted.tube_terminal import (
     box_from_bases,
@@ -255,7 +264,7 @@ def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     d = disagreement_part(xs[N])
     if term["kind"] == "polytope":
         z = [v for row in d[:-1] for v in row]
-        require(all(_dot(row, z) <= b for row, b in zip(term["F"], term["f"], strict=True)), "x(N) leaves X_f")
+        require(rows_hold(term["F"], term["f"], z), "x(N) leaves X_f")
     else:
         P = term["P"]
         V = sum((row[a] * P[a][b] * row[b] for row in d for a in range(s.n) for b in range(s.n)), Fraction(0))

@@ -22,6 +22,7 @@ import numpy as np
 from certify.analysis.graph import sparse_laplacian
 from certify.trusted.exact import Matrix, rationalise
 from certify.trusted.scenario import Scenario
+from certify.trusted.tube_model import rows_hold
 from certify.trusted.tube_plan import disagreement_part, input_slack, simulate_plan
 
 __all__ = ["Plan", "find_plan", "terminal_holds", "MARGINS"]
@@ -43,11 +44,7 @@ def terminal_holds(s: Scenario, x_N: list[tuple[Fraction, ...]], terminal: dict[
     """The predicted disagreement at N lies in X_f, exactly."""
     d = disagreement_part(x_N)
     if terminal["kind"] == "polytope":
-        z = [v for row in d[:-1] for v in row]
-        for row, b in zip(terminal["F"], terminal["f"], strict=True):
-            if sum((a * v for a, v in zip(row, z, strict=True)), Fraction(0)) > b:
-                return False
-        return True
+        return rows_hold(terminal["F"], terminal["f"], [v for row in d[:-1] for v in row])
     P, alpha = terminal["P"], terminal["alpha"]
     n = len(P)
     V = sum((row[c] * P[c][e] * row[e] for row in d for c in range(n) for e in range(n)), Fraction(0))

@@ -210,6 +210,32 @@ class _ExactLP:
         return basis, sum((v * self.f[k] for k, v in y.items()), Fraction(0))
 
 
+def _box_bases(F: list[list[int]], f: list[int], step: list[int], index: int, dim: int) -> list[list[int]] | None:
+    """LP bases proving a box |z_c| ≤ b_c around X_f, from the rows of the first few
+    steps only (a box around a superset of X_f is a box around X_f; it may be looser,
+    which only adds to the safe bounds' charges, and its LPs are a small fraction of the
+    cost of LPs over every row).  The prefix doubles until every side is bounded."""
+    s0 = 2
+    while True:
+        count = sum(1 for j in step if j <= s0)
+        lp = _ExactLP(F[:count], f[:count])
+        bases: list[list[int]] = []
+        for c in range(dim):
+            for sign in (1, -1):
+                got = lp.basis_bound([Fraction(sign if k == c else 0) for k in range(dim)])
+                if got is None:
+                    break
+                bases.append(got[0])
+            else:
+                continue
+            break
+        if len(bases) == 2 * dim:
+            return bases
+        if s0 >= index:
+            return None
+        s0 = min(2 * s0, index)
+
+
 def _witness(how: Implied, mu: float) -> dict[int, Fraction]:
     """μ·y as exact dyadics (a float multiplier is exactly a dyadic rational)."""
     out: dict[int, Fraction] = {}
@@ -260,21 +286,18 @@ def prove_polytope(
     f = [int(np.floor(b * 2**BITS)) for b in found.f]
     out = PolytopeTerminal(F, f, found.index, kappa, float_F=found.F, float_f=found.f, lps=found.lps)
     dim = len(F[0])
-    lp = _ExactLP(F, f)
     say(f"terminal set: proving a box around {len(F)} rows")
-    for c in range(dim):
-        for sign in (1, -1):
-            a = [Fraction(sign if k == c else 0) for k in range(dim)]
-            got = lp.basis_bound(a)
-            if got is None:
-                out.failures.append(f"the box side {'+' if sign > 0 else '−'}z_{c} was not proved")
-                return out
-            out.box_bases.append(got[0])
+    bases = _box_bases(F, f, found.step, found.index, dim)
+    if bases is None:
+        out.failures.append("no box around X_f was proved")
+        return out
+    out.box_bases = bases
     exact_box = box_from_bases(F, f, out.box_bases)
     if exact_box is None:
         out.failures.append("the box around X_f did not verify")
         return out
     out.box = [round_up(b) for b in exact_box]
+    lp = _ExactLP(F, f)
     # (i): each input row, from its step-0 record (a = scale·v ≈ (scale/2^B)·Σ y_k F_k)
     uN = tm.tightened_bounds(tm.N)
     gcd, den_i = integer_rows(tm.G * tm.C_D)
