@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Install the Debian packages pycddlib's exact (GMP) build needs, when missing.
+# Install the Debian packages pycddlib's exact (GMP) build and scikit-sparse (CHOLMOD) need, when missing.
 set -euo pipefail
 need=()
-for pkg in libcdd-dev libgmp-dev; do
+for pkg in libcdd-dev libgmp-dev libsuitesparse-dev; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
 done
 if [ ${#need[@]} -gt 0 ]; then

@@ -257,6 +257,8 @@ def test_check_runs_without_solvers_or_float_libraries(tmp_path: Path):
 def test_the_trusted_room_imports_nothing_from_the_producers():
     root = Path(__file__).resolve().parents[1] / "certify" / "trusted"
     allowed = ("certify.trusted", "__future__", "flint")
+    # the one floating-point proof (Rump's criterion, imported only for big graphs)
+    float_proof = {"rump.py": ("numpy", "scipy", "sksparse")}
     import ast
 
     stdlib = set(sys.stdlib_module_names)
@@ -269,7 +271,7 @@ def test_the_trusted_room_imports_nothing_from_the_producers():
             elif isinstance(node, ast.ImportFrom) and node.module:
                 names = [node.module]
             for n in names:
-                ok = n.startswith(allowed) or n.split(".")[0] in stdlib
+                ok = n.startswith(allowed) or n.split(".")[0] in stdlib or n.startswith(float_proof.get(path.name, ()))
                 assert ok, f"{path.name} imports {n}"
 
 

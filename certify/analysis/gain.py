@@ -335,8 +335,7 @@ def certify_gain(
                         witness={
                             "K": [[format_rational(v) for v in r] for r in K],
                             "P": [[format_rational(v) for v in r] for r in P],
-                            "lambda_lo": format_rational(current.lower),
-                            "lambda_hi": format_rational(current.upper),
+                            **current.witness(),
                             "P_source": label,
                         },
                     ),

@@ -14,6 +14,7 @@ eigensolver.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
@@ -125,27 +126,79 @@ class GraphAnalysis:
 
 
 def sparse_laplacian(g: Graph) -> Any:
+    """L as a float scipy CSC matrix, built from the edges in O(|E|)."""
     import scipy.sparse as sp
 
-    rows, cols, vals = [], [], []
-    for i, r in enumerate(g.laplacian_rows()):
-        for j, v in r.items():
-            rows.append(i)
-            cols.append(j)
-            vals.append(float(v))
-    return sp.csc_matrix((vals, (rows, cols)), shape=(g.agents, g.agents))
+    M = g.agents
+    i = np.fromiter((e[0] for e in g.edges), dtype=np.int64, count=len(g.edges))
+    j = np.fromiter((e[1] for e in g.edges), dtype=np.int64, count=len(g.edges))
+    w = np.fromiter((float(g.weight(k)) for k in range(len(g.edges))), dtype=float, count=len(g.edges))
+    W = sp.coo_matrix((w, (i, j)), shape=(M, M)).tocsr()
+    W = W + W.T
+    deg = np.asarray(W.sum(axis=1)).ravel()
+    return (sp.diags(deg, format="csc") - W).tocsc()
+
+
+def _grounded_solver(g: Graph, root: int) -> tuple[Any, Any, np.ndarray]:
+    """L, a sparse Cholesky factor of L without row and column ``root`` (positive
+    definite for a connected graph), and the kept indices."""
+    from sksparse.cholmod import cholesky
+
+    L = sparse_laplacian(g).tocsr()
+    keep = np.array([k for k in range(g.agents) if k != root], dtype=np.int64)
+    return L, cholesky(L[keep][:, keep].tocsc()), keep
+
+
+def _top_eigenvalue(op: Any, *, tol: float = 1e-10) -> float | None:
+    """The largest eigenvalue of a symmetric positive semidefinite operator (Lanczos), or
+    ``None`` when it does not converge (clustered top eigenvalues)."""
+    from scipy.sparse.linalg import ArpackNoConvergence, eigsh
+
+    try:
+        return float(eigsh(op, k=1, which="LA", return_eigenvectors=False, tol=tol, ncv=40, maxiter=300)[0])
+    except ArpackNoConvergence:
+        return None
+
+
+def _rayleigh_top(L: Any, iterations: int = 60) -> float | None:
+    """A Rayleigh quotient near λM from a short block iteration (LOBPCG, seeded): always
+    ≤ λM, and close where λM is separated; clustered tops (long paths) get Gershgorin."""
+    from scipy.sparse.linalg import lobpcg
+
+    M = L.shape[0]
+    X = np.random.default_rng(0).standard_normal((M, min(4, M - 1)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        vals = lobpcg(L, X, largest=True, maxiter=iterations, tol=1e-9)[0]
+    top = float(np.max(vals))
+    return top if np.isfinite(top) and top > 0 else None
 
 
 def _extreme_eigenvalues(g: Graph) -> tuple[float, float]:
-    """λ2 and λM of a connected graph by a sparse eigensolver (shift-invert near 0)."""
-    from scipy.sparse.linalg import eigsh
+    """λ2 and λM of a connected graph (floats, to place the proofs).
 
-    L = sparse_laplacian(g)
-    dmax = float(max(g.degrees))
-    lam_max = float(eigsh(L, k=1, which="LA", return_eigenvectors=False, tol=1e-12)[0])
-    sigma = -1e-6 * max(dmax, 1.0)
-    small = np.sort(eigsh(L, k=2, sigma=sigma, which="LM", return_eigenvectors=False, tol=1e-14))
-    return float(small[1]), lam_max
+    λ2 is 1/the top eigenvalue of the pseudo-inverse L⁺ on 1⊥, applied by a sparse
+    Cholesky of the grounded Laplacian (Lanczos converges at the rate λ2/λ3, fast even on
+    long paths where λ2 ≈ 10⁻⁷); λM by Lanczos on L itself.
+    """
+    from scipy.sparse.linalg import LinearOperator
+
+    M = g.agents
+    L, factor, keep = _grounded_solver(g, 0)
+
+    def pinv(b: np.ndarray) -> np.ndarray:
+        b = np.asarray(b).ravel()
+        b = b - b.mean()
+        x = np.zeros(M)
+        x[keep] = factor(b[keep])
+        return x - x.mean()
+
+    top = _top_eigenvalue(LinearOperator((M, M), matvec=pinv, dtype=float))
+    lam_max = _rayleigh_top(L)
+    gershgorin = 2.0 * float(max(g.degrees))
+    # the estimates only place the proofs: Gershgorin's bound stands in for a λM that
+    # Lanczos could not separate, and a λ2 it could not find leaves the enclosure unproved
+    return (1.0 / top if top else 0.0), (min(lam_max, gershgorin) if lam_max else gershgorin)
 
 
 def analyse_graph(g: Graph) -> GraphAnalysis:
@@ -208,26 +261,117 @@ def simplest_between(lo: Fraction, hi: Fraction) -> Fraction:
 
 @dataclass(frozen=True, slots=True)
 class SpectralEnclosure:
-    """Proved bounds 0 < lower < λ2 and λM ≤ upper (``None`` when not proved)."""
+    """Proved bounds 0 < lower < λ2 and λM ≤ upper (``None`` when not proved), and how
+    each was proved (the witness keys ``lower_method``, ``root``, ``upper_method``)."""
 
     lower: Fraction | None
     upper: Fraction | None
     rel_width: float
     attempts: int
+    lower_method: str = "inertia"
+    upper_method: str = "inertia"
+    root: int | None = None
+    notes: tuple[str, ...] = ()
+
+    def witness(self) -> dict[str, Any]:
+        """The bundle form of a proved enclosure (every certificate that uses it copies it)."""
+        assert self.lower is not None and self.upper is not None
+        out: dict[str, Any] = {
+            "lambda_lo": format_rational(self.lower),
+            "lambda_hi": format_rational(self.upper),
+            "lower_method": self.lower_method,
+            "upper_method": self.upper_method,
+        }
+        if self.root is not None:
+            out["root"] = self.root + 1
+        return out
+
+
+EXACT_SPECTRUM_LIMIT = 200
+"""Up to this many agents the enclosure is proved by exact sparse LDLᵀ (tight, 1e-6);
+above, by Rump's verified floating-point criterion (no fill-in of exact numbers)."""
+
+VERIFIED_WIDTHS = (1e-3, 1e-2, 5e-2, 0.5)
+"""Relative distances below the float λ2 (and above λM) tried by the verified criterion:
+tight first; the last, loose one is for long paths and cycles, where the criterion's
+shift (which grows with M) exceeds a narrow margin."""
+
+
+def _short_below(x: float, rel: float) -> Fraction:
+    """A short rational in [x(1 − rel)(1 − 1e-4), x(1 − rel)]."""
+    top = Fraction(x) * (1 - Fraction(rel))
+    return simplest_between(top * (1 - Fraction(1, 10**4)), top)
+
+
+def _grounded_min(g: Graph, root: int) -> float:
+    """λ_min of L with row and column ``root`` removed (float: 1/the top eigenvalue of its
+    inverse, applied by a sparse Cholesky)."""
+    from scipy.sparse.linalg import LinearOperator
+
+    _L, factor, keep = _grounded_solver(g, root)
+    n = len(keep)
+    top = _top_eigenvalue(LinearOperator((n, n), matvec=lambda b: factor(np.asarray(b).ravel()), dtype=float))
+    return 1.0 / top if top else 0.0
+
+
+def _verified_enclosure(g: Graph, lam2: float, lam_max: float) -> SpectralEnclosure:
+    """Rump's criterion: candidates for λ_lo from the tree-reduced and the grounded
+    matrices, tightest first; λ_hi from λ_hi·I − L, else Gershgorin's 2·max degree."""
+    from certify.trusted import rump
+
+    root = rump.centre(g)
+    mu = _grounded_min(g, root)
+    cands = [(_short_below(lam2, r), "tree") for r in VERIFIED_WIDTHS]
+    cands += [(_short_below(mu, r), "grounded") for r in VERIFIED_WIDTHS if mu > 0]
+    cands.sort(key=lambda c: c[0], reverse=True)
+    notes: list[str] = []
+    lower = None
+    method = "tree"
+    attempts = 0
+    for value, how in cands:
+        attempts += 1
+        ok, why = rump.lambda2_above(g, value, how, root)
+        if ok:
+            lower, method = value, how
+            break
+        notes.append(f"{how} at {float(value):.6g}: {why}")
+    upper = None
+    up_method = "gershgorin"
+    for r in VERIFIED_WIDTHS[:2]:
+        attempts += 1
+        value = simplest_between(
+            Fraction(lam_max) * (1 + Fraction(r)), Fraction(lam_max) * (1 + Fraction(r) * Fraction(10001, 10000))
+        )
+        ok, why = rump.lambda_max_below(g, value)
+        if ok:
+            upper, up_method = value, "shifted"
+            break
+        notes.append(f"shifted at {float(value):.6g}: {why}")
+    gersh = Fraction(2 * max(g.degrees))
+    if upper is None or gersh < upper:
+        upper, up_method = gersh, "gershgorin"
+    width = 0.0 if lower is None else 1 - float(lower) / lam2
+    return SpectralEnclosure(
+        lower, upper, width, attempts, method, up_method, root if method == "grounded" else None, tuple(notes)
+    )
 
 
 def spectral_enclosure(g: Graph, lam2: float, lam_max: float, *, rel_width: float = DEFAULT_REL_WIDTH) -> SpectralEnclosure:
-    """Rational λ_lo just below λ2 and λ_hi just above λM, each proved by exact inertia.
+    """Rational λ_lo just below λ2 and λ_hi just above λM, each proved.
 
-    The float estimates place the candidates; when a float estimate is off by more than
-    the width, the proof fails and the width grows tenfold (up to 5 times).  A graph
-    without a positive λ2 (disconnected) gets no enclosure.
+    Up to :data:`EXACT_SPECTRUM_LIMIT` agents by exact inertia: the float estimates place
+    the candidates; when a float estimate is off by more than the width, the proof fails
+    and the width grows tenfold (up to 5 times).  Above, by Rump's criterion
+    (:mod:`certify.trusted.rump`).  A graph without a positive λ2 (disconnected) gets no
+    enclosure.
     """
     lower = upper = None
     attempts = 0
     w = rel_width
     if not (lam2 > 0 and lam_max > 0 and g.is_connected):
         return SpectralEnclosure(None, None, rel_width, 0)
+    if g.agents > EXACT_SPECTRUM_LIMIT:
+        return _verified_enclosure(g, lam2, lam_max)
     for _ in range(6):
         attempts += 1
         cand = simplest_between(Fraction(lam2 * (1 - 2 * w)), Fraction(lam2 * (1 - w)))
@@ -294,27 +438,41 @@ def certify_connected(g: Graph) -> Certificate:
     )
 
 
+def _spectrum_method(enc: SpectralEnclosure) -> str:
+    if enc.lower_method == "inertia":
+        return "Sylvester inertia of L − λ_lo·I and λ_hi·I − L by exact sparse LDLᵀ (minimum-degree order)"
+    lower = {
+        "tree": "B_Tᵀ(L − λ_lo·I)B_T ≻ 0 (B_T a spanning tree's incidence matrix)",
+        "grounded": "L − λ_lo·I without one agent's row and column ≻ 0 (Cauchy interlacing)",
+    }[enc.lower_method]
+    upper = "λ_hi·I − L ≻ 0" if enc.upper_method == "shifted" else "Gershgorin: λM ≤ 2·max degree"
+    return (
+        f"{lower}, proved by Rump's verified floating-point Cholesky criterion (BIT 2006) on an integer "
+        f"matrix exact in binary64; {upper}"
+    )
+
+
 def certify_spectrum(g: Graph, analysis: GraphAnalysis, enc: SpectralEnclosure, seconds: float) -> Certificate:
     """graph.spectrum: 0 < λ_lo < λ2 and λM ≤ λ_hi, exact."""
     ok = enc.lower is not None and enc.upper is not None
     witness: dict[str, Any] = {}
     if ok:
         assert enc.lower is not None and enc.upper is not None
-        witness = {"lambda_lo": format_rational(enc.lower), "lambda_hi": format_rational(enc.upper)}
+        witness = enc.witness()
     return Certificate(
         id="graph.spectrum",
         title="Laplacian spectrum enclosure",
         statement="0 < λ_lo < λ2 and λM ≤ λ_hi",
         status=Status.PASS if ok else (Status.FAIL if not analysis.connected else Status.INCONCLUSIVE),
         exact=ok or not analysis.connected,
-        method="Sylvester inertia of L − λ_lo·I and λ_hi·I − L by exact sparse LDLᵀ (minimum-degree order)",
+        method=_spectrum_method(enc),
         witness=witness,
         reason=""
         if ok
         else (
             "λ2 = 0: the graph is disconnected (graph.connected FAIL), so no λ_lo > 0 lies below it"
             if not analysis.connected
-            else "an enclosure could not be proved"
+            else "an enclosure could not be proved" + (f" ({'; '.join(enc.notes[:3])})" if enc.notes else "")
         ),
         elapsed=seconds,
         info={

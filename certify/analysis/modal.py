@@ -13,10 +13,11 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 
-from certify.trusted.exact import Matrix, rationalise_matrix
+from certify.trusted.exact import Matrix, format_rational, rationalise_matrix
 from certify.trusted.tube_terminal import modal_contraction_holds
 
 __all__ = ["ModalContraction", "modal_contraction"]
@@ -31,6 +32,16 @@ class ModalContraction:
     lambda_lo: Fraction
     lambda_hi: Fraction
     rho_float: float
+    enclosure: dict[str, Any] | None = None
+    """The witness keys of the spectral enclosure (how λ_lo and λ_hi were proved)."""
+
+    def enclosure_witness(self) -> dict[str, Any]:
+        """λ_lo, λ_hi and their proof methods, for a witness that uses them."""
+        return (
+            dict(self.enclosure)
+            if self.enclosure
+            else {"lambda_lo": format_rational(self.lambda_lo), "lambda_hi": format_rational(self.lambda_hi)}
+        )
 
 
 def _f(m: Matrix) -> np.ndarray:

@@ -190,7 +190,7 @@ def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
             reason="no proved spectral enclosure [λ_lo, λ_hi]",
         )
     lo, hi = enc.lower, enc.upper
-    wit = {"lambda_lo": _fmt(lo), "lambda_hi": _fmt(hi)}
+    wit = enc.witness()
     if not is_positive_definite(s.S2):
         v = definiteness_counterexample(s.S2)
         assert v is not None

@@ -22,7 +22,17 @@ from certify.trusted.proofs import (
 )
 from certify.trusted.roots import below, spectral_class, unstable_product
 from certify.trusted.scenario import Scenario
-from certify.trusted.verify_base import Context, Refused, Rule, Verified, matrix, rational, require, stored_margin
+from certify.trusted.verify_base import (
+    Context,
+    Refused,
+    Rule,
+    Verified,
+    integer,
+    matrix,
+    rational,
+    require,
+    stored_margin,
+)
 
 __all__ = ["RULES", "enclosure", "gain_data", "MAX_REFUTATION_DIM"]
 
@@ -54,20 +64,68 @@ def _f_connected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified(f"agents {comp[:10]}{'…' if len(comp) > 10 else ''} have no link to the rest: λ2 = 0")
 
 
+LOWER_METHODS = ("inertia", "tree", "grounded")
+UPPER_METHODS = ("inertia", "gershgorin", "shifted")
+
+
+def _methods(w: dict[str, Any], lo: Fraction, hi: Fraction, ctx: Context) -> dict[str, Any]:
+    """How λ_lo and λ_hi were proved: the witness's own keys, else those of the
+    graph.spectrum witness with the same pair, else exact inertia.  Any method is a
+    complete proof of the same claim, so the choice is never trusted, only re-run."""
+    if "lower_method" in w or "upper_method" in w:
+        return w
+    spec = ctx.certificates.get("graph.spectrum", {}).get("witness")
+    same = isinstance(spec, dict) and all(spec.get(k) == w.get(k) for k in ("lambda_lo", "lambda_hi"))
+    if same and ctx.status("graph.spectrum") == "PASS":
+        return spec  # type: ignore[return-value]
+    return {}
+
+
+def _prove_lower(s: Scenario, lo: Fraction, w: dict[str, Any]) -> str:
+    method = w.get("lower_method", "inertia")
+    require(method in LOWER_METHODS, f"witness 'lower_method' must be one of {list(LOWER_METHODS)}")
+    if method == "inertia":
+        require(lambda2_exceeds(s.graph, lo), f"λ_lo = {lo} is not proved below λ2")
+        return "exact inertia"
+    from certify.trusted import rump  # floats only for big graphs, and only here
+
+    root = integer(w, "root", minimum=1, maximum=s.agents) - 1 if method == "grounded" else 0
+    ok, why = rump.lambda2_above(s.graph, lo, method, root)
+    require(ok, f"λ_lo = {lo} is not proved below λ2 by Rump's criterion ({method}): {why}")
+    return f"Rump's criterion on the {method} matrix"
+
+
+def _prove_upper(s: Scenario, hi: Fraction, w: dict[str, Any]) -> str:
+    method = w.get("upper_method", "inertia")
+    require(method in UPPER_METHODS, f"witness 'upper_method' must be one of {list(UPPER_METHODS)}")
+    if method == "gershgorin":
+        require(bool(s.graph.degrees) and hi >= 2 * max(s.graph.degrees), f"λ_hi = {hi} is below 2·max degree")
+        return "Gershgorin"
+    if method == "inertia":
+        require(lambda_max_at_most(s.graph, hi), f"λ_hi = {hi} is not proved ≥ λM")
+        return "exact inertia"
+    from certify.trusted import rump
+
+    ok, why = rump.lambda_max_below(s.graph, hi)
+    require(ok, f"λ_hi = {hi} is not proved above λM by Rump's criterion: {why}")
+    return "Rump's criterion on λ_hi·I − L"
+
+
 def enclosure(s: Scenario, w: dict[str, Any], ctx: Context) -> tuple[Fraction, Fraction]:
     """λ_lo and λ_hi from a witness, re-proved once per pair (cached in the context)."""
     lo, hi = rational(w, "lambda_lo"), rational(w, "lambda_hi")
     key = f"enclosure:{lo}:{hi}"
     if key not in ctx.cache:
-        require(lo > 0 and lambda2_exceeds(s.graph, lo), f"λ_lo = {lo} is not proved below λ2")
-        require(lambda_max_at_most(s.graph, hi), f"λ_hi = {hi} is not proved ≥ λM")
-        ctx.cache[key] = True
+        require(lo > 0, f"λ_lo = {lo} is not positive")
+        how = _methods(w, lo, hi, ctx)
+        ctx.cache[key] = (_prove_lower(s, lo, how), _prove_upper(s, hi, how))
     return lo, hi
 
 
 def _v_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     lo, hi = enclosure(s, c["witness"], ctx)
-    return Verified(f"{float(lo):.6g} < λ2 and λM ≤ {float(hi):.6g}, by exact inertia")
+    how_lo, how_hi = ctx.cache[f"enclosure:{lo}:{hi}"]
+    return Verified(f"{float(lo):.6g} < λ2 ({how_lo}) and λM ≤ {float(hi):.6g} ({how_hi})")
 
 
 def _decide_spectrum(s: Scenario, ctx: Context) -> str | None:

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from typing import Any
 
@@ -199,8 +199,7 @@ def _ellipsoid(tm: TubeModel, mc: ModalContraction | None, say: Callable[[str], 
     inv = {
         **common,
         "rho": _fmt(et.rho),
-        "lambda_lo": _fmt(mc.lambda_lo),
-        "lambda_hi": _fmt(mc.lambda_hi),
+        **mc.enclosure_witness(),
     }
     r2 = et.alpha / (tm.M * sum((abs(v) for row in et.P for v in row), Fraction(0)))
     info = {
@@ -479,8 +478,7 @@ def certify_disagreement(
             "method": "modal",
             "P": [[_fmt(v) for v in r] for r in mc.P],
             "rho": _fmt(mc.rho),
-            "lambda_lo": _fmt(mc.lambda_lo),
-            "lambda_hi": _fmt(mc.lambda_hi),
+            **mc.enclosure_witness(),
             "beta": _fmt(beta),
         },
         info={"beta": float(beta), "rho": float(mc.rho)},
@@ -532,6 +530,8 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
     if enc.lower is not None and enc.upper is not None:
         say("common contraction of the disagreement modes (LMI, bisection on ρ)")
         mc = modal_contraction(s.A, s.B, gain.K, enc.lower, enc.upper)
+        if mc is not None:
+            mc = replace(mc, enclosure=enc.witness())
     t_term = time.perf_counter()
     terminal: Terminal | None = None
     negative = None
