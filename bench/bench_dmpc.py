@@ -1,4 +1,4 @@
-"""Distributed scheme (SPEC §6): certificate time and Algorithm 2 step time against the
+"""Distributed scheme (docs/theory.md §6): certificate time and Algorithm 2 step time against the
 number of agents, for cycles and random 3-regular graphs (printed, not asserted).
 
 The agents are the thesis' §3.5 system (dmpc5: A, B, K with K(1,5) = −0.2443, S2, Δ = 0.3,

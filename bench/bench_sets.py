@@ -1,9 +1,9 @@
 """Benchmark (issue sets/): maximal admissible set of the oscillator example's disagreement
 dynamics on path graphs, M = 4, 8, 16, 32, 64.  Printed, never asserted.
 
-Coordinates of SPEC §2: x = (V⊗I)z with V = [I; −1ᵀ], Φ_D = (W⊗I)Φ(V⊗I), output
+Coordinates of docs/theory.md §2: x = (V⊗I)z with V = [I; −1ᵀ], Φ_D = (W⊗I)Φ(V⊗I), output
 u = (L⊗K)(V⊗I)z, |u_i| ≤ 1/10, K designed for each graph by the modified Riccati equation
-(SPEC §4).  Columns: determination index, rows of the set, rows kept after exact
+(docs/theory.md §4).  Columns: determination index, rows of the set, rows kept after exact
 redundancy removal, float search time, exact verification time (the dual witnesses of the
 stopping step and the minimality point), a tolerance-stop baseline written the usual way
 (stop when a float LP says the next step's rows are within 1e-6 of redundant), and the

@@ -1,4 +1,4 @@
-"""Certificates: frozen values with a closed set of statuses, and the verdict (SPEC §7)."""
+"""Certificates: frozen values with a closed set of statuses, and the verdict (docs/theory.md §7)."""
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ class Certificate:
     Attributes
     ----------
     id : str
-        The SPEC id, e.g. ``"gain.riccati"``; audit findings end in ``.as_published``.
+        The catalogue id, e.g. ``"gain.riccati"``; audit findings end in ``.as_published``.
     title, statement : str
         A short name and the claim in one line of plain math.
     status : Status
@@ -95,7 +95,7 @@ class Certificate:
         return replace(self, elapsed=seconds)
 
     def to_json(self) -> dict[str, Any]:
-        """The bundle form (SPEC §11 keys)."""
+        """The bundle form (docs/theory.md §11 keys)."""
         return {
             "id": self.id,
             "title": self.title,
@@ -125,7 +125,7 @@ def issue(ident: str, status: Status, started: float, *, title: str, statement: 
 
 def verdict_of(certs: Iterable[Certificate | dict[str, Any]]) -> Verdict:
     """CERTIFIED iff every required certificate is PASS; NOT CERTIFIED if a required one
-    FAILs; otherwise INCONCLUSIVE (SPEC §7)."""
+    FAILs; otherwise INCONCLUSIVE (docs/theory.md §7)."""
     statuses = []
     for c in certs:
         if isinstance(c, Certificate):

@@ -1,4 +1,4 @@
-"""Simulation cross-checks (SPEC §8): run the protocols against the certificates.
+"""Simulation cross-checks (docs/theory.md §8): run the protocols against the certificates.
 
 A simulation is evidence, never proof.  A trajectory that contradicts a PASS — an
 infeasible step while recursive and initial feasibility are PASS, or an input outside U —

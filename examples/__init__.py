@@ -1,1 +1,1 @@
-"""The shipped scenarios (SPEC §10), installed as the package ``certify._examples``."""
+"""The shipped scenarios (docs/theory.md §10), installed as the package ``certify._examples``."""

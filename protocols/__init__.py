@@ -1,5 +1,5 @@
 """Protocol simulations: the linear protocol, Algorithm 1 (tube MPC, with the disturbance
-families of SPEC §8) and Algorithm 2 (distributed MPC with explicit message passing,
+families of docs/theory.md §8) and Algorithm 2 (distributed MPC with explicit message passing,
 :mod:`protocols.dmpc`).  Simulations only cross-check certificates; they never certify."""
 
 from protocols.disturbances import box_vertices, make_family

@@ -1,4 +1,4 @@
-"""Disturbance families of SPEC §8, seeded and reproducible.
+"""Disturbance families of docs/theory.md §8, seeded and reproducible.
 
 * ``random`` — uniform in W (boxes) or a random convex combination of W's vertices;
 * ``vertex`` — a random vertex of W at every step (bang-bang);

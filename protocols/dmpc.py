@@ -1,4 +1,4 @@
-"""Algorithm 2 of the thesis (Chapter 3; SPEC §6): distributed MPC with assumed
+"""Algorithm 2 of the thesis (Chapter 3; docs/theory.md §6): distributed MPC with assumed
 neighbour trajectories, simulated with explicit message passing.
 
 Simulation only: nothing here certifies.  Each :class:`Agent` owns its state, its last
@@ -317,7 +317,7 @@ class DmpcTrajectory:
     messages_log: list[dict[int, dict[int, np.ndarray]]] = field(default_factory=list, repr=False)
 
     def summary(self) -> dict[str, Any]:
-        """Per-run cross-check summary (SPEC §8)."""
+        """Per-run cross-check summary (docs/theory.md §8)."""
         st = self.steps
         if not st:
             return {"steps": 0}
@@ -387,7 +387,7 @@ def _broadcast(agents: list[Agent], keep_log: bool, log: list[dict[int, dict[int
 
 
 def simulate_dmpc(data: DmpcData, x0: np.ndarray, *, steps: int, keep_messages: bool = False) -> DmpcTrajectory:
-    """Run Algorithm 2 for ``steps`` steps from ``x0`` (M × n), undisturbed (SPEC §6)."""
+    """Run Algorithm 2 for ``steps`` steps from ``x0`` (M × n), undisturbed (docs/theory.md §6)."""
     M, n, N = data.agents, data.n, data.horizon
     X0 = np.asarray(x0, dtype=float).reshape(M, n)
     agents = make_agents(data, X0)

@@ -1,4 +1,4 @@
-"""Simulation of the linear protocol and of Algorithm 1 (thesis Chapter 2; SPEC §5, §8).
+"""Simulation of the linear protocol and of Algorithm 1 (thesis Chapter 2; docs/theory.md §5, §8).
 
 Simulation only: nothing here certifies.  The MPC problem (Problem 2) is built once with
 cvxpy Parameters (the measured state) and re-solved with Clarabel at every step.  An
@@ -73,7 +73,7 @@ class Trajectory:
     steps: list[StepRecord] = field(default_factory=list)
 
     def summary(self, bound: float | None) -> dict[str, object]:
-        """Per-family cross-check summary (SPEC §8)."""
+        """Per-family cross-check summary (docs/theory.md §8)."""
         k = len(self.steps)
         tail = self.steps[int(0.8 * k) :] if k else []
         dis = [s.disagreement for s in self.steps]

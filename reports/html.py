@@ -79,14 +79,13 @@ def _audit(certs: list[dict[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for c in certs:
         reason = c.get("reason", "")
-        groups = re.findall(r"\bitems? ([0-9][0-9, –and-]*)", reason) if "§9" in reason else []
-        nums = sorted({int(x) for grp in groups for x in re.findall(r"\d+", grp)})
+        nums = sorted({int(x) for x in re.findall(r"§9\.([0-9]+)", reason)})
         if c["id"].endswith(".as_published") or nums:
             out.append(
                 {
                     "id": c["id"],
                     "status": c["status"],
-                    "spec_items": [str(v) for v in nums] or ["—"],
+                    "errors": [f"§9.{v}" for v in nums] or ["—"],
                     "reason": c.get("reason", ""),
                 }
             )

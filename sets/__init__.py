@@ -1,4 +1,4 @@
-"""The exact polytope engine under every MPC certificate (SPEC §5).
+"""The exact polytope engine under every MPC certificate (docs/theory.md §5).
 
 Float LPs (HiGHS) search; exact LP-duality witnesses, rebuilt over the rationals from the
 final basis, prove.  ``sets`` knows nothing of agents or graphs.

@@ -1,4 +1,4 @@
-"""`certify check` (SPEC §7): exact re-verification, and tampering is detected by name."""
+"""`certify check` (docs/theory.md §7): exact re-verification, and tampering is detected by name."""
 
 import copy
 import json

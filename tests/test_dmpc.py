@@ -1,4 +1,4 @@
-"""The distributed scheme (thesis Chapter 3, SPEC §6): the dmpc5 design of thesis §3.5,
+"""The distributed scheme (thesis Chapter 3, docs/theory.md §6): the dmpc5 design of thesis §3.5,
 its as-published variant, the exact witnesses, and Hypothesis laws over random
 semi-stable systems."""
 
@@ -65,9 +65,9 @@ def _floats(s):
 
 
 def test_dmpc5_statuses(dmpc5):
-    """Thesis §3.5 with K(1,5) = −0.2443 (SPEC §9 item 6): the modes decrease V, the
+    """Thesis §3.5 with K(1,5) = −0.2443 (docs/theory.md §9.6): the modes decrease V, the
     tightened inputs keep room, k = 0 and k = 1 are feasible; β_s = 13.9 is far too large
-    (SPEC §9 item 7); recursive feasibility stays undecided (SPEC §9 item 9)."""
+    (docs/theory.md §9.7); recursive feasibility stays undecided (docs/theory.md §9.9)."""
     c = _by(dmpc5)
     assert c["system.semistable"].status is Status.PASS
     assert c["dmpc.mode_decrease"].status is Status.PASS
@@ -75,7 +75,7 @@ def test_dmpc5_statuses(dmpc5):
     assert c["dmpc.initial_feasibility"].status is Status.PASS
     assert c["dmpc.terminal_admissible"].status is Status.FAIL
     assert c["dmpc.recursive_feasibility"].status is Status.INCONCLUSIVE
-    assert "§9 item 9" in c["dmpc.recursive_feasibility"].reason
+    assert "§9.9" in c["dmpc.recursive_feasibility"].reason
     assert dmpc5.verdict is Verdict.NOT_CERTIFIED
 
 
@@ -91,7 +91,7 @@ def test_largest_admissible_beta_matches_an_independent_float_computation(dmpc5)
 
 
 def test_inverse_optimality_recovers_R_about_11_BtS2B(dmpc5):
-    """SPEC §9 item 6: the corrected K is K = −R⁻¹BᵀS2A with R ≈ 11·BᵀS2B; the printed
+    """docs/theory.md §9.6: the corrected K is K = −R⁻¹BᵀS2A with R ≈ 11·BᵀS2B; the printed
     4-digit K is not exactly of that form (an exact kernel-vector refutation)."""
     c = _by(dmpc5)["dmpc.inverse_optimality"]
     assert not c.required
@@ -102,16 +102,16 @@ def test_inverse_optimality_recovers_R_about_11_BtS2B(dmpc5):
 
 
 def test_published_gain_fails_the_mode_decrease_and_the_audit_findings(published):
-    """SPEC §9 item 6 (K(1,5) = −2.443 makes A + λBK unstable) and item 10 (the local
+    """docs/theory.md §9.6 (K(1,5) = −2.443 makes A + λBK unstable) and item 10 (the local
     terminal set does not bound the input), each with an exact refutation."""
     c = _by(published)
     assert c["dmpc.mode_decrease"].status is Status.FAIL
     assert c["dmpc.mode_decrease"].witness["refutation"] == "increase_on_D"
-    assert "§9 item 6" in c["dmpc.mode_decrease"].reason
+    assert "§9.6" in c["dmpc.mode_decrease"].reason
     assert c["gain.riccati"].status is Status.FAIL
     t = c["dmpc.terminal_set.as_published"]
-    assert t.status is Status.FAIL and "§9 item 10" in t.reason
-    assert c["dmpc.terminal_admissible"].status is Status.FAIL and "§9 item 7" in c["dmpc.terminal_admissible"].reason
+    assert t.status is Status.FAIL and "§9.10" in t.reason
+    assert c["dmpc.terminal_admissible"].status is Status.FAIL and "§9.7" in c["dmpc.terminal_admissible"].reason
     # the deviation of agent 1 excites the unstable mode: ρ(A + λBK) > 1 at λ = λ_M
     A, B, K, S2, L = _floats(published.scenario)
     lam = np.linalg.eigvalsh(L)

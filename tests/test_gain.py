@@ -1,5 +1,5 @@
-"""The gain certificate (SPEC §4), reproduced where the thesis is right and refuted
-where it is wrong (Table 2.1, SPEC §9 items 1, 2, 6)."""
+"""The gain certificate (docs/theory.md §4), reproduced where the thesis is right and refuted
+where it is wrong (Table 2.1, docs/theory.md §9.1, §9.2, §9.6)."""
 
 from fractions import Fraction
 
@@ -36,7 +36,7 @@ def test_dare_special_case_matches_scipy():
 
 
 def test_designed_oscillator_gain_solves_the_modified_riccati_equation():
-    """Thesis §2.6 / SPEC §4 with the corrected sign: residual ≤ 1e-10·‖P‖."""
+    """Thesis §2.6 / docs/theory.md §4 with the corrected sign: residual ≤ 1e-10·‖P‖."""
     s = loads_scenario(example_text("oscillators"))
     ev = np.linalg.eigvalsh(np.array(s.laplacian, dtype=float))
     lam2, lamM = ev[1], ev[-1]
@@ -66,7 +66,7 @@ def test_seed_examples_gain_pass_and_modes_schur(name):
 
 def test_table_2_1_gain_fails_because_modes_are_not_schur():
     """Thesis Table 2.1 (P = [9.1328 1.1642; 1.1642 9.1328], K = [-0.4052 0.2078]):
-    SPEC §9 item 2 — the modes are not Schur, so FAIL (not INCONCLUSIVE)."""
+    docs/theory.md §9.2 — the modes are not Schur, so FAIL (not INCONCLUSIVE)."""
     r = _by_id(run_certificates(loads_scenario(example_text("oscillators_as_published"))))
     g = r["gain.riccati"]
     assert g.status is Status.FAIL
@@ -74,7 +74,7 @@ def test_table_2_1_gain_fails_because_modes_are_not_schur():
     assert max(g.info["mode_spectral_radii"]) > 1
     pub = r["gain.as_published"]
     assert pub.status is Status.FAIL and not pub.required
-    assert "SPEC §9 item 1" in pub.reason and "SPEC §9 item 2" in pub.reason
+    assert "docs/theory.md §9.1" in pub.reason and "docs/theory.md §9.2" in pub.reason
 
 
 def test_lemma5_as_printed_is_not_refuted_for_a_schur_A():
@@ -84,7 +84,7 @@ def test_lemma5_as_printed_is_not_refuted_for_a_schur_A():
 
 
 def test_dmpc5_gain_thesis_3_5():
-    """Thesis §3.5, SPEC §9 item 6: K(1,5) = −0.2443 stabilises the modes, −2.443 does not."""
+    """Thesis §3.5, docs/theory.md §9.6: K(1,5) = −0.2443 stabilises the modes, −2.443 does not."""
     good = _by_id(run_certificates(loads_scenario(example_text("dmpc5"))))
     bad = _by_id(run_certificates(loads_scenario(example_text("dmpc5_as_published"))))
     assert good["system.semistable"].status is Status.PASS

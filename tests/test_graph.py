@@ -1,4 +1,4 @@
-"""Graph certificates (SPEC §3): exact spectrum enclosures by sparse inertia."""
+"""Graph certificates (docs/theory.md §3): exact spectrum enclosures by sparse inertia."""
 
 from fractions import Fraction
 

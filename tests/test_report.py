@@ -98,7 +98,7 @@ def test_audit_section_lists_the_errata_with_their_items(bundles):
         ("dmpc.terminal_admissible", "7"),
     ):
         row = audit[audit.index(f"#cert-{ident}") :].split("</tr>")[0]
-        assert re.search(rf"<td>[0-9, ]*\b{item}\b[0-9, ]*</td>", row), (ident, row[:300])
+        assert re.search(rf"<td>[§0-9., ]*§9\.{item}\b[§0-9., ]*</td>", row), (ident, row[:300])
 
 
 def test_scenario_strings_are_escaped():

@@ -1,4 +1,4 @@
-"""Scenario files (SPEC §11): every shipped example loads; malformed input is one clear
+"""Scenario files (docs/theory.md §11): every shipped example loads; malformed input is one clear
 ScenarioError naming the field (exit 2 on the command line, no traceback)."""
 
 import subprocess

@@ -217,7 +217,7 @@ def test_maximal_admissible_set_is_admissible_invariant_and_final(n, entries, de
 
 def test_shrinking_sequence_needs_the_limit_argument():
     """With Y_t shrinking, next-step redundancy is not a sound stop: at t = 1 the step-2
-    rows are implied, yet a much later, tighter Y_t still cuts the set (SPEC §5)."""
+    rows are implied, yet a much later, tighter Y_t still cuts the set (docs/theory.md §5)."""
     Phi = [[F(1, 2), F(0)], [F(0), F(99, 100)]]
     C = [[1, 1]]
 

@@ -1,4 +1,4 @@
-"""The tube certificates (SPEC §5, thesis Chapter 2): the seed examples certify, scenarios
+"""The tube certificates (docs/theory.md §5, thesis Chapter 2): the seed examples certify, scenarios
 that must not certify fail the right certificate, relabelling and monotonicity laws."""
 
 import copy
@@ -35,7 +35,7 @@ def _ids(r):
 
 @pytest.mark.parametrize("name", ["oscillators", "stable", "unstable"])
 def test_seed_examples_are_certified_with_exact_witnesses(name):
-    """Thesis §2.6 with the corrected design (SPEC §4, §5): every tube certificate PASS."""
+    """Thesis §2.6 with the corrected design (docs/theory.md §4, §5): every tube certificate PASS."""
     r = _run(example_text(name))
     assert r.verdict is Verdict.CERTIFIED
     c = _ids(r)
@@ -46,7 +46,7 @@ def test_seed_examples_are_certified_with_exact_witnesses(name):
 
 
 def test_unstable_agents_agree_but_diverge():
-    """SPEC §9 item 5: for unstable A only the disagreement is bounded."""
+    """docs/theory.md §9.5: for unstable A only the disagreement is bounded."""
     mode = _ids(_run(example_text("unstable")))["tube.consensus_mode"]
     assert mode.witness["class"] == "unstable" and "diverge" in mode.info["meaning"]
 
@@ -165,14 +165,14 @@ def test_designed_gain_is_the_one_the_tube_uses():
 
 
 def test_thesis_terminal_set_fails_condition_ii():
-    """Thesis Lemma 6 (SPEC §9 items 3, 4): the nominal maximal admissible set ⊖ R_N is not
+    """Thesis Lemma 6 (docs/theory.md §9.3, §9.4): the nominal maximal admissible set ⊖ R_N is not
     robustly invariant; the audit FAILs with an exact counterexample while the corrected
     construction certifies the same scenario."""
     r = _run(example_text("oscillators_audit"))
     c = _ids(r)
     pub = c["tube.terminal.as_published"]
     assert pub.status is Status.FAIL and not pub.required
-    assert "erratum 4" in pub.reason and "erratum 3" in pub.reason
+    assert "§9.4" in pub.reason and "§9.3" in pub.reason
     assert c["gain.as_published"].status is Status.FAIL
     assert r.verdict is Verdict.CERTIFIED
     findings = {f.subject: f for f in check_bundle(make_bundle(r, crosscheck={}, command="test"))}

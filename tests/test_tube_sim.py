@@ -1,4 +1,4 @@
-"""Algorithm 1 simulator and the cross-checks (SPEC §8): determinism, recorded quantities
+"""Algorithm 1 simulator and the cross-checks (docs/theory.md §8): determinism, recorded quantities
 recomputed independently, soundness of CERTIFIED verdicts under vertex and adversarial
 disturbances, and the soundness alarm."""
 
@@ -144,7 +144,7 @@ _DEEP = os.environ.get("HYPOTHESIS_PROFILE") == "deep"
 )
 @given(small_tube_scenarios())
 def test_certified_implies_no_simulated_violation(s):
-    """SPEC §7/§8 soundness: CERTIFIED ⇒ 100-step vertex and adversarial simulations stay
+    """docs/theory.md §7/§8 soundness: CERTIFIED ⇒ 100-step vertex and adversarial simulations stay
     feasible, inside the input bound, and end inside the certified disagreement bound."""
     r = run_certificates(s)
     note(str([repr(c) for c in r.certificates]))

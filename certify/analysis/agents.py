@@ -1,4 +1,4 @@
-"""Agent analysis (SPEC §3): controllability, the spectral class of A, semi-stability
+"""Agent analysis (docs/theory.md §3): controllability, the spectral class of A, semi-stability
 and the consensusability condition for single-input agents."""
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def certify_controllable(A: Matrix, B: Matrix) -> Certificate:
 
 
 def certify_semistable(A: Matrix) -> Certificate:
-    """system.semistable (SPEC §3)."""
+    """system.semistable (docs/theory.md §3)."""
     with Timer() as t:
         ok, why = semistability(A)
     return Certificate(

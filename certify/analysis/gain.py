@@ -1,4 +1,4 @@
-"""The consensus gain and the modified Riccati inequality (SPEC §4).
+"""The consensus gain and the modified Riccati inequality (docs/theory.md §4).
 
 Float search, exact proof: the gain is designed (or P is found) in floating point, then
 P and K are rationalised and gain.riccati is PASS only when exact LDLᵀ proves P ≻ 0,
@@ -59,7 +59,7 @@ def _float_or_none(q: Fraction | None) -> float | None:
 
 @dataclass(frozen=True, slots=True)
 class GainDesign:
-    """A float design of the modified Riccati equation (SPEC §4)."""
+    """A float design of the modified Riccati equation (docs/theory.md §4)."""
 
     P: np.ndarray
     K: np.ndarray
@@ -263,7 +263,7 @@ def _margin(s: Scenario, K: Matrix, P: Matrix, Q: Matrix, R: Matrix, enc: Spectr
 def certify_gain(
     s: Scenario, enc: SpectralEnclosure, lam2: float, lam_max: float, eigenvalues: tuple[float, ...]
 ) -> GainResult:
-    """gain.riccati (SPEC §4): design or take K, find or take P, prove exactly."""
+    """gain.riccati (docs/theory.md §4): design or take K, find or take P, prove exactly."""
     base: dict[str, Any] = dict(
         id="gain.riccati",
         title="Consensus gain (modified Riccati inequality)",
@@ -418,7 +418,7 @@ def certify_cost_bound(s: Scenario, gain: GainResult) -> Certificate:
 
 
 def certify_lemma5_as_published(s: Scenario, gain: GainResult, lam2: float, lam_max: float) -> Certificate:
-    """gain.as_published: the thesis' Lemma 5 inequality as printed (SPEC §9 item 1).
+    """gain.as_published: the thesis' Lemma 5 inequality as printed (docs/theory.md §9.1).
 
     As printed, AᵀPA − (c²λM² − 2cλM)·AᵀPB(R + BᵀPB)⁻¹BᵀPA + λM Q − P ≺ 0, and
     c²λM² − 2cλM = −γ < 0, so it reads AᵀPA − P ≺ −γ·X − λM Q ⪯ 0: A must be Schur.
@@ -432,7 +432,7 @@ def certify_lemma5_as_published(s: Scenario, gain: GainResult, lam2: float, lam_
     )
     with Timer() as t:
         schur = is_schur(charpoly(s.A))
-    info: dict[str, Any] = {"spec_item": "SPEC §9 item 1"}
+    info: dict[str, Any] = {"spec_item": "docs/theory.md §9.1"}
     extra = []
     if s.P is not None and s.Q is not None and s.R is not None:
         a, b, p, q, r = _f(s.A), _f(s.B), _f(s.P), _f(s.Q), _f(s.R)
@@ -443,7 +443,7 @@ def certify_lemma5_as_published(s: Scenario, gain: GainResult, lam2: float, lam_
         info["given_P_mare_residual_eigenvalues"] = [float(v) for v in ev]
         extra.append(
             "the given P does not solve the modified Riccati equation: AᵀPA − P + λM·Q − γX "
-            f"has eigenvalues {', '.join(f'{v:.4g}' for v in ev)}, not −ε, −ε (SPEC §9 item 2)"
+            f"has eigenvalues {', '.join(f'{v:.4g}' for v in ev)}, not −ε, −ε (docs/theory.md §9.2)"
         )
     if not schur:
         return Certificate(
@@ -452,8 +452,8 @@ def certify_lemma5_as_published(s: Scenario, gain: GainResult, lam2: float, lam_
             reason=(
                 "as printed the inequality forces AᵀPA − P ≺ 0, i.e. A Schur, and A is not Schur "
                 "(exact Schur–Cohn), so no P satisfies it; the sign of the AᵀPB(R+BᵀPB)⁻¹BᵀPA term is "
-                "flipped (SPEC §4 has the correct form), 1/N should be 1/M, and the condition is "
-                "sufficient, not necessary and sufficient (SPEC §9 item 1)" + ("; " + "; ".join(extra) if extra else "")
+                "flipped (docs/theory.md §4 has the correct form), 1/N should be 1/M, and the condition is "
+                "sufficient, not necessary and sufficient (docs/theory.md §9.1)" + ("; " + "; ".join(extra) if extra else "")
             ),
             elapsed=t.seconds,
             info=info,
@@ -464,7 +464,7 @@ def certify_lemma5_as_published(s: Scenario, gain: GainResult, lam2: float, lam_
         exact=False,
         reason=(
             "A is Schur, so the printed (sign-flipped) inequality can be feasible; it is still not the "
-            "condition that certifies the modes (SPEC §9 item 1; SPEC §4 has the correct form)"
+            "condition that certifies the modes (docs/theory.md §9.1; docs/theory.md §4 has the correct form)"
             + ("; " + "; ".join(extra) if extra else "")
         ),
         elapsed=t.seconds,

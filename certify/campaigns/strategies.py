@@ -155,7 +155,7 @@ def scenario_documents(
     kinds: tuple[str, ...] | None = None,
     steps: int = 20,
 ) -> dict[str, Any]:
-    """A whole valid scenario as a plain dict (see SPEC §11), for either scheme."""
+    """A whole valid scenario as a plain dict (see docs/theory.md §11), for either scheme."""
     g = draw(connected_graphs(min_agents=max(min_agents, 2), max_agents=max_agents))
     L = laplacian_of(g)
     M = len(L)

@@ -1,4 +1,4 @@
-"""Certificates of the distributed MPC scheme (thesis Chapter 3, Algorithm 2; SPEC §6).
+"""Certificates of the distributed MPC scheme (thesis Chapter 3, Algorithm 2; docs/theory.md §6).
 
 Floats search (the local problems at k = 0 and k = 1, least-squares R); every PASS
 rests on exact rational arithmetic in :mod:`certify.trusted.dmpc_model`.  Local checks are
@@ -6,7 +6,7 @@ computed once per distinct (degree, Ω_i = Σ_{j∈N_i} Δ_j): agents are identi
 1000-agent cycle costs what a 5-agent cycle does (initial feasibility, which depends on
 each agent's initial state, is the exception and is per agent).
 
-The thesis' recursive-feasibility proof (Theorem 3) does not hold (SPEC §9 items 8–10,
+The thesis' recursive-feasibility proof (Theorem 3) does not hold (docs/theory.md §9.8–§9.10,
 docs/dmpc.md), so dmpc.recursive_feasibility is INCONCLUSIVE unless a proved condition is
 verified; this version has none, and says so.
 """
@@ -231,7 +231,7 @@ def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
         info=info,
         reason=(
             f"V does not decrease along the linear protocol: x = (V⊗I)z ∈ D with V(Φx) − V(x) = {gain:.3g} ≥ 0 "
-            "(exact witness z)" + (" — SPEC §9 item 6: K(1,5) = −2.443 as printed" if s.audit else "")
+            "(exact witness z)" + (" — docs/theory.md §9.6: K(1,5) = −2.443 as printed" if s.audit else "")
         ),
     )
 
@@ -240,7 +240,7 @@ def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
 
 
 def certify_terminal_admissible(s: Scenario) -> tuple[Certificate, Fraction | None]:
-    """β_s²·d_i·q_r ≤ g_r² for every degree and input row (SPEC §6); largest β_s."""
+    """β_s²·d_i·q_r ≤ g_r² for every degree and input row (docs/theory.md §6); largest β_s."""
     assert s.S2 is not None and s.K is not None and s.beta_s is not None
     ident, title = "dmpc.terminal_admissible", "Inputs of the linear protocol inside Ω"
     st = "β_s²·L_ii·(G_rK)S2⁻¹(G_rK)ᵀ ≤ g_r² for every agent i and input row r: u = (L⊗K)x ∈ U for every x ∈ Ω"
@@ -279,7 +279,7 @@ def certify_terminal_admissible(s: Scenario) -> tuple[Certificate, Fraction | No
             f"β_s = {float(s.beta_s):g} is too large: {bmax_txt}.  Counterexample: x with x_i = α·S2⁻¹(G_rK)ᵀ "
             f"at agent {i + 1} "
             f"(α = {float(alpha):.4g}), zero elsewhere, lies in Ω and gives input row {r + 1} the value "
-            f"{float(alpha * dmax * q[r]):.4g} > {float(s.u_h[r]):g}" + (" — SPEC §9 item 7" if s.audit else "")
+            f"{float(alpha * dmax * q[r]):.4g} > {float(s.u_h[r]):g}" + (" — docs/theory.md §9.7" if s.audit else "")
         ),
     ), bmax2
 
@@ -353,7 +353,7 @@ def certify_tightened_inputs(s: Scenario) -> Certificate:
     )
     method = (
         "exact: squared Euclidean norms, rational upper bounds of their square roots; one computation per distinct "
-        "(d_i, Ω_i); deviations through A + d_iBK and neighbour error Σ_{j∈N_i}Δ_j (SPEC §9 item 8)"
+        "(d_i, Ω_i); deviations through A + d_iBK and neighbour error Σ_{j∈N_i}Δ_j (docs/theory.md §9.8)"
     )
     done = _maker(ident, title, st, method=method)
     cs = cases(s)
@@ -581,7 +581,7 @@ def _fl(v: Any) -> np.ndarray:
 
 
 def certify_recursive(s: Scenario) -> Certificate:
-    """INCONCLUSIVE: no proved condition is checked in this version (SPEC §6, §9 item 9)."""
+    """INCONCLUSIVE: no proved condition is checked in this version (docs/theory.md §6, §9.9)."""
     return Certificate(
         id="dmpc.recursive_feasibility",
         title="Recursive feasibility of Algorithm 2",
@@ -592,15 +592,16 @@ def certify_recursive(s: Scenario) -> Certificate:
         depends_on=("dmpc.tightened_inputs", "dmpc.initial_feasibility"),
         reason=(
             "the thesis' proof (Theorem 3) does not hold: P_i has no tightened constraints and the Pontryagin differences "
-            "run the wrong way (SPEC §9 item 9); the deviation propagation and neighbour error are misprinted (item 8); the "
-            "local terminal set does not bound the input at the appended step (item 10).  No sufficient condition is "
-            "proved in mascert (docs/dmpc.md), so the claim is neither proved nor refuted; simulations are evidence only"
+            "run the wrong way (docs/theory.md §9.9); the deviation propagation and neighbour error are misprinted "
+            "(§9.8); the local terminal set does not bound the input at the appended step (§9.10).  No sufficient "
+            "condition is proved in mascert (docs/dmpc.md), so the claim is neither proved nor refuted; "
+            "simulations are evidence only"
         ),
     )
 
 
 def certify_terminal_set_as_published(s: Scenario) -> Certificate:
-    """SPEC §9 item 10: x_i = 0 always lies in X_i^f, yet its linear input is unbounded."""
+    """docs/theory.md §9.10: x_i = 0 always lies in X_i^f, yet its linear input is unbounded."""
     assert s.K is not None and s.beta_s is not None
     ident = "dmpc.terminal_set.as_published"
     st = "the local terminal set X_i^f = {x_i : x_iᵀΣ_j S2(x_i − x̂_j(k+N|k)) ≤ β_s²/M} bounds the linear input (thesis §3.3)"
@@ -623,7 +624,7 @@ def certify_terminal_set_as_published(s: Scenario) -> Certificate:
         method="exact counterexample",
         witness={"agent": i + 1, "neighbour": j + 1, "row": r + 1, "x_hat_j": _fvec(xhat_j)},
         reason=(
-            f"SPEC §9 item 10: x_{i + 1} = 0 satisfies the terminal constraint (0 ≤ β_s²/M) whatever the neighbours "
+            f"docs/theory.md §9.10: x_{i + 1} = 0 satisfies the terminal constraint (0 ≤ β_s²/M) whatever the neighbours "
             f"predict, but with x̂_{j + 1}(k+N) = the witness and the other neighbours at 0, input row {r + 1} of the linear "
             f"protocol is {float(2 * s.u_h[r]):g} = 2·g_{r + 1}"
         ),
@@ -634,7 +635,7 @@ def certify_terminal_set_as_published(s: Scenario) -> Certificate:
 
 
 def certify_dmpc(s: Scenario, enc: SpectralEnclosure, *, progress: Any = None) -> DmpcResult:
-    """Every dmpc.* certificate of SPEC §6 (and the audit findings with ``audit``)."""
+    """Every dmpc.* certificate of docs/theory.md §6 (and the audit findings with ``audit``)."""
     say = progress or (lambda _m: None)
     certs: list[Certificate] = []
     say("dmpc: S2, modes, terminal admissibility")

@@ -1,4 +1,4 @@
-"""Exact model of the distributed scheme (thesis Chapter 3; SPEC §6).
+"""Exact model of the distributed scheme (thesis Chapter 3; docs/theory.md §6).
 
 Everything here is exact rational arithmetic; ``certify run`` uses it to decide the
 dmpc.* certificates and ``certify check`` uses it again to re-verify their witnesses.

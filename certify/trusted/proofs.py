@@ -109,7 +109,7 @@ def is_controllable(A: Matrix, B: Matrix) -> bool:
 
 
 def semistability(A: Matrix) -> tuple[bool, str]:
-    """Semi-stability of A (SPEC §3): p(1) = 0 ≠ p'(1) and p(z)/(z − 1) Schur, where p is
+    """Semi-stability of A (docs/theory.md §3): p(1) = 0 ≠ p'(1) and p(z)/(z − 1) Schur, where p is
     the characteristic polynomial.  Returns (holds, which condition decided)."""
     p = charpoly(A)
     one = Fraction(1)
@@ -129,7 +129,7 @@ def closed_loop(A: Matrix, B: Matrix, K: Matrix, lam: Fraction) -> Matrix:
 
 
 def riccati_lhs(A: Matrix, B: Matrix, K: Matrix, P: Matrix, Q: Matrix, R: Matrix, lam: Fraction) -> Matrix:
-    """M(λ) = (A + λBK)ᵀ P (A + λBK) − P + λQ + λ² KᵀRK (SPEC §4)."""
+    """M(λ) = (A + λBK)ᵀ P (A + λBK) − P + λQ + λ² KᵀRK (docs/theory.md §4)."""
     F = closed_loop(A, B, K, lam)
     return add(
         sub(matmul(matmul(transpose(F), P), F), P),
@@ -161,7 +161,7 @@ def disagreement_cost(x0: Matrix, P: Matrix) -> Fraction:
 
 def disagreement_matrix(A: Matrix, B: Matrix, K: Matrix, g: Graph) -> Matrix:
     """Φ restricted to the disagreement subspace D in the rational basis
-    x = (V ⊗ I_n) z, V = [I_{M−1}; −1ᵀ] (SPEC §2): Φ_D = (W ⊗ I)Φ(V ⊗ I) where
+    x = (V ⊗ I_n) z, V = [I_{M−1}; −1ᵀ] (docs/theory.md §2): Φ_D = (W ⊗ I)Φ(V ⊗ I) where
     W = [I_{M−1}, 0] picks the first M − 1 agents (a left inverse of V on D)."""
     L = g.dense()
     m = len(L)

@@ -1,7 +1,7 @@
-"""The exact model of the tube-based robust MPC (SPEC §5), shared by ``certify run`` and
+"""The exact model of the tube-based robust MPC (docs/theory.md §5), shared by ``certify run`` and
 ``certify check``: no floats, no solver.
 
-Coordinates (SPEC §2): x ∈ R^{Mn} stacked; the disagreement part in the rational basis
+Coordinates (docs/theory.md §2): x ∈ R^{Mn} stacked; the disagreement part in the rational basis
 x = (V⊗I)z, V = [I_{M−1}; −1ᵀ]; T = (W⊗I)Π maps x to z (W = [I_{M−1}, 0]) and satisfies
 TΦ = Φ_D T, Φ_D = TΦ(V⊗I).  The input is u = (L⊗K)x + c; on a D-cylinder
 (L⊗K)x = C_D z with C_D = (L⊗K)(V⊗I).

@@ -37,7 +37,7 @@ def certify_terminal_as_published(tm: TubeModel) -> Certificate:
     base: dict[str, Any] = dict(id="tube.terminal.as_published", title=title, statement=statement)
     cylinder = (
         "in the full state space X^f is a cylinder along the consensus subspace and is not bounded "
-        "(thesis erratum 3); it is computed here in disagreement coordinates"
+        "(thesis error, docs/theory.md §9.3); it is computed here in disagreement coordinates"
     )
     if (tm.M - 1) * tm.n > AUDIT_DIM:
         return Certificate(
@@ -103,7 +103,8 @@ def certify_terminal_as_published(tm: TubeModel) -> Certificate:
         reason=(
             f"condition (ii) fails for the thesis' terminal set: a point z ∈ X^f_N and the worst disturbance "
             f"leave facet {i} "
-            f"by {float(gap):.3g}, so Lemma 6's argument does not give recursive feasibility (thesis erratum 4); {cylinder}"
+            f"by {float(gap):.3g}, so Lemma 6's argument does not give recursive feasibility "
+            f"(thesis error, docs/theory.md §9.4); {cylinder}"
         ),
         info=info,
         **base,

@@ -498,7 +498,7 @@ def certify_consensus_mode(s: Scenario) -> Certificate:
         "marginal": "the agreed trajectory x⁺ = Ax stays on a bounded orbit when the unit-circle eigenvalues are semisimple",
         "unstable": (
             "the agents agree but diverge together: x⁺ = Ax is unstable, so the state is not confined "
-            "to a bounded set (thesis erratum 5); only the disagreement is"
+            "to a bounded set (thesis error, docs/theory.md §9.5); only the disagreement is"
         ),
     }.get(kind, "the class of A could not be decided")
     return _issue(
