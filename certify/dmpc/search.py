@@ -73,14 +73,28 @@ def k0_optimum(
     return None
 
 
+_HESSIANS: dict[int, tuple[list[list[Fraction]], Any, Any]] = {}
+
+
+def _hessian(T: list[list[Fraction]]) -> tuple[Any, Any]:
+    """T and TᵀT as FLINT matrices, once per degree class (T is shared, never mutated)."""
+    hit = _HESSIANS.get(id(T))
+    if hit is None or hit[0] is not T:
+        nv = len(T)
+        Tm = flint.fmpq_mat(nv, nv, [_fq(v) for r in T for v in r])
+        if len(_HESSIANS) > 256:
+            _HESSIANS.clear()
+        hit = _HESSIANS[id(T)] = (T, Tm, Tm.transpose() * Tm)  # ‖Tu − q‖² has gradient 2(TᵀT u − Tᵀq)
+    return hit[1], hit[2]
+
+
 def _kkt_solve(
     s: Scenario, T: list[list[Fraction]], q: list[Fraction], active: Sequence[tuple[int, int]]
 ) -> tuple[list[Vector], dict[str, Any]] | None:
     N, m = s.horizon, s.m
     G, g = s.u_H, s.u_h
     nv, na = N * m, len(active)
-    Tm = flint.fmpq_mat(nv, nv, [_fq(v) for r in T for v in r])
-    H = Tm.transpose() * Tm  # objective ‖Tu − q‖² has gradient 2(TᵀT u − Tᵀq)
+    Tm, H = _hessian(T)
     qv = flint.fmpq_mat(nv, 1, [_fq(v) for v in q])
     rhs_top = Tm.transpose() * qv
     KKT = flint.fmpq_mat(nv + na, nv + na)

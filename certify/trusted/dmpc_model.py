@@ -309,22 +309,22 @@ def _fq(v: Fraction) -> Any:
     return flint.fmpq(v.numerator, v.denominator)
 
 
-def _affine_c(s: Scenario, data: LocalData) -> tuple[list[list[Fraction]], list[Fraction]]:
-    """c = T·u − q as exact matrices over the stacked inputs u = (u(0), …, u(N−1)):
-    x(t) = A^t x0 + Σ_{s<t} A^{t−1−s}B u(s), c(t) = u(t) − K(d·x(t) − ŝ(t))."""
+_INPUT_MAPS: dict[tuple[int, int], tuple[Scenario, list[list[Fraction]]]] = {}
+
+
+def _input_map(s: Scenario, degree: int) -> list[list[Fraction]]:
+    """T of :func:`_affine_c`: it depends on the agent's degree only, so it is built once
+    per degree class (cached while the scenario object lives; never mutated)."""
+    hit = _INPUT_MAPS.get((id(s), degree))
+    if hit is not None and hit[0] is s:
+        return hit[1]
     assert s.K is not None
     N, m = s.horizon, s.m
-    d = Fraction(data.degree)
-    dK = scale(d, s.K)
-    # A^p B for p = 0..N−1 and A^t x0
-    apb = [s.B]
+    dK = scale(Fraction(degree), s.K)
+    apb = [s.B]  # A^p B for p = 0..N−1
     for _ in range(N):
         apb.append(matmul(s.A, apb[-1]))
-    ax = [tuple(data.x0)]
-    for _ in range(N):
-        ax.append(matvec(s.A, ax[-1]))
     T = [[Fraction(0)] * (N * m) for _ in range(N * m)]
-    q: list[Fraction] = []
     for t in range(N):
         for a in range(m):
             T[t * m + a][t * m + a] = Fraction(1)
@@ -333,9 +333,26 @@ def _affine_c(s: Scenario, data: LocalData) -> tuple[list[list[Fraction]], list[
             for a in range(m):
                 for b in range(m):
                     T[t * m + a][s_ * m + b] -= blk[a][b]
+    if len(_INPUT_MAPS) > 256:
+        _INPUT_MAPS.clear()
+    _INPUT_MAPS[(id(s), degree)] = (s, T)
+    return T
+
+
+def _affine_c(s: Scenario, data: LocalData) -> tuple[list[list[Fraction]], list[Fraction]]:
+    """c = T·u − q as exact matrices over the stacked inputs u = (u(0), …, u(N−1)):
+    x(t) = A^t x0 + Σ_{s<t} A^{t−1−s}B u(s), c(t) = u(t) − K(d·x(t) − ŝ(t))."""
+    assert s.K is not None
+    N = s.horizon
+    d = Fraction(data.degree)
+    ax = [tuple(data.x0)]
+    for _ in range(N):
+        ax.append(matvec(s.A, ax[-1]))
+    q: list[Fraction] = []
+    for t in range(N):
         arg = tuple(d * xv - sv for xv, sv in zip(ax[t], data.s_hat[t], strict=True))
         q.extend(matvec(s.K, arg))
-    return T, q
+    return _input_map(s, int(data.degree)), q
 
 
 def k0_kkt_holds(
