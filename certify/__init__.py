@@ -7,4 +7,13 @@ arithmetic.
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__"]
+__all__ = ["Bundle", "Scenario", "__version__", "certify"]
+
+
+def __getattr__(name: str) -> object:
+    # the Python interface, imported on first use so that ``certify check`` stays light
+    if name in ("Bundle", "Scenario", "certify"):
+        from certify import api
+
+        return getattr(api, name)
+    raise AttributeError(name)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import shlex
 import sys
 import time
 from pathlib import Path
@@ -59,8 +58,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from certify.input.scenario import load_scenario
 
     s = load_scenario(args.scenario)  # validated before anything heavy is imported
-
     from certify.bundle import make_bundle, write_json_atomic
+    from certify.input.scenario import read_text_file
     from certify.pipeline import run_certificates
 
     out = Path(args.out) if args.out else Path("certify-out") / s.name
@@ -80,7 +79,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from certify.crosscheck import dmpc_crosscheck
 
         crosscheck = dmpc_crosscheck(result, progress=progress)
-    command = "certify run " + shlex.quote(str(args.scenario))
+    # the scenario is kept beside the bundle, and the command is relative to that folder
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "scenario.toml").write_text(read_text_file(args.scenario), encoding="utf-8")
+    command = "certify run scenario.toml --out .   # in the folder of certificate.json"
     bundle = make_bundle(result, crosscheck=crosscheck, command=command)
     path = out / "certificate.json"
     write_json_atomic(path, bundle)
@@ -90,6 +92,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         margin = "" if c.margin is None else f"{c.margin:.3g}"
         tag = "" if c.required else "  (info)"
         print(f"{c.id.ljust(width)}  {c.status.value:12}  {margin:>10}  {c.elapsed:6.2f}s{tag}")
+        if c.status.value != "PASS" and c.reason:
+            line = " ".join(c.reason.split())
+            print(f"    ↳ {line[:150] + '…' if len(line) > 151 else line}")
     if crosscheck.get("ran"):
         for name, fam in crosscheck["families"].items():
             print(
@@ -173,6 +178,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def _cmd_fuzz(args: argparse.Namespace) -> int:
+    # Hypothesis keeps its files under --out, not in the current folder
+    os.environ.setdefault("HYPOTHESIS_STORAGE_DIRECTORY", str(Path(args.out) / ".hypothesis"))
     from certify.campaigns.fuzz import PROPERTIES, fuzz
 
     profiles = {"ci": 10, "deep": 200}
@@ -203,6 +210,10 @@ def _cmd_fuzz(args: argparse.Namespace) -> int:
             "  COUNTEREXAMPLE" if r.counterexample is not None else ("  (time budget reached)" if r.budget_exhausted else "")
         )
         print(f"{r.prop:12} {r.examples:8d} {r.seconds:8.1f}  {counts or '—'}{flag}")
+    print(
+        "(verdicts count every scenario certified: a property certifies one to three per example — the generated "
+        "scenario and its relabelled, transformed or perturbed copies)"
+    )
     margins: dict[str, float] = {}
     for r in results:
         for k, m in r.smallest_margins.items():
@@ -245,29 +256,59 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def _cmd_example(args: argparse.Namespace) -> int:
     if args.name is None:
-        for n in example_names():
-            print(n)
+        import tomllib
+
+        names = example_names()
+        width = max(len(n) for n in names)
+        for n in names:
+            desc = tomllib.loads(example_text(n)).get("description", "")
+            print(f"{n.ljust(width)}  {desc}")
         return 0
     sys.stdout.write(example_text(args.name))
     return 0
 
 
+EXIT_HELP = """exit codes:
+  0  CERTIFIED (run), check passed (check)
+  1  NOT CERTIFIED (run), check failed (check)
+  2  invalid input or usage: one message naming the field
+  3  INCONCLUSIVE
+  4  soundness alarm: a simulation contradicted a PASS
+  5  internal error: a log file is written and named
+
+The theory behind every certificate is in docs/theory.md of the project."""
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="certify", description="Exact certificates for MPC-based consensus (mascert).")
+    p = _Parser(
+        prog="certify",
+        description="Exact certificates for MPC-based consensus (mascert).",
+        epilog=EXIT_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("--version", action="version", version=f"mascert {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    r = sub.add_parser("run", help="certify a scenario, write DIR/certificate.json and DIR/report.html")
-    r.add_argument("scenario")
+    r = sub.add_parser(
+        "run",
+        help="certify a scenario, write DIR/certificate.json and DIR/report.html",
+        epilog=EXIT_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    r.add_argument("scenario", help="the scenario file (TOML; `certify example NAME` prints one)")
     r.add_argument("--out", metavar="DIR", help="output folder (default ./certify-out/NAME)")
     r.add_argument("--no-sim", action="store_true", help="skip the simulation cross-checks")
     r.add_argument("--no-report", action="store_true", help="do not write report.html")
     r.set_defaults(func=_cmd_run)
-    c = sub.add_parser("check", help="re-verify a bundle exactly (no floats, no solver)")
-    c.add_argument("bundle")
+    c = sub.add_parser(
+        "check",
+        help="re-verify a bundle exactly (no floats, no solver)",
+        epilog="exit codes: 0 check passed, 1 check failed, 2 unreadable bundle or usage, 5 internal error",
+    )
+    c.add_argument("bundle", help="a certificate.json written by `certify run`")
     c.set_defaults(func=_cmd_check)
     rep = sub.add_parser("report", help="render the HTML report of a bundle (or, for a folder, an index of its bundles)")
     rep.add_argument("bundle", help="BUNDLE.json, or a folder holding */certificate.json")
-    rep.add_argument("--out", metavar="FILE")
+    rep.add_argument("--out", metavar="FILE", help="where to write the HTML (default: report.html beside the bundle)")
     rep.set_defaults(func=_cmd_report)
     fz = sub.add_parser("fuzz", help="property campaigns over generated scenarios (Hypothesis)")
     fz.add_argument("--protocol", choices=["tube", "dmpc"], default="tube")
@@ -279,9 +320,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     fz.add_argument("--examples", type=_count, metavar="N", help="examples per property (default from --profile)")
     fz.add_argument("--profile", choices=["ci", "deep"], default="ci", help="ci: 10 examples, deep: 200")
-    fz.add_argument("--seed", type=int, default=0)
+    fz.add_argument("--seed", type=int, default=0, help="Hypothesis seed, for a reproducible campaign (default 0)")
     fz.add_argument("--out", default="certify-fuzz", metavar="DIR", help="where counterexamples are written")
-    fz.add_argument("--time-budget", type=_seconds, metavar="SECONDS")
+    fz.add_argument(
+        "--time-budget", type=_seconds, metavar="SECONDS", help="stop generating after this many seconds (default: no limit)"
+    )
     fz.add_argument(
         "--shrink-budget",
         type=_seconds,
@@ -289,16 +332,18 @@ def _parser() -> argparse.ArgumentParser:
         metavar="SECONDS",
         help="time allowed for shrinking a counterexample (default 120)",
     )
-    fz.add_argument("--states", type=int, default=2, choices=[1, 2, 3], help="state dimension n of the generated agents")
+    fz.add_argument(
+        "--states", type=int, default=2, choices=[1, 2, 3], help="state dimension n of the generated agents (default 2)"
+    )
     fz.set_defaults(func=_cmd_fuzz)
     sw = sub.add_parser("sweep", help="certify every point of a parameter grid (process pool or Dask)")
     sw.add_argument("grid", help="GRID.toml: [base], [axes], [options]")
     sw.add_argument("--out", metavar="DIR", help="override options.out")
-    sw.add_argument("--workers", type=_count, default=2, help="processes (pool) or Dask workers (local)")
+    sw.add_argument("--workers", type=_count, default=2, help="processes (pool) or Dask workers (local; default 2)")
     sw.add_argument("--dask", metavar="local|tcp://HOST:PORT", help="run on a Dask LocalCluster or an existing scheduler")
     sw.set_defaults(func=_cmd_sweep)
     e = sub.add_parser("example", help="list the shipped scenarios, or print one as TOML")
-    e.add_argument("name", nargs="?")
+    e.add_argument("name", nargs="?", help="the example to print (omit to list them with a description)")
     e.set_defaults(func=_cmd_example)
     return p
 

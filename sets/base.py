@@ -58,6 +58,17 @@ class ConvexSet(ABC):
     def contains(self, x: Sequence[Any]) -> bool:
         """x ∈ X (exact for exact sets and rational x)."""
 
+    def concretize(self) -> Any:
+        """This set as a concrete :class:`~sets.hpolytope.HPolytope` (lazy operations
+        evaluated, exactly for exact data).
+
+        Raises
+        ------
+        SetError
+            When the set is not a polytope (an ellipsoid) or cannot be made concrete.
+        """
+        raise SetError(f"a {type(self).__name__} has no concrete polytope form")
+
     def linear_map(self, M: Sequence[Sequence[Any]] | np.ndarray) -> LinearMap:
         """The lazy image M·X."""
         return LinearMap(M, self)
@@ -125,6 +136,18 @@ class LinearMap(ConvexSet):
     def contains(self, x: Sequence[Any]) -> bool:
         raise SetError("membership in a lazy linear map needs an LP; use HPolytope.affine_preimage for invertible maps")
 
+    def concretize(self) -> Any:
+        """M·X as a polytope, from the images of X's vertices (low dimension; X bounded)."""
+        from sets.hpolytope import HPolytope
+
+        X = self.X.concretize()
+        M = [list(r) for r in self.M] if self._exact_m else self.M.tolist()
+        V = [
+            tuple(sum((a * b for a, b in zip(row, v, strict=True)), Fraction(0) if self._exact_m else 0.0) for row in M)
+            for v in X.vertices()
+        ]
+        return HPolytope.from_vertices(V).remove_redundancy_fast()
+
 
 class MinkowskiSum(ConvexSet):
     """X ⊕ Y; support(d) = h_X(d) + h_Y(d)."""
@@ -150,6 +173,8 @@ class MinkowskiSum(ConvexSet):
         return float(a) + float(b)
 
     def contains(self, x: Sequence[Any]) -> bool:
-        raise SetError(
-            "membership in a lazy Minkowski sum needs an LP; use HPolytope.minkowski_sum_concrete in low dimension"
-        )
+        raise SetError("membership in a lazy Minkowski sum needs an LP; use concretize() in low dimension")
+
+    def concretize(self) -> Any:
+        """X ⊕ Y as a polytope, through vertices (low dimension; both bounded)."""
+        return self.X.concretize().minkowski_sum_concrete(self.Y.concretize())

@@ -60,6 +60,10 @@ class Box(ConvexSet):
         conv = to_q if self._exact else float
         return tuple(hi if conv(a) >= 0 else lo for a, lo, hi in zip(d, self.lower, self.upper, strict=True))
 
+    def concretize(self) -> Any:
+        """The box as an :class:`~sets.hpolytope.HPolytope` (2n rows)."""
+        return self.to_hpolytope()
+
     def to_hpolytope(self) -> Any:
         """The same box as an :class:`~sets.hpolytope.HPolytope` (2n rows)."""
         from sets.hpolytope import HPolytope

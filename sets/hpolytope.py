@@ -398,6 +398,10 @@ class HPolytope(ConvexSet):
             self._Hf, np.array([b - float(other.support(list(r))) for r, b in zip(self._Hf, self._hf, strict=True)])
         )
 
+    def concretize(self) -> HPolytope:
+        """Already concrete: the polytope itself."""
+        return self
+
     def minkowski_sum_concrete(self, other: HPolytope) -> HPolytope:
         """P ⊕ Q through vertices (low dimension only; both bounded)."""
         self._same_dim(other)

@@ -200,7 +200,7 @@ def _violator(P: HPolytope, rows: list[list[Fraction]], rhs: list[Fraction]) -> 
 def maximal_admissible_set(
     Phi: Sequence[Sequence[Any]],
     C: Sequence[Sequence[Any]],
-    Y: HPolytope | Callable[[int], HPolytope],
+    Y: ConvexSet | Callable[[int], HPolytope],
     *,
     limit: HPolytope | None = None,
     max_steps: int = 500,
@@ -212,8 +212,9 @@ def maximal_admissible_set(
     ----------
     Phi : n×n rational matrix
     C : p×n rational matrix
-    Y : HPolytope or callable
-        One polytope in R^p (constant constraints; Gilbert & Tan 1991), or t ↦ Y_t, a
+    Y : ConvexSet or callable
+        One set in R^p with a concrete polytope form (an HPolytope, a Box, a lazy sum; constant
+        constraints, Gilbert & Tan 1991), or t ↦ Y_t, a
         nested shrinking sequence Y_0 ⊇ Y_1 ⊇ …
     limit : HPolytope, required with a sequence
         A polytope with limit ⊆ Y_t for every t (e.g. U ⊖ (L⊗K)R̄∞ with R̄∞ ⊇ R∞).
@@ -238,12 +239,14 @@ def maximal_admissible_set(
     n = len(Phi_q)
     if any(len(r) != n for r in Phi_q) or any(len(r) != n for r in C_q):
         raise SetError(f"Phi must be square and C must have {n} columns")
-    constant = isinstance(Y, HPolytope)
+    # a Box, a lazy sum, …: constant constraints, as their concrete polytope
+    Yc: HPolytope | Callable[[int], HPolytope] = Y.concretize() if isinstance(Y, ConvexSet) else Y
+    constant = isinstance(Yc, HPolytope)
     if not constant and limit is None:
         raise SetError("a shrinking constraint sequence needs limit= (a polytope inside every Y_t)")
 
     def Yt(t: int) -> HPolytope:
-        y = Y if isinstance(Y, HPolytope) else Y(t)
+        y = Yc if isinstance(Yc, HPolytope) else Yc(t)
         if not y.exact or y.dim != len(C_q):
             raise SetError(f"Y_{t} must be an exact polytope in R^{len(C_q)}")
         return y

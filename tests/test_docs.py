@@ -46,3 +46,12 @@ def test_no_reference_leaves_the_repository():
         and p.name != "test_docs.py"
     ]
     assert not bad, bad
+
+
+def test_the_api_page_runs():
+    """docs/api.md's worked example, executed as written."""
+    text = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert blocks
+    for code in blocks:
+        exec(compile(code, "docs/api.md", "exec"), {})

@@ -341,3 +341,29 @@ def test_box_and_lazy_containment_with_counterexample(r, n):
         assert B.contains(res.counterexample) and not P.contains(res.counterexample)
     lazy = B.minkowski_sum(B)  # the box of half-width 1
     assert lazy.is_subset(P).holds == (n <= r)
+
+
+def test_a_box_is_taken_as_constant_constraints():
+    """maximal_admissible_set accepts any set with a concrete polytope form; a Box gives
+    the same set as its HPolytope."""
+    from sets import Box, HPolytope, maximal_admissible_set
+
+    Phi = [[Fraction(1, 2), Fraction(1)], [Fraction(0), Fraction(1, 3)]]
+    C = [[Fraction(1), Fraction(0)]]
+    a = maximal_admissible_set(Phi, C, Box([-1], [1]))
+    b = maximal_admissible_set(Phi, C, HPolytope([[1], [-1]], [1, 1]))
+    assert a.index == b.index
+    assert a.polytope.is_subset(b.polytope).holds and b.polytope.is_subset(a.polytope).holds
+
+
+def test_lazy_sets_concretize_to_the_same_support():
+    from sets import Box, Ellipsoid, LinearMap, MinkowskiSum
+    from sets._errors import SetError
+
+    X, Y = Box([-1, -1], [1, 1]), Box([0, -2], [1, 0])
+    S = MinkowskiSum(LinearMap([[1, 1], [0, 2]], X), Y)
+    P = S.concretize()
+    for d in ([1, 0], [0, 1], [1, -1], [-3, 2], [2, 5]):
+        assert P.support(d) == S.support(d)
+    with pytest.raises(SetError):
+        Ellipsoid([0, 0], [[1, 0], [0, 1]]).concretize()

@@ -414,8 +414,27 @@ def _printed_margin(s: Scenario) -> float:
 # ----------------------------------------------------------------- dmpc.initial_feasibility
 
 
-def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tuple[Fraction, ...]]] | None]:
+class _Ticker:
+    """Progress of a per-agent loop: one line every few seconds, with counts and time."""
+
+    def __init__(self, say: Callable[[str], None], what: str, total: int, every: float = 5.0) -> None:
+        self.say, self.what, self.total, self.every = say, what, total, every
+        self.start = self.last = time.perf_counter()
+
+    def __call__(self, done: int) -> None:
+        now = time.perf_counter()
+        if now - self.last >= self.every:
+            self.last = now
+            el = now - self.start
+            eta = el / max(done, 1) * (self.total - done)
+            self.say(f"{self.what}: {done}/{self.total} agents, {el:.0f} s (about {eta:.0f} s left)")
+
+
+def certify_initial_feasibility(
+    s: Scenario, say: Callable[[str], None] | None = None
+) -> tuple[Certificate, list[list[tuple[Fraction, ...]]] | None]:
     """Every P_i at k = 0 (exact optimum by KKT) and at k = 1 (exactly feasible point)."""
+    say = say or (lambda _m: None)
     from protocols.dmpc import DmpcData, LocalProblem
 
     ident, title = "dmpc.initial_feasibility", "Initial feasibility (k = 0 and k = 1)"
@@ -458,7 +477,9 @@ def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tup
     k0 = k0_data(s)
     plans: list[list[tuple[Fraction, ...]]] = []
     w0: list[Any] = []
+    tick = _Ticker(say, "k = 0", len(k0))
     for i, ld in enumerate(k0):
+        tick(i)
         sol = prob(ld.degree, ld.delta, False).solve(_fl(ld.x0), np.array([_fl(v) for v in ld.s_hat]))
         if not sol.ok:
             return undecided(f"the initialisation problem of agent {i + 1} was not solved ({sol.status})")
@@ -472,7 +493,9 @@ def certify_initial_feasibility(s: Scenario) -> tuple[Certificate, list[list[tup
     k1 = k1_data(s, plans)
     w1: list[Any] = []
     slacks: list[float] = []
+    tick = _Ticker(say, "k = 1", len(k1))
     for i, ld in enumerate(k1):
+        tick(i)
         found = None
         status = ""
         ph = phase1(s, ld, phase1_problem(ld.degree, ld.delta))
@@ -647,7 +670,7 @@ def certify_dmpc(s: Scenario, enc: SpectralEnclosure, *, progress: Any = None) -
     say("dmpc: tightened local input sets")
     certs.append(certify_tightened_inputs(s))
     say("dmpc: local problems at k = 0 and k = 1")
-    init, plans = certify_initial_feasibility(s)
+    init, plans = certify_initial_feasibility(s, say)
     certs.append(init)
     certs.append(certify_recursive(s))
     if s.audit:

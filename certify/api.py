@@ -1,0 +1,322 @@
+"""The Python interface: build a scenario from arrays and a graph, certify it, look at
+the result, check it, write its report.
+
+Everything goes through the same path as ``certify run``: the arrays become a scenario
+document, validated by the one definition of a valid scenario (docs/theory.md §2.6: a
+float becomes the exact rational of its shortest decimal text), and the bundle is the
+same JSON that ``certify check`` re-verifies.
+
+Examples
+--------
+>>> import networkx as nx
+>>> import numpy as np
+>>> from certify import Scenario, certify
+>>> s = Scenario.from_arrays(
+...     A=np.array([[0.0, 1.0], [-1.0, 0.0]]), B=np.array([[0.5], [0.5]]),
+...     graph=nx.path_graph(4), u_inf=0.1, w_inf=0.003,
+...     Q=np.diag([2.0, 1.0]), R=[[1.0]], epsilon=0.001, horizon=10,
+...     x0=[[-0.08, 0.11], [0.12, -0.08], [-0.09, -0.14], [-0.12, 0.04]], name="oscillators")
+>>> s.agents, s.protocol
+(4, 'tube')
+"""
+
+from __future__ import annotations
+
+import html
+import json
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from certify.input.scenario import Scenario as _ScenarioData
+from certify.input.scenario import loads_scenario, scenario_from_dict
+
+__all__ = ["Scenario", "Bundle", "certify"]
+
+
+def _num(v: Any) -> Any:
+    """A number as the scenario reader takes it: ints stay ints, floats become their
+    shortest decimal text (read exactly), strings ("1/3") pass through."""
+    if isinstance(v, bool):
+        raise TypeError("a boolean is not a number")
+    if isinstance(v, int):
+        return v
+    if isinstance(v, str):
+        return v
+    try:
+        import numpy as np
+
+        if isinstance(v, np.integer):
+            return int(v)
+    except ImportError:  # pragma: no cover
+        pass
+    f = float(v)
+    return int(f) if f.is_integer() and abs(f) < 2**53 else repr(f)
+
+
+def _mat(m: Any) -> list[list[Any]]:
+    rows = m.tolist() if hasattr(m, "tolist") else m
+    return [[_num(v) for v in (r if isinstance(r, Iterable) and not isinstance(r, str) else [r])] for r in rows]
+
+
+def _graph_section(graph: Any) -> dict[str, Any]:
+    """A networkx graph (nodes in sorted order become agents 1..M, edge attribute
+    ``weight`` if any), a ``[graph]`` section as a mapping, a list of 1-based edges, or a
+    Laplacian (recognised by its negative entries)."""
+    if isinstance(graph, Mapping):
+        return dict(graph)
+    if hasattr(graph, "nodes") and hasattr(graph, "edges"):
+        nodes = sorted(graph.nodes)
+        idx = {v: i + 1 for i, v in enumerate(nodes)}
+        edges, weights = [], []
+        for a, b, data in graph.edges(data=True):
+            i, j = sorted((idx[a], idx[b]))
+            edges.append([i, j])
+            weights.append(_num(data.get("weight", 1)))
+        sec: dict[str, Any] = {"agents": len(nodes), "edges": edges}
+        if any(w != 1 for w in weights):
+            sec["weights"] = weights
+        return sec
+    rows = graph.tolist() if hasattr(graph, "tolist") else [list(r) for r in graph]
+    if any(float(v) < 0 for r in rows for v in r):
+        return {"laplacian": _mat(rows)}
+    return {"edges": [[_num(v) for v in r] for r in rows]}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario (the same object ``certify run`` reads from TOML).
+
+    Build one with :meth:`from_arrays`, :meth:`from_toml` or :meth:`load`.
+    """
+
+    data: _ScenarioData
+
+    @classmethod
+    def from_arrays(
+        cls,
+        *,
+        A: Any,
+        B: Any,
+        graph: Any,
+        x0: Any,
+        u_inf: Any = None,
+        w_inf: Any = None,
+        protocol: str = "tube",
+        Q: Any = None,
+        R: Any = None,
+        epsilon: Any = None,
+        K: Any = None,
+        P: Any = None,
+        horizon: int = 10,
+        name: str = "scenario",
+        description: str = "",
+        terminal: str | None = None,
+        dmpc: Mapping[str, Any] | None = None,
+        simulation: Mapping[str, Any] | None = None,
+        audit: bool = False,
+    ) -> Scenario:
+        """A scenario from numpy arrays (or nested lists) and a graph.
+
+        Parameters
+        ----------
+        A, B : array_like
+            The agents' dynamics (n×n and n×m).
+        graph : networkx.Graph, sequence of pairs or array_like
+            A networkx graph (agents are its nodes in sorted order), a list of 1-based
+            edges, or a Laplacian.
+        x0 : array_like
+            One initial state per agent (M×n).
+        u_inf, w_inf : float or sequence, optional
+            Box bounds |u_i|∞ ≤ u_inf, |w_i|∞ ≤ w_inf (w_inf: tube only).
+        protocol : {"tube", "dmpc"}
+            The centralised tube MPC (docs/theory.md §5) or the distributed MPC (§6).
+        Q, R, epsilon : array_like, array_like, float, optional
+            Design the gain from the modified Riccati equation (§4.2).
+        K, P : array_like, optional
+            Certify a given gain (and Lyapunov matrix) instead (§4.3).
+        horizon : int
+            The MPC horizon N.
+        name, description : str
+            As in a scenario file.
+        terminal : {"auto", "polytope", "ellipsoid"}, optional
+            The tube scheme's terminal-set kind (§12).
+        dmpc, simulation : mapping, optional
+            The ``[dmpc]`` and ``[simulation]`` sections (S2, beta_s, delta; steps, …).
+        audit : bool
+            Add the published-design audit.
+
+        Raises
+        ------
+        certify.trusted.errors.ScenarioError
+            With the field named, exactly as for a scenario file.
+        """
+        doc: dict[str, Any] = {"name": name, "protocol": protocol}
+        if description:
+            doc["description"] = description
+        if audit:
+            doc["audit"] = True
+        doc["agents"] = {"A": _mat(A), "B": _mat(B)}
+        doc["graph"] = _graph_section(graph)
+        bounds: dict[str, Any] = {}
+        for key, v in (("u_inf", u_inf), ("w_inf", w_inf)):
+            if v is not None:
+                bounds[key] = [_num(x) for x in v] if isinstance(v, Sequence) or hasattr(v, "tolist") else _num(v)
+        doc["bounds"] = bounds
+        design = {k: _mat(v) for k, v in (("Q", Q), ("R", R), ("K", K), ("P", P)) if v is not None}
+        if epsilon is not None:
+            design["epsilon"] = _num(epsilon)
+        doc["design"] = design
+        doc["mpc"] = {"horizon": horizon, **({"terminal": terminal} if terminal else {})}
+        doc["initial"] = {"x0": _mat(x0)}
+        if dmpc is not None:
+            doc["dmpc"] = {k: (_mat(v) if k == "S2" else _num(v)) for k, v in dmpc.items()}
+        if simulation is not None:
+            doc["simulation"] = dict(simulation)
+        return cls(scenario_from_dict(doc))
+
+    @classmethod
+    def from_toml(cls, text: str) -> Scenario:
+        """A scenario from the text of a scenario file."""
+        return cls(loads_scenario(text))
+
+    @classmethod
+    def load(cls, path: str | Path) -> Scenario:
+        """A scenario from a file."""
+        from certify.input.scenario import load_scenario
+
+        return cls(load_scenario(path))
+
+    @property
+    def agents(self) -> int:
+        """M."""
+        return int(self.data.graph.agents)
+
+    @property
+    def protocol(self) -> str:
+        """ "tube" or "dmpc"."""
+        return str(self.data.protocol)
+
+    @property
+    def name(self) -> str:
+        """The scenario's name."""
+        return str(self.data.name)
+
+
+class Bundle:
+    """The result of :func:`certify`: the same JSON as ``certificate.json``.
+
+    Attributes
+    ----------
+    data : dict
+        The bundle as a JSON-ready dict.
+    """
+
+    def __init__(self, data: dict[str, Any]) -> None:
+        self.data = data
+
+    @classmethod
+    def load(cls, path: str | Path) -> Bundle:
+        """A bundle from a ``certificate.json`` (strict JSON reading, as ``certify check``)."""
+        from certify.trusted.jsonio import read_json_file
+
+        return cls(read_json_file(path))
+
+    @property
+    def verdict(self) -> str:
+        """ "CERTIFIED", "NOT CERTIFIED" or "INCONCLUSIVE"."""
+        return str(self.data["verdict"])
+
+    @property
+    def certificates(self) -> list[dict[str, Any]]:
+        """The certificates in catalogue order (id, status, margin, reason, witness, …)."""
+        return list(self.data["certificates"])
+
+    def __getitem__(self, ident: str) -> dict[str, Any]:
+        for c in self.data["certificates"]:
+            if c["id"] == ident:
+                return dict(c)
+        raise KeyError(ident)
+
+    def check(self) -> bool:
+        """Re-verify the bundle exactly (what ``certify check`` runs); True iff it passes."""
+        from certify.trusted.checker import check_bundle
+
+        return all(f.ok for f in check_bundle(self.data))
+
+    def report(self, path: str | Path) -> Path:
+        """Write the standalone HTML audit report."""
+        from reports import write_report
+
+        return Path(write_report(self.data, Path(path)))
+
+    def to_json(self) -> str:
+        """The bundle's JSON text."""
+        return json.dumps(self.data, indent=1, ensure_ascii=False)
+
+    def save(self, path: str | Path) -> Path:
+        """Write ``certificate.json`` (atomically)."""
+        from certify.bundle import write_json_atomic
+
+        p = Path(path)
+        write_json_atomic(p, self.data)
+        return p
+
+    def __repr__(self) -> str:
+        bad = [c["id"] for c in self.data["certificates"] if c["status"] != "PASS"]
+        return f"<Bundle {self.data['scenario'].get('name')!s}: {self.verdict}; not PASS: {', '.join(bad) or 'none'}>"
+
+    def _repr_html_(self) -> str:
+        rows = []
+        for c in self.data["certificates"]:
+            margin = "" if c.get("margin") is None else f"{c['margin']:.3g}"
+            reason = html.escape(c.get("reason") or "")
+            rows.append(
+                f"<tr><td><code>{html.escape(c['id'])}</code></td><td>{c['status']}</td>"
+                f"<td>{margin}</td><td>{reason}</td></tr>"
+            )
+        return (
+            f"<p><b>{html.escape(self.verdict)}</b> — {html.escape(str(self.data['scenario'].get('name')))}</p>"
+            "<table><tr><th>certificate</th><th>status</th><th>margin</th><th>reason</th></tr>" + "".join(rows) + "</table>"
+        )
+
+
+def certify(
+    scenario: Scenario | str | Path,
+    *,
+    simulate: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> Bundle:
+    """Certify a scenario: every certificate, the simulation cross-checks (unless
+    ``simulate=False``), and the bundle that ``certify check`` re-verifies.
+
+    Parameters
+    ----------
+    scenario : Scenario, str or Path
+        A :class:`Scenario`, or the path of a scenario file.
+    simulate : bool
+        Run the simulations that cross-check the certificates (docs/theory.md §8).
+    progress : callable, optional
+        Called with a line of text at each step that takes a while.
+
+    Returns
+    -------
+    Bundle
+    """
+    from certify.bundle import make_bundle
+    from certify.pipeline import run_certificates
+
+    s = scenario if isinstance(scenario, Scenario) else Scenario.load(scenario)
+    result = run_certificates(s.data, progress=progress)
+    if not simulate:
+        crosscheck: dict[str, Any] = {"ran": False, "reason": "simulate=False"}
+    elif s.protocol == "tube":
+        from certify.crosscheck import tube_crosscheck
+
+        crosscheck = tube_crosscheck(result, progress=progress)
+    else:
+        from certify.crosscheck import dmpc_crosscheck
+
+        crosscheck = dmpc_crosscheck(result, progress=progress)
+    return Bundle(make_bundle(result, crosscheck=crosscheck, command="certify.certify(scenario) (Python API)"))

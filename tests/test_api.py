@@ -1,0 +1,78 @@
+"""The Python interface: a scenario built from arrays is the scenario of the same TOML,
+a bundle from ``certify()`` re-checks, and a bad array is refused naming its field."""
+
+from __future__ import annotations
+
+import json
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from certify import Bundle, Scenario, certify
+from certify.input.examples import example_text
+from certify.trusted.errors import ScenarioError
+
+OSC = dict(
+    A=np.array([[0.0, 1.0], [-1.0, 0.0]]),
+    B=np.array([[0.5], [0.5]]),
+    u_inf=0.1,
+    w_inf=0.003,
+    Q=np.diag([2.0, 1.0]),
+    R=[[1.0]],
+    epsilon=0.001,
+    horizon=10,
+    x0=np.array([[-0.08, 0.11], [0.12, -0.08], [-0.09, -0.14], [-0.12, 0.04]]),
+)
+
+
+def _core(canonical: dict) -> dict:
+    out = json.loads(json.dumps(canonical))
+    for k in ("name", "description", "simulation"):
+        out.pop(k, None)
+    out["graph"] = {k: v for k, v in out["graph"].items() if k in ("agents", "edges", "weights")}
+    return out
+
+
+@pytest.mark.parametrize(
+    "graph",
+    [nx.path_graph(4), [[1, 2], [2, 3], [3, 4]], np.array([[1, -1, 0, 0], [-1, 2, -1, 0], [0, -1, 2, -1], [0, 0, -1, 1]])],
+)
+def test_arrays_give_the_scenario_of_the_toml_file(graph):
+    """Floats become the exact rationals of their decimal text, as in a TOML file, and
+    every graph form gives the same canonical edge list."""
+    s = Scenario.from_arrays(graph=graph, name="oscillators", **OSC)
+    toml = Scenario.from_toml(example_text("oscillators"))
+    assert _core(s.data.canonical) == _core(toml.data.canonical)
+
+
+def test_networkx_node_labels_are_sorted_and_weights_kept():
+    g = nx.Graph()
+    g.add_edge("b", "a", weight=0.5)
+    g.add_edge("b", "c")
+    s = Scenario.from_arrays(graph=g, **{**OSC, "x0": OSC["x0"][:3]})
+    assert s.data.graph.edges == ((0, 1), (1, 2))
+    assert [str(w) for w in s.data.graph.weights] == ["1/2", "1"]
+
+
+def test_a_bad_array_is_refused_naming_its_field():
+    with pytest.raises(ScenarioError, match="agents.B"):
+        Scenario.from_arrays(graph=nx.path_graph(4), **{**OSC, "B": np.ones((3, 1))})
+    with pytest.raises(ScenarioError, match="initial.x0"):
+        Scenario.from_arrays(graph=nx.path_graph(4), **{**OSC, "x0": OSC["x0"][:2]})
+
+
+def test_certify_returns_a_bundle_that_checks_and_catches_an_edit(tmp_path):
+    s = Scenario.from_arrays(graph=nx.path_graph(4), name="osc_api", **OSC)
+    b = certify(s, simulate=False)
+    assert b.verdict == "CERTIFIED" and b.check()
+    assert b["gain.riccati"]["status"] == "PASS"
+    html = b._repr_html_()
+    assert "gain.riccati" in html and "CERTIFIED" in html
+    path = b.save(tmp_path / "certificate.json")
+    again = Bundle.load(path)
+    assert again.check() and again.verdict == b.verdict
+    assert b.report(tmp_path / "r.html").read_text().count("CERTIFIED") >= 1
+    forged = Bundle(json.loads(b.to_json()))
+    forged.data["certificates"][-1]["status"] = "FAIL"
+    assert not forged.check()
