@@ -228,6 +228,10 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     """
     if isinstance(doc, Mapping) and isinstance(doc.get("graph"), Mapping):
         doc = {**doc, "graph": expand_graph(doc["graph"])}
+    from certify.dmpc.design import design_dmpc, needs_design
+
+    if needs_design(doc):  # dmpc from Q and R: K, S2 (β_s, Δ) designed into the document
+        doc = design_dmpc(dict(doc))
     return _check_workload(validate_document(doc))
 
 

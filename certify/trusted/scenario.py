@@ -80,7 +80,7 @@ TOP_LEVEL_KEYS = (
 SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "agents": ("A", "B"),
     "bounds": ("u_inf", "u_H", "u_h", "w_inf", "w_H", "w_h"),
-    "design": ("Q", "R", "epsilon", "K", "P"),
+    "design": ("Q", "R", "epsilon", "K", "P", "generated_from"),
     "mpc": ("horizon", "terminal"),
     "initial": ("x0",),
     "dmpc": ("S2", "beta_s", "delta"),
@@ -377,18 +377,16 @@ def _graph_from_edges(g: Mapping[str, Any]) -> Graph:
     return Graph(size, sp, sw)
 
 
-def _provenance(value: Any) -> dict[str, Any]:
-    """The family a graph was generated from (recorded for readers, never used by a
+def _provenance(value: Any, where: str = "graph.generated_from") -> dict[str, Any]:
+    """How a graph or a design was generated (recorded for readers, never used by a
     proof): a flat table of names and integers."""
     if not isinstance(value, dict) or not value or len(value) > 8:
-        raise ScenarioError("graph.generated_from", "expected a small table describing the generator")
+        raise ScenarioError(where, "expected a small table describing the generator")
     for k, v in value.items():
         ok = isinstance(v, str) and len(v) <= 100 or isinstance(v, int) and not isinstance(v, bool) and abs(v) < 2**63
         ok = ok or isinstance(v, list) and len(v) <= 3 and all(isinstance(x, int) and not isinstance(x, bool) for x in v)
         if not (isinstance(k, str) and len(k) <= 40 and ok):
-            raise ScenarioError(
-                f"graph.generated_from.{str(k)[:40]}", "expected a name, an integer or a short list of integers"
-            )
+            raise ScenarioError(f"{where}.{str(k)[:40]}", "expected a name, an integer or a short list of integers")
     return dict(value)
 
 
@@ -665,6 +663,8 @@ def _design(
         canon["K"] = _fmt_matrix(K)
     if P is not None:
         canon["P"] = _fmt_matrix(P)
+    if "generated_from" in design:
+        canon["generated_from"] = _provenance(design["generated_from"], "design.generated_from")
     return Q, R, epsilon, K, P, canon
 
 

@@ -1,0 +1,190 @@
+"""A designer for the distributed scheme: S2 and K from Q and R, and β_s and Δ when
+they are omitted (docs/theory.md §6.4).
+
+A scenario with ``protocol = "dmpc"`` whose ``[design]`` gives Q and R but no K is
+completed here, before it is validated: the designed K, S2, β_s and Δ are written into
+the scenario document (its canonical form, stored in the bundle, holds them, and
+``design.generated_from`` says how they were found), so the certificates and
+``certify check`` treat them exactly as numbers a user typed.  Nothing here is a proof:
+the certificates prove (or refute) what the designer proposes.
+
+The construction.  With Y = S2⁻¹ and Z = KY, the modified Riccati inequality of
+docs/theory.md §4.1 with S2 in place of P,
+
+    (A + λBK)ᵀS2(A + λBK) − S2 + λQ + λ²KᵀRK ≺ 0,
+
+is, by a Schur complement, the linear matrix inequality
+
+    [[Y, (AY + λBZ)ᵀ, √λ·(Q½Y)ᵀ, λ·(R½Z)ᵀ],
+     [AY + λBZ, Y, 0, 0], [√λ·Q½Y, 0, I, 0], [λ·R½Z, 0, 0, I]] ≻ 0,
+
+imposed at λ_lo and λ_hi of the proved spectral enclosure (matrix convexity in λ covers
+the interval).  It implies dmpc.mode_decrease (F(λ) ≺ −λQ ⪯ 0) and makes S2 a Lyapunov
+matrix with the LQ weights of §4.  Among the solutions the largest trace of Y is taken
+(a small S2, so the terminal region Ω admits a large β_s).  β_s, when omitted, is
+9/10 of the largest admissible value of dmpc.terminal_admissible; Δ, when omitted, is
+half the largest value for which dmpc.tightened_inputs holds (found by bisection on the
+exact certificate).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import replace
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from certify.trusted.errors import ScenarioError
+from certify.trusted.exact import format_rational, rationalise, rationalise_matrix
+from certify.trusted.scenario import Scenario
+from certify.trusted.scenario import scenario_from_dict as validate_document
+
+__all__ = ["needs_design", "design_dmpc", "BETA_SAFETY", "DELTA_FRACTION"]
+
+BETA_SAFETY = Fraction(9, 10)
+"""β_s = BETA_SAFETY · β_max when β_s is omitted."""
+
+DELTA_FRACTION = Fraction(1, 2)
+"""Δ = DELTA_FRACTION · Δ_max when Δ is omitted."""
+
+CONSTRUCTION = "lmi_modified_riccati"
+
+
+def needs_design(doc: Any) -> bool:
+    """A dmpc scenario whose [design] gives no K."""
+    if not isinstance(doc, dict) or doc.get("protocol") != "dmpc":
+        return False
+    design = doc.get("design")
+    return isinstance(design, dict) and "K" not in design and "Q" in design and "R" in design
+
+
+def _placeholder(doc: dict[str, Any]) -> Scenario:
+    """The scenario with a zero gain and unit S2, β_s, Δ: exact A, B, graph, bounds, Q, R."""
+    A = doc.get("agents", {}).get("A") if isinstance(doc.get("agents"), dict) else None
+    B = doc.get("agents", {}).get("B") if isinstance(doc.get("agents"), dict) else None
+    if not (isinstance(A, list) and isinstance(B, list) and B and isinstance(B[0], list)):
+        return validate_document(doc)  # the reader names what is wrong
+    n, m = len(A), len(B[0])
+    d = {**doc, "design": {**doc["design"], "K": [[0] * n for _ in range(m)]}}
+    dm = dict(doc.get("dmpc") or {})
+    d["dmpc"] = {"S2": [[int(i == j) for j in range(n)] for i in range(n)], "beta_s": 1, "delta": 1, **dm}
+    return validate_document(d)
+
+
+def _lmi(s: Scenario, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray] | None:
+    import cvxpy as cp
+
+    assert s.Q is not None and s.R is not None
+    A = np.array([[float(v) for v in r] for r in s.A])
+    B = np.array([[float(v) for v in r] for r in s.B])
+    Q = np.array([[float(v) for v in r] for r in s.Q])
+    R = np.array([[float(v) for v in r] for r in s.R])
+    n, m = B.shape
+    Qh = np.linalg.cholesky(Q + 1e-12 * np.eye(n)).T
+    Rh = np.linalg.cholesky(R).T
+    Y = cp.Variable((n, n), symmetric=True)
+    Z = cp.Variable((m, n))
+    cons = [Y >> 1e-6 * np.eye(n)]
+    for lam in (lo, hi):
+        F = A @ Y + lam * B @ Z
+        big = cp.bmat(
+            [
+                [Y, F.T, math.sqrt(lam) * (Qh @ Y).T, lam * (Rh @ Z).T],
+                [F, Y, np.zeros((n, n)), np.zeros((n, m))],
+                [math.sqrt(lam) * Qh @ Y, np.zeros((n, n)), np.eye(n), np.zeros((n, m))],
+                [lam * Rh @ Z, np.zeros((m, n)), np.zeros((m, n)), np.eye(m)],
+            ]
+        )
+        k = 3 * n + m
+        cons.append((big + big.T) / 2 >> 1e-7 * np.eye(k))
+    prob = cp.Problem(cp.Maximize(cp.trace(Y)), cons)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            prob.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError:
+        return None
+    if prob.status != cp.OPTIMAL or Y.value is None or Z.value is None:
+        return None
+    Yv = (Y.value + Y.value.T) / 2
+    return np.linalg.inv(Yv), Z.value @ np.linalg.inv(Yv)
+
+
+def _largest_delta(s: Scenario) -> Fraction | None:
+    """The largest Δ (to 1 %) for which dmpc.tightened_inputs holds, by bisection on the
+    exact certificate (the tightening grows with Δ)."""
+    from certify.certificate import Status
+    from certify.dmpc.certificates import certify_tightened_inputs
+
+    def ok(d: Fraction) -> bool:
+        return certify_tightened_inputs(replace(s, delta=(d,) * s.graph.agents)).status is Status.PASS
+
+    hi = max(Fraction(v) for v in s.u_h)
+    lo = Fraction(0)
+    if ok(hi):
+        return hi
+    for _ in range(40):
+        mid = (lo + hi) / 2
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+        if lo > 0 and (hi - lo) < lo / 100:
+            break
+    return lo if lo > 0 else None
+
+
+def design_dmpc(doc: dict[str, Any]) -> dict[str, Any]:
+    """The scenario document with K, S2 (and β_s, Δ if omitted) designed.
+
+    Raises
+    ------
+    ScenarioError
+        When no design is found, naming the section and the reason.
+    """
+    from certify.analysis.graph import analyse_graph, spectral_enclosure
+    from certify.dmpc.certificates import certify_terminal_admissible
+
+    s0 = _placeholder(doc)
+    if not s0.graph.is_connected:
+        raise ScenarioError("design", "the graph is not connected, so no consensus gain exists")
+    an = analyse_graph(s0.graph)
+    enc = spectral_enclosure(s0.graph, an.algebraic_connectivity, an.lambda_max)
+    if enc.lower is None or enc.upper is None:
+        raise ScenarioError("design", "no spectral enclosure of the Laplacian could be proved, so nothing can be designed")
+    found = _lmi(s0, float(enc.lower), float(enc.upper))
+    if found is None:
+        raise ScenarioError(
+            "design",
+            "the distributed designer's LMI (docs/theory.md §6.4) has no solution for these Q, R on the proved "
+            f"spectrum [{float(enc.lower):.4g}, {float(enc.upper):.4g}]",
+        )
+    S2f, Kf = found
+    design = {k: v for k, v in doc["design"].items() if k not in ("epsilon", "P", "generated_from")}
+    design["K"] = [[format_rational(rationalise(float(v), digits=8)) for v in r] for r in Kf]
+    S2 = rationalise_matrix(S2f.tolist(), digits=8, symmetric=True)
+    dm = dict(doc.get("dmpc") or {})
+    dm["S2"] = [[format_rational(v) for v in r] for r in S2]
+    provenance: dict[str, Any] = {"construction": CONSTRUCTION, "S2_K": "designed"}
+    s1 = validate_document({**doc, "design": design, "dmpc": {"beta_s": 1, "delta": 1, **dm}})
+    if "beta_s" not in dm:
+        _cert, bmax2 = certify_terminal_admissible(s1)
+        if bmax2 is None or bmax2 <= 0:
+            raise ScenarioError("dmpc.beta_s", "omitted, and the designed gain admits no positive β_s")
+        beta = rationalise(math.sqrt(float(bmax2 * BETA_SAFETY**2)) * (1 - 1e-9), digits=6)
+        while beta * beta > bmax2 * BETA_SAFETY**2:
+            beta = beta * Fraction(999, 1000)
+        dm["beta_s"] = format_rational(beta)
+        provenance["beta_s"] = "9/10 of the largest admissible"
+    if "delta" not in dm:
+        s2 = replace(s1, beta_s=Fraction(str(dm["beta_s"])) if isinstance(dm["beta_s"], str) else s1.beta_s)
+        dmax = _largest_delta(s2)
+        if dmax is None:
+            raise ScenarioError("dmpc.delta", "omitted, and no Δ > 0 keeps the tightened local input sets nonempty")
+        dm["delta"] = format_rational(rationalise(float(dmax * DELTA_FRACTION), digits=4))
+        provenance["delta"] = "1/2 of the largest with nonempty tightened inputs"
+    design["generated_from"] = provenance
+    return {**doc, "design": design, "dmpc": dm}

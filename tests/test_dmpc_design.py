@@ -1,0 +1,84 @@
+"""The distributed scheme's designer: a scenario written from A, B, a graph, U, Q and R
+alone runs to a verdict, and what the designer proposes passes the exact checks it is
+designed for (docs/theory.md §6.4)."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import pytest
+from hypothesis import HealthCheck, given, note, settings
+from hypothesis import strategies as st
+
+from certify.analysis.graph import analyse_graph, spectral_enclosure
+from certify.campaigns.strategies import scenario_documents
+from certify.certificate import Status
+from certify.dmpc.certificates import certify_mode_decrease, certify_terminal_admissible, certify_tightened_inputs
+from certify.dmpc.design import BETA_SAFETY, design_dmpc
+from certify.input.examples import example_text
+from certify.input.scenario import loads_scenario, scenario_from_dict
+from certify.trusted.errors import ScenarioError
+
+
+def _claims(s):
+    an = analyse_graph(s.graph)
+    enc = spectral_enclosure(s.graph, an.algebraic_connectivity, an.lambda_max)
+    return (
+        certify_mode_decrease(s, enc),
+        certify_terminal_admissible(s),
+        certify_tightened_inputs(s),
+    )
+
+
+def test_the_designed_five_agents_pass_what_the_designer_claims():
+    s = loads_scenario(example_text("dmpc5_designed"))
+    assert s.K is not None and s.S2 is not None
+    assert s.canonical["design"]["generated_from"]["construction"] == "lmi_modified_riccati"
+    mode, (adm, bmax2), tight = _claims(s)
+    assert mode.status is Status.PASS and adm.status is Status.PASS and tight.status is Status.PASS
+    # β_s is 9/10 of the largest admissible value (exactly at most, within 0.2 % of it)
+    assert bmax2 is not None and s.beta_s is not None
+    assert s.beta_s**2 <= BETA_SAFETY**2 * bmax2
+    assert s.beta_s**2 >= (BETA_SAFETY * Fraction(998, 1000)) ** 2 * bmax2
+
+
+def test_given_values_are_kept():
+    text = example_text("dmpc5_designed").replace("[simulation]", "[dmpc]\nbeta_s = 0.5\ndelta = 0.05\n\n[simulation]")
+    s = loads_scenario(text)
+    assert s.beta_s == Fraction(1, 2) and set(s.delta or ()) == {Fraction(1, 20)}
+    assert "beta_s" not in s.canonical["design"]["generated_from"]
+
+
+def test_a_system_no_gain_can_stabilise_is_refused_naming_the_design():
+    """B = 0: no K moves the disagreement modes, and the LMI has no solution."""
+    text = example_text("dmpc5_designed").replace(
+        "B = [[-0.1, 0.1], [0.1, -0.2], [0, -0.3], [0.08, 0.1], [0.2, 0.08]]", "B = [[0, 0], [0, 0], [0, 0], [0, 0], [0, 0]]"
+    )
+    text = text.replace(
+        "A = [[0.8, 0.1, 0.1, 0, 0],", "A = [[1, 0, 0, 0, 0],"
+    )  # 1 is then a double eigenvalue on the circle for the modes
+    with pytest.raises(ScenarioError) as err:
+        loads_scenario(text)
+    assert err.value.field in ("design", "agents.A", "agents.B")
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=list(HealthCheck))
+@given(scenario_documents("dmpc", max_agents=4), st.booleans())
+def test_whatever_the_designer_proposes_passes_its_exact_checks(doc, keep_beta):
+    """Random semi-stable agents and connected graphs: either the designer says why it
+    found nothing (a ScenarioError naming the field), or its K, S2, β_s and Δ pass
+    dmpc.mode_decrease, dmpc.terminal_admissible and dmpc.tightened_inputs exactly."""
+    n = len(doc["agents"]["A"])
+    doc["design"] = {"Q": [[int(i == j) for j in range(n)] for i in range(n)], "R": [[1]]}
+    doc["dmpc"] = {"beta_s": doc["dmpc"]["beta_s"]} if keep_beta else {}
+    try:
+        s = scenario_from_dict(design_dmpc(doc))
+    except ScenarioError as exc:
+        note(str(exc))
+        assert exc.field in ("design", "dmpc.beta_s", "dmpc.delta")
+        return
+    mode, (adm, _b), tight = _claims(s)
+    assert mode.status is Status.PASS, mode.reason
+    assert tight.status is Status.PASS, tight.reason
+    if not keep_beta:
+        assert adm.status is Status.PASS, adm.reason
