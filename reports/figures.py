@@ -88,6 +88,35 @@ def network(graph: dict[str, Any], analysis: dict[str, Any]) -> str:
     return _svg(fig)
 
 
+def degree_histogram(hist: dict[str, int], M: int) -> str:
+    """Agents per degree (instead of a drawing, for big graphs)."""
+    if not hist:
+        return ""
+    keys = sorted(hist, key=float)
+    fig, ax = plt.subplots(figsize=(5.0, 2.0))
+    ax.bar([str(k) for k in keys], [hist[k] for k in keys], color="#2c5aa0")
+    ax.set_xlabel("degree")
+    ax.set_ylabel("agents")
+    ax.set_title(f"Degrees of the {M} agents")
+    return _svg(fig)
+
+
+def spectrum_histogram(density: dict[str, Any], lam_lo: Any, lam_hi: Any, lam2: float, lam_max: float) -> str:
+    """The float spectral density (labelled as an estimate) with the certified enclosure."""
+    edges, counts = np.asarray(density["edges"]), np.asarray(density["counts"])
+    fig, ax = plt.subplots(figsize=(6.2, 2.2))
+    ax.bar(edges[:-1], counts, width=np.diff(edges), align="edge", color="#9db4d8", label="float estimate of the spectrum")
+    if lam_lo is not None:
+        ax.axvline(_q(lam_lo), color="#2e8b57", lw=1.5, label=f"certified λ_lo = {_q(lam_lo):.4g} (λ2 ≈ {lam2:.4g})")
+    if lam_hi is not None:
+        ax.axvline(_q(lam_hi), color="#d35400", lw=1.5, label=f"certified λ_hi = {_q(lam_hi):.4g} (λM ≈ {lam_max:.4g})")
+    ax.set_xlabel("Laplacian eigenvalue λ")
+    ax.set_ylabel("agents per bin")
+    ax.set_title("Laplacian spectrum (float estimate) and the certified enclosure")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.4), ncol=2, fontsize=7, frameon=False)
+    return _svg(fig)
+
+
 def spectrum(eigs: Sequence[float], lam_lo: Any, lam_hi: Any, lam2: float, lam_max: float) -> str:
     """Laplacian eigenvalues with the certified enclosures [λ_lo, λ2] and [λM, λ_hi]."""
     if not eigs:

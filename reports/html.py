@@ -97,15 +97,19 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
     g = b["analysis"]["graph"]
     M, n = len(s["initial"]["x0"]), len(s["agents"]["A"])
     fig: dict[str, Any] = {"network": figures.network(s["graph"], g)}
+    if not fig["network"]:  # too big to draw: the degrees instead
+        fig["network"] = figures.degree_histogram(g.get("degree_histogram") or {}, M)
     spec = by.get("graph.spectrum")
     sw = spec["witness"] if spec and spec["status"] == "PASS" else {}
-    fig["spectrum"] = figures.spectrum(
-        g.get("eigenvalues") or [],
-        sw.get("lambda_lo"),
-        sw.get("lambda_hi"),
-        g.get("algebraic_connectivity", 0.0),
-        g.get("lambda_max", 0.0),
-    )
+    lam2, lam_max = g.get("algebraic_connectivity", 0.0), g.get("lambda_max", 0.0)
+    if g.get("eigenvalues"):
+        fig["spectrum"] = figures.spectrum(g["eigenvalues"], sw.get("lambda_lo"), sw.get("lambda_hi"), lam2, lam_max)
+    elif g.get("spectrum_histogram"):
+        fig["spectrum"] = figures.spectrum_histogram(
+            g["spectrum_histogram"], sw.get("lambda_lo"), sw.get("lambda_hi"), lam2, lam_max
+        )
+    else:
+        fig["spectrum"] = ""
     gain = by.get("gain.riccati")
     radii = (gain or {}).get("info", {}).get("mode_spectral_radii") or []
     fig["modes"] = figures.mode_radii(radii, (g.get("eigenvalues") or [None])[1:])

@@ -4,6 +4,7 @@ from fractions import Fraction
 
 import networkx as nx
 import numpy as np
+import pytest
 from hypothesis import given, note
 from hypothesis import strategies as st
 from strategies import connected_graphs, graph_of
@@ -137,3 +138,25 @@ def test_simple_graph_check_matches_the_laplacian_definition(n, data):
         L = g.dense()
         assert is_symmetric(L) and all(sum(r) == 0 for r in L)
         assert all(L[i][j] <= 0 for i in range(n) for j in range(n) if i != j)
+
+
+def test_spectral_density_estimate_counts_every_agent_and_its_mean_degree():
+    """The float histogram of a big graph's spectrum (for the report): its counts add up
+    to M exactly (the quadrature weights of each probe sum to 1) and its mean is close to
+    trace(L)/M, the mean degree."""
+    from certify.analysis.graph import spectral_density
+
+    g = graph_of(nx.random_regular_graph(4, 2000, seed=3))
+    edges, counts = spectral_density(g)
+    assert sum(counts) == pytest.approx(2000, rel=1e-9)
+    centres = [(a + b) / 2 for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    mean = sum(c * x for c, x in zip(counts, centres, strict=True)) / 2000
+    assert mean == pytest.approx(4.0, rel=0.1)
+
+
+def test_big_graph_figures_replace_the_drawing():
+    from reports import figures
+
+    assert "Degrees of the 5000 agents" in figures.degree_histogram({"3": 5000}, 5000)
+    svg = figures.spectrum_histogram({"edges": [0, 1, 2], "counts": [3, 4]}, "1/10", "3", 0.11, 2.9)
+    assert "float estimate" in svg and "certified" in svg

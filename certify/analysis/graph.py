@@ -77,6 +77,9 @@ class GraphAnalysis:
     lambda2_float: float
     lambda_max_float: float
     skipped: tuple[str, ...] = ()
+    density: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    """(bin edges, agents per bin) of the float spectral density, estimated above
+    :data:`DENSE_SPECTRUM_LIMIT` agents (stochastic Lanczos quadrature)."""
 
     @property
     def connected(self) -> bool:
@@ -122,6 +125,13 @@ class GraphAnalysis:
             "algebraic_connectivity": self.algebraic_connectivity,
             "lambda_max": self.lambda_max,
             "skipped": list(self.skipped),
+            "spectrum_histogram": None
+            if self.density is None
+            else {
+                "edges": list(self.density[0]),
+                "counts": list(self.density[1]),
+                "method": "float estimate: stochastic Lanczos quadrature (10 probes, 60 steps)",
+            },
         }
 
 
@@ -201,6 +211,45 @@ def _extreme_eigenvalues(g: Graph) -> tuple[float, float]:
     return (1.0 / top if top else 0.0), (min(lam_max, gershgorin) if lam_max else gershgorin)
 
 
+def spectral_density(
+    g: Graph, *, bins: int = 40, probes: int = 10, steps: int = 60
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """A histogram of the Laplacian spectrum without any dense matrix (float, for the
+    report): Lanczos from random ±1 probes; each run's Ritz values weighted by the
+    squares of the first eigenvector components estimate the spectral measure."""
+    L = sparse_laplacian(g).tocsr()
+    M = g.agents
+    top = 2.0 * float(max(g.degrees))
+    edges = np.linspace(0.0, top, bins + 1)
+    counts = np.zeros(bins)
+    rng = np.random.default_rng(0)
+    k = min(steps, M)
+    for _ in range(probes):
+        v = rng.choice([-1.0, 1.0], size=M) / math.sqrt(M)
+        V = [v]
+        alpha, beta = [], []
+        w = L @ v
+        for j in range(k):
+            a = float(V[-1] @ w)
+            alpha.append(a)
+            w = w - a * V[-1] - (beta[-1] * V[-2] if j > 0 else 0)
+            for u in V:  # full reorthogonalisation (k is small)
+                w = w - float(u @ w) * u
+            b = float(np.linalg.norm(w))
+            if j == k - 1 or b < 1e-12:
+                break
+            beta.append(b)
+            V.append(w / b)
+            w = L @ V[-1]
+        T = np.diag(alpha) + np.diag(beta[: len(alpha) - 1], 1) + np.diag(beta[: len(alpha) - 1], -1)
+        theta, Y = np.linalg.eigh(T)
+        weights = Y[0, :] ** 2
+        idx = np.clip(np.searchsorted(edges, theta, side="right") - 1, 0, bins - 1)
+        np.add.at(counts, idx, weights)
+    counts *= M / probes
+    return tuple(float(x) for x in edges), tuple(float(c) for c in counts)
+
+
 def analyse_graph(g: Graph) -> GraphAnalysis:
     """Degrees, components, diameter, edge connectivity, bridges and the float spectrum
     (reduced above :data:`DETAIL_LIMIT` / :data:`DENSE_SPECTRUM_LIMIT` agents)."""
@@ -239,6 +288,7 @@ def analyse_graph(g: Graph) -> GraphAnalysis:
         lambda2_float=lam2 if connected else 0.0,
         lambda_max_float=lam_max,
         skipped=tuple(skipped),
+        density=spectral_density(g) if eig is None and connected else None,
     )
 
 
