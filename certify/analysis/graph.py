@@ -227,7 +227,8 @@ def spectral_density(
     for _ in range(probes):
         v = rng.choice([-1.0, 1.0], size=M) / math.sqrt(M)
         V = [v]
-        alpha, beta = [], []
+        alpha: list[float] = []
+        beta: list[float] = []
         w = L @ v
         for j in range(k):
             a = float(V[-1] @ w)
