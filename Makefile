@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 PIP := $(VENV)/bin/pip
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench lint install sysdeps clean
+.PHONY: demo test bench lint docs install sysdeps clean
 
 sysdeps:
 	@bash scripts/sysdeps.sh
@@ -37,9 +37,15 @@ bench: $(STAMP)
 	$(VENV)/bin/python bench/bench_dmpc.py
 	$(VENV)/bin/python bench/bench_campaigns.py
 
+docs: $(STAMP)
+	$(PIP) install --quiet 'sphinx>=8' 'myst-parser>=4' 'numpydoc>=1.8'
+	$(VENV)/bin/sphinx-build -q -W --keep-going -b html docs docs/_build/html
+	$(VENV)/bin/python -m pytest -q tests/test_docs.py
+	@echo "docs: $(CURDIR)/docs/_build/html/index.html"
+
 lint: $(STAMP)
 	$(VENV)/bin/ruff check certify sets protocols reports tests bench
 	$(VENV)/bin/mypy
 
 clean:
-	rm -rf $(VENV) certify-out .pytest_cache .mypy_cache .hypothesis
+	rm -rf $(VENV) certify-out .pytest_cache .mypy_cache .hypothesis docs/_build

@@ -129,7 +129,7 @@ class Scenario:
         x0 : array_like
             One initial state per agent (M×n).
         u_inf, w_inf : float or sequence, optional
-            Box bounds |u_i|∞ ≤ u_inf, |w_i|∞ ≤ w_inf (w_inf: tube only).
+            Box bounds ‖u_i‖∞ ≤ u_inf, ‖w_i‖∞ ≤ w_inf (w_inf: tube only).
         protocol : {"tube", "dmpc"}
             The centralised tube MPC (docs/theory.md §5) or the distributed MPC (§6).
         Q, R, epsilon : array_like, array_like, float, optional
