@@ -46,13 +46,13 @@ def graph(family: str, M: int) -> Graph:
 
 
 EXACT = """
-import sys, time
+import json, sys, time
 from fractions import Fraction
 sys.path.insert(0, {root!r})
 from certify.trusted.graphs import Graph
 from certify.trusted.proofs import lambda2_exceeds
-M = {M}
-g = Graph(M, {edges!r})
+M, edges = json.load(open(sys.argv[1]))
+g = Graph(M, tuple(tuple(e) for e in edges))
 t = time.perf_counter()
 ok = lambda2_exceeds(g, Fraction({num}, {den}))
 print(ok, time.perf_counter() - t)
@@ -60,19 +60,19 @@ print(ok, time.perf_counter() - t)
 
 
 def exact_seconds(g: Graph, sigma: Fraction, timeout: float) -> str:
+    import json
     import pathlib
+    import tempfile
 
-    code = EXACT.format(
-        root=str(pathlib.Path(__file__).resolve().parents[1]),
-        M=g.agents,
-        edges=g.edges,
-        num=sigma.numerator,
-        den=sigma.denominator,
-    )
+    code = EXACT.format(root=str(pathlib.Path(__file__).resolve().parents[1]), num=sigma.numerator, den=sigma.denominator)
+    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
+        json.dump([g.agents, [list(e) for e in g.edges]], f)
     try:
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout)
+        out = subprocess.run([sys.executable, "-c", code, f.name], capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return f"> {timeout:.0f}"
+    finally:
+        pathlib.Path(f.name).unlink()
     ok, secs = out.stdout.split()
     return f"{float(secs):.2f}" + ("" if ok == "True" else " (refused)")
 

@@ -292,8 +292,14 @@ def certify_gain(
     method = ""
     if K is None:
         assert s.epsilon is not None and s.Q is not None and s.R is not None
+        # a verified (wider) enclosure: design for the proved interval itself, so that
+        # M(λ) ≺ 0 holds at its ends by construction (f(λ) ≤ −γ on [λ_lo, λ_hi])
+        lo_d, hi_d = lam2, lam_max
+        if enc.lower is not None and enc.upper is not None and enc.lower_method != "inertia":
+            lo_d, hi_d = float(enc.lower), float(enc.upper)
+            info["designed_on"] = "the proved enclosure [λ_lo, λ_hi]"
         try:
-            d = design_gain(a, b, _f(s.Q), _f(s.R), float(s.epsilon), lam2, lam_max)
+            d = design_gain(a, b, _f(s.Q), _f(s.R), float(s.epsilon), lo_d, hi_d)
         except (ArithmeticError, np.linalg.LinAlgError) as exc:
             return GainResult(
                 done(
