@@ -68,7 +68,7 @@ LOWER_METHODS = ("inertia", "tree", "grounded")
 UPPER_METHODS = ("inertia", "gershgorin", "shifted")
 
 
-def _methods(w: dict[str, Any], lo: Fraction, hi: Fraction, ctx: Context) -> dict[str, Any]:
+def _methods(w: dict[str, Any], ctx: Context) -> dict[str, Any]:
     """How λ_lo and λ_hi were proved: the witness's own keys, else those of the
     graph.spectrum witness with the same pair, else exact inertia.  Any method is a
     complete proof of the same claim, so the choice is never trusted, only re-run."""
@@ -117,7 +117,7 @@ def enclosure(s: Scenario, w: dict[str, Any], ctx: Context) -> tuple[Fraction, F
     key = f"enclosure:{lo}:{hi}"
     if key not in ctx.cache:
         require(lo > 0, f"λ_lo = {lo} is not positive")
-        how = _methods(w, lo, hi, ctx)
+        how = _methods(w, ctx)
         ctx.cache[key] = (_prove_lower(s, lo, how), _prove_upper(s, hi, how))
     return lo, hi
 
