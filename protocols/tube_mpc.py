@@ -191,9 +191,11 @@ def simulate(
         u = d.LK @ dev + c
         slack = float((d.g - d.G @ u).min())
         traj.steps.append(StepRecord(feasible, status, u, c, slack, _disagreement(dev, d.agents, d.n), elapsed))
-        w = disturbance(k, x)  # type: ignore[operator]
+        w = disturbance(k, dev)  # type: ignore[operator]  # the rows it reads vanish on C
         x = d.Phi @ x + d.Bbig @ c + w
-        dev = d.Phi @ dev + Pi @ (d.Bbig @ c + w)
+        # projected again every step: a rounding error along the consensus subspace would
+        # otherwise grow with an unstable A (2.47^88 · 1e-17 ≈ 1e17 was seen) and swamp Πx
+        dev = Pi @ (d.Phi @ dev + d.Bbig @ c + w)
         prev = plan
     return traj
 
@@ -217,7 +219,7 @@ def simulate_linear(d: TubeProblemData, x0: np.ndarray, disturbance: object, *, 
         traj.steps.append(
             StepRecord(True, "linear", u, c, float((d.g - d.G @ u).min()), _disagreement(dev, d.agents, d.n), 0.0)
         )
-        w = disturbance(k, x)  # type: ignore[operator]
+        w = disturbance(k, dev)  # type: ignore[operator]  # the rows it reads vanish on C
         x = d.Phi @ x + w
-        dev = d.Phi @ dev + Pi @ w
+        dev = Pi @ (d.Phi @ dev + w)  # re-projected every step (see simulate)
     return traj

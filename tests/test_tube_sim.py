@@ -158,3 +158,28 @@ def test_certified_implies_no_simulated_violation(s):
         assert fam["infeasible_steps"] == []
         assert fam["min_input_slack"] > -1e-7
         assert fam["tail_within_bound"], (fam["tail_disagreement"], fam["disagreement_bound"])
+
+
+def test_an_unstable_agreed_mode_does_not_break_the_simulation():
+    """Found by the soundness property in a fresh CI run: A with eigenvalue 2.47 (the agents
+    agree and diverge together).  The simulator once propagated Πx without re-projecting,
+    so rounding along C grew like 2.47^k and Problem 2 looked infeasible at step 88 — a
+    false soundness alarm.  The certificates were right; the simulation must agree."""
+    doc = {
+        "name": "unstable_mean",
+        "protocol": "tube",
+        "agents": {"A": [["0", "0", "1/2"], ["3/2", "3/2", "-5/4"], ["0", "-1", "3/2"]], "B": [["0"], ["0"], ["1"]]},
+        "graph": {"agents": 2, "edges": [[1, 2]]},
+        "bounds": {"u_inf": ["1/10"], "w_inf": ["1/1000", "1/1000", "1/1000"]},
+        "design": {"Q": [["1", "0", "0"], ["0", "1", "0"], ["0", "0", "1"]], "R": [["1"]], "epsilon": "1/1000"},
+        "mpc": {"horizon": 3},
+        "initial": {"x0": [["0", "0", "0"], ["0", "0", "0"]]},
+        "simulation": {"steps": 100, "disturbances": ["vertex", "adversarial"], "seed": 0},
+    }
+    r = run_certificates(scenario_from_dict(doc))
+    assert r.verdict is Verdict.CERTIFIED
+    cc = tube_crosscheck(r)
+    assert cc["contradictions"] == []
+    for fam in cc["families"].values():
+        assert fam["infeasible_steps"] == []
+        assert fam["tail_within_bound"]
