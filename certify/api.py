@@ -162,7 +162,10 @@ class Scenario:
         bounds: dict[str, Any] = {}
         for key, v in (("u_inf", u_inf), ("w_inf", w_inf)):
             if v is not None:
-                bounds[key] = [_num(x) for x in v] if isinstance(v, Sequence) or hasattr(v, "tolist") else _num(v)
+                items = v.tolist() if hasattr(v, "tolist") else v
+                bounds[key] = (
+                    [_num(x) for x in items] if isinstance(items, Sequence) and not isinstance(items, str) else _num(items)
+                )
         doc["bounds"] = bounds
         design = {k: _mat(v) for k, v in (("Q", Q), ("R", R), ("K", K), ("P", P)) if v is not None}
         if epsilon is not None:

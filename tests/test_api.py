@@ -76,3 +76,9 @@ def test_certify_returns_a_bundle_that_checks_and_catches_an_edit(tmp_path):
     forged = Bundle(json.loads(b.to_json()))
     forged.data["certificates"][-1]["status"] = "FAIL"
     assert not forged.check()
+
+
+def test_numpy_scalars_and_vectors_as_bounds():
+    s = Scenario.from_arrays(graph=nx.path_graph(4), **{**OSC, "u_inf": np.float64(0.1), "w_inf": np.array([0.003, 0.003])})
+    t = Scenario.from_arrays(graph=nx.path_graph(4), **OSC)
+    assert s.data.u_h == t.data.u_h and s.data.w_h == t.data.w_h
