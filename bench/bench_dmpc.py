@@ -39,6 +39,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="*", default=[5, 50, 500])
     ap.add_argument("--steps", type=int, default=5)
+    ap.add_argument("--dask-agents", type=int, default=1000, help="cycle size of the Dask comparison (0: skip)")
     args = ap.parse_args()
     print(
         f"{'graph':10} {'M':>5} {'verdict':>14} {'graph+gain s':>12} {'dmpc local s':>12} {'init feas s':>11} "
@@ -65,6 +66,34 @@ def main() -> None:
                 f"{cases!s:>5} {per_step:8.3f} {1000 * per_step / M:13.2f} {tr.steps[-1].messages:9d}",
                 flush=True,
             )
+    if args.dask_agents:
+        dask_table(args.dask_agents, args.steps)
+
+
+def dask_table(M: int, steps: int) -> None:
+    """Algorithm 2 per step on a cycle of M agents: serial against a Dask LocalCluster of
+    1 and 2 workers (the results are identical; only time differs)."""
+    from protocols.dmpc import DaskEngine
+
+    s = scenario("cycle", M)
+    d = DmpcData.from_scenario(s)
+    x0 = np.array([[float(v) for v in row] for row in s.x0])
+    t = time.perf_counter()
+    simulate_dmpc(d, x0, steps=steps)
+    serial = (time.perf_counter() - t) / steps
+    print(f"\nAlgorithm 2 on a cycle of {M} agents, {steps} steps")
+    print(f"{'engine':>16} {'s/step':>8} {'ms/agent-step':>13} {'vs serial':>9}")
+    print(f"{'serial':>16} {serial:8.2f} {1000 * serial / M:13.2f} {1.0:9.2f}")
+    for w in (1, 2):
+        e = DaskEngine("local", d, workers=w)
+        try:
+            simulate_dmpc(d, x0, steps=1, engine=e)  # compiles the local problems on the workers
+            t = time.perf_counter()
+            simulate_dmpc(d, x0, steps=steps, engine=e)
+            per = (time.perf_counter() - t) / steps
+        finally:
+            e.close()
+        print(f"{f'Dask, {w} worker(s)':>16} {per:8.2f} {1000 * per / M:13.2f} {serial / per:9.2f}", flush=True)
 
 
 if __name__ == "__main__":

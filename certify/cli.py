@@ -58,6 +58,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from certify.input.scenario import load_scenario
 
     s = load_scenario(args.scenario)  # validated before anything heavy is imported
+    if args.dask is not None and s.protocol != "dmpc":
+        raise UsageError('--dask runs the distributed scheme\'s local problems: it needs protocol = "dmpc"')
     from certify.bundle import make_bundle, write_json_atomic
     from certify.input.scenario import read_text_file
     from certify.pipeline import run_certificates
@@ -78,7 +80,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     else:
         from certify.crosscheck import dmpc_crosscheck
 
-        crosscheck = dmpc_crosscheck(result, progress=progress)
+        crosscheck = dmpc_crosscheck(result, progress=progress, dask=args.dask, workers=args.workers)
     # the scenario is kept beside the bundle, and the command is relative to that folder
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.toml").write_text(read_text_file(args.scenario), encoding="utf-8")
@@ -298,6 +300,12 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", metavar="DIR", help="output folder (default ./certify-out/NAME)")
     r.add_argument("--no-sim", action="store_true", help="skip the simulation cross-checks")
     r.add_argument("--no-report", action="store_true", help="do not write report.html")
+    r.add_argument(
+        "--dask",
+        metavar="local|tcp://HOST:PORT",
+        help="run Algorithm 2's local problems on Dask: a LocalCluster or an existing scheduler (dmpc only)",
+    )
+    r.add_argument("--workers", type=_count, default=2, help="workers of a local Dask cluster (default 2)")
     r.set_defaults(func=_cmd_run)
     c = sub.add_parser(
         "check",

@@ -125,7 +125,7 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None) -> dict[str, Any
     }
 
 
-def dmpc_crosscheck(result: RunResult, *, progress: Any = None) -> dict[str, Any]:
+def dmpc_crosscheck(result: RunResult, *, progress: Any = None, dask: str | None = None, workers: int = 2) -> dict[str, Any]:
     """Simulate Algorithm 2 from x0 and the linear protocol from a point of ∂Ω.
 
     Contradictions (exit 4): an infeasible local problem at k = 0 or 1 while
@@ -148,9 +148,21 @@ def dmpc_crosscheck(result: RunResult, *, progress: Any = None) -> dict[str, Any
 
     data = DmpcData.from_scenario(s)
     x0 = np.array([[float(v) for v in r] for r in s.x0])
-    say(f"simulating Algorithm 2 ({s.steps} steps, {s.agents} agents)")
-    traj = simulate_dmpc(data, x0, steps=s.steps)
+    engine = None
+    if dask is not None:
+        from protocols.dmpc import DaskEngine
+
+        say(f"starting Dask ({dask}, {workers} workers)")
+        engine = DaskEngine(dask, data, workers=workers)
+    say(f"simulating Algorithm 2 ({s.steps} steps, {s.agents} agents)" + (f" on Dask ({dask})" if dask else ""))
+    try:
+        traj = simulate_dmpc(data, x0, steps=s.steps, engine=engine)
+    finally:
+        if engine is not None:
+            engine.close()
     summ = traj.summary()
+    if engine is not None:
+        summ["engine"] = {"dask": dask, "batches_per_step": engine.batches, "seconds_per_step": engine.step_seconds}
     k = len(summ["disagreement"])
     tail = summ["disagreement"][int(0.8 * k) :]
     summ.update(

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -166,7 +167,9 @@ class LocalProblem:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                self.problem.solve(solver=self._cp.CLARABEL)
+                # no warm start: a solve depends only on its data, not on the solves before
+                # it (so a Dask run equals the serial one bit for bit)
+                self.problem.solve(solver=self._cp.CLARABEL, warm_start=False)
             status = str(self.problem.status)
         except self._cp.error.SolverError as exc:
             status = f"solver error: {exc}"
@@ -386,8 +389,19 @@ def _broadcast(agents: list[Agent], keep_log: bool, log: list[dict[int, dict[int
     return sent
 
 
-def simulate_dmpc(data: DmpcData, x0: np.ndarray, *, steps: int, keep_messages: bool = False) -> DmpcTrajectory:
-    """Run Algorithm 2 for ``steps`` steps from ``x0`` (M × n), undisturbed (docs/theory.md §6)."""
+Engine = Callable[[int, list["Agent"]], list[tuple[LocalSolution, bool, np.ndarray, np.ndarray]]]
+"""Solves every agent's local problem of one step: (k, agents) ↦ one result per agent, in
+order (what :meth:`Agent.solve` returns)."""
+
+
+def simulate_dmpc(
+    data: DmpcData, x0: np.ndarray, *, steps: int, keep_messages: bool = False, engine: Engine | None = None
+) -> DmpcTrajectory:
+    """Run Algorithm 2 for ``steps`` steps from ``x0`` (M × n), undisturbed (docs/theory.md §6).
+
+    ``engine`` solves one step's local problems (default: in this process, one after the
+    other); :class:`DaskEngine` runs them as task batches on a Dask cluster.  The
+    messages and the states stay here: only the step's inputs travel."""
     M, n, N = data.agents, data.n, data.horizon
     X0 = np.asarray(x0, dtype=float).reshape(M, n)
     agents = make_agents(data, X0)
@@ -407,8 +421,8 @@ def simulate_dmpc(data: DmpcData, x0: np.ndarray, *, steps: int, keep_messages: 
         fb = np.zeros(M, dtype=bool)
         status, U, C = [], np.zeros((M, data.m)), np.zeros((M, data.m))
         cn, slack, dev, times = np.zeros(M), np.zeros(M), np.zeros(M), np.zeros(M)
-        for a in agents:
-            sol, used_fb, _s, own = a.solve(k, data.A)
+        solved = engine(k, agents) if engine is not None else [a.solve(k, data.A) for a in agents]
+        for a, (sol, used_fb, _s, own) in zip(agents, solved, strict=True):
             i = a.index
             feas[i] = sol.ok and not used_fb
             fb[i] = used_fb or not sol.ok
@@ -471,3 +485,97 @@ def simulate_linear_dmpc(data: DmpcData, x0: np.ndarray, *, steps: int) -> dict[
         umax.append(float(np.abs(u).max()))
         x = Phi @ x
     return {"steps": steps, "lyapunov": V, "input_slack": slack, "max_abs_u_per_step": umax}
+
+
+# ----------------------------------------------------------------- a Dask engine
+
+_WORKER_AGENTS: dict[tuple[int, int], Agent] = {}
+
+
+def _solve_batch(data: DmpcData, k: int, items: list[tuple[int, np.ndarray, dict[int, np.ndarray]]]) -> list[Any]:
+    """On a worker: the local problems of a batch of agents at step k.  Each agent's
+    problems are compiled once per worker (cached by the data object and its index)."""
+    out = []
+    for i, x, inbox in items:
+        key = (id(data), i)
+        a = _WORKER_AGENTS.get(key)
+        if a is None:
+            if len(_WORKER_AGENTS) > 200_000:
+                _WORKER_AGENTS.clear()
+            a = make_agents_subset(data, [i])[0]
+            _WORKER_AGENTS[key] = a
+        a.x = x
+        a.inbox = inbox
+        out.append(a.solve(k, data.A))
+    return out
+
+
+def make_agents_subset(data: DmpcData, indices: list[int]) -> list[Agent]:
+    """Agents ``indices`` only (their problems compiled once per (degree, Δ), per process)."""
+    out = []
+    for i in indices:
+        nb = data.neighbours[i]
+        dlt = float(data.delta[i])
+        key_full, key_rel = (len(nb), dlt, True), (len(nb), dlt, False)
+        cache = _PROBLEMS.setdefault(id(data), {})
+        for key in (key_full, key_rel):
+            if key not in cache:
+                cache[key] = LocalProblem(data, key[0], key[1], full=key[2])
+        out.append(Agent(i, nb, np.zeros(data.n), cache[key_full], cache[key_rel]))
+    return out
+
+
+_PROBLEMS: dict[int, dict[tuple[int, float, bool], LocalProblem]] = {}
+
+
+class DaskEngine:
+    """Algorithm 2's local problems on a Dask cluster: per step, one task per worker
+    with its share of the agents (states and received messages), results gathered in
+    agent order.  The problem data are scattered once.
+
+    Parameters
+    ----------
+    address : str
+        ``"local"`` (a LocalCluster of ``workers`` processes on this machine) or a
+        scheduler address ``tcp://HOST:PORT``.
+    workers : int
+        Workers of a local cluster (and batches per step).
+    """
+
+    def __init__(self, address: str, data: DmpcData, *, workers: int = 2, processes: bool = True) -> None:
+        from dask.distributed import Client, LocalCluster
+
+        self._cluster = None
+        if address == "local":
+            self._cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=processes, dashboard_address=None
+            )
+            self.client = Client(self._cluster)
+        else:
+            self.client = Client(address)
+        self.batches = max(1, len(self.client.scheduler_info().get("workers", {})) or workers)
+        self._data = self.client.scatter(data, broadcast=True)
+        self.step_seconds: list[float] = []
+
+    def __call__(self, k: int, agents: list[Agent]) -> list[Any]:
+        t0 = time.perf_counter()
+        chunks = np.array_split(np.arange(len(agents)), self.batches)
+        futures = []
+        for chunk in chunks:
+            items = []
+            for i in chunk.tolist():
+                a = agents[i]
+                items.append((i, a.x, {j: a.inbox[j] for j in (*a.neighbours, a.index)}))
+            if items:
+                futures.append(self.client.submit(_solve_batch, self._data, k, items, pure=False))
+        out: list[Any] = []
+        for part in self.client.gather(futures):
+            out.extend(part)
+        self.step_seconds.append(time.perf_counter() - t0)
+        return out
+
+    def close(self) -> None:
+        """Shut the client (and a local cluster) down."""
+        self.client.close()
+        if self._cluster is not None:
+            self._cluster.close()

@@ -448,3 +448,27 @@ def test_crosscheck_agrees_with_the_refutation_and_flags_a_false_pass(published,
     )
     cc = dmpc_crosscheck(replace(published, certificates=certs))
     assert any(a["claim"] == "dmpc.mode_decrease" for a in cc["contradictions"])
+
+
+def test_algorithm_2_on_a_dask_cluster_equals_the_serial_run():
+    """The local problems of every step as task batches on a LocalCluster of two worker
+    processes: the inputs and states are the serial run's, bit for bit (no warm starts,
+    so a solve depends only on its data)."""
+    import numpy as np
+
+    from protocols.dmpc import DaskEngine, DmpcData, simulate_dmpc
+
+    s = loads_scenario(example_text("dmpc5"))
+    data = DmpcData.from_scenario(s)
+    x0 = np.array([[float(v) for v in r] for r in s.x0])
+    serial = simulate_dmpc(data, x0, steps=8)
+    engine = DaskEngine("local", data, workers=2)
+    try:
+        dist = simulate_dmpc(data, x0, steps=8, engine=engine)
+    finally:
+        engine.close()
+    assert engine.batches == 2 and len(engine.step_seconds) == 8
+    for a, b in zip(serial.steps, dist.steps, strict=True):
+        assert np.array_equal(a.u, b.u) and np.array_equal(a.feasible, b.feasible) and a.messages == b.messages
+    for a, b in zip(serial.states, dist.states, strict=True):
+        assert np.array_equal(a, b)

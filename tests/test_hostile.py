@@ -453,3 +453,19 @@ def test_a_failing_report_keeps_the_verdicts_exit_code(
     assert cli.main(["run", str(scen), "--out", str(tmp_path / "o"), "--no-sim"]) == 0  # CERTIFIED
     err = capsys.readouterr().err
     assert "report:  not written" in err and "Traceback" not in err
+
+
+def test_dask_needs_the_distributed_scheme(tmp_path):
+    import subprocess
+    import sys
+
+    from certify.input.examples import example_text
+
+    p = tmp_path / "osc.toml"
+    p.write_text(example_text("oscillators"))
+    proc = subprocess.run(
+        [sys.executable, "-m", "certify.cli", "run", str(p), "--dask", "local", "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 2 and 'protocol = "dmpc"' in proc.stderr and "Traceback" not in proc.stderr
