@@ -161,6 +161,8 @@ def test_big_graph_enclosure_is_tight_and_re_proved(name, nxg):
         enclosure(s, forged, Context(s, {}))  # type: ignore[arg-type]
     with pytest.raises(Refused, match="lower_method"):
         enclosure(s, {**w, "lower_method": "trust me"}, Context(s, {}))  # type: ignore[arg-type]
+    with pytest.raises(Refused, match="only up to"):  # no forged witness can ask for a huge exact elimination
+        enclosure(s, {**w, "lower_method": "inertia"}, Context(s, {}))  # type: ignore[arg-type]
     low_hi = {**w, "lambda_hi": str(Fraction(lam_max * 0.999)), "upper_method": "shifted"}
     with pytest.raises(Refused, match="λ_hi"):
         enclosure(s, low_hi, Context(s, {}))  # type: ignore[arg-type]

@@ -25,6 +25,7 @@ import numpy as np
 from certify.certificate import Certificate, Status, Timer
 from certify.trusted.exact import format_rational
 from certify.trusted.graphs import Graph
+from certify.trusted.limits import MAX_EXACT_SPECTRUM_AGENTS
 from certify.trusted.proofs import graph_is_simple, lambda2_exceeds, lambda_max_at_most
 
 __all__ = [
@@ -338,7 +339,7 @@ class SpectralEnclosure:
         return out
 
 
-EXACT_SPECTRUM_LIMIT = 200
+EXACT_SPECTRUM_LIMIT = MAX_EXACT_SPECTRUM_AGENTS
 """Up to this many agents the enclosure is proved by exact sparse LDLᵀ (tight, 1e-6);
 above, by Rump's verified floating-point criterion (no fill-in of exact numbers)."""
 

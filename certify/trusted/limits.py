@@ -37,6 +37,7 @@ __all__ = [
     "MAX_SIM_WORK",
     "MAX_TAIL_TERMS",
     "MAX_CONTRACTION_K",
+    "MAX_EXACT_SPECTRUM_AGENTS",
     "nesting_depth",
 ]
 
@@ -134,3 +135,10 @@ def nesting_depth(value: Any, *, limit: int = MAX_DEPTH) -> int:
                     return best
             stack.extend((x, d) for x in (v.values() if isinstance(v, dict) else v))
     return best
+
+
+MAX_EXACT_SPECTRUM_AGENTS = 200
+"""Most agents for which the checker re-runs an exact-inertia spectral enclosure (exact
+LDLᵀ fills in on expanders: a 3-regular graph of 500 agents takes 41 s, of 1000 more
+than 120 s); above, the enclosure must be proved by Rump's criterion, so no witness can
+steer the check into an elimination that does not finish."""

@@ -6,6 +6,7 @@ from fractions import Fraction
 from typing import Any
 
 from certify.trusted.exact import Matrix, charpoly, is_schur, zeros
+from certify.trusted.limits import MAX_EXACT_SPECTRUM_AGENTS
 from certify.trusted.margins import bracket_holds
 from certify.trusted.proofs import (
     disagreement_cost,
@@ -65,6 +66,10 @@ def _f_connected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 LOWER_METHODS = ("inertia", "tree", "grounded")
+_TOO_BIG_FOR_INERTIA = (
+    f"an exact-inertia enclosure is re-checked only up to {MAX_EXACT_SPECTRUM_AGENTS} agents "
+    "(exact LDLᵀ fills in); above, it must be proved by Rump's criterion (lower_method tree or grounded)"
+)
 UPPER_METHODS = ("inertia", "gershgorin", "shifted")
 
 
@@ -85,6 +90,7 @@ def _prove_lower(s: Scenario, lo: Fraction, w: dict[str, Any]) -> str:
     method = w.get("lower_method", "inertia")
     require(method in LOWER_METHODS, f"witness 'lower_method' must be one of {list(LOWER_METHODS)}")
     if method == "inertia":
+        require(s.agents <= MAX_EXACT_SPECTRUM_AGENTS, _TOO_BIG_FOR_INERTIA)
         require(lambda2_exceeds(s.graph, lo), f"λ_lo = {lo} is not proved below λ2")
         return "exact inertia"
     from certify.trusted import rump  # floats only for big graphs, and only here
@@ -102,6 +108,7 @@ def _prove_upper(s: Scenario, hi: Fraction, w: dict[str, Any]) -> str:
         require(bool(s.graph.degrees) and hi >= 2 * max(s.graph.degrees), f"λ_hi = {hi} is below 2·max degree")
         return "Gershgorin"
     if method == "inertia":
+        require(s.agents <= MAX_EXACT_SPECTRUM_AGENTS, _TOO_BIG_FOR_INERTIA)
         require(lambda_max_at_most(s.graph, hi), f"λ_hi = {hi} is not proved ≥ λM")
         return "exact inertia"
     from certify.trusted import rump
