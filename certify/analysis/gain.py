@@ -11,7 +11,6 @@ x0ᵀ((I − 11ᵀ/M)⊗P)x0.
 from __future__ import annotations
 
 import time
-import warnings
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
@@ -19,6 +18,7 @@ from typing import Any
 import flint
 import numpy as np
 
+from certify.analysis.conic import solve_conic
 from certify.analysis.graph import SpectralEnclosure, spectral_enclosure
 from certify.certificate import Certificate, Status, Timer
 from certify.input.scenario import Scenario
@@ -195,13 +195,7 @@ def lyapunov_lmi(
         expr = F.T @ P @ F - P + lam * Q + lam**2 * (K.T @ R @ K)
         cons.append((expr + expr.T) / 2 << -delta * np.eye(n))
     prob = cp.Problem(cp.Minimize(cp.trace(P)), cons)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            prob.solve(solver=cp.CLARABEL)
-    except cp.error.SolverError as exc:
-        return None, f"solver error: {exc}"
-    status = str(prob.status)
+    status = solve_conic(prob)
     if status != cp.OPTIMAL or P.value is None:
         return None, status
     return np.asarray(P.value), status

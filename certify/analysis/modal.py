@@ -10,13 +10,13 @@ proved by exact inertia (:func:`certify.trusted.tube_terminal.modal_contraction_
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
 import numpy as np
 
+from certify.analysis.conic import solve_conic
 from certify.trusted.exact import Matrix, format_rational, rationalise_matrix
 from certify.trusted.tube_terminal import modal_contraction_holds
 
@@ -59,13 +59,7 @@ def _lmi(A: np.ndarray, BK: np.ndarray, lams: tuple[float, float], rho: float) -
         S = cp.bmat([[rho**2 * P, F.T @ P], [P @ F, P]])
         cons.append((S + S.T) / 2 >> 1e-9 * np.eye(2 * n))
     prob = cp.Problem(cp.Minimize(cp.trace(P)), cons)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            prob.solve(solver=cp.CLARABEL)
-    except cp.error.SolverError:
-        return None
-    if prob.status != cp.OPTIMAL or P.value is None:
+    if solve_conic(prob) != cp.OPTIMAL or P.value is None:
         return None
     return np.asarray((P.value + P.value.T) / 2)
 

@@ -30,13 +30,13 @@ exact certificate).
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import replace
 from fractions import Fraction
 from typing import Any
 
 import numpy as np
 
+from certify.analysis.conic import solve_conic
 from certify.trusted.errors import ScenarioError
 from certify.trusted.exact import format_rational, rationalise, rationalise_matrix
 from certify.trusted.scenario import Scenario
@@ -101,13 +101,7 @@ def _lmi(s: Scenario, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray] | N
         k = 3 * n + m
         cons.append((big + big.T) / 2 >> 1e-7 * np.eye(k))
     prob = cp.Problem(cp.Maximize(cp.trace(Y)), cons)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            prob.solve(solver=cp.CLARABEL)
-    except cp.error.SolverError:
-        return None
-    if prob.status != cp.OPTIMAL or Y.value is None or Z.value is None:
+    if solve_conic(prob) != cp.OPTIMAL or Y.value is None or Z.value is None:
         return None
     Yv = (Y.value + Y.value.T) / 2
     return np.linalg.inv(Yv), Z.value @ np.linalg.inv(Yv)

@@ -11,7 +11,6 @@ gets a Farkas certificate from the exact LP (small problems only).
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
@@ -19,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from certify.analysis.conic import solve_conic
 from certify.analysis.graph import sparse_laplacian
 from certify.trusted.exact import Matrix, rationalise
 from certify.trusted.scenario import Scenario
@@ -107,14 +107,9 @@ def find_plan(
             cons.append(cp.norm(dev @ R, "fro") <= np.sqrt(float(terminal["alpha"])) * (1 - mu))
         prob = cp.Problem(cp.Minimize(cp.sum_squares(C)), cons)
         say(f"initial feasibility: Problem 2 ({N}·{M * m} corrections, margin {mu:g})")
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                prob.solve(solver=cp.CLARABEL)
-        except (cp.error.SolverError, ValueError) as exc:
-            last = f"solver error: {str(exc)[:120]}"
+        last = solve_conic(prob)
+        if last.startswith("solver error"):
             continue
-        last = str(prob.status)
         if prob.status != cp.OPTIMAL or C.value is None:
             if prob.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
                 break
