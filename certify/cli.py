@@ -103,12 +103,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 f"  simulation {name:12} steps {fam['steps']:4d}  infeasible {len(fam['infeasible_steps']):3d}  "
                 f"max|u| {fam['max_abs_u']:.4g}  tail disagreement {fam['tail_disagreement']:.3g}"
                 + (f" (bound {fam['disagreement_bound']:.3g})" if fam["disagreement_bound"] is not None else "")
-                + (
-                    f"  fallbacks {fam['fallback_agent_steps']}  max dev/Δ {fam['max_deviation_ratio']:.3g}  "
-                    f"messages/step {fam['messages_per_step']}"
-                    if "messages_per_step" in fam
-                    else ""
-                )
+                + (f"  fallbacks {fam['fallback_agent_steps']}" if "fallback_agent_steps" in fam else "")
+                + (f"  max dev/Δ {fam['max_deviation_ratio']:.3g}" if "max_deviation_ratio" in fam else "")
+                + (f"  max ‖x−r‖² {max(fam['max_tracking_per_step']):.3g}" if "max_tracking_per_step" in fam else "")
+                + (f"  messages/step {fam['messages_per_step']}" if "messages_per_step" in fam else "")
             )
     print(f"\nverdict: {result.verdict.value}   ({time.perf_counter() - start:.2f} s)")
     print(f"bundle:  {path}")

@@ -7,6 +7,7 @@ is a soundness alarm: it is reported with the offending step and ``certify run``
 
 from __future__ import annotations
 
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
@@ -133,7 +134,7 @@ def dmpc_crosscheck(result: RunResult, *, progress: Any = None, dask: str | None
     dmpc.mode_decrease is PASS; a linear input outside U from a point of Ω while
     dmpc.terminal_admissible and dmpc.mode_decrease are PASS.
     """
-    from protocols.dmpc import DmpcData, simulate_dmpc, simulate_linear_dmpc
+    from protocols.dmpc import DmpcData, simulate_dmpc
 
     say = progress or (lambda _m: None)
     s = result.scenario
@@ -146,6 +147,10 @@ def dmpc_crosscheck(result: RunResult, *, progress: Any = None, dask: str | None
     def passed(i: str) -> bool:
         return i in byid and byid[i].status is Status.PASS
 
+    if s.variant == "corrected":
+        if dask is not None:
+            return {"ran": False, "reason": "--dask runs the thesis' variant only; run the corrected one serially"}
+        return _corrected_crosscheck(result, passed, say)
     data = DmpcData.from_scenario(s)
     x0 = np.array([[float(v) for v in r] for r in s.x0])
     engine = None
@@ -202,7 +207,100 @@ def dmpc_crosscheck(result: RunResult, *, progress: Any = None, dask: str | None
                     "detail": f"the refuted P_{i + 1} at k = 1 was solved by the simulator",
                 }
             )
-    # the linear protocol: from x0, and from x0's disagreement scaled onto the boundary of Ω
+    linear = _linear_crosscheck(s, data, x0, passed, contradictions)
+    return {
+        "ran": True,
+        "protocol": (
+            "Algorithm 2 (one broadcast round per step; cvxpy Parameters, Clarabel), fallback: P_i without (3.10f)–(3.10g)"
+        ),
+        "families": {"undisturbed": summ},
+        "linear_protocol": linear,
+        "contradictions": contradictions,
+    }
+
+
+def _corrected_crosscheck(result: RunResult, passed: Any, say: Any) -> dict[str, Any]:
+    """Simulate the corrected scheme (docs/theory.md §6.5) and the linear protocol.
+
+    Contradictions (exit 4): an infeasible local problem while dmpc.initial_feasibility
+    (k = 0) or dmpc.recursive_feasibility (k ≥ 1) is PASS, or an input outside U; a
+    tracking error ‖x_i(k) − r_i(k)‖² or an optimal cost J_i*(k) above the certified J_i
+    while dmpc.convergence is PASS.
+    """
+    from certify.trusted.dmpc_corrected import reference
+    from protocols.dmpc import DmpcData
+    from protocols.dmpc_corrected import CorrectedData, simulate_corrected
+
+    s = result.scenario
+    data = CorrectedData.from_scenario(s)
+    ref = reference(s)
+    M, N = s.agents, s.horizon
+    r = np.array([[[float(v) for v in ref.r[t][i]] for t in range(N + 1)] for i in range(M)])
+    nu = np.array([[[float(v) for v in ref.nu[t][i]] for t in range(N)] for i in range(M)])
+    x0 = np.array([[float(v) for v in row] for row in s.x0])
+    say(f"simulating the corrected scheme ({s.steps} steps, {M} agents)")
+    traj = simulate_corrected(data, x0, r, nu, steps=s.steps)
+    summ = traj.summary()
+    tail = summ["disagreement"][int(0.8 * len(summ["disagreement"])) :]
+    summ.update(family="undisturbed", disagreement_bound=None, tail_disagreement=float(max(tail)) if tail else None)
+    summ["input_violation"] = bool(summ["min_input_slack"] < -INPUT_TOLERANCE)
+    contradictions: list[dict[str, Any]] = []
+    for k, feas in enumerate(traj.feasible):
+        claim = "dmpc.initial_feasibility" if k == 0 else "dmpc.recursive_feasibility"
+        ok = passed("dmpc.initial_feasibility") and (k == 0 or passed("dmpc.recursive_feasibility"))
+        if ok and not feas.all():
+            bad = [i + 1 for i in np.flatnonzero(~feas)]
+            contradictions.append(
+                {
+                    "family": "undisturbed",
+                    "step": k,
+                    "claim": claim,
+                    "detail": f"the local problem of agent(s) {bad[:5]} reported {traj.status[k][bad[0] - 1]}",
+                }
+            )
+            break
+    if passed("dmpc.recursive_feasibility") and summ["input_violation"]:
+        contradictions.append(
+            {"family": "undisturbed", "step": None, "claim": "dmpc.recursive_feasibility", "detail": "an input left U"}
+        )
+    conv = next((c for c in result.certificates if c.id == "dmpc.convergence"), None)
+    if conv is not None and conv.status is Status.PASS:
+        J = np.array([float(Fraction(v)) for v in conv.witness["J"]])
+        tol = 1e-6 * (1 + J)
+        for k, (tr, cost) in enumerate(zip(traj.tracking, traj.cost, strict=True)):
+            over = np.flatnonzero((tr > J + tol) | (np.nan_to_num(cost, nan=0.0) > J + tol))
+            if over.size:
+                i = int(over[0])
+                contradictions.append(
+                    {
+                        "family": "undisturbed",
+                        "step": k,
+                        "claim": "dmpc.convergence",
+                        "detail": f"agent {i + 1}: ‖x_i − r_i‖² = {tr[i]:.4g}, J_i*(k) = {cost[i]:.4g} > J_i = {J[i]:.4g}",
+                    }
+                )
+                break
+    summ["tracking_bound"] = float(J.max()) if conv is not None and conv.status is Status.PASS else None
+    linear = _linear_crosscheck(s, DmpcData.from_scenario(s), x0, passed, contradictions)
+    return {
+        "ran": True,
+        "protocol": (
+            "the corrected scheme (reference tracking with terminal equality; one broadcast of r_i(k+N) per step; "
+            "cvxpy Parameters, Clarabel), fallback: the reference input clipped into U"
+        ),
+        "families": {"undisturbed": summ},
+        "linear_protocol": linear,
+        "contradictions": contradictions,
+    }
+
+
+def _linear_crosscheck(
+    s: Any, data: Any, x0: np.ndarray, passed: Any, contradictions: list[dict[str, Any]]
+) -> dict[str, Any]:
+    """The linear protocol from x0 and from x0's disagreement scaled onto ∂Ω."""
+    from protocols.dmpc import simulate_linear_dmpc
+
+    S2 = np.array([[float(v) for v in r] for r in s.S2])
     L = np.array([[float(v) for v in r] for r in s.graph.dense()])
     LS = np.kron(L, S2)
     xv = x0.reshape(-1)
@@ -214,7 +312,11 @@ def dmpc_crosscheck(result: RunResult, *, progress: Any = None, dask: str | None
     for name, start in starts.items():
         lin = simulate_linear_dmpc(data, start, steps=s.steps)
         V = lin["lyapunov"]
-        rises = [t for t in range(1, len(V)) if V[t] > V[t - 1] * (1 + LYAPUNOV_TOLERANCE) + 1e-300]
+        # V is evaluated in floats on states whose agreement part does not decay, so its
+        # rounding error is about eps·‖L⊗S2‖·‖x‖², not a fraction of V: below that floor
+        # a "rise" is noise, not a contradiction
+        floor = 1e-12 * float(np.linalg.norm(LS, 2)) * float(start @ start)
+        rises = [t for t in range(1, len(V)) if V[t] > V[t - 1] * (1 + LYAPUNOV_TOLERANCE) + floor + 1e-300]
         lin["V_increases"] = rises
         linear[name] = {k_: lin[k_] for k_ in ("steps", "lyapunov", "max_abs_u_per_step", "V_increases")}
         linear[name]["min_input_slack"] = float(min(lin["input_slack"]))
@@ -238,12 +340,4 @@ def dmpc_crosscheck(result: RunResult, *, progress: Any = None, dask: str | None
                     "detail": f"a linear input leaves U by {-min(lin['input_slack']):.3g} inside Ω",
                 }
             )
-    return {
-        "ran": True,
-        "protocol": (
-            "Algorithm 2 (one broadcast round per step; cvxpy Parameters, Clarabel), fallback: P_i without (3.10f)–(3.10g)"
-        ),
-        "families": {"undisturbed": summ},
-        "linear_protocol": linear,
-        "contradictions": contradictions,
-    }
+    return linear

@@ -45,6 +45,22 @@ __all__ = [
 ]
 
 
+def float_matrices(s: Any) -> dict[str, np.ndarray]:
+    """A, B, K, S2 and one agent's input polytope (G, g) of a dmpc scenario, as floats."""
+
+    def f(m: Any) -> np.ndarray:
+        return np.array([[float(v) for v in r] for r in m], dtype=float)
+
+    return {
+        "A": f(s.A),
+        "B": f(s.B),
+        "K": f(s.K),
+        "S2": f(s.S2),
+        "G": f(s.u_H),
+        "g": np.array([float(v) for v in s.u_h]),
+    }
+
+
 @dataclass(frozen=True)
 class DmpcData:
     """Float data of Algorithm 2 (from the exact scenario)."""
@@ -85,22 +101,13 @@ class DmpcData:
     @classmethod
     def from_scenario(cls, s: Any) -> DmpcData:
         """From a validated ``protocol = "dmpc"`` scenario."""
-
-        def f(m: Any) -> np.ndarray:
-            return np.array([[float(v) for v in r] for r in m], dtype=float)
-
         nbrs = tuple(s.graph.neighbours(i) for i in range(s.agents))
         return cls(
-            A=f(s.A),
-            B=f(s.B),
-            K=f(s.K),
-            S2=f(s.S2),
-            G=f(s.u_H),
-            g=np.array([float(v) for v in s.u_h]),
+            **float_matrices(s),
             beta2_over_M=float(s.beta_s * s.beta_s / s.agents),
             horizon=s.horizon,
             neighbours=nbrs,
-            delta=np.array([float(v) for v in s.delta]),
+            delta=np.array([float(v) for v in s.delta]) if s.delta is not None else np.zeros(len(nbrs)),
         )
 
 

@@ -20,6 +20,13 @@ from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.trusted.errors import ScenarioError
 
 
+def _thesis_text() -> str:
+    """dmpc5_designed under the thesis' variant (Δ designed too) with the thesis' N = 10."""
+    return (
+        example_text("dmpc5_designed").replace('[dmpc]\nvariant = "corrected"\n', "").replace("horizon = 30", "horizon = 10")
+    )
+
+
 def _claims(s):
     an = analyse_graph(s.graph)
     enc = spectral_enclosure(s.graph, an.algebraic_connectivity, an.lambda_max)
@@ -31,8 +38,8 @@ def _claims(s):
 
 
 def test_the_designed_five_agents_pass_what_the_designer_claims():
-    s = loads_scenario(example_text("dmpc5_designed"))
-    assert s.K is not None and s.S2 is not None
+    s = loads_scenario(_thesis_text())
+    assert s.variant == "thesis" and s.K is not None and s.S2 is not None
     assert s.canonical["design"]["generated_from"]["construction"] == "lmi_modified_riccati"
     mode, (adm, bmax2), tight = _claims(s)
     assert mode.status is Status.PASS and adm.status is Status.PASS and tight.status is Status.PASS
@@ -43,7 +50,7 @@ def test_the_designed_five_agents_pass_what_the_designer_claims():
 
 
 def test_given_values_are_kept():
-    text = example_text("dmpc5_designed").replace("[simulation]", "[dmpc]\nbeta_s = 0.5\ndelta = 0.05\n\n[simulation]")
+    text = _thesis_text().replace("[simulation]", "[dmpc]\nbeta_s = 0.5\ndelta = 0.05\n\n[simulation]")
     s = loads_scenario(text)
     assert s.beta_s == Fraction(1, 2) and set(s.delta or ()) == {Fraction(1, 20)}
     assert "beta_s" not in s.canonical["design"]["generated_from"]
@@ -51,7 +58,7 @@ def test_given_values_are_kept():
 
 def test_a_system_no_gain_can_stabilise_is_refused_naming_the_design():
     """B = 0: no K moves the disagreement modes, and the LMI has no solution."""
-    text = example_text("dmpc5_designed").replace(
+    text = _thesis_text().replace(
         "B = [[-0.1, 0.1], [0.1, -0.2], [0, -0.3], [0.08, 0.1], [0.2, 0.08]]", "B = [[0, 0], [0, 0], [0, 0], [0, 0], [0, 0]]"
     )
     text = text.replace(
@@ -82,3 +89,29 @@ def test_whatever_the_designer_proposes_passes_its_exact_checks(doc, keep_beta):
     assert tight.status is Status.PASS, tight.reason
     if not keep_beta:
         assert adm.status is Status.PASS, adm.reason
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=list(HealthCheck))
+@given(scenario_documents("dmpc", max_agents=4))
+def test_the_designer_serves_the_corrected_variant(doc):
+    """With variant = "corrected" the designer proposes K, S2 and β_s (no Δ: the variant
+    has none); they pass dmpc.mode_decrease and dmpc.terminal_admissible exactly, and the
+    automatic θ puts the reference start inside Ω (dmpc.reference)."""
+    from certify.dmpc.corrected import certify_reference
+    from certify.trusted.dmpc_corrected import reference
+
+    n = len(doc["agents"]["A"])
+    doc["design"] = {"Q": [[int(i == j) for j in range(n)] for i in range(n)], "R": [[1]]}
+    doc["dmpc"] = {"variant": "corrected"}
+    try:
+        s = scenario_from_dict(design_dmpc(doc))
+    except ScenarioError as exc:
+        note(str(exc))
+        assert exc.field in ("design", "dmpc.beta_s")
+        return
+    assert s.variant == "corrected" and s.delta is None and "delta" not in s.canonical["dmpc"]
+    an = analyse_graph(s.graph)
+    enc = spectral_enclosure(s.graph, an.algebraic_connectivity, an.lambda_max)
+    assert certify_mode_decrease(s, enc).status is Status.PASS
+    assert certify_terminal_admissible(s)[0].status is Status.PASS
+    assert certify_reference(s, reference(s)).status is Status.PASS

@@ -261,7 +261,7 @@ PROPERTIES: dict[str, tuple[Callable[..., Any], tuple[str, ...]]] = {
 
 
 def _strategy(prop: str, protocol: str, n: int) -> st.SearchStrategy[Any]:
-    docs = scenario_documents(protocol, n=n, steps=15)
+    docs = scenario_documents(protocol, n=n, steps=15, variant="any")
     if protocol == "tube":
         docs = docs.map(lambda d: {**d, "simulation": {**d["simulation"], "disturbances": ["vertex", "adversarial"]}})
     if prop == "relabel":

@@ -154,8 +154,10 @@ def scenario_documents(
     n: int = 2,
     kinds: tuple[str, ...] | None = None,
     steps: int = 20,
+    variant: str = "thesis",
 ) -> dict[str, Any]:
-    """A whole valid scenario as a plain dict (see docs/theory.md §11), for either scheme."""
+    """A whole valid scenario as a plain dict (see docs/theory.md §11), for either scheme;
+    ``variant`` ("thesis", "corrected" or "any") picks the distributed scheme's variant."""
     g = draw(connected_graphs(min_agents=max(min_agents, 2), max_agents=max_agents))
     L = laplacian_of(g)
     M = len(L)
@@ -205,6 +207,10 @@ def scenario_documents(
             "delta": format_rational(draw(st.sampled_from((Fraction(1, 10), Fraction(1, 5), Fraction(1, 2))))),
         }
         doc["simulation"] = {"steps": steps}
+        chosen = draw(st.sampled_from(("thesis", "corrected"))) if variant == "any" else variant
+        if chosen == "corrected":  # reference tracking: no Δ, a longer horizon (docs/theory.md §6.5)
+            doc["dmpc"] = {"variant": "corrected", "S2": doc["dmpc"]["S2"], "beta_s": doc["dmpc"]["beta_s"]}
+            doc["mpc"] = {"horizon": draw(st.integers(4, 12))}
     else:
         raise ValueError('protocol must be "tube" or "dmpc"')
     x_scale = draw(st.sampled_from((Fraction(0), Fraction(1, 20), Fraction(1, 10), Fraction(1, 2), Fraction(2))))

@@ -657,6 +657,31 @@ def certify_terminal_set_as_published(s: Scenario) -> Certificate:
 # ----------------------------------------------------------------- all of them
 
 
+def _certify_corrected(
+    s: Scenario, certs: list[Certificate], bmax2: Fraction | None, say: Callable[[str], None]
+) -> DmpcResult:
+    """The corrected variant's certificates after the shared four (docs/theory.md §6.5)."""
+    from certify.dmpc.corrected import (
+        certify_convergence,
+        certify_initial_corrected,
+        certify_recursive_corrected,
+        certify_reference,
+    )
+    from certify.trusted.dmpc_corrected import reference
+
+    say("dmpc: the reference trajectory (exact)")
+    ref = reference(s)
+    certs.append(certify_reference(s, ref))
+    say("dmpc: local problems at k = 0 (reach the reference)")
+    init, plans = certify_initial_corrected(s, ref, say)
+    certs.append(init)
+    statuses = {c.id: c.status for c in certs}
+    certs.append(certify_recursive_corrected(statuses))
+    statuses["dmpc.recursive_feasibility"] = certs[-1].status
+    certs.append(certify_convergence(statuses, init, plans))
+    return DmpcResult(tuple(certs), plans, bmax2)
+
+
 def certify_dmpc(s: Scenario, enc: SpectralEnclosure, *, progress: Any = None) -> DmpcResult:
     """Every dmpc.* certificate of docs/theory.md §6 (and the audit findings with ``audit``)."""
     say = progress or (lambda _m: None)
@@ -667,6 +692,8 @@ def certify_dmpc(s: Scenario, enc: SpectralEnclosure, *, progress: Any = None) -
     adm, bmax2 = certify_terminal_admissible(s)
     certs.append(adm)
     certs.append(certify_inverse_optimality(s, enc))
+    if s.variant == "corrected":
+        return _certify_corrected(s, certs, bmax2, say)
     say("dmpc: tightened local input sets")
     certs.append(certify_tightened_inputs(s))
     say("dmpc: local problems at k = 0 and k = 1")

@@ -61,6 +61,11 @@ def needs_design(doc: Any) -> bool:
     return isinstance(design, dict) and "K" not in design and "Q" in design and "R" in design
 
 
+def _unit_delta(dm: dict[str, Any]) -> dict[str, Any]:
+    """A placeholder Δ for the thesis' variant (the corrected one has none)."""
+    return {} if dm.get("variant", "thesis") == "corrected" else {"delta": 1}
+
+
 def _placeholder(doc: dict[str, Any]) -> Scenario:
     """The scenario with a zero gain and unit S2, β_s, Δ: exact A, B, graph, bounds, Q, R."""
     A = doc.get("agents", {}).get("A") if isinstance(doc.get("agents"), dict) else None
@@ -70,7 +75,7 @@ def _placeholder(doc: dict[str, Any]) -> Scenario:
     n, m = len(A), len(B[0])
     d = {**doc, "design": {**doc["design"], "K": [[0] * n for _ in range(m)]}}
     dm = dict(doc.get("dmpc") or {})
-    d["dmpc"] = {"S2": [[int(i == j) for j in range(n)] for i in range(n)], "beta_s": 1, "delta": 1, **dm}
+    d["dmpc"] = {"S2": [[int(i == j) for j in range(n)] for i in range(n)], "beta_s": 1, **_unit_delta(dm), **dm}
     return validate_document(d)
 
 
@@ -163,7 +168,7 @@ def design_dmpc(doc: dict[str, Any]) -> dict[str, Any]:
     dm = dict(doc.get("dmpc") or {})
     dm["S2"] = [[format_rational(v) for v in r] for r in S2]
     provenance: dict[str, Any] = {"construction": CONSTRUCTION, "S2_K": "designed"}
-    s1 = validate_document({**doc, "design": design, "dmpc": {"beta_s": 1, "delta": 1, **dm}})
+    s1 = validate_document({**doc, "design": design, "dmpc": {"beta_s": 1, **_unit_delta(dm), **dm}})
     if "beta_s" not in dm:
         _cert, bmax2 = certify_terminal_admissible(s1)
         if bmax2 is None or bmax2 <= 0:
@@ -173,7 +178,7 @@ def design_dmpc(doc: dict[str, Any]) -> dict[str, Any]:
             beta = beta * Fraction(999, 1000)
         dm["beta_s"] = format_rational(beta)
         provenance["beta_s"] = "9/10 of the largest admissible"
-    if "delta" not in dm:
+    if "delta" not in dm and s1.variant == "thesis":
         s2 = replace(s1, beta_s=Fraction(str(dm["beta_s"])) if isinstance(dm["beta_s"], str) else s1.beta_s)
         dmax = _largest_delta(s2)
         if dmax is None:

@@ -58,6 +58,20 @@ _DMPC = (
     Entry("dmpc.initial_feasibility", True, ("system.semistable",)),
     Entry("dmpc.recursive_feasibility", True, ("dmpc.tightened_inputs", "dmpc.initial_feasibility")),
 )
+_DMPC_CORRECTED = (
+    Entry("dmpc.s2_lyapunov", False),
+    Entry("dmpc.mode_decrease", True, ("graph.spectrum",)),
+    Entry("dmpc.terminal_admissible", True),
+    Entry("dmpc.inverse_optimality", False, ("graph.spectrum",)),
+    Entry("dmpc.reference", True),
+    Entry("dmpc.initial_feasibility", True),
+    Entry(
+        "dmpc.recursive_feasibility",
+        True,
+        ("dmpc.mode_decrease", "dmpc.terminal_admissible", "dmpc.reference"),
+    ),
+    Entry("dmpc.convergence", True, ("dmpc.recursive_feasibility", "dmpc.initial_feasibility")),
+)
 
 
 def catalogue(s: Scenario) -> tuple[Entry, ...]:
@@ -77,7 +91,7 @@ def catalogue(s: Scenario) -> tuple[Entry, ...]:
         if s.audit:
             out.append(Entry("tube.terminal.as_published", False, ("gain.riccati",)))
     else:
-        out += _DMPC
+        out += _DMPC_CORRECTED if s.variant == "corrected" else _DMPC
         if s.audit:
             out.append(Entry("dmpc.terminal_set.as_published", False))
     return tuple(out)

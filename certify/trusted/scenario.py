@@ -22,6 +22,7 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
+from math import isqrt
 from typing import Any
 
 from certify.trusted.errors import ScenarioError
@@ -62,6 +63,9 @@ __all__ = [
 
 DISTURBANCE_FAMILIES = ("random", "vertex", "adversarial")
 TERMINAL_KINDS = ("auto", "polytope", "ellipsoid")
+DMPC_VARIANTS = ("thesis", "corrected")
+THETA_DIGITS = 6
+"""θ chosen automatically is rounded down to this many decimal places."""
 _NAME = re.compile(r"[A-Za-z0-9_.-]{1,100}")
 TOP_LEVEL_KEYS = (
     "name",
@@ -83,7 +87,7 @@ SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "design": ("Q", "R", "epsilon", "K", "P", "generated_from"),
     "mpc": ("horizon", "terminal"),
     "initial": ("x0",),
-    "dmpc": ("S2", "beta_s", "delta"),
+    "dmpc": ("variant", "S2", "beta_s", "delta", "theta"),
     "simulation": ("steps", "disturbances", "seed"),
 }
 """The keys each section accepts (``graph`` has its own forms)."""
@@ -130,6 +134,8 @@ class Scenario:
     S2: Matrix | None
     beta_s: Fraction | None
     delta: tuple[Fraction, ...] | None
+    variant: str
+    theta: Fraction | None
     steps: int
     disturbances: tuple[str, ...]
     seed: int
@@ -511,7 +517,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
             "graph", 'protocol = "dmpc" needs an unweighted graph (its local problems use plain neighbour sums)'
         )
     x0 = _initial(doc, size, n)
-    S2, beta, delta, dmpc_canon = _dmpc(doc, protocol, n, size)
+    S2, beta, delta, variant, theta, dmpc_canon = _dmpc(doc, protocol, n, size, graph, x0)
     steps, dist, seed = _simulation(doc, protocol)
     canonical: dict[str, Any] = {
         "name": name,
@@ -551,6 +557,8 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         S2=S2,
         beta_s=beta,
         delta=delta,
+        variant=variant,
+        theta=theta,
         steps=steps,
         disturbances=tuple(dist),
         seed=seed,
@@ -682,23 +690,66 @@ def _initial(doc: Mapping[str, Any], size: int, n: int) -> Matrix:
     return x0
 
 
+def disagreement_value(graph: Graph, S2: Matrix, x: Sequence[Sequence[Fraction]]) -> Fraction:
+    """V(x) = xᵀ(L⊗S2)x = Σ_{(i,j)∈E} w_ij (x_i − x_j)ᵀS2(x_i − x_j), exactly, in O(|E|·n²)."""
+    total = Fraction(0)
+    for k, (i, j) in enumerate(graph.edges):
+        d = [a - b for a, b in zip(x[i], x[j], strict=True)]
+        q = sum((d[a] * sum((S2[a][b] * d[b] for b in range(len(d))), Fraction(0)) for a in range(len(d))), Fraction(0))
+        total += graph.weight(k) * q
+    return total
+
+
+def auto_theta(V0: Fraction, beta: Fraction) -> Fraction:
+    """The largest θ ∈ [0, 1] with THETA_DIGITS decimals and θ²·V0 ≤ β² (exact integer square root)."""
+    if beta * beta >= V0:
+        return Fraction(1)
+    scale_ = 10**THETA_DIGITS
+    ratio = beta * beta * scale_ * scale_ / V0  # (10^d · β/√V0)²
+    return Fraction(isqrt(ratio.numerator // ratio.denominator), scale_)
+
+
 def _dmpc(
-    doc: Mapping[str, Any], protocol: str, n: int, size: int
-) -> tuple[Matrix | None, Fraction | None, tuple[Fraction, ...] | None, dict[str, Any]]:
+    doc: Mapping[str, Any], protocol: str, n: int, size: int, graph: Graph, x0: Matrix
+) -> tuple[Matrix | None, Fraction | None, tuple[Fraction, ...] | None, str, Fraction | None, dict[str, Any]]:
     dmpc = _section(doc, "dmpc", required=False)
     if protocol != "dmpc":
         if dmpc is not None:
             raise ScenarioError("[dmpc]", 'only allowed with protocol = "dmpc"')
-        return None, None, None, {}
+        return None, None, None, "thesis", None, {}
     if dmpc is None:
         raise ScenarioError("[dmpc]", 'missing section: protocol = "dmpc" needs S2, beta_s, delta')
-    for k in ("S2", "beta_s", "delta"):
+    variant = dmpc.get("variant", "thesis")
+    if variant not in DMPC_VARIANTS:
+        raise ScenarioError("dmpc.variant", f"expected one of {', '.join(DMPC_VARIANTS)}, got {str(variant)[:40]!r}")
+    needed = ("S2", "beta_s", "delta") if variant == "thesis" else ("S2", "beta_s")
+    for k in needed:
         if k not in dmpc:
             raise ScenarioError(f"dmpc.{k}", "missing")
+    if variant == "corrected" and "delta" in dmpc:
+        raise ScenarioError(
+            "dmpc.delta", 'variant = "corrected" has no deviation bound (its local problems track a reference); remove it'
+        )
+    if variant == "thesis" and "theta" in dmpc:
+        raise ScenarioError("dmpc.theta", 'only for variant = "corrected" (it scales the reference trajectory)')
     S2 = _matrix(dmpc["S2"], "dmpc.S2", max_rows=MAX_STATE_DIM, max_cols=MAX_STATE_DIM)
     _shape(S2, "dmpc.S2", n, n, f"A is {n}×{n}")
     _symmetric(S2, "dmpc.S2")
     beta = _positive(dmpc["beta_s"], "dmpc.beta_s")
+    if variant == "corrected":
+        if "theta" in dmpc:
+            theta = exact_number(dmpc["theta"], "dmpc.theta")
+            if not 0 <= theta <= 1:
+                raise ScenarioError("dmpc.theta", f"must lie in [0, 1], got {format_rational(theta)}")
+        else:
+            theta = auto_theta(disagreement_value(graph, S2, x0), beta)
+        canon = {
+            "variant": variant,
+            "S2": _fmt_matrix(S2),
+            "beta_s": format_rational(beta),
+            "theta": format_rational(theta),
+        }
+        return S2, beta, None, variant, theta, canon
     if isinstance(dmpc["delta"], list):
         delta = _vector(dmpc["delta"], "dmpc.delta", size)
         for i, d in enumerate(delta):
@@ -707,7 +758,7 @@ def _dmpc(
     else:
         delta = (_positive(dmpc["delta"], "dmpc.delta"),) * size
     canon = {"S2": _fmt_matrix(S2), "beta_s": format_rational(beta), "delta": [format_rational(d) for d in delta]}
-    return S2, beta, delta, canon
+    return S2, beta, delta, variant, None, canon
 
 
 def _simulation(doc: Mapping[str, Any], protocol: str) -> tuple[int, list[str], int]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
+from certify.trusted.dmpc_corrected import Reference, corrected_plan, correction_map, farkas_gap, plan_check, reference
 from certify.trusted.dmpc_model import (
     LocalData,
     admissibility_margin,
@@ -43,6 +44,7 @@ from certify.trusted.verify_base import (
     Refused,
     Rule,
     Verified,
+    Verifier,
     integer,
     matrix,
     rational,
@@ -299,7 +301,93 @@ def _f_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 def _decide_recursive(s: Scenario, ctx: Context) -> str:
+    if s.variant == "corrected":
+        return "PASS" if all(ctx.status(p) == "PASS" for p in _THEOREM_R) else "INCONCLUSIVE"
     return "INCONCLUSIVE"
+
+
+# ----------------------------------------------------------------- the corrected variant (theory.md §6.5)
+
+_THEOREM_R = ("dmpc.mode_decrease", "dmpc.terminal_admissible", "dmpc.reference")
+
+
+def _reference(s: Scenario, ctx: Context) -> Reference:
+    if "reference" not in ctx.cache:
+        ctx.cache["reference"] = reference(s)
+    ref: Reference = ctx.cache["reference"]
+    return ref
+
+
+def _decide_reference(s: Scenario, ctx: Context) -> str:
+    assert s.beta_s is not None
+    return "PASS" if s.beta_s * s.beta_s >= _reference(s, ctx).V0 else "FAIL"
+
+
+def _v_reference(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    assert s.beta_s is not None
+    ref = _reference(s, ctx)
+    require(rational(c["witness"], "V0") == ref.V0, "V0 differs from V(r(0)) computed here")
+    b2 = s.beta_s * s.beta_s
+    return Verified(f"V(r(0)) = {float(ref.V0):.6g} against β_s² = {float(b2):.6g}", 1 - ref.V0 / b2)
+
+
+def _v_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    w = c["witness"]
+    ref = _reference(s, ctx)
+    W = correction_map(s)
+    require(W is not None, "[A^(N−1)B … B] is rank deficient, so no plan is corrected exactly")
+    assert W is not None
+    raw = _rows(w.get("plans"), s.agents, "plans")
+    stored_J = rational_list(w.get("J"), "J", length=s.agents)
+    slacks, costs = [], []
+    for i, p in enumerate(raw):
+        u = [tuple(rational_list(row, "u", length=s.m)) for row in _rows(p, s.horizon, f"agent {i + 1}: plan")]
+        bad, slack, cost = plan_check(s, ref, i, corrected_plan(s, ref, i, u, W))
+        require(not bad, f"agent {i + 1}: the corrected plan breaks {', '.join(bad[:3])}")
+        require(cost == stored_J[i], f"agent {i + 1}: J differs from the plan's exact cost")
+        slacks.append(slack)
+        costs.append(cost)
+    ctx.cache["J"] = costs
+    return Verified("every agent's corrected plan keeps u ∈ U and ends exactly at r_i(N)", min(slacks))
+
+
+def _f_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    w = c["witness"]
+    require(w.get("refutation") == "farkas", "unknown refutation")
+    i = integer(w, "agent", minimum=1, maximum=s.agents) - 1
+    y = tuple(rational_list(w.get("y"), "y", length=s.n))
+    gap = farkas_gap(s, _reference(s, ctx), i, y)
+    require(gap is not None, "a Farkas refutation needs a box input set")
+    assert gap is not None
+    require(gap > 0, "yᵀ(r_i(N) − A^N x_i0) does not exceed the support of the reachable set")
+    return Verified(f"agent {i + 1} cannot reach r_i(N): the Farkas gap is {float(gap):.4g} > 0", -gap)
+
+
+def _v_recursive(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    require(s.variant == "corrected", "the thesis' variant has no proved recursive feasibility")
+    for p in _THEOREM_R:
+        ctx.passed(p)
+    return Verified("Theorem R: its three premises are re-verified PASS")
+
+
+def _decide_convergence(s: Scenario, ctx: Context) -> str:
+    deps = ("dmpc.recursive_feasibility", "dmpc.initial_feasibility")
+    return "PASS" if all(ctx.status(p) == "PASS" for p in deps) else "INCONCLUSIVE"
+
+
+def _v_convergence(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    ctx.passed("dmpc.recursive_feasibility")
+    ctx.passed("dmpc.initial_feasibility")
+    J = rational_list(c["witness"].get("J"), "J", length=s.agents)
+    require(ctx.cache.get("J") == J, "J differs from the exact costs of the initial plans")
+    return Verified(f"consensus on A^k x̄ with ‖x_i(k) − r_i(k)‖² ≤ J_i ≤ {float(max(J)):.4g}")
+
+
+def _variant(thesis: Verifier, corrected: Verifier) -> Verifier:
+    def pick(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+        return (corrected if s.variant == "corrected" else thesis)(s, c, ctx)
+
+    return pick
 
 
 def _f_terminal_set_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
@@ -322,7 +410,9 @@ RULES: dict[str, Rule] = {
     "dmpc.terminal_admissible": Rule(_v_admissible, _f_admissible, _decide_admissible),
     "dmpc.inverse_optimality": Rule(_v_inverse, _f_inverse),
     "dmpc.tightened_inputs": Rule(_v_tightened, _f_tightened),
-    "dmpc.initial_feasibility": Rule(_v_initial, _f_initial),
-    "dmpc.recursive_feasibility": Rule(None, None, _decide_recursive),
+    "dmpc.initial_feasibility": Rule(_variant(_v_initial, _v_initial_corrected), _variant(_f_initial, _f_initial_corrected)),
+    "dmpc.recursive_feasibility": Rule(_v_recursive, None, _decide_recursive),
+    "dmpc.reference": Rule(_v_reference, _v_reference, _decide_reference),
+    "dmpc.convergence": Rule(_v_convergence, None, _decide_convergence),
     "dmpc.terminal_set.as_published": Rule(None, _f_terminal_set_as_published),
 }

@@ -1,0 +1,279 @@
+"""Certificates of the corrected distributed scheme (docs/theory.md §6.5, docs/dmpc.md).
+
+Each agent tracks its piece of one reference trajectory, the linear protocol run from
+r(0) = 1⊗x̄ + θ·(x(0) − 1⊗x̄), and its local problem ends with the terminal equality
+x_i(k+N|k) = r_i(k+N).  Theorem R of docs/theory.md §6.5 turns three exact facts into
+recursive feasibility and convergence: the linear protocol's inputs stay in U inside Ω
+(dmpc.mode_decrease, dmpc.terminal_admissible), r(0) lies in Ω (dmpc.reference), and every
+local problem at k = 0 has a plan (dmpc.initial_feasibility).  Floats search the plans;
+every PASS and FAIL rests on :mod:`certify.trusted.dmpc_corrected`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from fractions import Fraction
+from functools import partial
+from typing import Any
+
+import numpy as np
+
+from certify.certificate import Certificate, Status
+from certify.input.scenario import Scenario
+from certify.trusted.dmpc_corrected import (
+    Reference,
+    corrected_plan,
+    correction_map,
+    farkas_gap,
+    plan_check,
+)
+from certify.trusted.exact import format_rational, rationalise
+
+__all__ = [
+    "PLAN_MARGIN",
+    "certify_reference",
+    "certify_initial_corrected",
+    "certify_recursive_corrected",
+    "certify_convergence",
+]
+
+PLAN_MARGIN = 1e-6
+"""Relative margin by which the float search shrinks the input bounds, so that the rounded
+and terminally corrected plan still satisfies the exact ones."""
+
+THEOREM = "Theorem R (docs/theory.md §6.5)"
+
+
+def _fmt(q: Fraction) -> str:
+    return format_rational(q)
+
+
+def _cert(ident: str, title: str, statement: str, t0: float, status: Status, **kw: Any) -> Certificate:
+    return Certificate(id=ident, title=title, statement=statement, status=status, elapsed=time.perf_counter() - t0, **kw)
+
+
+# ----------------------------------------------------------------- dmpc.reference
+
+
+def certify_reference(s: Scenario, ref: Reference) -> Certificate:
+    """V(r(0)) = θ²·V(x(0)) ≤ β_s², decided exactly."""
+    assert s.beta_s is not None and s.theta is not None
+    t0 = time.perf_counter()
+    ident, title = "dmpc.reference", "The reference starts inside Ω"
+    st = "V(r(0)) = θ²·V(x(0)) ≤ β_s² for r(0) = 1⊗x̄ + θ(x(0) − 1⊗x̄), so the reference r(k+1) = Φr(k) stays in Ω"
+    b2 = s.beta_s * s.beta_s
+    margin = float(1 - ref.V0 / b2)
+    status = Status.PASS if b2 >= ref.V0 else Status.FAIL
+    return _cert(
+        ident,
+        title,
+        st,
+        t0,
+        status,
+        margin=margin,
+        method="exact: V(r(0)) = Σ_(i,j)∈E (r_i − r_j)ᵀS2(r_i − r_j)",
+        witness={"V0": _fmt(ref.V0), "theta": _fmt(s.theta)},
+        info={"theta": float(s.theta), "V0": float(ref.V0), "beta_s_sq": float(b2)},
+        reason=""
+        if status is Status.PASS
+        else f"θ = {float(s.theta):g} puts r(0) outside Ω: V(r(0)) = {float(ref.V0):.6g} > β_s² = {float(b2):.6g}",
+    )
+
+
+# ----------------------------------------------------------------- dmpc.initial_feasibility
+
+
+class _Search:
+    """One compiled float problem per scenario: agent i's tracking problem (with shrunk
+    bounds) and the phase-1 distance problem, both with the agent's data as Parameters."""
+
+    def __init__(self, s: Scenario) -> None:
+        import cvxpy as cp
+
+        N, n, m = s.horizon, s.n, s.m
+        A = np.array([[float(v) for v in r] for r in s.A])
+        B = np.array([[float(v) for v in r] for r in s.B])
+        G = np.array([[float(v) for v in r] for r in s.u_H])
+        g = np.array([float(v) for v in s.u_h])
+        self.x0 = cp.Parameter(n)
+        self.r = cp.Parameter((N + 1, n))
+        self.nu = cp.Parameter((N, m))
+        u = cp.Variable((N, m))
+        x = cp.Variable((N + 1, n))
+        dyn = [x[0] == self.x0] + [x[t + 1] == A @ x[t] + B @ u[t] for t in range(N)]
+        box = [G @ u[t] <= (1 - PLAN_MARGIN) * g for t in range(N)]
+        cost = cp.sum_squares(x[:N] - self.r[:N]) + cp.sum_squares(u - self.nu)
+        self.track = cp.Problem(cp.Minimize(cost), dyn + box + [x[N] == self.r[N]])
+        self.dist = cp.Problem(cp.Minimize(cp.sum_squares(x[N] - self.r[N])), dyn + [G @ u[t] <= g for t in range(N)])
+        self.u, self.x = u, x
+
+    def set(self, s: Scenario, ref: Reference, i: int) -> None:
+        self.x0.value = np.array([float(v) for v in s.x0[i]])
+        self.r.value = np.array([[float(v) for v in ref.r[t][i]] for t in range(s.horizon + 1)])
+        self.nu.value = np.array([[float(v) for v in ref.nu[t][i]] for t in range(s.horizon)])
+
+    def plan(self) -> np.ndarray | None:
+        from certify.analysis.conic import solve_conic
+
+        status = solve_conic(self.track)
+        if status != "optimal" or self.u.value is None:
+            return None
+        return np.asarray(self.u.value)
+
+    def residual(self) -> np.ndarray | None:
+        from certify.analysis.conic import solve_conic
+
+        status = solve_conic(self.dist)
+        if status not in ("optimal", "optimal_inaccurate") or self.x.value is None:
+            return None
+        r = np.asarray(self.r.value)
+        return np.asarray(r[-1] - self.x.value[-1])
+
+
+def _ticker(say: Callable[[str], None], total: int) -> Callable[[int], None]:
+    start = last = time.perf_counter()
+
+    def tick(done: int) -> None:
+        nonlocal last
+        now = time.perf_counter()
+        if now - last >= 5.0 and done:
+            last = now
+            eta = (now - start) / done * (total - done)
+            say(f"dmpc: initial plans {done}/{total} agents, about {eta:.0f} s left")
+
+    return tick
+
+
+def certify_initial_corrected(
+    s: Scenario, ref: Reference, say: Callable[[str], None] | None = None
+) -> tuple[Certificate, list[list[tuple[Fraction, ...]]] | None]:
+    """Every agent's local problem at k = 0 has an exact plan, or one is refuted exactly."""
+    t0 = time.perf_counter()
+    ident, title = "dmpc.initial_feasibility", "Initial feasibility (the reference is reachable)"
+    st = "for every agent i there are u_i(0..N−1) ∈ U with x_i(N) = r_i(N) exactly"
+    method = (
+        "float Clarabel search with bounds shrunk by 1e-6, rounded to 12 digits, corrected by the least-norm "
+        "δ = Cᵀ(CCᵀ)⁻¹e so that x_i(N) = r_i(N) exactly, then every bound checked exactly (margin: the smallest "
+        "relative input slack); refutation: y with yᵀ(r_i(N) − A^N x_i0) > Σ_t h_U(Bᵀ(Aᵀ)^(N−1−t)y)"
+    )
+
+    def done(status: Status, **kw: Any) -> Certificate:
+        return _cert(ident, title, st, t0, status, method=method, **kw)
+
+    W = correction_map(s)
+    if W is None:
+        return done(
+            Status.INCONCLUSIVE,
+            reason=(
+                "[A^(N−1)B … B] does not have full row rank, so no state is reachable from every start in N steps and "
+                "a rounded plan cannot be corrected to meet x_i(N) = r_i(N) exactly; a longer horizon may help"
+            ),
+        ), None
+    search = _Search(s)
+    say = say or (lambda _m: None)
+    tick = _ticker(say, s.agents)
+    plans: list[list[tuple[Fraction, ...]]] = []
+    rounded: list[list[list[str]]] = []
+    slacks: list[Fraction] = []
+    costs: list[Fraction] = []
+    for i in range(s.agents):
+        tick(i)
+        search.set(s, ref, i)
+        uf = search.plan()
+        if uf is None:
+            return _refute(s, ref, i, search, done), None
+        u_rat = [tuple(rationalise(float(v), digits=12) for v in row) for row in uf]
+        u = corrected_plan(s, ref, i, u_rat, W)
+        bad, slack, cost = plan_check(s, ref, i, u)
+        if bad:
+            return done(
+                Status.INCONCLUSIVE,
+                reason=f"agent {i + 1}: the rounded and corrected plan breaks {', '.join(bad[:3])}",
+            ), None
+        plans.append(u)
+        rounded.append([[_fmt(v) for v in row] for row in u_rat])
+        slacks.append(slack)
+        costs.append(cost)
+    margin = min(slacks)
+    return done(
+        Status.PASS,
+        margin=float(margin),
+        witness={"plans": rounded, "J": [_fmt(c) for c in costs]},
+        info={"J_max": float(max(costs)), "slack_min": float(margin)},
+    ), plans
+
+
+def _refute(s: Scenario, ref: Reference, i: int, search: _Search, done: Callable[..., Certificate]) -> Certificate:
+    res = search.residual()
+    if res is None or not np.all(np.isfinite(res)) or float(np.linalg.norm(res)) == 0.0:
+        return done(
+            Status.INCONCLUSIVE,
+            reason=f"agent {i + 1}: the float search found no plan, and the distance problem gave no refutation",
+        )
+    y = tuple(rationalise(float(v) / float(np.abs(res).max()), digits=12) for v in res)
+    gap = farkas_gap(s, ref, i, y)
+    if gap is None:
+        return done(
+            Status.INCONCLUSIVE,
+            reason=(f"agent {i + 1}: the float search found no plan; an exact refutation is built for box input sets only"),
+        )
+    if gap <= 0:
+        return done(
+            Status.INCONCLUSIVE,
+            reason=f"agent {i + 1}: the float search found no plan, but the rounded Farkas vector does not refute one",
+        )
+    return done(
+        Status.FAIL,
+        margin=float(-gap),
+        witness={"refutation": "farkas", "agent": i + 1, "y": [_fmt(v) for v in y]},
+        reason=(
+            f"agent {i + 1} cannot reach r_{i + 1}(N) in N = {s.horizon} steps with inputs in U: along y the reachable "
+            f"set ends {float(gap):.4g} short (exact); a longer horizon or a smaller θ may help"
+        ),
+    )
+
+
+# ----------------------------------------------------------------- recursive feasibility, convergence
+
+_PREMISES = ("dmpc.mode_decrease", "dmpc.terminal_admissible", "dmpc.reference")
+
+
+def certify_recursive_corrected(statuses: dict[str, Status]) -> Certificate:
+    """PASS through Theorem R when its three premises are PASS."""
+    t0 = time.perf_counter()
+    ident, title = "dmpc.recursive_feasibility", "Recursive feasibility of the corrected scheme"
+    st = "if every local problem is feasible at k, every local problem is feasible at k + 1"
+    missing = [p for p in _PREMISES if statuses.get(p) is not Status.PASS]
+    done = partial(_cert, ident, title, st, t0, depends_on=_PREMISES)
+    if missing:
+        return done(Status.INCONCLUSIVE, method=THEOREM, reason=f"{THEOREM} needs {', '.join(missing)} PASS")
+    return done(
+        Status.PASS,
+        method=f"{THEOREM}: the shifted plan with the reference input appended",
+        witness={"theorem": "R", "premises": list(_PREMISES)},
+    )
+
+
+def certify_convergence(
+    statuses: dict[str, Status], init: Certificate, plans: list[list[tuple[Fraction, ...]]] | None
+) -> Certificate:
+    """Consensus on A^k x̄, with ‖x_i(k) − r_i(k)‖² ≤ J_i for every k."""
+    t0 = time.perf_counter()
+    ident, title = "dmpc.convergence", "Convergence to consensus"
+    st = (
+        "‖x_i(k) − r_i(k)‖² ≤ J_i for every k and agent, x(k) − r(k) → 0 and r(k) − 1⊗A^k x̄ → 0: the agents "
+        "reach consensus on the trajectory A^k x̄ of their initial average"
+    )
+    deps = ("dmpc.recursive_feasibility", "dmpc.initial_feasibility")
+    missing = [p for p in deps if statuses.get(p) is not Status.PASS]
+    done = partial(_cert, ident, title, st, t0, depends_on=deps)
+    if missing or plans is None:
+        return done(Status.INCONCLUSIVE, reason=f"{THEOREM} needs {', '.join(missing)} PASS")
+    J = init.witness["J"]
+    return done(
+        Status.PASS,
+        method=f"{THEOREM}: the optimal cost J_i*(k) decreases by at least ‖x_i(k) − r_i(k)‖² each step",
+        witness={"J": J},
+        info={"J_max": max(float(Fraction(v)) for v in J), "sqrt_J_max": max(float(Fraction(v)) for v in J) ** 0.5},
+    )

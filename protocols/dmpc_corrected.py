@@ -1,0 +1,215 @@
+"""The corrected distributed scheme (docs/theory.md §6.5), simulated agent by agent.
+
+Every agent i keeps its state x_i, its stretch of the reference r_i(k..k+N) and the
+reference inputs ν_i(k..k+N−1).  A step:
+
+1. each agent solves its local problem: minimise Σ_t ‖x_i(t) − r_i(t)‖² + ‖u_i(t) − ν_i(t)‖²
+   over u_i(k..k+N−1) ∈ U, with x_i(k+N|k) = r_i(k+N) (one compiled cvxpy problem for
+   every agent, its data as Parameters; Clarabel);
+2. it applies u_i(k|k);
+3. one broadcast round: every agent sends r_i(k+N) to its neighbours (2|E| messages) and,
+   from what it receives, computes ν_i(k+N) = K·Σ_j(r_i(k+N) − r_j(k+N)) and
+   r_i(k+N+1) = A r_i(k+N) + B ν_i(k+N).
+
+Nothing global is formed: the disagreement diagnostics are edge sums, O(|E|).  An
+infeasible local problem is recorded and the agent applies the reference input clipped
+into U (a simulation that reports one while dmpc.recursive_feasibility is PASS is a
+soundness alarm).  Floats only; simulations cross-check certificates and never certify.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from protocols.tube_mpc import series
+
+__all__ = ["CorrectedData", "TrackingProblem", "CorrectedTrajectory", "simulate_corrected"]
+
+
+@dataclass(frozen=True)
+class CorrectedData:
+    """Float data of the corrected scheme."""
+
+    A: np.ndarray
+    B: np.ndarray
+    K: np.ndarray
+    S2: np.ndarray
+    G: np.ndarray
+    g: np.ndarray
+    horizon: int
+    neighbours: tuple[tuple[int, ...], ...]
+    edges: tuple[tuple[int, int], ...]
+
+    @property
+    def agents(self) -> int:
+        return len(self.neighbours)
+
+    @classmethod
+    def from_scenario(cls, s: Any) -> CorrectedData:
+        """From a validated ``variant = "corrected"`` scenario."""
+        from protocols.dmpc import float_matrices
+
+        return cls(
+            **float_matrices(s),
+            horizon=s.horizon,
+            neighbours=tuple(s.graph.neighbours(i) for i in range(s.agents)),
+            edges=tuple(s.graph.edges),
+        )
+
+
+class TrackingProblem:
+    """Agent i's local problem; the same compiled problem serves every agent."""
+
+    def __init__(self, data: CorrectedData) -> None:
+        import cvxpy as cp
+
+        N, n, m = data.horizon, data.A.shape[0], data.B.shape[1]
+        self.x0 = cp.Parameter(n)
+        self.r = cp.Parameter((N + 1, n))
+        self.nu = cp.Parameter((N, m))
+        self.u = cp.Variable((N, m))
+        x = cp.Variable((N + 1, n))
+        cons = [x[0] == self.x0, x[N] == self.r[N]]
+        cons += [x[t + 1] == data.A @ x[t] + data.B @ self.u[t] for t in range(N)]
+        cons += [data.G @ self.u[t] <= data.g for t in range(N)]
+        cost = cp.sum_squares(x[:N] - self.r[:N]) + cp.sum_squares(self.u - self.nu)
+        self.problem = cp.Problem(cp.Minimize(cost), cons)
+
+    def solve(self, x0: np.ndarray, r: np.ndarray, nu: np.ndarray) -> tuple[str, np.ndarray | None, float, float]:
+        """(status, inputs or None, optimal cost, seconds)."""
+        import cvxpy as cp
+
+        self.x0.value, self.r.value, self.nu.value = x0, r, nu
+        t0 = time.perf_counter()
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                self.problem.solve(solver=cp.CLARABEL, warm_start=False)
+        except (cp.SolverError, ValueError) as exc:
+            return f"error: {exc}"[:80], None, float("nan"), time.perf_counter() - t0
+        dt = time.perf_counter() - t0
+        st = str(self.problem.status)
+        if st != cp.OPTIMAL or self.u.value is None:
+            return st, None, float("nan"), dt
+        return st, np.asarray(self.u.value), float(self.problem.value), dt
+
+
+@dataclass
+class CorrectedTrajectory:
+    """A simulated run; ``states[k]`` is x(k) (M × n)."""
+
+    states: list[np.ndarray] = field(default_factory=list)
+    inputs: list[np.ndarray] = field(default_factory=list)
+    feasible: list[np.ndarray] = field(default_factory=list)
+    status: list[list[str]] = field(default_factory=list)
+    tracking: list[np.ndarray] = field(default_factory=list)  # ‖x_i(k) − r_i(k)‖² per agent
+    cost: list[np.ndarray] = field(default_factory=list)  # optimal local costs J_i*(k)
+    input_slack: list[np.ndarray] = field(default_factory=list)
+    disagreement: list[float] = field(default_factory=list)
+    lyapunov: list[float] = field(default_factory=list)
+    messages: list[int] = field(default_factory=list)
+    solve_time: list[float] = field(default_factory=list)
+
+    def summary(self) -> dict[str, Any]:
+        """Cross-check summary (the keys the thesis' variant reports, where they apply)."""
+        k = len(self.inputs)
+        if not k:
+            return {"steps": 0}
+        return {
+            "steps": k,
+            "infeasible_steps": [t for t in range(k) if not self.feasible[t].all()],
+            "infeasible_agent_steps": int(sum(int((~f).sum()) for f in self.feasible)),
+            "fallback_agent_steps": int(sum(int((~f).sum()) for f in self.feasible)),
+            "min_input_slack": float(min(s.min() for s in self.input_slack)),
+            "max_abs_u": float(max(np.abs(u).max() for u in self.inputs)),
+            "messages_per_step": int(self.messages[-1]),
+            "initial_messages": 0,
+            "mean_solve_ms_per_agent": float(1000 * np.mean(self.solve_time)),
+            "disagreement": self.disagreement,
+            "lyapunov": self.lyapunov,
+            "max_abs_u_per_step": [float(np.abs(u).max()) for u in self.inputs],
+            "max_tracking_per_step": [float(t.max()) for t in self.tracking],
+            "final_disagreement": self.disagreement[-1],
+            "states": series(self.states),
+            "inputs": series(self.inputs),
+            "messages": self.messages,
+            "feasible": series([f.astype(float) for f in self.feasible]),
+        }
+
+
+def _diagnostics(data: CorrectedData, X: np.ndarray) -> tuple[float, float]:
+    """‖Πx‖₂ and V(x) = Σ_(i,j)∈E (x_i − x_j)ᵀS2(x_i − x_j), without an Mn × Mn matrix."""
+    centred = X - X.mean(axis=0)
+    D = np.array([X[i] - X[j] for i, j in data.edges]) if data.edges else np.zeros((0, X.shape[1]))
+    V = float(np.einsum("ea,ab,eb->", D, data.S2, D)) if len(D) else 0.0
+    return float(np.linalg.norm(centred)), V
+
+
+def simulate_corrected(
+    data: CorrectedData, x0: np.ndarray, r: np.ndarray, nu: np.ndarray, *, steps: int
+) -> CorrectedTrajectory:
+    """Run the corrected scheme for ``steps`` steps.
+
+    ``r`` (M × (N+1) × n) and ``nu`` (M × N × m) are every agent's reference stretch at
+    k = 0, as the certificate computed them (exactly, then rounded to floats)."""
+    M, N = data.agents, data.horizon
+    X = np.array(x0, dtype=float).reshape(M, -1)
+    R = [np.array(r[i], dtype=float) for i in range(M)]
+    NU = [np.array(nu[i], dtype=float) for i in range(M)]
+    prob = TrackingProblem(data)
+    traj = CorrectedTrajectory()
+    scale = float(np.abs(data.g).max())
+    for _k in range(steps):
+        traj.states.append(X.copy())
+        dis, V = _diagnostics(data, X)
+        traj.disagreement.append(dis)
+        traj.lyapunov.append(V)
+        U = np.zeros((M, data.B.shape[1]))
+        feas = np.ones(M, dtype=bool)
+        stat, track, cost, times = [], np.zeros(M), np.full(M, np.nan), []
+        for i in range(M):
+            track[i] = float(np.sum((X[i] - R[i][0]) ** 2))
+            st, u, J, dt = prob.solve(X[i], R[i], NU[i])
+            times.append(dt)
+            stat.append(st)
+            if u is None:
+                feas[i] = False
+                lo, hi = _box(data)
+                U[i] = np.clip(NU[i][0], lo, hi) if lo is not None else 0.0
+            else:
+                U[i] = u[0]
+                cost[i] = J
+        traj.inputs.append(U)
+        traj.feasible.append(feas)
+        traj.status.append(stat)
+        traj.tracking.append(track)
+        traj.cost.append(cost)
+        traj.input_slack.append(np.array([float((data.g - data.G @ U[i]).min()) / scale for i in range(M)]))
+        traj.solve_time.append(float(np.mean(times)))
+        X = X @ data.A.T + U @ data.B.T
+        # one broadcast round: r_j(k+N) to every neighbour, then the next reference point
+        inbox = [[R[j][N] for j in data.neighbours[i]] for i in range(M)]
+        new_R, new_NU = [], []
+        for i in range(M):
+            z = len(inbox[i]) * R[i][N] - (np.sum(inbox[i], axis=0) if inbox[i] else 0.0)
+            nu_N = data.K @ z
+            r_next = data.A @ R[i][N] + data.B @ nu_N
+            new_R.append(np.vstack([R[i][1:], r_next]))
+            new_NU.append(np.vstack([NU[i][1:], nu_N]))
+        R, NU = new_R, new_NU
+        traj.messages.append(2 * len(data.edges))
+    traj.states.append(X.copy())
+    return traj
+
+
+def _box(data: CorrectedData) -> tuple[np.ndarray | None, np.ndarray | None]:
+    m = data.B.shape[1]
+    G = data.G
+    if G.shape[0] == 2 * m and np.array_equal(G[:m], np.eye(m)) and np.array_equal(G[m:], -np.eye(m)):
+        return -data.g[m:], data.g[:m]
+    return None, None

@@ -1,0 +1,306 @@
+"""The corrected distributed scheme (docs/theory.md §6.5): Theorem R's candidate, exactly;
+the shipped examples; soundness under Hypothesis; relabelling; tampering; bad input."""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, event, given, note, settings
+from hypothesis import strategies as st
+
+from certify.bundle import make_bundle
+from certify.campaigns.strategies import scenario_documents
+from certify.certificate import Status, Verdict
+from certify.cli import main
+from certify.crosscheck import dmpc_crosscheck
+from certify.input.examples import example_text
+from certify.input.scenario import loads_scenario, scenario_from_dict
+from certify.pipeline import run_certificates
+from certify.trusted.checker import check_bundle
+from certify.trusted.dmpc_corrected import (
+    corrected_plan,
+    correction_map,
+    plan_check,
+    plan_states,
+    reachability_matrix,
+    reference,
+)
+from certify.trusted.errors import ScenarioError
+from certify.trusted.exact import matvec
+from certify.trusted.jsonio import certificates_sha256
+from certify.trusted.scenario import scenario_sha256
+from protocols.dmpc_corrected import CorrectedData, simulate_corrected
+
+DEEP = os.environ.get("HYPOTHESIS_PROFILE") == "deep"
+
+
+def _by(result: Any) -> dict[str, Any]:
+    return {c.id: c for c in result.certificates}
+
+
+@pytest.fixture(scope="module")
+def designed():
+    return run_certificates(loads_scenario(example_text("dmpc5_designed")))
+
+
+@pytest.fixture(scope="module")
+def short():
+    return run_certificates(loads_scenario(example_text("dmpc5_designed_short")))
+
+
+def _bundle(result: Any) -> dict[str, Any]:
+    return json.loads(json.dumps(make_bundle(result, crosscheck={"ran": False, "reason": "t"}, command="t")))
+
+
+def _failed(b: dict[str, Any]) -> dict[str, str]:
+    return {f.subject: f.detail for f in check_bundle(b) if not f.ok}
+
+
+def _reseal(b: dict[str, Any]) -> dict[str, Any]:
+    b["certificates_sha256"] = certificates_sha256(b["certificates"])
+    b["scenario_sha256"] = scenario_sha256(b["scenario"])
+    return b
+
+
+# ----------------------------------------------------------------- the examples
+
+
+def test_the_designed_five_agents_are_certified_under_the_corrected_scheme(designed):
+    c = _by(designed)
+    assert designed.verdict is Verdict.CERTIFIED
+    for ident in (
+        "dmpc.mode_decrease",
+        "dmpc.terminal_admissible",
+        "dmpc.reference",
+        "dmpc.initial_feasibility",
+        "dmpc.recursive_feasibility",
+        "dmpc.convergence",
+    ):
+        assert c[ident].status is Status.PASS, (ident, c[ident].reason)
+    assert "dmpc.tightened_inputs" not in c  # no deviation bound in this variant
+    assert c["dmpc.recursive_feasibility"].depends_on == (
+        "dmpc.mode_decrease",
+        "dmpc.terminal_admissible",
+        "dmpc.reference",
+    )
+    assert _failed(_bundle(designed)) == {}
+
+
+def test_the_short_horizon_is_refuted_by_an_exact_farkas_vector(short):
+    """An independent float LP agrees that agent 1 cannot reach r_1(N) with |u| ≤ 0.3."""
+    from scipy.optimize import linprog
+
+    c = _by(short)["dmpc.initial_feasibility"]
+    assert short.verdict is Verdict.NOT_CERTIFIED
+    assert c.status is Status.FAIL and c.witness["refutation"] == "farkas"
+    s = short.scenario
+    i = int(c.witness["agent"]) - 1
+    ref = reference(s)
+    C = np.array([[float(v) for v in r] for r in reachability_matrix(s)])
+    free = tuple(s.x0[i])
+    for _ in range(s.horizon):
+        free = matvec(s.A, free)
+    target = np.array([float(a - b) for a, b in zip(ref.r[s.horizon][i], free, strict=True)])
+    bound = float(s.u_h[0])
+    lp = linprog(np.zeros(C.shape[1]), A_eq=C, b_eq=target, bounds=[(-bound, bound)] * C.shape[1])
+    assert lp.status == 2  # infeasible
+    assert _by(short)["dmpc.convergence"].status is Status.INCONCLUSIVE
+    assert _failed(_bundle(short)) == {}
+
+
+def test_theorem_r_candidate_is_exactly_feasible_and_decreases_the_cost(designed):
+    """Step 2 and 3 of the proof, exactly: from the certified plan of every agent, the
+    shifted plan with ν_i(k+N) appended satisfies the problem at k + 1 exactly, and its
+    cost is J − ℓ(k); repeated for five steps."""
+    s = designed.scenario
+    N, steps = s.horizon, 5
+    ref = reference(s, steps=N + steps)
+    W = correction_map(s)
+    assert W is not None
+    plans = designed.dmpc.k0_plans
+    assert plans is not None
+    for i in range(s.agents):
+        u = list(plans[i])
+        x = tuple(s.x0[i])
+        bad, _sl, J = plan_check(s, ref, i, u, start=0, x0=x)
+        assert not bad
+        for k in range(steps):
+            xs = plan_states(s, x, u)
+            stage = sum((a - b) ** 2 for a, b in zip(xs[0], ref.r[k][i], strict=True)) + sum(
+                (a - b) ** 2 for a, b in zip(u[0], ref.nu[k][i], strict=True)
+            )
+            u, x = u[1:] + [ref.nu[k + N][i]], xs[1]
+            bad, _sl, J_next = plan_check(s, ref, i, u, start=k + 1, x0=x)
+            assert not bad, (i, k, bad)
+            assert J_next == J - stage
+            J = J_next
+
+
+def test_a_rounded_plan_is_corrected_to_the_exact_terminal_point(designed):
+    s = designed.scenario
+    ref = reference(s)
+    W = correction_map(s)
+    assert W is not None
+    u = [tuple(Fraction(0) for _ in range(s.m)) for _ in range(s.horizon)]
+    fixed = corrected_plan(s, ref, 0, u, W)
+    assert plan_states(s, tuple(s.x0[0]), fixed)[-1] == ref.r[s.horizon][0]
+
+
+def test_the_simulation_respects_every_certified_claim(designed):
+    x = dmpc_crosscheck(designed)
+    assert x["ran"] and x["contradictions"] == []
+    fam = x["families"]["undisturbed"]
+    assert fam["infeasible_steps"] == [] and not fam["input_violation"]
+    assert max(fam["max_tracking_per_step"]) <= fam["tracking_bound"] * (1 + 1e-6)
+    assert fam["disagreement"][-1] < 1e-2 * fam["disagreement"][0]
+
+
+# ----------------------------------------------------------------- tampering
+
+
+def _cert(b: dict[str, Any], ident: str) -> dict[str, Any]:
+    return next(c for c in b["certificates"] if c["id"] == ident)
+
+
+def test_tampered_corrected_witnesses_are_caught(designed, short):
+    good = _bundle(designed)
+    b = copy.deepcopy(good)
+    _cert(b, "dmpc.convergence")["witness"]["J"][0] = "1/1000"
+    assert "dmpc.convergence" in _failed(_reseal(b))
+    b = copy.deepcopy(good)
+    _cert(b, "dmpc.initial_feasibility")["witness"]["J"][2] = "0"
+    assert "dmpc.initial_feasibility" in _failed(_reseal(b))
+    b = copy.deepcopy(good)
+    plan = _cert(b, "dmpc.initial_feasibility")["witness"]["plans"][1]
+    plan[0][0] = "0.31"  # beyond |u| ≤ 0.3 even after the correction
+    assert "dmpc.initial_feasibility" in _failed(_reseal(b))
+    b = copy.deepcopy(good)
+    _cert(b, "dmpc.reference")["witness"]["V0"] = "1/1000"
+    assert "dmpc.reference" in _failed(_reseal(b))
+    b = copy.deepcopy(good)  # a larger θ in the scenario: r(0) leaves Ω, the reference FAILs
+    b["scenario"]["dmpc"]["theta"] = "1"
+    assert "dmpc.reference" in _failed(_reseal(b))
+    b = copy.deepcopy(good)  # the thesis' variant with the corrected certificates
+    del b["scenario"]["dmpc"]["variant"]
+    assert _failed(_reseal(b))
+    bad = _bundle(short)
+    _cert(bad, "dmpc.initial_feasibility")["witness"]["y"] = ["1", "0", "0", "0", "0"]
+    assert "dmpc.initial_feasibility" in _failed(_reseal(bad))
+    bad = _bundle(short)  # convergence claimed although the reference is out of reach
+    c = _cert(bad, "dmpc.convergence")
+    c.update(status="PASS", reason="", witness={"J": ["0"] * 5})
+    bad["verdict"] = "CERTIFIED"
+    assert "dmpc.convergence" in _failed(_reseal(bad))
+
+
+def test_recursive_feasibility_of_the_thesis_variant_cannot_be_forged():
+    r = run_certificates(loads_scenario(example_text("dmpc5")))
+    b = _bundle(r)
+    c = _cert(b, "dmpc.recursive_feasibility")
+    c.update(status="PASS", reason="", exact=True, witness={"theorem": "R"})
+    assert "dmpc.recursive_feasibility" in _failed(_reseal(b))
+
+
+# ----------------------------------------------------------------- input
+
+
+@pytest.mark.parametrize(
+    ("edit", "field"),
+    [
+        ('[dmpc]\nvariant = "corrected"\ndelta = 0.1\n', "dmpc.delta"),
+        ('[dmpc]\nvariant = "corrected"\ntheta = 1.5\n', "dmpc.theta"),
+        ('[dmpc]\nvariant = "corrected"\ntheta = "-1/3"\n', "dmpc.theta"),
+        ('[dmpc]\nvariant = "thesis"\ntheta = 0.5\n', "dmpc.theta"),
+        ('[dmpc]\nvariant = "fixed"\n', "dmpc.variant"),
+        ("[dmpc]\nvariant = 3\n", "dmpc.variant"),
+    ],
+)
+def test_bad_variant_input_names_the_field(tmp_path, capsys, edit, field):
+    text = example_text("dmpc5_designed").replace('[dmpc]\nvariant = "corrected"\n', edit)
+    with pytest.raises(ScenarioError) as err:
+        loads_scenario(text)
+    assert err.value.field == field
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    assert main(["run", str(p), "--no-sim", "--no-report", "--out", str(tmp_path / "o")]) == 2
+    assert field in capsys.readouterr().err
+
+
+def test_theta_chosen_automatically_is_the_largest_six_decimal_value(designed):
+    s = designed.scenario
+    assert s.theta is not None and s.beta_s is not None
+    V0 = reference(s).V0
+    Vx = V0 / (s.theta * s.theta)
+    assert s.theta**2 * Vx <= s.beta_s**2 < (s.theta + Fraction(1, 10**6)) ** 2 * Vx
+
+
+# ----------------------------------------------------------------- laws
+
+
+def _corrected_doc(doc: dict[str, Any], horizon: int) -> dict[str, Any]:
+    doc = copy.deepcopy(doc)
+    doc["dmpc"] = {"variant": "corrected", "S2": doc["dmpc"]["S2"], "beta_s": doc["dmpc"]["beta_s"]}
+    doc["mpc"] = {"horizon": horizon}
+    return doc
+
+
+@settings(max_examples=200 if DEEP else 10, deadline=None, suppress_health_check=list(HealthCheck))
+@given(scenario_documents("dmpc", max_agents=4, steps=200), st.integers(4, 12))
+def test_certified_corrected_runs_stay_feasible_inside_u_and_within_the_bound(doc, horizon):
+    """Random semi-stable agents and connected graphs: CERTIFIED ⇒ 200 simulated steps
+    with every local problem feasible, every input in U and ‖x_i − r_i‖² ≤ J_i."""
+    r = run_certificates(scenario_from_dict(_corrected_doc(doc, horizon)))
+    event(r.verdict.value)
+    if r.verdict is not Verdict.CERTIFIED:
+        note(str({c.id: c.reason for c in r.certificates if c.status is not Status.PASS}))
+        return
+    x = dmpc_crosscheck(r)
+    fam = x["families"]["undisturbed"]
+    assert x["contradictions"] == [], x["contradictions"]
+    assert fam["steps"] == 200 and fam["infeasible_steps"] == []
+    assert not fam["input_violation"]
+    assert max(fam["max_tracking_per_step"]) <= fam["tracking_bound"] * (1 + 1e-6) + 1e-9
+
+
+@settings(max_examples=50 if DEEP else 5, deadline=None, suppress_health_check=list(HealthCheck))
+@given(scenario_documents("dmpc", max_agents=5), st.integers(4, 10), st.randoms(use_true_random=False))
+def test_relabelling_keeps_verdict_theta_and_costs(doc, horizon, rnd):
+    doc = _corrected_doc(doc, horizon)
+    M = len(doc["initial"]["x0"])
+    perm = list(range(M))
+    rnd.shuffle(perm)  # new label of agent a is perm[a]
+    other = copy.deepcopy(doc)
+    other["graph"]["edges"] = [[perm[a - 1] + 1, perm[b - 1] + 1] for a, b in doc["graph"]["edges"]]
+    x0 = [None] * M
+    for a in range(M):
+        x0[perm[a]] = doc["initial"]["x0"][a]
+    other["initial"]["x0"] = x0
+    r1, r2 = (run_certificates(scenario_from_dict(d)) for d in (doc, other))
+    assert r1.verdict == r2.verdict
+    assert r1.scenario.theta == r2.scenario.theta
+    c1, c2 = _by(r1), _by(r2)
+    for ident in ("dmpc.reference", "dmpc.initial_feasibility", "dmpc.recursive_feasibility", "dmpc.convergence"):
+        assert c1[ident].status == c2[ident].status
+    assert c1["dmpc.reference"].witness["V0"] == c2["dmpc.reference"].witness["V0"]
+
+
+def test_the_simulator_matches_the_exact_reference(designed):
+    """The agents' float reference, built from messages, follows the exact one."""
+    s = designed.scenario
+    steps = 8
+    ref = reference(s, steps=s.horizon + steps)
+    data = CorrectedData.from_scenario(s)
+    N = s.horizon
+    r = np.array([[[float(v) for v in ref.r[t][i]] for t in range(N + 1)] for i in range(s.agents)])
+    nu = np.array([[[float(v) for v in ref.nu[t][i]] for t in range(N)] for i in range(s.agents)])
+    traj = simulate_corrected(data, np.array([[float(v) for v in row] for row in s.x0]), r, nu, steps=steps)
+    for k in range(steps):
+        exact = np.array([[float(v) for v in ref.r[k][i]] for i in range(s.agents)])
+        track = np.array([np.sum((traj.states[k][i] - exact[i]) ** 2) for i in range(s.agents)])
+        assert np.allclose(track, traj.tracking[k], rtol=1e-7, atol=1e-9)
