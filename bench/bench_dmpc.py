@@ -5,7 +5,10 @@ The agents are the thesis' §3.5 system (dmpc5: A, B, K with K(1,5) = −0.2443,
 N = 10, |u|∞ ≤ 0.3) with β_s = 1.6 (admissible); initial states are uniform in
 [−0.2, 0.2]^5, seeded.  A 3-regular graph needs an even M, so its sizes are 6, 50, 500.
 
-Run: ``python bench/bench_dmpc.py [--sizes 5 50 500] [--steps 5]``.
+A second table runs the corrected scheme (docs/theory.md §6.5) on 3-regular graphs, next
+to the thesis' variant on the same graph in the same process.
+
+Run: ``python bench/bench_dmpc.py [--sizes 5 50 500] [--steps 5] [--corrected 10 100 1000]``.
 """
 
 from __future__ import annotations
@@ -40,6 +43,9 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="*", default=[5, 50, 500])
     ap.add_argument("--steps", type=int, default=5)
     ap.add_argument("--dask-agents", type=int, default=1000, help="cycle size of the Dask comparison (0: skip)")
+    ap.add_argument(
+        "--corrected", type=int, nargs="*", default=[10, 100, 1000], help="3-regular sizes for the corrected scheme"
+    )
     args = ap.parse_args()
     print(
         f"{'graph':10} {'M':>5} {'verdict':>14} {'graph+gain s':>12} {'dmpc local s':>12} {'init feas s':>11} "
@@ -66,8 +72,69 @@ def main() -> None:
                 f"{cases!s:>5} {per_step:8.3f} {1000 * per_step / M:13.2f} {tr.steps[-1].messages:9d}",
                 flush=True,
             )
+    if args.corrected:
+        corrected_table(args.corrected, args.steps)
     if args.dask_agents:
         dask_table(args.dask_agents, args.steps)
+
+
+def corrected_scenario(family: str, M: int, seed: int = 0):
+    """The same agents under the corrected scheme (docs/theory.md §6.5): N = 30, β_s = 1
+    (admissible for degree 3), θ chosen automatically, no Δ."""
+    base = tomllib.loads(example_text("dmpc5"))
+    g = nx.cycle_graph(M) if family == "cycle" else nx.random_regular_graph(3, M, seed=seed)
+    rng = np.random.default_rng(seed)
+    base["name"] = f"bench_corrected_{family}_{M}"
+    base["graph"] = {"edges": [[a + 1, b + 1] for a, b in g.edges()]}
+    base["initial"] = {"x0": [[f"{v:.3f}" for v in rng.uniform(-0.2, 0.2, 5)] for _ in range(M)]}
+    base["dmpc"] = {"variant": "corrected", "S2": base["dmpc"]["S2"], "beta_s": "1"}
+    base["mpc"] = {"horizon": 30}
+    base["simulation"] = {"steps": 5}
+    return scenario_from_dict(base)
+
+
+def corrected_table(sizes: list[int], steps: int) -> None:
+    """The corrected scheme: certificates, the per-agent initial plans, certify check and one
+    simulated step, against M (the baseline column is the thesis' variant's run on the
+    same graph, measured in the same process)."""
+    from certify.bundle import make_bundle
+    from certify.trusted.checker import check_bundle
+    from certify.trusted.dmpc_corrected import reference
+    from protocols.dmpc_corrected import CorrectedData, simulate_corrected
+
+    print("\nCorrected scheme (reference tracking, N = 30), random 3-regular graphs")
+    print(
+        f"{'M':>6} {'verdict':>14} {'θ':>9} {'run s':>7} {'init s':>7} {'ms/agent':>8} {'check s':>7} "
+        f"{'step s':>7} {'thesis run s':>12} {'run/thesis':>10}"
+    )
+    for M0 in sizes:
+        M = M0 + M0 % 2
+        base = scenario("3-regular", M)
+        t = time.perf_counter()
+        run_certificates(base)
+        thesis = time.perf_counter() - t
+        s = corrected_scenario("3-regular", M)
+        t = time.perf_counter()
+        r = run_certificates(s)
+        run = time.perf_counter() - t
+        init = next(c for c in r.certificates if c.id == "dmpc.initial_feasibility").elapsed
+        b = make_bundle(r, crosscheck={"ran": False, "reason": "bench"}, command="bench")
+        t = time.perf_counter()
+        ok = all(f.ok for f in check_bundle(b))
+        check = time.perf_counter() - t
+        ref = reference(s)
+        N = s.horizon
+        rr = np.array([ref.r.floats(i, 0, N + 1) for i in range(M)])
+        nu = np.array([ref.nu.floats(i, 0, N) for i in range(M)])
+        x0 = np.array([[float(v) for v in row] for row in s.x0])
+        t = time.perf_counter()
+        simulate_corrected(CorrectedData.from_scenario(s), x0, rr, nu, steps=steps)
+        step = (time.perf_counter() - t) / steps
+        print(
+            f"{M:6d} {r.verdict.value:>14} {float(s.theta or 0):9.6f} {run:7.1f} {init:7.1f} {1000 * init / M:8.1f} "
+            f"{check:7.1f}{'' if ok else '!'} {step:7.2f} {thesis:12.1f} {run / thesis:10.2f}",
+            flush=True,
+        )
 
 
 def dask_table(M: int, steps: int) -> None:

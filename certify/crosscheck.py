@@ -235,8 +235,8 @@ def _corrected_crosscheck(result: RunResult, passed: Any, say: Any) -> dict[str,
     data = CorrectedData.from_scenario(s)
     ref = reference(s)
     M, N = s.agents, s.horizon
-    r = np.array([[[float(v) for v in ref.r[t][i]] for t in range(N + 1)] for i in range(M)])
-    nu = np.array([[[float(v) for v in ref.nu[t][i]] for t in range(N)] for i in range(M)])
+    r = np.array([ref.r.floats(i, 0, N + 1) for i in range(M)])
+    nu = np.array([ref.nu.floats(i, 0, N) for i in range(M)])
     x0 = np.array([[float(v) for v in row] for row in s.x0])
     say(f"simulating the corrected scheme ({s.steps} steps, {M} agents)")
     traj = simulate_corrected(data, x0, r, nu, steps=s.steps)

@@ -234,7 +234,7 @@ class Phase1Problem:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                self.problem.solve(solver=self._cp.CLARABEL)
+                self.problem.solve(solver=self._cp.CLARABEL, warm_start=False)
         except self._cp.error.SolverError:
             return None
         if self.problem.status != self._cp.OPTIMAL or self.sigma.value is None or self.c.value is None:

@@ -472,3 +472,21 @@ def test_algorithm_2_on_a_dask_cluster_equals_the_serial_run():
         assert np.array_equal(a.u, b.u) and np.array_equal(a.feasible, b.feasible) and a.messages == b.messages
     for a, b in zip(serial.states, dist.states, strict=True):
         assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("name", ["dmpc5_admissible", "dmpc5_designed"])
+def test_the_process_pool_gives_the_serial_answer(monkeypatch, name):
+    """Initial feasibility on two forked workers equals the serial run, witness for
+    witness (every local solve is made without warm starts)."""
+    import certify.dmpc.pool as pool
+
+    s = loads_scenario(example_text(name))
+
+    def initial(workers: str) -> dict:
+        monkeypatch.setenv("MASCERT_WORKERS", workers)
+        monkeypatch.setattr(pool, "MIN_PARALLEL", 1)
+        r = run_certificates(s)
+        c = next(c for c in r.certificates if c.id == "dmpc.initial_feasibility")
+        return {"status": c.status, "witness": c.witness, "margin": c.margin}
+
+    assert initial("1") == initial("2")

@@ -20,7 +20,7 @@ def solve_conic(prob: Any) -> str:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            prob.solve(solver=cp.CLARABEL)
+            prob.solve(solver=cp.CLARABEL, warm_start=False)  # a solve depends on its data only
     except (cp.error.SolverError, ValueError) as exc:
         return f"solver error: {str(exc)[:120]}"
     return str(prob.status)

@@ -24,6 +24,7 @@ import numpy as np
 
 from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status
+from certify.dmpc.pool import map_agents
 from certify.dmpc.search import k0_optimum, null_space
 from certify.input.scenario import Scenario
 from certify.trusted.dmpc_model import (
@@ -414,22 +415,6 @@ def _printed_margin(s: Scenario) -> float:
 # ----------------------------------------------------------------- dmpc.initial_feasibility
 
 
-class _Ticker:
-    """Progress of a per-agent loop: one line every few seconds, with counts and time."""
-
-    def __init__(self, say: Callable[[str], None], what: str, total: int, every: float = 5.0) -> None:
-        self.say, self.what, self.total, self.every = say, what, total, every
-        self.start = self.last = time.perf_counter()
-
-    def __call__(self, done: int) -> None:
-        now = time.perf_counter()
-        if now - self.last >= self.every:
-            self.last = now
-            el = now - self.start
-            eta = el / max(done, 1) * (self.total - done)
-            self.say(f"{self.what}: {done}/{self.total} agents, {el:.0f} s (about {eta:.0f} s left)")
-
-
 def certify_initial_feasibility(
     s: Scenario, say: Callable[[str], None] | None = None
 ) -> tuple[Certificate, list[list[tuple[Fraction, ...]]] | None]:
@@ -475,27 +460,30 @@ def certify_initial_feasibility(
         return problems[key]
 
     k0 = k0_data(s)
-    plans: list[list[tuple[Fraction, ...]]] = []
-    w0: list[Any] = []
-    tick = _Ticker(say, "k = 0", len(k0))
-    for i, ld in enumerate(k0):
-        tick(i)
+
+    def task0(i: int) -> tuple[Any, ...]:
+        ld = k0[i]
         sol = prob(ld.degree, ld.delta, False).solve(_fl(ld.x0), np.array([_fl(v) for v in ld.s_hat]))
         if not sol.ok:
-            return undecided(f"the initialisation problem of agent {i + 1} was not solved ({sol.status})")
+            return ("undecided", f"the initialisation problem of agent {i + 1} was not solved ({sol.status})")
         opt = k0_optimum(s, ld, sol.u.tolist())
         if opt is None:
-            return undecided(f"agent {i + 1}: the active set of the k = 0 solution does not verify exactly (KKT)")
+            return ("undecided", f"agent {i + 1}: the active set of the k = 0 solution does not verify exactly (KKT)")
         cs, kkt = opt
         xs, _us = plan(s, ld, cs)
-        plans.append(xs)
-        w0.append({"c": [_fvec(c) for c in cs], "active": kkt["active_set"], "multipliers": kkt["multipliers"]})
+        return ("ok", xs, {"c": [_fvec(c) for c in cs], "active": kkt["active_set"], "multipliers": kkt["multipliers"]})
+
+    plans: list[list[tuple[Fraction, ...]]] = []
+    w0: list[Any] = []
+    for out in map_agents(task0, len(k0), say=say, what="dmpc: local problems at k = 0"):
+        if out[0] != "ok":
+            return undecided(out[1])
+        plans.append(out[1])
+        w0.append(out[2])
     k1 = k1_data(s, plans)
-    w1: list[Any] = []
-    slacks: list[float] = []
-    tick = _Ticker(say, "k = 1", len(k1))
-    for i, ld in enumerate(k1):
-        tick(i)
+
+    def task1(i: int) -> tuple[Any, ...]:
+        ld = k1[i]
         found = None
         status = ""
         ph = phase1(s, ld, phase1_problem(ld.degree, ld.delta))
@@ -510,34 +498,44 @@ def certify_initial_feasibility(
             found = _exact_point(s, ld, sol.c) if sol.ok else None
             if found:
                 break
-        if found is None:
-            if ph is not None and ph.sigma > 0:
-                low = lagrangian_minimum(s, ld, ph.lam, ph.mu, ph.nu)
-                if low is not None and low > 0:
-                    return done(
-                        Status.FAIL,
-                        method=method + "; infeasibility by weak duality",
-                        margin=-float(low),
-                        witness={
-                            "k0": w0,
-                            "refutation": "lagrangian",
-                            "agent": i + 1,
-                            "lambda": [_fvec(r) for r in ph.lam],
-                            "mu": _fvec(ph.mu),
-                            "nu": _fmt(ph.nu),
-                        },
-                        reason=(
-                            f"P_{i + 1} at k = 1 is infeasible: with the exact k = 0 plans, the Lagrangian with the witness "
-                            f"multipliers (all ≥ 0) is ≥ {float(low):.3g} > 0 for every c-sequence (weak duality, exact)"
-                        ),
-                    ), plans
+        if found is not None:
+            return ("ok", [_fvec(c) for c in found[0]], float(found[1]))
+        if ph is not None and ph.sigma > 0:
+            low = lagrangian_minimum(s, ld, ph.lam, ph.mu, ph.nu)
+            if low is not None and low > 0:
+                return ("refuted", ph, low)
+        return ("undecided", status)
+
+    w1: list[Any] = []
+    slacks: list[float] = []
+    for i, out in enumerate(map_agents(task1, len(k1), say=say, what="dmpc: local problems at k = 1")):
+        if out[0] == "refuted":
+            ph, low = out[1], out[2]
+            return done(
+                Status.FAIL,
+                method=method + "; infeasibility by weak duality",
+                margin=-float(low),
+                witness={
+                    "k0": w0,
+                    "refutation": "lagrangian",
+                    "agent": i + 1,
+                    "lambda": [_fvec(r) for r in ph.lam],
+                    "mu": _fvec(ph.mu),
+                    "nu": _fmt(ph.nu),
+                },
+                reason=(
+                    f"P_{i + 1} at k = 1 is infeasible: with the exact k = 0 plans, the Lagrangian with the witness "
+                    f"multipliers (all ≥ 0) is ≥ {float(low):.3g} > 0 for every c-sequence (weak duality, exact)"
+                ),
+            ), plans
+        if out[0] == "undecided":
             return undecided(
-                f"P_{i + 1} at k = 1: no exactly feasible c-sequence was found (Clarabel: {status}); an exact refutation "
+                f"P_{i + 1} at k = 1: no exactly feasible c-sequence was found (Clarabel: {out[1]}); an exact refutation "
                 "of the quadratic constraints is not implemented, so infeasibility is not claimed",
                 info={"agent": i + 1},
             )
-        w1.append([_fvec(c) for c in found[0]])
-        slacks.append(float(found[1]))
+        w1.append(out[1])
+        slacks.append(out[2])
     return (
         done(
             Status.PASS,

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from certify.certificate import Certificate, Status
+from certify.dmpc.pool import map_agents
 from certify.input.scenario import Scenario
 from certify.trusted.dmpc_corrected import (
     Reference,
@@ -110,8 +111,8 @@ class _Search:
 
     def set(self, s: Scenario, ref: Reference, i: int) -> None:
         self.x0.value = np.array([float(v) for v in s.x0[i]])
-        self.r.value = np.array([[float(v) for v in ref.r[t][i]] for t in range(s.horizon + 1)])
-        self.nu.value = np.array([[float(v) for v in ref.nu[t][i]] for t in range(s.horizon)])
+        self.r.value = np.array(ref.r.floats(i, 0, s.horizon + 1))
+        self.nu.value = np.array(ref.nu.floats(i, 0, s.horizon))
 
     def plan(self) -> np.ndarray | None:
         from certify.analysis.conic import solve_conic
@@ -129,20 +130,6 @@ class _Search:
             return None
         r = np.asarray(self.r.value)
         return np.asarray(r[-1] - self.x.value[-1])
-
-
-def _ticker(say: Callable[[str], None], total: int) -> Callable[[int], None]:
-    start = last = time.perf_counter()
-
-    def tick(done: int) -> None:
-        nonlocal last
-        now = time.perf_counter()
-        if now - last >= 5.0 and done:
-            last = now
-            eta = (now - start) / done * (total - done)
-            say(f"dmpc: initial plans {done}/{total} agents, about {eta:.0f} s left")
-
-    return tick
 
 
 def certify_initial_corrected(
@@ -171,30 +158,32 @@ def certify_initial_corrected(
             ),
         ), None
     search = _Search(s)
-    say = say or (lambda _m: None)
-    tick = _ticker(say, s.agents)
-    plans: list[list[tuple[Fraction, ...]]] = []
-    rounded: list[list[list[str]]] = []
-    slacks: list[Fraction] = []
-    costs: list[Fraction] = []
-    for i in range(s.agents):
-        tick(i)
+
+    def task(i: int) -> tuple[Any, ...]:
         search.set(s, ref, i)
         uf = search.plan()
         if uf is None:
-            return _refute(s, ref, i, search, done), None
+            return ("unsolved",)
         u_rat = [tuple(rationalise(float(v), digits=12) for v in row) for row in uf]
         u = corrected_plan(s, ref, i, u_rat, W)
         bad, slack, cost = plan_check(s, ref, i, u)
         if bad:
-            return done(
-                Status.INCONCLUSIVE,
-                reason=f"agent {i + 1}: the rounded and corrected plan breaks {', '.join(bad[:3])}",
-            ), None
-        plans.append(u)
-        rounded.append([[_fmt(v) for v in row] for row in u_rat])
-        slacks.append(slack)
-        costs.append(cost)
+            return ("broken", ", ".join(bad[:3]))
+        return ("ok", [[_fmt(v) for v in row] for row in u_rat], u, slack, cost)
+
+    plans: list[list[tuple[Fraction, ...]]] = []
+    rounded: list[list[list[str]]] = []
+    slacks: list[Fraction] = []
+    costs: list[Fraction] = []
+    for i, out in enumerate(map_agents(task, s.agents, say=say, what="dmpc: initial plans")):
+        if out[0] == "unsolved":
+            return _refute(s, ref, i, search, done), None
+        if out[0] == "broken":
+            return done(Status.INCONCLUSIVE, reason=f"agent {i + 1}: the rounded and corrected plan breaks {out[1]}"), None
+        rounded.append(out[1])
+        plans.append(out[2])
+        slacks.append(out[3])
+        costs.append(out[4])
     margin = min(slacks)
     return done(
         Status.PASS,

@@ -19,6 +19,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from math import lcm
+from typing import Any
+
+import flint
 
 from certify.trusted.exact import Matrix, Vector, matmul, matvec, solve, transpose
 from certify.trusted.scenario import Scenario, disagreement_value
@@ -36,13 +39,40 @@ __all__ = [
 ]
 
 
+class Series:
+    """Vectors v[t][i] = num[t][i] / den[t] (integers over one denominator per time):
+    ``series[t][i]`` gives the exact vector as Fractions; :meth:`column` and
+    :meth:`floats` give one agent's stretch as a FLINT column or as floats."""
+
+    __slots__ = ("num", "den")
+
+    def __init__(self, num: list[list[tuple[int, ...]]], den: list[int]) -> None:
+        self.num, self.den = num, den
+
+    def __len__(self) -> int:
+        return len(self.den)
+
+    def __getitem__(self, t: int) -> list[Vector]:
+        d = self.den[t]
+        return [tuple(Fraction(v, d) for v in row) for row in self.num[t]]
+
+    def column(self, i: int, t0: int, t1: int) -> Any:
+        """[v(t0)_i; …; v(t1 − 1)_i] as an exact FLINT column."""
+        vals = [flint.fmpq(v, self.den[t]) for t in range(t0, t1) for v in self.num[t][i]]
+        return flint.fmpq_mat(len(vals), 1, vals)
+
+    def floats(self, i: int, t0: int, t1: int) -> list[list[float]]:
+        """v(t)_i for t0 ≤ t < t1, correctly rounded to floats."""
+        return [[v / self.den[t] for v in self.num[t][i]] for t in range(t0, t1)]
+
+
 @dataclass(frozen=True, slots=True)
 class Reference:
     """The exact reference: ``r[t][i]`` for t = 0..N and ``nu[t][i]`` for t = 0..N−1
     (agent i, time t), and V(r(0)) = θ²·V(x(0))."""
 
-    r: list[list[Vector]]
-    nu: list[list[Vector]]
+    r: Series
+    nu: Series
     V0: Fraction
 
 
@@ -63,34 +93,88 @@ def reference(s: Scenario, steps: int | None = None) -> Reference:
     r0 = [[xbar[a] + s.theta * (x[a] - xbar[a]) for a in range(n)] for x in s.x0]
     BK = matmul(s.B, s.K)
     q = lcm(_den_lcm(s.A), _den_lcm(BK))
+    qk = _den_lcm(s.K)
     Aq = [[int(v * q) for v in row] for row in s.A]
     BKq = [[int(v * q) for v in row] for row in BK]
+    Kq = [[int(v * qk) for v in row] for row in s.K]
     D = _den_lcm(r0)
     X = [[int(v * D) for v in row] for row in r0]  # integer numerators over the common D
     nbrs = [s.graph.neighbours(i) for i in range(M)]
-    rs: list[list[Vector]] = []
-    nus: list[list[Vector]] = []
+    rn: list[list[tuple[int, ...]]] = []
+    rd: list[int] = []
+    nun: list[list[tuple[int, ...]]] = []
+    nud: list[int] = []
     for t in range(T + 1):
-        rs.append([tuple(Fraction(v, D) for v in X[i]) for i in range(M)])
+        rn.append([tuple(row) for row in X])
+        rd.append(D)
         if t == T:
             break
         Y = [[len(nbrs[i]) * X[i][a] - sum(X[j][a] for j in nbrs[i]) for a in range(n)] for i in range(M)]  # (XL)_i
-        nus.append([tuple(v / D for v in matvec(s.K, tuple(Fraction(y) for y in Y[i]))) for i in range(M)])
+        nun.append([tuple(sum(k * y for k, y in zip(krow, Y[i], strict=True)) for krow in Kq) for i in range(M)])
+        nud.append(D * qk)
         X = [[sum(Aq[a][b] * X[i][b] + BKq[a][b] * Y[i][b] for b in range(n)) for a in range(n)] for i in range(M)]
         D *= q
-    return Reference(rs, nus, disagreement_value(s.graph, s.S2, rs[0]))
+    r = Series(rn, rd)
+    return Reference(r, Series(nun, nud), disagreement_value(s.graph, s.S2, r[0]))
+
+
+def _q(v: Fraction) -> Any:
+    return flint.fmpq(v.numerator, v.denominator)
+
+
+def _col(values: Sequence[Fraction]) -> Any:
+    return flint.fmpq_mat(len(values), 1, [_q(v) for v in values])
+
+
+def _fr(v: Any) -> Fraction:
+    return Fraction(int(v.p), int(v.q))
+
+
+_PREDICTORS: dict[int, tuple[Scenario, Any, Any]] = {}
+
+
+def _predictor(s: Scenario) -> tuple[Any, Any]:
+    """P (n(N+1) × (n + N·m)) with [x(0); …; x(N)] = P·[x(0); vec u], and G_N = I_N ⊗ G,
+    as exact FLINT matrices (built once per scenario object)."""
+    hit = _PREDICTORS.get(id(s))
+    if hit is not None and hit[0] is s:
+        return hit[1], hit[2]
+    N, n, m = s.horizon, s.n, s.m
+    powers = [tuple(tuple(Fraction(int(a == b)) for b in range(n)) for a in range(n))]
+    for _ in range(N):
+        powers.append(matmul(s.A, powers[-1]))
+    apb = [matmul(p, s.B) for p in powers]  # A^p B
+    P = flint.fmpq_mat(n * (N + 1), n + N * m)
+    for t in range(N + 1):
+        for a in range(n):
+            row = t * n + a
+            for b in range(n):
+                P[row, b] = _q(powers[t][a][b])
+            for tau in range(t):  # x(t) gets A^(t−1−τ) B u(τ)
+                blk = apb[t - 1 - tau]
+                for c in range(m):
+                    P[row, n + tau * m + c] = _q(blk[a][c])
+    p_rows = len(s.u_H)
+    GN = flint.fmpq_mat(N * p_rows, N * m)
+    for t in range(N):
+        for r in range(p_rows):
+            for c in range(m):
+                GN[t * p_rows + r, t * m + c] = _q(s.u_H[r][c])
+    _PREDICTORS.clear()  # one scenario at a time
+    _PREDICTORS[id(s)] = (s, P, GN)
+    return P, GN
+
+
+def _stack(x0: Sequence[Fraction], u: Sequence[Vector]) -> Any:
+    return _col([*x0, *(v for ut in u for v in ut)])
 
 
 def plan_states(s: Scenario, x0: Vector, u: Sequence[Vector]) -> list[Vector]:
     """x(t), t = 0..N, of one agent under the inputs u(0..N−1): x⁺ = Ax + Bu."""
-    xs = [tuple(x0)]
-    for ut in u:
-        xs.append(tuple(a + b for a, b in zip(matvec(s.A, xs[-1]), matvec(s.B, ut), strict=True)))
-    return xs
-
-
-def _sq(v: Sequence[Fraction]) -> Fraction:
-    return sum((a * a for a in v), Fraction(0))
+    P, _G = _predictor(s)
+    X = [_fr(v) for v in (P * _stack(x0, u)).entries()]
+    n = s.n
+    return [tuple(X[t * n : (t + 1) * n]) for t in range(s.horizon + 1)]
 
 
 def plan_check(
@@ -102,20 +186,21 @@ def plan_check(
     Returns the broken constraints (empty: feasible), the smallest relative input slack
     min (g_r − G_r u)/g_r, and the cost J = Σ_t ‖x(t) − r_i(t)‖² + ‖u(t) − ν_i(t)‖².
     """
-    N = s.horizon
-    xs = plan_states(s, tuple(s.x0[i]) if x0 is None else x0, u)
+    N, n = s.horizon, s.n
+    P, GN = _predictor(s)
+    X = P * _stack(tuple(s.x0[i]) if x0 is None else x0, u)
+    ucol = _col([v for ut in u for v in ut])
+    Gu = (GN * ucol).entries()
     bad: list[str] = []
-    slack = Fraction(1)
-    cost = Fraction(0)
-    for t in range(N):
-        for r, (row, g) in enumerate(zip(s.u_H, s.u_h, strict=True)):
-            val = sum((a * b for a, b in zip(row, u[t], strict=True)), Fraction(0))
-            if val > g:
-                bad.append(f"input row {r + 1} at t = {t}")
-            slack = min(slack, (g - val) / g)
-        cost += _sq([a - b for a, b in zip(xs[t], ref.r[start + t][i], strict=True)])
-        cost += _sq([a - b for a, b in zip(u[t], ref.nu[start + t][i], strict=True)])
-    if xs[N] != ref.r[start + N][i]:
+    p = len(s.u_H)
+    g = [_q(v) for v in s.u_h]
+    rel = [(g[k % p] - val) / g[k % p] for k, val in enumerate(Gu)]  # relative slack of each row
+    bad = [f"input row {k % p + 1} at t = {k // p}" for k, v in enumerate(rel) if v < 0]
+    slack = min([_fr(min(rel)), Fraction(1)]) if rel else Fraction(1)
+    dx = flint.fmpq_mat(N * n, 1, X.entries()[: N * n]) - ref.r.column(i, start, start + N)
+    du = ucol - ref.nu.column(i, start, start + N)
+    cost = _fr((dx.transpose() * dx)[0, 0] + (du.transpose() * du)[0, 0])
+    if flint.fmpq_mat(n, 1, X.entries()[N * n :]) != ref.r.column(i, start + N, start + N + 1):
         bad.append("terminal equality x(N) = r_i(N)")
     return bad, slack, cost
 
@@ -162,8 +247,9 @@ def reachability_matrix(s: Scenario) -> Matrix:
     return tuple(tuple(v for blk in blocks for v in blk[a]) for a in range(s.n))
 
 
-def correction_map(s: Scenario) -> Matrix | None:
-    """W = Cᵀ(CCᵀ)⁻¹ (N·m × n), or None when C = [A^{N−1}B … B] lacks full row rank."""
+def correction_map(s: Scenario) -> Any:
+    """W = Cᵀ(CCᵀ)⁻¹ (N·m × n, an exact FLINT matrix), or None when C = [A^{N−1}B … B]
+    lacks full row rank."""
     C = reachability_matrix(s)
     G = matmul(C, transpose(C))
     eye = tuple(tuple(Fraction(int(a == b)) for b in range(s.n)) for a in range(s.n))
@@ -171,14 +257,17 @@ def correction_map(s: Scenario) -> Matrix | None:
         Ginv = solve(G, eye)
     except ValueError:
         return None
-    return matmul(transpose(C), Ginv)
+    W = matmul(transpose(C), Ginv)
+    return flint.fmpq_mat([[_q(v) for v in row] for row in W])
 
 
-def corrected_plan(s: Scenario, ref: Reference, i: int, u: Sequence[Vector], W: Matrix) -> list[Vector]:
+def corrected_plan(s: Scenario, ref: Reference, i: int, u: Sequence[Vector], W: Any) -> list[Vector]:
     """The plan u + δ with δ = W·(r_i(N) − x(N)): the least-norm change that makes the
     terminal equality hold exactly (x(N) is affine in vec(u), and C·W = I)."""
-    xs = plan_states(s, tuple(s.x0[i]), u)
-    e = tuple(a - b for a, b in zip(ref.r[s.horizon][i], xs[-1], strict=True))
-    d = matvec(W, e)
+    N = s.horizon
+    P, _G = _predictor(s)
+    X = P * _stack(tuple(s.x0[i]), u)
+    e = ref.r.column(i, N, N + 1) - flint.fmpq_mat(s.n, 1, X.entries()[N * s.n :])
+    d = [_fr(v) for v in (W * e).entries()]
     m = s.m
     return [tuple(u[t][a] + d[t * m + a] for a in range(m)) for t in range(s.horizon)]

@@ -235,18 +235,58 @@ class LocalData:
     full: bool
 
 
+_PLAN_MAPS: dict[tuple[int, int], tuple[Scenario, Any]] = {}
+
+
+def _plan_map(s: Scenario, degree: int) -> Any:
+    """P_d with [x(0); …; x(N); u(0); …; u(N−1)] = P_d·[x(0); ŝ(0..N−1); c(0..N−1)], exact
+    (FLINT): x⁺ = (A + dBK)x − BKŝ + Bc and u = dKx − Kŝ + c are affine (3.10b–e).  Built
+    once per degree class while the scenario object lives."""
+    hit = _PLAN_MAPS.get((id(s), degree))
+    if hit is not None and hit[0] is s:
+        return hit[1]
+    assert s.K is not None
+    N, n, m = s.horizon, s.n, s.m
+    d = Fraction(degree)
+    BK = matmul(s.B, s.K)
+    Phi = add(s.A, scale(d, BK))
+    cols = n + N * n + N * m
+    # rows of x(t) as coefficient matrices on the three blocks, advanced one step at a time
+    X = [[[Fraction(int(a == b)) for b in range(n)] + [Fraction(0)] * (cols - n) for a in range(n)]]
+    U = []
+    for t in range(N):
+        cur = X[-1]
+        u_rows = [[d * sum((s.K[r][a] * cur[a][j] for a in range(n)), Fraction(0)) for j in range(cols)] for r in range(m)]
+        for r in range(m):
+            for a in range(n):
+                u_rows[r][n + t * n + a] -= s.K[r][a]
+            u_rows[r][n + N * n + t * m + r] += 1
+        U.append(u_rows)
+        nxt = [[sum((Phi[a][b] * cur[b][j] for b in range(n)), Fraction(0)) for j in range(cols)] for a in range(n)]
+        for a in range(n):
+            for b in range(n):
+                nxt[a][n + t * n + b] -= BK[a][b]
+            for r in range(m):
+                nxt[a][n + N * n + t * m + r] += s.B[a][r]
+        X.append(nxt)
+    rows = [row for blk in X for row in blk] + [row for blk in U for row in blk]
+    P = flint.fmpq_mat([[_fq(v) for v in row] for row in rows])
+    if len(_PLAN_MAPS) > 64:
+        _PLAN_MAPS.clear()
+    _PLAN_MAPS[(id(s), degree)] = (s, P)
+    return P
+
+
 def plan(s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]]) -> tuple[list[Vector], list[Vector]]:
     """Predicted states x(t), t = 0..N, and inputs u(t), t = 0..N−1, for a c-sequence:
-    u = K(d·x − ŝ) + c, x⁺ = Ax + Bu (3.10b–e)."""
-    assert s.K is not None
-    xs = [tuple(data.x0)]
-    us = []
-    d = Fraction(data.degree)
-    for t in range(s.horizon):
-        arg = tuple(d * xv - sv for xv, sv in zip(xs[-1], data.s_hat[t], strict=True))
-        u = tuple(a + b for a, b in zip(matvec(s.K, arg), c[t], strict=True))
-        us.append(u)
-        xs.append(tuple(a + b for a, b in zip(matvec(s.A, xs[-1]), matvec(s.B, u), strict=True)))
+    u = K(d·x − ŝ) + c, x⁺ = Ax + Bu (3.10b–e), exactly."""
+    N, n, m = s.horizon, s.n, s.m
+    vals = [*data.x0, *(v for t in range(N) for v in data.s_hat[t]), *(v for t in range(N) for v in c[t])]
+    out = (_plan_map(s, data.degree) * flint.fmpq_mat(len(vals), 1, [_fq(v) for v in vals])).entries()
+    fr = [Fraction(int(v.p), int(v.q)) for v in out]
+    xs = [tuple(fr[t * n : (t + 1) * n]) for t in range(N + 1)]
+    off = n * (N + 1)
+    us = [tuple(fr[off + t * m : off + (t + 1) * m]) for t in range(N)]
     return xs, us
 
 
@@ -283,18 +323,22 @@ def local_slack(s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]]) -
     """:func:`local_violations` and the smallest relative slack (bound − value)/bound over
     the constraints (squared norms for the deviation), exactly."""
     assert s.S2 is not None and s.beta_s is not None
-    bad = local_violations(s, data, c)
     xs, us = plan(s, data, c)
     sl: list[Fraction] = []
-    for u in us:
-        for row, bound in zip(s.u_H, s.u_h, strict=True):
+    bad: list[str] = []
+    for t, u in enumerate(us):
+        for r, (row, bound) in enumerate(zip(s.u_H, s.u_h, strict=True)):
             sl.append((bound - sum((a * b for a, b in zip(row, u, strict=True)), Fraction(0))) / bound)
+            if sl[-1] < 0:
+                bad.append(f"input row {r + 1} at t = {t}")
     if data.full:
         assert data.x_hat is not None
         d2 = data.delta * data.delta
         for t in range(s.horizon):
             dv = [a - b for a, b in zip(xs[t], data.x_hat[t], strict=True)]
             sl.append((d2 - sum((v * v for v in dv), Fraction(0))) / d2)
+            if sl[-1] < 0:
+                bad.append(f"deviation at t = {t}")
         xN = xs[-1]
         S2x = matvec(s.S2, xN)
         lhs = Fraction(data.degree) * sum((a * b for a, b in zip(xN, S2x, strict=True)), Fraction(0)) - sum(
@@ -302,6 +346,8 @@ def local_slack(s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]]) -
         )
         cap = s.beta_s * s.beta_s / s.agents
         sl.append((cap - lhs) / cap)
+        if sl[-1] < 0:
+            bad.append("terminal set")
     return bad, min(sl)
 
 

@@ -1,0 +1,81 @@
+"""Per-agent loops of the distributed certificates on a pool of forked processes.
+
+The initial-feasibility certificates solve one small problem per agent and check its
+answer exactly; agents are independent, so the loop runs on ``workers`` processes.
+Every solve is made without warm starts, so an agent's answer depends on its own data
+only and the pool returns exactly what the serial loop would, in agent order (tested).
+The pool needs the ``fork`` start method (Linux): the per-agent function and its data are
+inherited by the workers, never pickled; where ``fork`` is unavailable, or the loop is
+short, it runs in this process.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+__all__ = ["map_agents", "MIN_PARALLEL", "default_workers"]
+
+MIN_PARALLEL = 200
+"""Below this many agents the loop runs in this process (starting workers costs more)."""
+
+_TASK: Callable[[int], Any] | None = None
+
+
+def _call(i: int) -> Any:
+    assert _TASK is not None
+    return _TASK(i)
+
+
+def default_workers() -> int:
+    """The worker count: ``MASCERT_WORKERS`` if set, else the CPUs this process may use."""
+    env = os.environ.get("MASCERT_WORKERS")
+    if env and env.isdigit() and int(env) > 0:
+        return int(env)
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def map_agents(
+    task: Callable[[int], Any],
+    count: int,
+    *,
+    workers: int | None = None,
+    say: Callable[[str], None] | None = None,
+    what: str = "agents",
+) -> Iterator[Any]:
+    """``task(i)`` for i = 0..count−1, yielded in order; progress lines every 5 s.
+
+    The consumer may stop early (the pool is then terminated)."""
+    global _TASK
+    w = default_workers() if workers is None else workers
+    parallel = w > 1 and count >= MIN_PARALLEL and "fork" in mp.get_all_start_methods()
+    start = last = time.perf_counter()
+
+    def tick(done: int) -> None:
+        nonlocal last
+        now = time.perf_counter()
+        if say is not None and done and now - last >= 5.0:
+            last = now
+            eta = (now - start) / done * (count - done)
+            say(f"{what}: {done}/{count}" + (f" on {w} processes" if parallel else "") + f", about {eta:.0f} s left")
+
+    if not parallel:
+        for i in range(count):
+            tick(i)
+            yield task(i)
+        return
+    _TASK = task
+    try:
+        with mp.get_context("fork").Pool(w) as pool:
+            chunk = max(1, min(64, count // (8 * w)))
+            for i, out in enumerate(pool.imap(_call, range(count), chunksize=chunk)):
+                tick(i)
+                yield out
+    finally:
+        _TASK = None
