@@ -257,8 +257,9 @@ def test_check_runs_without_solvers_or_float_libraries(tmp_path: Path):
 def test_the_trusted_room_imports_nothing_from_the_producers():
     root = Path(__file__).resolve().parents[1] / "certify" / "trusted"
     allowed = ("certify.trusted", "__future__", "flint")
-    # the one floating-point proof (Rump's criterion, imported only for big graphs)
-    float_proof = {"rump.py": ("numpy", "scipy", "sksparse")}
+    # the two floating-point proofs (Rump's criterion and the rigorous tightening bounds),
+    # imported only for big graphs
+    float_proof = {"rump.py": ("numpy", "scipy", "sksparse"), "tightening_float.py": ("numpy",)}
     import ast
 
     stdlib = set(sys.stdlib_module_names)

@@ -41,6 +41,7 @@ from certify.trusted.limits import (
     MAX_SCENARIO_BYTES,
     MAX_TUBE_PROBLEM_ENTRIES,
     MAX_TUBE_STATES,
+    MAX_TUBE_STATES_ELLIPSOID,
 )
 from certify.trusted.scenario import (
     DISTURBANCE_FAMILIES,
@@ -194,12 +195,20 @@ def expand_graph(graph: Mapping[str, Any]) -> dict[str, Any]:
 def _check_workload(s: Scenario) -> Scenario:
     """Refuse a valid scenario that the exact methods could not finish (estimated from
     its sizes before anything is allocated)."""
-    if s.protocol == "tube":
+    if s.protocol == "tube" and s.terminal == "ellipsoid":
+        if s.agents * s.n > MAX_TUBE_STATES_ELLIPSOID:
+            raise ScenarioError(
+                "graph",
+                f'protocol = "tube" with {s.agents} agents of state dimension {s.n} has {s.agents * s.n} states; '
+                f'with terminal = "ellipsoid" the certificates handle at most {MAX_TUBE_STATES_ELLIPSOID}',
+            )
+    elif s.protocol == "tube":
         if s.agents * s.n > MAX_TUBE_STATES:
             raise ScenarioError(
                 "graph",
                 f'protocol = "tube" with {s.agents} agents of state dimension {s.n} has {s.agents * s.n} states; '
-                f"the exact tube certificates handle at most {MAX_TUBE_STATES}",
+                f"the exact tube certificates handle at most {MAX_TUBE_STATES} "
+                f'(terminal = "ellipsoid" handles up to {MAX_TUBE_STATES_ELLIPSOID})',
             )
         entries = (s.horizon * s.agents * len(s.u_H)) * (s.horizon * s.agents * s.m)
         if entries > MAX_TUBE_PROBLEM_ENTRIES:

@@ -32,6 +32,8 @@ __all__ = [
     "MAX_HORIZON",
     "MAX_STEPS",
     "MAX_TUBE_STATES",
+    "MAX_EXACT_TIGHTENING_STATES",
+    "MAX_TUBE_STATES_ELLIPSOID",
     "MAX_TUBE_PROBLEM_ENTRIES",
     "MAX_LOCAL_VARIABLES",
     "MAX_SIM_WORK",
@@ -94,9 +96,18 @@ MAX_HORIZON = 1000
 MAX_STEPS = 100_000
 """Most simulation steps."""
 
+MAX_EXACT_TIGHTENING_STATES = 400
+"""Above this many agent states (M·n) the tube's tightened bounds are rigorous binary64
+upper bounds (certify/trusted/tightening_float.py) instead of exact sums."""
+
 MAX_TUBE_STATES = 400
 """Largest M·n for the centralised tube scheme's exact polytope certificates (dense
 rational Mn × Mn matrices)."""
+
+MAX_TUBE_STATES_ELLIPSOID = 4000
+"""Largest M·n for the tube scheme with a modal ellipsoid terminal set (its conditions are
+O(M) scalar inequalities; the tightening runs in binary64 with error bounds above
+MAX_EXACT_TIGHTENING_STATES, in O(M²·n) memory)."""
 
 MAX_TUBE_PROBLEM_ENTRIES = 4_000_000
 """Largest (N·M·p) × (N·M·m) of the centralised scheme's exact initial problem (its

@@ -61,6 +61,7 @@ def support_increments(
     steps: int,
     *,
     balls: bool = False,
+    floats: bool = False,
     progress: Callable[[int, int], None] | None = None,
 ) -> list[list[Fraction]]:
     """h[s][(j, r)] = h_W((G_r(L⊗K)Φ^s)_{row j}ᵀ) for s = 0..steps−1, exactly.
@@ -70,19 +71,22 @@ def support_increments(
     every step is FLINT integer arithmetic.  With ``balls=True`` they are Arb ball
     matrices at :data:`BALL_BITS` bits instead (constant cost per step however large the
     exact denominators grow), and each returned value is a rational *upper bound* of the
-    support (the upper end of its ball), which is all the tightening needs."""
+    support (the upper end of its ball), which is all the tightening needs.  With
+    ``floats=True`` (box W, unweighted graph) they are binary64 arrays carried with
+    rigorous error bounds (:mod:`certify.trusted.tightening_float`), again upper bounds;
+    where that path does not apply the exact propagation runs."""
     assert s.w_H is not None and s.w_h is not None
     old_prec = flint.ctx.prec
     if balls:
         flint.ctx.prec = BALL_BITS
     try:
-        return _increments(s, K, steps, balls, progress)
+        return _increments(s, K, steps, balls, floats, progress)
     finally:
         flint.ctx.prec = old_prec
 
 
 def _increments(
-    s: Scenario, K: Matrix, steps: int, balls: bool, progress: Callable[[int, int], None] | None
+    s: Scenario, K: Matrix, steps: int, balls: bool, floats: bool, progress: Callable[[int, int], None] | None
 ) -> list[list[Fraction]]:
     assert s.w_H is not None and s.w_h is not None
     g = s.graph
@@ -116,7 +120,13 @@ def _increments(
             uniq.append(row)
             k = len(uniq) - 1
         which.append(k)
-    h = _propagate(g, len(uniq), n, uniq, degrees, own_z, mix_z, den0, D, box, verts, Mat, steps, balls, progress)
+    h = None
+    if floats and box is not None and symmetric:
+        from certify.trusted.tightening_float import float_increments
+
+        h = float_increments(s, uniq, BK, box, steps)
+    if h is None:
+        h = _propagate(g, len(uniq), n, uniq, degrees, own_z, mix_z, den0, D, box, verts, Mat, steps, balls, progress)
     pu = len(uniq)
     return [[step[j * pu + which[r]] for j in range(M) for r in range(p)] for step in h]
 
@@ -195,9 +205,10 @@ def _propagate(
     return out
 
 
-def tightening_sums(s: Scenario, K: Matrix, t_max: int) -> list[list[Fraction]]:
-    """σ_t for t = 0..t_max: σ_0 = 0 and σ_{t+1} = σ_t + h[t], per stacked input row."""
-    h = support_increments(s, K, t_max) if t_max > 0 else []
+def tightening_sums(s: Scenario, K: Matrix, t_max: int, *, floats: bool = False) -> list[list[Fraction]]:
+    """σ_t for t = 0..t_max: σ_0 = 0 and σ_{t+1} = σ_t + h[t], per stacked input row
+    (exact, or with ``floats`` rigorous upper bounds: see :func:`support_increments`)."""
+    h = support_increments(s, K, t_max, floats=floats) if t_max > 0 else []
     rows = s.agents * len(s.u_H)
     out = [[Fraction(0)] * rows]
     for inc in h:

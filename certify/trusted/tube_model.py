@@ -25,6 +25,7 @@ from typing import Any
 import flint
 
 from certify.trusted.exact import Matrix
+from certify.trusted.limits import MAX_EXACT_TIGHTENING_STATES
 from certify.trusted.polytope import is_box, support_by_vertices, vertices
 from certify.trusted.scenario import Scenario
 from certify.trusted.tightening import tightening_sums
@@ -278,11 +279,20 @@ class TubeModel:
     def _sigma(self) -> list[list[Fraction]]:
         return [[Fraction(0)] * len(self.g)]
 
+    @property
+    def sigma_exact(self) -> bool:
+        """Whether σ is the exact support sum; above MAX_EXACT_TIGHTENING_STATES agent states
+        it is a rigorous upper bound (binary64 with error bounds), which keeps every PASS
+        sound (the tightened sets only shrink, and the increments still dominate the exact
+        ones) but proves no FAIL."""
+        return self.M * self.n <= MAX_EXACT_TIGHTENING_STATES
+
     def tightening(self, t_max: int) -> list[list[Fraction]]:
-        """σ[t][r] = Σ_{s<t} h_W((G_r (L⊗K) Φ^s)ᵀ) for t = 0..t_max (exact, cached; from
-        the sparse block products of :mod:`certify.trusted.tightening`)."""
-        if len(self._sigma) <= t_max:
-            self._sigma[:] = tightening_sums(self.s, self.K, t_max)
+        """σ[t][r] = Σ_{s<t} h_W((G_r (L⊗K) Φ^s)ᵀ) for t = 0..t_max (cached; from the sparse
+        block products of :mod:`certify.trusted.tightening`, exact or, see
+        :attr:`sigma_exact`, rigorous upper bounds)."""
+        if len(self._sigma) <= t_max:  # at least the horizon: callers ask for t = 0, 1, …, N in turn
+            self._sigma[:] = tightening_sums(self.s, self.K, max(t_max, self.s.horizon), floats=not self.sigma_exact)
         return self._sigma[: t_max + 1]
 
     def tightened_bounds(self, t: int) -> list[Fraction]:

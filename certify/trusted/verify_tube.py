@@ -72,7 +72,7 @@ def _bounds(s: Scenario, ctx: Context, c: dict[str, Any]) -> tuple[list[list[Fra
     w = c["witness"]
     require(
         w.get("min_bounds") == [format_rational(min(row)) for row in bounds],
-        "the stored smallest tightened bounds differ from the exact support sums",
+        "the stored smallest tightened bounds differ from the support sums recomputed here",
     )
     if "bounds" in w:
         require(
@@ -89,6 +89,7 @@ def _v_tightened(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 def _f_tightened(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    require(_model(s, ctx).sigma_exact, "the tightened bounds at this size are upper bounds, which prove no FAIL")
     _b, low = _bounds(s, ctx, c)
     require(low <= 0, "every tightened bound is positive")
     return Verified(f"a tightened bound is {float(low):.6g} ≤ 0: some U_t loses 0 from its interior", low)

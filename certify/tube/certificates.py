@@ -122,7 +122,8 @@ def certify_tightened(tm: TubeModel, *, say: Callable[[str], None]) -> Certifica
     """Every U_t, t = 0..N, keeps 0 in its interior (exact sparse support sums)."""
     t0 = time.perf_counter()
     N = tm.N
-    say(f"tightened input sets ({tm.M} agents, {N} steps, exact sparse sums)")
+    how_s = "exact sparse sums" if tm.sigma_exact else "rigorous float bounds"
+    say(f"tightened input sets ({tm.M} agents, {N} steps, {how_s})")
     bounds = [tm.tightened_bounds(t) for t in range(N + 1)]
     low = min((b, t, r) for t, row in enumerate(bounds) for r, b in enumerate(row))
     ok = low[0] > 0
@@ -130,12 +131,29 @@ def certify_tightened(tm: TubeModel, *, say: Callable[[str], None]) -> Certifica
     if len(bounds[0]) * (N + 1) <= 4000:
         witness["bounds"] = [[_fmt(v) for v in row] for row in bounds]
     p = len(tm.s.u_H)
+    how = (
+        "exact support sums Σ_{s<t} h_W((G_r(L⊗K)Φ^s)ᵀ) from sparse per-agent block products"
+        if tm.sigma_exact
+        else "rigorous upper bounds of the support sums Σ_{s<t} h_W((G_r(L⊗K)Φ^s)ᵀ) in binary64 with error bounds"
+    )
+    if not ok and not tm.sigma_exact:
+        return _issue(
+            "tube.tightened_inputs",
+            Status.INCONCLUSIVE,
+            t0,
+            method=how,
+            reason=(
+                f"the upper bounds of the tightening leave input row {low[2] % p + 1} of agent {low[2] // p + 1} at "
+                f"{float(low[0]):.4g} ≤ 0 in U_{low[1]}; upper bounds prove no FAIL, and the exact sums are not "
+                "computed at this size"
+            ),
+        )
     return _issue(
         "tube.tightened_inputs",
         Status.PASS if ok else Status.FAIL,
         t0,
         margin=float(low[0]),
-        method="exact support sums Σ_{s<t} h_W((G_r(L⊗K)Φ^s)ᵀ) from sparse per-agent block products",
+        method=how,
         witness=witness,
         reason=""
         if ok

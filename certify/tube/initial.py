@@ -28,6 +28,7 @@ from certify.trusted.tube_plan import disagreement_part, input_slack, simulate_p
 __all__ = ["Plan", "find_plan", "terminal_holds", "MARGINS"]
 
 MARGINS = (1e-3, 1e-6, 3e-2)
+SPARSE_MEAN_AGENTS = 64
 """Relative shrinking of the bounds tried by the float search, in order."""
 
 
@@ -80,6 +81,13 @@ def find_plan(
 
     say = progress or (lambda _m: None)
     M, n, m, N = s.agents, s.n, s.m, s.horizon
+    # the linear protocol itself (c = 0) first: when it is admissible no search is needed, and
+    # the centralised QP, whose KKT factor fills in on expander graphs, is never built
+    zero = [[tuple(Fraction(0) for _ in range(m)) for _ in range(M)] for _ in range(N)]
+    xs, us = simulate_plan(s, K, zero)
+    slack = input_slack(s, us, bounds)
+    if slack >= 0 and terminal_holds(s, xs[N], terminal):
+        return Plan(zero, slack, "the linear protocol (c = 0) is admissible")
     Phi, LK, Bbig = _sparse_model(s, K)
     G = sp.kron(sp.identity(M), np.array(s.u_H, dtype=float)).tocsr()
     x0 = np.array([float(v) for row in s.x0 for v in row])
@@ -90,20 +98,29 @@ def find_plan(
     for mu in MARGINS:
         X = cp.Variable((N + 1, M * n))
         C = cp.Variable((N, M * m))
+        # beyond a few dozen agents the mean at N is its own variable, so that x − 1⊗mean is
+        # sparse (the mean written inside every row couples all M agents in each of them and
+        # the KKT factor fills in); small problems keep the direct form, which Clarabel
+        # solves more accurately
+        mean_expr = cp.sum(cp.reshape(X[N], (M, n), order="C"), axis=0) / M
         cons = [X[0] == x0d]
+        if M > SPARSE_MEAN_AGENTS:
+            mean_N = cp.Variable(n)
+            cons.append(mean_N == mean_expr)
+        else:
+            mean_N = mean_expr
         for t in range(N):
             cons.append(X[t + 1] == Phi @ X[t] + Bbig @ C[t])
             cons.append(G @ (LK @ X[t] + C[t]) <= ub[t] - mu * np.abs(ub[t]).max())
         if terminal["kind"] == "polytope":
             Ff = np.array(terminal["F"], dtype=float) / terminal["scale"]
             ff = np.array(terminal["f"], dtype=float) / terminal["scale"]
-            z = X[N][: (M - 1) * n] - cp.hstack([cp.sum(cp.reshape(X[N], (M, n), order="C"), axis=0) / M] * (M - 1))
+            z = X[N][: (M - 1) * n] - cp.hstack([mean_N] * (M - 1))
             cons.append(Ff @ z <= ff - mu * np.abs(ff).max() * 1e-3)
         else:
             Pf = np.array([[float(v) for v in r] for r in terminal["P"]])
             R = np.linalg.cholesky(Pf + Pf.T) / np.sqrt(2)  # P = R Rᵀ
-            dev = cp.reshape(X[N], (M, n), order="C")
-            dev = dev - cp.vstack([cp.sum(dev, axis=0) / M] * M)
+            dev = cp.reshape(X[N], (M, n), order="C") - cp.vstack([mean_N] * M)
             cons.append(cp.norm(dev @ R, "fro") <= np.sqrt(float(terminal["alpha"])) * (1 - mu))
         prob = cp.Problem(cp.Minimize(cp.sum_squares(C)), cons)
         say(f"initial feasibility: Problem 2 ({N}·{M * m} corrections, margin {mu:g})")

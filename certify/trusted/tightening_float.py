@@ -1,0 +1,156 @@
+"""Rigorous upper bounds of the tube scheme's support increments in binary64.
+
+The exact propagation of :mod:`certify.trusted.tightening` keeps M block matrices V_j
+(M·p × n) whose integers grow with every step; at a thousand agents that is minutes of
+big-integer arithmetic per certificate.  The tightening only needs *upper bounds* of
+
+    h[s][(j, r)] = Σ_i Σ_c w̄_c·|V_j^(s)[(i, r), c]|       (box W = {|w_c| ≤ w̄_c}),
+
+so here every V_j is a float array carried with an elementwise error bound E ≥ 0 such
+that |V_exact − V| ≤ E holds after every step, and the supports are summed from |V| + E.
+
+The bound.  One step is V'_i = V_i·O_{d_i} − Σ_{k∈N_i} V_k·F with O_d = A + d·BK and
+F = BK (unweighted graphs), whose float versions Õ, F̃ differ from the exact ones by at
+most the rounded-up radii ρ_O, ρ_F.  Each entry of V' is a sum of K = n·(1 + d_max)
+products; whatever the order of evaluation (BLAS, FMA, sparse products), its rounding
+error is at most γ_{K+1}·Σ|terms| with γ_k = k·u/(1 − k·u), u = 2⁻⁵³, plus at most
+(K+1)·η/2 from underflow (η = 2⁻¹⁰⁷⁴; gradual underflow makes additions exact in that
+range).  Hence
+
+    E'_i ≤ E_i(|Õ| + ρ_O) + |V_i|ρ_O + Σ_k [E_k(|F̃| + ρ_F) + |V_k|ρ_F]
+           + γ_{K+1}·(|V_i||Õ| + Σ_k |V_k||F̃|) + τ,
+
+with τ = 2⁻⁹⁰⁰ covering every underflow term.  The right side is a sum of nonnegative
+terms; evaluated in floats it can come out low by a factor at most (1 − u)^c for c float
+operations on its longest path, so it is multiplied by INFLATE = 1 + 2⁻³⁰, which covers
+c ≤ 2²¹ even after its own rounding (checked).  The supports are bounded the same way: Σ(|V| + E)·w̄ evaluated in
+floats, times INFLATE, plus τ per term, with w̄ rounded up.  Every float that leaves this
+module becomes an exact rational (a float is one) that is an upper bound of the exact
+support, which is all the tightening needs (larger σ_t only shrink the tightened sets).
+
+Assumptions, checked before any arithmetic (:func:`certify.trusted.rump.floating_point_ok`):
+IEEE binary64, round to nearest, gradual underflow.  Non-finite values (overflow) make
+the function return ``None``; so do weighted graphs and non-box W, for which the exact
+propagation is used.
+"""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+from typing import Any
+
+from certify.trusted.rump import floating_point_ok
+from certify.trusted.scenario import Scenario
+
+__all__ = ["float_increments", "INFLATE", "TAU", "MAX_FLOAT_ENTRIES"]
+
+INFLATE = 1.0 + 2.0**-30
+TAU = 2.0**-900
+MAX_FLOAT_ENTRIES = 60_000_000
+"""Largest M·(M·p)·n held as float arrays (two of them, about 1 GB)."""
+
+
+def _up(q: Fraction) -> float:
+    """The smallest float ≥ q."""
+    f = float(q)
+    return f if Fraction(f) >= q else math.nextafter(f, math.inf)
+
+
+def _split(q: Fraction) -> tuple[float, float]:
+    """(nearest float f, a float ≥ |q − f|)."""
+    f = float(q)
+    return f, _up(abs(q - Fraction(f)))
+
+
+def float_increments(
+    s: Scenario, GK: list[list[Fraction]], BK: Any, box: list[Fraction], steps: int
+) -> list[list[Fraction]] | None:
+    """Upper bounds of h[s][(j, r)] for the rows ``GK`` (one agent's G_rK, p rows), agent-major
+    (index j·p + r), for s = 0..steps−1; ``None`` when this path does not apply."""
+    import numpy as np
+
+    g = s.graph
+    if not g.is_unweighted or floating_point_ok() is not None:
+        return None
+    M, n, p = g.agents, s.n, len(GK)
+    if M * M * p * n > MAX_FLOAT_ENTRIES:
+        return None
+    dmax = int(max(g.degrees)) if M else 0
+    K = n * (1 + dmax)
+    if 4 * (K + M * n + 8) > 2**21:
+        return None
+    gamma = (K + 2) * 2.0**-53 * (1 + 2.0**-20)  # ≥ γ_{K+1}
+    degs = sorted({int(d) for d in g.degrees})
+    split_O = {d: [[_split(s.A[a][b] + d * BK[a][b]) for b in range(n)] for a in range(n)] for d in degs}
+    Of = {d: np.array([[v[0] for v in row] for row in m]) for d, m in split_O.items()}
+    Or = {d: np.array([[v[1] for v in row] for row in m]) for d, m in split_O.items()}
+    sF = [[_split(BK[a][b]) for b in range(n)] for a in range(n)]
+    Ff = np.array([[v[0] for v in row] for row in sF])
+    Fr = np.array([[v[1] for v in row] for row in sF])
+    deg = np.array([int(d) for d in g.degrees])
+    # neighbour slots, padded with the index M of an all-zero block, so that neighbour sums
+    # are elementwise additions in a fixed order (no reduction whose order could depend on
+    # the CPU: producer and checker get the same bits)
+    nb = np.full((M, max(dmax, 1)), M, dtype=np.int64)
+    for i in range(M):
+        for k, j in enumerate(g.neighbours(i)):
+            nb[i, k] = j
+    V = np.zeros((M, M * p, n))
+    E = np.zeros((M, M * p, n))
+    for j in range(M):  # V_j at s = 0: row (i, r) = L_ij·G_rK, split into float and radius
+        for i, lij in [(j, Fraction(int(deg[j])))] + [(k, Fraction(-1)) for k in g.neighbours(j)]:
+            for r in range(p):
+                for c in range(n):
+                    f, rad = _split(lij * GK[r][c])
+                    V[j, i * p + r, c], E[j, i * p + r, c] = f, rad
+    wbar = [_up(b) for b in box]
+    Odeg = np.array([[[0.0] * n] * n if d not in Of else Of[d].tolist() for d in range(dmax + 1)])
+    Rdeg = np.array([[[0.0] * n] * n if d not in Or else Or[d].tolist() for d in range(dmax + 1)])
+    Oa = np.abs(Odeg)
+    Fa = np.abs(Ff)
+
+    def times(X: Any, Mt: Any) -> Any:
+        """X @ Mt over the last axis (Mt n × n, or per agent M × n × n), as a fixed sequence of
+        elementwise products and sums."""
+        out = np.zeros(X.shape)
+        for b in range(n):
+            col = X[..., b : b + 1]
+            out = out + col * (Mt[b] if Mt.ndim == 2 else Mt[:, None, b, :])
+        return out
+
+    def neighbours(X: Any) -> Any:
+        padded = np.concatenate([X, np.zeros((1, *X.shape[1:]))])
+        acc = np.zeros(X.shape)
+        for k in range(nb.shape[1]):
+            acc = acc + padded[nb[:, k]]
+        return acc
+
+    if len(degs) == 1:  # a regular graph: one O for every agent
+        Od, Rd, Oad = Of[degs[0]], Or[degs[0]], np.abs(Of[degs[0]])
+    else:
+        Od, Rd, Oad = Odeg[deg], Rdeg[deg], Oa[deg]
+    out: list[list[Fraction]] = []
+    for step in range(steps):
+        tot = np.zeros((M, M * p))
+        for c in range(n):
+            tot = tot + (np.abs(V[..., c]) + E[..., c]) * wbar[c]
+        tot3 = tot.reshape(M, M, p)
+        h = np.zeros((M, p))
+        for i in range(M):
+            h = h + tot3[:, i, :]
+        h = h * INFLATE + TAU * (M * n)
+        if not np.all(np.isfinite(h)):
+            return None
+        out.append([Fraction(float(v)) for v in h.reshape(-1)])
+        if step == steps - 1:
+            break
+        A_ = np.abs(V)
+        nV = times(V, Od) - neighbours(times(V, Ff))
+        own_err = times(E, Oad + Rd) + times(A_, Rd) + gamma * times(A_, Oad)
+        mix_err = neighbours(times(E, Fa + Fr) + times(A_, Fr) + gamma * times(A_, Fa))
+        nE = (own_err + mix_err) * INFLATE + TAU
+        if not (np.all(np.isfinite(nV)) and np.all(np.isfinite(nE))):
+            return None
+        V, E = nV, nE
+    return out
