@@ -304,3 +304,25 @@ def test_the_simulator_matches_the_exact_reference(designed):
         exact = np.array([[float(v) for v in ref.r[k][i]] for i in range(s.agents)])
         track = np.array([np.sum((traj.states[k][i] - exact[i]) ** 2) for i in range(s.agents)])
         assert np.allclose(track, traj.tracking[k], rtol=1e-7, atol=1e-9)
+
+
+def test_a_reference_too_large_to_hold_is_refused_before_any_work():
+    """3·10⁴ agents over N = 100: the exact reference would hold ~10¹⁰ digits; refused
+    before anything is built (a ScenarioError naming mpc.horizon: exit 2 on the CLI)."""
+    import time
+    import tomllib
+
+    doc = tomllib.loads(example_text("dmpc5_designed"))
+    M = 30_000
+    doc["graph"] = {"family": "cycle", "agents": M}
+    doc["mpc"]["horizon"] = 100
+    doc["design"] = {
+        "K": [["0.1258", "-0.1015", "0.0542", "0.0071", "-0.2443"], ["-0.0787", "0.1863", "0.0637", "0.0982", "-0.1376"]]
+    }
+    doc["dmpc"] = {"variant": "corrected", "S2": [[int(i == j) for j in range(5)] for i in range(5)], "beta_s": "0.1"}
+    doc["initial"] = {"x0": [["0.1", "0", "0", "0", str(i % 7)] for i in range(M)]}
+    t = time.perf_counter()
+    with pytest.raises(ScenarioError) as err:
+        scenario_from_dict(doc)
+    assert err.value.field == "mpc.horizon" and "digits" in str(err.value)
+    assert time.perf_counter() - t < 60

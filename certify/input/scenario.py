@@ -31,6 +31,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
+from certify.trusted.dmpc_corrected import reference_digits
 from certify.trusted.errors import ScenarioError
 from certify.trusted.exact import format_rational
 from certify.trusted.limits import (
@@ -38,6 +39,7 @@ from certify.trusted.limits import (
     MAX_DEPTH,
     MAX_EDGES,
     MAX_LOCAL_VARIABLES,
+    MAX_REFERENCE_DIGITS,
     MAX_SCENARIO_BYTES,
     MAX_TUBE_PROBLEM_ENTRIES,
     MAX_TUBE_STATES,
@@ -222,6 +224,13 @@ def _check_workload(s: Scenario) -> Scenario:
             "mpc.horizon",
             f"N·m = {s.horizon * s.m} variables in each local problem; "
             f"its exact KKT check handles at most {MAX_LOCAL_VARIABLES}",
+        )
+    if s.protocol == "dmpc" and s.variant == "corrected" and reference_digits(s) > MAX_REFERENCE_DIGITS:
+        raise ScenarioError(
+            "mpc.horizon",
+            f"the corrected scheme's exact reference for {s.agents} agents over N = {s.horizon} steps would hold about "
+            f"{reference_digits(s):.3g} digits; at most {MAX_REFERENCE_DIGITS:.3g} are handled (a shorter horizon, "
+            "fewer agents or shorter decimals in A, B and K)",
         )
     return s
 

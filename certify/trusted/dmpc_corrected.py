@@ -24,11 +24,13 @@ from typing import Any
 import flint
 
 from certify.trusted.exact import Matrix, Vector, matmul, matvec, solve, transpose
+from certify.trusted.limits import MAX_REFERENCE_DIGITS
 from certify.trusted.scenario import Scenario, disagreement_value
 
 __all__ = [
     "Reference",
     "reference",
+    "reference_digits",
     "plan_states",
     "plan_check",
     "farkas_gap",
@@ -84,9 +86,33 @@ def _den_lcm(rows: Sequence[Sequence[Fraction]]) -> int:
     return out
 
 
+def reference_digits(s: Scenario, steps: int | None = None) -> int:
+    """An estimate of the decimal digits the exact reference holds (M·(N+1)·n integers whose
+    size grows by the digits of one common denominator per step), computed before any of
+    it is built."""
+    assert s.K is not None and s.theta is not None
+    T = s.horizon if steps is None else steps
+    q = lcm(_den_lcm(s.A), _den_lcm(matmul(s.B, s.K)))
+    d0 = lcm(_den_lcm(s.x0), s.theta.denominator) * s.agents
+    per = len(str(d0)) + len(str(max(abs(v) for row in s.x0 for v in row).numerator)) + T * len(str(q)) + 8
+    return s.agents * (T + 1) * s.n * per
+
+
 def reference(s: Scenario, steps: int | None = None) -> Reference:
-    """The reference trajectory over t = 0..steps (default the horizon N), exactly."""
+    """The reference trajectory over t = 0..steps (default the horizon N), exactly.
+
+    Raises
+    ------
+    ValueError
+        When :func:`reference_digits` exceeds MAX_REFERENCE_DIGITS (it would not fit in
+        memory, or not finish).
+    """
     assert s.K is not None and s.S2 is not None and s.theta is not None
+    if reference_digits(s, steps) > MAX_REFERENCE_DIGITS:
+        raise ValueError(
+            f"the exact reference would hold about {reference_digits(s, steps):.3g} digits, beyond the limit of "
+            f"{MAX_REFERENCE_DIGITS:.3g}"
+        )
     T = s.horizon if steps is None else steps
     M, n = s.agents, s.n
     xbar = [sum((x[a] for x in s.x0), Fraction(0)) / M for a in range(n)]

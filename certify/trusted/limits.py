@@ -34,6 +34,7 @@ __all__ = [
     "MAX_TUBE_STATES",
     "MAX_EXACT_TIGHTENING_STATES",
     "MAX_TUBE_STATES_ELLIPSOID",
+    "MAX_REFERENCE_DIGITS",
     "MAX_TUBE_PROBLEM_ENTRIES",
     "MAX_LOCAL_VARIABLES",
     "MAX_SIM_WORK",
@@ -108,6 +109,10 @@ MAX_TUBE_STATES_ELLIPSOID = 4000
 """Largest M·n for the tube scheme with a modal ellipsoid terminal set (its conditions are
 O(M) scalar inequalities; the tightening runs in binary64 with error bounds above
 MAX_EXACT_TIGHTENING_STATES, in O(M²·n) memory)."""
+
+MAX_REFERENCE_DIGITS = 2_000_000_000
+"""Most decimal digits of the corrected distributed scheme's exact reference trajectory
+(M·(N+1)·n integers; about 1 GB)."""
 
 MAX_TUBE_PROBLEM_ENTRIES = 4_000_000
 """Largest (N·M·p) × (N·M·m) of the centralised scheme's exact initial problem (its
