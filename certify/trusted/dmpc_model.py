@@ -385,20 +385,52 @@ def _input_map(s: Scenario, degree: int) -> list[list[Fraction]]:
     return T
 
 
+_C_MAPS: dict[tuple[int, int], tuple[Scenario, Any, Any, Any, Any]] = {}
+
+
+def _c_maps(s: Scenario, degree: int) -> tuple[Any, Any, Any, Any]:
+    """FLINT forms, per degree class: Qx (N·m × n) with rows d·K·A^t, Qs = −blockdiag(K)
+    (N·m × N·n), so that q = Qx·x0 + Qs·ŝ; and T⁻¹ and Tᵀ of :func:`_input_map`."""
+    hit = _C_MAPS.get((id(s), degree))
+    if hit is not None and hit[0] is s:
+        return hit[1], hit[2], hit[3], hit[4]
+    assert s.K is not None
+    N, n, m = s.horizon, s.n, s.m
+    d = Fraction(degree)
+    power = identity(n)
+    Qx = flint.fmpq_mat(N * m, n)
+    Qs = flint.fmpq_mat(N * m, N * n)
+    for t in range(N):
+        dKA = scale(d, matmul(s.K, power))
+        for r in range(m):
+            for a in range(n):
+                Qx[t * m + r, a] = _fq(dKA[r][a])
+                Qs[t * m + r, t * n + a] = _fq(-s.K[r][a])
+        power = matmul(s.A, power)
+    T = _input_map(s, degree)
+    Tm = flint.fmpq_mat([[_fq(v) for v in row] for row in T])
+    out = (Qx, Qs, Tm.inv(), Tm.transpose())
+    if len(_C_MAPS) > 64:
+        _C_MAPS.clear()
+    _C_MAPS[(id(s), degree)] = (s, *out)
+    return out
+
+
+def _col(values: Sequence[Fraction]) -> Any:
+    return flint.fmpq_mat(len(values), 1, [_fq(v) for v in values])
+
+
+def _fracs(m: Any) -> list[Fraction]:
+    return [Fraction(int(v.p), int(v.q)) for v in m.entries()]
+
+
 def _affine_c(s: Scenario, data: LocalData) -> tuple[list[list[Fraction]], list[Fraction]]:
     """c = T·u − q as exact matrices over the stacked inputs u = (u(0), …, u(N−1)):
     x(t) = A^t x0 + Σ_{s<t} A^{t−1−s}B u(s), c(t) = u(t) − K(d·x(t) − ŝ(t))."""
-    assert s.K is not None
     N = s.horizon
-    d = Fraction(data.degree)
-    ax = [tuple(data.x0)]
-    for _ in range(N):
-        ax.append(matvec(s.A, ax[-1]))
-    q: list[Fraction] = []
-    for t in range(N):
-        arg = tuple(d * xv - sv for xv, sv in zip(ax[t], data.s_hat[t], strict=True))
-        q.extend(matvec(s.K, arg))
-    return _input_map(s, int(data.degree)), q
+    Qx, Qs, _Ti, _Tt = _c_maps(s, int(data.degree))
+    q = Qx * _col(data.x0) + Qs * _col([v for t in range(N) for v in data.s_hat[t]])
+    return _input_map(s, int(data.degree)), _fracs(q)
 
 
 def k0_kkt_holds(
@@ -406,13 +438,13 @@ def k0_kkt_holds(
 ) -> bool:
     """Exact KKT check of the initialisation problem at a c-sequence (for the checker)."""
     N, m = s.horizon, s.m
-    T, q = _affine_c(s, data)
+    _T, q = _affine_c(s, data)
+    _Qx, _Qs, Tinv, Tt = _c_maps(s, int(data.degree))
     nv = N * m
-    # u from c: T u = c + q (T unit lower-triangular: forward substitution)
     cq = [v for blk in c for v in blk]
-    u: list[Fraction] = []
-    for i in range(nv):
-        u.append(cq[i] + q[i] - sum((T[i][j] * u[j] for j in range(i)), Fraction(0)))
+    if len(cq) != nv:
+        return False
+    u = _fracs(Tinv * _col([a + b for a, b in zip(cq, q, strict=True)]))  # T u = c + q
     G, g = s.u_H, s.u_h
     for t in range(N):
         for r, row in enumerate(G):
@@ -425,7 +457,7 @@ def k0_kkt_holds(
         if sum((G[r][b] * u[t * m + b] for b in range(m)), Fraction(0)) != g[r]:
             return False
     # stationarity: 2Tᵀc + Σ λ_a G_rᵀ at block t = 0
-    grad = [2 * sum((T[j][i] * cq[j] for j in range(nv)), Fraction(0)) for i in range(nv)]
+    grad = [2 * v for v in _fracs(Tt * _col(cq))]
     for (t, r), x in zip(active, lam, strict=True):
         for b in range(m):
             grad[t * m + b] += x * G[r][b]
@@ -536,13 +568,15 @@ def lagrangian_minimum(
 
 def k0_data(s: Scenario) -> list[LocalData]:
     """The initialisation problems: x̂_j(t|0) = A^t x_j0, no (3.10f)–(3.10g)."""
-    N = s.horizon
+    N, n = s.horizon, s.n
+    powers = [identity(n)]
+    for _ in range(N):
+        powers.append(matmul(s.A, powers[-1]))
+    stack = flint.fmpq_mat([[_fq(v) for v in row] for p in powers for row in p])  # [A^0; …; A^N]
     traj = []
     for x in s.x0:
-        xs = [tuple(x)]
-        for _ in range(N):
-            xs.append(matvec(s.A, xs[-1]))
-        traj.append(xs)
+        f = _fracs(stack * _col(x))
+        traj.append([tuple(f[t * n : (t + 1) * n]) for t in range(N + 1)])
     nbrs = [s.graph.neighbours(i) for i in range(s.agents)]
     assert s.delta is not None
     out = []
