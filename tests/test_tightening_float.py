@@ -20,6 +20,7 @@ from certify.input.examples import example_text
 from certify.input.scenario import scenario_from_dict
 from certify.pipeline import run_certificates
 from certify.trusted.checker import check_bundle
+from certify.trusted.errors import ScenarioError
 from certify.trusted.jsonio import certificates_sha256
 from certify.trusted.scenario import scenario_sha256
 from certify.trusted.tightening import support_increments
@@ -62,12 +63,20 @@ def test_float_bounds_dominate_the_exact_supports_and_repeat_bit_for_bit(g, k, s
     assert support_increments(s, K, steps, floats=True) == upper
 
 
-def test_a_weighted_graph_keeps_the_exact_propagation():
+def test_where_the_float_path_does_not_apply_it_says_so_instead_of_falling_back():
+    """A weighted graph: the float bounds refuse (ValueError) rather than hand a big problem
+    to the exact propagation; the reader refuses such a tube scenario beyond 400 states."""
     doc = _doc([(0, 1), (1, 2)], 3)
     doc["graph"]["weights"] = ["1/2", "3"]
     s = scenario_from_dict(doc)
     K = ((Fraction(-3, 10), Fraction(-1, 2)),)
-    assert support_increments(s, K, 6, floats=True) == support_increments(s, K, 6)
+    with pytest.raises(ValueError, match="weighted"):
+        support_increments(s, K, 6, floats=True)
+    big = _doc(_cubic(210), 210, w="0.0005", horizon=40, terminal="ellipsoid", u="1")
+    big["graph"]["weights"] = ["2"] * len(big["graph"]["edges"])
+    with pytest.raises(ScenarioError) as err:
+        scenario_from_dict(big)
+    assert err.value.field == "graph" and "weighted" in str(err.value)
 
 
 def _cubic(M: int) -> list[tuple[int, int]]:

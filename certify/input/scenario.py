@@ -38,6 +38,7 @@ from certify.trusted.limits import (
     MAX_AGENTS,
     MAX_DEPTH,
     MAX_EDGES,
+    MAX_EXACT_TIGHTENING_STATES,
     MAX_LOCAL_VARIABLES,
     MAX_REFERENCE_DIGITS,
     MAX_SCENARIO_BYTES,
@@ -204,6 +205,18 @@ def _check_workload(s: Scenario) -> Scenario:
                 f'protocol = "tube" with {s.agents} agents of state dimension {s.n} has {s.agents * s.n} states; '
                 f'with terminal = "ellipsoid" the certificates handle at most {MAX_TUBE_STATES_ELLIPSOID}',
             )
+        if s.agents * s.n > MAX_EXACT_TIGHTENING_STATES:
+            from certify.trusted.polytope import is_box
+            from certify.trusted.tightening_float import not_applicable
+
+            assert s.w_H is not None and s.w_h is not None
+            why = not_applicable(s, len(s.u_H), s.horizon, box=is_box(s.w_H, s.w_h) is not None)
+            if why is not None:
+                raise ScenarioError(
+                    "graph",
+                    f"{s.agents * s.n} states are beyond the exact tightening ({MAX_EXACT_TIGHTENING_STATES}), and its "
+                    f"rigorous float bounds do not apply: {why}",
+                )
     elif s.protocol == "tube":
         if s.agents * s.n > MAX_TUBE_STATES:
             raise ScenarioError(

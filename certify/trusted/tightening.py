@@ -74,7 +74,7 @@ def support_increments(
     support (the upper end of its ball), which is all the tightening needs.  With
     ``floats=True`` (box W, unweighted graph) they are binary64 arrays carried with
     rigorous error bounds (:mod:`certify.trusted.tightening_float`), again upper bounds;
-    where that path does not apply the exact propagation runs."""
+    where that path does not apply it raises ValueError (the caller decided the size)."""
     assert s.w_H is not None and s.w_h is not None
     old_prec = flint.ctx.prec
     if balls:
@@ -120,12 +120,13 @@ def _increments(
             uniq.append(row)
             k = len(uniq) - 1
         which.append(k)
-    h = None
-    if floats and box is not None and symmetric:
+    if floats:
         from certify.trusted.tightening_float import float_increments
 
+        if box is None or not symmetric:
+            raise ValueError("the rigorous float tightening needs a box disturbance set")
         h = float_increments(s, uniq, BK, box, steps)
-    if h is None:
+    else:
         h = _propagate(g, len(uniq), n, uniq, degrees, own_z, mix_z, den0, D, box, verts, Mat, steps, balls, progress)
     pu = len(uniq)
     return [[step[j * pu + which[r]] for j in range(M) for r in range(p)] for step in h]

@@ -30,8 +30,9 @@ support, which is all the tightening needs (larger σ_t only shrink the tightene
 
 Assumptions, checked before any arithmetic (:func:`certify.trusted.rump.floating_point_ok`):
 IEEE binary64, round to nearest, gradual underflow.  Non-finite values (overflow) make
-the function return ``None``; so do weighted graphs and non-box W, for which the exact
-propagation is used.
+the function raise OverflowError; weighted graphs, non-box W and sizes beyond its budget
+are refused before any work (:func:`not_applicable`), never silently handed to the exact
+propagation, which would not finish at these sizes.
 """
 
 from __future__ import annotations
@@ -43,12 +44,14 @@ from typing import Any
 from certify.trusted.rump import floating_point_ok
 from certify.trusted.scenario import Scenario
 
-__all__ = ["float_increments", "INFLATE", "TAU", "MAX_FLOAT_ENTRIES"]
+__all__ = ["float_increments", "not_applicable", "INFLATE", "TAU", "MAX_FLOAT_ENTRIES", "MAX_FLOAT_WORK"]
 
 INFLATE = 1.0 + 2.0**-30
 TAU = 2.0**-900
 MAX_FLOAT_ENTRIES = 60_000_000
 """Largest M·(M·p)·n held as float arrays (two of them, about 1 GB)."""
+MAX_FLOAT_WORK = 600_000_000
+"""Largest steps·M²·p·n (about three minutes here)."""
 
 
 def _up(q: Fraction) -> float:
@@ -63,23 +66,48 @@ def _split(q: Fraction) -> tuple[float, float]:
     return f, _up(abs(q - Fraction(f)))
 
 
+def not_applicable(s: Scenario, rows: int, steps: int, *, box: bool) -> str | None:
+    """Why the float path cannot run for ``rows`` distinct input rows over ``steps`` steps
+    (``None``: it can); decided from sizes alone, before any work."""
+    g = s.graph
+    M, n = g.agents, s.n
+    if not box:
+        return "the disturbance set is not a box"
+    if not g.is_unweighted:
+        return "the graph is weighted"
+    if M * M * rows * n > MAX_FLOAT_ENTRIES:
+        return f"M²·rows·n = {M * M * rows * n} float entries exceed {MAX_FLOAT_ENTRIES}"
+    if steps * M * M * rows * n > MAX_FLOAT_WORK:
+        return f"steps·M²·rows·n = {steps * M * M * rows * n} exceeds {MAX_FLOAT_WORK}"
+    K = n * (1 + int(max(g.degrees)))
+    if 4 * (K + M * n + 8) > 2**21:
+        return "too many operations per entry for the inflation factor"
+    why = floating_point_ok()
+    return None if why is None else why
+
+
 def float_increments(
     s: Scenario, GK: list[list[Fraction]], BK: Any, box: list[Fraction], steps: int
-) -> list[list[Fraction]] | None:
+) -> list[list[Fraction]]:
     """Upper bounds of h[s][(j, r)] for the rows ``GK`` (one agent's G_rK, p rows), agent-major
-    (index j·p + r), for s = 0..steps−1; ``None`` when this path does not apply."""
+    (index j·p + r), for s = 0..steps−1.
+
+    Raises
+    ------
+    ValueError
+        When :func:`not_applicable` gives a reason.
+    OverflowError
+        When a value or a bound stops being finite.
+    """
     import numpy as np
 
     g = s.graph
-    if not g.is_unweighted or floating_point_ok() is not None:
-        return None
+    why = not_applicable(s, len(GK), steps, box=True)
+    if why is not None:
+        raise ValueError(f"the rigorous float tightening does not apply: {why}")
     M, n, p = g.agents, s.n, len(GK)
-    if M * M * p * n > MAX_FLOAT_ENTRIES:
-        return None
     dmax = int(max(g.degrees)) if M else 0
     K = n * (1 + dmax)
-    if 4 * (K + M * n + 8) > 2**21:
-        return None
     gamma = (K + 2) * 2.0**-53 * (1 + 2.0**-20)  # ≥ γ_{K+1}
     degs = sorted({int(d) for d in g.degrees})
     split_O = {d: [[_split(s.A[a][b] + d * BK[a][b]) for b in range(n)] for a in range(n)] for d in degs}
@@ -141,7 +169,7 @@ def float_increments(
             h = h + tot3[:, i, :]
         h = h * INFLATE + TAU * (M * n)
         if not np.all(np.isfinite(h)):
-            return None
+            raise OverflowError(f"the float support bounds overflow at step {step}")
         out.append([Fraction(float(v)) for v in h.reshape(-1)])
         if step == steps - 1:
             break
@@ -151,6 +179,6 @@ def float_increments(
         mix_err = neighbours(times(E, Fa + Fr) + times(A_, Fr) + gamma * times(A_, Fa))
         nE = (own_err + mix_err) * INFLATE + TAU
         if not (np.all(np.isfinite(nV)) and np.all(np.isfinite(nE))):
-            return None
+            raise OverflowError(f"the float blocks overflow at step {step + 1}")
         V, E = nV, nE
     return out

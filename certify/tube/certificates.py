@@ -124,7 +124,10 @@ def certify_tightened(tm: TubeModel, *, say: Callable[[str], None]) -> Certifica
     N = tm.N
     how_s = "exact sparse sums" if tm.sigma_exact else "rigorous float bounds"
     say(f"tightened input sets ({tm.M} agents, {N} steps, {how_s})")
-    bounds = [tm.tightened_bounds(t) for t in range(N + 1)]
+    try:
+        bounds = [tm.tightened_bounds(t) for t in range(N + 1)]
+    except (ValueError, OverflowError) as exc:  # the float bounds refused or overflowed
+        return _issue("tube.tightened_inputs", Status.INCONCLUSIVE, t0, reason=str(exc)[:300])
     low = min((b, t, r) for t, row in enumerate(bounds) for r, b in enumerate(row))
     ok = low[0] > 0
     witness: dict[str, Any] = {"min_bounds": [_fmt(min(row)) for row in bounds]}
