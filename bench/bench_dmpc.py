@@ -26,15 +26,21 @@ from certify.pipeline import run_certificates
 from protocols.dmpc import DmpcData, simulate_dmpc
 
 
-def scenario(family: str, M: int, seed: int = 0):
+def _document(family: str, M: int, seed: int, name: str) -> dict:
+    """dmpc5's agents on a cycle or a random 3-regular graph, x0 uniform in [−0.2, 0.2]^5."""
     base = tomllib.loads(example_text("dmpc5"))
     g = nx.cycle_graph(M) if family == "cycle" else nx.random_regular_graph(3, M, seed=seed)
     rng = np.random.default_rng(seed)
-    base["name"] = f"bench_{family}_{M}"
+    base["name"] = f"{name}_{family}_{M}"
     base["graph"] = {"edges": [[a + 1, b + 1] for a, b in g.edges()]}
     base["initial"] = {"x0": [[f"{v:.3f}" for v in rng.uniform(-0.2, 0.2, 5)] for _ in range(M)]}
-    base["dmpc"]["beta_s"] = "1.6"
     base["simulation"] = {"steps": 5}
+    return base
+
+
+def scenario(family: str, M: int, seed: int = 0):
+    base = _document(family, M, seed, "bench")
+    base["dmpc"]["beta_s"] = "1.6"
     return scenario_from_dict(base)
 
 
@@ -81,15 +87,9 @@ def main() -> None:
 def corrected_scenario(family: str, M: int, seed: int = 0):
     """The same agents under the corrected scheme (docs/theory.md §6.5): N = 30, β_s = 1
     (admissible for degree 3), θ chosen automatically, no Δ."""
-    base = tomllib.loads(example_text("dmpc5"))
-    g = nx.cycle_graph(M) if family == "cycle" else nx.random_regular_graph(3, M, seed=seed)
-    rng = np.random.default_rng(seed)
-    base["name"] = f"bench_corrected_{family}_{M}"
-    base["graph"] = {"edges": [[a + 1, b + 1] for a, b in g.edges()]}
-    base["initial"] = {"x0": [[f"{v:.3f}" for v in rng.uniform(-0.2, 0.2, 5)] for _ in range(M)]}
+    base = _document(family, M, seed, "bench_corrected")
     base["dmpc"] = {"variant": "corrected", "S2": base["dmpc"]["S2"], "beta_s": "1"}
     base["mpc"] = {"horizon": 30}
-    base["simulation"] = {"steps": 5}
     return scenario_from_dict(base)
 
 
