@@ -490,3 +490,50 @@ def test_the_process_pool_gives_the_serial_answer(monkeypatch, name):
         return {"status": c.status, "witness": c.witness, "margin": c.margin}
 
     assert initial("1") == initial("2")
+
+
+@given(seed=st.integers(0, 2**32 - 1), spread=st.sampled_from([0.02, 0.1, 0.3]))
+def test_the_direct_clarabel_searches_solve_the_cvxpy_problems(dmpc5, seed, spread):
+    """The eliminated forms of certify.dmpc.fastqp are the same problems as the cvxpy
+    formulations of protocols.dmpc: the k = 0 optimum and phase 1's σ* agree on random
+    data (a wrong row, sign or cone scaling would move them far apart)."""
+    from certify.dmpc.fastqp import FastLocal
+    from protocols.dmpc import DmpcData, LocalProblem, Phase1Problem
+
+    s = dmpc5.scenario
+    rng = np.random.default_rng(seed)
+    N, n = s.horizon, s.n
+    d = int(rng.integers(1, 4))
+    data = DmpcData.from_scenario(s)
+    x0 = rng.uniform(-spread, spread, n)
+    s_hat = rng.uniform(-d * spread, d * spread, (N + 1, n))
+    x_hat = x0 + rng.uniform(-0.05, 0.05, (N, n))
+    fast = FastLocal(s, d, 0.3)
+    u = fast.k0(x0, s_hat)
+    ref = LocalProblem(data, d, 0.3, full=False).solve(x0, s_hat)
+    assert u is not None and ref.ok
+    assert np.abs(u - ref.u).max() < 1e-5
+    got = fast.phase1(x0, s_hat, x_hat)
+    want = Phase1Problem(data, d, 0.3).solve(x0, s_hat, x_hat)
+    assert got is not None and want is not None
+    assert abs(got[0] - want["sigma"]) < 1e-5 * max(1.0, abs(want["sigma"]))
+
+
+def test_initial_feasibility_without_the_direct_searches_gives_the_same_k0_optimum(monkeypatch):
+    """When the direct Clarabel searches fail, the cvxpy searches take over; the k = 0
+    optimum is unique, so its exact witness is the same either way."""
+    import certify.dmpc.fastqp as fastqp
+    from certify.dmpc.certificates import certify_initial_feasibility
+
+    s = loads_scenario(example_text("dmpc5"))
+    fast, _ = certify_initial_feasibility(s)
+    monkeypatch.setattr(fastqp.FastLocal, "k0", lambda self, *a: None)
+    monkeypatch.setattr(fastqp.FastLocal, "phase1", lambda self, *a: None)
+    slow, _ = certify_initial_feasibility(s)
+    assert fast.status == slow.status == Status.PASS
+    assert fast.witness["k0"] == slow.witness["k0"]
+    r = run_certificates(s)
+    r = replace(r, certificates=[slow if c.id == slow.id else c for c in r.certificates])
+    b = make_bundle(r, crosscheck={"ran": False, "reason": "test"}, command="test")
+    finding = next(f for f in check_bundle(b) if f.subject == slow.id)
+    assert finding.ok and "re-verified" in finding.detail

@@ -17,13 +17,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
-from functools import partial
+from functools import cache, partial
 from typing import Any
 
 import numpy as np
 
 from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status
+from certify.dmpc.fastqp import FastLocal
 from certify.dmpc.pool import map_agents
 from certify.dmpc.search import k0_optimum, null_space
 from certify.input.scenario import Scenario
@@ -33,8 +34,8 @@ from certify.trusted.dmpc_model import (
     beta_max_sq,
     cases,
     decrease_matrix_on_d,
-    k0_data,
-    k1_data,
+    k0_local,
+    k1_local,
     lagrangian_minimum,
     local_slack,
     lyapunov_defect,
@@ -441,32 +442,31 @@ def certify_initial_feasibility(
     if not is_positive_definite(s.S2):
         return undecided("S2 is not positive definite: the terminal constraint (3.10g) is not convex")
     data = DmpcData.from_scenario(s)
-    problems: dict[tuple[int, float, bool], LocalProblem] = {}
+    from protocols.dmpc import Phase1Problem
 
-    phase1_problems: dict[tuple[int, float], Any] = {}
+    # one compiled problem per (degree, Δ) class, built on first use (in each worker)
+    @cache
+    def phase1_problem(d: int, delta: Fraction) -> Phase1Problem:
+        return Phase1Problem(data, d, float(delta))
 
-    def phase1_problem(d: int, delta: Fraction) -> Any:
-        from protocols.dmpc import Phase1Problem
-
-        key = (d, float(delta))
-        if key not in phase1_problems:
-            phase1_problems[key] = Phase1Problem(data, d, float(delta))
-        return phase1_problems[key]
-
+    @cache
     def prob(d: int, delta: Fraction, full: bool) -> LocalProblem:
-        key = (d, float(delta), full)
-        if key not in problems:
-            problems[key] = LocalProblem(data, d, float(delta), full=full)
-        return problems[key]
+        return LocalProblem(data, d, float(delta), full=full)
 
-    k0 = k0_data(s)
+    @cache
+    def fast(d: int, delta: Fraction) -> FastLocal:
+        return FastLocal(s, d, float(delta))
 
     def task0(i: int) -> tuple[Any, ...]:
-        ld = k0[i]
-        sol = prob(ld.degree, ld.delta, False).solve(_fl(ld.x0), np.array([_fl(v) for v in ld.s_hat]))
-        if not sol.ok:
-            return ("undecided", f"the initialisation problem of agent {i + 1} was not solved ({sol.status})")
-        opt = k0_optimum(s, ld, sol.u.tolist())
+        ld = k0_local(s, i)
+        x0, sh = _fl(ld.x0), np.array([_fl(v) for v in ld.s_hat])
+        guess = fast(ld.degree, ld.delta).k0(x0, sh)  # Clarabel directly; cvxpy if that fails
+        opt = k0_optimum(s, ld, guess.tolist()) if guess is not None else None
+        if opt is None:
+            sol = prob(ld.degree, ld.delta, False).solve(x0, sh)
+            if not sol.ok:
+                return ("undecided", f"the initialisation problem of agent {i + 1} was not solved ({sol.status})")
+            opt = k0_optimum(s, ld, sol.u.tolist())
         if opt is None:
             return ("undecided", f"agent {i + 1}: the active set of the k = 0 solution does not verify exactly (KKT)")
         cs, kkt = opt
@@ -475,19 +475,25 @@ def certify_initial_feasibility(
 
     plans: list[list[tuple[Fraction, ...]]] = []
     w0: list[Any] = []
-    for out in map_agents(task0, len(k0), say=say, what="dmpc: local problems at k = 0"):
+    for out in map_agents(task0, s.agents, say=say, what="dmpc: local problems at k = 0"):
         if out[0] != "ok":
             return undecided(out[1])
         plans.append(out[1])
         w0.append(out[2])
-    k1 = k1_data(s, plans)
 
     def task1(i: int) -> tuple[Any, ...]:
-        ld = k1[i]
+        ld = k1_local(s, plans, i)
         found = None
         status = ""
-        ph = phase1(s, ld, phase1_problem(ld.degree, ld.delta))
-        if ph is not None and ph.sigma < 0:  # the most robust point: largest uniform slack
+        assert ld.x_hat is not None
+        quick = fast(ld.degree, ld.delta).phase1(_fl(ld.x0), *(np.array([_fl(v) for v in w]) for w in (ld.s_hat, ld.x_hat)))
+        if quick is not None and quick[0] < 0:  # the most robust point: largest uniform slack
+            found = _exact_point(s, ld, quick[1])
+            status = f"phase 1: σ* = {quick[0]:.3g}"
+        if found is not None:
+            return ("ok", [_fvec(c) for c in found[0]], float(found[1]))
+        ph = phase1(s, ld, phase1_problem(ld.degree, ld.delta))  # through cvxpy, with the duals
+        if ph is not None and ph.sigma < 0:
             found = _exact_point(s, ld, ph.c)
             status = f"phase 1: σ* = {ph.sigma:.3g}"
         for mu in (K1_MARGIN, 0.0) if found is None else ():
@@ -508,7 +514,7 @@ def certify_initial_feasibility(
 
     w1: list[Any] = []
     slacks: list[float] = []
-    for i, out in enumerate(map_agents(task1, len(k1), say=say, what="dmpc: local problems at k = 1")):
+    for i, out in enumerate(map_agents(task1, s.agents, say=say, what="dmpc: local problems at k = 1")):
         if out[0] == "refuted":
             ph, low = out[1], out[2]
             return done(

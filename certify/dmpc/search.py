@@ -96,30 +96,31 @@ def _kkt_solve(
     nv, na = N * m, len(active)
     Tm, H = _hessian(T)
     qv = flint.fmpq_mat(nv, 1, [_fq(v) for v in q])
-    rhs_top = Tm.transpose() * qv
-    KKT = flint.fmpq_mat(nv + na, nv + na)
-    rhs = flint.fmpq_mat(nv + na, 1)
-    for i in range(nv):
-        for j in range(nv):
-            KKT[i, j] = H[i, j]
-        rhs[i, 0] = rhs_top[i, 0]
+    top = (Tm.transpose() * qv).entries()
+    h = H.entries()
+    zero = flint.fmpq(0)
+    rows = [[*h[i * nv : (i + 1) * nv], *([zero] * na)] for i in range(nv)]
     for a, (t, r) in enumerate(active):
+        row = [zero] * (nv + na)
         for b in range(m):
-            KKT[nv + a, t * m + b] = _fq(G[r][b])
-            KKT[t * m + b, nv + a] = _fq(G[r][b]) / 2  # TᵀT u + ½ Σ λ G_rᵀ = Tᵀq
-        rhs[nv + a, 0] = _fq(g[r])
+            row[t * m + b] = _fq(G[r][b])
+            rows[t * m + b][nv + a] = _fq(G[r][b]) / 2  # TᵀT u + ½ Σ λ G_rᵀ = Tᵀq
+        rows.append(row)
+    rhs = flint.fmpq_mat(nv + na, 1, [*top, *(_fq(g[r]) for _t, r in active)])
     try:
-        sol = KKT.solve(rhs)
+        sol = flint.fmpq_mat(rows).solve(rhs).entries()
     except ZeroDivisionError:
         return None
-    vals = [Fraction(int(sol[i, 0].p), int(sol[i, 0].q)) for i in range(nv + na)]
-    u, lam = vals[:nv], vals[nv:]
+    u, lam = sol[:nv], sol[nv:]
     if any(v < 0 for v in lam):
         return None
+    Gq = [[_fq(v) for v in row] for row in G]
+    gq = [_fq(v) for v in g]
     for t in range(N):
-        for r, row in enumerate(G):
-            if sum((row[b] * u[t * m + b] for b in range(m)), Fraction(0)) > g[r]:
+        for r, row in enumerate(Gq):
+            if sum((row[b] * u[t * m + b] for b in range(m)), zero) > gq[r]:
                 return None
-    c = [sum((T[i][j] * u[j] for j in range(nv)), Fraction(0)) - q[i] for i in range(nv)]
+    c = [Fraction(int(v.p), int(v.q)) for v in (Tm * flint.fmpq_mat(nv, 1, u) - qv).entries()]
     cs = [tuple(c[t * m : (t + 1) * m]) for t in range(N)]
-    return cs, {"active_set": [[t, r] for t, r in active], "multipliers": [format_rational(v) for v in lam]}
+    lamf = [Fraction(int(v.p), int(v.q)) for v in lam]
+    return cs, {"active_set": [[t, r] for t, r in active], "multipliers": [format_rational(v) for v in lamf]}

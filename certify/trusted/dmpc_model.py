@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
-from math import isqrt
+from math import isqrt, lcm
 from typing import Any
 
 import flint
@@ -49,10 +49,13 @@ __all__ = [
     "beta_max_sq",
     "admissibility_margin",
     "tightening_margins",
+    "plan_map",
     "LocalData",
     "plan",
     "local_violations",
     "k0_data",
+    "k0_local",
+    "k1_local",
     "k1_data",
 ]
 
@@ -238,7 +241,7 @@ class LocalData:
 _PLAN_MAPS: dict[tuple[int, int], tuple[Scenario, Any]] = {}
 
 
-def _plan_map(s: Scenario, degree: int) -> Any:
+def plan_map(s: Scenario, degree: int) -> Any:
     """P_d with [x(0); …; x(N); u(0); …; u(N−1)] = P_d·[x(0); ŝ(0..N−1); c(0..N−1)], exact
     (FLINT): x⁺ = (A + dBK)x − BKŝ + Bc and u = dKx − Kŝ + c are affine (3.10b–e).  Built
     once per degree class while the scenario object lives."""
@@ -277,78 +280,84 @@ def _plan_map(s: Scenario, degree: int) -> Any:
     return P
 
 
+def _plan_entries(s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]]) -> list[Any]:
+    """[x(0); …; x(N); u(0); …; u(N−1)] exactly, as FLINT rationals: P_d times the data
+    column, computed as one integer product over the common denominators."""
+    N = s.horizon
+    vals = [*data.x0, *(v for t in range(N) for v in data.s_hat[t]), *(v for t in range(N) for v in c[t])]
+    P = plan_map(s, data.degree)
+    hit = _PLAN_INTS.get(id(P))
+    if hit is None or hit[0] is not P:
+        den = lcm(*(int(v.q) for v in P.entries()))
+        Pz = flint.fmpz_mat(P.nrows(), P.ncols(), [int(v.p) * (den // int(v.q)) for v in P.entries()])
+        if len(_PLAN_INTS) > 64:
+            _PLAN_INTS.clear()
+        hit = _PLAN_INTS[id(P)] = (P, Pz, den)
+    _P, Pz, den = hit
+    dv = lcm(*(v.denominator for v in vals))
+    col = flint.fmpz_mat(len(vals), 1, [v.numerator * (dv // v.denominator) for v in vals])
+    q = den * dv
+    return [flint.fmpq(v, q) for v in (Pz * col).entries()]
+
+
+_PLAN_INTS: dict[int, tuple[Any, Any, int]] = {}
+
+
 def plan(s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]]) -> tuple[list[Vector], list[Vector]]:
     """Predicted states x(t), t = 0..N, and inputs u(t), t = 0..N−1, for a c-sequence:
     u = K(d·x − ŝ) + c, x⁺ = Ax + Bu (3.10b–e), exactly."""
     N, n, m = s.horizon, s.n, s.m
-    vals = [*data.x0, *(v for t in range(N) for v in data.s_hat[t]), *(v for t in range(N) for v in c[t])]
-    out = (_plan_map(s, data.degree) * flint.fmpq_mat(len(vals), 1, [_fq(v) for v in vals])).entries()
-    fr = [Fraction(int(v.p), int(v.q)) for v in out]
+    fr = [Fraction(int(v.p), int(v.q)) for v in _plan_entries(s, data, c)]
     xs = [tuple(fr[t * n : (t + 1) * n]) for t in range(N + 1)]
     off = n * (N + 1)
     us = [tuple(fr[off + t * m : off + (t + 1) * m]) for t in range(N)]
     return xs, us
 
 
-def local_violations(s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]]) -> list[str]:
-    """The constraints of P_i that the c-sequence breaks, decided exactly (empty = feasible).
+def _constraints(s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]]) -> list[tuple[str, Any, Any]]:
+    """Every constraint of P_i at a c-sequence as (name, value, bound), exactly (FLINT).
 
     Inputs: G u(t) ≤ g; deviation (3.10f): ‖x(t) − x̂_i(t)‖₂² ≤ Δ², t = 0..N−1; terminal
     (3.10g): d·x(N)ᵀS2x(N) − x(N)ᵀS2ŝ(N) ≤ β_s²/M.
     """
     assert s.S2 is not None and s.beta_s is not None
-    xs, us = plan(s, data, c)
-    bad = []
-    for t, u in enumerate(us):
-        for r, (row, bound) in enumerate(zip(s.u_H, s.u_h, strict=True)):
-            if sum((a * b for a, b in zip(row, u, strict=True)), Fraction(0)) > bound:
-                bad.append(f"input row {r + 1} at t = {t}")
+    N, n, m = s.horizon, s.n, s.m
+    e = _plan_entries(s, data, c)
+    off = n * (N + 1)
+    G = [[_fq(v) for v in row] for row in s.u_H]
+    g = [_fq(v) for v in s.u_h]
+    out: list[tuple[str, Any, Any]] = []
+    zero = flint.fmpq(0)
+    for t in range(N):
+        u = e[off + t * m : off + (t + 1) * m]
+        for r, (row, bound) in enumerate(zip(G, g, strict=True)):
+            out.append((f"input row {r + 1} at t = {t}", sum((a * b for a, b in zip(row, u, strict=True)), zero), bound))
     if data.full:
         assert data.x_hat is not None
-        for t in range(s.horizon):
-            dv = [a - b for a, b in zip(xs[t], data.x_hat[t], strict=True)]
-            if sum((v * v for v in dv), Fraction(0)) > data.delta * data.delta:
-                bad.append(f"deviation at t = {t}")
-        xN = xs[-1]
-        S2x = matvec(s.S2, xN)
-        lhs = Fraction(data.degree) * sum((a * b for a, b in zip(xN, S2x, strict=True)), Fraction(0)) - sum(
-            (a * b for a, b in zip(S2x, data.s_hat[s.horizon], strict=True)), Fraction(0)
-        )
-        if lhs > s.beta_s * s.beta_s / s.agents:
-            bad.append("terminal set")
-    return bad
+        d2 = _fq(data.delta * data.delta)
+        for t in range(N):
+            dv = [a - _fq(b) for a, b in zip(e[t * n : (t + 1) * n], data.x_hat[t], strict=True)]
+            out.append((f"deviation at t = {t}", sum((v * v for v in dv), zero), d2))
+        xN = flint.fmpq_mat(n, 1, e[N * n : off])
+        S2x = flint.fmpq_mat([[_fq(v) for v in row] for row in s.S2]) * xN
+        sN = flint.fmpq_mat(n, 1, [_fq(v) for v in data.s_hat[N]])
+        lhs = (xN.transpose() * S2x)[0, 0] * data.degree - (S2x.transpose() * sN)[0, 0]
+        out.append(("terminal set", lhs, _fq(s.beta_s * s.beta_s / s.agents)))
+    return out
+
+
+def local_violations(s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]]) -> list[str]:
+    """The constraints of P_i that the c-sequence breaks, decided exactly (empty = feasible);
+    the constraints are those of :func:`_constraints`."""
+    return [name for name, value, bound in _constraints(s, data, c) if value > bound]
 
 
 def local_slack(s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]]) -> tuple[list[str], Fraction]:
     """:func:`local_violations` and the smallest relative slack (bound − value)/bound over
     the constraints (squared norms for the deviation), exactly."""
-    assert s.S2 is not None and s.beta_s is not None
-    xs, us = plan(s, data, c)
-    sl: list[Fraction] = []
-    bad: list[str] = []
-    for t, u in enumerate(us):
-        for r, (row, bound) in enumerate(zip(s.u_H, s.u_h, strict=True)):
-            sl.append((bound - sum((a * b for a, b in zip(row, u, strict=True)), Fraction(0))) / bound)
-            if sl[-1] < 0:
-                bad.append(f"input row {r + 1} at t = {t}")
-    if data.full:
-        assert data.x_hat is not None
-        d2 = data.delta * data.delta
-        for t in range(s.horizon):
-            dv = [a - b for a, b in zip(xs[t], data.x_hat[t], strict=True)]
-            sl.append((d2 - sum((v * v for v in dv), Fraction(0))) / d2)
-            if sl[-1] < 0:
-                bad.append(f"deviation at t = {t}")
-        xN = xs[-1]
-        S2x = matvec(s.S2, xN)
-        lhs = Fraction(data.degree) * sum((a * b for a, b in zip(xN, S2x, strict=True)), Fraction(0)) - sum(
-            (a * b for a, b in zip(S2x, data.s_hat[s.horizon], strict=True)), Fraction(0)
-        )
-        cap = s.beta_s * s.beta_s / s.agents
-        sl.append((cap - lhs) / cap)
-        if sl[-1] < 0:
-            bad.append("terminal set")
-    return bad, min(sl)
+    cons = _constraints(s, data, c)
+    low = min((bound - value) / bound for _name, value, bound in cons)
+    return [name for name, value, bound in cons if value > bound], Fraction(int(low.p), int(low.q))
 
 
 def _fq(v: Fraction) -> Any:
@@ -566,34 +575,66 @@ def lagrangian_minimum(
 # ----------------------------------------------------------------- the local problems at k = 0 and k = 1
 
 
-def k0_data(s: Scenario) -> list[LocalData]:
-    """The initialisation problems: x̂_j(t|0) = A^t x_j0, no (3.10f)–(3.10g)."""
-    N, n = s.horizon, s.n
-    powers = [identity(n)]
-    for _ in range(N):
-        powers.append(matmul(s.A, powers[-1]))
-    stack = flint.fmpq_mat([[_fq(v) for v in row] for p in powers for row in p])  # [A^0; …; A^N]
-    traj = []
-    for x in s.x0:
-        f = _fracs(stack * _col(x))
-        traj.append([tuple(f[t * n : (t + 1) * n]) for t in range(N + 1)])
-    nbrs = [s.graph.neighbours(i) for i in range(s.agents)]
+_POWERS: dict[int, tuple[Scenario, Any, Any]] = {}
+
+
+def _powers(s: Scenario) -> tuple[Any, Any]:
+    """[A^0; …; A^N] and A as FLINT matrices, once per scenario object."""
+    hit = _POWERS.get(id(s))
+    if hit is None or hit[0] is not s:
+        powers = [identity(s.n)]
+        for _ in range(s.horizon):
+            powers.append(matmul(s.A, powers[-1]))
+        stack = flint.fmpq_mat([[_fq(v) for v in row] for p in powers for row in p])
+        if len(_POWERS) > 16:
+            _POWERS.clear()
+        hit = _POWERS[id(s)] = (s, stack, flint.fmpq_mat([[_fq(v) for v in row] for row in s.A]))
+    return hit[1], hit[2]
+
+
+def _blocks(values: Sequence[Any], n: int) -> tuple[Vector, ...]:
+    fr = [Fraction(int(v.p), int(v.q)) for v in values]
+    return tuple(tuple(fr[k : k + n]) for k in range(0, len(fr), n))
+
+
+def k0_local(s: Scenario, i: int) -> LocalData:
+    """Agent i's initialisation problem: x̂_j(t|0) = A^t x_j0, so ŝ(t) = A^t Σ_{j∈N_i} x_j0;
+    no (3.10f)–(3.10g)."""
     assert s.delta is not None
-    out = []
-    for i, nb in enumerate(nbrs):
-        s_hat = tuple(tuple(sum((traj[j][t][a] for j in nb), Fraction(0)) for a in range(s.n)) for t in range(N + 1))
-        out.append(LocalData(tuple(s.x0[i]), s_hat, None, len(nb), s.delta[i], False))
-    return out
+    nb = s.graph.neighbours(i)
+    stack, _A = _powers(s)
+    total = [sum((s.x0[j][a] for j in nb), Fraction(0)) for a in range(s.n)]
+    s_hat = _blocks((stack * _col(total)).entries(), s.n)
+    return LocalData(tuple(s.x0[i]), s_hat, None, len(nb), s.delta[i], False)
+
+
+def k1_local(s: Scenario, plans: Sequence[Sequence[Vector]], i: int) -> LocalData:
+    """Agent i's problem at k = 1 from the k = 0 plans x_j*(t|0), t = 0..N, by (3.11):
+    x̂_j(1+t|1) = x_j*(1+t|0) for t < N and A·x_j*(N|0) for t = N."""
+    assert s.delta is not None
+    N, n = s.horizon, s.n
+    nb = s.graph.neighbours(i)
+    _stack, A = _powers(s)
+
+    def shifted(col: Any) -> list[Any]:
+        e = col.entries()
+        return [*e[n:], *(A * flint.fmpq_mat(n, 1, e[N * n :])).entries()]
+
+    def column(j: int) -> Any:
+        return _col([v for x in plans[j] for v in x])
+
+    total = column(nb[0]) if nb else flint.fmpq_mat((N + 1) * n, 1)
+    for j in nb[1:]:
+        total += column(j)
+    own = _blocks(shifted(column(i))[: N * n], n)
+    return LocalData(tuple(plans[i][1]), _blocks(shifted(total), n), own, len(nb), s.delta[i], True)
+
+
+def k0_data(s: Scenario) -> list[LocalData]:
+    """Every agent's :func:`k0_local`."""
+    return [k0_local(s, i) for i in range(s.agents)]
 
 
 def k1_data(s: Scenario, plans: list[list[tuple[Fraction, ...]]]) -> list[LocalData]:
-    """The k = 1 problems from the k = 0 plans x_j*(t|0), t = 0..N, by (3.11)."""
-    N = s.horizon
-    assumed = [list(p[1:]) + [matvec(s.A, p[N])] for p in plans]  # x̂_j(1+t|1), t = 0..N
-    assert s.delta is not None
-    out = []
-    for i in range(s.agents):
-        nb = s.graph.neighbours(i)
-        s_hat = tuple(tuple(sum((assumed[j][t][a] for j in nb), Fraction(0)) for a in range(s.n)) for t in range(N + 1))
-        out.append(LocalData(plans[i][1], s_hat, tuple(assumed[i][:N]), len(nb), s.delta[i], True))
-    return out
+    """Every agent's :func:`k1_local`."""
+    return [k1_local(s, plans, i) for i in range(s.agents)]
