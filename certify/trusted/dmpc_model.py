@@ -445,31 +445,30 @@ def _affine_c(s: Scenario, data: LocalData) -> tuple[list[list[Fraction]], list[
 def k0_kkt_holds(
     s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]], lam: Sequence[Fraction], active: Sequence[tuple[int, int]]
 ) -> bool:
-    """Exact KKT check of the initialisation problem at a c-sequence (for the checker)."""
+    """Exact KKT check of the initialisation problem at a c-sequence (for the checker):
+    the inputs u = T⁻¹(c + q) satisfy G u(t) ≤ g, the listed rows hold with equality, the
+    multipliers are ≥ 0, and 2Tᵀc + Σ λ_a G_rᵀ = 0 (FLINT rationals throughout)."""
     N, m = s.horizon, s.m
-    _T, q = _affine_c(s, data)
-    _Qx, _Qs, Tinv, Tt = _c_maps(s, int(data.degree))
+    Qx, Qs, Tinv, Tt = _c_maps(s, int(data.degree))
     nv = N * m
     cq = [v for blk in c for v in blk]
-    if len(cq) != nv:
+    if len(cq) != nv or any(x < 0 for x in lam) or len(lam) != len(active):
         return False
-    u = _fracs(Tinv * _col([a + b for a, b in zip(cq, q, strict=True)]))  # T u = c + q
-    G, g = s.u_H, s.u_h
-    for t in range(N):
-        for r, row in enumerate(G):
-            v = sum((row[b] * u[t * m + b] for b in range(m)), Fraction(0))
-            if v > g[r]:
-                return False
-    if any(x < 0 for x in lam) or len(lam) != len(active):
+    q = Qx * _col(data.x0) + Qs * _col([v for t in range(N) for v in data.s_hat[t]])
+    cv = _col(cq)
+    u = (Tinv * (cv + q)).entries()  # T u = c + q
+    G = [[_fq(v) for v in row] for row in s.u_H]
+    g = [_fq(v) for v in s.u_h]
+    zero = flint.fmpq(0)
+    value = {(t, r): sum((G[r][b] * u[t * m + b] for b in range(m)), zero) for t in range(N) for r in range(len(G))}
+    if any(v > g[r] for (_t, r), v in value.items()):
         return False
-    for (t, r), _x in zip(active, lam, strict=True):
-        if sum((G[r][b] * u[t * m + b] for b in range(m)), Fraction(0)) != g[r]:
-            return False
-    # stationarity: 2Tᵀc + Σ λ_a G_rᵀ at block t = 0
-    grad = [2 * v for v in _fracs(Tt * _col(cq))]
+    if any(value.get((t, r)) != g[r] for t, r in active):
+        return False
+    grad = [2 * v for v in (Tt * cv).entries()]  # stationarity: 2Tᵀc + Σ λ_a G_rᵀ = 0
     for (t, r), x in zip(active, lam, strict=True):
         for b in range(m):
-            grad[t * m + b] += x * G[r][b]
+            grad[t * m + b] += _fq(x) * G[r][b]
     return all(v == 0 for v in grad)
 
 

@@ -12,9 +12,9 @@ from certify.trusted.dmpc_model import (
     beta_max_sq,
     cases,
     decrease_matrix_on_d,
-    k0_data,
     k0_kkt_holds,
-    k1_data,
+    k0_local,
+    k1_local,
     lagrangian_minimum,
     local_slack,
     lyapunov_defect,
@@ -247,7 +247,8 @@ def _k0_plans(s: Scenario, w: dict[str, Any]) -> list[list[tuple[Fraction, ...]]
     require(isinstance(k0, list) and len(k0) == s.agents, "one k0 entry per agent is needed")
     assert isinstance(k0, list)
     plans = []
-    for i, (ld, e) in enumerate(zip(k0_data(s), k0, strict=True)):
+    for i, e in enumerate(k0):
+        ld = k0_local(s, i)
         require(isinstance(e, dict), f"agent {i + 1}: the k0 entry is malformed")
         c = [tuple(rational_list(row, "c", length=s.m)) for row in _rows(e.get("c"), s.horizon, f"agent {i + 1}: c")]
         active_raw = e.get("active")
@@ -279,7 +280,8 @@ def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     k1w = _rows(w.get("k1"), s.agents, "k1")
     slacks: list[Fraction] = []
     ld: LocalData
-    for i, (ld, e) in enumerate(zip(k1_data(s, plans), k1w, strict=True)):
+    for i, e in enumerate(k1w):
+        ld = k1_local(s, plans, i)
         cs = [tuple(rational_list(row, "c", length=s.m)) for row in _rows(e, s.horizon, f"agent {i + 1}: c at k = 1")]
         bad, slack = local_slack(s, ld, cs)
         require(not bad, f"agent {i + 1}: P_i at k = 1 is violated ({', '.join(bad[:3])})")
@@ -294,7 +296,7 @@ def _f_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     i = integer(w, "agent", minimum=1, maximum=s.agents) - 1
     lam = [rational_list(row, "lambda", length=len(s.u_H)) for row in _rows(w.get("lambda"), s.horizon, "lambda")]
     mu = rational_list(w.get("mu"), "mu", length=s.horizon)
-    low = lagrangian_minimum(s, k1_data(s, plans)[i], lam, mu, rational(w, "nu"))
+    low = lagrangian_minimum(s, k1_local(s, plans, i), lam, mu, rational(w, "nu"))
     require(low is not None and low > 0, "the Lagrangian is not positive everywhere")
     assert low is not None
     return Verified(f"P_{i + 1} at k = 1 is infeasible: min ℓ = {float(low):.3g} > 0 with multipliers ≥ 0", -low)
