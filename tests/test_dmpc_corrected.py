@@ -326,3 +326,44 @@ def test_a_reference_too_large_to_hold_is_refused_before_any_work():
         scenario_from_dict(doc)
     assert err.value.field == "mpc.horizon" and "digits" in str(err.value)
     assert time.perf_counter() - t < 60
+
+
+def test_the_refutation_is_the_same_when_the_plans_run_on_workers(monkeypatch, short):
+    """The failed agent's search may run in a forked worker; the refutation is rebuilt in
+    the parent from that agent's own data, so the FAIL and its Farkas vector are those of
+    the serial run."""
+    import certify.dmpc.pool as pool
+    from certify.dmpc.corrected import certify_initial_corrected
+
+    s = short.scenario
+    monkeypatch.setattr(pool, "MIN_PARALLEL", 1)
+    monkeypatch.setenv("MASCERT_WORKERS", "2")
+    cert, _ = certify_initial_corrected(s, reference(s))
+    serial = _by(short)["dmpc.initial_feasibility"]
+    assert cert.status is Status.FAIL and cert.witness == serial.witness
+
+
+@given(seed=st.integers(0, 2**32 - 1))
+@settings(suppress_health_check=[HealthCheck.function_scoped_fixture])
+def test_the_direct_tracking_search_solves_the_cvxpy_problem(designed, seed):
+    """certify.dmpc.fastqp.FastTracking is the cvxpy tracking problem with the states
+    eliminated: on random starts and references both give the same plan."""
+    from certify.dmpc.corrected import PLAN_MARGIN, _Search
+    from certify.dmpc.fastqp import FastTracking
+
+    s = designed.scenario
+    ref = reference(s)
+    rng = np.random.default_rng(seed)
+    i = int(rng.integers(0, s.agents))
+    N = s.horizon
+    x0 = np.array([float(v) for v in s.x0[i]]) * rng.uniform(0.5, 1.0)
+    r = np.array(ref.r.floats(i, 0, N + 1))
+    nu = np.array(ref.nu.floats(i, 0, N))
+    got = FastTracking(s, PLAN_MARGIN).plan(x0, r, nu)
+    search = _Search(s)
+    search.set(s, ref, i)
+    search.x0.value = x0
+    want = search.plan()
+    assert (got is None) == (want is None)
+    if got is not None:
+        assert np.abs(got - want).max() < 1e-4 * max(1.0, np.abs(want).max())

@@ -14,12 +14,13 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from fractions import Fraction
-from functools import partial
+from functools import cache, partial
 from typing import Any
 
 import numpy as np
 
 from certify.certificate import Certificate, Status
+from certify.dmpc.fastqp import FastTracking
 from certify.dmpc.pool import map_agents
 from certify.input.scenario import Scenario
 from certify.trusted.dmpc_corrected import (
@@ -157,11 +158,18 @@ def certify_initial_corrected(
                 "a rounded plan cannot be corrected to meet x_i(N) = r_i(N) exactly; a longer horizon may help"
             ),
         ), None
-    search = _Search(s)
+    fast = FastTracking(s, PLAN_MARGIN)
+    search = cache(partial(_Search, s))  # compiled only if the direct search fails
 
     def task(i: int) -> tuple[Any, ...]:
-        search.set(s, ref, i)
-        uf = search.plan()
+        uf = fast.plan(
+            np.array([float(v) for v in s.x0[i]]),
+            np.array(ref.r.floats(i, 0, s.horizon + 1)),
+            np.array(ref.nu.floats(i, 0, s.horizon)),
+        )
+        if uf is None:  # Clarabel directly failed: the cvxpy formulation
+            search().set(s, ref, i)
+            uf = search().plan()
         if uf is None:
             return ("unsolved",)
         u_rat = [tuple(rationalise(float(v), digits=12) for v in row) for row in uf]
@@ -177,7 +185,7 @@ def certify_initial_corrected(
     costs: list[Fraction] = []
     for i, out in enumerate(map_agents(task, s.agents, say=say, what="dmpc: initial plans")):
         if out[0] == "unsolved":
-            return _refute(s, ref, i, search, done), None
+            return _refute(s, ref, i, search(), done), None
         if out[0] == "broken":
             return done(Status.INCONCLUSIVE, reason=f"agent {i + 1}: the rounded and corrected plan breaks {out[1]}"), None
         rounded.append(out[1])
@@ -194,6 +202,7 @@ def certify_initial_corrected(
 
 
 def _refute(s: Scenario, ref: Reference, i: int, search: _Search, done: Callable[..., Certificate]) -> Certificate:
+    search.set(s, ref, i)  # here, in this process: the failed search may have run in a worker
     res = search.residual()
     if res is None or not np.all(np.isfinite(res)) or float(np.linalg.norm(res)) == 0.0:
         return done(

@@ -28,6 +28,7 @@ from certify.trusted.limits import MAX_REFERENCE_DIGITS
 from certify.trusted.scenario import Scenario, disagreement_value
 
 __all__ = [
+    "predictor",
     "Reference",
     "reference",
     "reference_digits",
@@ -156,10 +157,10 @@ def _fr(v: Any) -> Fraction:
     return Fraction(int(v.p), int(v.q))
 
 
-_PREDICTORS: dict[int, tuple[Scenario, Any, Any]] = {}
+_PREDICTORS: dict[int, tuple[Scenario, Any, Any, Any, int]] = {}
 
 
-def _predictor(s: Scenario) -> tuple[Any, Any]:
+def predictor(s: Scenario) -> tuple[Any, Any]:
     """P (n(N+1) × (n + N·m)) with [x(0); …; x(N)] = P·[x(0); vec u], and G_N = I_N ⊗ G,
     as exact FLINT matrices (built once per scenario object)."""
     hit = _PREDICTORS.get(id(s))
@@ -186,19 +187,29 @@ def _predictor(s: Scenario) -> tuple[Any, Any]:
         for r in range(p_rows):
             for c in range(m):
                 GN[t * p_rows + r, t * m + c] = _q(s.u_H[r][c])
+    den = lcm(*(int(v.q) for v in P.entries()))
+    Pz = flint.fmpz_mat(P.nrows(), P.ncols(), [int(v.p) * (den // int(v.q)) for v in P.entries()])
     _PREDICTORS.clear()  # one scenario at a time
-    _PREDICTORS[id(s)] = (s, P, GN)
+    _PREDICTORS[id(s)] = (s, P, GN, Pz, den)
     return P, GN
 
 
-def _stack(x0: Sequence[Fraction], u: Sequence[Vector]) -> Any:
-    return _col([*x0, *(v for ut in u for v in ut)])
+def _predict(s: Scenario, x0: Sequence[Fraction], u: Sequence[Vector]) -> Any:
+    """[x(0); …; x(N)] = P·[x(0); vec u] as an exact FLINT column, by one integer product
+    over the common denominators (P is the :func:`predictor`)."""
+    predictor(s)
+    _s, _P, _G, Pz, den = _PREDICTORS[id(s)]
+    vals = [*x0, *(v for ut in u for v in ut)]
+    dv = lcm(*(v.denominator for v in vals))
+    col = flint.fmpz_mat(len(vals), 1, [v.numerator * (dv // v.denominator) for v in vals])
+    q = den * dv
+    out = [flint.fmpq(v, q) for v in (Pz * col).entries()]
+    return flint.fmpq_mat(len(out), 1, out)
 
 
 def plan_states(s: Scenario, x0: Vector, u: Sequence[Vector]) -> list[Vector]:
     """x(t), t = 0..N, of one agent under the inputs u(0..N−1): x⁺ = Ax + Bu."""
-    P, _G = _predictor(s)
-    X = [_fr(v) for v in (P * _stack(x0, u)).entries()]
+    X = [_fr(v) for v in _predict(s, x0, u).entries()]
     n = s.n
     return [tuple(X[t * n : (t + 1) * n]) for t in range(s.horizon + 1)]
 
@@ -213,8 +224,8 @@ def plan_check(
     min (g_r − G_r u)/g_r, and the cost J = Σ_t ‖x(t) − r_i(t)‖² + ‖u(t) − ν_i(t)‖².
     """
     N, n = s.horizon, s.n
-    P, GN = _predictor(s)
-    X = P * _stack(tuple(s.x0[i]) if x0 is None else x0, u)
+    _P, GN = predictor(s)
+    X = _predict(s, tuple(s.x0[i]) if x0 is None else x0, u)
     ucol = _col([v for ut in u for v in ut])
     Gu = (GN * ucol).entries()
     bad: list[str] = []
@@ -291,8 +302,7 @@ def corrected_plan(s: Scenario, ref: Reference, i: int, u: Sequence[Vector], W: 
     """The plan u + δ with δ = W·(r_i(N) − x(N)): the least-norm change that makes the
     terminal equality hold exactly (x(N) is affine in vec(u), and C·W = I)."""
     N = s.horizon
-    P, _G = _predictor(s)
-    X = P * _stack(tuple(s.x0[i]), u)
+    X = _predict(s, tuple(s.x0[i]), u)
     e = ref.r.column(i, N, N + 1) - flint.fmpq_mat(s.n, 1, X.entries()[N * s.n :])
     d = [_fr(v) for v in (W * e).entries()]
     m = s.m
