@@ -301,10 +301,9 @@ def _linear_crosscheck(
     from protocols.dmpc import simulate_linear_dmpc
 
     S2 = np.array([[float(v) for v in r] for r in s.S2])
-    L = np.array([[float(v) for v in r] for r in s.graph.dense()])
-    LS = np.kron(L, S2)
+    ops = data.graph
     xv = x0.reshape(-1)
-    V0 = float(xv @ LS @ xv)
+    V0 = ops.lyapunov(x0.reshape(s.agents, s.n), S2)
     starts = {"x0": xv}
     if V0 > 0:
         starts["boundary_of_omega"] = xv * (float(s.beta_s) / np.sqrt(V0)) * (1 - 1e-9)
@@ -315,7 +314,7 @@ def _linear_crosscheck(
         # V is evaluated in floats on states whose agreement part does not decay, so its
         # rounding error is about eps·‖L⊗S2‖·‖x‖², not a fraction of V: below that floor
         # a "rise" is noise, not a contradiction
-        floor = 1e-12 * float(np.linalg.norm(LS, 2)) * float(start @ start)
+        floor = 1e-12 * ops.norm_bound() * float(np.linalg.norm(S2, 2)) * float(start @ start)
         rises = [t for t in range(1, len(V)) if V[t] > V[t - 1] * (1 + LYAPUNOV_TOLERANCE) + floor + 1e-300]
         lin["V_increases"] = rises
         linear[name] = {k_: lin[k_] for k_ in ("steps", "lyapunov", "max_abs_u_per_step", "V_increases")}

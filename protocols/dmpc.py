@@ -35,6 +35,8 @@ from protocols.tube_mpc import series
 
 __all__ = [
     "DmpcData",
+    "GraphOps",
+    "graph_ops",
     "LocalProblem",
     "LocalSolution",
     "Agent",
@@ -59,6 +61,54 @@ def float_matrices(s: Any) -> dict[str, np.ndarray]:
         "G": f(s.u_H),
         "g": np.array([float(v) for v in s.u_h]),
     }
+
+
+class GraphOps:
+    """Neighbour sums and graph quadratic forms of an unweighted graph in O(|E|): no
+    M × M (or Mn × Mn) matrix is ever formed, so diagnostics scale to 10⁵ agents.
+
+    ``laplacian_times(X)`` is L·X (rows are agents); ``lyapunov(X, S)`` is
+    xᵀ(L⊗S)x = Σ_{(i,j)∈E} (x_i − x_j)ᵀS(x_i − x_j); ``disagreement(X)`` is ‖Πx‖₂, the
+    distance to the agreement subspace."""
+
+    def __init__(self, neighbours: tuple[tuple[int, ...], ...]) -> None:
+        import scipy.sparse as sp
+
+        M = len(neighbours)
+        self.degree = np.array([len(nb) for nb in neighbours], dtype=float)
+        rows = np.repeat(np.arange(M), [len(nb) for nb in neighbours])
+        cols = np.fromiter((j for nb in neighbours for j in nb), dtype=np.int64, count=int(self.degree.sum()))
+        self.adjacency = sp.csr_matrix((np.ones(cols.size), (rows, cols)), shape=(M, M))
+        keep = rows < cols
+        self.heads, self.tails = rows[keep], cols[keep]
+
+    def laplacian_times(self, X: np.ndarray) -> np.ndarray:
+        return self.degree[:, None] * X - self.adjacency @ X
+
+    def lyapunov(self, X: np.ndarray, S: np.ndarray) -> float:
+        D = X[self.heads] - X[self.tails]
+        return float(np.einsum("ea,ab,eb->", D, S, D))
+
+    def norm_bound(self) -> float:
+        """An upper bound of ‖L‖₂ (Gershgorin: 2·max degree)."""
+        return 2.0 * float(self.degree.max(initial=0.0))
+
+    @staticmethod
+    def disagreement(X: np.ndarray) -> float:
+        return float(np.linalg.norm(X - X.mean(axis=0)))
+
+
+_GRAPH_OPS: dict[int, tuple[tuple[tuple[int, ...], ...], GraphOps]] = {}
+
+
+def graph_ops(neighbours: tuple[tuple[int, ...], ...]) -> GraphOps:
+    """:class:`GraphOps` of a neighbour list, cached while the list lives."""
+    hit = _GRAPH_OPS.get(id(neighbours))
+    if hit is None or hit[0] is not neighbours:
+        if len(_GRAPH_OPS) > 8:
+            _GRAPH_OPS.clear()
+        hit = _GRAPH_OPS[id(neighbours)] = (neighbours, GraphOps(neighbours))
+    return hit[1]
 
 
 @dataclass(frozen=True)
@@ -89,14 +139,9 @@ class DmpcData:
         return int(self.B.shape[1])
 
     @property
-    def laplacian(self) -> np.ndarray:
-        M = self.agents
-        L = np.zeros((M, M))
-        for i, nb in enumerate(self.neighbours):
-            L[i, i] = len(nb)
-            for j in nb:
-                L[i, j] = -1.0
-        return L
+    def graph(self) -> GraphOps:
+        """Sparse neighbour operations of the graph (built on first use)."""
+        return graph_ops(self.neighbours)
 
     @classmethod
     def from_scenario(cls, s: Any) -> DmpcData:
@@ -357,10 +402,6 @@ class DmpcTrajectory:
         }
 
 
-def _projector(M: int, n: int) -> np.ndarray:
-    return np.kron(np.eye(M) - np.ones((M, M)) / M, np.eye(n))
-
-
 def make_agents(data: DmpcData, x0: np.ndarray) -> list[Agent]:
     """One agent per row of ``x0``; problems compiled once per distinct (degree, Δ)."""
     cache: dict[tuple[int, float, bool], LocalProblem] = {}
@@ -412,9 +453,7 @@ def simulate_dmpc(
     M, n, N = data.agents, data.n, data.horizon
     X0 = np.asarray(x0, dtype=float).reshape(M, n)
     agents = make_agents(data, X0)
-    L = data.laplacian
-    LS = np.kron(L, data.S2)
-    Pi = _projector(M, n)
+    ops = data.graph
     traj = DmpcTrajectory()
     for a in agents:  # Require: x̂_i(t|0) = A^t x_i0, transmitted once obtained
         a.outbox = open_loop(a.x, data.A, N)
@@ -423,7 +462,6 @@ def simulate_dmpc(
     for k in range(steps):
         X = np.array([a.x for a in agents])
         traj.states.append(X.copy())
-        x = X.reshape(-1)
         feas = np.ones(M, dtype=bool)
         fb = np.zeros(M, dtype=bool)
         status, U, C = [], np.zeros((M, data.m)), np.zeros((M, data.m))
@@ -463,8 +501,8 @@ def simulate_dmpc(
                 slack,
                 dev,
                 data.delta.copy(),
-                float(np.linalg.norm(Pi @ x)),
-                float(x @ LS @ x),
+                ops.disagreement(X),
+                ops.lyapunov(X, data.S2),
                 msgs,
                 times,
             )
@@ -475,22 +513,17 @@ def simulate_dmpc(
 
 def simulate_linear_dmpc(data: DmpcData, x0: np.ndarray, *, steps: int) -> dict[str, Any]:
     """The linear protocol u = (L⊗K)x with exact neighbour states (no constraints
-    enforced): V = xᵀ(L⊗S2)x and the worst input slack per step."""
-    M = data.agents
-    L = data.laplacian
-    LK = np.kron(L, data.K)
-    LS = np.kron(L, data.S2)
-    Phi = np.kron(np.eye(M), data.A) + np.kron(L, data.B @ data.K)
-    Gb = np.kron(np.eye(M), data.G)
-    gb = np.tile(data.g, M)
-    x = np.asarray(x0, dtype=float).reshape(-1)
+    enforced): V = xᵀ(L⊗S2)x and the worst input slack per step (neighbour sums, O(|E|)
+    a step)."""
+    ops = data.graph
+    X = np.asarray(x0, dtype=float).reshape(data.agents, data.n)
     V, slack, umax = [], [], []
     for _ in range(steps):
-        u = LK @ x
-        V.append(float(x @ LS @ x))
-        slack.append(float((gb - Gb @ u).min()))
-        umax.append(float(np.abs(u).max()))
-        x = Phi @ x
+        U = ops.laplacian_times(X) @ data.K.T
+        V.append(ops.lyapunov(X, data.S2))
+        slack.append(float((data.g[None, :] - U @ data.G.T).min()))
+        umax.append(float(np.abs(U).max()))
+        X = X @ data.A.T + U @ data.B.T
     return {"steps": steps, "lyapunov": V, "input_slack": slack, "max_abs_u_per_step": umax}
 
 

@@ -143,11 +143,11 @@ class CorrectedTrajectory:
 
 
 def _diagnostics(data: CorrectedData, X: np.ndarray) -> tuple[float, float]:
-    """‖Πx‖₂ and V(x) = Σ_(i,j)∈E (x_i − x_j)ᵀS2(x_i − x_j), without an Mn × Mn matrix."""
-    centred = X - X.mean(axis=0)
-    D = np.array([X[i] - X[j] for i, j in data.edges]) if data.edges else np.zeros((0, X.shape[1]))
-    V = float(np.einsum("ea,ab,eb->", D, data.S2, D)) if len(D) else 0.0
-    return float(np.linalg.norm(centred)), V
+    """‖Πx‖₂ and V(x) = xᵀ(L⊗S2)x, by edge sums (no Mn × Mn matrix)."""
+    from protocols.dmpc import graph_ops
+
+    ops = graph_ops(data.neighbours)
+    return ops.disagreement(X), ops.lyapunov(X, data.S2)
 
 
 def simulate_corrected(

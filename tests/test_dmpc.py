@@ -537,3 +537,26 @@ def test_initial_feasibility_without_the_direct_searches_gives_the_same_k0_optim
     b = make_bundle(r, crosscheck={"ran": False, "reason": "test"}, command="test")
     finding = next(f for f in check_bundle(b) if f.subject == slow.id)
     assert finding.ok and "re-verified" in finding.detail
+
+
+@given(g=connected_graphs(max_agents=12), seed=st.integers(0, 2**32 - 1))
+def test_sparse_graph_operations_equal_the_dense_kronecker_forms(g, seed):
+    """The simulators' O(|E|) diagnostics are the dense forms: L·X, xᵀ(L⊗S)x, ‖Πx‖₂, and
+    the Gershgorin bound is ≥ ‖L‖₂."""
+    from protocols.dmpc import GraphOps
+
+    nodes = sorted(g.nodes)
+    nbrs = tuple(tuple(sorted(nodes.index(j) for j in g.neighbors(v))) for v in nodes)
+    M = len(nodes)
+    rng = np.random.default_rng(seed)
+    X = rng.normal(size=(M, 3))
+    R = rng.normal(size=(3, 3))
+    S = R @ R.T
+    L = np.array([[float(v) for v in r] for r in laplacian_of(g)])
+    ops = GraphOps(nbrs)
+    x = X.reshape(-1)
+    Pi = np.kron(np.eye(M) - np.ones((M, M)) / M, np.eye(3))
+    assert np.allclose(ops.laplacian_times(X), L @ X)
+    assert np.isclose(ops.lyapunov(X, S), x @ np.kron(L, S) @ x)
+    assert np.isclose(ops.disagreement(X), np.linalg.norm(Pi @ x))
+    assert ops.norm_bound() >= np.linalg.norm(L, 2) - 1e-9
