@@ -137,30 +137,44 @@ def corrected_table(sizes: list[int], steps: int) -> None:
         )
 
 
-def dask_table(M: int, steps: int) -> None:
+def dask_table(M: int, steps: int, reps: int = 3) -> None:
     """Algorithm 2 per step on a cycle of M agents: serial against a Dask LocalCluster of
-    1 and 2 workers (the results are identical; only time differs)."""
+    1 and 2 workers (the results are identical; only time differs).  The engines take
+    turns, ``reps`` rounds, and each row is its fastest round (this machine is noisy; the
+    minimum is the least disturbed measurement), so the ratios compare like with like."""
+    from bench_pool import PoolEngine  # the machine's own parallel ceiling, for reference
+
     from protocols.dmpc import DaskEngine
 
     s = scenario("cycle", M)
     d = DmpcData.from_scenario(s)
     x0 = np.array([[float(v) for v in row] for row in s.x0])
-    t = time.perf_counter()
-    simulate_dmpc(d, x0, steps=steps)
-    serial = (time.perf_counter() - t) / steps
-    print(f"\nAlgorithm 2 on a cycle of {M} agents, {steps} steps")
-    print(f"{'engine':>16} {'s/step':>8} {'ms/agent-step':>13} {'vs serial':>9}")
-    print(f"{'serial':>16} {serial:8.2f} {1000 * serial / M:13.2f} {1.0:9.2f}")
-    for w in (1, 2):
-        e = DaskEngine("local", d, workers=w)
-        try:
-            simulate_dmpc(d, x0, steps=1, engine=e)  # compiles the local problems on the workers
-            t = time.perf_counter()
-            simulate_dmpc(d, x0, steps=steps, engine=e)
-            per = (time.perf_counter() - t) / steps
-        finally:
+    engines = {w: DaskEngine("local", d, workers=w) for w in (1, 2)}
+    pool = PoolEngine(d, 2)
+    best: dict[object, float] = {"serial": np.inf, 1: np.inf, 2: np.inf, "pool": np.inf}
+    try:
+        for e in engines.values():
+            simulate_dmpc(d, x0, steps=1, engine=e)  # builds the local problems on the workers
+            e.worker_seconds.clear()
+        for _ in range(reps):
+            for key in best:
+                eng = None if key == "serial" else pool if key == "pool" else engines[key]  # type: ignore[index]
+                t = time.perf_counter()
+                simulate_dmpc(d, x0, steps=steps, engine=eng)
+                best[key] = min(best[key], (time.perf_counter() - t) / steps)
+    finally:
+        pool.close()
+        for e in engines.values():
             e.close()
-        print(f"{f'Dask, {w} worker(s)':>16} {per:8.2f} {1000 * per / M:13.2f} {serial / per:9.2f}", flush=True)
+    # ("batch compute": the slowest batch's compute on its worker as a share of the engine's
+    # wall time over every timed step; the rest is Dask's transfer and scheduling)
+    print(f"\nAlgorithm 2 on a cycle of {M} agents, {steps} steps, fastest of {reps} rounds")
+    print(f"{'engine':>16} {'s/step':>8} {'ms/agent-step':>13} {'vs serial':>9} {'batch compute':>13}")
+    for key, per in best.items():
+        name = {"serial": "serial", "pool": "fork pool, 2"}.get(key, f"Dask, {key} worker(s)")  # type: ignore[arg-type]
+        e = engines.get(key)  # type: ignore[call-overload]
+        batch = f"{sum(e.worker_seconds) / sum(e.step_seconds):13.0%}" if e is not None else f"{'':13}"
+        print(f"{name:>16} {per:8.2f} {1000 * per / M:13.2f} {best['serial'] / per:9.2f} {batch}", flush=True)
 
 
 if __name__ == "__main__":

@@ -38,6 +38,7 @@ __all__ = [
     "GraphOps",
     "graph_ops",
     "LocalProblem",
+    "DirectProblem",
     "LocalSolution",
     "Agent",
     "DmpcStep",
@@ -233,6 +234,158 @@ class LocalProblem:
         )
 
 
+def clarabel_solve(P: Any, q: np.ndarray, A: Any, b: np.ndarray, cones: list[Any]) -> tuple[str, np.ndarray | None]:
+    """One fresh Clarabel solve (no warm start, one thread): ("optimal", x) when Solved,
+    ("infeasible", None) when primal infeasible, (other status, None) otherwise."""
+    import clarabel
+
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    st.max_threads = 1
+    try:
+        sol = clarabel.DefaultSolver(P, q, A, b, cones, st).solve()
+    except Exception as exc:  # noqa: BLE001 - any failure is reported as a status
+        return f"solver error: {exc}", None
+    if sol.status == clarabel.SolverStatus.Solved:
+        return "optimal", np.asarray(sol.x)
+    if sol.status == clarabel.SolverStatus.PrimalInfeasible:
+        return "infeasible", None
+    return str(sol.status), None
+
+
+class DirectProblem:
+    """P_i (3.10) for one degree d and deviation bound Δ with the plan eliminated, posed
+    directly for Clarabel: the same problem as :class:`LocalProblem` (tested), an order of
+    magnitude cheaper a solve, because cvxpy's canonicalisation (≈ 7 ms) is skipped.
+
+    x and u are affine in (x(0), ŝ, c): x = X·[x(0); ŝ(0..N−1); c], u = U·[…], with
+    x⁺ = (A + dBK)x − BKŝ + Bc and u = dKx − Kŝ + c.  The quadratic terminal constraint
+    and phase 1's squared deviations are rotated second-order cones
+    ‖v‖² ≤ w ⇔ ‖(2√ρ·v, w − ρ)‖ ≤ w + ρ, ρ the constraint's scale.  Any status other than
+    solved or infeasible hands the solve to the cvxpy :class:`LocalProblem` (compiled on
+    first need), so a solver hiccup is never reported as infeasibility.
+    """
+
+    def __init__(self, data: DmpcData, degree: int, delta: float, *, full: bool = True) -> None:
+        import scipy.sparse as sp
+
+        self.data, self.degree, self.delta, self.full = data, degree, delta, full
+        N, n, m = data.horizon, data.n, data.m
+        BK = data.B @ data.K
+        Phi = data.A + degree * BK
+        cols = n + N * n + N * m
+        Xt = np.zeros((n, cols))
+        Xt[:, :n] = np.eye(n)
+        X, U = [Xt], []
+        for t in range(N):
+            Es = np.zeros((n, cols))
+            Es[:, n + t * n : n + (t + 1) * n] = np.eye(n)
+            Ec = np.zeros((m, cols))
+            Ec[:, n + N * n + t * m : n + N * n + (t + 1) * m] = np.eye(m)
+            U.append(degree * data.K @ Xt - data.K @ Es + Ec)
+            Xt = Phi @ Xt - BK @ Es + data.B @ Ec
+            X.append(Xt)
+        self.X, self.U = np.vstack(X), np.vstack(U)
+        self.nc = nc = N * m
+        self.Xc, self.Uc = self.X[:, -nc:], self.U[:, -nc:]
+        self.Gb = np.kron(np.eye(N), data.G)
+        self.GUc = self.Gb @ self.Uc
+        self.gt = np.tile(data.g, N)
+        self.root = np.sqrt(degree) * np.linalg.cholesky(data.S2).T  # d·xᵀS2x = ‖root·x‖²
+        self.cap = data.beta2_over_M
+        self._P = sp.csc_matrix(2.0 * np.eye(nc))
+        self._sp = sp
+        self._fallback: LocalProblem | None = None
+
+    def _affine(self, x0: np.ndarray, s_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        w = np.concatenate([np.asarray(x0, dtype=float), np.asarray(s_hat, dtype=float)[: self.data.horizon].ravel()])
+        k = w.size
+        return self.X[:, :k] @ w, self.U[:, :k] @ w
+
+    def _terminal_rows(self, s_hat_N: np.ndarray, xN: np.ndarray, cap: float, extra: np.ndarray) -> tuple[Any, Any]:
+        """Rows of ‖root·x(N)‖² ≤ cap + hᵀx(N) (+ extra·z), h = S2ŝ(N), as s = b − A z."""
+        n, N = self.data.n, self.data.horizon
+        h = self.data.S2 @ s_hat_N
+        rho, k = self.cap, 2.0 * np.sqrt(self.cap)
+        XN = self.Xc[N * n :]
+        w_lin = np.concatenate([h @ XN, extra])
+        w_off = cap + float(h @ xN)
+        pad = np.zeros((n, extra.size))
+        A = np.vstack([-w_lin[None, :], -k * np.hstack([self.root @ XN, pad]), -w_lin[None, :]])
+        b = np.concatenate([[w_off + rho], k * (self.root @ xN), [w_off - rho]])
+        return A, b
+
+    def solve(self, x0: np.ndarray, s_hat: np.ndarray, x_hat: np.ndarray | None = None, *, mu: float = 0.0) -> LocalSolution:
+        """As :meth:`LocalProblem.solve`."""
+        import clarabel
+
+        data, N, n, m, nc = self.data, self.data.horizon, self.data.n, self.data.m, self.nc
+        t0 = time.perf_counter()
+        xa, ua = self._affine(x0, s_hat)
+        shrink = 1.0 - mu
+        rows, rhs = [self.GUc], [self.gt * shrink - self.Gb @ ua]
+        cones: list[Any] = [clarabel.NonnegativeConeT(self.gt.size)]
+        status = ""
+        if self.full:
+            assert x_hat is not None
+            xh = np.asarray(x_hat, dtype=float)
+            if np.linalg.norm(xa[:n] - xh[0]) > self.delta * shrink:  # t = 0 does not depend on c
+                status = "infeasible"
+            for t in range(1, N):  # ‖x(t) − x̂(t)‖ ≤ Δ(1 − μ)
+                rows.append(np.vstack([np.zeros((1, nc)), -self.Xc[t * n : (t + 1) * n]]))
+                rhs.append(np.concatenate([[self.delta * shrink], xa[t * n : (t + 1) * n] - xh[t]]))
+                cones.append(clarabel.SecondOrderConeT(n + 1))
+            A_t, b_t = self._terminal_rows(np.asarray(s_hat, dtype=float)[N], xa[N * n :], self.cap * shrink, np.zeros(0))
+            rows.append(A_t)
+            rhs.append(b_t)
+            cones.append(clarabel.SecondOrderConeT(n + 2))
+        z = None
+        if not status:
+            A = self._sp.csc_matrix(np.vstack(rows))
+            status, z = clarabel_solve(self._P, np.zeros(nc), A, np.concatenate(rhs), cones)
+        if status not in ("optimal", "infeasible"):  # solver trouble: the cvxpy formulation decides
+            if self._fallback is None:
+                self._fallback = LocalProblem(data, self.degree, self.delta, full=self.full)
+            return self._fallback.solve(x0, s_hat, x_hat, mu=mu)
+        elapsed = time.perf_counter() - t0
+        if z is None:
+            return LocalSolution(False, status, np.zeros((N, m)), np.zeros((N + 1, n)), np.zeros((N, m)), elapsed)
+        return LocalSolution(
+            True, status, z.reshape(N, m), (xa + self.Xc @ z).reshape(N + 1, n), (ua + self.Uc @ z).reshape(N, m), elapsed
+        )
+
+    def phase1(self, x0: np.ndarray, s_hat: np.ndarray, x_hat: np.ndarray) -> tuple[float, np.ndarray] | None:
+        """Phase 1 of P_i (as :class:`Phase1Problem`, without its duals): (σ*, c) minimising
+        σ ≥ −1 with every constraint relaxed by σ times its scale (inputs g, squared
+        deviations Δ² at t = 1..N−1, terminal β_s²/M), or ``None`` unless solved."""
+        import clarabel
+
+        N, n, nc = self.data.horizon, self.data.n, self.nc
+        xa, ua = self._affine(x0, s_hat)
+        xh = np.asarray(x_hat, dtype=float)
+        d2, kd = self.delta**2, 2.0 * self.delta
+        sig = np.eye(1, nc + 1, nc)
+        rows = [np.hstack([self.GUc, -self.gt[:, None]]), -sig]  # G u − g(1 + σ) ≤ 0; σ ≥ −1
+        rhs = [self.gt - self.Gb @ ua, np.ones(1)]
+        cones: list[Any] = [clarabel.NonnegativeConeT(self.gt.size + 1)]
+        for t in range(1, N):  # ‖x(t) − x̂(t)‖² ≤ Δ²(1 + σ), ρ = Δ²
+            v_lin = np.hstack([self.Xc[t * n : (t + 1) * n], np.zeros((n, 1))])
+            rows += [-d2 * sig, -kd * v_lin, -d2 * sig]
+            rhs.append(np.concatenate([[2 * d2], kd * (xa[t * n : (t + 1) * n] - xh[t]), [0.0]]))
+            cones.append(clarabel.SecondOrderConeT(n + 2))
+        A_t, b_t = self._terminal_rows(np.asarray(s_hat, dtype=float)[N], xa[N * n :], self.cap, np.array([self.cap]))
+        rows.append(A_t)
+        rhs.append(b_t)
+        cones.append(clarabel.SecondOrderConeT(n + 2))
+        q = np.zeros(nc + 1)
+        q[nc] = 1.0
+        P = self._sp.csc_matrix((nc + 1, nc + 1))
+        status, z = clarabel_solve(P, q, self._sp.csc_matrix(np.vstack(rows)), np.concatenate(rhs), cones)
+        if z is None:
+            return None
+        return float(z[nc]), z[:nc].reshape(N, self.data.m)
+
+
 class Phase1Problem:
     """Phase 1 of P_i for one degree and Δ, built once: minimise σ ≥ −1 subject to every
     constraint relaxed by σ times its scale — G u ≤ g(1 + σ), ‖x(t) − x̂_i(t)‖² ≤ Δ²(1 + σ)
@@ -314,8 +467,8 @@ class Agent:
     index: int
     neighbours: tuple[int, ...]
     x: np.ndarray
-    problem: LocalProblem
-    relaxed: LocalProblem
+    problem: DirectProblem
+    relaxed: DirectProblem
     plan: np.ndarray | None = None  # x_i*(k+t|k), t = 0..N, of the last solve
     outbox: np.ndarray | None = None
     inbox: dict[int, np.ndarray] = field(default_factory=dict)
@@ -404,12 +557,12 @@ class DmpcTrajectory:
 
 def make_agents(data: DmpcData, x0: np.ndarray) -> list[Agent]:
     """One agent per row of ``x0``; problems compiled once per distinct (degree, Δ)."""
-    cache: dict[tuple[int, float, bool], LocalProblem] = {}
+    cache: dict[tuple[int, float, bool], DirectProblem] = {}
 
-    def problem(d: int, delta: float, full: bool) -> LocalProblem:
+    def problem(d: int, delta: float, full: bool) -> DirectProblem:
         key = (d, delta, full)
         if key not in cache:
-            cache[key] = LocalProblem(data, d, delta, full=full)
+            cache[key] = DirectProblem(data, d, delta, full=full)
         return cache[key]
 
     agents = []
@@ -529,14 +682,31 @@ def simulate_linear_dmpc(data: DmpcData, x0: np.ndarray, *, steps: int) -> dict[
 
 # ----------------------------------------------------------------- a Dask engine
 
+BATCHES_PER_WORKER = 1
+"""Task batches per worker and step: more than one evens out agents whose solves cost more."""
+
 _WORKER_AGENTS: dict[tuple[int, int], Agent] = {}
 
 
-def _solve_batch(data: DmpcData, k: int, items: list[tuple[int, np.ndarray, dict[int, np.ndarray]]]) -> list[Any]:
-    """On a worker: the local problems of a batch of agents at step k.  Each agent's
-    problems are compiled once per worker (cached by the data object and its index)."""
-    out = []
-    for i, x, inbox in items:
+def _solve_batch(
+    data: DmpcData, k: int, indices: np.ndarray, X: np.ndarray, senders: np.ndarray, plans: np.ndarray
+) -> tuple[Any, ...]:
+    """On a worker: the local problems of a batch of agents at step k.
+
+    The batch travels as a few arrays (the agents, their states, and every plan their
+    inboxes need, each once), not as thousands of small ones: Dask sends each array as a
+    frame, so packing is what makes a step cheap to ship.  Each agent's problems are
+    built once per worker (cached by the data object and its index).  Returns the
+    results packed the same way (see :meth:`DaskEngine.__call__`)."""
+    t0 = time.perf_counter()
+    row = {int(j): r for r, j in enumerate(senders.tolist())}
+    N, n, m = data.horizon, data.n, data.m
+    K = len(indices)
+    ok, fb = np.zeros(K, dtype=bool), np.zeros(K, dtype=bool)
+    status: list[str] = []
+    c, x, u = np.zeros((K, N, m)), np.zeros((K, N + 1, n)), np.zeros((K, N, m))
+    own, times = np.zeros((K, N + 1, n)), np.zeros(K)
+    for b, i in enumerate(indices.tolist()):
         key = (id(data), i)
         a = _WORKER_AGENTS.get(key)
         if a is None:
@@ -544,10 +714,13 @@ def _solve_batch(data: DmpcData, k: int, items: list[tuple[int, np.ndarray, dict
                 _WORKER_AGENTS.clear()
             a = make_agents_subset(data, [i])[0]
             _WORKER_AGENTS[key] = a
-        a.x = x
-        a.inbox = inbox
-        out.append(a.solve(k, data.A))
-    return out
+        a.x = X[b]
+        a.inbox = {j: plans[row[j]] for j in (*a.neighbours, i)}
+        sol, used, _s_hat, mine = a.solve(k, data.A)
+        ok[b], fb[b] = sol.ok, used
+        status.append(sol.status)
+        c[b], x[b], u[b], own[b], times[b] = sol.c, sol.x, sol.u, mine, sol.solve_time
+    return ok, fb, status, c, x, u, own, times, time.perf_counter() - t0
 
 
 def make_agents_subset(data: DmpcData, indices: list[int]) -> list[Agent]:
@@ -560,12 +733,32 @@ def make_agents_subset(data: DmpcData, indices: list[int]) -> list[Agent]:
         cache = _PROBLEMS.setdefault(id(data), {})
         for key in (key_full, key_rel):
             if key not in cache:
-                cache[key] = LocalProblem(data, key[0], key[1], full=key[2])
+                cache[key] = DirectProblem(data, key[0], key[1], full=key[2])
         out.append(Agent(i, nb, np.zeros(data.n), cache[key_full], cache[key_rel]))
     return out
 
 
-_PROBLEMS: dict[int, dict[tuple[int, float, bool], LocalProblem]] = {}
+_PROBLEMS: dict[int, dict[tuple[int, float, bool], DirectProblem]] = {}
+
+
+def pack_batch(agents: list[Agent], chunk: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A batch for :func:`_solve_batch`: the agents, their states, the senders whose plans
+    their inboxes hold, and those plans, each once (a sender's message sits in every
+    receiver's inbox and in its own: the same array)."""
+    senders = np.unique(np.concatenate([np.array([*agents[i].neighbours, i]) for i in chunk.tolist()]))
+    plans = np.stack([agents[j].inbox[j] for j in senders.tolist()])
+    X = np.array([agents[i].x for i in chunk.tolist()])
+    return chunk, X, senders, plans
+
+
+def unpack_results(parts: list[tuple[Any, ...]]) -> list[Any]:
+    """The batches' packed results as one :data:`Engine` result list, in agent order."""
+    out: list[Any] = []
+    for ok, fb, status, c, x, u, own, times, _seconds in parts:
+        for b in range(len(ok)):
+            sol = LocalSolution(bool(ok[b]), status[b], c[b], x[b], u[b], float(times[b]))
+            out.append((sol, bool(fb[b]), np.zeros(0), own[b]))
+    return out
 
 
 class DaskEngine:
@@ -587,32 +780,35 @@ class DaskEngine:
 
         self._cluster = None
         if address == "local":
-            self._cluster = LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=processes, dashboard_address=None
-            )
+            import dask
+
+            # the workers' sampling profiler (every 10 ms) and GIL monitor (every 1 ms) cost
+            # CPU that a machine with as many workers as cores does not have spare
+            with dask.config.set(
+                {"distributed.worker.profile.enabled": False, "distributed.admin.system-monitor.gil.enabled": False}
+            ):
+                self._cluster = LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=processes, dashboard_address=None
+                )
             self.client = Client(self._cluster)
         else:
             self.client = Client(address)
-        self.batches = max(1, len(self.client.scheduler_info().get("workers", {})) or workers)
+        self.batches = BATCHES_PER_WORKER * max(1, len(self.client.scheduler_info().get("workers", {})) or workers)
         self._data = self.client.scatter(data, broadcast=True)
-        self.step_seconds: list[float] = []
+        self.step_seconds: list[float] = []  # per step: the engine's wall time
+        self.worker_seconds: list[float] = []  # per step: the slowest batch's compute time
 
     def __call__(self, k: int, agents: list[Agent]) -> list[Any]:
         t0 = time.perf_counter()
-        chunks = np.array_split(np.arange(len(agents)), self.batches)
-        futures = []
-        for chunk in chunks:
-            items = []
-            for i in chunk.tolist():
-                a = agents[i]
-                items.append((i, a.x, {j: a.inbox[j] for j in (*a.neighbours, a.index)}))
-            if items:
-                futures.append(self.client.submit(_solve_batch, self._data, k, items, pure=False))
-        out: list[Any] = []
-        for part in self.client.gather(futures):
-            out.extend(part)
+        futures = [
+            self.client.submit(_solve_batch, self._data, k, *pack_batch(agents, chunk), pure=False)
+            for chunk in np.array_split(np.arange(len(agents)), self.batches)
+            if chunk.size
+        ]
+        parts = self.client.gather(futures)
+        self.worker_seconds.append(max(p[-1] for p in parts))
         self.step_seconds.append(time.perf_counter() - t0)
-        return out
+        return unpack_results(parts)
 
     def close(self) -> None:
         """Shut the client (and a local cluster) down."""

@@ -492,13 +492,18 @@ def test_the_process_pool_gives_the_serial_answer(monkeypatch, name):
     assert initial("1") == initial("2")
 
 
-@given(seed=st.integers(0, 2**32 - 1), spread=st.sampled_from([0.02, 0.1, 0.3]))
-def test_the_direct_clarabel_searches_solve_the_cvxpy_problems(dmpc5, seed, spread):
-    """The eliminated forms of certify.dmpc.fastqp are the same problems as the cvxpy
-    formulations of protocols.dmpc: the k = 0 optimum and phase 1's σ* agree on random
-    data (a wrong row, sign or cone scaling would move them far apart)."""
-    from certify.dmpc.fastqp import FastLocal
-    from protocols.dmpc import DmpcData, LocalProblem, Phase1Problem
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    spread=st.sampled_from([0.02, 0.1, 0.3]),
+    wobble=st.sampled_from([0.01, 0.05, 0.4]),
+    mu=st.sampled_from([0.0, 1e-3]),
+)
+def test_the_direct_problems_are_the_cvxpy_problems(dmpc5, seed, spread, wobble, mu):
+    """protocols.dmpc.DirectProblem (the plan eliminated, posed for Clarabel) is the cvxpy
+    LocalProblem / Phase1Problem: the same feasibility verdict and the same optimum for
+    the full and the relaxed P_i, and the same σ* in phase 1, on random data (a wrong row,
+    sign or cone scaling would move them far apart)."""
+    from protocols.dmpc import DirectProblem, DmpcData, LocalProblem, Phase1Problem
 
     s = dmpc5.scenario
     rng = np.random.default_rng(seed)
@@ -507,28 +512,34 @@ def test_the_direct_clarabel_searches_solve_the_cvxpy_problems(dmpc5, seed, spre
     data = DmpcData.from_scenario(s)
     x0 = rng.uniform(-spread, spread, n)
     s_hat = rng.uniform(-d * spread, d * spread, (N + 1, n))
-    x_hat = x0 + rng.uniform(-0.05, 0.05, (N, n))
-    fast = FastLocal(s, d, 0.3)
-    u = fast.k0(x0, s_hat)
-    ref = LocalProblem(data, d, 0.3, full=False).solve(x0, s_hat)
-    assert u is not None and ref.ok
-    assert np.abs(u - ref.u).max() < 1e-5
-    got = fast.phase1(x0, s_hat, x_hat)
-    want = Phase1Problem(data, d, 0.3).solve(x0, s_hat, x_hat)
-    assert got is not None and want is not None
-    assert abs(got[0] - want["sigma"]) < 1e-5 * max(1.0, abs(want["sigma"]))
+    x_hat = x0 + rng.uniform(-wobble, wobble, (N, n))
+    x_hat[0] = x0
+    for full in (False, True):
+        got = DirectProblem(data, d, 0.3, full=full).solve(x0, s_hat, x_hat, mu=mu)
+        want = LocalProblem(data, d, 0.3, full=full).solve(x0, s_hat, x_hat, mu=mu)
+        note(f"full={full}: {got.status} / {want.status}")
+        assert got.ok == want.ok
+        if got.ok:
+            assert abs(float(np.sum(got.c**2)) - float(np.sum(want.c**2))) < 1e-6 * max(1.0, float(np.sum(want.c**2)))
+            assert np.abs(got.u - want.u).max() < 1e-4
+    ph = DirectProblem(data, d, 0.3).phase1(x0, s_hat, x_hat)
+    ref = Phase1Problem(data, d, 0.3).solve(x0, s_hat, x_hat)
+    assert ph is not None and ref is not None
+    assert abs(ph[0] - ref["sigma"]) < 1e-5 * max(1.0, abs(ref["sigma"]))
 
 
 def test_initial_feasibility_without_the_direct_searches_gives_the_same_k0_optimum(monkeypatch):
     """When the direct Clarabel searches fail, the cvxpy searches take over; the k = 0
-    optimum is unique, so its exact witness is the same either way."""
-    import certify.dmpc.fastqp as fastqp
+    optimum is unique, so its exact witness is the same either way, and it re-checks."""
     from certify.dmpc.certificates import certify_initial_feasibility
+    from protocols.dmpc import DirectProblem, LocalSolution
 
     s = loads_scenario(example_text("dmpc5"))
     fast, _ = certify_initial_feasibility(s)
-    monkeypatch.setattr(fastqp.FastLocal, "k0", lambda self, *a: None)
-    monkeypatch.setattr(fastqp.FastLocal, "phase1", lambda self, *a: None)
+    N, n, m = s.horizon, s.n, s.m
+    failed = LocalSolution(False, "solver error: test", np.zeros((N, m)), np.zeros((N + 1, n)), np.zeros((N, m)), 0.0)
+    monkeypatch.setattr(DirectProblem, "solve", lambda self, *a, **k: failed)
+    monkeypatch.setattr(DirectProblem, "phase1", lambda self, *a: None)
     slow, _ = certify_initial_feasibility(s)
     assert fast.status == slow.status == Status.PASS
     assert fast.witness["k0"] == slow.witness["k0"]

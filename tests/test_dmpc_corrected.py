@@ -346,10 +346,9 @@ def test_the_refutation_is_the_same_when_the_plans_run_on_workers(monkeypatch, s
 @given(seed=st.integers(0, 2**32 - 1))
 @settings(suppress_health_check=[HealthCheck.function_scoped_fixture])
 def test_the_direct_tracking_search_solves_the_cvxpy_problem(designed, seed):
-    """certify.dmpc.fastqp.FastTracking is the cvxpy tracking problem with the states
+    """certify.dmpc.corrected.FastTracking is the cvxpy tracking problem with the states
     eliminated: on random starts and references both give the same plan."""
-    from certify.dmpc.corrected import PLAN_MARGIN, _Search
-    from certify.dmpc.fastqp import FastTracking
+    from certify.dmpc.corrected import PLAN_MARGIN, FastTracking, _Search
 
     s = designed.scenario
     ref = reference(s)

@@ -24,7 +24,6 @@ import numpy as np
 
 from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status
-from certify.dmpc.fastqp import FastLocal
 from certify.dmpc.pool import map_agents
 from certify.dmpc.search import k0_optimum, null_space
 from certify.input.scenario import Scenario
@@ -421,7 +420,7 @@ def certify_initial_feasibility(
 ) -> tuple[Certificate, list[list[tuple[Fraction, ...]]] | None]:
     """Every P_i at k = 0 (exact optimum by KKT) and at k = 1 (exactly feasible point)."""
     say = say or (lambda _m: None)
-    from protocols.dmpc import DmpcData, LocalProblem
+    from protocols.dmpc import DirectProblem, DmpcData, LocalProblem
 
     ident, title = "dmpc.initial_feasibility", "Initial feasibility (k = 0 and k = 1)"
     st = (
@@ -454,15 +453,15 @@ def certify_initial_feasibility(
         return LocalProblem(data, d, float(delta), full=full)
 
     @cache
-    def fast(d: int, delta: Fraction) -> FastLocal:
-        return FastLocal(s, d, float(delta))
+    def direct(d: int, delta: Fraction, full: bool) -> DirectProblem:
+        return DirectProblem(data, d, float(delta), full=full)
 
     def task0(i: int) -> tuple[Any, ...]:
         ld = k0_local(s, i)
         x0, sh = _fl(ld.x0), np.array([_fl(v) for v in ld.s_hat])
-        guess = fast(ld.degree, ld.delta).k0(x0, sh)  # Clarabel directly; cvxpy if that fails
-        opt = k0_optimum(s, ld, guess.tolist()) if guess is not None else None
-        if opt is None:
+        guess = direct(ld.degree, ld.delta, False).solve(x0, sh)  # Clarabel directly
+        opt = k0_optimum(s, ld, guess.u.tolist()) if guess.ok else None
+        if opt is None:  # the cvxpy formulation
             sol = prob(ld.degree, ld.delta, False).solve(x0, sh)
             if not sol.ok:
                 return ("undecided", f"the initialisation problem of agent {i + 1} was not solved ({sol.status})")
@@ -486,7 +485,9 @@ def certify_initial_feasibility(
         found = None
         status = ""
         assert ld.x_hat is not None
-        quick = fast(ld.degree, ld.delta).phase1(_fl(ld.x0), *(np.array([_fl(v) for v in w]) for w in (ld.s_hat, ld.x_hat)))
+        quick = direct(ld.degree, ld.delta, True).phase1(
+            _fl(ld.x0), *(np.array([_fl(v) for v in w]) for w in (ld.s_hat, ld.x_hat))
+        )
         if quick is not None and quick[0] < 0:  # the most robust point: largest uniform slack
             found = _exact_point(s, ld, quick[1])
             status = f"phase 1: σ* = {quick[0]:.3g}"
