@@ -793,17 +793,27 @@ class DaskEngine:
             self.client = Client(self._cluster)
         else:
             self.client = Client(address)
-        self.batches = BATCHES_PER_WORKER * max(1, len(self.client.scheduler_info().get("workers", {})) or workers)
+        self._workers = sorted(self.client.scheduler_info().get("workers", {}))
+        self.batches = BATCHES_PER_WORKER * max(1, len(self._workers) or workers)
         self._data = self.client.scatter(data, broadcast=True)
         self.step_seconds: list[float] = []  # per step: the engine's wall time
         self.worker_seconds: list[float] = []  # per step: the slowest batch's compute time
 
     def __call__(self, k: int, agents: list[Agent]) -> list[Any]:
         t0 = time.perf_counter()
+        chunks = [c for c in np.array_split(np.arange(len(agents)), self.batches) if c.size]
+        # batch b on worker b mod W: the scheduler need not place (or steal) anything
         futures = [
-            self.client.submit(_solve_batch, self._data, k, *pack_batch(agents, chunk), pure=False)
-            for chunk in np.array_split(np.arange(len(agents)), self.batches)
-            if chunk.size
+            self.client.submit(
+                _solve_batch,
+                self._data,
+                k,
+                *pack_batch(agents, chunk),
+                pure=False,
+                workers=[self._workers[b % len(self._workers)]] if self._workers else None,
+                allow_other_workers=True,
+            )
+            for b, chunk in enumerate(chunks)
         ]
         parts = self.client.gather(futures)
         self.worker_seconds.append(max(p[-1] for p in parts))
