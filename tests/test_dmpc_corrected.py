@@ -343,26 +343,36 @@ def test_the_refutation_is_the_same_when_the_plans_run_on_workers(monkeypatch, s
     assert cert.status is Status.FAIL and cert.witness == serial.witness
 
 
-@given(seed=st.integers(0, 2**32 - 1))
+@given(seed=st.integers(0, 2**32 - 1), shrink=st.sampled_from([1.0, 0.5, 3.0]))
 @settings(suppress_health_check=[HealthCheck.function_scoped_fixture])
-def test_the_direct_tracking_search_solves_the_cvxpy_problem(designed, seed):
-    """certify.dmpc.corrected.FastTracking is the cvxpy tracking problem with the states
-    eliminated: on random starts and references both give the same plan."""
-    from certify.dmpc.corrected import PLAN_MARGIN, FastTracking, _Search
+def test_the_direct_tracking_problem_is_the_cvxpy_problem(designed, seed, shrink):
+    """protocols.dmpc_corrected.DirectTracking is the cvxpy tracking problem with the
+    states eliminated: on random starts (some too far to reach the reference) both agree
+    on feasibility, the plan and the optimal cost, with and without the certificate's
+    shrunk bounds."""
+    from certify.dmpc.corrected import PLAN_MARGIN, _Search
+    from protocols.dmpc_corrected import DirectTracking, TrackingProblem
 
     s = designed.scenario
     ref = reference(s)
     rng = np.random.default_rng(seed)
     i = int(rng.integers(0, s.agents))
     N = s.horizon
-    x0 = np.array([float(v) for v in s.x0[i]]) * rng.uniform(0.5, 1.0)
+    x0 = np.array([float(v) for v in s.x0[i]]) * shrink + rng.uniform(-0.05, 0.05, s.n)
     r = np.array(ref.r.floats(i, 0, N + 1))
     nu = np.array(ref.nu.floats(i, 0, N))
-    got = FastTracking(s, PLAN_MARGIN).plan(x0, r, nu)
+    data = CorrectedData.from_scenario(s)
+    st, u, J, _ = DirectTracking(data).solve(x0, r, nu)
+    st_ref, u_ref, J_ref, _ = TrackingProblem(data).solve(x0, r, nu)
+    note(f"{st} / {st_ref}")
+    assert (u is None) == (u_ref is None)
+    if u is not None:
+        assert np.abs(u - u_ref).max() < 1e-4 and abs(J - J_ref) < 1e-6 * max(1.0, J_ref)
     search = _Search(s)
     search.set(s, ref, i)
     search.x0.value = x0
     want = search.plan()
+    _st, got, _J, _ = DirectTracking(data, PLAN_MARGIN).solve(x0, r, nu)
     assert (got is None) == (want is None)
     if got is not None:
-        assert np.abs(got - want).max() < 1e-4 * max(1.0, np.abs(want).max())
+        assert np.abs(got - want).max() < 1e-4

@@ -17,9 +17,7 @@ from fractions import Fraction
 from functools import cache, partial
 from typing import Any
 
-import clarabel
 import numpy as np
-import scipy.sparse as sp
 
 from certify.certificate import Certificate, Status
 from certify.dmpc.pool import map_agents
@@ -30,10 +28,9 @@ from certify.trusted.dmpc_corrected import (
     correction_map,
     farkas_gap,
     plan_check,
-    predictor,
 )
 from certify.trusted.exact import format_rational, rationalise
-from protocols.dmpc import clarabel_solve
+from protocols.dmpc_corrected import CorrectedData, DirectTracking
 
 __all__ = [
     "PLAN_MARGIN",
@@ -87,42 +84,6 @@ def certify_reference(s: Scenario, ref: Reference) -> Certificate:
 
 
 # ----------------------------------------------------------------- dmpc.initial_feasibility
-
-
-class FastTracking:
-    """The corrected scheme's initial tracking problem of one agent, posed for Clarabel.
-
-    min Σ_{t<N} ‖x(t) − r(t)‖² + ‖u(t) − ν(t)‖² over u, subject to G u(t) ≤ (1 − margin)·g
-    and x(N) = r(N), with x = P_x x(0) + P_u u eliminated by the float image of the exact
-    predictor (the same for every agent).  Returns the float inputs, or ``None`` when the
-    status is not ``Solved`` (the caller then searches with cvxpy, which also finds the
-    closest reachable point a refutation needs).
-    """
-
-    def __init__(self, s: Scenario, margin: float) -> None:
-        N, n, m = s.horizon, s.n, s.m
-        self.N, self.n, self.m = N, n, m
-        P, _GN = predictor(s)
-        F = np.array([float(v) for v in P.entries()], dtype=float).reshape(P.nrows(), P.ncols())
-        self.Px, Pu = F[:, :n], F[:, n:]
-        Pt, self.PuN = Pu[: N * n], Pu[N * n :]
-        self.Pt = Pt
-        nu = N * m
-        self.P = sp.csc_matrix(sp.triu(2.0 * (Pt.T @ Pt + np.eye(nu))))
-        G = np.array([[float(v) for v in r] for r in s.u_H])
-        g = np.array([float(v) for v in s.u_h])
-        self.A = sp.csc_matrix(np.vstack([self.PuN, np.kron(np.eye(N), G)]))
-        self.b_ineq = np.tile((1.0 - margin) * g, N)
-        self.cones = [clarabel.ZeroConeT(n), clarabel.NonnegativeConeT(self.b_ineq.size)]
-
-    def plan(self, x0: np.ndarray, r: np.ndarray, nu: np.ndarray) -> np.ndarray | None:
-        """Agent i's float inputs (N × m) from x_i(0), r_i(0..N) ((N+1) × n) and ν_i(0..N−1)."""
-        N, n = self.N, self.n
-        free = self.Px @ x0
-        q = 2.0 * (self.Pt.T @ (free[: N * n] - r[:N].ravel()) - nu.ravel())
-        b = np.concatenate([r[N] - free[N * n :], self.b_ineq])
-        _status, sol = clarabel_solve(self.P, q, self.A, b, self.cones)
-        return None if sol is None else sol.reshape(N, self.m)
 
 
 class _Search:
@@ -197,11 +158,11 @@ def certify_initial_corrected(
                 "a rounded plan cannot be corrected to meet x_i(N) = r_i(N) exactly; a longer horizon may help"
             ),
         ), None
-    fast = FastTracking(s, PLAN_MARGIN)
+    fast = DirectTracking(CorrectedData.from_scenario(s), PLAN_MARGIN)
     search = cache(partial(_Search, s))  # compiled only if the direct search fails
 
     def task(i: int) -> tuple[Any, ...]:
-        uf = fast.plan(
+        _status, uf, _cost, _dt = fast.solve(
             np.array([float(v) for v in s.x0[i]]),
             np.array(ref.r.floats(i, 0, s.horizon + 1)),
             np.array(ref.nu.floats(i, 0, s.horizon)),
