@@ -478,7 +478,7 @@ def test_algorithm_2_on_a_dask_cluster_equals_the_serial_run():
 def test_the_process_pool_gives_the_serial_answer(monkeypatch, name):
     """Initial feasibility on two forked workers equals the serial run, witness for
     witness (every local solve is made without warm starts)."""
-    import certify.dmpc.pool as pool
+    import certify.trusted.pool as pool
 
     s = loads_scenario(example_text(name))
 
@@ -571,3 +571,31 @@ def test_sparse_graph_operations_equal_the_dense_kronecker_forms(g, seed):
     assert np.isclose(ops.lyapunov(X, S), x @ np.kron(L, S) @ x)
     assert np.isclose(ops.disagreement(X), np.linalg.norm(Pi @ x))
     assert ops.norm_bound() >= np.linalg.norm(L, 2) - 1e-9
+
+
+@pytest.mark.parametrize("name", ["dmpc5", "dmpc5_admissible", "dmpc5_designed"])
+def test_the_checker_on_workers_finds_what_the_serial_checker_finds(monkeypatch, name):
+    """certify check's per-agent loops on two forked workers: the same findings, word for
+    word, for an intact bundle and for one whose witness was edited (a refusal raised in a
+    worker reaches the parent as the same refusal)."""
+    import certify.trusted.pool as pool
+
+    r = run_certificates(loads_scenario(example_text(name)))
+    b = make_bundle(r, crosscheck={"ran": False, "reason": "t"}, command="t")
+    bad = copy.deepcopy(b)
+    cert = next(c for c in bad["certificates"] if c["id"] == "dmpc.initial_feasibility")
+    w = cert["witness"]
+    if "plans" in w:
+        w["plans"][-1][0][0] = format_rational(Fraction(w["plans"][-1][0][0]) + Fraction(1, 10**6))
+    else:
+        w["k0"][-1]["c"][0][0] = format_rational(Fraction(w["k0"][-1]["c"][0][0]) + Fraction(1, 10**9))
+    bad["certificates_sha256"] = certificates_sha256(bad["certificates"])
+
+    def findings(bundle: dict, workers: str) -> list[tuple[str, bool, str]]:
+        monkeypatch.setenv("MASCERT_WORKERS", workers)
+        monkeypatch.setattr(pool, "MIN_PARALLEL", 1 if workers != "1" else 10**9)
+        return [(f.subject, f.ok, f.detail) for f in check_bundle(bundle)]
+
+    for bundle in (b, bad):
+        assert findings(bundle, "1") == findings(bundle, "2")
+    assert not dict((s, ok) for s, ok, _ in findings(bad, "2"))["dmpc.initial_feasibility"]

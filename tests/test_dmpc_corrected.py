@@ -332,7 +332,7 @@ def test_the_refutation_is_the_same_when_the_plans_run_on_workers(monkeypatch, s
     """The failed agent's search may run in a forked worker; the refutation is rebuilt in
     the parent from that agent's own data, so the FAIL and its Farkas vector are those of
     the serial run."""
-    import certify.dmpc.pool as pool
+    import certify.trusted.pool as pool
     from certify.dmpc.corrected import certify_initial_corrected
 
     s = short.scenario

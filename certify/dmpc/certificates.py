@@ -24,7 +24,6 @@ import numpy as np
 
 from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status
-from certify.dmpc.pool import map_agents
 from certify.dmpc.search import k0_optimum, null_space
 from certify.input.scenario import Scenario
 from certify.trusted.dmpc_model import (
@@ -59,6 +58,7 @@ from certify.trusted.exact import (
     transpose,
 )
 from certify.trusted.margins import search_margin
+from certify.trusted.pool import map_agents
 from certify.trusted.proofs import is_negative_definite, is_positive_definite
 
 __all__ = ["DmpcResult", "certify_dmpc", "MAX_REFUTATION_DIM", "K1_MARGIN"]

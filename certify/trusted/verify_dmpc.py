@@ -37,6 +37,7 @@ from certify.trusted.exact import (
     transpose,
 )
 from certify.trusted.margins import bracket_holds
+from certify.trusted.pool import map_agents
 from certify.trusted.proofs import is_negative_definite, is_positive_definite, lambda_max_at_most
 from certify.trusted.scenario import Scenario
 from certify.trusted.verify_base import (
@@ -246,8 +247,9 @@ def _k0_plans(s: Scenario, w: dict[str, Any]) -> list[list[tuple[Fraction, ...]]
     k0 = w.get("k0")
     require(isinstance(k0, list) and len(k0) == s.agents, "one k0 entry per agent is needed")
     assert isinstance(k0, list)
-    plans = []
-    for i, e in enumerate(k0):
+
+    def one(i: int) -> list[tuple[Fraction, ...]]:
+        e = k0[i]
         ld = k0_local(s, i)
         require(isinstance(e, dict), f"agent {i + 1}: the k0 entry is malformed")
         c = [tuple(rational_list(row, "c", length=s.m)) for row in _rows(e.get("c"), s.horizon, f"agent {i + 1}: c")]
@@ -264,8 +266,9 @@ def _k0_plans(s: Scenario, w: dict[str, Any]) -> list[list[tuple[Fraction, ...]]
         )
         lam = rational_list(e.get("multipliers"), f"agent {i + 1}: multipliers", length=len(active))
         require(k0_kkt_holds(s, ld, c, lam, active), f"agent {i + 1}: the k = 0 plan is not the exact optimum (KKT)")
-        plans.append(plan(s, ld, c)[0])
-    return plans
+        return plan(s, ld, c)[0]
+
+    return list(map_agents(one, s.agents, what="check: k = 0 optima"))
 
 
 def _rows(v: Any, count: int, what: str) -> list[Any]:
@@ -278,14 +281,16 @@ def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     w = c["witness"]
     plans = _k0_plans(s, w)
     k1w = _rows(w.get("k1"), s.agents, "k1")
-    slacks: list[Fraction] = []
-    ld: LocalData
-    for i, e in enumerate(k1w):
-        ld = k1_local(s, plans, i)
-        cs = [tuple(rational_list(row, "c", length=s.m)) for row in _rows(e, s.horizon, f"agent {i + 1}: c at k = 1")]
+
+    def one(i: int) -> Fraction:
+        ld: LocalData = k1_local(s, plans, i)
+        rows = _rows(k1w[i], s.horizon, f"agent {i + 1}: c at k = 1")
+        cs = [tuple(rational_list(row, "c", length=s.m)) for row in rows]
         bad, slack = local_slack(s, ld, cs)
         require(not bad, f"agent {i + 1}: P_i at k = 1 is violated ({', '.join(bad[:3])})")
-        slacks.append(slack)
+        return slack
+
+    slacks = list(map_agents(one, s.agents, what="check: k = 1 points"))
     return Verified("k = 0 plans are the exact optima (KKT); every P_i at k = 1 holds exactly at the witness", min(slacks))
 
 
@@ -341,14 +346,16 @@ def _v_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verifi
     assert W is not None
     raw = _rows(w.get("plans"), s.agents, "plans")
     stored_J = rational_list(w.get("J"), "J", length=s.agents)
-    slacks, costs = [], []
-    for i, p in enumerate(raw):
-        u = [tuple(rational_list(row, "u", length=s.m)) for row in _rows(p, s.horizon, f"agent {i + 1}: plan")]
+
+    def one(i: int) -> tuple[Fraction, Fraction]:
+        u = [tuple(rational_list(row, "u", length=s.m)) for row in _rows(raw[i], s.horizon, f"agent {i + 1}: plan")]
         bad, slack, cost = plan_check(s, ref, i, corrected_plan(s, ref, i, u, W))
         require(not bad, f"agent {i + 1}: the corrected plan breaks {', '.join(bad[:3])}")
         require(cost == stored_J[i], f"agent {i + 1}: J differs from the plan's exact cost")
-        slacks.append(slack)
-        costs.append(cost)
+        return slack, cost
+
+    pairs = list(map_agents(one, s.agents, what="check: corrected plans"))
+    slacks, costs = [p[0] for p in pairs], [p[1] for p in pairs]
     ctx.cache["J"] = costs
     return Verified("every agent's corrected plan keeps u ∈ U and ends exactly at r_i(N)", min(slacks))
 

@@ -1,7 +1,8 @@
-"""Per-agent loops of the distributed certificates on a pool of forked processes.
+"""Per-agent loops on a pool of forked processes, for the certificates and the checker.
 
 The initial-feasibility certificates solve one small problem per agent and check its
-answer exactly; agents are independent, so the loop runs on ``workers`` processes.
+answer exactly, and ``certify check`` re-checks one witness per agent; agents are
+independent, so such a loop runs on ``workers`` processes (standard library only).
 Every solve is made without warm starts, so an agent's answer depends on its own data
 only and the pool returns exactly what the serial loop would, in agent order (tested).
 The pool needs the ``fork`` start method (Linux): the per-agent function and its data are
@@ -11,6 +12,7 @@ short, it runs in this process.
 
 from __future__ import annotations
 
+import builtins
 import multiprocessing as mp
 import os
 import time
@@ -25,9 +27,28 @@ MIN_PARALLEL = 200
 _TASK: Callable[[int], Any] | None = None
 
 
-def _call(i: int) -> Any:
+def _call(i: int) -> tuple[bool, Any]:
+    """(True, result) or (False, (exception class name, message)): an exception travels
+    as text, since not every exception can be rebuilt from its pickle."""
     assert _TASK is not None
-    return _TASK(i)
+    try:
+        return True, _TASK(i)
+    except Exception as exc:  # noqa: BLE001 - re-raised in the parent by _reraise
+        return False, (type(exc).__name__, str(exc))
+
+
+def _reraise(name: str, message: str) -> None:
+    """Raise in the parent what a worker raised: the checker's refusal as itself, a
+    built-in error as its class, anything else as a ValueError naming it (every one of
+    them ends a check as a failure)."""
+    from certify.trusted.verify_base import Refused
+
+    if name == "Refused":
+        raise Refused(message)
+    cls = getattr(builtins, name, None)
+    if isinstance(cls, type) and issubclass(cls, Exception):
+        raise cls(message)
+    raise ValueError(f"{name}: {message}")
 
 
 def default_workers() -> int:
@@ -74,8 +95,10 @@ def map_agents(
     try:
         with mp.get_context("fork").Pool(w) as pool:
             chunk = max(1, min(64, count // (8 * w)))
-            for i, out in enumerate(pool.imap(_call, range(count), chunksize=chunk)):
+            for i, (ok, out) in enumerate(pool.imap(_call, range(count), chunksize=chunk)):
                 tick(i)
+                if not ok:
+                    _reraise(*out)
                 yield out
     finally:
         _TASK = None
