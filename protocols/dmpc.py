@@ -291,7 +291,8 @@ class DirectProblem:
         self.Gb = np.kron(np.eye(N), data.G)
         self.GUc = self.Gb @ self.Uc
         self.gt = np.tile(data.g, N)
-        self.root = np.sqrt(degree) * np.linalg.cholesky(data.S2).T  # d·xᵀS2x = ‖root·x‖²
+        w, V = np.linalg.eigh(data.S2)  # d·xᵀS2x = ‖root·x‖² (eigh: S2 may be singular)
+        self.root = np.sqrt(degree) * (np.sqrt(np.clip(w, 0.0, None))[:, None] * V.T)
         self.cap = data.beta2_over_M
         self._P = sp.csc_matrix(2.0 * np.eye(nc))
         self._sp = sp

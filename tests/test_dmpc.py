@@ -599,3 +599,28 @@ def test_the_checker_on_workers_finds_what_the_serial_checker_finds(monkeypatch,
     for bundle in (b, bad):
         assert findings(bundle, "1") == findings(bundle, "2")
     assert not dict((s, ok) for s, ok, _ in findings(bad, "2"))["dmpc.initial_feasibility"]
+
+
+def test_a_singular_s2_is_simulated_not_crashed():
+    """S2 ⪰ 0 but singular (the terminal constraint stays convex): the direct problem
+    factors it by its eigenvalues and the cross-check runs (a Cholesky factor would not
+    exist); its plans match the cvxpy formulation's."""
+    import tomllib
+
+    from protocols.dmpc import DirectProblem, DmpcData, LocalProblem
+
+    doc = tomllib.loads(example_text("dmpc5"))
+    S2 = [["1" if a == b else "0" for b in range(5)] for a in range(5)]
+    S2[4][4] = "0"
+    doc["dmpc"]["S2"] = S2
+    s = scenario_from_dict(doc)
+    out = dmpc_crosscheck(run_certificates(s))
+    assert out["ran"] and out["families"]["undisturbed"]["steps"] == s.steps
+    data = DmpcData.from_scenario(s)
+    x0 = np.array([float(v) for v in s.x0[0]])
+    s_hat = np.tile(x0, (s.horizon + 1, 1)) * 2
+    got = DirectProblem(data, 2, 0.3).solve(x0, s_hat, np.tile(x0, (s.horizon, 1)))
+    want = LocalProblem(data, 2, 0.3).solve(x0, s_hat, np.tile(x0, (s.horizon, 1)))
+    assert got.ok == want.ok
+    if got.ok:
+        assert np.abs(got.u - want.u).max() < 1e-4
