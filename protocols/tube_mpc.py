@@ -141,8 +141,27 @@ class TubeMPC:
         self.problem = cp.Problem(cp.Minimize(cp.sum_squares(self.c)), cons)
         self._cp = cp
 
+    def zero_is_feasible(self, x: np.ndarray) -> bool:
+        """Whether c = 0 (the linear protocol over the horizon) meets every constraint of
+        Problem 2 from x.  The cost is ‖c‖², so then c = 0 is the unique optimum and no
+        solve is needed: on big graphs the QP's cone couples every agent (a dense KKT
+        factor: 230 s a step at M = 100, N = 40), while this is N matrix-vector products."""
+        d = self.d
+        for t in range(d.horizon):
+            if np.any(d.G @ (d.LK @ x) > d.tightened[t]):
+                return False
+            x = d.Phi @ x
+        if d.F is not None and d.f is not None:
+            return bool(np.all(d.F @ (d.T @ x) <= d.f))
+        assert d.P is not None and d.alpha is not None
+        X = x.reshape(d.agents, d.n)
+        dev = X - X.mean(axis=0)  # Πx, agent by agent
+        return float(np.einsum("ia,ab,ib->", dev, d.P, dev)) <= d.alpha
+
     def solve(self, x: np.ndarray) -> tuple[np.ndarray | None, str, float]:
         """Optimal c-sequence (N × Mm) or None, the status, and Clarabel's solve time."""
+        if self.zero_is_feasible(x):
+            return np.zeros((self.d.horizon, self.d.Bbig.shape[1])), "optimal", 0.0
         self.x0.value = x
         try:
             with warnings.catch_warnings():

@@ -183,3 +183,46 @@ def test_an_unstable_agreed_mode_does_not_break_the_simulation():
     for fam in cc["families"].values():
         assert fam["infeasible_steps"] == []
         assert fam["tail_within_bound"]
+
+
+_RUNS: dict = {}
+
+
+def _terminal_run(terminal: str):
+    """The oscillators example with the given terminal set (certified once per session)."""
+    import tomllib
+
+    if terminal not in _RUNS:
+        doc = tomllib.loads(example_text("oscillators"))
+        doc["mpc"]["terminal"] = terminal
+        _RUNS[terminal] = run_certificates(scenario_from_dict(doc))
+    return _RUNS[terminal]
+
+
+@given(scale=st.floats(0.01, 30.0), seed=st.integers(0, 2**32 - 1))
+@settings(max_examples=25, deadline=None)
+def test_the_zero_shortcut_is_the_qp_optimum(scale, seed):
+    """When c = 0 meets every constraint, the QP's optimum is c = 0 (its cost is ‖c‖²); when
+    the shortcut says no, the QP's optimum is not 0 (or the QP is infeasible): the two
+    agree on random states near and far from agreement, for both terminal sets."""
+    import warnings
+
+    import cvxpy as cp
+
+    for terminal in ("polytope", "ellipsoid"):
+        r = _terminal_run(terminal)
+        d = problem_data(r)
+        rng = np.random.default_rng(seed)
+        x = np.array([float(v) for row in r.scenario.x0 for v in row]) * scale + rng.normal(0, 0.01 * scale, d.Phi.shape[0])
+        mpc = TubeMPC(d)
+        mpc.x0.value = x
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            mpc.problem.solve(solver=cp.CLARABEL)
+        note(f"{terminal}: zero feasible {mpc.zero_is_feasible(x)}, QP {mpc.problem.status}")
+        if mpc.zero_is_feasible(x):
+            assert mpc.problem.status == cp.OPTIMAL and float(np.abs(mpc.c.value).max()) < 1e-6
+            c, status, _ = mpc.solve(x)
+            assert status == "optimal" and c is not None and not c.any()
+        elif mpc.problem.status == cp.OPTIMAL:
+            assert float(np.sum(mpc.c.value**2)) > 0
