@@ -39,24 +39,38 @@ def problem_data(result: RunResult) -> Any:
     tm, term = tube.model, tube.terminal
     s = result.scenario
     M, n, N = tm.M, tm.n, tm.N
-    Bbig = np.kron(np.eye(M), np.array(s.B, dtype=float))
-    F = f = P = alpha = None
+    import scipy.sparse as sp
+
+    rows = s.graph.laplacian_rows()
+    L = sp.csr_matrix(
+        (
+            [float(v) for r in rows for v in r.values()],
+            ([i for i, r in enumerate(rows) for _ in r], [j for r in rows for j in r]),
+        ),
+        shape=(M, M),
+    )
+    A = np.array([[float(v) for v in r] for r in s.A])
+    B = np.array([[float(v) for v in r] for r in s.B])
+    K = np.array([[float(v) for v in r] for r in tm.K])
+    eye = sp.identity(M, format="csr")
+    F = f = P = alpha = T = None
     if term.kind == "polytope":
         F = np.array(term.data["F"], dtype=float) / term.data["scale"]
         f = np.array(term.data["f"], dtype=float) / term.data["scale"]
+        T = _f(tm.T)
     else:
         P = np.array([[float(v) for v in r] for r in term.data["P"]])
         alpha = float(term.data["alpha"])
     return TubeProblemData(
-        Phi=_f(tm.Phi),
-        Bbig=Bbig,
-        LK=_f(tm.LK),
-        G=_f(tm.G),
+        Phi=(sp.kron(eye, A) + sp.kron(L, B @ K)).tocsr(),
+        Bbig=sp.kron(eye, B, format="csr"),
+        LK=sp.kron(L, K, format="csr"),
+        G=sp.kron(eye, np.array([[float(v) for v in r] for r in s.u_H]), format="csr"),
         g=np.array(tm.g, dtype=float),
         tightened=np.array([[float(v) for v in tm.tightened_bounds(t)] for t in range(N + 1)]),
         F=F,
         f=f,
-        T=_f(tm.T),
+        T=T,
         horizon=N,
         agents=M,
         n=n,

@@ -70,9 +70,10 @@ def make_family(
             # the input row closest to its bound after a nominal step is pushed further
             nominal = R @ (phi @ x)
             r = int(np.argmax(nominal))
+            row = R[[r]].toarray().ravel() if hasattr(R, "toarray") else np.asarray(R[r])  # sparse or dense
             w = np.empty(agents * n)
             for a in range(agents):
-                coef = R[r, a * n : (a + 1) * n]
+                coef = row[a * n : (a + 1) * n]
                 w[a * n : (a + 1) * n] = vertices[int(np.argmax(vertices @ coef))]
             return w
 

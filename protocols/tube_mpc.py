@@ -12,6 +12,7 @@ from __future__ import annotations
 import time
 import warnings
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -33,17 +34,18 @@ __all__ = [
 
 @dataclass(frozen=True)
 class TubeProblemData:
-    """Float data of Problem 2 (from the exact model)."""
+    """Float data of Problem 2 (from the exact model).  Φ, I⊗B, L⊗K and the stacked input
+    rows are scipy sparse matrices (O(|E|) entries; dense ones also work)."""
 
-    Phi: np.ndarray  # Mn × Mn
-    Bbig: np.ndarray  # Mn × Mm, I ⊗ B
-    LK: np.ndarray  # Mm × Mn, L ⊗ K
-    G: np.ndarray  # rows of U (stacked over agents)
+    Phi: Any  # Mn × Mn, I⊗A + L⊗BK
+    Bbig: Any  # Mn × Mm, I ⊗ B
+    LK: Any  # Mm × Mn, L ⊗ K
+    G: Any  # rows of U (stacked over agents)
     g: np.ndarray
     tightened: np.ndarray  # (N+1) × rows: g − σ_t
     F: np.ndarray | None  # polytopic terminal set: rows in z-coordinates
     f: np.ndarray | None
-    T: np.ndarray  # x ↦ z
+    T: np.ndarray | None  # x ↦ z (polytopic terminal sets only)
     horizon: int
     agents: int
     n: int
@@ -132,12 +134,17 @@ class TubeMPC:
             cons.append(d.G @ u <= d.tightened[t])
             x = d.Phi @ x + d.Bbig @ self.c[t]
         if d.F is not None and d.f is not None:
+            assert d.T is not None
             cons.append(d.F @ (d.T @ x) <= d.f)
         else:  # one second-order cone: ‖(I⊗R)ᵀΠx‖ ≤ √α with P = RRᵀ
             assert d.P is not None and d.alpha is not None
+            import scipy.sparse as sp
+
             R = np.linalg.cholesky((d.P + d.P.T) / 2)
-            Pi = _projector(d)
-            cons.append(cp.norm(np.kron(np.eye(d.agents), R.T) @ (Pi @ x)) <= np.sqrt(d.alpha))
+            mean = sp.kron(np.ones((1, d.agents)) / d.agents, np.eye(d.n), format="csr")  # x ↦ x̄
+            spread = sp.kron(np.ones((d.agents, 1)), np.eye(d.n), format="csr")  # x̄ ↦ 1⊗x̄
+            dev = x - spread @ (mean @ x)  # Πx without an Mn × Mn matrix
+            cons.append(cp.norm(sp.kron(sp.identity(d.agents), R.T, format="csr") @ dev) <= np.sqrt(d.alpha))
         self.problem = cp.Problem(cp.Minimize(cp.sum_squares(self.c)), cons)
         self._cp = cp
 
@@ -152,6 +159,7 @@ class TubeMPC:
                 return False
             x = d.Phi @ x
         if d.F is not None and d.f is not None:
+            assert d.T is not None
             return bool(np.all(d.F @ (d.T @ x) <= d.f))
         assert d.P is not None and d.alpha is not None
         X = x.reshape(d.agents, d.n)
@@ -188,9 +196,8 @@ def simulate(
     """Algorithm 1 in closed loop with x⁺ = Φx + (I⊗B)c + w."""
     mpc = mpc or TubeMPC(d)
     traj = Trajectory(family)
-    Pi = _projector(d)
     x = np.array(x0, dtype=float)
-    dev = Pi @ x  # the disagreement part, propagated on its own: ΠΦ = ΦΠ
+    dev = _project(d, x)  # the disagreement part, propagated on its own: ΠΦ = ΦΠ
     prev: np.ndarray | None = None
     for k in range(steps):
         traj.states.append(x.copy())
@@ -214,23 +221,23 @@ def simulate(
         x = d.Phi @ x + d.Bbig @ c + w
         # projected again every step: a rounding error along the consensus subspace would
         # otherwise grow with an unstable A (2.47^88 · 1e-17 ≈ 1e17 was seen) and swamp Πx
-        dev = Pi @ (d.Phi @ dev + d.Bbig @ c + w)
+        dev = _project(d, d.Phi @ dev + d.Bbig @ c + w)
         prev = plan
     return traj
 
 
-def _projector(d: TubeProblemData) -> np.ndarray:
-    """Π = (I − 11ᵀ/M) ⊗ I_n."""
-    M = d.agents
-    return np.kron(np.eye(M) - np.ones((M, M)) / M, np.eye(d.n))
+def _project(d: TubeProblemData, x: np.ndarray) -> np.ndarray:
+    """Πx = ((I − 11ᵀ/M) ⊗ I_n)x: every agent's deviation from the average (no Mn × Mn
+    matrix)."""
+    X = np.asarray(x).reshape(d.agents, d.n)
+    return (X - X.mean(axis=0)).reshape(-1)
 
 
 def simulate_linear(d: TubeProblemData, x0: np.ndarray, disturbance: object, *, steps: int, family: str) -> Trajectory:
     """The linear protocol u = (L⊗K)x (no constraints enforced), for comparison."""
     traj = Trajectory(family)
-    Pi = _projector(d)
     x = np.array(x0, dtype=float)
-    dev = Pi @ x
+    dev = _project(d, x)
     for k in range(steps):
         traj.states.append(x.copy())
         u = d.LK @ dev
@@ -240,5 +247,5 @@ def simulate_linear(d: TubeProblemData, x0: np.ndarray, disturbance: object, *, 
         )
         w = disturbance(k, dev)  # type: ignore[operator]  # the rows it reads vanish on C
         x = d.Phi @ x + w
-        dev = Pi @ (d.Phi @ dev + w)  # re-projected every step (see simulate)
+        dev = _project(d, d.Phi @ dev + w)  # re-projected every step (see simulate)
     return traj
