@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -31,8 +32,8 @@ def make_family(
     agents: int,
     vertices: np.ndarray,
     seed: int,
-    next_input_rows: np.ndarray | None = None,
-    phi: np.ndarray | None = None,
+    next_input_rows: Any = None,
+    phi: Any = None,
 ) -> DisturbanceFamily:
     """A disturbance generator.
 
@@ -70,7 +71,7 @@ def make_family(
             # the input row closest to its bound after a nominal step is pushed further
             nominal = R @ (phi @ x)
             r = int(np.argmax(nominal))
-            row = R[[r]].toarray().ravel() if hasattr(R, "toarray") else np.asarray(R[r])  # sparse or dense
+            row = _dense_row(R, r)
             w = np.empty(agents * n)
             for a in range(agents):
                 coef = row[a * n : (a + 1) * n]
@@ -79,3 +80,10 @@ def make_family(
 
         return adversarial_w
     raise ValueError(f"unknown disturbance family {name!r}")
+
+
+def _dense_row(R: Any, r: int) -> np.ndarray:
+    """Row r of a dense or scipy sparse matrix, as a flat array."""
+    if hasattr(R, "toarray"):
+        return np.asarray(R[[r]].toarray()).ravel()
+    return np.asarray(R[r]).ravel()

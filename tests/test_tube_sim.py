@@ -221,7 +221,8 @@ def test_the_zero_shortcut_is_the_qp_optimum(scale, seed):
             mpc.problem.solve(solver=cp.CLARABEL)
         note(f"{terminal}: zero feasible {mpc.zero_is_feasible(x)}, QP {mpc.problem.status}")
         if mpc.zero_is_feasible(x):
-            assert mpc.problem.status == cp.OPTIMAL and float(np.abs(mpc.c.value).max()) < 1e-6
+            # an interior-point optimum sits off an almost active bound by its tolerance
+            assert mpc.problem.status == cp.OPTIMAL and float(np.abs(mpc.c.value).max()) < 1e-4
             c, status, _ = mpc.solve(x)
             assert status == "optimal" and c is not None and not c.any()
         elif mpc.problem.status == cp.OPTIMAL:

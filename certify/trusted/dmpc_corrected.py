@@ -28,7 +28,6 @@ from certify.trusted.limits import MAX_REFERENCE_DIGITS
 from certify.trusted.scenario import Scenario, disagreement_value
 
 __all__ = [
-    "predictor",
     "Reference",
     "reference",
     "reference_digits",
@@ -160,7 +159,7 @@ def _fr(v: Any) -> Fraction:
 _PREDICTORS: dict[int, tuple[Scenario, Any, Any, Any, int]] = {}
 
 
-def predictor(s: Scenario) -> tuple[Any, Any]:
+def _predictor(s: Scenario) -> tuple[Any, Any]:
     """P (n(N+1) × (n + N·m)) with [x(0); …; x(N)] = P·[x(0); vec u], and G_N = I_N ⊗ G,
     as exact FLINT matrices (built once per scenario object)."""
     hit = _PREDICTORS.get(id(s))
@@ -196,8 +195,8 @@ def predictor(s: Scenario) -> tuple[Any, Any]:
 
 def _predict(s: Scenario, x0: Sequence[Fraction], u: Sequence[Vector]) -> Any:
     """[x(0); …; x(N)] = P·[x(0); vec u] as an exact FLINT column, by one integer product
-    over the common denominators (P is the :func:`predictor`)."""
-    predictor(s)
+    over the common denominators (P is the :func:`_predictor`)."""
+    _predictor(s)
     _s, _P, _G, Pz, den = _PREDICTORS[id(s)]
     vals = [*x0, *(v for ut in u for v in ut)]
     dv = lcm(*(v.denominator for v in vals))
@@ -224,7 +223,7 @@ def plan_check(
     min (g_r − G_r u)/g_r, and the cost J = Σ_t ‖x(t) − r_i(t)‖² + ‖u(t) − ν_i(t)‖².
     """
     N, n = s.horizon, s.n
-    _P, GN = predictor(s)
+    _P, GN = _predictor(s)
     X = _predict(s, tuple(s.x0[i]) if x0 is None else x0, u)
     ucol = _col([v for ut in u for v in ut])
     Gu = (GN * ucol).entries()

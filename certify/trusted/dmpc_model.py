@@ -49,7 +49,6 @@ __all__ = [
     "beta_max_sq",
     "admissibility_margin",
     "tightening_margins",
-    "plan_map",
     "LocalData",
     "plan",
     "local_violations",
@@ -241,7 +240,7 @@ class LocalData:
 _PLAN_MAPS: dict[tuple[int, int], tuple[Scenario, Any]] = {}
 
 
-def plan_map(s: Scenario, degree: int) -> Any:
+def _plan_map(s: Scenario, degree: int) -> Any:
     """P_d with [x(0); …; x(N); u(0); …; u(N−1)] = P_d·[x(0); ŝ(0..N−1); c(0..N−1)], exact
     (FLINT): x⁺ = (A + dBK)x − BKŝ + Bc and u = dKx − Kŝ + c are affine (3.10b–e).  Built
     once per degree class while the scenario object lives."""
@@ -285,7 +284,7 @@ def _plan_entries(s: Scenario, data: LocalData, c: Sequence[Sequence[Fraction]])
     column, computed as one integer product over the common denominators."""
     N = s.horizon
     vals = [*data.x0, *(v for t in range(N) for v in data.s_hat[t]), *(v for t in range(N) for v in c[t])]
-    P = plan_map(s, data.degree)
+    P = _plan_map(s, data.degree)
     hit = _PLAN_INTS.get(id(P))
     if hit is None or hit[0] is not P:
         den = lcm(*(int(v.q) for v in P.entries()))
