@@ -30,7 +30,8 @@ from pathlib import Path
 from typing import Any
 
 from certify.input.scenario import Scenario as _ScenarioData
-from certify.input.scenario import loads_scenario, scenario_from_dict
+from certify.input.scenario import loads_scenario, refuse_tool_fields, scenario_from_dict
+from certify.trusted.errors import ScenarioError
 
 __all__ = ["Scenario", "Bundle", "certify"]
 
@@ -60,17 +61,88 @@ def _mat(m: Any) -> list[list[Any]]:
     return [[_num(v) for v in (r if isinstance(r, Iterable) and not isinstance(r, str) else [r])] for r in rows]
 
 
+def _graph_error(message: str) -> ScenarioError:
+    return ScenarioError("graph", message)
+
+
+def _sparse_section(lap: Any) -> dict[str, Any]:
+    """A scipy sparse Laplacian as an edge list with weights (never densified): the
+    off-diagonal entries symmetric and non-positive, every row summing to 0, each entry
+    read as the exact rational of its shortest decimal text (as a float in a file)."""
+    from fractions import Fraction
+
+    from scipy import sparse
+
+    if lap.ndim != 2 or lap.shape[0] != lap.shape[1]:
+        raise _graph_error(f"a sparse Laplacian must be square, got shape {lap.shape}")
+    coo = sparse.coo_matrix(lap)
+    coo.sum_duplicates()
+    entries: dict[tuple[int, int], Any] = {}
+    rowsum: dict[int, Fraction] = {}
+    for i, j, v in zip(coo.row.tolist(), coo.col.tolist(), coo.data.tolist(), strict=True):
+        if v != v or v in (float("inf"), float("-inf")):
+            raise _graph_error(f"entry [{i}][{j}] of the sparse Laplacian is not a finite number")
+        if v != 0:
+            entries[(i, j)] = _num(v)
+            rowsum[i] = rowsum.get(i, Fraction(0)) + Fraction(str(entries[(i, j)]))
+    edges, weights = [], []
+    for (i, j), v in entries.items():
+        if i == j:
+            continue
+        if entries.get((j, i)) != v:
+            raise _graph_error(
+                f"the sparse Laplacian is not symmetric: entry [{i}][{j}] = {v} but [{j}][{i}] = "
+                f"{entries.get((j, i), 0)}; the schemes are proved for undirected graphs only"
+            )
+        if Fraction(str(v)) > 0:
+            raise _graph_error(
+                f"off-diagonal entry [{i}][{j}] = {v} is positive; a Laplacian has non-positive off-diagonal entries"
+            )
+        if i < j:
+            edges.append([i + 1, j + 1])
+            w = -Fraction(str(v))
+            weights.append(int(w) if w.denominator == 1 else str(w))
+    for i, total in sorted(rowsum.items()):
+        if total != 0:
+            raise _graph_error(f"row {i} of the sparse Laplacian sums to {total}; Laplacian rows sum to 0")
+    sec: dict[str, Any] = {"agents": int(lap.shape[0]), "edges": edges}
+    if any(w != 1 for w in weights):
+        sec["weights"] = weights
+    return sec
+
+
 def _graph_section(graph: Any) -> dict[str, Any]:
-    """A networkx graph (nodes in sorted order become agents 1..M, edge attribute
-    ``weight`` if any), a ``[graph]`` section as a mapping, a list of 1-based edges, or a
-    Laplacian (recognised by its negative entries)."""
+    """A ``[graph]`` section from what :meth:`Scenario.from_arrays` accepts.
+
+    A networkx graph: agent i is the i-th node in the graph's node order
+    (``list(graph.nodes)``; messages count agents from 1), the edge attribute
+    ``weight`` if any.  Directed graphs, parallel edges and self loops are refused: the
+    schemes are proved for undirected simple graphs, and certifying the undirected
+    version of a directed network would certify a network the user did not give.
+    Also: a ``[graph]`` section as a mapping, a list of 1-based edges, a dense
+    Laplacian (recognised by its negative entries) or a scipy sparse Laplacian.
+    """
     if isinstance(graph, Mapping):
         return dict(graph)
-    if hasattr(graph, "nodes") and hasattr(graph, "edges"):
-        nodes = sorted(graph.nodes)
+    if hasattr(graph, "nodes") and hasattr(graph, "edges") and hasattr(graph, "is_directed"):
+        if graph.is_directed():
+            raise _graph_error(
+                f"a directed graph ({type(graph).__name__}) was given; the schemes are proved for undirected graphs only. "
+                "If every link works both ways, pass graph.to_undirected()"
+            )
+        nodes = list(graph.nodes)
         idx = {v: i + 1 for i, v in enumerate(nodes)}
+        if graph.is_multigraph():
+            for a, b in graph.edges():
+                if graph.number_of_edges(a, b) > 1:
+                    raise _graph_error(
+                        f"parallel edges between nodes {a!r} and {b!r} (agents {idx[a]} and {idx[b]}); "
+                        "give one edge with a weight instead"
+                    )
         edges, weights = [], []
         for a, b, data in graph.edges(data=True):
+            if a == b:
+                raise _graph_error(f"self loop at node {a!r} (agent {idx[a]}); a Laplacian ignores self loops, remove it")
             i, j = sorted((idx[a], idx[b]))
             edges.append([i, j])
             weights.append(_num(data.get("weight", 1)))
@@ -78,6 +150,13 @@ def _graph_section(graph: Any) -> dict[str, Any]:
         if any(w != 1 for w in weights):
             sec["weights"] = weights
         return sec
+    try:
+        from scipy import sparse
+
+        if sparse.issparse(graph):
+            return _sparse_section(graph)
+    except ImportError:  # pragma: no cover
+        pass
     rows = graph.tolist() if hasattr(graph, "tolist") else [list(r) for r in graph]
     if any(float(v) < 0 for r in rows for v in r):
         return {"laplacian": _mat(rows)}
@@ -123,9 +202,10 @@ class Scenario:
         ----------
         A, B : array_like
             The agents' dynamics (n×n and n×m).
-        graph : networkx.Graph, sequence of pairs or array_like
-            A networkx graph (agents are its nodes in sorted order), a list of 1-based
-            edges, or a Laplacian.
+        graph : networkx.Graph, sequence of pairs, array_like or scipy sparse matrix
+            An undirected networkx graph (agent i is the i-th node of ``graph.nodes``,
+            counted from 1; directed graphs, parallel edges and self loops are refused),
+            a list of 1-based edges, or a symmetric Laplacian (dense or scipy sparse).
         x0 : array_like
             One initial state per agent (M×n).
         u_inf, w_inf : float or sequence, optional
@@ -159,6 +239,7 @@ class Scenario:
             doc["audit"] = True
         doc["agents"] = {"A": _mat(A), "B": _mat(B)}
         doc["graph"] = _graph_section(graph)
+        refuse_tool_fields(doc)
         bounds: dict[str, Any] = {}
         for key, v in (("u_inf", u_inf), ("w_inf", w_inf)):
             if v is not None:

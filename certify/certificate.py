@@ -109,8 +109,20 @@ class Certificate:
             "reason": self.reason,
             "elapsed": round(self.elapsed, 6),
             "required": self.required,
-            "info": self.info,
+            "info": _finite_only(self.info),
         }
+
+
+def _finite_only(value: Any) -> Any:
+    """Information (commentary) with every non-finite float shown as None: a NaN that a
+    float diagnostic produced must not make the bundle unwritable (JSON has no NaN)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite_only(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite_only(v) for v in value]
+    return value
 
 
 def issue(ident: str, status: Status, started: float, *, title: str, statement: str, **fields: Any) -> Certificate:

@@ -20,7 +20,7 @@ from typing import Any, NoReturn
 from certify import __version__
 from certify.exitcodes import EXIT_CODES, EXIT_INTERNAL, EXIT_USAGE
 from certify.input.examples import example_names, example_text
-from certify.trusted.errors import BundleError, MascertError, UsageError
+from certify.trusted.errors import BundleError, MascertError, UsageError, printable
 
 __all__ = ["main"]
 
@@ -52,6 +52,23 @@ def _seconds(text: str) -> float:
     if not 0 < v < float("inf"):
         raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text}")
     return v
+
+
+def _wrapped(text: str, first: str) -> str:
+    """A reason printed whole, wrapped to the terminal's width with a hanging indent
+    (control characters shown escaped)."""
+    import shutil
+    import textwrap
+
+    width = max(60, min(shutil.get_terminal_size((100, 24)).columns, 140))
+    clean = " ".join(printable(text).split())
+    return textwrap.fill(clean, width=width, initial_indent=first, subsequent_indent=" " * len(first))
+
+
+def _notes(info: Any) -> list[str]:
+    """A certificate's hints for the user (``info.notes``), when it has them."""
+    notes = info.get("notes") if isinstance(info, dict) else None
+    return [str(n) for n in notes] if isinstance(notes, list) else []
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -95,8 +112,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         tag = "" if c.required else "  (info)"
         print(f"{c.id.ljust(width)}  {c.status.value:12}  {margin:>10}  {c.elapsed:6.2f}s{tag}")
         if c.status.value != "PASS" and c.reason:
-            line = " ".join(c.reason.split())
-            print(f"    ↳ {line[:150] + '…' if len(line) > 151 else line}")
+            print(_wrapped(c.reason, "    ↳ "))
+            for note in _notes(c.info):
+                print(_wrapped(note, "      note: "))
+    if not crosscheck.get("ran"):
+        print(f"  simulation not run: {crosscheck.get('reason') or 'no reason recorded'}")
     if crosscheck.get("ran"):
         for name, fam in crosscheck["families"].items():
             print(
@@ -227,9 +247,19 @@ def _cmd_fuzz(args: argparse.Namespace) -> int:
         print(f"COUNTEREXAMPLE ({r.prop}): {r.message}")
         for f in r.files:
             print(f"  written: {f}   (reproduce: certify run {f})")
-    if not found:
-        print("no counterexample found")
-    return 1 if found else 0
+    idle = [r.prop for r in results if r.examples == 0 and r.counterexample is None]
+    if found:
+        return 1
+    if idle:
+        # a property that ran no example has not passed: that is no evidence at all
+        print(
+            f"{len(idle)} of {len(results)} properties ran no example ({', '.join(idle)}): they are untested, "
+            "not passed (raise --time-budget or lower --examples)"
+        )
+        print(f"no counterexample found in {sum(r.examples for r in results)} examples, but the campaign is incomplete")
+        return 3
+    print(f"no counterexample found in {sum(r.examples for r in results)} examples")
+    return 0
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -246,6 +276,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     for r in rows:
         key = r.get("verdict") or r["status"]
         verdicts[key] = verdicts.get(key, 0) + 1
+    if not rows:
+        print("the grid has no point: nothing was certified")
+        return 3
     print(f"{len(rows)} points: " + ", ".join(f"{k} {v}" for k, v in sorted(verdicts.items())))
     print(f"results: {grid.out / 'results.csv'}")
     print(f"index:   {grid.out / 'index.html'}")
@@ -378,7 +411,7 @@ def main(argv: list[str] | None = None) -> int:
         code: int = args.func(args)
         return code
     except MascertError as exc:
-        print(f"certify: error: {exc}", file=sys.stderr)
+        print(f"certify: error: {printable(exc)}".replace("\n", " "), file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("certify: interrupted", file=sys.stderr)

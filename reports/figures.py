@@ -235,6 +235,9 @@ def omega_projection(graph: dict[str, Any], S2: Sequence[Sequence[Any]], beta: A
     Pi = np.kron(np.eye(M) - np.ones((M, M)) / M, np.eye(n))
     P = V.T @ np.kron(Lf, Sf) @ V
     E = (Pi @ V)[:2]  # z ↦ (x_1 − x̄)[1:2]
+    ev = np.linalg.eigvalsh((P + P.T) / 2)
+    if not np.all(np.isfinite(ev)) or ev[0] <= 1e-12 * max(abs(ev[-1]), 1e-300):
+        return ""  # S2 singular (or not positive definite): Ω is unbounded, there is no ellipse to draw
     C = E @ np.linalg.inv(P) @ E.T  # the projected ellipse is {y : yᵀC⁻¹y ≤ β²}
     w, U = np.linalg.eigh(C)
     t = np.linspace(0, 2 * np.pi, 200)

@@ -46,13 +46,17 @@ def test_arrays_give_the_scenario_of_the_toml_file(graph):
     assert _core(s.data.canonical) == _core(toml.data.canonical)
 
 
-def test_networkx_node_labels_are_sorted_and_weights_kept():
+def test_networkx_nodes_become_agents_in_node_order_and_weights_are_kept():
+    """Agent i is the i-th node of graph.nodes, the order nx.laplacian_matrix uses too."""
     g = nx.Graph()
     g.add_edge("b", "a", weight=0.5)
     g.add_edge("b", "c")
     s = Scenario.from_arrays(graph=g, **{**OSC, "x0": OSC["x0"][:3]})
-    assert s.data.graph.edges == ((0, 1), (1, 2))
+    assert s.data.graph.edges == ((0, 1), (0, 2))  # b = agent 1, a = agent 2, c = agent 3
     assert [str(w) for w in s.data.graph.weights] == ["1/2", "1"]
+    lap = nx.laplacian_matrix(g).toarray()
+    exact = np.array([[float(v) for v in row] for row in s.data.laplacian])
+    assert np.array_equal(lap, exact)
 
 
 def test_a_bad_array_is_refused_naming_its_field():

@@ -133,7 +133,7 @@ def test_swapping_two_statuses_is_caught():
 def test_a_duplicated_certificate_is_caught():
     b = bundle("oscillators")
     b["certificates"].insert(3, copy.deepcopy(cert(b, "gain.riccati")))
-    assert "more than once" in failed(reseal(b))["gain.riccati"]
+    assert "appears 2 times" in failed(reseal(b))["gain.riccati"]
 
 
 def test_an_unknown_certificate_is_caught():

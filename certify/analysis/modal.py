@@ -44,6 +44,12 @@ class ModalContraction:
         )
 
 
+REDUCED_ABOVE = 10
+"""Above this state dimension the LMI is posed on the Schur complement ρ²P − FᵀPF ⪰ 0
+(n×n cones; one Clarabel solve at n = 30: 25 s → 2 s) and the bisection stops at a
+relative gap of 10⁻³ instead of 10⁻⁶ (the exact proof does not depend on either)."""
+
+
 def _f(m: Matrix) -> np.ndarray:
     return np.array([[float(v) for v in r] for r in m], dtype=float)
 
@@ -56,8 +62,12 @@ def _lmi(A: np.ndarray, BK: np.ndarray, lams: tuple[float, float], rho: float) -
     cons = [P >> np.eye(n)]
     for lam in lams:
         F = A + lam * BK
-        S = cp.bmat([[rho**2 * P, F.T @ P], [P @ F, P]])
-        cons.append((S + S.T) / 2 >> 1e-9 * np.eye(2 * n))
+        if n <= REDUCED_ABOVE:
+            S = cp.bmat([[rho**2 * P, F.T @ P], [P @ F, P]])
+            cons.append((S + S.T) / 2 >> 1e-9 * np.eye(2 * n))
+        else:  # its Schur complement (P ≻ I), linear in P too: an n×n cone instead of 2n×2n
+            S = rho**2 * P - F.T @ P @ F
+            cons.append((S + S.T) / 2 >> 1e-9 * np.eye(n))
     prob = cp.Problem(cp.Minimize(cp.trace(P)), cons)
     if solve_conic(prob) != cp.OPTIMAL or P.value is None:
         return None
@@ -83,7 +93,7 @@ def modal_contraction(
             low = mid
         else:
             high, best = mid, (mid, P)
-        if high - low < 1e-6 * high:
+        if high - low < (1e-6 if a.shape[0] <= REDUCED_ABOVE else 1e-3) * high:
             break
     if best is None:
         return None

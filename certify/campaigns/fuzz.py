@@ -410,15 +410,17 @@ def fuzz(
             print(f"\r  {msg}", end="", file=sys.stderr, flush=True)
 
     results = []
-    for p in props:
-        if protocol not in PROPERTIES[p][1]:
-            continue
+    todo = [p for p in props if protocol in PROPERTIES[p][1]]
+    for k, p in enumerate(todo):
+        # the budget is shared: each property gets an equal part of what is left, so a
+        # slow first property cannot leave the others with nothing
+        share = None if deadline is None else time.monotonic() + max(0.0, deadline - time.monotonic()) / (len(todo) - k)
         r = run_campaign(
             p,
             protocol=protocol,
             examples=examples,
             seed=seed,
-            deadline=deadline,
+            deadline=share,
             n=n,
             shrink_budget=shrink_budget,
             progress=bar,

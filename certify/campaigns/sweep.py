@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from certify.input.scenario import loads_document, read_text_file, scenario_from_dict
+from certify.input.scenario import loads_document, read_text_file, refuse_tool_fields, scenario_from_dict
 from certify.trusted.errors import ScenarioError
 
 __all__ = ["Grid", "load_grid", "run_point", "sweep", "RESULT_COLUMNS"]
@@ -53,6 +53,8 @@ RESULT_COLUMNS = (
     "exit_code",
     "smallest_margin",
     "smallest_margin_id",
+    "first_not_pass",
+    "first_not_pass_reason",
     "alarms",
     "certificate_seconds",
     "wall_seconds",
@@ -116,6 +118,7 @@ def load_grid(path: str | Path) -> Grid:
         bp = (p.parent / str(base["file"])).resolve()
         btext = read_text_file(bp, where="base.file")
     bdoc = loads_document(btext, where="base")
+    refuse_tool_fields(bdoc)
     base_s = scenario_from_dict(bdoc)
     axes_t = g.get("axes")
     if not isinstance(axes_t, dict) or not axes_t:
@@ -226,7 +229,14 @@ def _row_from_bundle(bundle: dict[str, Any]) -> dict[str, Any]:
     margins = [(c["margin"], c["id"]) for c in certs if c.get("margin") is not None and c.get("required", True)]
     low = min(margins) if margins else (None, "")
     alarms = len((bundle.get("crosscheck") or {}).get("contradictions") or [])
+    required = [c for c in certs if c.get("required", True)]
+    # the certificate that decides the verdict: the first FAIL, else the first undecided one
+    blocking = next((c for c in required if c["status"] == "FAIL"), None) or next(
+        (c for c in required if c["status"] != "PASS"), None
+    )
     return {
+        "first_not_pass": "" if blocking is None else f"{blocking['id']} {blocking['status']}",
+        "first_not_pass_reason": "" if blocking is None else " ".join(str(blocking.get("reason") or "").split()),
         "verdict": bundle["verdict"],
         "exit_code": 4 if alarms else EXIT_CODES[Verdict(bundle["verdict"])],
         "smallest_margin": "" if low[0] is None else f"{low[0]:.6g}",

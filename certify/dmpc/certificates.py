@@ -298,7 +298,11 @@ def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certifica
     Kf, Gf, Hf = _f(s.K), _f(Gm), _f(H)
     R_ls = -Gf @ np.linalg.pinv(Kf)
     resid = float(np.linalg.norm(R_ls @ Kf + Gf)) / max(float(np.linalg.norm(Gf)), 1e-300)
-    info = {"R_least_squares": R_ls.tolist(), "relative_residual": resid, "R_over_BtS2B": (R_ls / Hf).tolist()}
+    with np.errstate(divide="ignore", invalid="ignore"):  # BᵀS2B may have zero entries (S2 = 0, say)
+        ratio = np.where(Hf != 0, R_ls / np.where(Hf != 0, Hf, 1.0), np.nan)
+    shown = [[float(v) if np.isfinite(v) else None for v in row] for row in ratio]
+    info = {"R_least_squares": R_ls.tolist(), "relative_residual": resid, "R_over_BtS2B": shown}
+    rounded = [[None if v is None else round(v, 3) for v in r] for r in shown]
     method = "exact linear algebra: RK = −BᵀS2A is solvable iff BᵀS2A vanishes on ker K"
     done = _maker(ident, title, st, method=method, required=False, info=info)
     for y in null_space(s.K):
@@ -309,7 +313,8 @@ def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certifica
                 witness={"refutation": "kernel_vector", "y": _fvec(y)},
                 reason=(
                     f"no R satisfies RK = −BᵀS2A exactly: the witness y has Ky = 0 but BᵀS2Ay ≠ 0.  The least-squares R "
-                    f"has relative residual {resid:.2g} and R ≈ {np.round(R_ls / Hf, 3).tolist()} ∘ BᵀS2B (entrywise)"
+                    f"has relative residual {resid:.2g} and R ≈ {rounded} "
+                    "∘ BᵀS2B (entrywise; None where BᵀS2B is 0)"
                 ),
             )
     # consistent: R = −BᵀS2A·Kᵀ(KKᵀ)⁻¹ is the solution (unique when K has full row rank)

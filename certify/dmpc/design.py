@@ -79,7 +79,26 @@ def _placeholder(doc: dict[str, Any]) -> Scenario:
     return validate_document(d)
 
 
-def _lmi(s: Scenario, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray] | None:
+def _half(M: np.ndarray) -> np.ndarray | None:
+    """A square root H with HᵀH = M of a positive semidefinite M (exactly PSD as read),
+    by its eigenvalues: a Cholesky factor fails on a singular or badly scaled M."""
+    if not np.all(np.isfinite(M)):
+        return None
+    try:
+        w, V = np.linalg.eigh((M + M.T) / 2)
+    except np.linalg.LinAlgError:
+        return None
+    return np.sqrt(np.clip(w, 0.0, None))[:, None] * V.T
+
+
+def _badly_scaled(s: Scenario) -> bool:
+    """Q or R with entries more than 10⁸ apart, or beyond 10⁸ (the LMI's floats lose it)."""
+    vals = [abs(float(v)) for M in (s.Q or (), s.R or ()) for r in M for v in r if v != 0]
+    return bool(vals) and (max(vals) > 1e8 or max(vals) / min(vals) > 1e8)
+
+
+def _lmi(s: Scenario, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray] | str:
+    """(S2, K) from the LMI, or the solver's status when it found none."""
     import cvxpy as cp
 
     assert s.Q is not None and s.R is not None
@@ -88,8 +107,9 @@ def _lmi(s: Scenario, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray] | N
     Q = np.array([[float(v) for v in r] for r in s.Q])
     R = np.array([[float(v) for v in r] for r in s.R])
     n, m = B.shape
-    Qh = np.linalg.cholesky(Q + 1e-12 * np.eye(n)).T
-    Rh = np.linalg.cholesky(R).T
+    Qh, Rh = _half(Q), _half(R)
+    if Qh is None or Rh is None:
+        return "Q or R has no float square root (entries beyond binary64)"
     Y = cp.Variable((n, n), symmetric=True)
     Z = cp.Variable((m, n))
     cons = [Y >> 1e-6 * np.eye(n)]
@@ -106,8 +126,9 @@ def _lmi(s: Scenario, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray] | N
         k = 3 * n + m
         cons.append((big + big.T) / 2 >> 1e-7 * np.eye(k))
     prob = cp.Problem(cp.Maximize(cp.trace(Y)), cons)
-    if solve_conic(prob) != cp.OPTIMAL or Y.value is None or Z.value is None:
-        return None
+    status = solve_conic(prob)
+    if status != cp.OPTIMAL or Y.value is None or Z.value is None:
+        return status
     Yv = (Y.value + Y.value.T) / 2
     return np.linalg.inv(Yv), Z.value @ np.linalg.inv(Yv)
 
@@ -147,6 +168,19 @@ def design_dmpc(doc: dict[str, Any]) -> dict[str, Any]:
     from certify.analysis.graph import analyse_graph, spectral_enclosure
     from certify.dmpc.certificates import certify_terminal_admissible
 
+    given = doc["design"]
+    if "epsilon" in given:
+        raise ScenarioError(
+            "design.epsilon",
+            "is the tube scheme's design parameter; the distributed designer (docs/theory.md §6.4) designs K and S2 "
+            "from Q and R alone: remove epsilon",
+        )
+    if "P" in given:
+        raise ScenarioError(
+            "design.P",
+            'with protocol = "dmpc" the designer writes S2 (the [dmpc] section), and P is not used: remove it, '
+            "or give K (and S2) to certify your own design",
+        )
     s0 = _placeholder(doc)
     if not s0.graph.is_connected:
         raise ScenarioError("design", "the graph is not connected, so no consensus gain exists")
@@ -155,14 +189,16 @@ def design_dmpc(doc: dict[str, Any]) -> dict[str, Any]:
     if enc.lower is None or enc.upper is None:
         raise ScenarioError("design", "no spectral enclosure of the Laplacian could be proved, so nothing can be designed")
     found = _lmi(s0, float(enc.lower), float(enc.upper))
-    if found is None:
+    if isinstance(found, str):
+        said = "reports the LMI infeasible" if found.startswith("infeasible") else f"found no solution ({found})"
         raise ScenarioError(
             "design",
-            "the distributed designer's LMI (docs/theory.md §6.4) has no solution for these Q, R on the proved "
-            f"spectrum [{float(enc.lower):.4g}, {float(enc.upper):.4g}]",
+            f"the distributed designer's LMI (docs/theory.md §6.4) for these Q, R on the proved spectrum "
+            f"[{float(enc.lower):.4g}, {float(enc.upper):.4g}]: the solver {said}"
+            + ("; Q and R are far apart in scale: try weights of similar size" if _badly_scaled(s0) else ""),
         )
     S2f, Kf = found
-    design = {k: v for k, v in doc["design"].items() if k not in ("epsilon", "P", "generated_from")}
+    design = dict(given)
     design["K"] = [[format_rational(rationalise(float(v), digits=8)) for v in r] for r in Kf]
     S2 = rationalise_matrix(S2f.tolist(), digits=8, symmetric=True)
     dm = dict(doc.get("dmpc") or {})

@@ -23,6 +23,7 @@ certificates, not an error.
 from __future__ import annotations
 
 import json
+import math
 import random
 import re
 import tomllib
@@ -66,6 +67,7 @@ __all__ = [
     "canonical_json",
     "scenario_sha256",
     "scenario_to_toml",
+    "refuse_tool_fields",
     "DISTURBANCE_FAMILIES",
     "GRAPH_FAMILIES",
 ]
@@ -103,9 +105,11 @@ def _edges_limit(count: int, where: str) -> None:
         raise ScenarioError(where, f"this graph has {count} edges; at most {MAX_EDGES} are accepted")
 
 
-def _family_edges(g: Mapping[str, Any]) -> tuple[int, list[tuple[int, int]], dict[str, Any]]:
+def _family_size(g: Mapping[str, Any]) -> tuple[int, dict[str, Any]]:
+    """A family's agent count and its validated parameters, before anything is generated
+    (so that a wrong x0 or a size beyond the limits is refused in microseconds)."""
     fam = g["family"]
-    if fam not in GRAPH_FAMILIES:
+    if not isinstance(fam, str) or fam not in GRAPH_FAMILIES:
         raise ScenarioError(
             "graph.family", f"unknown family {str(fam)[:40]!r} (expected one of {', '.join(GRAPH_FAMILIES)})"
         )
@@ -126,25 +130,14 @@ def _family_edges(g: Mapping[str, Any]) -> tuple[int, list[tuple[int, int]], dic
             raise ScenarioError("graph.agents", f"a {r}×{c} grid has {r * c} agents; at most {MAX_AGENTS} are accepted")
         if r * c < 2:
             raise ScenarioError("graph.agents", "a grid needs at least 2 agents")
-        edges = [(i * c + j, i * c + j + 1) for i in range(r) for j in range(c - 1)]
-        edges += [(i * c + j, (i + 1) * c + j) for i in range(r - 1) for j in range(c)]
         prov["agents"] = [r, c]
-        return r * c, sorted(edges), prov
+        return r * c, prov
     size = _count(g["agents"], "graph.agents", minimum=3 if fam == "cycle" else 2, maximum=MAX_AGENTS)
     prov["agents"] = size
-    if fam == "path":
-        return size, [(i, i + 1) for i in range(size - 1)], prov
-    if fam == "cycle":
-        return size, sorted([(i, i + 1) for i in range(size - 1)] + [(0, size - 1)]), prov
-    if fam == "star":
-        return size, [(0, i) for i in range(1, size)], prov
     if fam == "complete":
         _edges_limit(size * (size - 1) // 2, "graph.agents")
-        return size, [(i, j) for i in range(size) for j in range(i + 1, size)], prov
-    import networkx as nx  # the random families only
-
-    seed = _count(g.get("seed", 0), "graph.seed", minimum=0, maximum=2**32 - 1)
-    prov["seed"] = seed
+    if fam in ("random_regular", "erdos_renyi"):
+        prov["seed"] = _count(g.get("seed", 0), "graph.seed", minimum=0, maximum=2**32 - 1)
     if fam == "random_regular":
         if "degree" not in g:
             raise ScenarioError("graph.degree", "required with family = 'random_regular'")
@@ -153,26 +146,75 @@ def _family_edges(g: Mapping[str, Any]) -> tuple[int, list[tuple[int, int]], dic
             raise ScenarioError("graph.degree", f"agents × degree must be even ({size} × {d} is odd)")
         _edges_limit(size * d // 2, "graph.degree")
         prov["degree"] = d
-        graph = nx.random_regular_graph(d, size, seed=seed)
-        return size, sorted((min(a, b), max(a, b)) for a, b in graph.edges), prov
-    if "probability" not in g:
-        raise ScenarioError("graph.probability", "required with family = 'erdos_renyi'")
-    from certify.trusted.scenario import exact_number
+    if fam == "erdos_renyi":
+        if "probability" not in g:
+            raise ScenarioError("graph.probability", "required with family = 'erdos_renyi'")
+        from certify.trusted.scenario import exact_number
 
-    p = exact_number(g["probability"], "graph.probability")
-    if not 0 < p <= 1:
-        raise ScenarioError("graph.probability", f"must lie in (0, 1], got {format_rational(p)}")
-    _edges_limit(int(p * size * (size - 1) / 2 * 1.1) + 10, "graph.probability")
-    prov["probability"] = format_rational(p)
+        p = exact_number(g["probability"], "graph.probability")
+        if not 0 < p <= 1:
+            raise ScenarioError("graph.probability", f"must lie in (0, 1], got {format_rational(p)}")
+        _edges_limit(int(p * size * (size - 1) / 2 * 1.1) + 10, "graph.probability")
+        _connectable(size, p)
+        prov["probability"] = format_rational(p)
+    return size, prov
+
+
+def _connectable(size: int, p: Fraction) -> None:
+    """Refuse at once a G(M, p) that is all but surely disconnected, so that no draw is
+    made: a connected graph needs M − 1 edges, and the union bound over sets of M − 1
+    edges gives P(connected) ≤ C(E, M−1)·p^(M−1) (E = M(M−1)/2); and above ~20 expected
+    isolated agents, M(1 − p)^(M−1), a connected draw is astronomically unlikely."""
+    pf = float(p)
+    threshold = math.log(size) / size
+    edges = size * (size - 1) // 2
+    log_union = (
+        math.lgamma(edges + 1) - math.lgamma(size) - math.lgamma(edges - size + 2) + (size - 1) * math.log(pf)
+        if pf > 0
+        else -math.inf
+    )
+    isolated = size * math.exp((size - 1) * math.log1p(-pf)) if pf < 1 else 0.0
+    if log_union + math.log(_CONNECTED_DRAWS) < math.log(1e-6) or isolated > 20:
+        raise ScenarioError(
+            "graph.probability",
+            f"{format_rational(p) if pf >= 1e-6 else f'{pf:.3g}'} is far below the connectivity threshold "
+            f"ln(M)/M = {threshold:.3g} for {size} agents: G({size}, p) is all but surely disconnected "
+            f"(about {isolated:.3g} isolated agents expected); try a probability of at least {1.5 * threshold:.3g}",
+        )
+
+
+def _family_edges(g: Mapping[str, Any]) -> tuple[int, list[tuple[int, int]], dict[str, Any]]:
+    size, prov = _family_size(g)
+    fam = prov["family"]
+    if fam == "grid":
+        r, c = prov["agents"]
+        edges = [(i * c + j, i * c + j + 1) for i in range(r) for j in range(c - 1)]
+        edges += [(i * c + j, (i + 1) * c + j) for i in range(r - 1) for j in range(c)]
+        return size, sorted(edges), prov
+    if fam == "path":
+        return size, [(i, i + 1) for i in range(size - 1)], prov
+    if fam == "cycle":
+        return size, sorted([(i, i + 1) for i in range(size - 1)] + [(0, size - 1)]), prov
+    if fam == "star":
+        return size, [(0, i) for i in range(1, size)], prov
+    if fam == "complete":
+        return size, [(i, j) for i in range(size) for j in range(i + 1, size)], prov
+    import networkx as nx  # the random families only
+
+    seed = prov["seed"]
+    if fam == "random_regular":
+        graph = nx.random_regular_graph(prov["degree"], size, seed=seed)
+        return size, sorted((min(a, b), max(a, b)) for a, b in graph.edges), prov
+    pf = float(Fraction(prov["probability"]))
     rng = random.Random(seed)
     for attempt in range(_CONNECTED_DRAWS):
-        graph = nx.fast_gnp_random_graph(size, float(p), seed=rng.randrange(2**32))
+        graph = nx.fast_gnp_random_graph(size, pf, seed=rng.randrange(2**32))
         if nx.is_connected(graph):
             prov["draws"] = attempt + 1
             return size, sorted((min(a, b), max(a, b)) for a, b in graph.edges), prov
     raise ScenarioError(
         "graph.probability",
-        f"{_CONNECTED_DRAWS} seeded draws of G({size}, {float(p):g}) were all disconnected; raise the probability",
+        f"{_CONNECTED_DRAWS} seeded draws of G({size}, {pf:g}) were all disconnected; raise the probability",
     )
 
 
@@ -248,6 +290,27 @@ def _check_workload(s: Scenario) -> Scenario:
     return s
 
 
+def refuse_tool_fields(doc: Any) -> None:
+    """Refuse, in a document a user wrote, the fields only the tool writes: how it
+    generated a graph or a design (``generated_from``).  Accepted there, they would be
+    stored in the bundle as if the tool had written them.  (Documents the tool itself
+    made, such as a bundle's canonical scenario, keep them.)"""
+    for section in ("graph", "design"):
+        sec = doc.get(section) if isinstance(doc, Mapping) else None
+        if isinstance(sec, Mapping) and "generated_from" in sec:
+            raise ScenarioError(
+                f"{section}.generated_from",
+                f"is written by the tool (how it generated the {section}); remove it from the scenario",
+            )
+
+
+def _x0_rows_match(doc: Mapping[str, Any], size: int) -> None:
+    initial = doc.get("initial")
+    raw = initial.get("x0") if isinstance(initial, Mapping) else None
+    if isinstance(raw, list) and len(raw) != size:
+        raise ScenarioError("initial.x0", f"has {len(raw)} rows; the graph has {size} agents, so it needs {size}")
+
+
 def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     """Validate a scenario given as a (TOML-shaped) mapping; a graph ``family`` is
     expanded into its edges first.
@@ -258,7 +321,10 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         naming the first offending field.
     """
     if isinstance(doc, Mapping) and isinstance(doc.get("graph"), Mapping):
-        doc = {**doc, "graph": expand_graph(doc["graph"])}
+        graph = doc["graph"]
+        if "family" in graph and not any(k in graph for k in ("laplacian", "edges", "generated_from")):
+            _x0_rows_match(doc, _family_size(graph)[0])  # before a single edge is generated
+        doc = {**doc, "graph": expand_graph(graph)}
     from certify.dmpc.design import design_dmpc, needs_design
 
     if needs_design(doc):  # dmpc from Q and R: K, S2 (β_s, Δ) designed into the document
@@ -310,8 +376,10 @@ def read_text_file(path: str | Path, *, where: str | None = None) -> str:
 
 
 def loads_scenario(text: str) -> Scenario:
-    """Parse and validate scenario TOML text (numbers exact)."""
-    return scenario_from_dict(loads_document(text))
+    """Parse and validate scenario TOML text that a user wrote (numbers exact)."""
+    doc = loads_document(text)
+    refuse_tool_fields(doc)
+    return scenario_from_dict(doc)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -339,6 +407,13 @@ def scenario_to_toml(doc: Mapping[str, Any], *, header: str = "") -> str:
     """A scenario document (e.g. a canonical form) as TOML text that :func:`loads_scenario`
     reads back to the same scenario.  ``header`` lines become comments."""
     lines = [f"# {h}" if h else "#" for h in header.splitlines()] if header else []
+    for k, v in doc.items():  # what the tool wrote is kept as a comment (a reader refuses it as a key)
+        if isinstance(v, Mapping) and "generated_from" in v:
+            lines.append(f"# [{k}] was generated: {json.dumps(v['generated_from'], ensure_ascii=False)}")
+    doc = {
+        k: ({kk: vv for kk, vv in v.items() if kk != "generated_from"} if isinstance(v, Mapping) else v)
+        for k, v in doc.items()
+    }
     for k, v in doc.items():
         if not isinstance(v, Mapping):
             lines.append(f"{k} = {_toml_value(v)}")

@@ -75,14 +75,22 @@ _DMPC_CORRECTED = (
 
 
 def catalogue(s: Scenario) -> tuple[Entry, ...]:
-    """The ordered catalogue of a scenario."""
-    out: list[Entry] = list(_GAIN)
+    """The ordered catalogue of a scenario.
+
+    The required flags are exactly the premises of the scheme's theorem.  The corrected
+    distributed variant rests on Theorem R (docs/theory.md §6.5), which needs the graph
+    facts, dmpc.mode_decrease, dmpc.terminal_admissible, dmpc.reference and
+    dmpc.initial_feasibility, and neither controllability, nor semi-stability of A, nor
+    the tube's Riccati gain and cost bound: those are information there.
+    """
+    theorem_r = s.protocol == "dmpc" and s.variant == "corrected"
+    out: list[Entry] = [e if e.id != "system.controllable" else Entry(e.id, not theorem_r) for e in _GAIN]
     if s.protocol == "dmpc":
-        out.append(Entry("system.semistable", True))
+        out.append(Entry("system.semistable", not theorem_r))
     out += [
         Entry("system.consensusable", False, ("graph.spectrum",)),
-        Entry("gain.riccati", True, ("graph.spectrum", "system.controllable")),
-        Entry("gain.cost_bound", True, ("gain.riccati",)),
+        Entry("gain.riccati", not theorem_r, ("graph.spectrum", "system.controllable")),
+        Entry("gain.cost_bound", not theorem_r, ("gain.riccati",)),
     ]
     if s.protocol == "tube":
         if s.audit:
@@ -91,7 +99,7 @@ def catalogue(s: Scenario) -> tuple[Entry, ...]:
         if s.audit:
             out.append(Entry("tube.terminal.as_published", False, ("gain.riccati",)))
     else:
-        out += _DMPC_CORRECTED if s.variant == "corrected" else _DMPC
+        out += _DMPC_CORRECTED if theorem_r else _DMPC
         if s.audit:
             out.append(Entry("dmpc.terminal_set.as_published", False))
     return tuple(out)

@@ -22,11 +22,12 @@ floating-point decision (the one exception, the verified Cholesky criterion of
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass
 from typing import Any
 
 from certify.trusted.catalogue import catalogue, verdict_from
-from certify.trusted.errors import MascertError
+from certify.trusted.errors import MascertError, printable
 from certify.trusted.jsonio import certificates_sha256
 from certify.trusted.scenario import Scenario, scenario_from_dict, scenario_sha256
 from certify.trusted.verify_base import Context, Refused, Rule, Verified
@@ -74,6 +75,10 @@ _STATUSES = ("PASS", "FAIL", "INCONCLUSIVE")
 _VERDICTS = ("CERTIFIED", "NOT CERTIFIED", "INCONCLUSIVE")
 
 
+_LISTED = 20
+"""At most this many unknown (or repeated) certificate ids are named one by one."""
+
+
 @dataclass(frozen=True, slots=True)
 class Finding:
     """One line of the check: what was checked and whether it held."""
@@ -83,7 +88,7 @@ class Finding:
     detail: str
 
     def __str__(self) -> str:
-        return f"{'ok    ' if self.ok else 'FAILED'} {self.subject}: {self.detail}"
+        return printable(f"{'ok    ' if self.ok else 'FAILED'} {self.subject}: {self.detail}").replace("\n", " ")
 
 
 def _structure(bundle: Any) -> str | None:
@@ -116,13 +121,21 @@ def _structure(bundle: Any) -> str | None:
         if c["status"] not in _STATUSES:
             return f"certificates[{i}].status {c['status'][:20]!r} is not PASS, FAIL or INCONCLUSIVE"
         m = c["margin"]
-        if m is not None and not math.isfinite(m):
-            return f"certificates[{i}].margin is not finite"
-        if not (math.isfinite(c["elapsed"]) and c["elapsed"] >= 0):
+        if m is not None and not _finite(m):
+            return f"certificates[{i}].margin is not a finite double"
+        if not (_finite(c["elapsed"]) and c["elapsed"] >= 0):
             return f"certificates[{i}].elapsed is not a time"
         if not all(isinstance(d, str) for d in c["depends_on"]):
             return f"certificates[{i}].depends_on is not a list of ids"
     return None
+
+
+def _finite(v: float) -> bool:
+    """A JSON number that a double holds (an integer like 10⁴⁰⁰ does not)."""
+    try:
+        return math.isfinite(float(v))
+    except OverflowError:
+        return False
 
 
 def _margin_ok(cert: dict[str, Any], derived: Verified) -> str | None:
@@ -210,15 +223,20 @@ def check_bundle(bundle: Any) -> list[Finding]:
     want = [e.id for e in entries]
     got = [c["id"] for c in certs]
     if got != want:
-        missing = [i for i in want if i not in got]
-        unknown = [i for i in got if i not in want]
-        dups = sorted({i for i in got if got.count(i) > 1})
+        counts = Counter(got)  # one pass: a forged bundle may hold 10⁵ copies
+        wanted = set(want)
+        missing = [i for i in want if i not in counts]
+        unknown = [i for i in counts if i not in wanted]
+        dups = sorted(i for i, k in counts.items() if k > 1)
         for i in missing:
             out.append(Finding(i, False, "missing: the scenario's catalogue requires this certificate"))
-        for i in unknown:
+        for i in unknown[:_LISTED]:
             out.append(Finding(i[:80], False, "unknown: not in the scenario's catalogue"))
-        for i in dups:
-            out.append(Finding(i, False, "appears more than once"))
+        for i in dups[:_LISTED]:
+            out.append(Finding(i[:80], False, f"appears {counts[i]} times"))
+        hidden = max(0, len(unknown) - _LISTED) + max(0, len(dups) - _LISTED)
+        if hidden:
+            out.append(Finding("certificates", False, f"{hidden} more unknown or repeated ids are not listed"))
         if not (missing or unknown or dups):
             first = next(k for k, (a, b) in enumerate(zip(got, want, strict=True)) if a != b)
             out.append(Finding(got[first], False, f"out of order: position {first + 1} belongs to {want[first]}"))

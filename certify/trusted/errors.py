@@ -8,7 +8,24 @@ line on standard error and exit code 2.
 
 from __future__ import annotations
 
-__all__ = ["MascertError", "ScenarioError", "BundleError", "UsageError"]
+import unicodedata
+
+__all__ = ["MascertError", "ScenarioError", "BundleError", "UsageError", "printable"]
+
+
+def printable(text: object) -> str:
+    """``text`` safe to print on a terminal: control and format characters (ANSI
+    escapes, carriage returns, bidi overrides) and lone surrogates are shown escaped
+    (``\\x1b``, ``\\u202e``, ``\\ud800``), so text taken from a file can neither draw
+    over the tool's own lines nor fail to encode.  A newline or tab is kept."""
+    out = []
+    for ch in str(text):
+        if ch in "\n\t" or unicodedata.category(ch) not in ("Cc", "Cf", "Cs", "Co", "Cn"):
+            out.append(ch)
+        else:
+            code = ord(ch)
+            out.append(f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}" if code < 0x10000 else f"\\U{code:08x}")
+    return "".join(out)
 
 
 class MascertError(Exception):

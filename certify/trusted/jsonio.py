@@ -66,7 +66,40 @@ def loads_strict(text: str, *, where: str = "bundle") -> Any:
         raise BundleError(f"{where}: not a JSON bundle (invalid JSON: {str(exc)[:200]})") from None
     if nesting_depth(data) > MAX_DEPTH:
         raise BundleError(f"{where}: JSON nested deeper than the limit of {MAX_DEPTH}")
+    bad = _surrogate_path(data)
+    if bad is not None:
+        raise BundleError(
+            f"{where}: the string at {bad} holds a lone surrogate escape (like \\ud800), which is not text; "
+            "a bundle's strings are UTF-8 text"
+        )
     return data
+
+
+def _is_text(v: str) -> bool:
+    try:
+        v.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
+def _surrogate_path(data: Any) -> str | None:
+    """Where a string (a key or a value) holds a lone surrogate, or None (iterative:
+    the depth is already bounded, the breadth is not)."""
+    stack: list[tuple[str, Any]] = [("$", data)]
+    while stack:
+        path, v = stack.pop()
+        if isinstance(v, str):
+            if not _is_text(v):
+                return path
+        elif isinstance(v, dict):
+            for k, x in v.items():
+                if not _is_text(k):
+                    return f"{path} (a key)"
+                stack.append((f"{path}.{k[:40]}", x))
+        elif isinstance(v, list):
+            stack.extend((f"{path}[{i}]", x) for i, x in enumerate(v))
+    return None
 
 
 def read_json_file(path: str | Path, *, limit: int = MAX_BUNDLE_BYTES) -> Any:

@@ -1,6 +1,6 @@
 """Rigorous eigenvalue enclosures of A with FLINT's Arb ball arithmetic (no floats).
 
-The characteristic polynomial is exact (Faddeev–LeVerrier over Q); its roots are
+The characteristic polynomial is exact (over Q: FLINT, or Faddeev–LeVerrier when small); its roots are
 enclosed in complex balls by ``fmpq_poly.complex_roots`` at 400 bits.  A ball either
 proves a modulus comparison or says that it cannot; nothing is decided by rounding.
 """

@@ -221,9 +221,16 @@ def _positive(value: Any, where: str) -> Fraction:
     return q
 
 
+_INTEGER_TEXT = re.compile(r"^[+-]?[0-9]+$", re.ASCII)
+
+
 def _integer(value: Any, where: str, *, minimum: int, maximum: int | None = None) -> int:
+    """An integer field: one rule for every source — an integer, or its plain digits as
+    text; never a decimal point, an exponent or a fraction ("10.0", "1e1", "20/2")."""
     if isinstance(value, bool) or not isinstance(value, int | str | Fraction):
         raise ScenarioError(where, f"expected an integer, got {str(value)[:60]!r}")
+    if isinstance(value, str) and not _INTEGER_TEXT.match(value.strip(" \t")):
+        raise ScenarioError(where, f"expected an integer written with digits only, got {value[:60]!r}")
     if isinstance(value, int) and maximum is not None and value.bit_length() > 64:
         raise ScenarioError(where, f"must be an integer ≤ {maximum}, got one with {len(str(value))} digits")
     q = exact_number(value, where, integer=True, bounded=False)

@@ -128,9 +128,9 @@ def find_plan(
         if last.startswith("solver error"):
             continue
         if prob.status != cp.OPTIMAL or C.value is None:
-            if prob.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
-                break
-            continue
+            if prob.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE) and mu <= min(MARGINS):
+                break  # infeasible with the least shrinking: a larger one cannot help
+            continue  # infeasible with shrunk bounds says nothing of the exact problem
         cf = np.asarray(C.value)
         for digits in (12, 15):
             c = [

@@ -11,7 +11,7 @@ from fractions import Fraction
 
 from certify.trusted.exact.linalg import Matrix, identity, matmul, shape
 
-__all__ = ["charpoly", "is_schur", "poly_eval", "poly_deriv", "poly_divide_linear", "trim"]
+__all__ = ["charpoly", "charpoly_faddeev", "is_schur", "poly_eval", "poly_deriv", "poly_divide_linear", "trim"]
 
 Poly = tuple[Fraction, ...]
 
@@ -25,12 +25,28 @@ def trim(p: Sequence[Fraction]) -> Poly:
 
 
 def charpoly(a: Matrix) -> Poly:
-    """det(zI − A), monic, by the Faddeev–LeVerrier recursion over Q.
+    """det(zI − A), monic, exact over Q: FLINT's ``fmpq_mat.charpoly`` above 4×4, the
+    Faddeev–LeVerrier recursion (:func:`charpoly_faddeev`) below (the recursion is O(n⁴)
+    Fraction products: 5 s at n = 30, FLINT 8 ms; a test checks that they agree).
 
     >>> from certify.trusted.exact.linalg import from_rows
     >>> charpoly(from_rows([[0, 1], [-1, 0]]))      # z² + 1
     (Fraction(1, 1), Fraction(0, 1), Fraction(1, 1))
     """
+    n, c = shape(a)
+    if n != c:
+        raise ValueError(f"charpoly needs a square matrix, got {n}×{c}")
+    if n <= 4:
+        return charpoly_faddeev(a)
+    import flint
+
+    m = flint.fmpq_mat(n, n, [flint.fmpq(v.numerator, v.denominator) for row in a for v in row])
+    got = [Fraction(int(q.p), int(q.q)) for q in m.charpoly().coeffs()]
+    return tuple(got + [Fraction(0)] * (n + 1 - len(got)))
+
+
+def charpoly_faddeev(a: Matrix) -> Poly:
+    """det(zI − A) by the Faddeev–LeVerrier recursion over Q (pure Python)."""
     n, c = shape(a)
     if n != c:
         raise ValueError(f"charpoly needs a square matrix, got {n}×{c}")
@@ -100,4 +116,10 @@ def is_schur(p: Sequence[Fraction]) -> bool:
         if t[0] != 0:  # pragma: no cover - algebraically zero
             raise AssertionError("Schur transform is not divisible by z")
         q = trim(t[1:])
+        if not q:  # pragma: no cover - |a_0| < |a_n| keeps the leading coefficient nonzero
+            raise AssertionError("the Schur transform vanished")
+        # a nonzero scale changes no root: made monic, the coefficients stay the size of the
+        # transform's roots instead of squaring at every step (30 steps: > 60 s → 8 ms)
+        lead = q[-1]
+        q = tuple(v / lead for v in q)
     return True

@@ -13,8 +13,9 @@ from fractions import Fraction
 
 __all__ = ["parse_rational", "format_rational", "rationalise", "rationalise_matrix"]
 
-_DECIMAL = re.compile(r"^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
-_RATIO = re.compile(r"^[+-]?\d+\s*/\s*[+-]?\d+$")
+# ASCII digits only: "١/١٠" or a fullwidth "０.１" is not a number here (\d would take them)
+_DECIMAL = re.compile(r"^[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?$", re.ASCII)
+_RATIO = re.compile(r"^[+-]?[0-9]+[ \t]*/[ \t]*[+-]?[0-9]+$", re.ASCII)
 
 
 def parse_rational(text: str, *, max_chars: int = 100_002, max_exponent: int = 100) -> Fraction:
@@ -49,7 +50,7 @@ def parse_rational(text: str, *, max_chars: int = 100_002, max_exponent: int = 1
     """
     if len(text) > max_chars:
         raise ValueError(f"a number of {len(text)} characters is longer than the limit of {max_chars}")
-    s = text.strip().replace("_", "")
+    s = text.strip(" \t").replace("_", "")
     m = _DECIMAL.match(s)
     if m:
         if m.group(3) and abs(int(m.group(3)[1:])) > max_exponent:
