@@ -32,20 +32,13 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from certify.trusted.dmpc_corrected import reference_digits
 from certify.trusted.errors import ScenarioError
 from certify.trusted.exact import format_rational
 from certify.trusted.limits import (
     MAX_AGENTS,
     MAX_DEPTH,
     MAX_EDGES,
-    MAX_EXACT_TIGHTENING_STATES,
-    MAX_LOCAL_VARIABLES,
-    MAX_REFERENCE_DIGITS,
     MAX_SCENARIO_BYTES,
-    MAX_TUBE_PROBLEM_ENTRIES,
-    MAX_TUBE_STATES,
-    MAX_TUBE_STATES_ELLIPSOID,
 )
 from certify.trusted.scenario import (
     DISTURBANCE_FAMILIES,
@@ -55,6 +48,7 @@ from certify.trusted.scenario import (
     scenario_sha256,
 )
 from certify.trusted.scenario import scenario_from_dict as validate_document
+from certify.trusted.workload import check_workload
 
 __all__ = [
     "Scenario",
@@ -237,59 +231,6 @@ def expand_graph(graph: Mapping[str, Any]) -> dict[str, Any]:
 # --------------------------------------------------------------------------- entry points
 
 
-def _check_workload(s: Scenario) -> Scenario:
-    """Refuse a valid scenario that the exact methods could not finish (estimated from
-    its sizes before anything is allocated)."""
-    if s.protocol == "tube" and s.terminal == "ellipsoid":
-        if s.agents * s.n > MAX_TUBE_STATES_ELLIPSOID:
-            raise ScenarioError(
-                "graph",
-                f'protocol = "tube" with {s.agents} agents of state dimension {s.n} has {s.agents * s.n} states; '
-                f'with terminal = "ellipsoid" the certificates handle at most {MAX_TUBE_STATES_ELLIPSOID}',
-            )
-        if s.agents * s.n > MAX_EXACT_TIGHTENING_STATES:
-            from certify.trusted.polytope import is_box
-            from certify.trusted.tightening_float import not_applicable
-
-            assert s.w_H is not None and s.w_h is not None
-            why = not_applicable(s, len(s.u_H), s.horizon, box=is_box(s.w_H, s.w_h) is not None)
-            if why is not None:
-                raise ScenarioError(
-                    "graph",
-                    f"{s.agents * s.n} states are beyond the exact tightening ({MAX_EXACT_TIGHTENING_STATES}), and its "
-                    f"rigorous float bounds do not apply: {why}",
-                )
-    elif s.protocol == "tube":
-        if s.agents * s.n > MAX_TUBE_STATES:
-            raise ScenarioError(
-                "graph",
-                f'protocol = "tube" with {s.agents} agents of state dimension {s.n} has {s.agents * s.n} states; '
-                f"the exact tube certificates handle at most {MAX_TUBE_STATES} "
-                f'(terminal = "ellipsoid" handles up to {MAX_TUBE_STATES_ELLIPSOID})',
-            )
-        entries = (s.horizon * s.agents * len(s.u_H)) * (s.horizon * s.agents * s.m)
-        if entries > MAX_TUBE_PROBLEM_ENTRIES:
-            raise ScenarioError(
-                "mpc.horizon",
-                f"N = {s.horizon} makes the exact initial problem {entries} entries "
-                f"(N·M·rows × N·M·m); at most {MAX_TUBE_PROBLEM_ENTRIES} are handled",
-            )
-    elif s.horizon * s.m > MAX_LOCAL_VARIABLES:
-        raise ScenarioError(
-            "mpc.horizon",
-            f"N·m = {s.horizon * s.m} variables in each local problem; "
-            f"its exact KKT check handles at most {MAX_LOCAL_VARIABLES}",
-        )
-    if s.protocol == "dmpc" and s.variant == "corrected" and reference_digits(s) > MAX_REFERENCE_DIGITS:
-        raise ScenarioError(
-            "mpc.horizon",
-            f"the corrected scheme's exact reference for {s.agents} agents over N = {s.horizon} steps would hold about "
-            f"{reference_digits(s):.3g} digits; at most {MAX_REFERENCE_DIGITS:.3g} are handled (a shorter horizon, "
-            "fewer agents or shorter decimals in A, B and K)",
-        )
-    return s
-
-
 def refuse_tool_fields(doc: Any) -> None:
     """Refuse, in a document a user wrote, the fields only the tool writes: how it
     generated a graph or a design (``generated_from``).  Accepted there, they would be
@@ -329,7 +270,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
 
     if needs_design(doc):  # dmpc from Q and R: K, S2 (β_s, Δ) designed into the document
         doc = design_dmpc(dict(doc))
-    return _check_workload(validate_document(doc))
+    return check_workload(validate_document(doc))
 
 
 def loads_document(text: str, *, where: str = "TOML") -> dict[str, Any]:

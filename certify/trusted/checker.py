@@ -27,13 +27,14 @@ from dataclasses import dataclass
 from typing import Any
 
 from certify.trusted.catalogue import catalogue, verdict_from
-from certify.trusted.errors import MascertError, printable
+from certify.trusted.errors import BundleError, MascertError, printable
 from certify.trusted.jsonio import certificates_sha256
 from certify.trusted.scenario import Scenario, scenario_from_dict, scenario_sha256
-from certify.trusted.verify_base import Context, Refused, Rule, Verified
+from certify.trusted.verify_base import Context, Refused, Rule, Verified, witness_chars_limit
 from certify.trusted.verify_common import RULES as COMMON
 from certify.trusted.verify_dmpc import RULES as DMPC
 from certify.trusted.verify_tube import RULES as TUBE
+from certify.trusted.workload import check_workload
 
 __all__ = ["Finding", "check_bundle", "SCHEMA_VERSION", "RULES"]
 
@@ -188,6 +189,23 @@ def _verify(s: Scenario, cert: dict[str, Any], ctx: Context) -> Finding:
         )
 
 
+def _long_number(certs: list[dict[str, Any]], limit: int) -> tuple[str, int] | None:
+    """The path and length of the first witness number longer than ``limit`` characters."""
+    for i, c in enumerate(certs):
+        stack: list[tuple[str, Any]] = [(f"certificates[{i}] ({str(c['id'])[:60]}).witness", c["witness"])]
+        while stack:
+            path, v = stack.pop()
+            if isinstance(v, str) and len(v) > limit:
+                return path, len(v)
+            if isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 3.33 * limit:
+                return path, len(str(v))
+            if isinstance(v, dict):
+                stack.extend((f"{path}.{str(k)[:40]}", x) for k, x in v.items())
+            elif isinstance(v, list):
+                stack.extend((f"{path}[{j}]", x) for j, x in enumerate(v))
+    return None
+
+
 def check_bundle(bundle: Any) -> list[Finding]:
     """All findings of an exact re-check; the bundle passes iff every finding is ok."""
     why = _structure(bundle)
@@ -201,6 +219,17 @@ def check_bundle(bundle: Any) -> list[Finding]:
     if s.canonical != bundle["scenario"]:
         out.append(Finding("scenario", False, "the stored scenario is not in canonical exact form (edited?)"))
         return out
+    try:  # the limits of certify run hold here too, before any work
+        check_workload(s)
+    except MascertError as exc:
+        return out + [Finding("scenario", False, f"certify run refuses this scenario, so no run wrote it: {exc}")]
+    limit = witness_chars_limit(s)
+    long = _long_number(bundle["certificates"], limit)
+    if long is not None:
+        raise BundleError(
+            f"{long[0]}: a witness number of {long[1]} characters; this scenario's witnesses need at most {limit} "
+            "(docs/trusted.md, witness sizes): refused before any arithmetic"
+        )
     digest = scenario_sha256(bundle["scenario"])
     ok = digest == bundle["scenario_sha256"]
     out.append(

@@ -10,7 +10,9 @@ crash and never an unbounded computation.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
+import re
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
@@ -30,9 +32,57 @@ __all__ = [
     "matrix",
     "integer",
     "stored_margin",
+    "witness_chars_limit",
+    "shared_denominator",
 ]
 
 _MAX_CHARS = 2 * MAX_WITNESS_DIGITS + 2
+
+
+_NUMBER = re.compile(r"^[+-]?[0-9][0-9./eE+-]*$", re.ASCII)
+
+
+def witness_chars_limit(s: Scenario) -> int:
+    """The most characters one witness number of this scenario's bundle may have.
+
+    Exact witnesses grow with the horizon: a corrected plan's entries carry the
+    reference's denominators, which gain about as many digits per step as the scenario's
+    own numbers have (dmpc5_designed: 2016 characters at N = 30, 6626 at N = 100); the
+    other witnesses of the shipped examples stay below a thousand.  The limit is
+    5000 + 150·N·⌈g/20⌉ characters, g the longest number of the scenario as written
+    canonically, and never more than the reader's global limit: a forged number beyond
+    it is refused before any arithmetic is done with it."""
+    longest = 1
+    stack: list[Any] = [s.canonical]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, str):
+            if _NUMBER.match(v):
+                longest = max(longest, len(v))
+        elif isinstance(v, dict):
+            stack.extend(v.values())
+        elif isinstance(v, list):
+            stack.extend(v)
+    return min(_MAX_CHARS, 5000 + 150 * s.horizon * -(-min(longest, 200) // 20))
+
+
+def shared_denominator(values: Iterable[Fraction], what: str, limit_chars: int) -> None:
+    """Refuse rationals whose common denominator has more than ``limit_chars`` digits.
+
+    An honest exact vector shares its denominators (a corrected plan's entries all carry
+    the same (CCᵀ)⁻¹e; a rounded one powers of ten), so their lcm is about as long as one
+    of them; forged entries with unrelated long denominators compound along every exact
+    product that follows.  The lcm is built one entry at a time and the test stops as soon
+    as the bound is passed, so its own cost stays bounded."""
+    bound = 10**limit_chars
+    den = 1
+    for v in values:
+        den = den * v.denominator // math.gcd(den, v.denominator)
+        if den > bound:
+            raise Refused(
+                f"{what}: its entries share no common denominator of at most {limit_chars} digits "
+                "(an exact witness of this scenario needs no more)"
+            )
 
 
 class Refused(Exception):  # noqa: N818 - a verdict of the checker, not a program error
@@ -112,14 +162,23 @@ def rational(w: Any, key: str) -> Fraction:
         raise Refused(f"witness field {key!r} is not a rational ({exc})") from None
 
 
-def rational_list(v: Any, what: str, *, length: int | None = None, max_length: int = 10_000_000) -> list[Fraction]:
-    """A list of rationals (of the given length)."""
+def rational_list(
+    v: Any, what: str, *, length: int | None = None, max_length: int = 10_000_000, max_chars: int | None = None
+) -> list[Fraction]:
+    """A list of rationals (of the given length; each at most ``max_chars`` characters
+    where the producer's format bounds it, as for a plan rounded from floats)."""
     if not isinstance(v, list):
         raise Refused(f"{what} is not a list")
     if length is not None and len(v) != length:
         raise Refused(f"{what} has {len(v)} entries; {length} are needed")
     if len(v) > max_length:
         raise Refused(f"{what} has {len(v)} entries, beyond the limit of {max_length}")
+    if max_chars is not None:
+        long = next((x for x in v if isinstance(x, str) and len(x) > max_chars), None)
+        if long is not None:
+            raise Refused(
+                f"{what} holds a number of {len(long)} characters; this witness is written with at most {max_chars}"
+            )
     try:
         return [parse_rational(_text(x, what)) for x in v]
     except ValueError as exc:

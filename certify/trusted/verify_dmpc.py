@@ -51,7 +51,9 @@ from certify.trusted.verify_base import (
     rational,
     rational_list,
     require,
+    shared_denominator,
     stored_margin,
+    witness_chars_limit,
 )
 from certify.trusted.verify_common import enclosure
 
@@ -346,9 +348,11 @@ def _v_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verifi
     assert W is not None
     raw = _rows(w.get("plans"), s.agents, "plans")
     stored_J = rational_list(w.get("J"), "J", length=s.agents)
+    limit = witness_chars_limit(s)
 
     def one(i: int) -> tuple[Fraction, Fraction]:
         u = [tuple(rational_list(row, "u", length=s.m)) for row in _rows(raw[i], s.horizon, f"agent {i + 1}: plan")]
+        shared_denominator((v for ut in u for v in ut), f"agent {i + 1}: plan", limit)
         bad, slack, cost = plan_check(s, ref, i, corrected_plan(s, ref, i, u, W))
         require(not bad, f"agent {i + 1}: the corrected plan breaks {', '.join(bad[:3])}")
         require(cost == stored_J[i], f"agent {i + 1}: J differs from the plan's exact cost")

@@ -250,6 +250,9 @@ def _f_terminal_nonempty(s: Scenario, c: dict[str, Any], ctx: Context) -> Verifi
 
 # ---------------------------------------------------------------- initial feasibility
 
+PLAN_CHARS = 120
+"""Most characters of one entry of the tube's initial plan c (see :func:`_v_initial`)."""
+
 
 def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     ctx.passed("tube.tightened_inputs")
@@ -257,7 +260,10 @@ def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     tm = _model(s, ctx)
     term = _terminal(s, ctx)
     N, M, m = s.horizon, s.agents, s.m
-    flat = rational_list(c["witness"].get("c"), "witness c", length=N * M * m)
+    # the plan is rounded from floats to ≤ 15 significant digits over a power of ten, so no
+    # entry needs more than PLAN_CHARS characters; longer ones could only make the exact
+    # simulation below slow (distinct long denominators compound along the horizon)
+    flat = rational_list(c["witness"].get("c"), "witness c", length=N * M * m, max_chars=PLAN_CHARS)
     plan = [[tuple(flat[(t * M + i) * m : (t * M + i + 1) * m]) for i in range(M)] for t in range(N)]
     xs, us = simulate_plan(s, tm.K, plan)
     slack = input_slack(s, us, tm.tightened_bounds)

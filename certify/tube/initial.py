@@ -52,6 +52,12 @@ def terminal_holds(s: Scenario, x_N: list[tuple[Fraction, ...]], terminal: dict[
     return alpha >= V
 
 
+def _entry(v: float, digits: int) -> Fraction:
+    """A plan entry rounded to ``digits`` significant digits; below 10⁻⁶⁰ it is 0, so that
+    every entry fits the checker's format limit (the plan is checked exactly either way)."""
+    return Fraction(0) if abs(v) < 1e-60 else rationalise(v, digits=digits)
+
+
 def _sparse_model(s: Scenario, K: Matrix) -> tuple[Any, Any, Any]:
     import scipy.sparse as sp
 
@@ -133,10 +139,7 @@ def find_plan(
             continue  # infeasible with shrunk bounds says nothing of the exact problem
         cf = np.asarray(C.value)
         for digits in (12, 15):
-            c = [
-                [tuple(rationalise(float(v), digits=digits) for v in cf[t, i * m : (i + 1) * m]) for i in range(M)]
-                for t in range(N)
-            ]
+            c = [[tuple(_entry(float(v), digits) for v in cf[t, i * m : (i + 1) * m]) for i in range(M)] for t in range(N)]
             xs, us = simulate_plan(s, K, c)
             slack = input_slack(s, us, bounds)
             if slack >= 0 and terminal_holds(s, xs[N], terminal):
