@@ -11,9 +11,12 @@ check`` runs without numpy, a solver or networkx ever being loaded.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
+import threading
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -54,6 +57,32 @@ def _seconds(text: str) -> float:
     return v
 
 
+@contextlib.contextmanager
+def _first_interrupt_stops() -> Iterator[Callable[[], bool]]:
+    """During the simulations: the first Ctrl-C asks them to stop after the current step
+    (what they ran is kept, the bundle and the report are written); a second one
+    interrupts at once."""
+    import signal
+
+    asked = threading.Event()
+
+    def handler(_sig: int, _frame: Any) -> None:
+        if asked.is_set():
+            raise KeyboardInterrupt
+        asked.set()
+        print("\n  … stopping the simulation after this step (Ctrl-C again to abort)", file=sys.stderr, flush=True)
+
+    try:
+        old = signal.signal(signal.SIGINT, handler)
+    except ValueError:  # not the main thread: no handler, no early stop
+        yield asked.is_set
+        return
+    try:
+        yield asked.is_set
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def _wrapped(text: str, first: str) -> str:
     """A reason printed whole, wrapped to the terminal's width with a hanging indent
     (control characters shown escaped)."""
@@ -90,14 +119,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
     result = run_certificates(s, progress=progress)
     if args.no_sim:
         crosscheck: dict[str, Any] = {"ran": False, "reason": "--no-sim given"}
-    elif s.protocol == "tube":
-        from certify.crosscheck import tube_crosscheck
-
-        crosscheck = tube_crosscheck(result, progress=progress)
     else:
-        from certify.crosscheck import dmpc_crosscheck
+        with _first_interrupt_stops() as stop:
+            if s.protocol == "tube":
+                from certify.crosscheck import tube_crosscheck
 
-        crosscheck = dmpc_crosscheck(result, progress=progress, dask=args.dask, workers=args.workers)
+                crosscheck = tube_crosscheck(result, progress=progress, stop=stop)
+            else:
+                from certify.crosscheck import dmpc_crosscheck
+
+                crosscheck = dmpc_crosscheck(result, progress=progress, dask=args.dask, workers=args.workers, stop=stop)
     # the scenario is kept beside the bundle, and the command is relative to that folder
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.toml").write_text(read_text_file(args.scenario), encoding="utf-8")
@@ -117,6 +148,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 print(_wrapped(note, "      note: "))
     if not crosscheck.get("ran"):
         print(f"  simulation not run: {crosscheck.get('reason') or 'no reason recorded'}")
+    for name, why in (crosscheck.get("not_run") or {}).items():
+        print(f"  simulation {name:12} not run: {why}")
     if crosscheck.get("ran"):
         for name, fam in crosscheck["families"].items():
             print(
@@ -127,6 +160,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 + (f"  max dev/Δ {fam['max_deviation_ratio']:.3g}" if "max_deviation_ratio" in fam else "")
                 + (f"  max ‖x−r‖² {max(fam['max_tracking_per_step']):.3g}" if "max_tracking_per_step" in fam else "")
                 + (f"  messages/step {fam['messages_per_step']}" if "messages_per_step" in fam else "")
+                + (f"  STOPPED at step {fam['stopped_at']} of {fam['requested_steps']}" if "stopped_at" in fam else "")
             )
     print(f"\nverdict: {result.verdict.value}   ({time.perf_counter() - start:.2f} s)")
     print(f"bundle:  {path}")

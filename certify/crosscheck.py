@@ -83,8 +83,22 @@ def _w_vertices(result: RunResult) -> np.ndarray:
     return np.array(result.tube.model.w_vertices, dtype=float)
 
 
-def tube_crosscheck(result: RunResult, *, progress: Any = None) -> dict[str, Any]:
-    """Simulate Algorithm 1 (and the linear protocol) for each disturbance family."""
+def _control(say: Any, stop: Any, label: str) -> Any:
+    from protocols.control import StepControl
+
+    return StepControl(stop=stop or (lambda: False), say=say, label=label)
+
+
+def _stopped(summ: dict[str, Any], ran: int, steps: int) -> None:
+    """Record in a family's summary that the user stopped it after ``ran`` of ``steps``."""
+    if ran < steps:
+        summ["stopped_at"] = ran
+        summ["requested_steps"] = steps
+
+
+def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None) -> dict[str, Any]:
+    """Simulate Algorithm 1 (and the linear protocol) for each disturbance family
+    (``stop``: asked before each step; a stopped family keeps what it ran)."""
     from protocols import TubeMPC, make_family, simulate, simulate_linear
 
     say = progress or (lambda _m: None)
@@ -102,11 +116,17 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None) -> dict[str, Any
     families: dict[str, Any] = {}
     contradictions: list[dict[str, Any]] = []
     scale = float(np.abs(d.g).max())
+    not_run: dict[str, str] = {}
     for name in s.disturbances:
+        if stop is not None and stop():
+            not_run[name] = "stopped by the user before it started"
+            continue
         say(f"simulating Algorithm 1, {name} disturbances ({s.steps} steps)")
         fam = make_family(name, agents=d.agents, vertices=verts, seed=s.seed, next_input_rows=d.G @ d.LK, phi=d.Phi)
-        traj = simulate(d, x0, fam, steps=s.steps, family=name, mpc=mpc)
+        ctl = _control(say, stop, f"Algorithm 1, {name} disturbances")
+        traj = simulate(d, x0, fam, steps=s.steps, family=name, mpc=mpc, control=ctl)
         summ = traj.summary(bound)
+        _stopped(summ, len(traj.steps), s.steps)
         families[name] = summ
         if feasible_claimed:
             for k, st in enumerate(traj.steps):
@@ -137,10 +157,13 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None) -> dict[str, Any
             for k in ("steps", "min_input_slack", "max_abs_u", "tail_disagreement", "disagreement", "max_abs_u_per_step")
         },
         "contradictions": contradictions,
+        **({"not_run": not_run} if not_run else {}),
     }
 
 
-def dmpc_crosscheck(result: RunResult, *, progress: Any = None, dask: str | None = None, workers: int = 2) -> dict[str, Any]:
+def dmpc_crosscheck(
+    result: RunResult, *, progress: Any = None, dask: str | None = None, workers: int = 2, stop: Any = None
+) -> dict[str, Any]:
     """Simulate Algorithm 2 from x0 and the linear protocol from a point of ∂Ω.
 
     Contradictions (exit 4): an infeasible local problem at k = 0 or 1 while
@@ -163,8 +186,11 @@ def dmpc_crosscheck(result: RunResult, *, progress: Any = None, dask: str | None
 
     if s.variant == "corrected":
         if dask is not None:
-            return {"ran": False, "reason": "--dask runs the thesis' variant only; run the corrected one serially"}
-        return _corrected_crosscheck(result, passed, say)
+            say("--dask runs the thesis' variant's local problems; the corrected scheme is simulated in this process")
+        out = _corrected_crosscheck(result, passed, say, stop)
+        if dask is not None:
+            out["families"]["undisturbed"]["engine"] = {"dask": None, "note": "--dask given; simulated serially"}
+        return out
     data = DmpcData.from_scenario(s)
     x0 = np.array([[float(v) for v in r] for r in s.x0])
     engine = None
@@ -175,11 +201,12 @@ def dmpc_crosscheck(result: RunResult, *, progress: Any = None, dask: str | None
         engine = DaskEngine(dask, data, workers=workers)
     say(f"simulating Algorithm 2 ({s.steps} steps, {s.agents} agents)" + (f" on Dask ({dask})" if dask else ""))
     try:
-        traj = simulate_dmpc(data, x0, steps=s.steps, engine=engine)
+        traj = simulate_dmpc(data, x0, steps=s.steps, engine=engine, control=_control(say, stop, "Algorithm 2"))
     finally:
         if engine is not None:
             engine.close()
     summ = traj.summary()
+    _stopped(summ, len(traj.steps), s.steps)
     if engine is not None:
         summ["engine"] = {"dask": dask, "batches_per_step": engine.batches, "seconds_per_step": engine.step_seconds}
     k = len(summ["disagreement"])
@@ -233,7 +260,7 @@ def dmpc_crosscheck(result: RunResult, *, progress: Any = None, dask: str | None
     }
 
 
-def _corrected_crosscheck(result: RunResult, passed: Any, say: Any) -> dict[str, Any]:
+def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = None) -> dict[str, Any]:
     """Simulate the corrected scheme (docs/theory.md §6.5) and the linear protocol.
 
     Contradictions (exit 4): an infeasible local problem while dmpc.initial_feasibility
@@ -253,8 +280,9 @@ def _corrected_crosscheck(result: RunResult, passed: Any, say: Any) -> dict[str,
     nu = np.array([ref.nu.floats(i, 0, N) for i in range(M)])
     x0 = np.array([[float(v) for v in row] for row in s.x0])
     say(f"simulating the corrected scheme ({s.steps} steps, {M} agents)")
-    traj = simulate_corrected(data, x0, r, nu, steps=s.steps)
+    traj = simulate_corrected(data, x0, r, nu, steps=s.steps, control=_control(say, stop, "the corrected scheme"))
     summ = traj.summary()
+    _stopped(summ, len(traj.inputs), s.steps)
     tail = summ["disagreement"][int(0.8 * len(summ["disagreement"])) :]
     summ.update(family="undisturbed", disagreement_bound=None, tail_disagreement=float(max(tail)) if tail else None)
     summ["input_violation"] = bool(summ["min_input_slack"] < -INPUT_TOLERANCE)

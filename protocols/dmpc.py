@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from protocols.control import StepControl
 from protocols.tube_mpc import series
 
 __all__ = [
@@ -597,7 +598,13 @@ order (what :meth:`Agent.solve` returns)."""
 
 
 def simulate_dmpc(
-    data: DmpcData, x0: np.ndarray, *, steps: int, keep_messages: bool = False, engine: Engine | None = None
+    data: DmpcData,
+    x0: np.ndarray,
+    *,
+    steps: int,
+    keep_messages: bool = False,
+    engine: Engine | None = None,
+    control: StepControl | None = None,
 ) -> DmpcTrajectory:
     """Run Algorithm 2 for ``steps`` steps from ``x0`` (M × n), undisturbed (docs/theory.md §6).
 
@@ -614,6 +621,8 @@ def simulate_dmpc(
     traj.initial_messages = _broadcast(agents, keep_messages, traj.messages_log)
     scale = float(np.abs(data.g).max())
     for k in range(steps):
+        if control is not None and not control.proceed(k, steps):
+            break
         X = np.array([a.x for a in agents])
         traj.states.append(X.copy())
         feas = np.ones(M, dtype=bool)

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from protocols.control import StepControl
 from protocols.tube_mpc import series
 
 __all__ = ["CorrectedData", "TrackingProblem", "DirectTracking", "CorrectedTrajectory", "simulate_corrected"]
@@ -204,7 +205,13 @@ def _diagnostics(data: CorrectedData, X: np.ndarray) -> tuple[float, float]:
 
 
 def simulate_corrected(
-    data: CorrectedData, x0: np.ndarray, r: np.ndarray, nu: np.ndarray, *, steps: int
+    data: CorrectedData,
+    x0: np.ndarray,
+    r: np.ndarray,
+    nu: np.ndarray,
+    *,
+    steps: int,
+    control: StepControl | None = None,
 ) -> CorrectedTrajectory:
     """Run the corrected scheme for ``steps`` steps.
 
@@ -217,7 +224,9 @@ def simulate_corrected(
     prob = DirectTracking(data)
     traj = CorrectedTrajectory()
     scale = float(np.abs(data.g).max())
-    for _k in range(steps):
+    for k in range(steps):
+        if control is not None and not control.proceed(k, steps):
+            break
         traj.states.append(X.copy())
         dis, V = _diagnostics(data, X)
         traj.disagreement.append(dis)

@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from protocols.control import StepControl
+
 BOUND_TOLERANCE = 1e-6
 """Relative margin within which a simulated value still counts as inside a certified bound
 (solver tolerances are ~1e-8 to 1e-9)."""
@@ -192,14 +194,18 @@ def simulate(
     steps: int,
     family: str,
     mpc: TubeMPC | None = None,
+    control: StepControl | None = None,
 ) -> Trajectory:
-    """Algorithm 1 in closed loop with x⁺ = Φx + (I⊗B)c + w."""
+    """Algorithm 1 in closed loop with x⁺ = Φx + (I⊗B)c + w (``control``: progress, and a
+    stop before any step, keeping the steps run)."""
     mpc = mpc or TubeMPC(d)
     traj = Trajectory(family)
     x = np.array(x0, dtype=float)
     dev = _project(d, x)  # the disagreement part, propagated on its own: ΠΦ = ΦΠ
     prev: np.ndarray | None = None
     for k in range(steps):
+        if control is not None and not control.proceed(k, steps):
+            break
         traj.states.append(x.copy())
         t0 = time.perf_counter()
         # Problem 2 depends on x only through Πx ((L⊗K) and T vanish on the consensus

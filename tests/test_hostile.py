@@ -8,6 +8,7 @@ check or a bundle that fails the check — with no traceback anywhere in the out
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import subprocess
@@ -313,6 +314,9 @@ _LAZY = {
 
 
 def _lazy(content: bytes | str) -> bytes | str:
+    if isinstance(content, str) and content.startswith("FORGED:"):
+        example, mutate = _FORGED[content[7:]]
+        return _forged(example, mutate)
     if isinstance(content, str) and content.startswith("LAZY:"):
         key = content[5:]
         if key == "Fcol":
@@ -351,7 +355,202 @@ ARGS = [
     Case("check-missing-file", "", 2, "no such file", "check-missing"),
 ]
 
-ALL = SCENARIOS + BUNDLES + GRIDS + ARGS
+# ---------------------------------------------------------------- found from outside (crashes, hangs)
+_S2 = DMPC[DMPC.index("S2 = ") : DMPC.index("beta_s")]
+_ZERO_S2 = "S2 = " + str([[0] * 5] * 5) + "\n"
+_SINGULAR_S2 = "S2 = " + str([[int(i == j and i < 4) for j in range(5)] for i in range(5)]) + "\n"
+_DESIGNED = example_text("dmpc5_designed")
+_DI2 = "A = [[1, 0.1], [0, 1]]\nB = [[0.005], [0.1]]\n"
+
+
+def _designed(old: str, new: str) -> str:
+    assert old in _DESIGNED, old
+    return _DESIGNED.replace(old, new, 1)
+
+
+def _n30() -> str:
+    n = 30
+    A = [[0.5 if i == j else (0.1 if j == i + 1 else 0) for j in range(n)] for i in range(n)]
+    B = [[1 if i == 0 else 0] for i in range(n)]
+    Q = [[int(i == j) for j in range(n)] for i in range(n)]
+    text = _osc("A = [[0, 1], [-1, 0]]", f"A = {A}").replace("B = [[0.5], [0.5]]", f"B = {B}")
+    return text.replace("Q = [[2, 0], [0, 1]]", f"Q = {Q}").replace(X0, f"x0 = {[[0] * n] * 4}")
+
+
+OUTSIDE = [
+    Case("dmpc-S2-zero", DMPC.replace(_S2, _ZERO_S2), 1),
+    Case("dmpc-S2-zero-corrected", DMPC.replace(_S2, _ZERO_S2).replace("delta = 0.3", 'variant = "corrected"'), 1),
+    Case("dmpc-S2-singular-with-report", DMPC.replace(_S2, _SINGULAR_S2), 1, "report:", "run-report"),
+    Case(
+        "dmpc-designed-Q-1e20",
+        _designed(_DESIGNED[_DESIGNED.index("Q = ") : _DESIGNED.index("R = ")], "Q = [[1e20, 1e20], [1e20, 1e20]]\n")
+        .replace(_DESIGNED[_DESIGNED.index("A = ") : _DESIGNED.index("[graph]")], _DI2 + "\n")
+        .replace("R = [[1, 0], [0, 1]]", "R = [[1]]")
+        .replace(
+            _DESIGNED[_DESIGNED.index("x0 = ") : _DESIGNED.index("[dmpc]")],
+            "x0 = [[1, 0], [0, 1], [0, 0], [1, 1], [0.5, 0]]\n\n",
+        ),
+        2,
+        "design",
+    ),
+    Case(
+        "dmpc-designed-epsilon",
+        _designed("R = [[1, 0], [0, 1]]", "R = [[1, 0], [0, 1]]\nepsilon = 0.001"),
+        2,
+        "design.epsilon",
+    ),
+    Case(
+        "dmpc-designed-P",
+        _designed(
+            "R = [[1, 0], [0, 1]]", "R = [[1, 0], [0, 1]]\nP = " + str([[int(i == j) for j in range(5)] for i in range(5)])
+        ),
+        2,
+        "design.P",
+    ),
+    Case(
+        "graph-generated_from-by-user",
+        _designed("agents = 5\n", 'agents = 5\ngenerated_from = {family = "cycle"}\n'),
+        2,
+        "graph.generated_from",
+    ),
+    Case(
+        "design-generated_from-by-user",
+        _designed("R = [[1, 0], [0, 1]]", 'R = [[1, 0], [0, 1]]\ngenerated_from = {construction = "mine"}'),
+        2,
+        "design.generated_from",
+    ),
+    Case("erdos-renyi-1e-30", _graph('family = "erdos_renyi"\nagents = 4\nprobability = 1e-30'), 2, "graph.probability"),
+    Case("erdos-renyi-1e-17", _graph('family = "erdos_renyi"\nagents = 4\nprobability = 1e-17'), 2, "graph.probability"),
+    Case(
+        "erdos-renyi-1e5-below-threshold",
+        _graph('family = "erdos_renyi"\nagents = 100000\nprobability = 5e-5'),
+        2,
+        "graph.probability",
+    ),
+    Case("n30-schur-test", _n30(), 1),
+    Case(
+        "random-regular-1e5-degree-40-wrong-x0",
+        _graph('family = "random_regular"\nagents = 100000\ndegree = 40'),
+        2,
+        "initial.x0",
+    ),
+    Case("complete-2000-wrong-x0", _graph('family = "complete"\nagents = 2000'), 2, "initial.x0"),
+    Case("ansi-escape-in-a-key", _osc("[bounds]", '[bounds]\n"\\u001b[31mevil\\u001b[0m" = 1'), 2, "\\x1b[31mevil"),
+    Case("arabic-indic-digits", _osc("w_inf = 0.003", 'w_inf = "١/١٠"'), 2, "bounds.w_inf"),
+    Case("fullwidth-digits", _osc("w_inf = 0.003", 'w_inf = "０.１"'), 2, "bounds.w_inf"),
+    Case("integer-as-decimal-text", _osc("horizon = 10", 'horizon = "10.0"'), 2, "mpc.horizon"),
+    Case("integer-as-exponent-text", _osc("horizon = 10", 'horizon = "1e1"'), 2, "mpc.horizon"),
+    Case("integer-as-ratio-text", _osc("horizon = 10", 'horizon = "20/2"'), 2, "mpc.horizon"),
+    Case("integer-as-toml-float", _osc("horizon = 10", "horizon = 10.0"), 2, "mpc.horizon"),
+]
+
+
+def _reseal_all(b: dict) -> None:
+    from certify.trusted.jsonio import certificates_sha256
+    from certify.trusted.scenario import scenario_sha256
+
+    try:
+        b["scenario_sha256"] = scenario_sha256(b["scenario"])
+        b["certificates_sha256"] = certificates_sha256(b["certificates"])
+    except UnicodeEncodeError:  # a lone surrogate cannot be hashed: the reader refuses it first
+        pass
+
+
+def _forged(example: str, mutate: object) -> str:
+    """A shipped example's bundle (no simulation), mutated and resealed."""
+    b = json.loads(_example_bundle(example))
+    mutate(b)  # type: ignore[operator]
+    _reseal_all(b)
+    return json.dumps(b)
+
+
+@functools.cache
+def _example_bundle(example: str) -> str:
+    from certify.bundle import make_bundle
+    from certify.input.scenario import loads_scenario
+    from certify.pipeline import run_certificates
+
+    return json.dumps(
+        make_bundle(run_certificates(loads_scenario(example_text(example))), crosscheck={"ran": False}, command="t")
+    )
+
+
+def _long(digits: int, seed: int) -> str:
+    import random
+
+    rnd = random.Random(seed)
+    return f"{rnd.randrange(10 ** (digits - 1), 10**digits)}/{rnd.randrange(10 ** (digits - 1), 10**digits)}"
+
+
+def _plan_digits(digits: int):
+    def f(b: dict) -> None:
+        w = _cert(b, "tube.initial_feasibility")["witness"]
+        w["c"] = [_long(digits, k) for k in range(len(w["c"]))]
+
+    return f
+
+
+def _corrected_plans(digits: int):
+    def f(b: dict) -> None:
+        w = _cert(b, "dmpc.initial_feasibility")["witness"]
+        w["plans"] = [
+            [[_long(digits, 100 * i + t + 7 * j) for j in range(len(u))] for t, u in enumerate(p)]
+            for i, p in enumerate(w["plans"])
+        ]
+
+    return f
+
+
+def _many(kind: str):
+    def f(b: dict) -> None:
+        proto = _cert(b, "graph.connected")
+        extra = [dict(proto) if kind == "dup" else {**proto, "id": f"x.{k}"} for k in range(100_000)]
+        b["certificates"].extend(extra)
+
+    return f
+
+
+def _horizon(b: dict) -> None:
+    b["scenario"]["mpc"]["horizon"] = 1000
+
+
+def _top(key: str, value: object):
+    def f(b: dict) -> None:
+        node = b
+        for k in key.split(".")[:-1]:
+            node = node[k]
+        node[key.split(".")[-1]] = value
+
+    return f
+
+
+def _ansi_id(b: dict) -> None:
+    b["certificates"].append({**_cert(b, "graph.connected"), "id": "\x1b[2K\rok     fake: re-verified"})
+
+
+FORGED = [
+    ("bundle-tube-plan-50000-digit-numbers", "oscillators", _plan_digits(50_000), 2, "characters"),
+    ("bundle-tube-plan-1500-digit-numbers", "oscillators", _plan_digits(1_500), 1, "at most 120"),
+    ("bundle-corrected-plans-2800-digit-numbers", "dmpc5_designed", _corrected_plans(2_800), 1, "common denominator"),
+    ("bundle-100000-duplicates", "oscillators", _many("dup"), 1, "times"),
+    ("bundle-100000-unknown-ids", "oscillators", _many("unknown"), 1, "more unknown"),
+    ("bundle-horizon-edited-to-1000", "dmpc5_designed", _horizon, 1, "certify run refuses"),
+    ("bundle-margin-10^400", "oscillators", lambda b: _cert(b, "tube.tightened_inputs").update(margin=10**400), 1, "finite"),
+    ("bundle-elapsed-10^400", "oscillators", lambda b: _cert(b, "graph.connected").update(elapsed=10**400), 1, "elapsed"),
+    ("bundle-lone-surrogate-description", "oscillators", _top("scenario.description", "a\ud800b"), 2, "surrogate"),
+    (
+        "bundle-lone-surrogate-reason",
+        "oscillators",
+        lambda b: _cert(b, "graph.connected").update(reason="\udfff"),
+        2,
+        "surrogate",
+    ),
+    ("bundle-ansi-unknown-id", "oscillators", _ansi_id, 1, "\\x1b[2K"),
+]
+OUTSIDE += [Case(name, f"FORGED:{name}", code, msg, "check") for name, _e, _m, code, msg in FORGED]
+_FORGED = {name: (example, mutate) for name, example, mutate, _c, _m in FORGED}
+
+ALL = SCENARIOS + BUNDLES + GRIDS + ARGS + OUTSIDE
 
 
 def test_the_corpus_is_large_enough():
@@ -363,6 +562,8 @@ def _command(case: Case, path: Path, tmp: Path) -> list[str]:
     out = str(tmp / "out")
     if case.command == "run":
         return base + ["run", str(path), "--out", out, "--no-sim", "--no-report"]
+    if case.command == "run-report":
+        return base + ["run", str(path), "--out", out, "--no-sim"]
     if case.command == "check":
         return base + ["check", str(path)]
     if case.command == "sweep":
@@ -390,6 +591,7 @@ def test_hostile_file_gets_one_clear_answer(case: Case, tmp_path: Path):
     )
     out = proc.stdout + proc.stderr
     assert "Traceback" not in out, out[-3000:]
+    assert "\x1b" not in out and "\r" not in out.replace("\r\n", "\n"), "a control character reached the terminal"
     assert proc.returncode == case.code, out[-3000:]
     if case.code == 2:
         lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("certify: error")]
@@ -469,3 +671,45 @@ def test_dask_needs_the_distributed_scheme(tmp_path):
         text=True,
     )
     assert proc.returncode == 2 and 'protocol = "dmpc"' in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_a_long_simulation_shows_progress_and_stops_cleanly_on_ctrl_c(tmp_path: Path):
+    """steps = 100000 (the documented limit) takes minutes: progress lines appear, the first
+    Ctrl-C stops the simulation after its step, and the bundle and report are written with
+    what ran (the stop recorded), and the bundle passes certify check."""
+    import select
+    import signal
+    import time
+
+    p = tmp_path / "long.toml"
+    p.write_text(_osc("steps = 60", "steps = 100000"))
+    out = tmp_path / "o"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "certify.cli", "run", str(p), "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stderr is not None
+    seen, t0 = [], time.monotonic()
+    while time.monotonic() - t0 < TIMEOUT:  # wait for the first progress line of the simulation
+        ready, _w, _x = select.select([proc.stderr], [], [], 1.0)
+        if ready:
+            line = proc.stderr.readline()
+            seen.append(line)
+            if "step " in line and " of 100000" in line:
+                break
+    assert any(" of 100000" in ln for ln in seen), "".join(seen)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=TIMEOUT)
+    text = stdout + stderr
+    assert proc.returncode == 0 and "Traceback" not in text, text[-3000:]
+    assert "STOPPED at step" in stdout and "not run: stopped by the user" in stdout
+    bundle = json.loads((out / "certificate.json").read_text())
+    fam = bundle["crosscheck"]["families"]["random"]
+    assert 0 < fam["stopped_at"] == fam["steps"] < 100000
+    assert "stopped by the user" in (out / "report.html").read_text()
+    check = subprocess.run(
+        [sys.executable, "-m", "certify.cli", "check", str(out / "certificate.json")], capture_output=True
+    )
+    assert check.returncode == 0
