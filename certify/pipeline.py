@@ -51,7 +51,7 @@ class RunResult:
 
 
 def conform_to_catalogue(s: Scenario, certs: list[Certificate]) -> tuple[Certificate, ...]:
-    """The certificates with the catalogue's ``required`` flags and premises.
+    """The certificates with the catalogue's ``required`` flags, premises and statements.
 
     Raises
     ------
@@ -64,7 +64,10 @@ def conform_to_catalogue(s: Scenario, certs: list[Certificate]) -> tuple[Certifi
     want = [e.id for e in entries]
     if got != want:
         raise AssertionError(f"the certificates {got} differ from the catalogue {want}")
-    return tuple(replace(c, required=e.required, depends_on=e.depends_on) for c, e in zip(certs, entries, strict=True))
+    return tuple(
+        replace(c, required=e.required, depends_on=e.depends_on, statement=e.statement)
+        for c, e in zip(certs, entries, strict=True)
+    )
 
 
 def run_certificates(s: Scenario, *, progress: Callable[[str], None] | None = None) -> RunResult:

@@ -54,6 +54,27 @@ def _describe(v: Any) -> str:
     return text
 
 
+def _checked_float(v: Any) -> float | None:
+    """A witness number (exact text) as a float for reading, or None."""
+    try:
+        return float(Fraction(str(v))) if v is not None else None
+    except (ValueError, ZeroDivisionError, OverflowError):
+        return None
+
+
+def _claims(s: dict[str, Any]) -> dict[str, str]:
+    """What each certificate claims, from the catalogue of the bundle's scenario (never the
+    bundle's own statement text); empty when the stored scenario does not validate."""
+    from certify.trusted.catalogue import catalogue
+    from certify.trusted.errors import MascertError
+    from certify.trusted.scenario import scenario_from_dict
+
+    try:
+        return {e.id: e.statement for e in catalogue(scenario_from_dict(s))}
+    except MascertError:
+        return {}
+
+
 def _summary(c: dict[str, Any]) -> dict[str, Any]:
     w = c.get("witness") or {}
     entries = [(k, _describe(v)) for k, v in w.items()]
@@ -167,24 +188,23 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
             )
     db = by.get("tube.disagreement_bound")
     if db:
-        beta = db.get("info", {}).get("beta")
+        beta = _checked_float((db.get("witness") or {}).get("beta"))  # the witness is re-derived; info is not
         notes.append(
             f"Disagreement bound (tube.disagreement_bound, {db['status']}): limsup max_(a,b) ‖x_a − x_b‖∞ ≤ "
             + (f"{beta:.4g}" if isinstance(beta, float) else "—")
             + "."
         )
     ta = by.get("dmpc.terminal_admissible")
+    # the largest admissible β_s from the witness's β_max² (re-derived by certify check), never from info
+    bmax_sq = _checked_float((ta or {}).get("witness", {}).get("beta_max_sq")) if ta else None
+    bm = None if bmax_sq is None or bmax_sq < 0 else bmax_sq**0.5
     if ta and s.get("dmpc"):
-        bm = ta.get("info", {}).get("beta_max")
-        fig["terminal"] = figures.omega_projection(
-            s["graph"], s["dmpc"]["S2"], s["dmpc"]["beta_s"], bm if isinstance(bm, float) else None
-        )
+        fig["terminal"] = figures.omega_projection(s["graph"], s["dmpc"]["S2"], s["dmpc"]["beta_s"], bm)
     if ta:
-        bm = ta.get("info", {}).get("beta_max")
         notes.append(
             f"Terminal set Ω = {{x : xᵀ(L⊗S2)x ≤ β_s²}} (dmpc.terminal_admissible, {ta['status']}): β_s = "
-            f"{ta.get('info', {}).get('beta_s', '—')}, the largest admissible β_s is "
-            + (f"{bm:.6g}" if isinstance(bm, float) else "—")
+            f"{(s.get('dmpc') or {}).get('beta_s', '—')}, the largest admissible β_s is "
+            + (f"{bm:.6g}" if bm is not None else "—")
             + "."
         )
     cc = b.get("crosscheck") or {}
@@ -229,6 +249,7 @@ def render_report(bundle: dict[str, Any], *, check_failures: list[tuple[str, str
             "P": _round((gain or {}).get("witness", {}).get("P")),
         },
         summaries={c["id"]: _summary(c) for c in certs},
+        claims=_claims(s),
         fig=fig,
         set_notes=notes,
         cc=cc,

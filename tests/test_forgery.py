@@ -385,3 +385,69 @@ def test_the_trusted_base_table_is_current():
     )
     assert proc.returncode == 0, "docs/trusted.md is out of date:\n" + proc.stdout
     assert "TODO" not in proc.stdout
+
+
+# ----------------------------------------------------------------- fields once accepted unchecked
+
+
+def _edit(name: str, ident: str, key: str, value: Any) -> dict[str, Any]:
+    b = bundle(name)
+    cert(b, ident)["witness"][key] = value
+    return reseal(b)
+
+
+@pytest.mark.parametrize(
+    ("name", "ident", "key", "value"),
+    [
+        ("dmpc5_admissible", "dmpc.terminal_admissible", "beta_max_sq", "1000000"),
+        ("dmpc5_admissible", "dmpc.terminal_admissible", "q", ["1", "1", "1", "1"]),
+        ("dmpc5_admissible", "dmpc.terminal_admissible", "degree_max", 7),
+        ("dmpc5", "dmpc.terminal_admissible", "beta_max_sq", "1000000"),
+        ("dmpc5_designed", "dmpc.reference", "theta", "1"),
+        ("dmpc5_designed", "dmpc.recursive_feasibility", "theorem", "proved for every graph and every K"),
+        ("dmpc5_designed", "dmpc.recursive_feasibility", "premises", []),
+        ("oscillators", "system.controllable", "controllability_matrix_columns", 99),
+        ("dmpc5", "system.semistable", "charpoly", ["1", "1"]),
+        ("oscillators", "tube.disagreement_bound", "per_pair", [[1, 2, 1, "0"]]),
+    ],
+)
+def test_a_witness_field_that_was_accepted_unchecked_is_now_re_derived(name, ident, key, value):
+    """Found from outside: each of these edits passed certify check and was then shown by the
+    report as evidence."""
+    errors = failed(_edit(name, ident, key, value))
+    assert ident in errors, errors
+
+
+def test_a_witness_replaced_by_nothing_is_caught():
+    b = bundle("dmpc5_admissible")
+    cert(b, "dmpc.terminal_admissible")["witness"] = {}
+    assert "dmpc.terminal_admissible" in failed(reseal(b))
+
+
+def test_a_case_count_edited_in_the_tightening_witness_is_caught():
+    b = bundle("dmpc5")
+    cert(b, "dmpc.tightened_inputs")["witness"]["cases"][0]["agents"] = 99
+    assert "dmpc.tightened_inputs" in failed(reseal(b))
+
+
+def test_a_forged_claim_text_is_caught_and_never_shown():
+    from reports.html import render_report
+
+    b = bundle("oscillators")
+    cert(b, "gain.riccati")["statement"] = "proved for every graph and every K"
+    errors = failed(reseal(b))
+    assert "statement differs" in errors["gain.riccati"]
+    assert "proved for every graph and every K" not in render_report(b)
+
+
+@pytest.mark.parametrize(("old", "new"), [("auto", "ellipsoid"), ("auto", "polytope")])
+def test_the_terminal_kind_must_agree_with_the_scenario(old, new):
+    b = bundle("oscillators")  # its terminal set is a polytope, found with terminal = "auto"
+    assert b["scenario"]["mpc"].get("terminal", "auto") == old
+    b["scenario"]["mpc"]["terminal"] = new
+    kind = cert(b, "tube.terminal_constraints")["witness"]["kind"]
+    errors = failed(reseal(b))
+    if kind == new:
+        assert "tube.terminal_constraints" not in errors
+    else:
+        assert "tube.terminal_constraints" in errors and "must agree" in errors["tube.terminal_constraints"]

@@ -279,6 +279,9 @@ def check_bundle(bundle: Any) -> list[Finding]:
         if tuple(cert["depends_on"]) != entry.depends_on:
             out.append(Finding(entry.id, False, f"depends_on differs from the catalogue ({list(entry.depends_on)})"))
             continue
+        if cert["statement"] != entry.statement:
+            out.append(Finding(entry.id, False, f"the statement differs from the catalogue's claim ({entry.statement!r})"))
+            continue
         out.append(_verify(s, cert, ctx))
     verdict = verdict_from(entries, {c["id"]: c["status"] for c in certs})
     ok = verdict == bundle["verdict"]

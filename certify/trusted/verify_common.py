@@ -5,7 +5,7 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
-from certify.trusted.exact import Matrix, charpoly, is_schur, zeros
+from certify.trusted.exact import Matrix, charpoly, format_rational, is_schur, zeros
 from certify.trusted.limits import MAX_EXACT_SPECTRUM_AGENTS
 from certify.trusted.margins import bracket_holds
 from certify.trusted.proofs import (
@@ -148,11 +148,18 @@ def _decide_controllable(s: Scenario, ctx: Context) -> str:
     return "PASS" if is_controllable(s.A, s.B) else "FAIL"
 
 
+def _controllability_witness(s: Scenario, c: dict[str, Any]) -> None:
+    same = c["witness"] == {"controllability_matrix_columns": s.n * s.m}
+    require(same, f"the witness must be {{'controllability_matrix_columns': {s.n * s.m}}} ([B, AB, …, A^(n−1)B] is n×nm)")
+
+
 def _v_controllable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    _controllability_witness(s, c)
     return Verified("rank [B, AB, …, A^{n−1}B] = n over Q")
 
 
 def _f_controllable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    _controllability_witness(s, c)
     return Verified("rank [B, AB, …, A^{n−1}B] < n over Q")
 
 
@@ -161,6 +168,8 @@ def _decide_semistable(s: Scenario, ctx: Context) -> str:
 
 
 def _v_semistable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    want = [format_rational(v) for v in charpoly(s.A)]
+    require(c["witness"] == {"charpoly": want}, "the witness charpoly differs from det(zI − A) computed here")
     return Verified(semistability(s.A)[1])
 
 

@@ -25,6 +25,7 @@ from certify.trusted.dmpc_model import (
 )
 from certify.trusted.exact import (
     Matrix,
+    format_rational,
     inertia,
     is_symmetric,
     matmul,
@@ -148,8 +149,18 @@ def _admissible_margin(s: Scenario, c: dict[str, Any], bmax2: Fraction | None) -
     return None if m is None else Fraction(m)
 
 
+def _admissible_fields(s: Scenario, c: dict[str, Any], q: list[Fraction], dmax: int, bmax2: Fraction | None) -> None:
+    """The witness's q, degree_max and beta_max_sq are the ones recomputed here."""
+    w = c["witness"]
+    require(w.get("q") == [format_rational(v) for v in q], "q differs from (G_rK)S2⁻¹(G_rK)ᵀ recomputed here")
+    require(w.get("degree_max") == dmax, "degree_max differs from the graph's largest degree")
+    want = None if bmax2 is None else format_rational(bmax2)
+    require(w.get("beta_max_sq") == want, "beta_max_sq differs from the largest admissible β_s² recomputed here")
+
+
 def _v_admissible(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    _ok, bmax2, _q, _d = _admissible(s)
+    _ok, bmax2, q, dmax = _admissible(s)
+    _admissible_fields(s, c, q, dmax, bmax2)
     return Verified("β_s²·d_max·(G_rK)S2⁻¹(G_rK)ᵀ ≤ g_r² for every row, exactly", _admissible_margin(s, c, bmax2))
 
 
@@ -158,7 +169,8 @@ def _f_admissible(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     w = c["witness"]
     if w.get("refutation") == "S2_not_pd":
         return _s2_not_pd(s, S2, w)
-    _ok, bmax2, _q, _d = _admissible(s)
+    _ok, bmax2, q, dmax = _admissible(s)
+    _admissible_fields(s, c, q, dmax, bmax2)
     require(w.get("refutation") == "point_in_omega", "unknown refutation")
     i = integer(w, "agent", minimum=1, maximum=s.agents) - 1
     r = integer(w, "row", minimum=1, maximum=len(s.u_H)) - 1
@@ -221,6 +233,7 @@ def _tightening(s: Scenario, c: dict[str, Any], *, upper: bool) -> tuple[Fractio
         require(
             st.get("degree") == case.degree and rational(st, "omega") == case.omega, "a witness case differs from the graph"
         )
+        require(st.get("agents") == len(case.agents), f"degree {case.degree}: the number of agents differs from the graph")
         low = tightening_margins(s.A, s.B, K, s.u_H, s.u_h, case.degree, case.omega, s.horizon)
         m = min(v for row in low for v in row)
         require(rational(st, "min_margin") == m, f"degree {case.degree}: the stored margin differs from the recomputed one")
@@ -336,6 +349,10 @@ def _v_reference(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     assert s.beta_s is not None
     ref = _reference(s, ctx)
     require(rational(c["witness"], "V0") == ref.V0, "V0 differs from V(r(0)) computed here")
+    require(
+        c["witness"] == {"V0": format_rational(ref.V0), "theta": format_rational(s.theta)},
+        "the witness must hold V0 and the scenario's θ, nothing else",
+    )
     b2 = s.beta_s * s.beta_s
     return Verified(f"V(r(0)) = {float(ref.V0):.6g} against β_s² = {float(b2):.6g}", 1 - ref.V0 / b2)
 
@@ -378,6 +395,10 @@ def _f_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verifi
 
 def _v_recursive(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     require(s.variant == "corrected", "the thesis' variant has no proved recursive feasibility")
+    require(
+        c["witness"] == {"theorem": "R", "premises": list(_THEOREM_R)},
+        f"the witness names Theorem R and its premises {list(_THEOREM_R)}, nothing else",
+    )
     for p in _THEOREM_R:
         ctx.passed(p)
     return Verified("Theorem R: its three premises are re-verified PASS")

@@ -106,6 +106,10 @@ def _terminal(s: Scenario, ctx: Context) -> dict[str, Any]:
         return got
     w = ctx.certificates["tube.terminal_constraints"]["witness"]
     kind = w.get("kind")
+    require(
+        s.terminal in ("auto", kind),
+        f'the scenario asks for terminal = "{s.terminal}", the witness is a {str(kind)[:20]} (its kind must agree)',
+    )
     if kind == "polytope":
         require(w.get("scale_bits") == POLYTOPE_BITS, f"a polytopic terminal set has scale_bits = {POLYTOPE_BITS}")
         dim = (s.agents - 1) * s.n
@@ -341,9 +345,12 @@ def _v_disagreement(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     same = integer(w, "k", minimum=1, maximum=10**9) == k and rational(w, "gamma") == gamma
     require(same, f"the contraction is ‖ΠΦ^{k}‖∞ (the first k with γ ≤ 1/2, else the best up to the limit)")
     require(gamma < 1 and abs_row_sum(tm.Pi * tm.phi_power(k)) == gamma, "γ is not ‖ΠΦ^k‖∞ < 1")
-    per = [tm.infinite_support_bound(e, TAIL_TERMS, k, gamma) for _, _, _, e in tm.disagreement_directions()]
+    dirs = tm.disagreement_directions()
+    per = [tm.infinite_support_bound(e, TAIL_TERMS, k, gamma) for _, _, _, e in dirs]
     beta = max(per)
     require(rational(w, "beta") == beta, "β differs from the exact bound")
+    want = [[a + 1, b + 1, i + 1, format_rational(v)] for v, (a, b, i, _e) in zip(per, dirs, strict=True)]
+    require(w.get("per_pair") == want, "per_pair differs from the bounds recomputed for each pair")
     return Verified(f"β = {float(beta):.6g} recomputed exactly (tail with γ = ‖ΠΦ^{k}‖∞)")
 
 
