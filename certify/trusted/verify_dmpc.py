@@ -346,7 +346,7 @@ def _decide_reference(s: Scenario, ctx: Context) -> str:
 
 
 def _v_reference(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    assert s.beta_s is not None
+    assert s.beta_s is not None and s.theta is not None
     ref = _reference(s, ctx)
     require(rational(c["witness"], "V0") == ref.V0, "V0 differs from V(r(0)) computed here")
     require(
