@@ -259,7 +259,7 @@ def test_the_trusted_room_imports_nothing_from_the_producers():
     allowed = ("certify.trusted", "__future__", "flint")
     # the two floating-point proofs (Rump's criterion and the rigorous tightening bounds),
     # imported only for big graphs
-    float_proof = {"rump.py": ("numpy", "scipy", "sksparse"), "tightening_float.py": ("numpy",)}
+    float_proof = {"rump.py": ("numpy", "scipy", "sksparse", "threadpoolctl"), "tightening_float.py": ("numpy",)}
     import ast
 
     stdlib = set(sys.stdlib_module_names)

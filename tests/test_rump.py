@@ -166,3 +166,38 @@ def test_big_graph_enclosure_is_tight_and_re_proved(name, nxg):
     low_hi = {**w, "lambda_hi": str(Fraction(lam_max * 0.999)), "upper_method": "shifted"}
     with pytest.raises(Refused, match="λ_hi"):
         enclosure(s, low_hi, Context(s, {}))  # type: ignore[arg-type]
+
+
+def _spd(n: int = 6) -> sp.csc_matrix:
+    return sp.csc_matrix(np.diag(np.full(n, 4.0)) + np.diag(np.full(n - 1, -1.0), 1) + np.diag(np.full(n - 1, -1.0), -1))
+
+
+@pytest.mark.parametrize("failing_call", [1, 2, 3])
+def test_the_environment_is_checked_after_loading_and_around_the_factorisation(monkeypatch, failing_call):
+    """Three checks: once CHOLMOD, BLAS and OpenMP are loaded, immediately before the
+    factorisation and immediately after it; a failure at any of them is no proof."""
+    assert rump.positive_definite(_spd()) == (True, "")
+    calls = {"n": 0}
+
+    def env() -> str | None:
+        calls["n"] += 1
+        return "subnormal numbers are flushed to zero" if calls["n"] == failing_call else None
+
+    monkeypatch.setattr(rump, "floating_point_ok", env)
+    ok, why = rump.positive_definite(_spd())
+    assert not ok and "flushed" in why and calls["n"] == failing_call
+
+
+def test_the_factorisation_runs_on_one_thread(monkeypatch):
+    from threadpoolctl import threadpool_info
+
+    seen: list[int] = []
+    real = rump.floating_point_ok
+
+    def env() -> str | None:
+        seen.extend(p["num_threads"] for p in threadpool_info())
+        return real()
+
+    monkeypatch.setattr(rump, "floating_point_ok", env)
+    assert rump.positive_definite(_spd())[0]
+    assert seen and set(seen) == {1}

@@ -283,3 +283,50 @@ def test_an_all_zero_s2_gives_a_bundle_and_a_verdict(tmp_path):
     b = certify(Scenario.from_toml(text[:start] + zero + text[end:]), simulate=False)
     assert b.verdict == Verdict.NOT_CERTIFIED.value and b.check()
     assert b.report(tmp_path / "r.html").exists()
+
+
+# ----------------------------------------------------------------- a reference start each agent computes alone
+
+
+def _local(text: str) -> str:
+    return text.replace('variant = "corrected"', 'variant = "corrected"\nreference_start = "local"')
+
+
+def test_the_local_reference_start_is_theta_times_each_agents_own_state():
+    from certify.trusted.dmpc_corrected import reference
+    from certify.trusted.scenario import disagreement_value
+
+    s = loads_scenario(_local(example_text("dmpc5_designed")))
+    assert s.reference_start == "local" and s.canonical["dmpc"]["reference_start"] == "local"
+    ref = reference(s, steps=0)
+    assert [tuple(v) for v in ref.r[0]] == [tuple(s.theta * v for v in x) for x in s.x0]
+    # V is homogeneous and vanishes on agreement: the same θ works for both starts
+    assert s.theta**2 * disagreement_value(s.graph, s.S2, s.x0) == ref.V0
+
+
+def test_the_local_start_certifies_and_claims_consensus_on_theta_xbar():
+    b = certify(Scenario.from_toml(_local(DOUBLE_INTEGRATORS.replace("x0 = [[0.1", "x0 = [[0.9"))), simulate=True)
+    assert b.verdict == "CERTIFIED" and b.check()
+    assert "θx̄" in b["dmpc.convergence"]["statement"] and "θ·x(0)" in b["dmpc.reference"]["statement"]
+    assert not b.data["crosscheck"]["contradictions"]
+
+
+def test_the_reference_start_is_part_of_what_the_checker_re_derives():
+    from certify.trusted.jsonio import certificates_sha256
+    from certify.trusted.scenario import scenario_sha256
+
+    b = certify(Scenario.from_toml(_local(example_text("dmpc5_designed"))), simulate=False)
+    data = b.data
+    del data["scenario"]["dmpc"]["reference_start"]  # claim the mean start with the local witness
+    data["scenario_sha256"] = scenario_sha256(data["scenario"])
+    data["certificates_sha256"] = certificates_sha256(data["certificates"])
+    assert not b.check()
+
+
+def test_the_reference_start_is_refused_where_it_means_nothing():
+    with pytest.raises(ScenarioError, match="dmpc.reference_start"):
+        loads_scenario(example_text("dmpc5").replace("delta = 0.3", 'delta = 0.3\nreference_start = "local"'))
+    with pytest.raises(ScenarioError, match="dmpc.reference_start"):
+        loads_scenario(
+            example_text("dmpc5_designed").replace('variant = "corrected"', 'variant = "corrected"\nreference_start = "x"')
+        )

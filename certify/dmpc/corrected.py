@@ -227,7 +227,9 @@ def _refute(s: Scenario, ref: Reference, i: int, search: _Search, done: Callable
         witness={"refutation": "farkas", "agent": i + 1, "y": [_fmt(v) for v in y]},
         reason=(
             f"agent {i + 1} cannot reach r_{i + 1}(N) in N = {s.horizon} steps with inputs in U: along y the reachable "
-            f"set ends {float(gap):.4g} short (exact); a longer horizon or a smaller θ may help"
+            f"set ends {float(gap):.4g} short (exact). What helps: a longer horizon; or a larger θ, which starts "
+            "the reference closer to x(0) (θ = 1 starts it at x(0)) but needs V(r(0)) = θ²V(x(0)) ≤ β_s², so a larger "
+            "β_s; or initial states closer to agreement"
         ),
     )
 

@@ -89,10 +89,25 @@ _VARIANT_STATEMENTS: dict[tuple[str, str], str] = {
 }
 
 
+_LOCAL_START_STATEMENTS = {
+    "dmpc.reference": (
+        "V(r(0)) = θ²·V(x(0)) ≤ β_s² for r(0) = θ·x(0) (each agent scales its own state), so the reference "
+        "r(k+1) = Φr(k) stays in Ω"
+    ),
+    "dmpc.convergence": (
+        "‖x_i(k) − r_i(k)‖² ≤ J_i for every k and agent, x(k) − r(k) → 0 and r(k) − 1⊗A^k θx̄ → 0: the agents "
+        "reach consensus on the trajectory A^k θx̄"
+    ),
+}
+"""The corrected variant's claims when its reference starts at θ·x(0) (``reference_start = "local"``)."""
+
+
 def statement(s: Scenario, ident: str) -> str:
     """The claim of certificate ``ident`` for scenario ``s``."""
     if ident == "system.controllable":
         return f"rank [B, AB, …, A^{s.n - 1}B] = {s.n}"
+    if s.reference_start == "local" and ident in _LOCAL_START_STATEMENTS:
+        return _LOCAL_START_STATEMENTS[ident]
     return _VARIANT_STATEMENTS.get((ident, s.variant or ""), _STATEMENTS.get(ident, ""))
 
 

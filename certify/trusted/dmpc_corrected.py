@@ -115,8 +115,11 @@ def reference(s: Scenario, steps: int | None = None) -> Reference:
         )
     T = s.horizon if steps is None else steps
     M, n = s.agents, s.n
-    xbar = [sum((x[a] for x in s.x0), Fraction(0)) / M for a in range(n)]
-    r0 = [[xbar[a] + s.theta * (x[a] - xbar[a]) for a in range(n)] for x in s.x0]
+    if s.reference_start == "local":  # every agent alone: r_i(0) = θ·x_i(0)
+        r0 = [[s.theta * x[a] for a in range(n)] for x in s.x0]
+    else:  # the network-wide mean x̄ is needed: r_i(0) = x̄ + θ·(x_i(0) − x̄)
+        xbar = [sum((x[a] for x in s.x0), Fraction(0)) / M for a in range(n)]
+        r0 = [[xbar[a] + s.theta * (x[a] - xbar[a]) for a in range(n)] for x in s.x0]
     BK = matmul(s.B, s.K)
     q = lcm(_den_lcm(s.A), _den_lcm(BK))
     qk = _den_lcm(s.K)

@@ -17,9 +17,12 @@ If a floating-point Cholesky factorisation of a double matrix Ã with Ã_ij = A_
 bounds the backward error of every entry of the factor by its dot-product length, which
 the envelope bounds; the order of the sums does not matter.  Assumptions, checked or
 stated: IEEE-754 binary64 with rounding to nearest (checked), gradual underflow — no
-flush-to-zero (checked in this thread), and a Cholesky code whose every operation is a
-correctly rounded IEEE operation (CHOLMOD's supernodal LLᵀ over LAPACK/BLAS; a fused
-multiply-add only removes a rounding).
+flush-to-zero (checked), and a Cholesky code whose every operation is a correctly rounded
+IEEE operation (CHOLMOD's supernodal LLᵀ over LAPACK/BLAS; a fused multiply-add only
+removes a rounding).  The environment is checked after CHOLMOD, BLAS and OpenMP are
+loaded and immediately before and after each factorisation, which runs single-threaded
+(threadpoolctl limits the BLAS and OpenMP pools to one thread), so the thread checked is
+the thread that computes.
 
 Use on graphs.  λ2(L) > σ iff L − σI is positive definite on 1⊥.  Three matrices turn
 spectral claims into positive definiteness, each scaled to integers below 2⁵³ so that it
@@ -214,15 +217,24 @@ def rump_shift(A_perm: Any) -> Fraction:
 def positive_definite(A: Any) -> tuple[bool, str]:
     """Whether the symmetric double matrix A (CSC) is proved positive definite by the
     theorem, with a fill-reducing order from CHOLMOD; (False, why) otherwise."""
+    try:
+        from sksparse.cholmod import CholmodError, analyze
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - an installation without scikit-sparse
+        return False, "scikit-sparse (CHOLMOD) and threadpoolctl are needed"
+    # the environment is checked after CHOLMOD, BLAS and OpenMP are loaded (a library may
+    # change the rounding mode or flush subnormals when it loads), and around the
+    # factorisation, which runs on one thread: this one, the thread that is checked
+    with threadpool_limits(limits=1):
+        return _positive_definite(A, CholmodError, analyze)
+
+
+def _positive_definite(A: Any, CholmodError: Any, analyze: Any) -> tuple[bool, str]:
     import numpy as np
 
     why = floating_point_ok()
     if why:
         return False, why
-    try:
-        from sksparse.cholmod import CholmodError, analyze
-    except ImportError:  # pragma: no cover - an installation without scikit-sparse
-        return False, "scikit-sparse (CHOLMOD) is not installed"
     n = A.shape[0]
     if n >= 67108861:
         return False, "the matrix is too large for the theorem's constants"
@@ -254,7 +266,13 @@ def positive_definite(A: Any) -> tuple[bool, str]:
                 return False, "the shifted matrix differs from A off the diagonal"
             if any(Fraction(x) > Fraction(a) - c for x, a in zip(shifted.tolist(), diag.tolist(), strict=True)):
                 return False, "the shifted diagonal could not be bounded"
+            why = floating_point_ok()  # immediately before the factorisation
+            if why:
+                return False, why
             sym.cholesky_inplace(At)
+            why = floating_point_ok()  # and after it: nothing changed the mode meanwhile
+            if why:
+                return False, f"{why} (after the factorisation)"
     except (CholmodError, Warning) as exc:
         return False, f"the floating-point Cholesky of A − cI stopped ({str(exc)[:80]})"
     return True, ""

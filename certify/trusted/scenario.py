@@ -65,6 +65,8 @@ DISTURBANCE_FAMILIES = ("random", "vertex", "adversarial")
 TERMINAL_KINDS = ("auto", "polytope", "ellipsoid")
 DMPC_VARIANTS = ("thesis", "corrected")
 THETA_DIGITS = 6
+REFERENCE_STARTS = ("mean", "local")
+"""How the corrected variant's reference starts (docs/theory.md §6.5)."""
 """θ chosen automatically is rounded down to this many decimal places."""
 _NAME = re.compile(r"[A-Za-z0-9_.-]{1,100}")
 TOP_LEVEL_KEYS = (
@@ -87,7 +89,7 @@ SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "design": ("Q", "R", "epsilon", "K", "P", "generated_from"),
     "mpc": ("horizon", "terminal"),
     "initial": ("x0",),
-    "dmpc": ("variant", "S2", "beta_s", "delta", "theta"),
+    "dmpc": ("variant", "S2", "beta_s", "delta", "theta", "reference_start"),
     "simulation": ("steps", "disturbances", "seed"),
 }
 """The keys each section accepts (``graph`` has its own forms)."""
@@ -136,6 +138,9 @@ class Scenario:
     delta: tuple[Fraction, ...] | None
     variant: str
     theta: Fraction | None
+    reference_start: str
+    """The corrected variant's reference start: "mean" (r(0) = 1⊗x̄ + θ(x(0) − 1⊗x̄), needs
+    the network-wide mean x̄) or "local" (r(0) = θ·x(0), computed by each agent alone)."""
     steps: int
     disturbances: tuple[str, ...]
     seed: int
@@ -566,6 +571,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         delta=delta,
         variant=variant,
         theta=theta,
+        reference_start=str(dmpc_canon.get("reference_start", "mean")),
         steps=steps,
         disturbances=tuple(dist),
         seed=seed,
@@ -739,6 +745,13 @@ def _dmpc(
         )
     if variant == "thesis" and "theta" in dmpc:
         raise ScenarioError("dmpc.theta", 'only for variant = "corrected" (it scales the reference trajectory)')
+    if variant == "thesis" and "reference_start" in dmpc:
+        raise ScenarioError("dmpc.reference_start", 'only for variant = "corrected" (the thesis\' variant has no reference)')
+    start = dmpc.get("reference_start", "mean")
+    if start not in REFERENCE_STARTS:
+        raise ScenarioError(
+            "dmpc.reference_start", f"expected one of {', '.join(REFERENCE_STARTS)}, got {str(start)[:40]!r}"
+        )
     S2 = _matrix(dmpc["S2"], "dmpc.S2", max_rows=MAX_STATE_DIM, max_cols=MAX_STATE_DIM)
     _shape(S2, "dmpc.S2", n, n, f"A is {n}×{n}")
     _symmetric(S2, "dmpc.S2")
@@ -756,6 +769,8 @@ def _dmpc(
             "beta_s": format_rational(beta),
             "theta": format_rational(theta),
         }
+        if start != "mean":  # the default is left out, so that canonical forms stay unique
+            canon["reference_start"] = start
         return S2, beta, None, variant, theta, canon
     if isinstance(dmpc["delta"], list):
         delta = _vector(dmpc["delta"], "dmpc.delta", size)
