@@ -39,6 +39,7 @@ bench: $(STAMP)
 
 docs: $(STAMP)
 	$(PIP) install --quiet 'sphinx>=8' 'myst-parser>=4' 'numpydoc>=1.8'
+	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" $(PY) scripts/screenshot.py
 	$(VENV)/bin/sphinx-build -q -W --keep-going -b html docs docs/_build/html
 	$(VENV)/bin/python -m pytest -q tests/test_docs.py
 	@echo "docs: $(CURDIR)/docs/_build/html/index.html"

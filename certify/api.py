@@ -262,7 +262,13 @@ class Scenario:
 
     @classmethod
     def from_toml(cls, text: str) -> Scenario:
-        """A scenario from the text of a scenario file."""
+        """A scenario from the text of a scenario file (for a file, :meth:`load`)."""
+        if isinstance(text, Path) or (
+            isinstance(text, str) and "\n" not in text and "=" not in text and text.strip().endswith(".toml")
+        ):
+            raise ScenarioError(
+                "TOML", f"{str(text)[:80]!r} looks like a path, not TOML text: did you mean Scenario.load(path)?"
+            )
         return cls(loads_scenario(text))
 
     @classmethod

@@ -286,8 +286,16 @@ def _index_rows(folder: Path) -> list[dict[str, Any]]:
                 }
             )
             continue
-        margins = [(c["margin"], c["id"]) for c in certs if c.get("margin") is not None and c.get("required", True)]
-        low = min(margins) if margins else None
+        required = [c for c in certs if c.get("required", True)]
+        # a verdict that is not CERTIFIED is decided by its first FAIL (else its first undecided
+        # certificate): that is the row's entry, never some PASS certificate's margin
+        blocking = next((c for c in required if c.get("status") == "FAIL"), None) or next(
+            (c for c in required if c.get("status") != "PASS"), None
+        )
+        margins = [(c["margin"], c["id"]) for c in required if c.get("margin") is not None]
+        low = min(margins) if margins and blocking is None else None
+        if blocking is not None:
+            low = (blocking.get("margin"), f"{blocking['id']} {blocking.get('status')}")
         rep = p.parent / "report.html"
         rows.append(
             {

@@ -177,3 +177,49 @@ def test_thesis_terminal_set_fails_condition_ii():
     assert r.verdict is Verdict.CERTIFIED
     findings = {f.subject: f for f in check_bundle(make_bundle(r, crosscheck={}, command="test"))}
     assert findings["tube.terminal.as_published"].ok
+
+
+SIX_STABLE = """
+name = "six_stable_far"
+protocol = "tube"
+[agents]
+A = [[0.8, 0], [0, -0.7]]
+B = [[0.5], [0.5]]
+[graph]
+family = "path"
+agents = 6
+[bounds]
+u_inf = 0.2
+w_inf = [0.004, 0.004]
+[design]
+Q = [[2, 0], [0, 1]]
+R = [[1]]
+epsilon = 0.001
+[mpc]
+horizon = 10
+terminal = "ellipsoid"
+[initial]
+x0 = [[3.0, 1.8], [-3.6, 1.8], [4.2, -1.8], [-4.8, -1.8], [5.4, 1.8], [-6.0, 1.8]]
+"""
+
+
+def test_an_infeasible_problem_2_with_an_ellipsoidal_terminal_set_is_refuted_exactly():
+    """Regression (found from outside): with the ellipsoid the search said 'infeasible' and
+    the certificate stayed INCONCLUSIVE.  Now the ellipsoid is replaced by a polytope that
+    contains it (docs/theory.md §5.3) and an exact Farkas vector refutes Problem 2."""
+    r = _run(SIX_STABLE)
+    c = _ids(r)
+    assert c["tube.terminal_constraints"].witness["kind"] == "ellipsoid"
+    fail = c["tube.initial_feasibility"]
+    assert fail.status is Status.FAIL and "farkas" in fail.witness and "outer" in fail.witness
+    assert r.verdict is Verdict.NOT_CERTIFIED
+    b = make_bundle(r, crosscheck={}, command="test")
+    findings = {f.subject: f for f in check_bundle(b)}
+    assert findings["tube.initial_feasibility"].ok
+    # a bound below the ellipsoid's support would make the polytope too small: refused
+    forged = copy.deepcopy(b)
+    w = next(x for x in forged["certificates"] if x["id"] == "tube.initial_feasibility")["witness"]
+    w["outer"]["bounds"] = [str(Fraction(w["outer"]["bounds"][0]) / 2)]
+    forged["certificates_sha256"] = certificates_sha256(forged["certificates"])
+    bad = {f.subject: f for f in check_bundle(forged)}
+    assert not bad["tube.initial_feasibility"].ok and "does not contain" in bad["tube.initial_feasibility"].detail

@@ -628,7 +628,8 @@ def certify_recursive(s: Scenario) -> Certificate:
             "run the wrong way (docs/theory.md §9.9); the deviation propagation and neighbour error are misprinted "
             "(§9.8); the local terminal set does not bound the input at the appended step (§9.10).  No sufficient "
             "condition is proved in mascert (docs/dmpc.md), so the claim is neither proved nor refuted; "
-            "simulations are evidence only"
+            'simulations are evidence only.  For a certificate, use [dmpc] variant = "corrected" (reference tracking '
+            "with a terminal equality, whose recursive feasibility is Theorem R, docs/theory.md §6.5)"
         ),
     )
 

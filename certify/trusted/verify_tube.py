@@ -21,6 +21,7 @@ from certify.trusted.tube_model import (
     TAIL_TERMS,
     TubeModel,
     abs_row_sum,
+    ellipsoid_outer_rows,
     fmat,
     initial_lp,
     integer_rows,
@@ -286,15 +287,31 @@ def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 def _f_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     tm = _model(s, ctx)
     term = _terminal(s, ctx)
-    require(term["kind"] == "polytope", "a Farkas certificate needs a polytopic terminal set")
-    require(s.horizon * s.agents * s.m <= 400 and len(term["F"]) <= 4000, "the exact LP of this size is not rebuilt")
-    A, b = initial_lp(tm, [[Fraction(v) for v in r] for r in term["F"]], [Fraction(v) for v in term["f"]])
+    require(s.horizon * s.agents * s.m <= 400, "the exact LP of this size is not rebuilt")
+    if term["kind"] == "polytope":
+        require(len(term["F"]) <= 4000, "the exact LP of this size is not rebuilt")
+        F, f = [[Fraction(v) for v in r] for r in term["F"]], [Fraction(v) for v in term["f"]]
+    else:  # an ellipsoid: Problem 2 with a polytope that contains it in its place is infeasible
+        outer = c["witness"].get("outer")
+        require(isinstance(outer, dict), "an ellipsoidal terminal set needs the outer polytope (witness outer)")
+        assert isinstance(outer, dict)
+        dirs = outer.get("directions")
+        require(isinstance(dirs, list) and 0 < len(dirs) <= 64, "witness outer.directions must be 1 to 64 directions")
+        assert isinstance(dirs, list)
+        W = [rational_list(w, "witness outer.directions", length=s.agents * s.n) for w in dirs]
+        H = rational_list(outer.get("bounds"), "witness outer.bounds", length=len(W))
+        rows = ellipsoid_outer_rows(s.agents, term["P"], term["alpha"], W, H)
+        require(not isinstance(rows, str), f"the outer polytope does not contain X_f: {rows}")
+        assert not isinstance(rows, str)
+        F, f = rows
+    A, b = initial_lp(tm, F, f)
     try:
         far = dual_from_json(c["witness"].get("farkas"), len(A))
     except ValueError as exc:
         raise Refused(f"the Farkas certificate is malformed ({exc})") from None
     require(verify_dual(A, b, [Fraction(0)] * len(A[0]), far) and far.bound < 0, "the Farkas certificate does not verify")
-    return Verified("y ≥ 0, Aᵀy = 0, bᵀy < 0: Problem 2 is infeasible at x0")
+    how = "" if term["kind"] == "polytope" else " (even with X_f enlarged to a polytope that contains it)"
+    return Verified(f"y ≥ 0, Aᵀy = 0, bᵀy < 0: Problem 2 is infeasible at x0{how}")
 
 
 # ---------------------------------------------------------------- recursive feasibility, disagreement

@@ -274,7 +274,30 @@ def find_terminal(
             return got, None, notes
         notes.append(f"{kind}: {got.reason or 'not proved'}")
         best = best or got
+    if negative is None:
+        notes.extend(_what_to_try(tm))
     return best, negative, notes
+
+
+def _what_to_try(tm: TubeModel) -> list[str]:
+    """Hints with numbers when no terminal set was proved: the kinds not tried, and how
+    much of the input bound the disturbance already uses by step N (the tightening is
+    linear in W, so scaling w_inf by s scales the used part by s)."""
+    s = tm.s
+    out = []
+    tried = _kinds(s)
+    for other in ("polytope", "ellipsoid"):
+        if other not in tried:
+            out.append(f'try: terminal = "{other}" (mpc.terminal = "{s.terminal}" tried only the {tried[0]})')
+    g = [float(v) for v in tm.g]
+    low = [float(v) for v in tm.tightened_bounds(s.horizon)]
+    used = max((1 - b / a) for a, b in zip(g, low, strict=True) if a > 0)
+    if used > 0:
+        out.append(
+            f"try: a smaller disturbance — by step N it already uses {used:.0%} of the input bound (the tightening is "
+            f"linear in w_inf: w_inf/2 uses {used / 2:.0%}), which leaves the terminal set more room; or a longer horizon"
+        )
+    return out
 
 
 def certify_terminal(
@@ -383,33 +406,79 @@ def certify_initial(tm: TubeModel, terminal: Terminal | None, ready: bool, *, sa
             "input bound and the terminal condition (margin: its smallest input slack)",
             witness={"c": flat},
         )
-    if terminal.kind == "polytope":
-        far = _farkas(tm, terminal)
+    outer: dict[str, Any] | None = None
+    if terminal.kind == "ellipsoid":
+        outer = _ellipsoid_outer(tm, terminal)
+    if terminal.kind == "polytope" or outer is not None:
+        far = _farkas(tm, terminal, outer)
         if far is not None:
             return _issue(
                 "tube.initial_feasibility",
                 Status.FAIL,
                 t0,
-                method="Farkas certificate y ≥ 0, Aᵀy = 0, bᵀy < 0 for Problem 2 at x0, verified exactly",
-                witness={"farkas": far},
+                method="Farkas certificate y ≥ 0, Aᵀy = 0, bᵀy < 0 for Problem 2 at x0, verified exactly"
+                + (" (with the terminal ellipsoid replaced by a polytope that contains it)" if outer else ""),
+                witness={"farkas": far, **({"outer": outer} if outer else {})},
                 reason="Problem 2 is infeasible at x0: x0 is too far from consensus for this horizon and these bounds",
             )
     return _issue("tube.initial_feasibility", Status.INCONCLUSIVE, t0, reason=got)
 
 
-def _farkas(tm: TubeModel, terminal: Terminal) -> dict[str, Any] | None:
-    """A Farkas certificate of Problem 2 from the exact LP (small problems only)."""
+def _ellipsoid_outer(tm: TubeModel, terminal: Terminal) -> dict[str, Any] | None:
+    """Directions and exact support bounds of a polytope containing the terminal ellipsoid
+    that Problem 2's inputs cannot reach (docs/theory.md §5.3): the normal w = (I⊗P)d* at
+    the reachable point d* closest to it in V, and h ≥ √(α·wᵀ(I⊗P⁻¹)w) rounded up; None
+    when the reachable set meets the ellipsoid or the search fails."""
+    from certify.trusted.exact import rationalise
+    from certify.trusted.tube_model import ellipsoid_outer_rows
+    from certify.tube.initial import closest_terminal_state
+
+    if tm.N * tm.M * tm.m > 400:
+        return None
+    P, alpha = terminal.data["P"], terminal.data["alpha"]
+    got = closest_terminal_state(tm.s, tm.K, tm.tightened_bounds, P)
+    if got is None or got[1] <= float(alpha) * (1 + 1e-6):
+        return None
+    d, _v = got
+    Pf = [[float(v) for v in r] for r in P]
+    w = [rationalise(sum(Pf[a][b] * d[i][b] for b in range(tm.n)), digits=12) for i in range(tm.M) for a in range(tm.n)]
+    from certify.trusted.exact import solve
+
+    n = tm.n
+    Pinv = solve(P, tuple(tuple(Fraction(int(i == j)) for j in range(n)) for i in range(n)))
+    q = sum((w[i * n + a] * Pinv[a][b] * w[i * n + b] for i in range(tm.M) for a in range(n) for b in range(n)), Fraction(0))
+    h = sqrt_upper(alpha * q, bits=40)
+    if isinstance(ellipsoid_outer_rows(tm.M, P, alpha, [w], [h]), str):  # pragma: no cover - h is rounded up
+        return None
+    return {"directions": [[_fmt(v) for v in w]], "bounds": [_fmt(h)]}
+
+
+def _farkas(tm: TubeModel, terminal: Terminal, outer: dict[str, Any] | None = None) -> dict[str, Any] | None:
+    """A Farkas certificate of Problem 2 from the exact LP (small problems only); for an
+    ellipsoidal terminal set, of the problem with the polytope ``outer`` in its place."""
     import numpy as np
 
     from certify.trusted.lp import DualWitness, verify_dual
-    from certify.trusted.tube_model import initial_lp
+    from certify.trusted.tube_model import ellipsoid_outer_rows, initial_lp
     from sets._lp import LPStatus, maximize
     from sets.witness import rebuild_dual
 
-    if tm.N * tm.M * tm.m > 400 or len(terminal.data["F"]) > 4000:
-        return None
-    F = [[Fraction(v) for v in row] for row in terminal.data["F"]]
-    f = [Fraction(v) for v in terminal.data["f"]]
+    if outer is not None:
+        rows = ellipsoid_outer_rows(
+            tm.M,
+            terminal.data["P"],
+            terminal.data["alpha"],
+            [[Fraction(v) for v in w] for w in outer["directions"]],
+            [Fraction(h) for h in outer["bounds"]],
+        )
+        if isinstance(rows, str) or tm.N * tm.M * tm.m > 400:
+            return None
+        F, f = rows
+    else:
+        if tm.N * tm.M * tm.m > 400 or len(terminal.data["F"]) > 4000:
+            return None
+        F = [[Fraction(v) for v in row] for row in terminal.data["F"]]
+        f = [Fraction(v) for v in terminal.data["f"]]
     A, b = initial_lp(tm, F, f)
     cols = len(A[0])
     Aug = [list(r) + [Fraction(1)] for r in A] + [[Fraction(0)] * cols + [Fraction(1)]]

@@ -25,7 +25,7 @@ from certify.trusted.scenario import Scenario
 from certify.trusted.tube_model import rows_hold
 from certify.trusted.tube_plan import disagreement_part, input_slack, simulate_plan
 
-__all__ = ["Plan", "find_plan", "terminal_holds", "MARGINS"]
+__all__ = ["Plan", "find_plan", "terminal_holds", "closest_terminal_state", "MARGINS"]
 
 MARGINS = (1e-3, 1e-6, 3e-2)
 SPARSE_MEAN_AGENTS = 64
@@ -145,3 +145,36 @@ def find_plan(
             if slack >= 0 and terminal_holds(s, xs[N], terminal):
                 return Plan(c, slack, last)
     return f"no exactly admissible plan was found (Clarabel: {last})"
+
+
+def closest_terminal_state(
+    s: Scenario, K: Matrix, bounds: Callable[[int], list[Fraction]], P: Matrix
+) -> tuple[Any, float] | None:
+    """The float minimiser d* of V(d(N)) = Σ_i d_iᵀPd_i over the input constraints of
+    Problem 2 (no terminal constraint), and V(d*): when V(d*) > α no plan reaches the
+    ellipsoid, and w = (I⊗P)d*, the gradient's direction there, separates them (the
+    search; the refutation is proved exactly elsewhere).  None on solver trouble."""
+    import cvxpy as cp
+    import scipy.sparse as sp
+
+    M, n, m, N = s.agents, s.n, s.m, s.horizon
+    Phi, LK, Bbig = _sparse_model(s, K)
+    G = sp.kron(sp.identity(M), np.array(s.u_H, dtype=float)).tocsr()
+    x0 = np.array([float(v) for row in s.x0 for v in row])
+    x0d = x0 - np.tile(x0.reshape(M, n).mean(axis=0), M)
+    X = cp.Variable((N + 1, M * n))
+    C = cp.Variable((N, M * m))
+    cons = [X[0] == x0d]
+    for t in range(N):
+        cons.append(X[t + 1] == Phi @ X[t] + Bbig @ C[t])
+        cons.append(G @ (LK @ X[t] + C[t]) <= np.array([float(v) for v in bounds(t)]))
+    dev = cp.reshape(X[N], (M, n), order="C")
+    dev = dev - cp.vstack([cp.sum(dev, axis=0) / M] * M)
+    Pf = np.array([[float(v) for v in r] for r in P])
+    R = np.linalg.cholesky((Pf + Pf.T) / 2)
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(dev @ R)), cons)
+    if solve_conic(prob) != cp.OPTIMAL or X.value is None:
+        return None
+    d = np.asarray(X.value[N]).reshape(M, n)
+    d = d - d.mean(axis=0)
+    return d, float(np.einsum("ia,ab,ib->", d, Pf, d))
