@@ -13,6 +13,7 @@ import pytest
 import scipy.sparse as sp
 from hypothesis import given
 from hypothesis import strategies as st
+from test_api import OSC  # the oscillators of the shipped example, as arrays
 
 from certify import Scenario, certify
 from certify.certificate import Certificate, Status, Verdict
@@ -23,17 +24,6 @@ from certify.trusted.catalogue import catalogue
 from certify.trusted.errors import ScenarioError, printable
 from certify.trusted.exact.poly import charpoly, charpoly_faddeev, is_schur
 
-OSC = dict(
-    A=np.array([[0.0, 1.0], [-1.0, 0.0]]),
-    B=np.array([[0.5], [0.5]]),
-    u_inf=0.1,
-    w_inf=0.003,
-    Q=np.diag([2.0, 1.0]),
-    R=[[1.0]],
-    epsilon=0.001,
-    horizon=10,
-    x0=np.array([[-0.08, 0.11], [0.12, -0.08], [-0.09, -0.14], [-0.12, 0.04]]),
-)
 PATH_L = np.array([[1, -1, 0, 0], [-1, 2, -1, 0], [0, -1, 2, -1], [0, 0, -1, 1]], dtype=float)
 
 
@@ -330,3 +320,57 @@ def test_the_reference_start_is_refused_where_it_means_nothing():
         loads_scenario(
             example_text("dmpc5_designed").replace('variant = "corrected"', 'variant = "corrected"\nreference_start = "x"')
         )
+
+
+# ----------------------------------------------------------------- telling the user what to change
+
+
+def test_python_dash_m_certify_is_the_command(tmp_path):
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "certify", "example"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and "oscillators" in proc.stdout
+
+
+def test_from_toml_given_a_path_points_to_load():
+    with pytest.raises(ScenarioError, match=r"Scenario\.load"):
+        Scenario.from_toml("examples/oscillators.toml")
+
+
+def test_the_index_shows_what_decides_a_verdict_that_is_not_certified(tmp_path):
+    from reports.html import _index_rows
+
+    text = example_text("oscillators").replace("w_inf = 0.003", "w_inf = 0.03")
+    b = certify(Scenario.from_toml(text), simulate=False)
+    (tmp_path / "a").mkdir()
+    b.save(tmp_path / "a" / "certificate.json")
+    row = _index_rows(tmp_path)[0]
+    assert row["verdict"] == "NOT CERTIFIED" and row["margin_id"] == "tube.tightened_inputs FAIL"
+
+
+def test_the_thesis_variants_open_claim_names_the_corrected_variant():
+    r = run_certificates(loads_scenario(example_text("dmpc5")))
+    rec = next(c for c in r.certificates if c.id == "dmpc.recursive_feasibility")
+    assert rec.status is Status.INCONCLUSIVE and 'variant = "corrected"' in rec.reason
+
+
+def test_a_terminal_set_that_is_not_proved_says_what_to_try():
+    """Six oscillators, N = 5, the polytope only: not proved, and the notes name the other
+    kind and how much of the input bound the disturbance uses."""
+    text = (
+        example_text("oscillators")
+        .replace("laplacian = [[1, -1, 0, 0], [-1, 2, -1, 0], [0, -1, 2, -1], [0, 0, -1, 1]]", 'family = "path"\nagents = 6')
+        .replace("u_inf = 0.1", "u_inf = 0.2")
+        .replace("w_inf = 0.003", "w_inf = [0.004, 0.004]")
+        .replace("horizon = 10", 'horizon = 5\nterminal = "polytope"')
+        .replace(
+            "x0 = [[-0.08, 0.11], [0.12, -0.08], [-0.09, -0.14], [-0.12, 0.04]]",
+            "x0 = [[0.5, 0.3], [-0.6, 0.3], [0.7, -0.3], [-0.8, -0.3], [0.9, 0.3], [-1.0, 0.3]]",
+        )
+    )
+    r = run_certificates(loads_scenario(text))
+    c = next(c for c in r.certificates if c.id == "tube.terminal_constraints")
+    assert c.status is Status.INCONCLUSIVE
+    notes = " ".join(c.info.get("notes", []))
+    assert 'try: terminal = "ellipsoid"' in notes and "a smaller disturbance" in notes and "%" in notes
