@@ -274,7 +274,19 @@ def check_bundle(bundle: Any) -> list[Finding]:
     ctx = Context(s, {c["id"]: c for c in certs})
     for entry, cert in zip(entries, certs, strict=True):
         if cert["required"] != entry.required:
-            out.append(Finding(entry.id, False, f"required is {cert['required']}, the catalogue says {entry.required}"))
+            out.append(
+                Finding(
+                    entry.id,
+                    False,
+                    f"required is {cert['required']}, the catalogue says {entry.required}"
+                    + (
+                        " (the corrected variant now requires exactly Theorem R's premises, docs/theory.md §6.5; a "
+                        "bundle written by an earlier mascert needs a new run: certify run scenario.toml)"
+                        if s.variant == "corrected" and s.protocol == "dmpc" and cert["required"]
+                        else ""
+                    ),
+                )
+            )
             continue
         if tuple(cert["depends_on"]) != entry.depends_on:
             out.append(Finding(entry.id, False, f"depends_on differs from the catalogue ({list(entry.depends_on)})"))
