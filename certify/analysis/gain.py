@@ -178,10 +178,14 @@ def lyapunov_lmi(
     Q: np.ndarray,
     R: np.ndarray,
     lams: tuple[float, float],
-) -> tuple[np.ndarray | None, str]:
+) -> tuple[list[np.ndarray] | None, str]:
     """Find P ≻ 0 with M(λ) ≺ 0 at both endpoints (linear in P for fixed K), by cvxpy
-    with Clarabel; minimise trace P (a small cost bound).  Returns (P or None, status).
-    Only the status ``optimal`` yields a P; everything else is reported, never trusted.
+    with Clarabel.  Two solves: the smallest trace τ* of P (the tightest cost bound), then,
+    among the P with trace P ≤ ROBUST_TRACE·τ*, the one with the largest margin t in
+    M(λ) ⪯ −tI — the first alone sits on the boundary (margins of 10⁻⁷, which say nothing
+    of robustness), the second buys a margin a user can read for at most twice the cost
+    bound.  Returns (the candidates, robust first, or None; the first solve's status); the
+    first solve must end ``optimal``.
     """
     import cvxpy as cp
 
@@ -189,16 +193,34 @@ def lyapunov_lmi(
     scale = max(1.0, float(np.abs(Q).max()), float(np.abs(K.T @ R @ K).max()) * max(lams) ** 2)
     delta = 1e-7 * scale
     P = cp.Variable((n, n), symmetric=True)
-    cons = [P >> delta * np.eye(n)]
+    t = cp.Variable()
+    # with Q = R = 0 the inequality is homogeneous in P: any multiple of a solution is one,
+    # so P is normalised by P ⪰ I (else the smallest trace shrinks P, and every margin, to δ)
+    homogeneous = not np.any(Q) and not np.any(R)
+    cons = [P >> (1.0 if homogeneous else delta) * np.eye(n)]
+    exprs = []
     for lam in lams:
         F = A + lam * B @ K
         expr = F.T @ P @ F - P + lam * Q + lam**2 * (K.T @ R @ K)
-        cons.append((expr + expr.T) / 2 << -delta * np.eye(n))
-    prob = cp.Problem(cp.Minimize(cp.trace(P)), cons)
+        exprs.append((expr + expr.T) / 2)
+    prob = cp.Problem(cp.Minimize(cp.trace(P)), cons + [e << -delta * np.eye(n) for e in exprs])
     status = solve_conic(prob)
     if status != cp.OPTIMAL or P.value is None:
         return None, status
-    return np.asarray(P.value), status
+    tight = np.asarray(P.value)
+    tau = float(np.trace(tight))
+    robust = cp.Problem(
+        cp.Maximize(t), cons + [e << -t * np.eye(n) for e in exprs] + [cp.trace(P) <= ROBUST_TRACE * tau, t >= delta]
+    )
+    # an inaccurate status is acceptable here: this P is only a candidate, proved exactly
+    # (or rejected) by the caller, and the tight P stays the fallback
+    if solve_conic(robust) in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and P.value is not None:
+        return [np.asarray(P.value), tight], status
+    return [tight], status
+
+
+ROBUST_TRACE = 2.0
+"""The LMI's P may cost up to this factor of the smallest trace, for a robust margin."""
 
 
 def mode_spectral_radii(A: Matrix, B: Matrix, K: Matrix, eigenvalues: tuple[float, ...]) -> list[float]:
@@ -351,7 +373,7 @@ def certify_gain(
             P_f, status = lyapunov_lmi(a, b, _f(K), _f(Q), _f(R), (float(current.lower), float(current.upper)))
             info["lmi_status"] = status
             if P_f is not None:
-                P_candidates.append(("lmi", rationalise_matrix(P_f.tolist(), digits=14, symmetric=True)))
+                P_candidates += [("lmi", rationalise_matrix(p.tolist(), digits=14, symmetric=True)) for p in P_f]
                 continue
         if rel / 1000 < _MIN_REL_WIDTH:
             break
