@@ -374,3 +374,23 @@ def test_a_terminal_set_that_is_not_proved_says_what_to_try():
     assert c.status is Status.INCONCLUSIVE
     notes = " ".join(c.info.get("notes", []))
     assert 'try: terminal = "ellipsoid"' in notes and "a smaller disturbance" in notes and "%" in notes
+
+
+def test_the_relabel_law_compares_pass_margins_and_not_the_refutation_found(monkeypatch):
+    """A FAIL's margin measures the refutation found (the first agent refuted), which a
+    relabelling may change; a PASS margin is a minimum over every agent and must not."""
+    from certify.campaigns import fuzz as fz
+
+    outcomes = iter(
+        [
+            fz.Outcome("NOT CERTIFIED", {"a": -4.16, "b": 0.5}, [], [], {"a": "FAIL", "b": "PASS"}),
+            fz.Outcome("NOT CERTIFIED", {"a": -3.36, "b": 0.5}, [], [], {"a": "FAIL", "b": "PASS"}),
+            fz.Outcome("NOT CERTIFIED", {"a": -4.16, "b": 0.5}, [], [], {"a": "FAIL", "b": "PASS"}),
+            fz.Outcome("NOT CERTIFIED", {"a": -4.16, "b": 0.4}, [], [], {"a": "FAIL", "b": "PASS"}),
+        ]
+    )
+    monkeypatch.setattr(fz, "_evaluate", lambda _s: next(outcomes))
+    monkeypatch.setattr(fz, "scenario_from_dict", lambda d: d)
+    fz._relational({}, {}, "relabel", margins=True)  # the FAIL margin may move
+    with pytest.raises(fz.PropertyViolationError, match="margin of b"):
+        fz._relational({}, {}, "relabel", margins=True)

@@ -58,6 +58,7 @@ class Outcome:
     margins: dict[str, float]
     contradictions: list[Any]
     findings_failed: list[str]
+    statuses: dict[str, str] = field(default_factory=dict)
 
 
 def _evaluate(s: Scenario, *, sim: bool = False, check: bool = False) -> Outcome:
@@ -75,7 +76,8 @@ def _evaluate(s: Scenario, *, sim: bool = False, check: bool = False) -> Outcome
         b = make_bundle(r, crosscheck=cc, command="certify fuzz")
         failed = [str(f) for f in check_bundle(b) if not f.ok]
     margins = {c.id: float(c.margin) for c in r.certificates if c.margin is not None and math.isfinite(c.margin)}
-    return Outcome(r.verdict.value, margins, list(cc.get("contradictions") or []), failed)
+    statuses = {c.id: c.status.value for c in r.certificates}
+    return Outcome(r.verdict.value, margins, list(cc.get("contradictions") or []), failed, statuses)
 
 
 # ----------------------------------------------------------------- transformations
@@ -211,7 +213,12 @@ def _relational(doc: dict[str, Any], variant: dict[str, Any], what: str, margins
     if o1.verdict != o2.verdict:
         raise PropertyViolationError(f"{what}: the verdict changes from {o1.verdict} to {o2.verdict}")
     if margins:
+        # a PASS margin is a minimum over every agent and row, so relabelling keeps it; a
+        # FAIL's margin measures the refutation found (the first agent refuted), which the
+        # labelling may change, so it is not compared
         for k in sorted(set(o1.margins) | set(o2.margins)):
+            if o1.statuses.get(k) != "PASS" and o2.statuses.get(k) != "PASS":
+                continue
             a, b = o1.margins.get(k), o2.margins.get(k)
             if a is None or b is None or not _close(a, b):
                 raise PropertyViolationError(f"{what}: the margin of {k} changes from {a} to {b}")
