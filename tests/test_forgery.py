@@ -451,3 +451,21 @@ def test_the_terminal_kind_must_agree_with_the_scenario(old, new):
         assert "tube.terminal_constraints" not in errors
     else:
         assert "tube.terminal_constraints" in errors and "must agree" in errors["tube.terminal_constraints"]
+
+
+@pytest.mark.parametrize(("name", "ident"), [("oscillators", "gain.riccati"), ("dmpc5", "dmpc.terminal_admissible")])
+def test_a_witness_field_that_no_verifier_reads_fails_closed(name, ident):
+    """Anything added to a witness is either re-derived by the check or refused: a bundle
+    cannot carry an unchecked field that a reader would take for evidence."""
+    b = bundle(name)
+    cert(b, ident)["witness"]["claim"] = "proved for every graph and every K"
+    errors = failed(reseal(b))
+    assert ident in errors and "does not verify" in errors[ident] and "claim" in errors[ident]
+
+
+def test_the_enclosure_methods_repeated_in_a_witness_are_re_proved():
+    """gain.riccati repeats the spectrum's λ_lo, λ_hi and how they were proved; an edited
+    method name is proved with that method or refused, never ignored."""
+    b = bundle("oscillators")
+    cert(b, "gain.riccati")["witness"]["lower_method"] = "telepathy"
+    assert "gain.riccati" in failed(reseal(b))

@@ -189,6 +189,45 @@ def _verify(s: Scenario, cert: dict[str, Any], ctx: Context) -> Finding:
         )
 
 
+class _ReadLog(dict[str, Any]):
+    """A witness that records which of its top-level fields were looked at (by key, by
+    ``get``, by ``in``, or all of them by a comparison or an iteration over its items)."""
+
+    def __init__(self, data: Any, sink: set[str]) -> None:
+        super().__init__(data if isinstance(data, dict) else {})
+        self._sink = sink
+
+    def __getitem__(self, key: str) -> Any:
+        self._sink.add(key)
+        return super().__getitem__(key)
+
+    def get(self, key: str, default: Any = None) -> Any:
+        self._sink.add(key)
+        return super().get(key, default)
+
+    def __contains__(self, key: object) -> bool:
+        if isinstance(key, str):
+            self._sink.add(key)
+        return super().__contains__(key)
+
+    def __eq__(self, other: object) -> bool:
+        self._sink.update(super().keys())
+        return dict(self) == other
+
+    def __ne__(self, other: object) -> bool:
+        return not self.__eq__(other)
+
+    def items(self) -> Any:
+        self._sink.update(super().keys())
+        return super().items()
+
+    def values(self) -> Any:
+        self._sink.update(super().keys())
+        return super().values()
+
+    __hash__ = None
+
+
 def _long_number(certs: list[dict[str, Any]], limit: int) -> tuple[str, int] | None:
     """The path and length of the first witness number longer than ``limit`` characters."""
     for i, c in enumerate(certs):
@@ -271,8 +310,14 @@ def check_bundle(bundle: Any) -> list[Finding]:
             out.append(Finding(got[first], False, f"out of order: position {first + 1} belongs to {want[first]}"))
         return out
     out.append(Finding("catalogue", True, f"the {len(want)} certificates of the scenario's catalogue, in order"))
-    ctx = Context(s, {c["id"]: c for c in certs})
-    for entry, cert in zip(entries, certs, strict=True):
+    # every witness is read through a log of the fields the verifiers look at: a PASS or
+    # FAIL whose witness holds a field that no verifier read fails closed, so nothing in a
+    # witness is evidence by being there
+    read: dict[str, set[str]] = {c["id"]: set() for c in certs}
+    logged = [{**c, "witness": _ReadLog(c["witness"], read[c["id"]])} for c in certs]
+    ctx = Context(s, {c["id"]: c for c in logged})
+    first = len(out)
+    for entry, cert in zip(entries, logged, strict=True):
         if cert["required"] != entry.required:
             out.append(
                 Finding(
@@ -295,6 +340,18 @@ def check_bundle(bundle: Any) -> list[Finding]:
             out.append(Finding(entry.id, False, f"the statement differs from the catalogue's claim ({entry.statement!r})"))
             continue
         out.append(_verify(s, cert, ctx))
+    for k, cert in enumerate(logged):
+        f = out[first + k] if first + k < len(out) else None
+        if f is None or f.subject != cert["id"] or not f.ok or cert["status"] == "INCONCLUSIVE":
+            continue
+        unread = sorted(str(key) for key in cert["witness"] if key not in read[cert["id"]])
+        if unread:
+            out[first + k] = Finding(
+                cert["id"],
+                False,
+                f"the witness holds {', '.join(unread[:5])[:200]}, which certify check does not verify: a witness "
+                "carries only what the check re-derives",
+            )
     verdict = verdict_from(entries, {c["id"]: c["status"] for c in certs})
     ok = verdict == bundle["verdict"]
     out.append(

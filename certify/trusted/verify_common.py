@@ -77,7 +77,7 @@ def _methods(w: dict[str, Any], ctx: Context) -> dict[str, Any]:
     """How λ_lo and λ_hi were proved: the witness's own keys, else those of the
     graph.spectrum witness with the same pair, else exact inertia.  Any method is a
     complete proof of the same claim, so the choice is never trusted, only re-run."""
-    if "lower_method" in w or "upper_method" in w:
+    if ("lower_method" in w) | ("upper_method" in w):  # both looked at: a stored method is never ignored
         return w
     spec = ctx.certificates.get("graph.spectrum", {}).get("witness")
     same = isinstance(spec, dict) and all(spec.get(k) == w.get(k) for k in ("lambda_lo", "lambda_hi"))
@@ -121,11 +121,13 @@ def _prove_upper(s: Scenario, hi: Fraction, w: dict[str, Any]) -> str:
 def enclosure(s: Scenario, w: dict[str, Any], ctx: Context) -> tuple[Fraction, Fraction]:
     """λ_lo and λ_hi from a witness, re-proved once per pair (cached in the context)."""
     lo, hi = rational(w, "lambda_lo"), rational(w, "lambda_hi")
-    key = f"enclosure:{lo}:{hi}"
+    how = _methods(w, ctx)
+    methods = (how.get("lower_method"), how.get("upper_method"))  # read, and part of what is proved
+    key = f"enclosure:{lo}:{hi}:{methods}"
     if key not in ctx.cache:
         require(lo > 0, f"λ_lo = {lo} is not positive")
-        how = _methods(w, ctx)
         ctx.cache[key] = (_prove_lower(s, lo, how), _prove_upper(s, hi, how))
+    ctx.cache[f"enclosure:{lo}:{hi}"] = ctx.cache[key]
     return lo, hi
 
 
@@ -252,6 +254,7 @@ def _decide_as_published(s: Scenario, ctx: Context) -> str:
 
 
 def _f_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    require(c["witness"] == {"A_schur": False}, "the witness of this refutation is {'A_schur': False}")
     return Verified("A is not Schur, so the printed Lemma 5 inequality has no solution")
 
 

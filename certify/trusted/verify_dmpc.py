@@ -121,6 +121,8 @@ def _v_mode_decrease(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 def _f_mode_decrease(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     S2, K, _b = _data(s)
     w = c["witness"]
+    if ("lambda_lo" in w) | ("lambda_hi" in w):  # the enclosure the run tried, re-proved like any other
+        enclosure(s, w, ctx)
     if w.get("refutation") == "S2_not_pd":
         return _s2_not_pd(s, S2, w)
     require(w.get("refutation") == "increase_on_D", "unknown refutation")
