@@ -441,6 +441,16 @@ def initial_lp(
     return A, b
 
 
+def ellipsoid_support_sq(M: int, P: Matrix, alpha: Fraction, w: Sequence[Fraction]) -> Fraction:
+    """α·Σ_i w_iᵀP⁻¹w_i, the square of the bound √(·) ≥ max {wᵀd : Σ_i d_iᵀPd_i ≤ α}, exactly."""
+    from certify.trusted.exact import solve
+
+    n = len(P)
+    Pinv = solve(P, tuple(tuple(Fraction(int(i == j)) for j in range(n)) for i in range(n)))
+    blocks = [w[i * n : (i + 1) * n] for i in range(M)]
+    return alpha * sum((blk[a] * Pinv[a][b] * blk[b] for blk in blocks for a in range(n) for b in range(n)), Fraction(0))
+
+
 def ellipsoid_outer_rows(
     M: int,
     P: Matrix,
@@ -455,17 +465,13 @@ def ellipsoid_outer_rows(
     in the P-norm, D dropped); a bound h with h ≥ 0 and h² ≥ α·Σ_i w_iᵀP⁻¹w_i is checked
     exactly, and wᵀd = Σ_{i<M} (w_i − w_M)ᵀz_i gives the row.  Returns why when a bound
     does not hold."""
-    from certify.trusted.exact import solve
-
     n = len(P)
-    Pinv = solve(P, tuple(tuple(Fraction(int(i == j)) for j in range(n)) for i in range(n)))
     F: list[list[Fraction]] = []
     for k, (w, h) in enumerate(zip(directions, bounds, strict=True)):
         if len(w) != M * n:
             return f"direction {k} has {len(w)} entries; {M * n} are needed"
         blocks = [w[i * n : (i + 1) * n] for i in range(M)]
-        q = sum((blk[a] * Pinv[a][b] * blk[b] for blk in blocks for a in range(n) for b in range(n)), Fraction(0))
-        if h < 0 or h * h < alpha * q:
+        if h < 0 or h * h < ellipsoid_support_sq(M, P, alpha, w):
             return f"bound {k} is below the ellipsoid's support √(α·wᵀ(I⊗P⁻¹)w) in its direction"
         F.append([blocks[i][a] - blocks[M - 1][a] for i in range(M - 1) for a in range(n)])
     return F, list(bounds)

@@ -430,7 +430,7 @@ def _ellipsoid_outer(tm: TubeModel, terminal: Terminal) -> dict[str, Any] | None
     the reachable point d* closest to it in V, and h ≥ √(α·wᵀ(I⊗P⁻¹)w) rounded up; None
     when the reachable set meets the ellipsoid or the search fails."""
     from certify.trusted.exact import rationalise
-    from certify.trusted.tube_model import ellipsoid_outer_rows
+    from certify.trusted.tube_model import ellipsoid_support_sq
     from certify.tube.initial import closest_terminal_state
 
     if tm.N * tm.M * tm.m > 400:
@@ -442,14 +442,7 @@ def _ellipsoid_outer(tm: TubeModel, terminal: Terminal) -> dict[str, Any] | None
     d, _v = got
     Pf = [[float(v) for v in r] for r in P]
     w = [rationalise(sum(Pf[a][b] * d[i][b] for b in range(tm.n)), digits=12) for i in range(tm.M) for a in range(tm.n)]
-    from certify.trusted.exact import solve
-
-    n = tm.n
-    Pinv = solve(P, tuple(tuple(Fraction(int(i == j)) for j in range(n)) for i in range(n)))
-    q = sum((w[i * n + a] * Pinv[a][b] * w[i * n + b] for i in range(tm.M) for a in range(n) for b in range(n)), Fraction(0))
-    h = sqrt_upper(alpha * q, bits=40)
-    if isinstance(ellipsoid_outer_rows(tm.M, P, alpha, [w], [h]), str):  # pragma: no cover - h is rounded up
-        return None
+    h = sqrt_upper(ellipsoid_support_sq(tm.M, P, alpha, w), bits=40)  # h² ≥ α·wᵀ(I⊗P⁻¹)w: the row holds on X_f
     return {"directions": [[_fmt(v) for v in w]], "bounds": [_fmt(h)]}
 
 
@@ -463,6 +456,8 @@ def _farkas(tm: TubeModel, terminal: Terminal, outer: dict[str, Any] | None = No
     from sets._lp import LPStatus, maximize
     from sets.witness import rebuild_dual
 
+    if tm.N * tm.M * tm.m > 400:
+        return None
     if outer is not None:
         rows = ellipsoid_outer_rows(
             tm.M,
@@ -471,11 +466,11 @@ def _farkas(tm: TubeModel, terminal: Terminal, outer: dict[str, Any] | None = No
             [[Fraction(v) for v in w] for w in outer["directions"]],
             [Fraction(h) for h in outer["bounds"]],
         )
-        if isinstance(rows, str) or tm.N * tm.M * tm.m > 400:
+        if isinstance(rows, str):
             return None
         F, f = rows
     else:
-        if tm.N * tm.M * tm.m > 400 or len(terminal.data["F"]) > 4000:
+        if len(terminal.data["F"]) > 4000:
             return None
         F = [[Fraction(v) for v in row] for row in terminal.data["F"]]
         f = [Fraction(v) for v in terminal.data["f"]]

@@ -52,6 +52,28 @@ def terminal_holds(s: Scenario, x_N: list[tuple[Fraction, ...]], terminal: dict[
     return alpha >= V
 
 
+def _input_problem(s: Scenario, K: Matrix, bounds: Callable[[int], list[Fraction]], mu: float) -> tuple[Any, Any, list[Any]]:
+    """The float variables X (disagreement states, t = 0..N) and C (corrections) of
+    Problem 2 at Πx0, with its dynamics and its input rows, the bounds shrunk by
+    ``mu``·max|ū_t| (no terminal constraint)."""
+    import cvxpy as cp
+    import scipy.sparse as sp
+
+    M, n, m, N = s.agents, s.n, s.m, s.horizon
+    Phi, LK, Bbig = _sparse_model(s, K)
+    G = sp.kron(sp.identity(M), np.array(s.u_H, dtype=float)).tocsr()
+    x0 = np.array([float(v) for row in s.x0 for v in row])
+    x0d = x0 - np.tile(x0.reshape(M, n).mean(axis=0), M)
+    X = cp.Variable((N + 1, M * n))
+    C = cp.Variable((N, M * m))
+    cons = [X[0] == x0d]
+    for t in range(N):
+        ub = np.array([float(v) for v in bounds(t)])
+        cons.append(X[t + 1] == Phi @ X[t] + Bbig @ C[t])
+        cons.append(G @ (LK @ X[t] + C[t]) <= ub - mu * np.abs(ub).max())
+    return X, C, cons
+
+
 def _entry(v: float, digits: int) -> Fraction:
     """A plan entry rounded to ``digits`` significant digits; below 10⁻⁶⁰ it is 0, so that
     every entry fits the checker's format limit (the plan is checked exactly either way)."""
@@ -83,7 +105,6 @@ def find_plan(
 ) -> Plan | str:
     """An exactly admissible plan, or why none was found."""
     import cvxpy as cp
-    import scipy.sparse as sp
 
     say = progress or (lambda _m: None)
     M, n, m, N = s.agents, s.n, s.m, s.horizon
@@ -94,30 +115,19 @@ def find_plan(
     slack = input_slack(s, us, bounds)
     if slack >= 0 and terminal_holds(s, xs[N], terminal):
         return Plan(zero, slack, "the linear protocol (c = 0) is admissible")
-    Phi, LK, Bbig = _sparse_model(s, K)
-    G = sp.kron(sp.identity(M), np.array(s.u_H, dtype=float)).tocsr()
-    x0 = np.array([float(v) for row in s.x0 for v in row])
-    mean = x0.reshape(M, n).mean(axis=0)
-    x0d = x0 - np.tile(mean, M)
-    ub = [np.array([float(v) for v in bounds(t)]) for t in range(N)]
     last = "not solved"
     for mu in MARGINS:
-        X = cp.Variable((N + 1, M * n))
-        C = cp.Variable((N, M * m))
+        X, C, cons = _input_problem(s, K, bounds, mu)
         # beyond a few dozen agents the mean at N is its own variable, so that x − 1⊗mean is
         # sparse (the mean written inside every row couples all M agents in each of them and
         # the KKT factor fills in); small problems keep the direct form, which Clarabel
         # solves more accurately
         mean_expr = cp.sum(cp.reshape(X[N], (M, n), order="C"), axis=0) / M
-        cons = [X[0] == x0d]
         if M > SPARSE_MEAN_AGENTS:
             mean_N = cp.Variable(n)
             cons.append(mean_N == mean_expr)
         else:
             mean_N = mean_expr
-        for t in range(N):
-            cons.append(X[t + 1] == Phi @ X[t] + Bbig @ C[t])
-            cons.append(G @ (LK @ X[t] + C[t]) <= ub[t] - mu * np.abs(ub[t]).max())
         if terminal["kind"] == "polytope":
             Ff = np.array(terminal["F"], dtype=float) / terminal["scale"]
             ff = np.array(terminal["f"], dtype=float) / terminal["scale"]
@@ -155,19 +165,9 @@ def closest_terminal_state(
     ellipsoid, and w = (I⊗P)d*, the gradient's direction there, separates them (the
     search; the refutation is proved exactly elsewhere).  None on solver trouble."""
     import cvxpy as cp
-    import scipy.sparse as sp
 
-    M, n, m, N = s.agents, s.n, s.m, s.horizon
-    Phi, LK, Bbig = _sparse_model(s, K)
-    G = sp.kron(sp.identity(M), np.array(s.u_H, dtype=float)).tocsr()
-    x0 = np.array([float(v) for row in s.x0 for v in row])
-    x0d = x0 - np.tile(x0.reshape(M, n).mean(axis=0), M)
-    X = cp.Variable((N + 1, M * n))
-    C = cp.Variable((N, M * m))
-    cons = [X[0] == x0d]
-    for t in range(N):
-        cons.append(X[t + 1] == Phi @ X[t] + Bbig @ C[t])
-        cons.append(G @ (LK @ X[t] + C[t]) <= np.array([float(v) for v in bounds(t)]))
+    M, n, N = s.agents, s.n, s.horizon
+    X, _C, cons = _input_problem(s, K, bounds, 0.0)
     dev = cp.reshape(X[N], (M, n), order="C")
     dev = dev - cp.vstack([cp.sum(dev, axis=0) / M] * M)
     Pf = np.array([[float(v) for v in r] for r in P])
