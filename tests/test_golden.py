@@ -1,0 +1,74 @@
+"""The redesign changed nothing a user can see: verdicts, margins and witnesses of every
+shipped example equal those recorded before it, and bundles written before it still pass.
+
+The fingerprints in ``tests/data/golden`` and the bundles in ``tests/data/bundles/<commit>``
+were written by the commit named (``scripts/golden.py --write``, and a run of each example
+at that commit); nothing here recomputes them from the code under test.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from certify.input.examples import example_names
+from certify.trusted.checker import check_bundle
+
+DATA = Path(__file__).parent / "data"
+sys.path.insert(0, str(Path(__file__).parent.parent / "scripts"))
+from golden import example_bundle, fingerprint  # noqa: E402
+
+CORRECTED_BEFORE_ISSUE_21 = {"dmpc5_designed", "dmpc5_designed_short"}
+"""Corrected-variant bundles of 9609abf: their required flags predate Theorem R's premises."""
+
+
+def _load(path: Path) -> dict[str, Any]:
+    with gzip.open(path, "rt", encoding="utf-8") as fh:
+        data: dict[str, Any] = json.load(fh)
+    return data
+
+
+@pytest.mark.parametrize("name", example_names())
+def test_example_certificates_unchanged(name: str) -> None:
+    want = json.loads((DATA / "golden" / f"{name}.json").read_text(encoding="utf-8"))
+    got = fingerprint(example_bundle(name))
+    assert got["verdict"] == want["verdict"]
+    assert [(c["id"], c["status"], c["required"]) for c in got["certificates"]] == [
+        (c["id"], c["status"], c["required"]) for c in want["certificates"]
+    ]
+    assert got == want
+
+
+def test_every_example_has_a_fingerprint() -> None:
+    assert sorted(p.stem for p in (DATA / "golden").glob("*.json")) == example_names()
+
+
+@pytest.mark.parametrize("commit", ["786a25c", "9609abf"])
+def test_bundles_written_before_pass_or_say_how_to_rerun(commit: str) -> None:
+    paths = sorted((DATA / "bundles" / commit).glob("*.json.gz"))
+    assert [p.name.removesuffix(".json.gz") for p in paths] == example_names()
+    for p in paths:
+        name = p.name.removesuffix(".json.gz")
+        bad = [f for f in check_bundle(_load(p)) if not f.ok]
+        if commit == "9609abf" and name in CORRECTED_BEFORE_ISSUE_21:
+            assert bad and all("needs a new run: certify run" in f.detail for f in bad), name
+        else:
+            assert not bad, (name, [(f.subject, f.detail) for f in bad])
+
+
+def test_a_changed_witness_changes_the_fingerprint() -> None:
+    b = _load(DATA / "bundles" / "786a25c" / "stable.json.gz")
+    before = fingerprint(b)
+    b["certificates"][-1]["witness"]["forged"] = 1
+    assert fingerprint(b) != before
+
+
+@pytest.mark.parametrize("name", example_names())
+def test_fingerprints_are_those_of_the_stored_bundles(name: str) -> None:
+    want = json.loads((DATA / "golden" / f"{name}.json").read_text(encoding="utf-8"))
+    assert fingerprint(_load(DATA / "bundles" / "786a25c" / f"{name}.json.gz")) == want
