@@ -25,7 +25,7 @@ def _system(m: int):  # type: ignore[no-untyped-def]
     import networkx as nx
     import numpy as np
 
-    from certify.analysis.gain import design_gain
+    from certify.design.tube import design_gain
     from certify.trusted.exact import rationalise_matrix
 
     L = nx.laplacian_matrix(nx.path_graph(m)).toarray()

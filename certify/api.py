@@ -29,8 +29,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from certify.input.scenario import Draft, loads_scenario, read_scenario, refuse_tool_fields
 from certify.input.scenario import Scenario as _ScenarioData
-from certify.input.scenario import loads_scenario, refuse_tool_fields, scenario_from_dict
 from certify.trusted.errors import ScenarioError
 
 __all__ = ["Scenario", "Bundle", "certify"]
@@ -170,7 +170,7 @@ class Scenario:
     Build one with :meth:`from_arrays`, :meth:`from_toml` or :meth:`load`.
     """
 
-    data: _ScenarioData
+    data: _ScenarioData | Draft
 
     @classmethod
     def from_arrays(
@@ -258,7 +258,7 @@ class Scenario:
             doc["dmpc"] = {k: (_mat(v) if k == "S2" else _num(v)) for k, v in dmpc.items()}
         if simulation is not None:
             doc["simulation"] = dict(simulation)
-        return cls(scenario_from_dict(doc))
+        return cls(read_scenario(doc))
 
     @classmethod
     def from_toml(cls, text: str) -> Scenario:

@@ -1,4 +1,4 @@
-"""scenario → analysis → certificates: the one place that decides what a run certifies.
+"""scenario → design → analysis → certificates: the one place that decides what a run certifies.
 
 The list of certificates is the scenario's catalogue (:mod:`certify.trusted.catalogue`):
 the run emits exactly those ids, in that order, with the catalogue's ``required`` flags
@@ -27,6 +27,8 @@ from certify.analysis.graph import (
     spectral_enclosure,
 )
 from certify.certificate import Certificate, Timer, Verdict, verdict_of
+from certify.design import design
+from certify.input.scenario import Draft
 from certify.trusted.catalogue import catalogue
 from certify.trusted.scenario import Scenario
 
@@ -70,21 +72,26 @@ def conform_to_catalogue(s: Scenario, certs: list[Certificate]) -> tuple[Certifi
     )
 
 
-def run_certificates(s: Scenario, *, progress: Callable[[str], None] | None = None) -> RunResult:
-    """Compute every certificate of a scenario (no simulation, no report)."""
+def run_certificates(loaded: Scenario | Draft, *, progress: Callable[[str], None] | None = None) -> RunResult:
+    """Design what the scenario asks for, then compute every certificate (no simulation,
+    no report).  The graph is analysed first: its proved spectral enclosure serves the
+    design stage and graph.spectrum alike (proved once)."""
     say = progress or (lambda _msg: None)
     certs: list[Certificate] = []
-    g = s.graph
+    g = loaded.graph
     say(f"graph analysis ({g.agents} agents, {len(g.edges)} edges)")
     analysis = analyse_graph(g)
-    certs.append(certify_undirected(g))
-    certs.append(certify_connected(g))
     say("spectral enclosure of the Laplacian")
     with Timer() as t:
         if analysis.connected:
             enc = spectral_enclosure(g, analysis.algebraic_connectivity, analysis.lambda_max)
         else:
             enc = SpectralEnclosure(None, None, 0.0, 0)
+    if isinstance(loaded, Draft):
+        say("design stage: the distributed scheme's gain from Q and R")
+    s = design(loaded, enclosure=enc if analysis.connected else None)
+    certs.append(certify_undirected(g))
+    certs.append(certify_connected(g))
     certs.append(certify_spectrum(g, analysis, enc, t.seconds))
     say("agent analysis")
     certs.append(certify_controllable(s.A, s.B))

@@ -137,16 +137,17 @@ class LinearMap(ConvexSet):
         raise SetError("membership in a lazy linear map needs an LP; use HPolytope.affine_preimage for invertible maps")
 
     def concretize(self) -> Any:
-        """M·X as a polytope, from the images of X's vertices (low dimension; X bounded)."""
-        from sets.hpolytope import HPolytope
+        """M·X as a polytope, from the images of X's vertices (low dimension; X bounded).
 
+        The image is built by the concrete type X turned into (a polytope class with
+        ``from_vertices``), so this interface names no concrete type."""
         X = self.X.concretize()
         M = [list(r) for r in self.M] if self._exact_m else self.M.tolist()
         V = [
             tuple(sum((a * b for a, b in zip(row, v, strict=True)), Fraction(0) if self._exact_m else 0.0) for row in M)
             for v in X.vertices()
         ]
-        return HPolytope.from_vertices(V).remove_redundancy_fast()
+        return type(X).from_vertices(V).remove_redundancy_fast()
 
 
 class MinkowskiSum(ConvexSet):

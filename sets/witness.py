@@ -10,19 +10,54 @@ rows with positive float multipliers when the basis is degenerate or rank-defici
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
 import flint
 import numpy as np
 
-from certify.trusted.lp import DualWitness, verify_dual
 from sets._exact import _fmpq_mat, dot, independent_rows, solve_square
 from sets._lp import LPResult
 
 __all__ = ["DualWitness", "verify_dual", "rebuild_dual", "exact_pivots", "repair_float_dual", "primal_vertex"]
 
 Mat = Sequence[Sequence[Fraction]]
+
+
+@dataclass(frozen=True, slots=True)
+class DualWitness:
+    """y ≥ 0 (sparse: row index → multiplier) with Hᵀy = a; ``bound`` = hᵀy.
+
+    The library's own witness type: sets/ depends on nothing of mascert's certificates.
+    mascert's checker reads the same JSON form with its own reader and checks it with its
+    own code (its trusted base shares no code with the producers)."""
+
+    y: dict[int, Fraction]
+    bound: Fraction
+
+    def to_json(self) -> dict[str, object]:
+        """Rationals as "p/q" strings, rows as decimal keys."""
+
+        def q(v: Fraction) -> str:
+            return str(v.numerator) if v.denominator == 1 else f"{v.numerator}/{v.denominator}"
+
+        return {"y": {str(i): q(v) for i, v in sorted(self.y.items())}, "bound": q(self.bound)}
+
+
+def verify_dual(H: Mat, h: Sequence[Fraction], a: Sequence[Fraction], w: DualWitness, beta: Fraction | None = None) -> bool:
+    """Exact check of weak duality: y ≥ 0 on rows of H, Hᵀy = a, hᵀy = w.bound and (if
+    given) w.bound ≤ β."""
+    if any(v < 0 or not 0 <= i < len(H) for i, v in w.y.items()):
+        return False
+    n = len(a)
+    if any(len(H[i]) != n for i in w.y):
+        return False
+    if any(sum((v * H[i][k] for i, v in w.y.items() if v), Fraction(0)) != a[k] for k in range(n)):
+        return False
+    if sum((v * h[i] for i, v in w.y.items()), Fraction(0)) != w.bound:
+        return False
+    return beta is None or w.bound <= beta
 
 
 def _solve_on(H: Mat, a: Sequence[Fraction], rows: list[int]) -> dict[int, Fraction] | None:

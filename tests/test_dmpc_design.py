@@ -13,10 +13,11 @@ from hypothesis import strategies as st
 from certify.analysis.graph import analyse_graph, spectral_enclosure
 from certify.campaigns.strategies import scenario_documents
 from certify.certificate import Status
+from certify.design import design, designed_from_dict
+from certify.design.dmpc import BETA_SAFETY
 from certify.dmpc.certificates import certify_mode_decrease, certify_terminal_admissible, certify_tightened_inputs
-from certify.dmpc.design import BETA_SAFETY, design_dmpc
 from certify.input.examples import example_text
-from certify.input.scenario import loads_scenario, scenario_from_dict
+from certify.input.scenario import loads_scenario
 from certify.trusted.errors import ScenarioError
 
 
@@ -38,7 +39,7 @@ def _claims(s):
 
 
 def test_the_designed_five_agents_pass_what_the_designer_claims():
-    s = loads_scenario(_thesis_text())
+    s = design(loads_scenario(_thesis_text()))
     assert s.variant == "thesis" and s.K is not None and s.S2 is not None
     assert s.canonical["design"]["generated_from"]["construction"] == "lmi_modified_riccati"
     mode, (adm, bmax2), tight = _claims(s)
@@ -51,7 +52,7 @@ def test_the_designed_five_agents_pass_what_the_designer_claims():
 
 def test_given_values_are_kept():
     text = _thesis_text().replace("[simulation]", "[dmpc]\nbeta_s = 0.5\ndelta = 0.05\n\n[simulation]")
-    s = loads_scenario(text)
+    s = design(loads_scenario(text))
     assert s.beta_s == Fraction(1, 2) and set(s.delta or ()) == {Fraction(1, 20)}
     assert "beta_s" not in s.canonical["design"]["generated_from"]
 
@@ -65,7 +66,7 @@ def test_a_system_no_gain_can_stabilise_is_refused_naming_the_design():
         "A = [[0.8, 0.1, 0.1, 0, 0],", "A = [[1, 0, 0, 0, 0],"
     )  # 1 is then a double eigenvalue on the circle for the modes
     with pytest.raises(ScenarioError) as err:
-        loads_scenario(text)
+        design(loads_scenario(text))
     assert err.value.field in ("design", "agents.A", "agents.B")
 
 
@@ -79,7 +80,7 @@ def test_whatever_the_designer_proposes_passes_its_exact_checks(doc, keep_beta):
     doc["design"] = {"Q": [[int(i == j) for j in range(n)] for i in range(n)], "R": [[1]]}
     doc["dmpc"] = {"beta_s": doc["dmpc"]["beta_s"]} if keep_beta else {}
     try:
-        s = scenario_from_dict(design_dmpc(doc))
+        s = designed_from_dict(doc)
     except ScenarioError as exc:
         note(str(exc))
         assert exc.field in ("design", "dmpc.beta_s", "dmpc.delta")
@@ -104,7 +105,7 @@ def test_the_designer_serves_the_corrected_variant(doc):
     doc["design"] = {"Q": [[int(i == j) for j in range(n)] for i in range(n)], "R": [[1]]}
     doc["dmpc"] = {"variant": "corrected"}
     try:
-        s = scenario_from_dict(design_dmpc(doc))
+        s = designed_from_dict(doc)
     except ScenarioError as exc:
         note(str(exc))
         assert exc.field in ("design", "dmpc.beta_s")
@@ -115,3 +116,26 @@ def test_the_designer_serves_the_corrected_variant(doc):
     assert certify_mode_decrease(s, enc).status is Status.PASS
     assert certify_terminal_admissible(s)[0].status is Status.PASS
     assert certify_reference(s, reference(s)).status is Status.PASS
+
+
+def test_reading_a_designed_scenario_runs_no_solver():
+    """Reading is validation only: the draft comes back with no solver imported, and the
+    design stage (certify.design.design) is where the LMI runs."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from certify.input.examples import example_text\n"
+        "from certify.input.scenario import Draft, loads_scenario\n"
+        "d = loads_scenario(example_text('dmpc5_designed'))\n"
+        "assert isinstance(d, Draft), type(d)\n"
+        "heavy = sorted(m for m in sys.modules if m.split('.')[0] in ('cvxpy', 'clarabel', 'scipy', 'numpy')"
+        " or m.startswith(('certify.design', 'certify.analysis', 'certify.dmpc')))\n"
+        "print('IMPORTED', heavy)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert "IMPORTED []" in proc.stdout, proc.stdout
+    s = design(loads_scenario(example_text("dmpc5_designed")))
+    assert s.K is not None and s.canonical["design"]["generated_from"]["construction"] == "lmi_modified_riccati"

@@ -10,9 +10,10 @@ from hypothesis import assume, given, note
 from hypothesis import strategies as st
 from strategies import connected_graphs, laplacian_of, matrices
 
-from certify.analysis.gain import certify_gain, design_gain
+from certify.analysis.gain import certify_gain
 from certify.analysis.graph import analyse_graph, spectral_enclosure
 from certify.certificate import Status
+from certify.design.tube import design_gain
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates

@@ -7,6 +7,7 @@ from fractions import Fraction
 
 import pytest
 
+from certify.design import design
 from certify.input.examples import example_names, example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.trusted.errors import ScenarioError
@@ -21,7 +22,7 @@ def _edit(old: str, new: str, text: str = BASE) -> str:
 
 def test_every_example_loads_and_round_trips():
     for name in example_names():
-        s = loads_scenario(example_text(name))
+        s = design(loads_scenario(example_text(name)))
         assert s.name == name
         again = scenario_from_dict(s.canonical)
         assert again.canonical == s.canonical and again.sha256 == s.sha256

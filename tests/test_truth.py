@@ -17,6 +17,7 @@ from test_api import OSC  # the oscillators of the shipped example, as arrays
 
 from certify import Scenario, certify
 from certify.certificate import Certificate, Status, Verdict
+from certify.design import design
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
@@ -154,7 +155,7 @@ def test_double_integrators_certify_under_the_corrected_variant():
 
 
 def test_each_variant_requires_exactly_its_theorems_premises():
-    corrected = {e.id for e in catalogue(loads_scenario(DOUBLE_INTEGRATORS)) if e.required}
+    corrected = {e.id for e in catalogue(design(loads_scenario(DOUBLE_INTEGRATORS))) if e.required}
     assert corrected == {
         "graph.undirected",
         "graph.connected",
@@ -166,7 +167,7 @@ def test_each_variant_requires_exactly_its_theorems_premises():
         "dmpc.recursive_feasibility",
         "dmpc.convergence",
     }
-    thesis = {e.id for e in catalogue(loads_scenario(example_text("dmpc5"))) if e.required}
+    thesis = {e.id for e in catalogue(design(loads_scenario(example_text("dmpc5")))) if e.required}
     assert {"system.semistable", "dmpc.tightened_inputs", "gain.riccati"} <= thesis
 
 
@@ -194,8 +195,8 @@ def test_the_distributed_designer_names_the_tube_field_it_does_not_use(extra, fi
 def test_a_user_written_generated_from_is_refused_but_the_tools_own_round_trips():
     text = example_text("dmpc5_designed").replace("agents = 5\n", 'agents = 5\ngenerated_from = {family = "x"}\n', 1)
     with pytest.raises(ScenarioError, match="graph.generated_from"):
-        loads_scenario(text)
-    s = loads_scenario(example_text("dmpc5_designed"))
+        design(loads_scenario(text))
+    s = design(loads_scenario(example_text("dmpc5_designed")))
     assert "generated_from" in s.canonical["graph"] and "generated_from" in s.canonical["design"]
     assert scenario_from_dict(s.canonical).sha256 == s.sha256  # the tool's canonical form keeps it
 
@@ -203,10 +204,10 @@ def test_a_user_written_generated_from_is_refused_but_the_tools_own_round_trips(
 def test_a_scenario_written_from_a_canonical_form_reads_back():
     from certify.input.scenario import scenario_to_toml
 
-    s = loads_scenario(example_text("dmpc5_designed"))
+    s = design(loads_scenario(example_text("dmpc5_designed")))
     text = scenario_to_toml(s.canonical)
     assert "# [graph] was generated" in text
-    again = loads_scenario(text)
+    again = design(loads_scenario(text))
     assert again.A == s.A and again.K == s.K and again.graph == s.graph
 
 
@@ -286,7 +287,7 @@ def test_the_local_reference_start_is_theta_times_each_agents_own_state():
     from certify.trusted.dmpc_corrected import reference
     from certify.trusted.scenario import disagreement_value
 
-    s = loads_scenario(_local(example_text("dmpc5_designed")))
+    s = design(loads_scenario(_local(example_text("dmpc5_designed"))))
     assert s.reference_start == "local" and s.canonical["dmpc"]["reference_start"] == "local"
     ref = reference(s, steps=0)
     assert [tuple(v) for v in ref.r[0]] == [tuple(s.theta * v for v in x) for x in s.x0]

@@ -39,7 +39,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from certify.input.scenario import loads_document, read_text_file, refuse_tool_fields, scenario_from_dict
+from certify.design import designed_from_dict
+from certify.input.scenario import loads_document, read_scenario, read_text_file, refuse_tool_fields, scenario_from_dict
 from certify.trusted.errors import ScenarioError
 
 __all__ = ["Grid", "load_grid", "run_point", "sweep", "RESULT_COLUMNS"]
@@ -119,7 +120,7 @@ def load_grid(path: str | Path) -> Grid:
         btext = read_text_file(bp, where="base.file")
     bdoc = loads_document(btext, where="base")
     refuse_tool_fields(bdoc)
-    base_s = scenario_from_dict(bdoc)
+    base_s = read_scenario(bdoc)
     axes_t = g.get("axes")
     if not isinstance(axes_t, dict) or not axes_t:
         raise ScenarioError("axes", "give at least one axis: a dotted scenario key and a list of values")
@@ -151,7 +152,7 @@ def load_grid(path: str | Path) -> Grid:
         try:
             if opts.get("fit_x0"):
                 _fit_x0(doc)
-            s = scenario_from_dict(doc)
+            s = designed_from_dict(doc)  # a designed gain is designed here, once per point
         except ScenarioError as exc:
             raise ScenarioError(f"axes ({where}): {exc.field}", exc.message) from None
         points.append(s.canonical)

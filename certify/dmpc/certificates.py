@@ -25,7 +25,6 @@ import numpy as np
 from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status
 from certify.dmpc.search import k0_optimum, null_space
-from certify.input.scenario import Scenario
 from certify.trusted.dmpc_model import (
     LocalData,
     admissibility_margin,
@@ -60,6 +59,7 @@ from certify.trusted.exact import (
 from certify.trusted.margins import search_margin
 from certify.trusted.pool import map_agents
 from certify.trusted.proofs import is_negative_definite, is_positive_definite
+from certify.trusted.scenario import Scenario
 
 __all__ = ["DmpcResult", "certify_dmpc", "MAX_REFUTATION_DIM", "K1_MARGIN"]
 

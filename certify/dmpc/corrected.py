@@ -20,7 +20,6 @@ from typing import Any
 import numpy as np
 
 from certify.certificate import Certificate, Status
-from certify.input.scenario import Scenario
 from certify.trusted.dmpc_corrected import (
     Reference,
     corrected_plan,
@@ -30,6 +29,7 @@ from certify.trusted.dmpc_corrected import (
 )
 from certify.trusted.exact import format_rational, rationalise
 from certify.trusted.pool import map_agents
+from certify.trusted.scenario import Scenario
 from protocols.dmpc_corrected import CorrectedData, DirectTracking
 
 __all__ = [

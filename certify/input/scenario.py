@@ -12,7 +12,10 @@ only a *run* needs:
   generator's version;
 - workload limits: a scenario that is valid but could not finish on this tool's exact
   methods (a centralised tube scheme with thousands of states) is refused with the
-  limit named.
+  limit named;
+- a distributed scenario that asks the tool for its gain (Q and R, no K) is read as a
+  :class:`Draft`, validated with a placeholder gain: reading never runs a solver, and
+  the pipeline's design stage (:mod:`certify.design`) completes it.
 
 Every error raises :class:`~certify.trusted.errors.ScenarioError` naming the field; the
 command line turns it into one line and exit code 2.  A well-formed scenario that fails a
@@ -28,6 +31,7 @@ import random
 import re
 import tomllib
 from collections.abc import Mapping
+from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -52,6 +56,9 @@ from certify.trusted.workload import check_workload
 
 __all__ = [
     "Scenario",
+    "Draft",
+    "read_scenario",
+    "needs_design",
     "load_scenario",
     "loads_scenario",
     "loads_document",
@@ -252,9 +259,88 @@ def _x0_rows_match(doc: Mapping[str, Any], size: int) -> None:
         raise ScenarioError("initial.x0", f"has {len(raw)} rows; the graph has {size} agents, so it needs {size}")
 
 
-def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
-    """Validate a scenario given as a (TOML-shaped) mapping; a graph ``family`` is
-    expanded into its edges first.
+def needs_design(doc: Any) -> bool:
+    """A dmpc scenario whose [design] gives Q and R but no K (the tool designs the gain)."""
+    if not isinstance(doc, Mapping) or doc.get("protocol") != "dmpc":
+        return False
+    design = doc.get("design")
+    return isinstance(design, Mapping) and "K" not in design and "Q" in design and "R" in design
+
+
+def unit_delta(dm: Mapping[str, Any]) -> dict[str, Any]:
+    """A placeholder Δ for the thesis' variant (the corrected one has none)."""
+    return {} if dm.get("variant", "thesis") == "corrected" else {"delta": 1}
+
+
+@dataclass(frozen=True, slots=True)
+class Draft:
+    """A scenario read and validated except for the gain the tool is asked to design.
+
+    Reading never runs a solver: a distributed scenario that gives Q and R but no K is
+    validated with a placeholder (a zero gain, S2 = I, β_s = 1 and, for the thesis'
+    variant, Δ = 1: every field a user typed is checked as in any scenario), and the
+    pipeline's design stage (:func:`certify.design.design`) turns it into a
+    :class:`Scenario`.
+
+    Attributes
+    ----------
+    document : dict
+        The scenario as read, its graph family expanded into edges.
+    placeholder : Scenario
+        The document validated with the placeholder design.
+    """
+
+    document: dict[str, Any]
+    placeholder: Scenario
+
+    @property
+    def name(self) -> str:
+        """The scenario's name."""
+        return self.placeholder.name
+
+    @property
+    def protocol(self) -> str:
+        """The scheme (``"dmpc"``: only the distributed scheme is designed at this stage)."""
+        return self.placeholder.protocol
+
+    @property
+    def graph(self) -> Any:
+        """The validated communication graph."""
+        return self.placeholder.graph
+
+
+def _placeholder(doc: Mapping[str, Any]) -> Scenario:
+    """The scenario with a zero gain and unit S2, β_s, Δ: exact A, B, graph, bounds, Q, R."""
+    given = doc["design"]
+    if "epsilon" in given:
+        raise ScenarioError(
+            "design.epsilon",
+            "is the tube scheme's design parameter; the distributed designer (docs/theory.md §6.4) designs K and S2 "
+            "from Q and R alone: remove epsilon",
+        )
+    if "P" in given:
+        raise ScenarioError(
+            "design.P",
+            'with protocol = "dmpc" the designer writes S2 (the [dmpc] section), and P is not used: remove it, '
+            "or give K (and S2) to certify your own design",
+        )
+    agents = doc.get("agents")
+    A = agents.get("A") if isinstance(agents, Mapping) else None
+    B = agents.get("B") if isinstance(agents, Mapping) else None
+    if not (isinstance(A, list) and isinstance(B, list) and B and isinstance(B[0], list)):
+        return validate_document(doc)  # the reader names what is wrong
+    n, m = len(A), len(B[0])
+    d = {**doc, "design": {**given, "K": [[0] * n for _ in range(m)]}}
+    dm = dict(doc.get("dmpc") or {})
+    d["dmpc"] = {"S2": [[int(i == j) for j in range(n)] for i in range(n)], "beta_s": 1, **unit_delta(dm), **dm}
+    return validate_document(d)
+
+
+def read_scenario(doc: Mapping[str, Any]) -> Scenario | Draft:
+    """Validate a scenario given as a (TOML-shaped) mapping, without running a solver.
+
+    A graph ``family`` is expanded into its edges first.  A distributed scenario whose
+    gain is to be designed comes back as a :class:`Draft` for the design stage.
 
     Raises
     ------
@@ -266,11 +352,29 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         if "family" in graph and not any(k in graph for k in ("laplacian", "edges", "generated_from")):
             _x0_rows_match(doc, _family_size(graph)[0])  # before a single edge is generated
         doc = {**doc, "graph": expand_graph(graph)}
-    from certify.dmpc.design import design_dmpc, needs_design
-
-    if needs_design(doc):  # dmpc from Q and R: K, S2 (β_s, Δ) designed into the document
-        doc = design_dmpc(dict(doc))
+    if needs_design(doc):
+        return Draft(dict(doc), check_workload(_placeholder(doc)))
     return check_workload(validate_document(doc))
+
+
+def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
+    """Validate a complete scenario (its gain given, e.g. a bundle's canonical form).
+
+    Raises
+    ------
+    ScenarioError
+        naming the first offending field, or ``design`` when the document asks for a
+        designed gain (read it with :func:`read_scenario` and design it with
+        :func:`certify.design.design`).
+    """
+    s = read_scenario(doc)
+    if isinstance(s, Draft):
+        raise ScenarioError(
+            "design",
+            "gives Q and R but no K: the gain is designed by the pipeline's design stage "
+            "(certify.design.design), not when a scenario is read",
+        )
+    return s
 
 
 def loads_document(text: str, *, where: str = "TOML") -> dict[str, Any]:
@@ -316,15 +420,16 @@ def read_text_file(path: str | Path, *, where: str | None = None) -> str:
         raise ScenarioError(label, f"is not UTF-8 text (byte {exc.start}); a scenario is a TOML text file") from None
 
 
-def loads_scenario(text: str) -> Scenario:
-    """Parse and validate scenario TOML text that a user wrote (numbers exact)."""
+def loads_scenario(text: str) -> Scenario | Draft:
+    """Parse and validate scenario TOML text that a user wrote (numbers exact; no solver
+    runs: a gain to be designed comes back as a :class:`Draft`)."""
     doc = loads_document(text)
     refuse_tool_fields(doc)
-    return scenario_from_dict(doc)
+    return read_scenario(doc)
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file."""
+def load_scenario(path: str | Path) -> Scenario | Draft:
+    """Read and validate a scenario file (see :func:`loads_scenario`)."""
     return loads_scenario(read_text_file(path))
 
 

@@ -1,10 +1,11 @@
 """A designer for the distributed scheme: S2 and K from Q and R, and β_s and Δ when
 they are omitted (docs/theory.md §6.4).
 
-A scenario with ``protocol = "dmpc"`` whose ``[design]`` gives Q and R but no K is
-completed here, before it is validated: the designed K, S2, β_s and Δ are written into
-the scenario document (its canonical form, stored in the bundle, holds them, and
-``design.generated_from`` says how they were found), so the certificates and
+A scenario with ``protocol = "dmpc"`` whose ``[design]`` gives Q and R but no K is read
+as a :class:`certify.input.scenario.Draft` (validated with a placeholder gain, no solver
+run) and completed here, in the pipeline's design stage: the designed K, S2, β_s and Δ
+are written into the scenario document (its canonical form, stored in the bundle, holds
+them, and ``design.generated_from`` says how they were found), so the certificates and
 ``certify check`` treat them exactly as numbers a user typed.  Nothing here is a proof:
 the certificates prove (or refute) what the designer proposes.
 
@@ -32,17 +33,21 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 from fractions import Fraction
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from certify.analysis.conic import solve_conic
+from certify.input.scenario import Draft, unit_delta
 from certify.trusted.errors import ScenarioError
 from certify.trusted.exact import format_rational, rationalise, rationalise_matrix
 from certify.trusted.scenario import Scenario
 from certify.trusted.scenario import scenario_from_dict as validate_document
 
-__all__ = ["needs_design", "design_dmpc", "BETA_SAFETY", "DELTA_FRACTION"]
+if TYPE_CHECKING:
+    from certify.analysis.graph import SpectralEnclosure
+
+__all__ = ["design_dmpc", "BETA_SAFETY", "DELTA_FRACTION"]
 
 BETA_SAFETY = Fraction(9, 10)
 """β_s = BETA_SAFETY · β_max when β_s is omitted."""
@@ -51,32 +56,6 @@ DELTA_FRACTION = Fraction(1, 2)
 """Δ = DELTA_FRACTION · Δ_max when Δ is omitted."""
 
 CONSTRUCTION = "lmi_modified_riccati"
-
-
-def needs_design(doc: Any) -> bool:
-    """A dmpc scenario whose [design] gives no K."""
-    if not isinstance(doc, dict) or doc.get("protocol") != "dmpc":
-        return False
-    design = doc.get("design")
-    return isinstance(design, dict) and "K" not in design and "Q" in design and "R" in design
-
-
-def _unit_delta(dm: dict[str, Any]) -> dict[str, Any]:
-    """A placeholder Δ for the thesis' variant (the corrected one has none)."""
-    return {} if dm.get("variant", "thesis") == "corrected" else {"delta": 1}
-
-
-def _placeholder(doc: dict[str, Any]) -> Scenario:
-    """The scenario with a zero gain and unit S2, β_s, Δ: exact A, B, graph, bounds, Q, R."""
-    A = doc.get("agents", {}).get("A") if isinstance(doc.get("agents"), dict) else None
-    B = doc.get("agents", {}).get("B") if isinstance(doc.get("agents"), dict) else None
-    if not (isinstance(A, list) and isinstance(B, list) and B and isinstance(B[0], list)):
-        return validate_document(doc)  # the reader names what is wrong
-    n, m = len(A), len(B[0])
-    d = {**doc, "design": {**doc["design"], "K": [[0] * n for _ in range(m)]}}
-    dm = dict(doc.get("dmpc") or {})
-    d["dmpc"] = {"S2": [[int(i == j) for j in range(n)] for i in range(n)], "beta_s": 1, **_unit_delta(dm), **dm}
-    return validate_document(d)
 
 
 def _half(M: np.ndarray) -> np.ndarray | None:
@@ -157,8 +136,16 @@ def _largest_delta(s: Scenario) -> Fraction | None:
     return lo if lo > 0 else None
 
 
-def design_dmpc(doc: dict[str, Any]) -> dict[str, Any]:
+def design_dmpc(draft: Draft, enc: SpectralEnclosure | None = None) -> dict[str, Any]:
     """The scenario document with K, S2 (and β_s, Δ if omitted) designed.
+
+    Parameters
+    ----------
+    draft : Draft
+        The scenario as read (its placeholder is validated: A, B, graph, bounds, Q, R).
+    enc : SpectralEnclosure, optional
+        The proved spectral enclosure of the Laplacian, when the pipeline has it already
+        (else it is proved here).
 
     Raises
     ------
@@ -168,24 +155,13 @@ def design_dmpc(doc: dict[str, Any]) -> dict[str, Any]:
     from certify.analysis.graph import analyse_graph, spectral_enclosure
     from certify.dmpc.certificates import certify_terminal_admissible
 
+    doc, s0 = draft.document, draft.placeholder
     given = doc["design"]
-    if "epsilon" in given:
-        raise ScenarioError(
-            "design.epsilon",
-            "is the tube scheme's design parameter; the distributed designer (docs/theory.md §6.4) designs K and S2 "
-            "from Q and R alone: remove epsilon",
-        )
-    if "P" in given:
-        raise ScenarioError(
-            "design.P",
-            'with protocol = "dmpc" the designer writes S2 (the [dmpc] section), and P is not used: remove it, '
-            "or give K (and S2) to certify your own design",
-        )
-    s0 = _placeholder(doc)
     if not s0.graph.is_connected:
         raise ScenarioError("design", "the graph is not connected, so no consensus gain exists")
-    an = analyse_graph(s0.graph)
-    enc = spectral_enclosure(s0.graph, an.algebraic_connectivity, an.lambda_max)
+    if enc is None:
+        an = analyse_graph(s0.graph)
+        enc = spectral_enclosure(s0.graph, an.algebraic_connectivity, an.lambda_max)
     if enc.lower is None or enc.upper is None:
         raise ScenarioError("design", "no spectral enclosure of the Laplacian could be proved, so nothing can be designed")
     found = _lmi(s0, float(enc.lower), float(enc.upper))
@@ -204,7 +180,7 @@ def design_dmpc(doc: dict[str, Any]) -> dict[str, Any]:
     dm = dict(doc.get("dmpc") or {})
     dm["S2"] = [[format_rational(v) for v in r] for r in S2]
     provenance: dict[str, Any] = {"construction": CONSTRUCTION, "S2_K": "designed"}
-    s1 = validate_document({**doc, "design": design, "dmpc": {"beta_s": 1, **_unit_delta(dm), **dm}})
+    s1 = validate_document({**doc, "design": design, "dmpc": {"beta_s": 1, **unit_delta(dm), **dm}})
     if "beta_s" not in dm:
         _cert, bmax2 = certify_terminal_admissible(s1)
         if bmax2 is None or bmax2 <= 0:
