@@ -44,6 +44,24 @@ def test_example_certificates_unchanged(name: str) -> None:
     assert got == want
 
 
+@pytest.mark.parametrize("name", example_names())
+def test_example_bundles_equal_those_written_before(name: str) -> None:
+    """Everything but the timings: titles, statements, methods, reasons, witnesses,
+    margins, information and the graph analysis, as the bundle of 786a25c holds them."""
+    old = _load(DATA / "bundles" / "786a25c" / f"{name}.json.gz")
+    new = json.loads(json.dumps(example_bundle(name)))
+
+    def timeless(b: dict[str, Any]) -> dict[str, Any]:
+        certs = [{k: v for k, v in c.items() if k != "elapsed"} for c in b["certificates"]]
+        keep = ("schema_version", "scenario", "scenario_sha256", "verdict", "analysis")
+        return {"certificates": certs, **{k: b[k] for k in keep}}
+
+    want, got = timeless(old), timeless(new)
+    for a, b in zip(want["certificates"], got["certificates"], strict=True):
+        assert a == b, a["id"]
+    assert got == want
+
+
 def test_every_example_has_a_fingerprint() -> None:
     assert sorted(p.stem for p in (DATA / "golden").glob("*.json")) == example_names()
 
