@@ -5,7 +5,7 @@ each PASS backed by a witness that ``certify check`` re-verifies in exact ration
 arithmetic.
 """
 
-__version__ = "0.1.0"
+from certify._version import __version__
 
 __all__ = ["Bundle", "Scenario", "__version__", "certify"]
 
@@ -13,7 +13,7 @@ __all__ = ["Bundle", "Scenario", "__version__", "certify"]
 def __getattr__(name: str) -> object:
     # the Python interface, imported on first use so that ``certify check`` stays light
     if name in ("Bundle", "Scenario", "certify"):
-        from certify import api
+        import certify.api as api
 
         return getattr(api, name)
     raise AttributeError(name)

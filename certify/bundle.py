@@ -18,7 +18,7 @@ from importlib import metadata, resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from certify import __version__
+from certify._version import __version__
 from certify.trusted.checker import SCHEMA_VERSION
 from certify.trusted.errors import BundleError
 from certify.trusted.jsonio import certificates_sha256, read_json_file

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Any
 
-__all__ = ["Status", "Verdict", "Certificate", "verdict_of", "Timer", "issue"]
+__all__ = ["Status", "Verdict", "Certificate", "verdict_of", "Timer", "issue", "maker"]
 
 
 class Status(StrEnum):
@@ -125,14 +125,38 @@ def _finite_only(value: Any) -> Any:
     return value
 
 
-def issue(ident: str, status: Status, started: float, *, title: str, statement: str, **fields: Any) -> Certificate:
-    """The one constructor the certificate makers share: the elapsed time since
-    ``started`` (a :func:`time.perf_counter` reading), and ``exact`` unless the status is
-    INCONCLUSIVE (override with ``exact=``)."""
+def issue(ident: str, status: Status, started: float | None = None, **fields: Any) -> Certificate:
+    """The one constructor of a certificate.
+
+    Its title and claim come from the catalogue's one table
+    (:func:`certify.trusted.catalogue.claim`; the pipeline then sets the scenario's own
+    claim, premises and ``required`` flag from the catalogue), ``elapsed`` is the time
+    since ``started`` (a :func:`time.perf_counter` reading, when given), and ``exact`` is
+    False for an INCONCLUSIVE (it decides nothing) and True otherwise unless given.
+
+    Examples
+    --------
+    >>> issue("graph.connected", Status.PASS).title
+    'Connected graph'
+    """
+    from certify.trusted.catalogue import claim
+
+    c = claim(None, ident)
     fields.setdefault("exact", status is not Status.INCONCLUSIVE)
-    return Certificate(
-        id=ident, title=title, statement=statement, status=status, elapsed=time.perf_counter() - started, **fields
-    )
+    if started is not None:
+        fields.setdefault("elapsed", time.perf_counter() - started)
+    return Certificate(id=ident, title=c.title, statement=c.statement, status=status, **fields)
+
+
+def maker(ident: str, **common: Any) -> Callable[..., Certificate]:
+    """``done(status, **fields)`` for one certificate, its clock started now; the fields
+    given here are defaults that ``done``'s keywords override."""
+    started = time.perf_counter()
+
+    def done(status: Status, **fields: Any) -> Certificate:
+        return issue(ident, status, started, **{**common, **fields})
+
+    return done
 
 
 def verdict_of(certs: Iterable[Certificate | dict[str, Any]]) -> Verdict:

@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, NoReturn
 
-from certify import __version__
+from certify._version import __version__
 from certify.exitcodes import EXIT_CODES, EXIT_INTERNAL, EXIT_USAGE
 from certify.input.examples import example_names, example_text
 from certify.trusted.errors import BundleError, MascertError, UsageError, printable

@@ -67,7 +67,7 @@ def conform_to_catalogue(s: Scenario, certs: list[Certificate]) -> tuple[Certifi
     if got != want:
         raise AssertionError(f"the certificates {got} differ from the catalogue {want}")
     return tuple(
-        replace(c, required=e.required, depends_on=e.depends_on, statement=e.statement)
+        replace(c, required=e.required, depends_on=e.depends_on, statement=e.statement, title=e.title)
         for c, e in zip(certs, entries, strict=True)
     )
 

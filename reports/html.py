@@ -15,7 +15,7 @@ from typing import Any
 
 from jinja2 import Environment, PackageLoader, select_autoescape
 
-from reports import figures
+import reports.figures as figures
 
 __all__ = ["render_report", "write_report", "render_index", "write_index", "SECTIONS"]
 

@@ -47,15 +47,24 @@ def test_example_certificates_unchanged(name: str) -> None:
 @pytest.mark.parametrize("name", example_names())
 def test_example_bundles_equal_those_written_before(name: str) -> None:
     """Everything but the timings: titles, statements, methods, reasons, witnesses,
-    margins, information and the graph analysis, as the bundle of 786a25c holds them."""
+    margins, information and the graph analysis, as the bundle of 786a25c holds them.
+
+    One deliberate change: an INCONCLUSIVE decides nothing, so its ``exact`` flag is now
+    always False (one constructor; before, 6 of the examples' 24 INCONCLUSIVE
+    certificates said True), and the flag is compared for PASS and FAIL only."""
     old = _load(DATA / "bundles" / "786a25c" / f"{name}.json.gz")
     new = json.loads(json.dumps(example_bundle(name)))
 
     def timeless(b: dict[str, Any]) -> dict[str, Any]:
-        certs = [{k: v for k, v in c.items() if k != "elapsed"} for c in b["certificates"]]
+        skip = {"elapsed"}
+        certs = [
+            {k: v for k, v in c.items() if k not in skip and not (k == "exact" and c["status"] == "INCONCLUSIVE")}
+            for c in b["certificates"]
+        ]
         keep = ("schema_version", "scenario", "scenario_sha256", "verdict", "analysis")
         return {"certificates": certs, **{k: b[k] for k in keep}}
 
+    assert all(not c["exact"] for c in new["certificates"] if c["status"] == "INCONCLUSIVE")
     want, got = timeless(old), timeless(new)
     for a, b in zip(want["certificates"], got["certificates"], strict=True):
         assert a == b, a["id"]

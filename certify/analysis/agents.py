@@ -4,7 +4,7 @@ and the consensusability condition for single-input agents."""
 from __future__ import annotations
 
 from certify.analysis.graph import SpectralEnclosure
-from certify.certificate import Certificate, Status, Timer
+from certify.certificate import Certificate, Status, Timer, issue, maker
 from certify.trusted.exact import Matrix, charpoly, format_rational
 from certify.trusted.proofs import (
     controllability_matrix,
@@ -26,12 +26,9 @@ def certify_controllable(A: Matrix, B: Matrix) -> Certificate:
     """system.controllable: rank [B, AB, …, A^{n−1}B] = n over Q."""
     with Timer() as t:
         ok = is_controllable(A, B)
-    n = len(A)
-    return Certificate(
-        id="system.controllable",
-        title="Controllable agent",
-        statement=f"rank [B, AB, …, A^{n - 1}B] = {n}",
-        status=Status.PASS if ok else Status.FAIL,
+    return issue(
+        "system.controllable",
+        Status.PASS if ok else Status.FAIL,
         method="exact rank over Q (Gauss–Jordan elimination)",
         witness={"controllability_matrix_columns": len(controllability_matrix(A, B)[0])},
         reason="" if ok else "(A, B) is not controllable: the rank is below n",
@@ -43,11 +40,9 @@ def certify_semistable(A: Matrix) -> Certificate:
     """system.semistable (docs/theory.md §3)."""
     with Timer() as t:
         ok, why = semistability(A)
-    return Certificate(
-        id="system.semistable",
-        title="Semi-stable agent",
-        statement="every eigenvalue of A has |λ| < 1 except a simple λ = 1",
-        status=Status.PASS if ok else Status.FAIL,
+    return issue(
+        "system.semistable",
+        Status.PASS if ok else Status.FAIL,
         method="exact: p(1) = 0 ≠ p'(1), Schur–Cohn test of p(z)/(z − 1)",
         witness={"charpoly": [format_rational(c) for c in charpoly(A)]},
         reason="" if ok else why,
@@ -61,47 +56,36 @@ def certify_consensusable(A: Matrix, B: Matrix, enc: SpectralEnclosure) -> Certi
     Proved with the certified enclosure: λM/λ2 ≤ λ_hi/λ_lo, and the right side decreases
     in λM/λ2, so Π|λ_u| < (λ_hi + λ_lo)/(λ_hi − λ_lo) implies the condition.
     """
-    base = dict(
-        id="system.consensusable",
-        title="Consensusable by a common gain (m = 1)",
-        statement="Π|λ_u(A)| < (λM + λ2)/(λM − λ2)",
+    done = maker(
+        "system.consensusable",
         method="rigorous Arb enclosure of the unstable eigenvalues against the certified spectrum enclosure",
-        required=False,
-        depends_on=("graph.spectrum",),
     )
     with Timer() as t:
         if len(B[0]) != 1:
-            return Certificate(
-                status=Status.INCONCLUSIVE,
-                reason="the criterion is stated for single-input agents (m = 1)",
-                **base,  # type: ignore[arg-type]
-            )
+            return done(Status.INCONCLUSIVE, reason="the criterion is stated for single-input agents (m = 1)")
         if enc.lower is None or enc.upper is None:
-            return Certificate(status=Status.INCONCLUSIVE, reason="no spectrum enclosure", **base)  # type: ignore[arg-type]
+            return done(Status.INCONCLUSIVE, reason="no spectrum enclosure")
         try:
             prod = unstable_product(A)
         except ValueError as exc:
-            return Certificate(status=Status.INCONCLUSIVE, reason=str(exc), **base)  # type: ignore[arg-type]
+            return done(Status.INCONCLUSIVE, reason=str(exc))
         lo, hi = enc.lower, enc.upper
         bound = (hi + lo) / (hi - lo) if hi != lo else None
         ok = bound is None or below(prod, bound)
     info = {"unstable_product": float(prod.mid()), "bound": float(bound) if bound else None}
     if ok:
-        return Certificate(
-            status=Status.PASS,
+        return done(
+            Status.PASS,
             witness={"bound": format_rational(bound) if bound else "inf"},
             elapsed=t.seconds,
             info=info,
-            **base,  # type: ignore[arg-type]
         )
-    return Certificate(
-        status=Status.INCONCLUSIVE,
-        exact=False,
+    return done(
+        Status.INCONCLUSIVE,
         reason=(
             f"Π|λ_u(A)| ≈ {float(prod.mid()):.6g} is not below (λ_hi + λ_lo)/(λ_hi − λ_lo) ≈ "
             f"{float(bound or 0):.6g}: no common gain may exist for this graph (m = 1)"
         ),
         elapsed=t.seconds,
         info=info,
-        **base,  # type: ignore[arg-type]
     )

@@ -10,7 +10,6 @@ x0ᵀ((I − 11ᵀ/M)⊗P)x0.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
@@ -19,7 +18,7 @@ import flint
 import numpy as np
 
 from certify.analysis.graph import SpectralEnclosure, spectral_enclosure
-from certify.certificate import Certificate, Status, Timer
+from certify.certificate import Certificate, Status, Timer, maker
 from certify.design.tube import design_gain, lyapunov_lmi
 from certify.trusted.exact import Matrix, format_rational, is_schur, rationalise_matrix, zeros
 from certify.trusted.exact.poly import charpoly
@@ -111,20 +110,11 @@ def certify_gain(
     s: Scenario, enc: SpectralEnclosure, lam2: float, lam_max: float, eigenvalues: tuple[float, ...]
 ) -> GainResult:
     """gain.riccati (docs/theory.md §4): design or take K, find or take P, prove exactly."""
-    base: dict[str, Any] = dict(
-        id="gain.riccati",
-        title="Consensus gain (modified Riccati inequality)",
-        statement="P ≻ 0, M(λ_lo) ≺ 0, M(λ_hi) ≺ 0 with [λ2, λM] ⊆ [λ_lo, λ_hi], so every A + λ_iBK is Schur",
-        depends_on=("graph.spectrum", "system.controllable"),
-    )
     Q = s.Q if s.Q is not None else zeros(s.n, s.n)
     R = s.R if s.R is not None else zeros(s.m, s.m)
-    start = time.perf_counter()
-    info: dict[str, Any] = {}
+    info: dict[str, Any] = {}  # filled in below: every outcome carries it
     notes: list[str] = []
-
-    def done(status: Status, **kw: Any) -> Certificate:
-        return Certificate(status=status, elapsed=time.perf_counter() - start, info=info, **base, **kw)
+    done = maker("gain.riccati", info=info)
 
     if enc.lower is None or enc.upper is None:
         return GainResult(
@@ -250,24 +240,12 @@ def certify_gain(
 
 def certify_cost_bound(s: Scenario, gain: GainResult) -> Certificate:
     """gain.cost_bound: ρ = x0ᵀ((I − 11ᵀ/M)⊗P)x0 bounds the disagreement LQ cost."""
-    base: dict[str, Any] = dict(
-        id="gain.cost_bound",
-        title="Disagreement cost bound",
-        statement="J = Σ_k ‖x(k)‖²_{L⊗Q} + ‖u(k)‖²_{I⊗R} ≤ ρ = x0ᵀ((I − 11ᵀ/M)⊗P)x0",
-        depends_on=("gain.riccati",),
-        method="exact evaluation of the quadratic form with the certified P",
-    )
+    done = maker("gain.cost_bound", method="exact evaluation of the quadratic form with the certified P")
     with Timer() as t:
         if gain.P is None or gain.certificate.status is not Status.PASS:
-            return Certificate(status=Status.INCONCLUSIVE, exact=False, reason="gain.riccati is not PASS", **base)
+            return done(Status.INCONCLUSIVE, exact=False, reason="gain.riccati is not PASS")
         rho = disagreement_cost(s.x0, gain.P)
-    return Certificate(
-        status=Status.PASS,
-        witness={"rho": format_rational(rho)},
-        elapsed=t.seconds,
-        info={"rho": float(rho)},
-        **base,
-    )
+    return done(Status.PASS, witness={"rho": format_rational(rho)}, elapsed=t.seconds, info={"rho": float(rho)})
 
 
 def certify_lemma5_as_published(s: Scenario, gain: GainResult, lam2: float, lam_max: float) -> Certificate:
@@ -276,11 +254,8 @@ def certify_lemma5_as_published(s: Scenario, gain: GainResult, lam2: float, lam_
     As printed, AᵀPA − (c²λM² − 2cλM)·AᵀPB(R + BᵀPB)⁻¹BᵀPA + λM Q − P ≺ 0, and
     c²λM² − 2cλM = −γ < 0, so it reads AᵀPA − P ≺ −γ·X − λM Q ⪯ 0: A must be Schur.
     """
-    base: dict[str, Any] = dict(
-        id="gain.as_published",
-        title="Thesis Lemma 5 as printed",
-        statement="AᵀPA + γ·AᵀPB(R+BᵀPB)⁻¹BᵀPA + λM·Q − P ≺ 0 (the printed sign) has a solution P ≻ 0",
-        required=False,
+    done = maker(
+        "gain.as_published",
         method="the printed inequality implies AᵀPA − P ≺ 0 (Q ⪰ 0, X ⪰ 0), i.e. A Schur; exact Schur–Cohn test of A",
     )
     with Timer() as t:
@@ -299,8 +274,8 @@ def certify_lemma5_as_published(s: Scenario, gain: GainResult, lam2: float, lam_
             f"has eigenvalues {', '.join(f'{v:.4g}' for v in ev)}, not −ε, −ε (docs/theory.md §9.2)"
         )
     if not schur:
-        return Certificate(
-            status=Status.FAIL,
+        return done(
+            Status.FAIL,
             witness={"A_schur": False},
             reason=(
                 "as printed the inequality forces AᵀPA − P ≺ 0, i.e. A Schur, and A is not Schur "
@@ -310,10 +285,9 @@ def certify_lemma5_as_published(s: Scenario, gain: GainResult, lam2: float, lam_
             ),
             elapsed=t.seconds,
             info=info,
-            **base,
         )
-    return Certificate(
-        status=Status.INCONCLUSIVE,
+    return done(
+        Status.INCONCLUSIVE,
         exact=False,
         reason=(
             "A is Schur, so the printed (sign-flipped) inequality can be feasible; it is still not the "
@@ -322,5 +296,4 @@ def certify_lemma5_as_published(s: Scenario, gain: GainResult, lam2: float, lam_
         ),
         elapsed=t.seconds,
         info=info,
-        **base,
     )

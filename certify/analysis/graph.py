@@ -22,7 +22,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from certify.certificate import Certificate, Status, Timer
+from certify.certificate import Certificate, Status, Timer, issue
 from certify.trusted.exact import format_rational
 from certify.trusted.graphs import Graph
 from certify.trusted.limits import MAX_EXACT_SPECTRUM_AGENTS
@@ -446,11 +446,9 @@ def certify_undirected(g: Graph) -> Certificate:
     """graph.undirected (exact; the scenario reader already refuses other graphs)."""
     with Timer() as t:
         ok = graph_is_simple(g)
-    return Certificate(
-        id="graph.undirected",
-        title="Undirected simple graph",
-        statement="L = Lᵀ, L·1 = 0, L_ij ≤ 0 for i ≠ j",
-        status=Status.PASS if ok else Status.FAIL,
+    return issue(
+        "graph.undirected",
+        Status.PASS if ok else Status.FAIL,
         method="exact: every edge {i, j} once with i < j and a positive weight, so L = D − W has these properties",
         witness={},
         reason="" if ok else "the edge list is not a simple undirected graph with positive weights",
@@ -462,15 +460,15 @@ def certify_connected(g: Graph) -> Certificate:
     """graph.connected: λ2 > 0, decided by breadth-first search (for positive weights the
     kernel of L is spanned by the components' indicator vectors), refuted by a component
     with no link to the rest."""
-    base: dict[str, Any] = dict(id="graph.connected", title="Connected graph", statement="λ2(L) > 0")
     with Timer() as t:
         comps = g.components
     if len(comps) > 1:
         part = comps[0]
         assert g.separates(part)
         shown = [i + 1 for i in part[:20]] + (["…"] if len(part) > 20 else [])
-        return Certificate(
-            status=Status.FAIL,
+        return issue(
+            "graph.connected",
+            Status.FAIL,
             method="a component S with no link to the rest: 1_S − |S|/M·1 ∈ ker L, so λ2 = 0",
             witness={"component": [i + 1 for i in part]},
             reason=(
@@ -478,15 +476,14 @@ def certify_connected(g: Graph) -> Certificate:
                 "so consensus is impossible"
             ),
             elapsed=t.seconds,
-            **base,
         )
-    return Certificate(
-        status=Status.PASS,
+    return issue(
+        "graph.connected",
+        Status.PASS,
         method="breadth-first search reaches every agent; xᵀLx = Σ_ij w_ij(x_i − x_j)² with w > 0 vanishes only on "
         "vectors constant on each component, so λ2 > 0",
         witness={},
         elapsed=t.seconds,
-        **base,
     )
 
 
@@ -511,11 +508,9 @@ def certify_spectrum(g: Graph, analysis: GraphAnalysis, enc: SpectralEnclosure, 
     if ok:
         assert enc.lower is not None and enc.upper is not None
         witness = enc.witness()
-    return Certificate(
-        id="graph.spectrum",
-        title="Laplacian spectrum enclosure",
-        statement="0 < λ_lo < λ2 and λM ≤ λ_hi",
-        status=Status.PASS if ok else (Status.FAIL if not analysis.connected else Status.INCONCLUSIVE),
+    return issue(
+        "graph.spectrum",
+        Status.PASS if ok else (Status.FAIL if not analysis.connected else Status.INCONCLUSIVE),
         exact=ok or not analysis.connected,
         method=_spectrum_method(enc),
         witness=witness,

@@ -13,17 +13,16 @@ verified; this version has none, and says so.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
-from functools import cache, partial
+from functools import cache
 from typing import Any
 
 import numpy as np
 
 from certify.analysis.graph import SpectralEnclosure
-from certify.certificate import Certificate, Status
+from certify.certificate import Certificate, Status, issue, maker
 from certify.dmpc.search import k0_optimum, null_space
 from certify.trusted.dmpc_model import (
     LocalData,
@@ -92,15 +91,6 @@ class DmpcResult:
     beta_max_sq: Fraction | None
 
 
-def _cert(ident: str, title: str, statement: str, t0: float, status: Status, **kw: Any) -> Certificate:
-    return Certificate(id=ident, title=title, statement=statement, status=status, elapsed=time.perf_counter() - t0, **kw)
-
-
-def _maker(ident: str, title: str, statement: str, **common: Any) -> Callable[..., Certificate]:
-    """``done(status, **fields)`` for one certificate; keyword fields override ``common``."""
-    return partial(_cert, ident, title, statement, time.perf_counter(), **common)
-
-
 def _min_eig(m: Matrix) -> float:
     return float(np.linalg.eigvalsh(_f(m)).min())
 
@@ -111,10 +101,8 @@ def _min_eig(m: Matrix) -> float:
 def certify_s2_lyapunov(s: Scenario) -> Certificate:
     """S2 ≻ 0 and S2 − AᵀS2A ⪰ 0 (information: the design rule of the thesis' [38])."""
     assert s.S2 is not None
-    st = "S2 ≻ 0 and S2 − AᵀS2A ⪰ 0"
-    title = "Lyapunov weight S2"
     method = "exact LDLᵀ inertia of S2 and of S2 − AᵀS2A"
-    done = _maker("dmpc.s2_lyapunov", title, st, method=method, required=False)
+    done = maker("dmpc.s2_lyapunov", method=method)
     D = lyapunov_defect(s.A, s.S2)
     if not is_positive_definite(s.S2):
         v = definiteness_counterexample(s.S2)
@@ -177,14 +165,9 @@ def _strictly_negative_direction(D: Matrix) -> tuple[Fraction, ...] | None:
 def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
     """F(λ) ≺ 0 at λ_lo and λ_hi (matrix-convex, so on the interval), S2 ≻ 0."""
     assert s.S2 is not None and s.K is not None
-    ident, title = "dmpc.mode_decrease", "Decrease of V = xᵀ(L⊗S2)x"
-    st = (
-        "S2 ≻ 0 and (A + λBK)ᵀS2(A + λBK) − S2 ≺ 0 for λ ∈ [λ_lo, λ_hi] ⊇ [λ2, λM]: V strictly decreases on D under "
-        "the linear protocol, so Ω = {x : xᵀ(L⊗S2)x ≤ β_s²} is invariant"
-    )
+    ident = "dmpc.mode_decrease"
     method = "exact LDLᵀ at the endpoints (F is matrix-convex in λ when S2 ⪰ 0)"
-    deps = ("graph.spectrum",)
-    done = _maker(ident, title, st, method=method, depends_on=deps)
+    done = maker(ident, method=method)
     if enc.lower is None or enc.upper is None:
         return done(
             Status.INCONCLUSIVE,
@@ -243,10 +226,9 @@ def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
 def certify_terminal_admissible(s: Scenario) -> tuple[Certificate, Fraction | None]:
     """β_s²·d_i·q_r ≤ g_r² for every degree and input row (docs/theory.md §6); largest β_s."""
     assert s.S2 is not None and s.K is not None and s.beta_s is not None
-    ident, title = "dmpc.terminal_admissible", "Inputs of the linear protocol inside Ω"
-    st = "β_s²·L_ii·(G_rK)S2⁻¹(G_rK)ᵀ ≤ g_r² for every agent i and input row r: u = (L⊗K)x ∈ U for every x ∈ Ω"
+    ident = "dmpc.terminal_admissible"
     method = "exact: the maximum of row r of u_i over Ω is β_s·√(L_ii·q_r)"
-    done = _maker(ident, title, st, method=method)
+    done = maker(ident, method=method)
     if not is_positive_definite(s.S2):
         v = definiteness_counterexample(s.S2)
         assert v is not None
@@ -291,8 +273,7 @@ def certify_terminal_admissible(s: Scenario) -> tuple[Certificate, Fraction | No
 def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certificate:
     """K = −R⁻¹BᵀS2A for a symmetric R ≻ λM·BᵀS2B (information)."""
     assert s.S2 is not None and s.K is not None
-    ident, title = "dmpc.inverse_optimality", "Inverse optimality of K"
-    st = "K = −R⁻¹BᵀS2A for some symmetric R ≻ λM·BᵀS2B"
+    ident = "dmpc.inverse_optimality"
     Gm = matmul(matmul(transpose(s.B), s.S2), s.A)  # BᵀS2A, m × n
     H = matmul(matmul(transpose(s.B), s.S2), s.B)
     Kf, Gf, Hf = _f(s.K), _f(Gm), _f(H)
@@ -304,7 +285,7 @@ def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certifica
     info = {"R_least_squares": R_ls.tolist(), "relative_residual": resid, "R_over_BtS2B": shown}
     rounded = [[None if v is None else round(v, 3) for v in r] for r in shown]
     method = "exact linear algebra: RK = −BᵀS2A is solvable iff BᵀS2A vanishes on ker K"
-    done = _maker(ident, title, st, method=method, required=False, info=info)
+    done = maker(ident, method=method, info=info)
     for y in null_space(s.K):
         gy = matvec(Gm, y)
         if any(v != 0 for v in gy):
@@ -338,7 +319,6 @@ def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certifica
         return done(
             Status.PASS,
             witness={"R": [_fvec(r) for r in R], "lambda_hi": _fmt(enc.upper)},
-            depends_on=("graph.spectrum",),
         )
     return done(
         Status.INCONCLUSIVE,
@@ -352,16 +332,12 @@ def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certifica
 def certify_tightened_inputs(s: Scenario) -> Certificate:
     """U_i ⊖ (d_iK·R_t ⊕ K·W_i) keeps 0 inside, per distinct (d_i, Ω_i), t = 0..N−2."""
     assert s.K is not None
-    ident, title = "dmpc.tightened_inputs", "Tightened local input sets"
-    st = (
-        "g_r − Ω_i(‖G_rK‖₂ + d_i·Σ_{s<t}‖G_rK(A + d_iBK)^{t−1−s}BK‖₂) > 0 for every agent, row r and t = 0..N−2, "
-        "Ω_i = Σ_{j∈N_i} Δ_j"
-    )
+    ident = "dmpc.tightened_inputs"
     method = (
         "exact: squared Euclidean norms, rational upper bounds of their square roots; one computation per distinct "
         "(d_i, Ω_i); deviations through A + d_iBK and neighbour error Σ_{j∈N_i}Δ_j (docs/theory.md §9.8)"
     )
-    done = _maker(ident, title, st, method=method)
+    done = maker(ident, method=method)
     cs = cases(s)
     per_case = []
     figure: list[dict[str, Any]] = []
@@ -427,17 +403,12 @@ def certify_initial_feasibility(
     say = say or (lambda _m: None)
     from protocols.dmpc import DirectProblem, DmpcData, LocalProblem
 
-    ident, title = "dmpc.initial_feasibility", "Initial feasibility (k = 0 and k = 1)"
-    st = (
-        "at k = 0 every initialisation problem has the exact optimum recorded (KKT verified), and with the plans it "
-        "broadcasts every P_i at k = 1 has an exactly feasible c-sequence"
-    )
+    ident = "dmpc.initial_feasibility"
     method = (
         "float Clarabel search; exact KKT (active set, multipliers ≥ 0) at k = 0; at k = 1 the phase-1 point of largest "
         "uniform relative slack, rationalised and checked exactly (margin: that slack, smallest over the agents)"
     )
-    deps = ("system.semistable",)
-    done = _maker(ident, title, st, method=method, depends_on=deps)
+    done = maker(ident, method=method)
 
     def undecided(why: str, **kw: Any) -> tuple[Certificate, None]:
         return done(Status.INCONCLUSIVE, reason=why, **kw), None
@@ -553,7 +524,6 @@ def certify_initial_feasibility(
             Status.PASS,
             margin=min(slacks),
             method=method,
-            depends_on=deps,
             witness={"k0": w0, "k1": w1},
             info={"k1_min_relative_slack": min(slacks)},
         ),
@@ -615,14 +585,11 @@ def _fl(v: Any) -> np.ndarray:
 
 def certify_recursive(s: Scenario) -> Certificate:
     """INCONCLUSIVE: no proved condition is checked in this version (docs/theory.md §6, §9.9)."""
-    return Certificate(
-        id="dmpc.recursive_feasibility",
-        title="Recursive feasibility of Algorithm 2",
-        statement="if every P_i is feasible at k, every P_i is feasible at k + 1",
-        status=Status.INCONCLUSIVE,
+    return issue(
+        "dmpc.recursive_feasibility",
+        Status.INCONCLUSIVE,
         exact=False,
         method="none: no sufficient condition is proved (docs/dmpc.md)",
-        depends_on=("dmpc.tightened_inputs", "dmpc.initial_feasibility"),
         reason=(
             "the thesis' proof (Theorem 3) does not hold: P_i has no tightened constraints and the Pontryagin differences "
             "run the wrong way (docs/theory.md §9.9); the deviation propagation and neighbour error are misprinted "
@@ -638,8 +605,7 @@ def certify_terminal_set_as_published(s: Scenario) -> Certificate:
     """docs/theory.md §9.10: x_i = 0 always lies in X_i^f, yet its linear input is unbounded."""
     assert s.K is not None and s.beta_s is not None
     ident = "dmpc.terminal_set.as_published"
-    st = "the local terminal set X_i^f = {x_i : x_iᵀΣ_j S2(x_i − x̂_j(k+N|k)) ≤ β_s²/M} bounds the linear input (thesis §3.3)"
-    done = _maker(ident, "Local terminal set (as published)", st, required=False)
+    done = maker(ident)
     nb = [s.graph.neighbours(a) for a in range(s.agents)]
     i = next(a for a in range(len(nb)) if nb[a])
     j = nb[i][0]

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from certify.certificate import Certificate, Status
+from certify.certificate import Certificate, Status, issue
 from certify.trusted.dmpc_corrected import (
     Reference,
     corrected_plan,
@@ -51,28 +51,18 @@ def _fmt(q: Fraction) -> str:
     return format_rational(q)
 
 
-def _cert(ident: str, title: str, statement: str, t0: float, status: Status, **kw: Any) -> Certificate:
-    return Certificate(id=ident, title=title, statement=statement, status=status, elapsed=time.perf_counter() - t0, **kw)
-
-
-# ----------------------------------------------------------------- dmpc.reference
-
-
 def certify_reference(s: Scenario, ref: Reference) -> Certificate:
     """V(r(0)) = θ²·V(x(0)) ≤ β_s², decided exactly."""
     assert s.beta_s is not None and s.theta is not None
     t0 = time.perf_counter()
-    ident, title = "dmpc.reference", "The reference starts inside Ω"
-    st = "V(r(0)) = θ²·V(x(0)) ≤ β_s² for r(0) = 1⊗x̄ + θ(x(0) − 1⊗x̄), so the reference r(k+1) = Φr(k) stays in Ω"
+    ident = "dmpc.reference"
     b2 = s.beta_s * s.beta_s
     margin = float(1 - ref.V0 / b2)
     status = Status.PASS if b2 >= ref.V0 else Status.FAIL
-    return _cert(
+    return issue(
         ident,
-        title,
-        st,
-        t0,
         status,
+        t0,
         margin=margin,
         method="exact: V(r(0)) = Σ_(i,j)∈E (r_i − r_j)ᵀS2(r_i − r_j)",
         witness={"V0": _fmt(ref.V0), "theta": _fmt(s.theta)},
@@ -138,8 +128,7 @@ def certify_initial_corrected(
 ) -> tuple[Certificate, list[list[tuple[Fraction, ...]]] | None]:
     """Every agent's local problem at k = 0 has an exact plan, or one is refuted exactly."""
     t0 = time.perf_counter()
-    ident, title = "dmpc.initial_feasibility", "Initial feasibility (the reference is reachable)"
-    st = "for every agent i there are u_i(0..N−1) ∈ U with x_i(N) = r_i(N) exactly"
+    ident = "dmpc.initial_feasibility"
     method = (
         "float Clarabel search with bounds shrunk by 1e-6, rounded to 12 digits, corrected by the least-norm "
         "δ = Cᵀ(CCᵀ)⁻¹e so that x_i(N) = r_i(N) exactly, then every bound checked exactly (margin: the smallest "
@@ -147,7 +136,7 @@ def certify_initial_corrected(
     )
 
     def done(status: Status, **kw: Any) -> Certificate:
-        return _cert(ident, title, st, t0, status, method=method, **kw)
+        return issue(ident, status, t0, method=method, **kw)
 
     W = correction_map(s)
     if W is None:
@@ -242,10 +231,9 @@ _PREMISES = ("dmpc.mode_decrease", "dmpc.terminal_admissible", "dmpc.reference")
 def certify_recursive_corrected(statuses: dict[str, Status]) -> Certificate:
     """PASS through Theorem R when its three premises are PASS."""
     t0 = time.perf_counter()
-    ident, title = "dmpc.recursive_feasibility", "Recursive feasibility of the corrected scheme"
-    st = "if every local problem is feasible at k, every local problem is feasible at k + 1"
+    ident = "dmpc.recursive_feasibility"
     missing = [p for p in _PREMISES if statuses.get(p) is not Status.PASS]
-    done = partial(_cert, ident, title, st, t0, depends_on=_PREMISES)
+    done = partial(issue, ident, started=t0)
     if missing:
         return done(Status.INCONCLUSIVE, method=THEOREM, reason=f"{THEOREM} needs {', '.join(missing)} PASS")
     return done(
@@ -260,14 +248,10 @@ def certify_convergence(
 ) -> Certificate:
     """Consensus on A^k x̄, with ‖x_i(k) − r_i(k)‖² ≤ J_i for every k."""
     t0 = time.perf_counter()
-    ident, title = "dmpc.convergence", "Convergence to consensus"
-    st = (
-        "‖x_i(k) − r_i(k)‖² ≤ J_i for every k and agent, x(k) − r(k) → 0 and r(k) − 1⊗A^k x̄ → 0: the agents "
-        "reach consensus on the trajectory A^k x̄ of their initial average"
-    )
+    ident = "dmpc.convergence"
     deps = ("dmpc.recursive_feasibility", "dmpc.initial_feasibility")
     missing = [p for p in deps if statuses.get(p) is not Status.PASS]
-    done = partial(_cert, ident, title, st, t0, depends_on=deps)
+    done = partial(issue, ident, started=t0)
     if missing or plans is None:
         return done(Status.INCONCLUSIVE, reason=f"{THEOREM} needs {', '.join(missing)} PASS")
     J = init.witness["J"]

@@ -8,13 +8,11 @@ worst disturbance pushes out, which refutes the invariance the thesis' argument 
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
-from certify.certificate import Certificate, Status
+from certify.certificate import Certificate, Status, maker
 from certify.trusted.exact import format_rational
 from certify.trusted.tube_model import TubeModel, fmat, mat_to_rows
-from certify.tube.certificates import STATEMENTS
 from sets import HPolytope, SetError, VerificationError, maximal_admissible_set
 
 __all__ = ["certify_terminal_as_published", "AUDIT_DIM"]
@@ -31,33 +29,23 @@ def certify_terminal_as_published(tm: TubeModel) -> Certificate:
     """tube.terminal.as_published: the thesis' construction — the nominal maximal admissible
     set X^f (constant U, no tightening), then X^f_N = X^f ⊖ R_N (Lemma 6) — tested against
     condition (ii).  Thesis errata 3 and 4."""
-    t0 = time.perf_counter()
     N = tm.N
-    title, statement = STATEMENTS["tube.terminal.as_published"]
-    base: dict[str, Any] = dict(id="tube.terminal.as_published", title=title, statement=statement)
+    done = maker("tube.terminal.as_published")
     cylinder = (
         "in the full state space X^f is a cylinder along the consensus subspace and is not bounded "
         "(thesis error, docs/theory.md §9.3); it is computed here in disagreement coordinates"
     )
     if (tm.M - 1) * tm.n > AUDIT_DIM:
-        return Certificate(
-            status=Status.INCONCLUSIVE,
+        return done(
+            Status.INCONCLUSIVE,
             exact=False,
             reason=f"the audit rebuilds the thesis' nominal set exactly, for (M − 1)·n ≤ {AUDIT_DIM} only; {cylinder}",
-            elapsed=time.perf_counter() - t0,
-            **base,
         )
     try:
         Gr = mat_to_rows(tm.G)
         O = maximal_admissible_set(mat_to_rows(tm.Phi_D), mat_to_rows(tm.C_D), HPolytope(Gr, list(tm.g)), max_steps=300)
     except (ArithmeticError, SetError, VerificationError) as exc:
-        return Certificate(
-            status=Status.INCONCLUSIVE,
-            exact=False,
-            reason=f"nominal X^f not found: {exc}; {cylinder}",
-            elapsed=time.perf_counter() - t0,
-            **base,
-        )
+        return done(Status.INCONCLUSIVE, exact=False, reason=f"nominal X^f not found: {exc}; {cylinder}")
     F = [list(r) for r in O.polytope.H]
     f = list(O.polytope.h)
     Fm = fmat(F)
@@ -80,18 +68,15 @@ def certify_terminal_as_published(tm: TubeModel) -> Certificate:
             worst = (cert.value - beta, i, cert.x)
     info = {"errata": "3, 4", "nominal_index": O.index, "rows": len(F)}
     if worst is None:
-        return Certificate(
-            status=Status.INCONCLUSIVE,
+        return done(
+            Status.INCONCLUSIVE,
             exact=False,
-            elapsed=time.perf_counter() - t0,
             info=info,
             reason=f"no violation of condition (ii) was found for this example; {cylinder}",
-            **base,
         )
     gap, i, z = worst
-    return Certificate(
-        status=Status.FAIL,
-        elapsed=time.perf_counter() - t0,
+    return done(
+        Status.FAIL,
         method="nominal maximal admissible set (exact witnesses), Pontryagin difference by exact support sums, "
         "then one exact LP per facet of X^f_N",
         witness={
@@ -107,5 +92,4 @@ def certify_terminal_as_published(tm: TubeModel) -> Certificate:
             f"(thesis error, docs/theory.md §9.4); {cylinder}"
         ),
         info=info,
-        **base,
     )

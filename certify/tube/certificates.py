@@ -39,7 +39,7 @@ from certify.tube.ellipsoid import EllipsoidTerminal, ellipsoid_terminal
 from certify.tube.initial import Plan, find_plan
 from certify.tube.polytope import BITS, NegativeBound, PolytopeTerminal, float_model, prove_polytope, search_polytope
 
-__all__ = ["TubeResult", "Terminal", "certify_tube", "POLYTOPE_DIM", "TAIL_DIM", "STATEMENTS"]
+__all__ = ["TubeResult", "Terminal", "certify_tube", "POLYTOPE_DIM", "TAIL_DIM"]
 
 POLYTOPE_DIM = 64
 """``terminal = "auto"`` tries the polytope first up to this disagreement dimension (M−1)·n."""
@@ -48,36 +48,24 @@ TAIL_DIM = 16
 """Up to this M·n the disagreement bound uses the exact geometric tail; above, the modal
 contraction."""
 
-STATEMENTS: dict[str, tuple[str, str]] = {
-    "tube.tightened_inputs": ("Tightened input sets", "U_t = U ⊖ (L⊗K)R_t has 0 in its interior for t = 0..N"),
-    "tube.terminal_constraints": ("Terminal set respects the tightened inputs", "(L⊗K) X_f ⊆ U_N"),
-    "tube.terminal_invariance": ("Robust invariance of the terminal set", "Φ X_f ⊕ Φ^N W ⊆ X_f"),
-    "tube.terminal_nonempty": ("Terminal set has 0 in its interior", "0 ∈ int X_f"),
-    "tube.initial_feasibility": ("Initial feasibility", "Problem 2 has an admissible c-sequence at x0"),
-    "tube.recursive_feasibility": ("Recursive feasibility", "feasible at k ⇒ feasible at k+1 for every disturbance in W"),
-    "tube.disagreement_bound": ("Asymptotic disagreement bound", "limsup_k max_{a,b} ‖x_a(k) − x_b(k)‖∞ ≤ β"),
-    "tube.consensus_mode": (
-        "Consensus mode",
-        "the agreed trajectory follows x⁺ = A x (Φ(1⊗c) = 1⊗Ac since L1 = 0)",
-    ),
-    "tube.terminal.as_published": (
-        "Thesis terminal set X^f ⊖ R_N (Lemma 6)",
-        "Φ X^f_N ⊕ Φ^N W ⊆ X^f_N for X^f_N = X^f ⊖ R_N, X^f the nominal maximal admissible set",
-    ),
-}
+_NEEDS_GAIN = (
+    "tube.tightened_inputs",
+    "tube.terminal_constraints",
+    "tube.terminal_invariance",
+    "tube.terminal_nonempty",
+    "tube.initial_feasibility",
+    "tube.recursive_feasibility",
+    "tube.disagreement_bound",
+)
+"""The tube certificates that need a certified gain (tube.consensus_mode does not)."""
 
 
 def _fmt(q: Fraction) -> str:
     return format_rational(q)
 
 
-def _issue(ident: str, status: Status, started: float, **kw: Any) -> Certificate:
-    title, statement = STATEMENTS[ident]
-    return issue(ident, status, started, title=title, statement=statement, **kw)
-
-
 def _undecided(ident: str, reason: str, **kw: Any) -> Certificate:
-    return _issue(ident, Status.INCONCLUSIVE, time.perf_counter(), reason=reason, **kw)
+    return issue(ident, Status.INCONCLUSIVE, time.perf_counter(), reason=reason, **kw)
 
 
 @dataclass
@@ -127,7 +115,7 @@ def certify_tightened(tm: TubeModel, *, say: Callable[[str], None]) -> Certifica
     try:
         bounds = [tm.tightened_bounds(t) for t in range(N + 1)]
     except (ValueError, OverflowError) as exc:  # the float bounds refused or overflowed
-        return _issue("tube.tightened_inputs", Status.INCONCLUSIVE, t0, reason=str(exc)[:300])
+        return issue("tube.tightened_inputs", Status.INCONCLUSIVE, t0, reason=str(exc)[:300])
     low = min((b, t, r) for t, row in enumerate(bounds) for r, b in enumerate(row))
     ok = low[0] > 0
     witness: dict[str, Any] = {"min_bounds": [_fmt(min(row)) for row in bounds]}
@@ -140,7 +128,7 @@ def certify_tightened(tm: TubeModel, *, say: Callable[[str], None]) -> Certifica
         else "rigorous upper bounds of the support sums Σ_{s<t} h_W((G_r(L⊗K)Φ^s)ᵀ) in binary64 with error bounds"
     )
     if not ok and not tm.sigma_exact:
-        return _issue(
+        return issue(
             "tube.tightened_inputs",
             Status.INCONCLUSIVE,
             t0,
@@ -151,7 +139,7 @@ def certify_tightened(tm: TubeModel, *, say: Callable[[str], None]) -> Certifica
                 "computed at this size"
             ),
         )
-    return _issue(
+    return issue(
         "tube.tightened_inputs",
         Status.PASS if ok else Status.FAIL,
         t0,
@@ -308,7 +296,7 @@ def certify_terminal(
     if terminal is None:
         nonempty: Certificate
         if negative is not None and negative.exact is not None and negative.exact < 0:
-            nonempty = _issue(
+            nonempty = issue(
                 "tube.terminal_nonempty",
                 Status.FAIL,
                 started,
@@ -328,10 +316,10 @@ def certify_terminal(
                 ),
             )
         else:
-            nonempty = _issue("tube.terminal_nonempty", Status.INCONCLUSIVE, started, reason=reason)
+            nonempty = issue("tube.terminal_nonempty", Status.INCONCLUSIVE, started, reason=reason)
         return [
-            _issue("tube.terminal_constraints", Status.INCONCLUSIVE, started, reason=reason),
-            _issue("tube.terminal_invariance", Status.INCONCLUSIVE, started, reason=reason),
+            issue("tube.terminal_constraints", Status.INCONCLUSIVE, started, reason=reason),
+            issue("tube.terminal_invariance", Status.INCONCLUSIVE, started, reason=reason),
             nonempty,
         ]
     info = {**terminal.info, "notes": notes}
@@ -350,7 +338,7 @@ def certify_terminal(
     ok_n = margin is not None and margin > 0
     later = time.perf_counter()  # the search and the proofs are charged to (i)
     return [
-        _issue(
+        issue(
             "tube.terminal_constraints",
             Status.PASS if terminal.constraints_ok else Status.INCONCLUSIVE,
             started,
@@ -359,7 +347,7 @@ def certify_terminal(
             reason="" if terminal.constraints_ok else terminal.reason or "not proved",
             info=info,
         ),
-        _issue(
+        issue(
             "tube.terminal_invariance",
             Status.PASS if terminal.invariance_ok else Status.INCONCLUSIVE,
             later,
@@ -371,7 +359,7 @@ def certify_terminal(
             reason="" if terminal.invariance_ok else terminal.reason or "not proved",
             info=info,
         ),
-        _issue(
+        issue(
             "tube.terminal_nonempty",
             Status.PASS if ok_n else (Status.FAIL if margin is not None else Status.INCONCLUSIVE),
             later,
@@ -397,7 +385,7 @@ def certify_initial(tm: TubeModel, terminal: Terminal | None, ready: bool, *, sa
     got = find_plan(tm.s, tm.K, tm.tightened_bounds, terminal.data, progress=say)
     if isinstance(got, Plan):
         flat = [_fmt(v) for step in got.c for ci in step for v in ci]
-        return _issue(
+        return issue(
             "tube.initial_feasibility",
             Status.PASS,
             t0,
@@ -412,7 +400,7 @@ def certify_initial(tm: TubeModel, terminal: Terminal | None, ready: bool, *, sa
     if terminal.kind == "polytope" or outer is not None:
         far = _farkas(tm, terminal, outer)
         if far is not None:
-            return _issue(
+            return issue(
                 "tube.initial_feasibility",
                 Status.FAIL,
                 t0,
@@ -421,7 +409,7 @@ def certify_initial(tm: TubeModel, terminal: Terminal | None, ready: bool, *, sa
                 witness={"farkas": far, **({"outer": outer} if outer else {})},
                 reason="Problem 2 is infeasible at x0: x0 is too far from consensus for this horizon and these bounds",
             )
-    return _issue("tube.initial_feasibility", Status.INCONCLUSIVE, t0, reason=got)
+    return issue("tube.initial_feasibility", Status.INCONCLUSIVE, t0, reason=got)
 
 
 def _ellipsoid_outer(tm: TubeModel, terminal: Terminal) -> dict[str, Any] | None:
@@ -502,7 +490,7 @@ def certify_recursive(certs: dict[str, Certificate]) -> Certificate:
     ok = all(v is Status.PASS for v in st)
     failed = any(v is Status.FAIL for v in st)
     bad = [i for i, v in zip(needed, st, strict=True) if v is not Status.PASS]
-    return _issue(
+    return issue(
         "tube.recursive_feasibility",
         Status.PASS if ok else (Status.FAIL if failed else Status.INCONCLUSIVE),
         time.perf_counter(),
@@ -533,7 +521,7 @@ def certify_disagreement(
             return _undecided("tube.disagreement_bound", str(exc)), None
         per = [(tm.infinite_support_bound(e, TAIL_TERMS, k, gamma), a, b, i) for a, b, i, e in tm.disagreement_directions()]
         beta, *worst = max(per)
-        return _issue(
+        return issue(
             "tube.disagreement_bound",
             Status.PASS,
             t0,
@@ -553,7 +541,7 @@ def certify_disagreement(
         return _undecided("tube.disagreement_bound", "no common contraction of the modes was proved"), None
     beta_sq = disagreement_bound_sq(tm.s, mc.P, mc.rho)
     beta = sqrt_upper(beta_sq, bits=32)
-    return _issue(
+    return issue(
         "tube.disagreement_bound",
         Status.PASS,
         t0,
@@ -586,7 +574,7 @@ def certify_consensus_mode(s: Scenario) -> Certificate:
             "to a bounded set (thesis error, docs/theory.md §9.5); only the disagreement is"
         ),
     }.get(kind, "the class of A could not be decided")
-    return _issue(
+    return issue(
         "tube.consensus_mode",
         Status.PASS,
         t0,
@@ -603,7 +591,7 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
     say = progress or (lambda _m: None)
     if gain.certificate.status is not Status.PASS or gain.K is None:
         reason = "gain.riccati is not PASS: the tube construction needs a certified gain with Schur disagreement modes"
-        certs = [_undecided(ident, reason) for ident in list(STATEMENTS)[:7]]
+        certs = [_undecided(ident, reason) for ident in _NEEDS_GAIN]
         certs.append(certify_consensus_mode(s))
         if s.audit:
             certs.append(_undecided("tube.terminal.as_published", "needs a certified gain (gain.riccati is not PASS)"))

@@ -1,0 +1,41 @@
+"""The architecture holds: no import circle, sets/ knows nothing of certify, data flows
+one way (reading a scenario imports no producer)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent.parent / "scripts"))
+from architecture import cycles, import_graph  # noqa: E402
+
+
+def test_there_is_no_import_circle() -> None:
+    assert cycles(import_graph()) == []
+
+
+def test_the_circle_finder_finds_circles() -> None:
+    g = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}, "e": set()}
+    assert cycles(g) == [["a", "b", "c"]]
+    assert cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_the_set_library_imports_nothing_of_the_tool() -> None:
+    graph = import_graph()
+    bad = {m: sorted(t for t in ts if not t.startswith("sets")) for m, ts in graph.items() if m.startswith("sets")}
+    assert {m: ts for m, ts in bad.items() if ts} == {}
+
+
+def test_the_reader_imports_no_producer() -> None:
+    """certify.input is below the design stage, the analysis and the certificates."""
+    graph = import_graph()
+    seen, todo = set(), ["certify.input.scenario"]
+    while todo:
+        m = todo.pop()
+        if m not in seen:
+            seen.add(m)
+            todo.extend(graph.get(m, ()))
+    assert sorted(m for m in seen if not m.startswith(("certify.input", "certify.trusted", "certify._version"))) in (
+        [],
+        ["certify"],
+    )
