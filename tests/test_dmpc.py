@@ -548,7 +548,10 @@ def test_initial_feasibility_without_the_direct_searches_gives_the_same_k0_optim
     assert fast.status == slow.status == Status.PASS
     assert fast.witness["k0"] == slow.witness["k0"]
     r = run_certificates(s)
-    r = replace(r, certificates=[slow if c.id == slow.id else c for c in r.certificates])
+    from certify.pipeline import conform_to_catalogue
+
+    swapped = [slow if c.id == slow.id else c for c in r.certificates]
+    r = replace(r, certificates=conform_to_catalogue(s, swapped))  # the catalogue's premises and flags
     b = make_bundle(r, crosscheck={"ran": False, "reason": "test"}, command="test")
     finding = next(f for f in check_bundle(b) if f.subject == slow.id)
     assert finding.ok and "re-verified" in finding.detail
