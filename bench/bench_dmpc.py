@@ -99,7 +99,7 @@ def corrected_table(sizes: list[int], steps: int) -> None:
     same graph, measured in the same process)."""
     from certify.bundle import make_bundle
     from certify.trusted.checker import check_bundle
-    from certify.trusted.dmpc_corrected import reference
+    from certify.trusted.dmpc.corrected import reference
     from protocols.dmpc_corrected import CorrectedData, simulate_corrected
 
     print("\nCorrected scheme (reference tracking, N = 30), random 3-regular graphs")

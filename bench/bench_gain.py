@@ -23,7 +23,7 @@ def _case(kind: str, m: int, q: mp.Queue) -> None:  # type: ignore[type-arg]
     from certify.analysis.gain import certify_gain
     from certify.analysis.graph import spectral_enclosure
     from certify.design.tube import design_gain
-    from certify.trusted.scenario import scenario_from_dict  # the bench certifies the gain only
+    from certify.trusted.core.scenario import scenario_from_dict  # the bench certifies the gain only
 
     g = nx.path_graph(m) if kind == "path" else nx.random_regular_graph(3, m, seed=1)
     lap = nx.laplacian_matrix(g, nodelist=range(m)).toarray()

@@ -23,7 +23,7 @@ from fractions import Fraction
 import networkx as nx
 
 from certify.analysis.graph import _extreme_eigenvalues, simplest_between, spectral_enclosure
-from certify.trusted.graphs import Graph
+from certify.trusted.core.graph import Graph
 
 FAMILIES = ("path", "cycle", "random 3-regular", "Erdős–Rényi")
 
@@ -49,8 +49,8 @@ EXACT = """
 import json, sys, time
 from fractions import Fraction
 sys.path.insert(0, {root!r})
-from certify.trusted.graphs import Graph
-from certify.trusted.proofs import lambda2_exceeds
+from certify.trusted.core.graph import Graph
+from certify.trusted.core.proofs import lambda2_exceeds
 M, edges = json.load(open(sys.argv[1]))
 g = Graph(M, tuple(tuple(e) for e in edges))
 t = time.perf_counter()

@@ -26,7 +26,7 @@ def _system(m: int):  # type: ignore[no-untyped-def]
     import numpy as np
 
     from certify.design.tube import design_gain
-    from certify.trusted.exact import rationalise_matrix
+    from certify.trusted.core.exact import rationalise_matrix
 
     L = nx.laplacian_matrix(nx.path_graph(m)).toarray()
     ev = np.linalg.eigvalsh(L.astype(float))

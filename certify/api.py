@@ -31,7 +31,7 @@ from typing import Any
 
 from certify.input.scenario import Draft, loads_scenario, read_scenario, refuse_tool_fields
 from certify.input.scenario import Scenario as _ScenarioData
-from certify.trusted.errors import ScenarioError
+from certify.trusted.core.errors import ScenarioError
 
 __all__ = ["Scenario", "Bundle", "certify"]
 
@@ -229,7 +229,7 @@ class Scenario:
 
         Raises
         ------
-        certify.trusted.errors.ScenarioError
+        certify.trusted.core.errors.ScenarioError
             With the field named, exactly as for a scenario file.
         """
         doc: dict[str, Any] = {"name": name, "protocol": protocol}
@@ -309,7 +309,7 @@ class Bundle:
     @classmethod
     def load(cls, path: str | Path) -> Bundle:
         """A bundle from a ``certificate.json`` (strict JSON reading, as ``certify check``)."""
-        from certify.trusted.jsonio import read_json_file
+        from certify.trusted.core.jsonio import read_json_file
 
         return cls(read_json_file(path))
 

@@ -20,8 +20,8 @@ from typing import TYPE_CHECKING, Any
 
 from certify._version import __version__
 from certify.trusted.checker import SCHEMA_VERSION
-from certify.trusted.errors import BundleError
-from certify.trusted.jsonio import certificates_sha256, read_json_file
+from certify.trusted.core.errors import BundleError
+from certify.trusted.core.jsonio import certificates_sha256, read_json_file
 
 if TYPE_CHECKING:
     from certify.pipeline import RunResult

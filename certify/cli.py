@@ -23,7 +23,7 @@ from typing import Any, NoReturn
 from certify._version import __version__
 from certify.exitcodes import EXIT_CODES, EXIT_INTERNAL, EXIT_USAGE
 from certify.input.examples import example_names, example_text
-from certify.trusted.errors import BundleError, MascertError, UsageError, printable
+from certify.trusted.core.errors import BundleError, MascertError, UsageError, printable
 
 __all__ = ["main"]
 
@@ -187,7 +187,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_check(args: argparse.Namespace) -> int:
     from certify.trusted.checker import check_bundle
-    from certify.trusted.jsonio import read_json_file
+    from certify.trusted.core.jsonio import read_json_file
 
     bundle = read_json_file(args.bundle)
     if not isinstance(bundle, dict):

@@ -14,7 +14,7 @@ import numpy as np
 
 from certify.certificate import Status
 from certify.pipeline import RunResult
-from certify.trusted.tube_model import mat_to_rows
+from certify.trusted.tube.model import mat_to_rows
 
 __all__ = ["tube_crosscheck", "dmpc_crosscheck", "problem_data", "INPUT_TOLERANCE", "LYAPUNOV_TOLERANCE"]
 
@@ -268,7 +268,7 @@ def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = 
     tracking error ‖x_i(k) − r_i(k)‖² or an optimal cost J_i*(k) above the certified J_i
     while dmpc.convergence is PASS.
     """
-    from certify.trusted.dmpc_corrected import reference
+    from certify.trusted.dmpc.corrected import reference
     from protocols.dmpc import DmpcData
     from protocols.dmpc_corrected import CorrectedData, simulate_corrected
 

@@ -30,7 +30,7 @@ from certify.certificate import Certificate, Timer, Verdict, verdict_of
 from certify.design import design
 from certify.input.scenario import Draft
 from certify.trusted.catalogue import catalogue
-from certify.trusted.scenario import Scenario
+from certify.trusted.core.scenario import Scenario
 
 __all__ = ["RunResult", "run_certificates", "conform_to_catalogue"]
 

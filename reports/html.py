@@ -66,8 +66,8 @@ def _claims(s: dict[str, Any]) -> dict[str, str]:
     """What each certificate claims, from the catalogue of the bundle's scenario (never the
     bundle's own statement text); empty when the stored scenario does not validate."""
     from certify.trusted.catalogue import catalogue
-    from certify.trusted.errors import MascertError
-    from certify.trusted.scenario import scenario_from_dict
+    from certify.trusted.core.errors import MascertError
+    from certify.trusted.core.scenario import scenario_from_dict
 
     try:
         return {e.id: e.statement for e in catalogue(scenario_from_dict(s))}

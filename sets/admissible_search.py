@@ -10,7 +10,7 @@ final step, whose rows all need one (their multipliers are the evidence).  Here 
 for every row the search records *why* the next step's row for the same output is
 satisfied — it was kept (its index) or it was implied (the LP's float multipliers).
 Those records are the candidate dual witnesses of an exact invariance proof: they are
-never trusted, only re-checked exactly with a residual bound (:mod:`certify.trusted.lp`).
+never trusted, only re-checked exactly with a residual bound (:mod:`certify.trusted.core.lp`).
 
 The search proves nothing; a stop reached early, a tolerance, a wrong multiplier only
 make the later exact proof fail.

@@ -5,7 +5,7 @@ from fractions import Fraction
 import networkx as nx
 from hypothesis import strategies as st
 
-from certify.trusted.exact import Matrix, from_rows
+from certify.trusted.core.exact import Matrix, from_rows
 
 small_q = st.builds(Fraction, st.integers(-6, 6), st.integers(1, 4))
 
@@ -55,7 +55,7 @@ def laplacian_of(g) -> Matrix:
 
 def graph_of(g):
     """The trusted sparse Graph of a networkx graph (nodes relabelled 0..M−1 in sorted order)."""
-    from certify.trusted.graphs import Graph
+    from certify.trusted.core.graph import Graph
 
     idx = {v: i for i, v in enumerate(sorted(g.nodes))}
     edges = sorted((min(idx[a], idx[b]), max(idx[a], idx[b])) for a, b in g.edges)

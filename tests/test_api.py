@@ -11,7 +11,7 @@ import pytest
 
 from certify import Bundle, Scenario, certify
 from certify.input.examples import example_text
-from certify.trusted.errors import ScenarioError
+from certify.trusted.core.errors import ScenarioError
 
 OSC = dict(
     A=np.array([[0.0, 1.0], [-1.0, 0.0]]),

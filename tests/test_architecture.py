@@ -39,3 +39,28 @@ def test_the_reader_imports_no_producer() -> None:
         [],
         ["certify"],
     )
+
+
+ROOMS_BELOW = {
+    "core": {"core"},
+    "common": {"core", "common"},
+    "tube": {"core", "common", "tube"},
+    "dmpc": {"core", "common", "dmpc"},
+}
+"""The rooms of the trusted base and what each may import (the top level may import all)."""
+
+
+def test_each_trusted_room_imports_only_the_rooms_below_it() -> None:
+    graph = import_graph()
+    bad = []
+    for m, targets in graph.items():
+        parts = m.split(".")
+        if parts[:2] != ["certify", "trusted"] or len(parts) < 4:
+            continue  # the top level assembles the rooms
+        room = parts[2]
+        for t in targets:
+            tp = t.split(".")
+            if tp[:2] == ["certify", "trusted"] and (len(tp) < 3 or tp[2] not in ROOMS_BELOW[room]):
+                bad.append(f"{m} imports {t}")
+    assert bad == []
+    assert {m.split(".")[2] for m in graph if m.startswith("certify.trusted.") and m.count(".") >= 3} == set(ROOMS_BELOW)

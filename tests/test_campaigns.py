@@ -40,7 +40,7 @@ def test_systems_have_the_requested_spectral_class(case):
         assert rho > 1
     else:
         assert abs(rho - 1) < 1e-12
-    from certify.trusted.proofs import is_controllable, semistability
+    from certify.trusted.core.proofs import is_controllable, semistability
 
     assert is_controllable(A, B)
     if kind == "semistable":
@@ -89,7 +89,7 @@ def test_campaign_catches_a_tightening_that_forgets_a_term(tmp_path, monkeypatch
     from fractions import Fraction
 
     import certify.tube.certificates as tube
-    from certify.trusted.tube_model import TubeModel, mat_to_rows
+    from certify.trusted.tube.model import TubeModel, mat_to_rows
 
     class Mutant(TubeModel):
         def tightening(self, t_max):

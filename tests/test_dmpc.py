@@ -22,7 +22,8 @@ from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
 from certify.trusted.checker import check_bundle
-from certify.trusted.dmpc_model import (
+from certify.trusted.core.exact import format_rational
+from certify.trusted.dmpc.model import (
     k0_data,
     k0_kkt_holds,
     k1_data,
@@ -33,7 +34,6 @@ from certify.trusted.dmpc_model import (
     sqrt_upper,
     tightening_margins,
 )
-from certify.trusted.exact import format_rational
 
 # ----------------------------------------------------------------- the thesis' §3.5 example
 
@@ -209,7 +209,7 @@ def test_k0_plan_is_the_exact_optimum_and_kkt_rejects_perturbations(dmpc5):
     # an independent float solve of the same QP (scipy SLSQP on u) agrees to solver accuracy
     from scipy.optimize import minimize
 
-    from certify.trusted.dmpc_model import _affine_c
+    from certify.trusted.dmpc.model import _affine_c
 
     T, q = _affine_c(s, ld)
     Tf = np.array([[float(v) for v in r] for r in T])
@@ -478,7 +478,7 @@ def test_algorithm_2_on_a_dask_cluster_equals_the_serial_run():
 def test_the_process_pool_gives_the_serial_answer(monkeypatch, name):
     """Initial feasibility on two forked workers equals the serial run, witness for
     witness (every local solve is made without warm starts)."""
-    import certify.trusted.pool as pool
+    import certify.trusted.core.pool as pool
 
     s = loads_scenario(example_text(name))
 
@@ -585,7 +585,7 @@ def test_the_checker_on_workers_finds_what_the_serial_checker_finds(monkeypatch,
     """certify check's per-agent loops on two forked workers: the same findings, word for
     word, for an intact bundle and for one whose witness was edited (a refusal raised in a
     worker reaches the parent as the same refusal)."""
-    import certify.trusted.pool as pool
+    import certify.trusted.core.pool as pool
 
     r = run_certificates(loads_scenario(example_text(name)))
     b = make_bundle(r, crosscheck={"ran": False, "reason": "t"}, command="t")

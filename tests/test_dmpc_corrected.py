@@ -23,7 +23,11 @@ from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
 from certify.trusted.checker import check_bundle
-from certify.trusted.dmpc_corrected import (
+from certify.trusted.core.errors import ScenarioError
+from certify.trusted.core.exact import matvec
+from certify.trusted.core.jsonio import certificates_sha256
+from certify.trusted.core.scenario import scenario_sha256
+from certify.trusted.dmpc.corrected import (
     corrected_plan,
     correction_map,
     plan_check,
@@ -31,10 +35,6 @@ from certify.trusted.dmpc_corrected import (
     reachability_matrix,
     reference,
 )
-from certify.trusted.errors import ScenarioError
-from certify.trusted.exact import matvec
-from certify.trusted.jsonio import certificates_sha256
-from certify.trusted.scenario import scenario_sha256
 from protocols.dmpc_corrected import CorrectedData, simulate_corrected
 
 DEEP = os.environ.get("HYPOTHESIS_PROFILE") == "deep"
@@ -332,7 +332,7 @@ def test_the_refutation_is_the_same_when_the_plans_run_on_workers(monkeypatch, s
     """The failed agent's search may run in a forked worker; the refutation is rebuilt in
     the parent from that agent's own data, so the FAIL and its Farkas vector are those of
     the serial run."""
-    import certify.trusted.pool as pool
+    import certify.trusted.core.pool as pool
     from certify.dmpc.corrected import certify_initial_corrected
 
     s = short.scenario

@@ -18,7 +18,7 @@ from certify.design.dmpc import BETA_SAFETY
 from certify.dmpc.certificates import certify_mode_decrease, certify_terminal_admissible, certify_tightened_inputs
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario
-from certify.trusted.errors import ScenarioError
+from certify.trusted.core.errors import ScenarioError
 
 
 def _thesis_text() -> str:
@@ -99,7 +99,7 @@ def test_the_designer_serves_the_corrected_variant(doc):
     has none); they pass dmpc.mode_decrease and dmpc.terminal_admissible exactly, and the
     automatic θ puts the reference start inside Ω (dmpc.reference)."""
     from certify.dmpc.corrected import certify_reference
-    from certify.trusted.dmpc_corrected import reference
+    from certify.trusted.dmpc.corrected import reference
 
     n = len(doc["agents"]["A"])
     doc["design"] = {"Q": [[int(i == j) for j in range(n)] for i in range(n)], "R": [[1]]}

@@ -9,7 +9,7 @@ from hypothesis import assume, given, note
 from hypothesis import strategies as st
 from strategies import matrices, symmetric_matrices
 
-from certify.trusted.exact import (
+from certify.trusted.core.exact import (
     charpoly,
     definiteness_counterexample,
     format_rational,

@@ -27,8 +27,8 @@ from certify.input.scenario import loads_scenario
 from certify.pipeline import run_certificates
 from certify.trusted.catalogue import catalogue, verdict_from
 from certify.trusted.checker import check_bundle
-from certify.trusted.jsonio import certificates_sha256
-from certify.trusted.scenario import scenario_from_dict, scenario_sha256
+from certify.trusted.core.jsonio import certificates_sha256
+from certify.trusted.core.scenario import scenario_from_dict, scenario_sha256
 
 CHECK_SECONDS = 30.0
 """The stated bound: one check of a mutated example bundle never takes longer."""

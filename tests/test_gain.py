@@ -17,8 +17,8 @@ from certify.design.tube import design_gain
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
-from certify.trusted.exact import from_rows, identity
-from certify.trusted.proofs import is_controllable
+from certify.trusted.core.exact import from_rows, identity
+from certify.trusted.core.proofs import is_controllable
 
 
 def _by_id(result):

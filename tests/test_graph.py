@@ -18,8 +18,8 @@ from certify.analysis.graph import (
     spectral_enclosure,
 )
 from certify.certificate import Status
-from certify.trusted.exact import from_rows
-from certify.trusted.proofs import lambda2_at_most, lambda2_exceeds, lambda_max_at_least, lambda_max_at_most
+from certify.trusted.core.exact import from_rows
+from certify.trusted.core.proofs import lambda2_at_most, lambda2_exceeds, lambda_max_at_least, lambda_max_at_most
 
 
 @given(connected_graphs())
@@ -89,7 +89,7 @@ def test_bridges_and_connectivity():
 
 
 def test_weighted_laplacian():
-    from certify.trusted.graphs import Graph
+    from certify.trusted.core.graph import Graph
 
     L = Graph(2, ((0, 1),), (Fraction(1, 2),))  # L = [[1/2, −1/2], [−1/2, 1/2]]: λ2 = 1
     enc = spectral_enclosure(L, 1.0, 1.0)
@@ -114,9 +114,9 @@ def test_simple_graph_check_matches_the_laplacian_definition(n, data):
     """graph.undirected: the edge-list check agrees with the Laplacian's defining
     properties (symmetric, zero row sums, non-positive off-diagonal) of its dense form,
     and rejects duplicated, reversed or out-of-range edges and non-positive weights."""
-    from certify.trusted.exact import is_symmetric
-    from certify.trusted.graphs import Graph
-    from certify.trusted.proofs import graph_is_simple
+    from certify.trusted.core.exact import is_symmetric
+    from certify.trusted.core.graph import Graph
+    from certify.trusted.core.proofs import graph_is_simple
 
     pairs = data.draw(st.lists(st.tuples(st.integers(0, n), st.integers(0, n)), min_size=1, max_size=8))
     weights = data.draw(

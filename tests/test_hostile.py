@@ -254,7 +254,7 @@ def _bundle_text(mutate: object = None) -> str:
     from certify.bundle import make_bundle
     from certify.input.scenario import loads_scenario
     from certify.pipeline import run_certificates
-    from certify.trusted.jsonio import certificates_sha256
+    from certify.trusted.core.jsonio import certificates_sha256
 
     b = make_bundle(run_certificates(loads_scenario(OSC)), crosscheck={"ran": False}, command="certify run osc")
     if callable(mutate):
@@ -446,8 +446,8 @@ OUTSIDE = [
 
 
 def _reseal_all(b: dict) -> None:
-    from certify.trusted.jsonio import certificates_sha256
-    from certify.trusted.scenario import scenario_sha256
+    from certify.trusted.core.jsonio import certificates_sha256
+    from certify.trusted.core.scenario import scenario_sha256
 
     try:
         b["scenario_sha256"] = scenario_sha256(b["scenario"])
@@ -602,7 +602,7 @@ def test_hostile_file_gets_one_clear_answer(case: Case, tmp_path: Path):
 
 
 def test_a_huge_file_is_refused_by_its_size(tmp_path: Path):
-    from certify.trusted.limits import MAX_SCENARIO_BYTES
+    from certify.trusted.core.limits import MAX_SCENARIO_BYTES
 
     big = tmp_path / "big.toml"
     with big.open("wb") as fh:  # a sparse file: nothing is written, the size is checked first

@@ -19,12 +19,12 @@ from hypothesis import strategies as st
 from strategies import connected_graphs, graph_of
 
 from certify.analysis.graph import _extreme_eigenvalues, spectral_enclosure
-from certify.trusted import rump
-from certify.trusted.exact import from_rows
-from certify.trusted.graphs import Graph
-from certify.trusted.proofs import is_positive_definite, lambda2_exceeds, lambda_max_at_most
-from certify.trusted.verify_base import Context, Refused
-from certify.trusted.verify_common import enclosure
+from certify.trusted.common import rump
+from certify.trusted.common.rules import enclosure
+from certify.trusted.core.exact import from_rows
+from certify.trusted.core.graph import Graph
+from certify.trusted.core.proofs import is_positive_definite, lambda2_exceeds, lambda_max_at_most
+from certify.trusted.core.rules import Context, Refused
 
 
 def _path_laplacian(n: int) -> np.ndarray:

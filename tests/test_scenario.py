@@ -10,7 +10,7 @@ import pytest
 from certify.design import design
 from certify.input.examples import example_names, example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
-from certify.trusted.errors import ScenarioError
+from certify.trusted.core.errors import ScenarioError
 
 BASE = example_text("oscillators")
 

@@ -20,10 +20,10 @@ from certify.input.examples import example_text
 from certify.input.scenario import scenario_from_dict
 from certify.pipeline import run_certificates
 from certify.trusted.checker import check_bundle
-from certify.trusted.errors import ScenarioError
-from certify.trusted.jsonio import certificates_sha256
-from certify.trusted.scenario import scenario_sha256
-from certify.trusted.tightening import support_increments
+from certify.trusted.core.errors import ScenarioError
+from certify.trusted.core.jsonio import certificates_sha256
+from certify.trusted.core.scenario import scenario_sha256
+from certify.trusted.tube.tightening import support_increments
 
 
 def _doc(edges, M, w="0.003", horizon=8, terminal=None, u=None):

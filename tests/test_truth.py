@@ -22,8 +22,8 @@ from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
 from certify.trusted.catalogue import catalogue
-from certify.trusted.errors import ScenarioError, printable
-from certify.trusted.exact.poly import charpoly, charpoly_faddeev, is_schur
+from certify.trusted.core.errors import ScenarioError, printable
+from certify.trusted.core.exact.poly import charpoly, charpoly_faddeev, is_schur
 
 PATH_L = np.array([[1, -1, 0, 0], [-1, 2, -1, 0], [0, -1, 2, -1], [0, 0, -1, 1]], dtype=float)
 
@@ -284,8 +284,8 @@ def _local(text: str) -> str:
 
 
 def test_the_local_reference_start_is_theta_times_each_agents_own_state():
-    from certify.trusted.dmpc_corrected import reference
-    from certify.trusted.scenario import disagreement_value
+    from certify.trusted.core.scenario import disagreement_value
+    from certify.trusted.dmpc.corrected import reference
 
     s = design(loads_scenario(_local(example_text("dmpc5_designed"))))
     assert s.reference_start == "local" and s.canonical["dmpc"]["reference_start"] == "local"
@@ -303,8 +303,8 @@ def test_the_local_start_certifies_and_claims_consensus_on_theta_xbar():
 
 
 def test_the_reference_start_is_part_of_what_the_checker_re_derives():
-    from certify.trusted.jsonio import certificates_sha256
-    from certify.trusted.scenario import scenario_sha256
+    from certify.trusted.core.jsonio import certificates_sha256
+    from certify.trusted.core.scenario import scenario_sha256
 
     b = certify(Scenario.from_toml(_local(example_text("dmpc5_designed"))), simulate=False)
     data = b.data

@@ -136,7 +136,7 @@ def test_edited_tube_witness_fails_the_check():
 def test_terminal_set_is_invariant_under_sampled_disturbances():
     """Brute force: points of X_f (in z-coordinates), pushed by Φ_D and a disturbance
     vertex, stay in X_f (condition (ii))."""
-    from certify.trusted.tube_model import mat_to_rows
+    from certify.trusted.tube.model import mat_to_rows
 
     r = _run(example_text("oscillators"))
     term, tm = r.tube.terminal, r.tube.model

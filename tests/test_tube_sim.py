@@ -15,7 +15,7 @@ from certify.crosscheck import problem_data, tube_crosscheck
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
-from certify.trusted.proofs import is_controllable
+from certify.trusted.core.proofs import is_controllable
 from protocols import TubeMPC, box_vertices, make_family, simulate
 
 
@@ -75,8 +75,8 @@ def test_the_checker_rejects_a_mutant_that_forgets_the_tightening(monkeypatch):
     """A producer whose tightening forgets every term (U_t = U) writes a bundle that
     `certify check` refuses: the checker recomputes the exact support sums itself."""
     from certify.bundle import make_bundle
-    from certify.trusted import tube_model
     from certify.trusted.checker import check_bundle
+    from certify.trusted.tube import model as tube_model
 
     with monkeypatch.context() as mp:
         mp.setattr(tube_model.TubeModel, "tightened_bounds", lambda self, t: list(self.g))

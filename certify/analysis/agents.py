@@ -5,13 +5,13 @@ from __future__ import annotations
 
 from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status, Timer, issue, maker
-from certify.trusted.exact import Matrix, charpoly, format_rational
-from certify.trusted.proofs import (
+from certify.trusted.core.exact import Matrix, charpoly, format_rational
+from certify.trusted.core.proofs import (
     controllability_matrix,
     is_controllable,
     semistability,
 )
-from certify.trusted.roots import below, spectral_class, unstable_product
+from certify.trusted.core.roots import below, spectral_class, unstable_product
 
 __all__ = [
     "spectral_class",

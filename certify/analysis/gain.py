@@ -20,10 +20,10 @@ import numpy as np
 from certify.analysis.graph import SpectralEnclosure, spectral_enclosure
 from certify.certificate import Certificate, Status, Timer, maker
 from certify.design.tube import design_gain, lyapunov_lmi
-from certify.trusted.exact import Matrix, format_rational, is_schur, rationalise_matrix, zeros
-from certify.trusted.exact.poly import charpoly
-from certify.trusted.margins import search_margin
-from certify.trusted.proofs import (
+from certify.trusted.core.exact import Matrix, format_rational, is_schur, rationalise_matrix, zeros
+from certify.trusted.core.exact.poly import charpoly
+from certify.trusted.core.margins import search_margin
+from certify.trusted.core.proofs import (
     disagreement_cost,
     disagreement_matrix,
     is_negative_definite,
@@ -31,7 +31,7 @@ from certify.trusted.proofs import (
     riccati_lhs,
     riccati_slack_holds,
 )
-from certify.trusted.scenario import Scenario
+from certify.trusted.core.scenario import Scenario
 
 __all__ = [
     "GainResult",
@@ -96,7 +96,7 @@ def _proof(s: Scenario, K: Matrix, P: Matrix, Q: Matrix, R: Matrix, enc: Spectra
 
 
 def _margin(s: Scenario, K: Matrix, P: Matrix, Q: Matrix, R: Matrix, enc: SpectralEnclosure) -> Fraction | None:
-    """The bracketed slack of the three exact checks (:mod:`certify.trusted.margins`),
+    """The bracketed slack of the three exact checks (:mod:`certify.trusted.core.margins`),
     searched from the float eigenvalues."""
     assert enc.lower is not None and enc.upper is not None
     lo, hi = enc.lower, enc.upper

@@ -23,10 +23,10 @@ import networkx as nx
 import numpy as np
 
 from certify.certificate import Certificate, Status, Timer, issue
-from certify.trusted.exact import format_rational
-from certify.trusted.graphs import Graph
-from certify.trusted.limits import MAX_EXACT_SPECTRUM_AGENTS
-from certify.trusted.proofs import graph_is_simple, lambda2_exceeds, lambda_max_at_most
+from certify.trusted.core.exact import format_rational
+from certify.trusted.core.graph import Graph
+from certify.trusted.core.limits import MAX_EXACT_SPECTRUM_AGENTS
+from certify.trusted.core.proofs import graph_is_simple, lambda2_exceeds, lambda_max_at_most
 
 __all__ = [
     "GraphAnalysis",
@@ -369,7 +369,7 @@ def _grounded_min(g: Graph, root: int) -> float:
 def _verified_enclosure(g: Graph, lam2: float, lam_max: float) -> SpectralEnclosure:
     """Rump's criterion: candidates for λ_lo from the tree-reduced and the grounded
     matrices, tightest first; λ_hi from λ_hi·I − L, else Gershgorin's 2·max degree."""
-    from certify.trusted import rump
+    from certify.trusted.common import rump
 
     root = rump.centre(g)
     mu = _grounded_min(g, root)
@@ -414,7 +414,7 @@ def spectral_enclosure(g: Graph, lam2: float, lam_max: float, *, rel_width: floa
     Up to :data:`EXACT_SPECTRUM_LIMIT` agents by exact inertia: the float estimates place
     the candidates; when a float estimate is off by more than the width, the proof fails
     and the width grows tenfold (up to 5 times).  Above, by Rump's criterion
-    (:mod:`certify.trusted.rump`).  A graph without a positive λ2 (disconnected) gets no
+    (:mod:`certify.trusted.common.rump`).  A graph without a positive λ2 (disconnected) gets no
     enclosure.
     """
     lower = upper = None

@@ -5,7 +5,7 @@ Float search, exact proof.  For a fixed ρ the condition is the pair of LMIs
 S(λ_lo) ⪰ 0, S(λ_hi) ⪰ 0 with S(λ) = [[ρ²P, (A+λBK)ᵀP], [P(A+λBK), P]] (linear in P);
 bisection on ρ finds the smallest feasible ρ (cvxpy + Clarabel; only the status
 ``optimal`` is used).  P is rationalised symmetric and ρ rounded up, and the claim is
-proved by exact inertia (:func:`certify.trusted.tube_terminal.modal_contraction_holds`).
+proved by exact inertia (:func:`certify.trusted.tube.terminal.modal_contraction_holds`).
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from certify.analysis.conic import solve_conic
-from certify.trusted.exact import Matrix, format_rational, rationalise_matrix
-from certify.trusted.tube_terminal import modal_contraction_holds
+from certify.trusted.core.exact import Matrix, format_rational, rationalise_matrix
+from certify.trusted.tube.terminal import modal_contraction_holds
 
 __all__ = ["ModalContraction", "modal_contraction"]
 

@@ -87,7 +87,7 @@ def relabel(doc: dict[str, Any], perm: list[int]) -> dict[str, Any]:
     """Agent i becomes agent perm[i] (edges, weights, initial states and per-agent
     deviation bounds follow); ``doc`` is a canonical scenario or a document whose graph
     is given as edges or a Laplacian."""
-    from certify.trusted.scenario import graph_from_section
+    from certify.trusted.core.scenario import graph_from_section
 
     out = _copy(doc)
     graph, _canon = graph_from_section(doc["graph"])
@@ -111,7 +111,7 @@ def transform_coordinates(doc: dict[str, Any], perm: list[int], signs: list[int]
     S2 ↦ SS2Sᵀ, K ↦ KSᵀ, a per-state w bound permuted (a box maps to a box)."""
     from fractions import Fraction
 
-    from certify.trusted.exact import format_rational
+    from certify.trusted.core.exact import format_rational
 
     n = len(perm)
 
@@ -167,7 +167,7 @@ def _copy(doc: dict[str, Any]) -> dict[str, Any]:
 def _scaled(doc: dict[str, Any], key: str, factor: Any) -> dict[str, Any]:
     from fractions import Fraction
 
-    from certify.trusted.exact import format_rational
+    from certify.trusted.core.exact import format_rational
 
     d = _copy(doc)
     d["bounds"][key] = format_rational(Fraction(str(doc["bounds"][key])) * factor)

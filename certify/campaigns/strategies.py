@@ -35,8 +35,8 @@ from hypothesis import assume
 from hypothesis import strategies as st
 
 from certify.input.scenario import Scenario, scenario_from_dict
-from certify.trusted.exact import Matrix, format_rational, from_rows
-from certify.trusted.proofs import is_controllable
+from certify.trusted.core.exact import Matrix, format_rational, from_rows
+from certify.trusted.core.proofs import is_controllable
 
 __all__ = [
     "FAMILIES",

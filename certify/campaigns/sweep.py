@@ -41,7 +41,7 @@ from typing import Any
 
 from certify.design import designed_from_dict
 from certify.input.scenario import loads_document, read_scenario, read_text_file, refuse_tool_fields, scenario_from_dict
-from certify.trusted.errors import ScenarioError
+from certify.trusted.core.errors import ScenarioError
 
 __all__ = ["Grid", "load_grid", "run_point", "sweep", "RESULT_COLUMNS"]
 
@@ -174,7 +174,7 @@ def load_grid(path: str | Path) -> Grid:
 def _fit_x0(doc: dict[str, Any]) -> None:
     """Repeat x0's rows cyclically to the point's agent count (options.fit_x0)."""
     from certify.input.scenario import expand_graph
-    from certify.trusted.scenario import graph_from_section
+    from certify.trusted.core.scenario import graph_from_section
 
     M = graph_from_section(expand_graph(doc["graph"]))[0].agents
     rows = doc["initial"]["x0"]

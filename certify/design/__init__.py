@@ -3,7 +3,7 @@
 ``scenario → design → analysis → certificates → crosscheck → bundle → report``.  Reading a
 file (:mod:`certify.input.scenario`) validates it and never runs a solver; a scenario
 that asks the tool for its gain arrives here as a :class:`~certify.input.scenario.Draft`
-and leaves as a complete :class:`~certify.trusted.scenario.Scenario` whose canonical form
+and leaves as a complete :class:`~certify.trusted.core.scenario.Scenario` whose canonical form
 (stored in the bundle) holds the designed numbers.  The two schemes' searches sit side
 by side: :mod:`certify.design.dmpc` designs the distributed scheme's K, S2, β_s and Δ
 into the scenario; :mod:`certify.design.tube` holds the tube scheme's Riccati design
@@ -17,7 +17,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from certify.input.scenario import Draft
-from certify.trusted.scenario import Scenario
+from certify.trusted.core.scenario import Scenario
 
 if TYPE_CHECKING:
     from certify.analysis.graph import SpectralEnclosure
@@ -37,7 +37,7 @@ def design(loaded: Scenario | Draft, *, enclosure: SpectralEnclosure | None = No
 
     Raises
     ------
-    certify.trusted.errors.ScenarioError
+    certify.trusted.core.errors.ScenarioError
         When no design is found, naming the section and the reason.
     """
     if isinstance(loaded, Scenario):
@@ -56,7 +56,7 @@ def designed_from_dict(doc: object) -> Scenario:
     from certify.input.scenario import read_scenario
 
     if not isinstance(doc, Mapping):
-        from certify.trusted.errors import ScenarioError
+        from certify.trusted.core.errors import ScenarioError
 
         raise ScenarioError("scenario", "expected a table (a mapping of sections)")
     return design(read_scenario(doc))

@@ -39,10 +39,10 @@ import numpy as np
 
 from certify.analysis.conic import solve_conic
 from certify.input.scenario import Draft, unit_delta
-from certify.trusted.errors import ScenarioError
-from certify.trusted.exact import format_rational, rationalise, rationalise_matrix
-from certify.trusted.scenario import Scenario
-from certify.trusted.scenario import scenario_from_dict as validate_document
+from certify.trusted.core.errors import ScenarioError
+from certify.trusted.core.exact import format_rational, rationalise, rationalise_matrix
+from certify.trusted.core.scenario import Scenario
+from certify.trusted.core.scenario import scenario_from_dict as validate_document
 
 if TYPE_CHECKING:
     from certify.analysis.graph import SpectralEnclosure

@@ -1,7 +1,7 @@
 """Certificates of the distributed MPC scheme (thesis Chapter 3, Algorithm 2; docs/theory.md §6).
 
 Floats search (the local problems at k = 0 and k = 1, least-squares R); every PASS
-rests on exact rational arithmetic in :mod:`certify.trusted.dmpc_model`.  Local checks are
+rests on exact rational arithmetic in :mod:`certify.trusted.dmpc.model`.  Local checks are
 computed once per distinct (degree, Ω_i = Σ_{j∈N_i} Δ_j): agents are identical, so a
 1000-agent cycle costs what a 5-agent cycle does (initial feasibility, which depends on
 each agent's initial state, is the exception and is per agent).
@@ -24,7 +24,25 @@ import numpy as np
 from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status, issue, maker
 from certify.dmpc.search import k0_optimum, null_space
-from certify.trusted.dmpc_model import (
+from certify.trusted.core.exact import (
+    Matrix,
+    definiteness_counterexample,
+    format_rational,
+    is_symmetric,
+    matmul,
+    matvec,
+    neg,
+    quad_form,
+    rationalise,
+    scale,
+    sub,
+    transpose,
+)
+from certify.trusted.core.margins import search_margin
+from certify.trusted.core.pool import map_agents
+from certify.trusted.core.proofs import is_negative_definite, is_positive_definite
+from certify.trusted.core.scenario import Scenario
+from certify.trusted.dmpc.model import (
     LocalData,
     admissibility_margin,
     beta_max_sq,
@@ -41,24 +59,6 @@ from certify.trusted.dmpc_model import (
     sqrt_lower,
     tightening_margins,
 )
-from certify.trusted.exact import (
-    Matrix,
-    definiteness_counterexample,
-    format_rational,
-    is_symmetric,
-    matmul,
-    matvec,
-    neg,
-    quad_form,
-    rationalise,
-    scale,
-    sub,
-    transpose,
-)
-from certify.trusted.margins import search_margin
-from certify.trusted.pool import map_agents
-from certify.trusted.proofs import is_negative_definite, is_positive_definite
-from certify.trusted.scenario import Scenario
 
 __all__ = ["DmpcResult", "certify_dmpc", "MAX_REFUTATION_DIM", "K1_MARGIN"]
 
@@ -112,7 +112,7 @@ def certify_s2_lyapunov(s: Scenario) -> Certificate:
             witness={"refutation": "S2_not_pd", "x": _fvec(v)},
             reason=f"S2 is not positive definite: xᵀS2x = {float(quad_form(s.S2, v)):.3g} ≤ 0 for the witness x",
         )
-    from certify.trusted.exact import inertia
+    from certify.trusted.core.exact import inertia
 
     _pos, negs, _zero = inertia(D)
     if negs == 0:
@@ -147,7 +147,7 @@ def _strictly_negative_direction(D: Matrix) -> tuple[Fraction, ...] | None:
         x = tuple(rationalise(float(v), digits=digits) for v in V[:, 0])
         if quad_form(D, x) < 0:
             return x
-    from certify.trusted.exact import ldl
+    from certify.trusted.core.exact import ldl
 
     f = ldl(D)
     for idx, vals in f.blocks:
@@ -299,7 +299,7 @@ def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certifica
                 ),
             )
     # consistent: R = −BᵀS2A·Kᵀ(KKᵀ)⁻¹ is the solution (unique when K has full row rank)
-    from certify.trusted.exact import solve
+    from certify.trusted.core.exact import solve
 
     KKt = matmul(s.K, transpose(s.K))
     try:
@@ -644,7 +644,7 @@ def _certify_corrected(
         certify_recursive_corrected,
         certify_reference,
     )
-    from certify.trusted.dmpc_corrected import reference
+    from certify.trusted.dmpc.corrected import reference
 
     say("dmpc: the reference trajectory (exact)")
     ref = reference(s)

@@ -6,7 +6,7 @@ x_i(k+N|k) = r_i(k+N).  Theorem R of docs/theory.md §6.5 turns three exact fact
 recursive feasibility and convergence: the linear protocol's inputs stay in U inside Ω
 (dmpc.mode_decrease, dmpc.terminal_admissible), r(0) lies in Ω (dmpc.reference), and every
 local problem at k = 0 has a plan (dmpc.initial_feasibility).  Floats search the plans;
-every PASS and FAIL rests on :mod:`certify.trusted.dmpc_corrected`.
+every PASS and FAIL rests on :mod:`certify.trusted.dmpc.corrected`.
 """
 
 from __future__ import annotations
@@ -20,16 +20,16 @@ from typing import Any
 import numpy as np
 
 from certify.certificate import Certificate, Status, issue
-from certify.trusted.dmpc_corrected import (
+from certify.trusted.core.exact import format_rational, rationalise
+from certify.trusted.core.pool import map_agents
+from certify.trusted.core.scenario import Scenario
+from certify.trusted.dmpc.corrected import (
     Reference,
     corrected_plan,
     correction_map,
     farkas_gap,
     plan_check,
 )
-from certify.trusted.exact import format_rational, rationalise
-from certify.trusted.pool import map_agents
-from certify.trusted.scenario import Scenario
 from protocols.dmpc_corrected import CorrectedData, DirectTracking
 
 __all__ = [

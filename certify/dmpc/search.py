@@ -2,7 +2,7 @@
 
 These routines *produce* witnesses (the exact optimum of an initialisation problem, a
 basis of ker K); the checker never runs them, it only re-checks what they return with
-:mod:`certify.trusted.dmpc_model`.
+:mod:`certify.trusted.dmpc.model`.
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ from typing import Any
 
 import flint
 
-from certify.trusted.dmpc_model import LocalData, _affine_c
-from certify.trusted.exact import Matrix, Vector, format_rational
-from certify.trusted.scenario import Scenario
+from certify.trusted.core.exact import Matrix, Vector, format_rational
+from certify.trusted.core.scenario import Scenario
+from certify.trusted.dmpc.model import LocalData, _affine_c
 
 __all__ = ["null_space", "k0_optimum"]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from importlib import resources
 
-from certify.trusted.errors import UsageError
+from certify.trusted.core.errors import UsageError
 
 __all__ = ["example_names", "example_text"]
 

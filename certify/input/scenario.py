@@ -1,6 +1,6 @@
 """Scenario files: reading TOML, expanding graph families, refusing what cannot finish.
 
-A scenario is validated by :func:`certify.trusted.scenario.scenario_from_dict`, the one
+A scenario is validated by :func:`certify.trusted.core.scenario.scenario_from_dict`, the one
 definition of a valid scenario (``certify check`` uses it too).  This module adds what
 only a *run* needs:
 
@@ -17,7 +17,7 @@ only a *run* needs:
   :class:`Draft`, validated with a placeholder gain: reading never runs a solver, and
   the pipeline's design stage (:mod:`certify.design`) completes it.
 
-Every error raises :class:`~certify.trusted.errors.ScenarioError` naming the field; the
+Every error raises :class:`~certify.trusted.core.errors.ScenarioError` naming the field; the
 command line turns it into one line and exit code 2.  A well-formed scenario that fails a
 check (a disconnected graph, a gain that does not stabilise) is *valid*: it becomes FAIL
 certificates, not an error.
@@ -36,22 +36,22 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from certify.trusted.errors import ScenarioError
-from certify.trusted.exact import format_rational
-from certify.trusted.limits import (
+from certify.trusted.core.errors import ScenarioError
+from certify.trusted.core.exact import format_rational
+from certify.trusted.core.limits import (
     MAX_AGENTS,
     MAX_DEPTH,
     MAX_EDGES,
     MAX_SCENARIO_BYTES,
 )
-from certify.trusted.scenario import (
+from certify.trusted.core.scenario import (
     DISTURBANCE_FAMILIES,
     FloatText,
     Scenario,
     canonical_json,
     scenario_sha256,
 )
-from certify.trusted.scenario import scenario_from_dict as validate_document
+from certify.trusted.core.scenario import scenario_from_dict as validate_document
 from certify.trusted.workload import check_workload
 
 __all__ = [
@@ -150,7 +150,7 @@ def _family_size(g: Mapping[str, Any]) -> tuple[int, dict[str, Any]]:
     if fam == "erdos_renyi":
         if "probability" not in g:
             raise ScenarioError("graph.probability", "required with family = 'erdos_renyi'")
-        from certify.trusted.scenario import exact_number
+        from certify.trusted.core.scenario import exact_number
 
         p = exact_number(g["probability"], "graph.probability")
         if not 0 < p <= 1:

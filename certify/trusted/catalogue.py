@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
 
-from certify.trusted.scenario import Scenario
+from certify.trusted.core.scenario import Scenario
 
 __all__ = ["Claim", "Entry", "catalogue", "claim", "statement", "verdict_from"]
 

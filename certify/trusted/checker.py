@@ -2,8 +2,8 @@
 
 A bundle is evidence, never trusted as stored.  The checker
 
-1. reads the bundle strictly (:mod:`certify.trusted.jsonio`) and checks its structure;
-2. re-validates the stored scenario (:mod:`certify.trusted.scenario`), which must be in
+1. reads the bundle strictly (:mod:`certify.trusted.core.jsonio`) and checks its structure;
+2. re-validates the stored scenario (:mod:`certify.trusted.core.scenario`), which must be in
    canonical form, and recomputes its sha256 and the certificates' digest;
 3. derives the scenario's catalogue (:mod:`certify.trusted.catalogue`) and fails on a
    missing, unknown, duplicated or reordered certificate and on a ``required`` flag or a
@@ -14,9 +14,11 @@ A bundle is evidence, never trusted as stored.  The checker
    refused by the reader; an INCONCLUSIVE claim has no margin);
 5. recomputes the verdict from the catalogue's flags and the statuses.
 
-It imports only the standard library, FLINT and the trusted room; no solver and no
-floating-point decision (the one exception, the verified Cholesky criterion of
-:mod:`certify.trusted.rump`, is loaded only by bundles whose enclosures use it).
+It imports only the standard library, FLINT and the trusted base; no solver.  Two
+floating-point proofs exist, each a theorem about IEEE-754 arithmetic in its own module
+and loaded only by bundles that use it: the verified Cholesky criterion of
+:mod:`certify.trusted.common.rump` (enclosures of big graphs) and the rigorous binary64
+tightening bounds of :mod:`certify.trusted.tube.tightening_float`.
 """
 
 from __future__ import annotations
@@ -27,13 +29,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from certify.trusted.catalogue import catalogue, verdict_from
-from certify.trusted.errors import BundleError, MascertError, printable
-from certify.trusted.jsonio import certificates_sha256
-from certify.trusted.scenario import Scenario, scenario_from_dict, scenario_sha256
-from certify.trusted.verify_base import Context, Refused, Rule, Verified, witness_chars_limit
-from certify.trusted.verify_common import RULES as COMMON
-from certify.trusted.verify_dmpc import RULES as DMPC
-from certify.trusted.verify_tube import RULES as TUBE
+from certify.trusted.common.rules import RULES as COMMON
+from certify.trusted.core.errors import BundleError, MascertError, printable
+from certify.trusted.core.jsonio import certificates_sha256
+from certify.trusted.core.rules import Context, Refused, Rule, Verified, witness_chars_limit
+from certify.trusted.core.scenario import Scenario, scenario_from_dict, scenario_sha256
+from certify.trusted.dmpc.rules import RULES as DMPC
+from certify.trusted.tube.rules import RULES as TUBE
 from certify.trusted.workload import check_workload
 
 __all__ = ["Finding", "check_bundle", "SCHEMA_VERSION", "RULES"]

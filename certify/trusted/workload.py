@@ -6,9 +6,8 @@ One definition for both sides: ``certify run`` checks a scenario it reads, and
 
 from __future__ import annotations
 
-from certify.trusted.dmpc_corrected import reference_digits
-from certify.trusted.errors import ScenarioError
-from certify.trusted.limits import (
+from certify.trusted.core.errors import ScenarioError
+from certify.trusted.core.limits import (
     MAX_EXACT_TIGHTENING_STATES,
     MAX_LOCAL_VARIABLES,
     MAX_REFERENCE_DIGITS,
@@ -16,7 +15,8 @@ from certify.trusted.limits import (
     MAX_TUBE_STATES,
     MAX_TUBE_STATES_ELLIPSOID,
 )
-from certify.trusted.scenario import Scenario
+from certify.trusted.core.scenario import Scenario
+from certify.trusted.dmpc.corrected import reference_digits
 
 __all__ = ["check_workload"]
 
@@ -40,8 +40,8 @@ def check_workload(s: Scenario) -> Scenario:
                 f'with terminal = "ellipsoid" the certificates handle at most {MAX_TUBE_STATES_ELLIPSOID}',
             )
         if s.agents * s.n > MAX_EXACT_TIGHTENING_STATES:
-            from certify.trusted.polytope import is_box
-            from certify.trusted.tightening_float import not_applicable
+            from certify.trusted.core.polytope import is_box
+            from certify.trusted.tube.tightening_float import not_applicable
 
             assert s.w_H is not None and s.w_h is not None
             why = not_applicable(s, len(s.u_H), s.horizon, box=is_box(s.w_H, s.w_h) is not None)

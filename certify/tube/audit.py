@@ -11,8 +11,8 @@ from __future__ import annotations
 from typing import Any
 
 from certify.certificate import Certificate, Status, maker
-from certify.trusted.exact import format_rational
-from certify.trusted.tube_model import TubeModel, fmat, mat_to_rows
+from certify.trusted.core.exact import format_rational
+from certify.trusted.tube.model import TubeModel, fmat, mat_to_rows
 from sets import HPolytope, SetError, VerificationError, maximal_admissible_set
 
 __all__ = ["certify_terminal_as_published", "AUDIT_DIM"]

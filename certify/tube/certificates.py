@@ -29,12 +29,11 @@ from typing import Any
 from certify.analysis.gain import GainResult
 from certify.analysis.modal import ModalContraction, modal_contraction
 from certify.certificate import Certificate, Status, issue
-from certify.trusted.dmpc_model import sqrt_lower, sqrt_upper
-from certify.trusted.exact import format_rational
-from certify.trusted.roots import spectral_class
-from certify.trusted.scenario import Scenario
-from certify.trusted.tube_model import TAIL_TERMS, TubeModel
-from certify.trusted.tube_terminal import disagreement_bound_sq
+from certify.trusted.core.exact import format_rational, sqrt_lower, sqrt_upper
+from certify.trusted.core.roots import spectral_class
+from certify.trusted.core.scenario import Scenario
+from certify.trusted.tube.model import TAIL_TERMS, TubeModel
+from certify.trusted.tube.terminal import disagreement_bound_sq
 from certify.tube.ellipsoid import EllipsoidTerminal, ellipsoid_terminal
 from certify.tube.initial import Plan, find_plan
 from certify.tube.polytope import BITS, NegativeBound, PolytopeTerminal, float_model, prove_polytope, search_polytope
@@ -417,8 +416,8 @@ def _ellipsoid_outer(tm: TubeModel, terminal: Terminal) -> dict[str, Any] | None
     that Problem 2's inputs cannot reach (docs/theory.md §5.3): the normal w = (I⊗P)d* at
     the reachable point d* closest to it in V, and h ≥ √(α·wᵀ(I⊗P⁻¹)w) rounded up; None
     when the reachable set meets the ellipsoid or the search fails."""
-    from certify.trusted.exact import rationalise
-    from certify.trusted.tube_model import ellipsoid_support_sq
+    from certify.trusted.core.exact import rationalise
+    from certify.trusted.tube.model import ellipsoid_support_sq
     from certify.tube.initial import closest_terminal_state
 
     if tm.N * tm.M * tm.m > 400:
@@ -439,8 +438,8 @@ def _farkas(tm: TubeModel, terminal: Terminal, outer: dict[str, Any] | None = No
     ellipsoidal terminal set, of the problem with the polytope ``outer`` in its place."""
     import numpy as np
 
-    from certify.trusted.lp import DualWitness, verify_dual
-    from certify.trusted.tube_model import ellipsoid_outer_rows, initial_lp
+    from certify.trusted.core.lp import DualWitness, verify_dual
+    from certify.trusted.tube.model import ellipsoid_outer_rows, initial_lp
     from sets._lp import LPStatus, maximize
     from sets.witness import rebuild_dual
 

@@ -2,7 +2,7 @@
 
 X_f = {x : V(Πx) ≤ α} with V(x) = xᵀ(I_M⊗P)x and a common contraction (P, ρ) of the
 disagreement modes (:mod:`certify.analysis.modal`).  Conditions (i) and (ii) become two
-scalar inequalities between rationals (:mod:`certify.trusted.tube_terminal`):
+scalar inequalities between rationals (:mod:`certify.trusted.tube.terminal`):
 
     (i)  α ≤ α_max = min_{j,r} ū_{N,j,r}² / (‖L_j‖² k_rP⁻¹k_rᵀ),
     (ii) α ≥ α_min = ρ^{2N} σ_W² / (1 − ρ)²,   σ_W² = M·max_{w∈W_1} wᵀPw.
@@ -20,9 +20,9 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 from certify.analysis.modal import ModalContraction
-from certify.trusted.exact import Matrix
-from certify.trusted.scenario import Scenario
-from certify.trusted.tube_terminal import ellipsoid_alpha_max, ellipsoid_alpha_min, w_energy
+from certify.trusted.core.exact import Matrix
+from certify.trusted.core.scenario import Scenario
+from certify.trusted.tube.terminal import ellipsoid_alpha_max, ellipsoid_alpha_min, w_energy
 
 __all__ = ["EllipsoidTerminal", "ellipsoid_terminal"]
 

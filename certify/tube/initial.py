@@ -4,7 +4,7 @@ The float problem is sparse (states as variables, x_{t+1} = Φx_t + (I⊗B)c_t, 
 input bound), solved with Clarabel through cvxpy at the disagreement part Πx0 (the
 constraints only see it).  Its bounds are shrunk by a small margin so that rounding the
 plan to short rationals keeps it feasible; the rational plan is then simulated exactly
-from x0 (:mod:`certify.trusted.tube_plan`) and kept only if every input bound and the
+from x0 (:mod:`certify.trusted.tube.plan`) and kept only if every input bound and the
 terminal condition hold exactly.  For a polytopic terminal set an infeasible problem
 gets a Farkas certificate from the exact LP (small problems only).
 """
@@ -20,10 +20,10 @@ import numpy as np
 
 from certify.analysis.conic import solve_conic
 from certify.analysis.graph import sparse_laplacian
-from certify.trusted.exact import Matrix, rationalise
-from certify.trusted.scenario import Scenario
-from certify.trusted.tube_model import rows_hold
-from certify.trusted.tube_plan import disagreement_part, input_slack, simulate_plan
+from certify.trusted.core.exact import Matrix, rationalise
+from certify.trusted.core.scenario import Scenario
+from certify.trusted.tube.model import rows_hold
+from certify.trusted.tube.plan import disagreement_part, input_slack, simulate_plan
 
 __all__ = ["Plan", "find_plan", "terminal_holds", "closest_terminal_state", "MARGINS"]
 

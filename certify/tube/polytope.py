@@ -12,7 +12,7 @@
    denominators is built on the search path.
 3. *Proof.*  A box around X_f = {Fz ≤ f} is proved by exact LP-basis multipliers; then
    (i) and (ii) are proved row by row with the search's float multipliers as safe bounds
-   (:mod:`certify.trusted.tube_terminal`).  A row whose safe bound fails gets an exact
+   (:mod:`certify.trusted.tube.terminal`).  A row whose safe bound fails gets an exact
    LP-basis witness instead.
 
 If the search finds a tightened bound ≤ 0, that bound is decided exactly: an exactly
@@ -29,11 +29,11 @@ from typing import Any
 
 import numpy as np
 
-from certify.trusted.exact import format_rational
-from certify.trusted.lp import basis_dual
-from certify.trusted.tightening import support_increments
-from certify.trusted.tube_model import TubeModel, integer_rows, mat_to_rows
-from certify.trusted.tube_terminal import box_from_bases, round_up, row_gaps
+from certify.trusted.core.exact import format_rational
+from certify.trusted.core.lp import basis_dual
+from certify.trusted.tube.model import TubeModel, integer_rows, mat_to_rows
+from certify.trusted.tube.terminal import box_from_bases, round_up, row_gaps
+from certify.trusted.tube.tightening import support_increments
 from sets._exact import independent_rows
 from sets._lp import LPStatus
 from sets.admissible_search import Implied, admissible_search

@@ -18,7 +18,7 @@ from typing import Any
 
 import flint
 
-from certify.trusted.exact import format_rational, parse_rational
+from certify.trusted.core.exact import format_rational, parse_rational
 
 __all__ = ["DualWitness", "verify_dual", "dual_from_json", "basis_dual", "safe_bound"]
 

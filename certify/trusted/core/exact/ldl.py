@@ -27,7 +27,7 @@ from typing import Any
 
 import flint
 
-from certify.trusted.exact.linalg import Matrix, Vector, quad_form, shape
+from certify.trusted.core.exact.linalg import Matrix, Vector, quad_form, shape
 
 __all__ = ["LDL", "ldl", "inertia", "definiteness_counterexample", "inertia_sparse"]
 
@@ -235,7 +235,7 @@ def ldl(a: Matrix) -> LDL:
 
     Examples
     --------
-    >>> from certify.trusted.exact.linalg import from_rows
+    >>> from certify.trusted.core.exact.linalg import from_rows
     >>> a = from_rows([[0, 1], [1, 0]])          # indefinite, zero diagonal
     >>> f = ldl(a)
     >>> f.inertia, f.reconstruct() == a
@@ -256,7 +256,7 @@ def _to_fmpq(v: Any) -> Any:
 def inertia(a: Matrix) -> tuple[int, int, int]:
     """(positive, negative, zero) eigenvalue counts of a symmetric rational matrix.
 
-    >>> from certify.trusted.exact.linalg import from_rows
+    >>> from certify.trusted.core.exact.linalg import from_rows
     >>> inertia(from_rows([[2, 1], [1, 2]]))
     (2, 0, 0)
     """

@@ -17,9 +17,9 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
 
-from certify.trusted.exact import Matrix, from_rows, parse_rational
-from certify.trusted.limits import MAX_WITNESS_DIGITS
-from certify.trusted.scenario import Scenario
+from certify.trusted.core.exact import Matrix, from_rows, parse_rational
+from certify.trusted.core.limits import MAX_WITNESS_DIGITS
+from certify.trusted.core.scenario import Scenario
 
 __all__ = [
     "Refused",

@@ -7,10 +7,10 @@ The terminal set X_f lives on the disagreement subspace D, in the coordinates z 
     (ii) Φ X_f ⊕ Φ^N W ⊆ X_f             (robust invariance of the appended step).
 
 **Polytope** X_f = {z : F z ≤ f} with integer F and f.  Every row of (i) and (ii) is a
-bound max aᵀz ≤ β over X_f, proved by :func:`certify.trusted.lp.safe_bound` from
+bound max aᵀz ≤ β over X_f, proved by :func:`certify.trusted.core.lp.safe_bound` from
 multipliers y ≥ 0 found by the float search, the residual a − Fᵀy charged against a box
 |z_c| ≤ b_c around X_f; the box is proved once, each side of each coordinate by the
-exact multipliers of an LP basis (:func:`certify.trusted.lp.basis_dual`).  For (ii) row
+exact multipliers of an LP basis (:func:`certify.trusted.core.lp.basis_dual`).  For (ii) row
 i, a = F_iΦ_D and β = f_i − h_W((F_iΦ_D^N T)ᵀ), all exact.
 
 **Ellipsoid** X_f = {x : V(Πx) ≤ α}, V(x) = xᵀ(I_M⊗P)x.  If P ≻ 0 and, at the two
@@ -41,11 +41,11 @@ from collections.abc import Sequence
 from fractions import Fraction
 from itertools import product
 
-from certify.trusted.exact import Matrix, identity, inertia, matmul, scale, solve, transpose
-from certify.trusted.lp import basis_dual
-from certify.trusted.polytope import is_box, vertices
-from certify.trusted.proofs import closed_loop, is_positive_definite
-from certify.trusted.scenario import Scenario
+from certify.trusted.core.exact import Matrix, identity, inertia, matmul, scale, solve, transpose
+from certify.trusted.core.lp import basis_dual
+from certify.trusted.core.polytope import is_box, vertices
+from certify.trusted.core.proofs import closed_loop, is_positive_definite
+from certify.trusted.core.scenario import Scenario
 
 __all__ = [
     "MAX_BOX_VERTICES",

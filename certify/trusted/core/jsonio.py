@@ -3,9 +3,9 @@
 A bundle is read as evidence, so its text is held to stricter rules than ``json.loads``
 applies: a key given twice in one object is an error (JSON would silently keep the last
 one, so two readers could see two different bundles); ``NaN`` and ``Infinity`` are
-errors; an integer longer than :data:`~certify.trusted.limits.MAX_WITNESS_DIGITS`
+errors; an integer longer than :data:`~certify.trusted.core.limits.MAX_WITNESS_DIGITS`
 digits is refused before it is converted; nesting deeper than
-:data:`~certify.trusted.limits.MAX_DEPTH` is refused; and the file size is checked
+:data:`~certify.trusted.core.limits.MAX_DEPTH` is refused; and the file size is checked
 before it is read.
 """
 
@@ -16,8 +16,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from certify.trusted.errors import BundleError
-from certify.trusted.limits import MAX_BUNDLE_BYTES, MAX_DEPTH, MAX_WITNESS_DIGITS, nesting_depth
+from certify.trusted.core.errors import BundleError
+from certify.trusted.core.limits import MAX_BUNDLE_BYTES, MAX_DEPTH, MAX_WITNESS_DIGITS, nesting_depth
 
 __all__ = ["loads_strict", "read_json_file", "canonical_text", "sha256_of", "certificates_sha256"]
 

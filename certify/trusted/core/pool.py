@@ -41,7 +41,7 @@ def _reraise(name: str, message: str) -> None:
     """Raise in the parent what a worker raised: the checker's refusal as itself, a
     built-in error as its class, anything else as a ValueError naming it (every one of
     them ends a check as a failure)."""
-    from certify.trusted.verify_base import Refused
+    from certify.trusted.core.rules import Refused
 
     if name == "Refused":
         raise Refused(message)

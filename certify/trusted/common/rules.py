@@ -5,10 +5,10 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
-from certify.trusted.exact import Matrix, charpoly, format_rational, is_schur, zeros
-from certify.trusted.limits import MAX_EXACT_SPECTRUM_AGENTS
-from certify.trusted.margins import bracket_holds
-from certify.trusted.proofs import (
+from certify.trusted.core.exact import Matrix, charpoly, format_rational, is_schur, zeros
+from certify.trusted.core.limits import MAX_EXACT_SPECTRUM_AGENTS
+from certify.trusted.core.margins import bracket_holds
+from certify.trusted.core.proofs import (
     disagreement_cost,
     disagreement_matrix,
     graph_is_simple,
@@ -21,9 +21,8 @@ from certify.trusted.proofs import (
     riccati_slack_holds,
     semistability,
 )
-from certify.trusted.roots import below, spectral_class, unstable_product
-from certify.trusted.scenario import Scenario
-from certify.trusted.verify_base import (
+from certify.trusted.core.roots import below, spectral_class, unstable_product
+from certify.trusted.core.rules import (
     Context,
     Refused,
     Rule,
@@ -34,6 +33,7 @@ from certify.trusted.verify_base import (
     require,
     stored_margin,
 )
+from certify.trusted.core.scenario import Scenario
 
 __all__ = ["RULES", "enclosure", "gain_data", "MAX_REFUTATION_DIM"]
 
@@ -93,7 +93,7 @@ def _prove_lower(s: Scenario, lo: Fraction, w: dict[str, Any]) -> str:
         require(s.agents <= MAX_EXACT_SPECTRUM_AGENTS, _TOO_BIG_FOR_INERTIA)
         require(lambda2_exceeds(s.graph, lo), f"λ_lo = {lo} is not proved below λ2")
         return "exact inertia"
-    from certify.trusted import rump  # floats only for big graphs, and only here
+    from certify.trusted.common import rump  # floats only for big graphs, and only here
 
     root = integer(w, "root", minimum=1, maximum=s.agents) - 1 if method == "grounded" else 0
     ok, why = rump.lambda2_above(s.graph, lo, method, root)
@@ -111,7 +111,7 @@ def _prove_upper(s: Scenario, hi: Fraction, w: dict[str, Any]) -> str:
         require(s.agents <= MAX_EXACT_SPECTRUM_AGENTS, _TOO_BIG_FOR_INERTIA)
         require(lambda_max_at_most(s.graph, hi), f"λ_hi = {hi} is not proved ≥ λM")
         return "exact inertia"
-    from certify.trusted import rump
+    from certify.trusted.common import rump
 
     ok, why = rump.lambda_max_below(s.graph, hi)
     require(ok, f"λ_hi = {hi} is not proved above λM by Rump's criterion: {why}")

@@ -7,8 +7,8 @@ bundle, and requires that form to be a fixed point (validating it gives it back)
 
 Every number is read exactly: integers, decimal text (TOML floats reach us as their
 text) and ``"p/q"`` strings.  Numbers, sizes and nesting are held to the documented
-limits (:mod:`certify.trusted.limits`) before any work is done.  Any malformed input
-raises :class:`~certify.trusted.errors.ScenarioError` naming the field.
+limits (:mod:`certify.trusted.core.limits`) before any work is done.  Any malformed input
+raises :class:`~certify.trusted.core.errors.ScenarioError` naming the field.
 
 The canonical form keeps the sections and keys of the scenario file with every number
 as a ``"p/q"`` string, except the graph, which is always stored as its realised edge
@@ -25,11 +25,11 @@ from fractions import Fraction
 from math import isqrt
 from typing import Any
 
-from certify.trusted.errors import ScenarioError
-from certify.trusted.exact import Matrix, format_rational, from_rows, identity, inertia, is_symmetric, parse_rational
-from certify.trusted.graphs import Graph
-from certify.trusted.jsonio import canonical_text, sha256_of
-from certify.trusted.limits import (
+from certify.trusted.core.errors import ScenarioError
+from certify.trusted.core.exact import Matrix, format_rational, from_rows, identity, inertia, is_symmetric, parse_rational
+from certify.trusted.core.graph import Graph
+from certify.trusted.core.jsonio import canonical_text, sha256_of
+from certify.trusted.core.limits import (
     MAX_AGENTS,
     MAX_DENSE_LAPLACIAN,
     MAX_DEPTH,
@@ -45,7 +45,7 @@ from certify.trusted.limits import (
     MAX_VERTEX_SUBSETS,
     nesting_depth,
 )
-from certify.trusted.polytope import enumeration_size, recession_direction
+from certify.trusted.core.polytope import enumeration_size, recession_direction
 
 __all__ = [
     "Scenario",

@@ -15,8 +15,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from fractions import Fraction
 
-from certify.trusted.exact import Matrix, Vector
-from certify.trusted.scenario import Scenario
+from certify.trusted.core.exact import Matrix, Vector
+from certify.trusted.core.scenario import Scenario
 
 __all__ = ["simulate_plan", "input_slack", "disagreement_part"]
 

@@ -1,6 +1,6 @@
 """``certify check`` rules for the centralised tube-based robust MPC (thesis Chapter 2).
 
-All on the exact model :class:`certify.trusted.tube_model.TubeModel`, rebuilt from the
+All on the exact model :class:`certify.trusted.tube.model.TubeModel`, rebuilt from the
 scenario and the verified gain.  The checker derives every parameter it can (the
 tightened bounds, the contraction power and the number of tail terms, the images of the
 terminal rows) from the scenario itself, so a witness cannot steer it into an unbounded
@@ -12,12 +12,12 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
-from certify.trusted.dmpc_model import sqrt_lower, sqrt_upper
-from certify.trusted.exact import format_rational
-from certify.trusted.lp import dual_from_json, verify_dual
-from certify.trusted.scenario import Scenario
-from certify.trusted.tightening import support_increments
-from certify.trusted.tube_model import (
+from certify.trusted.common.rules import enclosure, gain_data
+from certify.trusted.core.exact import format_rational, sqrt_lower, sqrt_upper
+from certify.trusted.core.lp import dual_from_json, verify_dual
+from certify.trusted.core.rules import Context, Refused, Rule, Verified, integer, matrix, rational, rational_list, require
+from certify.trusted.core.scenario import Scenario
+from certify.trusted.tube.model import (
     TAIL_TERMS,
     TubeModel,
     abs_row_sum,
@@ -28,8 +28,8 @@ from certify.trusted.tube_model import (
     mat_to_rows,
     rows_hold,
 )
-from certify.trusted.tube_plan import disagreement_part, input_slack, simulate_plan
-from certify.trusted.tube_terminal import (
+from certify.trusted.tube.plan import disagreement_part, input_slack, simulate_plan
+from certify.trusted.tube.terminal import (
     box_from_bases,
     disagreement_bound_sq,
     ellipsoid_alpha_max,
@@ -38,8 +38,7 @@ from certify.trusted.tube_terminal import (
     round_up,
     row_gaps,
 )
-from certify.trusted.verify_base import Context, Refused, Rule, Verified, integer, matrix, rational, rational_list, require
-from certify.trusted.verify_common import enclosure, gain_data
+from certify.trusted.tube.tightening import support_increments
 
 __all__ = ["RULES", "MAX_TERMINAL_ROWS", "MAX_NOMINAL_INDEX"]
 

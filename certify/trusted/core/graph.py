@@ -25,7 +25,7 @@ from fractions import Fraction
 from functools import cached_property
 from typing import Any
 
-from certify.trusted.exact import Matrix, format_rational
+from certify.trusted.core.exact import Matrix, format_rational
 
 __all__ = ["Graph", "DENSE_LIMIT"]
 

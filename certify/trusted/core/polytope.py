@@ -13,7 +13,7 @@ so both questions are settled by exact enumeration instead of an LP:
   bounded P is the convex hull of its vertices, so h_P(d) = max_v dᵀv exactly.
 
 The enumeration costs C(rows, n) exact solves; inputs are limited so that this stays
-below :data:`~certify.trusted.limits.MAX_VERTEX_SUBSETS`.
+below :data:`~certify.trusted.core.limits.MAX_VERTEX_SUBSETS`.
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ from fractions import Fraction
 from itertools import combinations
 from math import comb
 
-from certify.trusted.exact import Matrix, Vector, rank, solve
-from certify.trusted.exact.linalg import _row_echelon
-from certify.trusted.limits import MAX_VERTEX_SUBSETS
+from certify.trusted.core.exact import Matrix, Vector, rank, solve
+from certify.trusted.core.exact.linalg import _row_echelon
+from certify.trusted.core.limits import MAX_VERTEX_SUBSETS
 
 __all__ = ["enumeration_size", "recession_direction", "vertices", "support_by_vertices", "is_box"]
 
@@ -63,7 +63,7 @@ def recession_direction(H: Matrix) -> Vector | None:
     ValueError
         If the enumeration would exceed the limit.
 
-    >>> from certify.trusted.exact import from_rows
+    >>> from certify.trusted.core.exact import from_rows
     >>> recession_direction(from_rows([[1], [-1]])) is None
     True
     >>> recession_direction(from_rows([[1, 0], [-1, 0], [0, 1]]))

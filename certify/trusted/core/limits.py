@@ -99,7 +99,7 @@ MAX_STEPS = 100_000
 
 MAX_EXACT_TIGHTENING_STATES = 400
 """Above this many agent states (M·n) the tube's tightened bounds are rigorous binary64
-upper bounds (certify/trusted/tightening_float.py) instead of exact sums."""
+upper bounds (certify/trusted/tube/tightening_float.py) instead of exact sums."""
 
 MAX_TUBE_STATES = 400
 """Largest M·n for the centralised tube scheme's exact polytope certificates (dense

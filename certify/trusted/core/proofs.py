@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from certify.trusted.exact import (
+from certify.trusted.core.exact import (
     Matrix,
     add,
     charpoly,
@@ -27,8 +27,8 @@ from certify.trusted.exact import (
     sub,
     transpose,
 )
-from certify.trusted.exact.ldl import inertia_sparse
-from certify.trusted.graphs import Graph
+from certify.trusted.core.exact.ldl import inertia_sparse
+from certify.trusted.core.graph import Graph
 
 __all__ = [
     "graph_is_simple",

@@ -30,9 +30,9 @@ from typing import Any, cast
 
 import flint
 
-from certify.trusted.exact import Matrix
-from certify.trusted.polytope import is_box, vertices
-from certify.trusted.scenario import Scenario
+from certify.trusted.core.exact import Matrix
+from certify.trusted.core.polytope import is_box, vertices
+from certify.trusted.core.scenario import Scenario
 
 __all__ = ["support_increments", "tightening_sums"]
 
@@ -73,7 +73,7 @@ def support_increments(
     exact denominators grow), and each returned value is a rational *upper bound* of the
     support (the upper end of its ball), which is all the tightening needs.  With
     ``floats=True`` (box W, unweighted graph) they are binary64 arrays carried with
-    rigorous error bounds (:mod:`certify.trusted.tightening_float`), again upper bounds;
+    rigorous error bounds (:mod:`certify.trusted.tube.tightening_float`), again upper bounds;
     where that path does not apply it raises ValueError (the caller decided the size)."""
     assert s.w_H is not None and s.w_h is not None
     old_prec = flint.ctx.prec
@@ -121,7 +121,7 @@ def _increments(
             k = len(uniq) - 1
         which.append(k)
     if floats:
-        from certify.trusted.tightening_float import float_increments
+        from certify.trusted.tube.tightening_float import float_increments
 
         if box is None or not symmetric:
             raise ValueError("the rigorous float tightening needs a box disturbance set")

@@ -13,7 +13,7 @@ from typing import Any
 
 import flint
 
-from certify.trusted.exact import Matrix, charpoly, format_rational, is_schur
+from certify.trusted.core.exact import Matrix, charpoly, format_rational, is_schur
 
 __all__ = ["spectral_class", "unstable_product", "PRECISION_BITS"]
 

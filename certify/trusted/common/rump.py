@@ -48,7 +48,7 @@ from collections import deque
 from fractions import Fraction
 from typing import Any
 
-from certify.trusted.graphs import Graph
+from certify.trusted.core.graph import Graph
 
 __all__ = [
     "METHODS_LOWER",

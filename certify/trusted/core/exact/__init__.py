@@ -6,8 +6,8 @@ Nothing in this package imports a solver or computes with floating point, except
 Every PASS certificate of mascert is, in the end, a statement proved by these functions.
 """
 
-from certify.trusted.exact.ldl import LDL, definiteness_counterexample, inertia, ldl
-from certify.trusted.exact.linalg import (
+from certify.trusted.core.exact.ldl import LDL, definiteness_counterexample, inertia, ldl
+from certify.trusted.core.exact.linalg import (
     Matrix,
     Vector,
     add,
@@ -28,21 +28,27 @@ from certify.trusted.exact.linalg import (
     transpose,
     zeros,
 )
-from certify.trusted.exact.poly import (
+from certify.trusted.core.exact.poly import (
     charpoly,
     is_schur,
     poly_deriv,
     poly_divide_linear,
     poly_eval,
 )
-from certify.trusted.exact.rational import (
+from certify.trusted.core.exact.rational import (
+    SQRT_BITS,
     format_rational,
     parse_rational,
     rationalise,
     rationalise_matrix,
+    sqrt_lower,
+    sqrt_upper,
 )
 
 __all__ = [
+    "SQRT_BITS",
+    "sqrt_lower",
+    "sqrt_upper",
     "LDL",
     "Matrix",
     "Vector",

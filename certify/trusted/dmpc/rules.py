@@ -5,8 +5,42 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
-from certify.trusted.dmpc_corrected import Reference, corrected_plan, correction_map, farkas_gap, plan_check, reference
-from certify.trusted.dmpc_model import (
+from certify.trusted.common.rules import enclosure
+from certify.trusted.core.exact import (
+    Matrix,
+    format_rational,
+    inertia,
+    is_symmetric,
+    matmul,
+    matvec,
+    neg,
+    quad_form,
+    scale,
+    solve,
+    sub,
+    transpose,
+)
+from certify.trusted.core.margins import bracket_holds
+from certify.trusted.core.pool import map_agents
+from certify.trusted.core.proofs import is_negative_definite, is_positive_definite, lambda_max_at_most
+from certify.trusted.core.rules import (
+    Context,
+    Refused,
+    Rule,
+    Verified,
+    Verifier,
+    integer,
+    matrix,
+    rational,
+    rational_list,
+    require,
+    shared_denominator,
+    stored_margin,
+    witness_chars_limit,
+)
+from certify.trusted.core.scenario import Scenario
+from certify.trusted.dmpc.corrected import Reference, corrected_plan, correction_map, farkas_gap, plan_check, reference
+from certify.trusted.dmpc.model import (
     LocalData,
     admissibility_margin,
     beta_max_sq,
@@ -23,40 +57,6 @@ from certify.trusted.dmpc_model import (
     plan,
     tightening_margins,
 )
-from certify.trusted.exact import (
-    Matrix,
-    format_rational,
-    inertia,
-    is_symmetric,
-    matmul,
-    matvec,
-    neg,
-    quad_form,
-    scale,
-    solve,
-    sub,
-    transpose,
-)
-from certify.trusted.margins import bracket_holds
-from certify.trusted.pool import map_agents
-from certify.trusted.proofs import is_negative_definite, is_positive_definite, lambda_max_at_most
-from certify.trusted.scenario import Scenario
-from certify.trusted.verify_base import (
-    Context,
-    Refused,
-    Rule,
-    Verified,
-    Verifier,
-    integer,
-    matrix,
-    rational,
-    rational_list,
-    require,
-    shared_denominator,
-    stored_margin,
-    witness_chars_limit,
-)
-from certify.trusted.verify_common import enclosure
 
 __all__ = ["RULES", "MAX_REFUTATION_DIM"]
 

@@ -7,7 +7,7 @@ d_i and the sum Ω_i = Σ_{j∈N_i} Δ_j of its neighbours' deviation bounds; th
 take those numbers, and callers compute each distinct case once.
 
 Norms: the deviation bound (3.10f) uses the Euclidean norm (the thesis' ‖·‖); square
-roots are never taken exactly, only bounded above by :func:`sqrt_upper`.
+roots are never taken exactly, only bounded above by :func:`certify.trusted.core.exact.sqrt_upper`.
 """
 
 from __future__ import annotations
@@ -15,12 +15,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
-from math import isqrt, lcm
+from math import lcm
 from typing import Any
 
 import flint
 
-from certify.trusted.exact import (
+from certify.trusted.core.exact import (
     Matrix,
     Vector,
     add,
@@ -30,15 +30,15 @@ from certify.trusted.exact import (
     matvec,
     scale,
     solve,
+    sqrt_lower,
+    sqrt_upper,
     sub,
     transpose,
 )
-from certify.trusted.proofs import is_negative_definite, is_positive_definite
-from certify.trusted.scenario import Scenario
+from certify.trusted.core.proofs import is_negative_definite, is_positive_definite
+from certify.trusted.core.scenario import Scenario
 
 __all__ = [
-    "sqrt_upper",
-    "sqrt_lower",
     "DmpcCase",
     "cases",
     "lyapunov_defect",
@@ -57,26 +57,6 @@ __all__ = [
     "k1_local",
     "k1_data",
 ]
-
-SQRT_BITS = 64
-
-
-def sqrt_upper(q: Fraction, bits: int = SQRT_BITS) -> Fraction:
-    """A rational r ≥ √q with r − √q ≤ 2^−bits (q ≥ 0)."""
-    if q < 0:
-        raise ValueError("sqrt of a negative number")
-    t = -((-q.numerator * 4**bits) // q.denominator)  # ceil(q · 4^bits)
-    r = isqrt(t)
-    if r * r < t:
-        r += 1
-    return Fraction(r, 2**bits)
-
-
-def sqrt_lower(q: Fraction, bits: int = SQRT_BITS) -> Fraction:
-    """A rational r ≤ √q with √q − r ≤ 2^−bits (q ≥ 0)."""
-    if q < 0:
-        raise ValueError("sqrt of a negative number")
-    return Fraction(isqrt((q.numerator * 4**bits) // q.denominator), 2**bits)
 
 
 @dataclass(frozen=True, slots=True)
@@ -516,7 +496,7 @@ def lagrangian_minimum(
         return None
     if len(mu) != s.horizon or len(lam) != s.horizon or any(len(row) != len(s.u_H) for row in lam):
         return None
-    from certify.trusted.exact import inertia
+    from certify.trusted.core.exact import inertia
 
     if inertia(s.S2)[1] != 0:  # ℓ must be convex: S2 ⪰ 0
         return None

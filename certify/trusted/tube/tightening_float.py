@@ -1,6 +1,6 @@
 """Rigorous upper bounds of the tube scheme's support increments in binary64.
 
-The exact propagation of :mod:`certify.trusted.tightening` keeps M block matrices V_j
+The exact propagation of :mod:`certify.trusted.tube.tightening` keeps M block matrices V_j
 (M·p × n) whose integers grow with every step; at a thousand agents that is minutes of
 big-integer arithmetic per certificate.  The tightening only needs *upper bounds* of
 
@@ -28,7 +28,7 @@ floats, times INFLATE, plus τ per term, with w̄ rounded up.  Every float that 
 module becomes an exact rational (a float is one) that is an upper bound of the exact
 support, which is all the tightening needs (larger σ_t only shrink the tightened sets).
 
-Assumptions, checked before any arithmetic (:func:`certify.trusted.rump.floating_point_ok`):
+Assumptions, checked before any arithmetic (:func:`certify.trusted.common.rump.floating_point_ok`):
 IEEE binary64, round to nearest, gradual underflow.  Non-finite values (overflow) make
 the function raise OverflowError; weighted graphs, non-box W and sizes beyond its budget
 are refused before any work (:func:`not_applicable`), never silently handed to the exact
@@ -41,8 +41,8 @@ import math
 from fractions import Fraction
 from typing import Any
 
-from certify.trusted.rump import floating_point_ok
-from certify.trusted.scenario import Scenario
+from certify.trusted.common.rump import floating_point_ok
+from certify.trusted.core.scenario import Scenario
 
 __all__ = ["float_increments", "not_applicable", "INFLATE", "TAU", "MAX_FLOAT_ENTRIES", "MAX_FLOAT_WORK"]
 

@@ -8,7 +8,7 @@ TΦ = Φ_D T, Φ_D = TΦ(V⊗I).  The input is u = (L⊗K)x + c; on a D-cylinder
 
 Disturbance supports are exact: for a box W = Π_i [−w̄, w̄] the support of W along v is the
 weighted 1-norm Σ_j |v_j|·w̄_j; for a general polytope W_i it is the largest value over
-its exactly enumerated vertices (:mod:`certify.trusted.polytope`), so no LP is solved.
+its exactly enumerated vertices (:mod:`certify.trusted.core.polytope`), so no LP is solved.
 Infinite sums of support values are bounded with an exact geometric tail: for a row e ∈ D
 and γ = ‖ΠΦ^k‖_∞ < 1, Σ_{s≥S} ‖eΦ^s‖₁ ≤ Σ_{r<k} ‖eΦ^{S+r}‖₁ / (1 − γ).
 """
@@ -24,11 +24,11 @@ from typing import Any
 
 import flint
 
-from certify.trusted.exact import Matrix
-from certify.trusted.limits import MAX_EXACT_TIGHTENING_STATES
-from certify.trusted.polytope import is_box, support_by_vertices, vertices
-from certify.trusted.scenario import Scenario
-from certify.trusted.tightening import tightening_sums
+from certify.trusted.core.exact import Matrix
+from certify.trusted.core.limits import MAX_EXACT_TIGHTENING_STATES
+from certify.trusted.core.polytope import is_box, support_by_vertices, vertices
+from certify.trusted.core.scenario import Scenario
+from certify.trusted.tube.tightening import tightening_sums
 
 __all__ = [
     "TAIL_TERMS",
@@ -289,7 +289,7 @@ class TubeModel:
 
     def tightening(self, t_max: int) -> list[list[Fraction]]:
         """σ[t][r] = Σ_{s<t} h_W((G_r (L⊗K) Φ^s)ᵀ) for t = 0..t_max (cached; from the sparse
-        block products of :mod:`certify.trusted.tightening`, exact or, see
+        block products of :mod:`certify.trusted.tube.tightening`, exact or, see
         :attr:`sigma_exact`, rigorous upper bounds)."""
         if len(self._sigma) <= t_max:  # at least the horizon: callers ask for t = 0, 1, …, N in turn
             self._sigma[:] = tightening_sums(self.s, self.K, max(t_max, self.s.horizon), floats=not self.sigma_exact)
@@ -443,7 +443,7 @@ def initial_lp(
 
 def ellipsoid_support_sq(M: int, P: Matrix, alpha: Fraction, w: Sequence[Fraction]) -> Fraction:
     """α·Σ_i w_iᵀP⁻¹w_i, the square of the bound √(·) ≥ max {wᵀd : Σ_i d_iᵀPd_i ≤ α}, exactly."""
-    from certify.trusted.exact import solve
+    from certify.trusted.core.exact import solve
 
     n = len(P)
     Pinv = solve(P, tuple(tuple(Fraction(int(i == j)) for j in range(n)) for i in range(n)))

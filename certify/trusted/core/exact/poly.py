@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from fractions import Fraction
 
-from certify.trusted.exact.linalg import Matrix, identity, matmul, shape
+from certify.trusted.core.exact.linalg import Matrix, identity, matmul, shape
 
 __all__ = ["charpoly", "charpoly_faddeev", "is_schur", "poly_eval", "poly_deriv", "poly_divide_linear", "trim"]
 
@@ -29,7 +29,7 @@ def charpoly(a: Matrix) -> Poly:
     Faddeev–LeVerrier recursion (:func:`charpoly_faddeev`) below (the recursion is O(n⁴)
     Fraction products: 5 s at n = 30, FLINT 8 ms; a test checks that they agree).
 
-    >>> from certify.trusted.exact.linalg import from_rows
+    >>> from certify.trusted.core.exact.linalg import from_rows
     >>> charpoly(from_rows([[0, 1], [-1, 0]]))      # z² + 1
     (Fraction(1, 1), Fraction(0, 1), Fraction(1, 1))
     """

@@ -10,8 +10,9 @@ import math
 import re
 from collections.abc import Sequence
 from fractions import Fraction
+from math import isqrt
 
-__all__ = ["parse_rational", "format_rational", "rationalise", "rationalise_matrix"]
+__all__ = ["parse_rational", "format_rational", "rationalise", "rationalise_matrix", "sqrt_lower", "sqrt_upper", "SQRT_BITS"]
 
 # ASCII digits only: "١/١٠" or a fullwidth "０.１" is not a number here (\d would take them)
 _DECIMAL = re.compile(r"^[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?$", re.ASCII)
@@ -121,3 +122,25 @@ def rationalise_matrix(
             for j in range(i):
                 out[i][j] = out[j][i]
     return tuple(tuple(r) for r in out)
+
+
+SQRT_BITS = 64
+"""Default precision of the rational square-root bounds (2^−64)."""
+
+
+def sqrt_upper(q: Fraction, bits: int = SQRT_BITS) -> Fraction:
+    """A rational r ≥ √q with r − √q ≤ 2^−bits (q ≥ 0)."""
+    if q < 0:
+        raise ValueError("sqrt of a negative number")
+    t = -((-q.numerator * 4**bits) // q.denominator)  # ceil(q · 4^bits)
+    r = isqrt(t)
+    if r * r < t:
+        r += 1
+    return Fraction(r, 2**bits)
+
+
+def sqrt_lower(q: Fraction, bits: int = SQRT_BITS) -> Fraction:
+    """A rational r ≤ √q with √q − r ≤ 2^−bits (q ≥ 0)."""
+    if q < 0:
+        raise ValueError("sqrt of a negative number")
+    return Fraction(isqrt((q.numerator * 4**bits) // q.denominator), 2**bits)

@@ -23,9 +23,9 @@ from typing import Any
 
 import flint
 
-from certify.trusted.exact import Matrix, Vector, matmul, matvec, solve, transpose
-from certify.trusted.limits import MAX_REFERENCE_DIGITS
-from certify.trusted.scenario import Scenario, disagreement_value
+from certify.trusted.core.exact import Matrix, Vector, matmul, matvec, solve, transpose
+from certify.trusted.core.limits import MAX_REFERENCE_DIGITS
+from certify.trusted.core.scenario import Scenario, disagreement_value
 
 __all__ = [
     "Reference",
