@@ -394,19 +394,14 @@ def certify(
     -------
     Bundle
     """
-    from certify.bundle import make_bundle
-    from certify.pipeline import run_certificates
+    from certify.run import execute
 
     s = scenario if isinstance(scenario, Scenario) else Scenario.load(scenario)
-    result = run_certificates(s.data, progress=progress)
-    if not simulate:
-        crosscheck: dict[str, Any] = {"ran": False, "reason": "simulate=False"}
-    elif s.protocol == "tube":
-        from certify.crosscheck import tube_crosscheck
-
-        crosscheck = tube_crosscheck(result, progress=progress)
-    else:
-        from certify.crosscheck import dmpc_crosscheck
-
-        crosscheck = dmpc_crosscheck(result, progress=progress)
-    return Bundle(make_bundle(result, crosscheck=crosscheck, command="certify.certify(scenario) (Python API)"))
+    run = execute(
+        s.data,
+        command="certify.certify(scenario) (Python API)",
+        simulate=simulate,
+        not_simulated="simulate=False",
+        progress=progress,
+    )
+    return Bundle(run.bundle)

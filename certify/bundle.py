@@ -24,7 +24,7 @@ from certify.trusted.core.errors import BundleError
 from certify.trusted.core.jsonio import certificates_sha256, read_json_file
 
 if TYPE_CHECKING:
-    from certify.pipeline import RunResult
+    from certify.results import RunResult
 
 __all__ = [
     "SCHEMA_VERSION",

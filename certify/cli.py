@@ -101,14 +101,18 @@ def _notes(info: Any) -> list[str]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from certify.input.scenario import load_scenario
+    from certify.input.scenario import Draft, load_scenario
 
     s = load_scenario(args.scenario)  # validated before anything heavy is imported
-    if args.dask is not None and s.protocol != "dmpc":
-        raise UsageError('--dask runs the distributed scheme\'s local problems: it needs protocol = "dmpc"')
-    from certify.bundle import make_bundle, write_json_atomic
+    from certify.kinds import scheme_of
+
+    scheme = scheme_of(s.placeholder if isinstance(s, Draft) else s)
+    if args.dask is not None and not scheme.dask:
+        raise UsageError(
+            f'--dask runs the distributed scheme\'s local problems (protocol = "dmpc"); this scenario is {scheme.title}'
+        )
     from certify.input.scenario import read_text_file
-    from certify.pipeline import run_certificates
+    from certify.run import execute
 
     out = Path(args.out) if args.out else Path("certify-out") / s.name
     start = time.perf_counter()
@@ -116,24 +120,23 @@ def _cmd_run(args: argparse.Namespace) -> int:
     def progress(msg: str) -> None:
         print(f"  … {msg}", file=sys.stderr, flush=True)
 
-    result = run_certificates(s, progress=progress)
-    if args.no_sim:
-        crosscheck: dict[str, Any] = {"ran": False, "reason": "--no-sim given"}
-    else:
-        with _first_interrupt_stops() as stop:
-            if s.protocol == "tube":
-                from certify.crosscheck import tube_crosscheck
-
-                crosscheck = tube_crosscheck(result, progress=progress, stop=stop)
-            else:
-                from certify.crosscheck import dmpc_crosscheck
-
-                crosscheck = dmpc_crosscheck(result, progress=progress, dask=args.dask, workers=args.workers, stop=stop)
+    command = "certify run scenario.toml --out .   # in the folder of certificate.json"
+    run = execute(
+        s,
+        command=command,
+        simulate=not args.no_sim,
+        not_simulated="--no-sim given",
+        progress=progress,
+        stoppable=_first_interrupt_stops,
+        dask=args.dask,
+        workers=args.workers,
+    )
+    result, crosscheck, bundle = run.result, run.crosscheck, run.bundle
     # the scenario is kept beside the bundle, and the command is relative to that folder
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.toml").write_text(read_text_file(args.scenario), encoding="utf-8")
-    command = "certify run scenario.toml --out .   # in the folder of certificate.json"
-    bundle = make_bundle(result, crosscheck=crosscheck, command=command)
+    from certify.bundle import write_json_atomic
+
     path = out / "certificate.json"
     write_json_atomic(path, bundle)
     width = max(len(c.id) for c in result.certificates)

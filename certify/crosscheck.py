@@ -13,10 +13,17 @@ from typing import Any
 import numpy as np
 
 from certify.certificate import Status
-from certify.pipeline import RunResult
+from certify.results import RunResult
 from certify.trusted.tube.model import mat_to_rows
 
-__all__ = ["tube_crosscheck", "dmpc_crosscheck", "problem_data", "INPUT_TOLERANCE", "LYAPUNOV_TOLERANCE"]
+__all__ = [
+    "corrected_crosscheck",
+    "tube_crosscheck",
+    "dmpc_crosscheck",
+    "problem_data",
+    "INPUT_TOLERANCE",
+    "LYAPUNOV_TOLERANCE",
+]
 
 LYAPUNOV_TOLERANCE = 1e-9
 """Relative increase of V = xᵀ(L⊗S2)x in one step that counts as an increase (float
@@ -36,6 +43,7 @@ def problem_data(result: RunResult) -> Any:
     from protocols import TubeProblemData
 
     tube = result.tube
+    assert tube is not None and tube.model is not None and tube.terminal is not None
     tm, term = tube.model, tube.terminal
     s = result.scenario
     M, n, N = tm.M, tm.n, tm.N
@@ -55,8 +63,8 @@ def problem_data(result: RunResult) -> Any:
     eye = sp.identity(M, format="csr")
     F = f = P = alpha = T = None
     if term.kind == "polytope":
-        F = np.array(term.data["F"], dtype=float) / term.data["scale"]
-        f = np.array(term.data["f"], dtype=float) / term.data["scale"]
+        F = np.asarray(term.data["F"], dtype=np.float64) / term.data["scale"]
+        f = np.asarray(term.data["f"], dtype=np.float64) / term.data["scale"]
         T = _f(tm.T)
     else:
         P = np.array([[float(v) for v in r] for r in term.data["P"]])
@@ -80,7 +88,9 @@ def problem_data(result: RunResult) -> Any:
 
 
 def _w_vertices(result: RunResult) -> np.ndarray:
-    return np.array(result.tube.model.w_vertices, dtype=float)
+    tube = result.tube
+    assert tube is not None and tube.model is not None
+    return np.array(tube.model.w_vertices, dtype=float)
 
 
 def _control(say: Any, stop: Any, label: str) -> Any:
@@ -161,19 +171,9 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
     }
 
 
-def dmpc_crosscheck(
-    result: RunResult, *, progress: Any = None, dask: str | None = None, workers: int = 2, stop: Any = None
-) -> dict[str, Any]:
-    """Simulate Algorithm 2 from x0 and the linear protocol from a point of ∂Ω.
-
-    Contradictions (exit 4): an infeasible local problem at k = 0 or 1 while
-    dmpc.initial_feasibility is PASS; V increasing along the linear protocol while
-    dmpc.mode_decrease is PASS; a linear input outside U from a point of Ω while
-    dmpc.terminal_admissible and dmpc.mode_decrease are PASS.
-    """
-    from protocols.dmpc import DmpcData, simulate_dmpc
-
-    say = progress or (lambda _m: None)
+def _dmpc_premises(result: RunResult) -> tuple[Any, Any] | dict[str, Any]:
+    """What both distributed cross-checks start from: the PASS test of a certificate, or
+    the reason they cannot run (S2 not positive semidefinite)."""
     s = result.scenario
     assert s.S2 is not None and s.beta_s is not None
     S2 = np.array([[float(v) for v in r] for r in s.S2])
@@ -184,13 +184,47 @@ def dmpc_crosscheck(
     def passed(i: str) -> bool:
         return i in byid and byid[i].status is Status.PASS
 
-    if s.variant == "corrected":
-        if dask is not None:
-            say("--dask runs the thesis' variant's local problems; the corrected scheme is simulated in this process")
-        out = _corrected_crosscheck(result, passed, say, stop)
-        if dask is not None:
-            out["families"]["undisturbed"]["engine"] = {"dask": None, "note": "--dask given; simulated serially"}
-        return out
+    return passed, byid
+
+
+def corrected_crosscheck(
+    result: RunResult, *, progress: Any = None, dask: str | None = None, workers: int = 2, stop: Any = None
+) -> dict[str, Any]:
+    """Simulate the corrected scheme (reference tracking) from x0; see
+    :func:`_corrected_crosscheck` for the contradictions it looks for.  It runs in this
+    process (``dask`` is recorded as not used)."""
+    say = progress or (lambda _m: None)
+    got = _dmpc_premises(result)
+    if isinstance(got, dict):
+        return got
+    passed, _byid = got
+    if dask is not None:
+        say("--dask runs the thesis' variant's local problems; the corrected scheme is simulated in this process")
+    out = _corrected_crosscheck(result, passed, say, stop)
+    if dask is not None:
+        out["families"]["undisturbed"]["engine"] = {"dask": None, "note": "--dask given; simulated serially"}
+    return out
+
+
+def dmpc_crosscheck(
+    result: RunResult, *, progress: Any = None, dask: str | None = None, workers: int = 2, stop: Any = None
+) -> dict[str, Any]:
+    """Simulate Algorithm 2 (the thesis' variant) from x0 and the linear protocol from a
+    point of ∂Ω.
+
+    Contradictions (exit 4): an infeasible local problem at k = 0 or 1 while
+    dmpc.initial_feasibility is PASS; V increasing along the linear protocol while
+    dmpc.mode_decrease is PASS; a linear input outside U from a point of Ω while
+    dmpc.terminal_admissible and dmpc.mode_decrease are PASS.
+    """
+    from protocols.dmpc import DmpcData, simulate_dmpc
+
+    say = progress or (lambda _m: None)
+    s = result.scenario
+    got = _dmpc_premises(result)
+    if isinstance(got, dict):
+        return got
+    passed, byid = got
     data = DmpcData.from_scenario(s)
     x0 = np.array([[float(v) for v in r] for r in s.x0])
     engine = None

@@ -8,8 +8,8 @@ and premises, and the checker derives the same list on its own.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
-from typing import Any
+from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from certify.analysis.agents import (
     certify_consensusable,
@@ -26,30 +26,17 @@ from certify.analysis.graph import (
     certify_undirected,
     spectral_enclosure,
 )
-from certify.certificate import Certificate, Timer, Verdict, verdict_of
+from certify.certificate import Certificate, Timer
 from certify.design import design
 from certify.input.scenario import Draft
+from certify.results import RunResult
 from certify.trusted.catalogue import catalogue
 from certify.trusted.core.scenario import Scenario
 
+if TYPE_CHECKING:
+    pass
+
 __all__ = ["RunResult", "run_certificates", "conform_to_catalogue"]
-
-
-@dataclass(frozen=True, slots=True)
-class RunResult:
-    """The certificates of one scenario and the analysis they came from."""
-
-    scenario: Scenario
-    certificates: tuple[Certificate, ...]
-    analysis: dict[str, Any]
-    gain: Any = None
-    tube: Any = None
-    dmpc: Any = None
-
-    @property
-    def verdict(self) -> Verdict:
-        """CERTIFIED iff every required certificate is PASS, NOT CERTIFIED if one FAILs."""
-        return verdict_of(self.certificates)
 
 
 def conform_to_catalogue(s: Scenario, certs: list[Certificate]) -> tuple[Certificate, ...]:
@@ -94,33 +81,26 @@ def run_certificates(loaded: Scenario | Draft, *, progress: Callable[[str], None
     certs.append(certify_connected(g))
     certs.append(certify_spectrum(g, analysis, enc, t.seconds))
     say("agent analysis")
+    listed = {e.id for e in catalogue(s)}
     certs.append(certify_controllable(s.A, s.B))
     cls = spectral_class(s.A)
-    if s.protocol == "dmpc":
+    if "system.semistable" in listed:
         certs.append(certify_semistable(s.A))
     certs.append(certify_consensusable(s.A, s.B, enc))
     say("gain certificate")
     gain = certify_gain(s, enc, analysis.algebraic_connectivity, analysis.lambda_max, analysis.mode_eigenvalues)
     certs.append(gain.certificate)
     certs.append(certify_cost_bound(s, gain))
-    if s.audit and s.protocol == "tube":
+    if "gain.as_published" in listed:
         certs.append(certify_lemma5_as_published(s, gain, analysis.algebraic_connectivity, analysis.lambda_max))
-    tube = dmpc = None
-    if s.protocol == "tube":
-        from certify.tube import certify_tube
+    from certify.kinds import scheme_of
 
-        tube = certify_tube(s, gain, progress=say)
-        certs.extend(tube.certificates)
-    else:
-        from certify.dmpc import certify_dmpc
-
-        dmpc = certify_dmpc(s, enc, progress=say)
-        certs.extend(dmpc.certificates)
+    artefacts = scheme_of(s).certify(s, gain, enc, say)
+    certs.extend(artefacts.certificates)
     return RunResult(
         s,
         conform_to_catalogue(s, certs),
         {"graph": analysis.to_json(), "agents": {"spectral_class": cls}},
         gain,
-        tube,
-        dmpc,
+        artefacts,
     )

@@ -64,3 +64,15 @@ def test_each_trusted_room_imports_only_the_rooms_below_it() -> None:
                 bad.append(f"{m} imports {t}")
     assert bad == []
     assert {m.split(".")[2] for m in graph if m.startswith("certify.trusted.") and m.count(".") >= 3} == set(ROOMS_BELOW)
+
+
+def test_the_producer_and_checker_registries_know_the_same_kinds() -> None:
+    from certify.kinds import SCHEMES as PRODUCED
+    from certify.trusted.common.rules import RULES as COMMON
+    from certify.trusted.kinds import SCHEMES as CHECKED
+
+    assert set(PRODUCED) == set(CHECKED) == {"tube", "dmpc-thesis", "dmpc-corrected"}
+    for key, rules in CHECKED.items():
+        ids = {e.id for e in (*rules.entries, *rules.audit_before, *rules.audit_after)}
+        assert ids <= set(rules.rules) | {"gain.as_published"}, f"{key}: a catalogue line has no checker rule"
+        assert not set(rules.rules) & set(COMMON), f"{key}: a rule is defined twice"

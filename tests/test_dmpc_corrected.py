@@ -18,7 +18,7 @@ from certify.bundle import make_bundle
 from certify.campaigns.strategies import scenario_documents
 from certify.certificate import Status, Verdict
 from certify.cli import main
-from certify.crosscheck import dmpc_crosscheck
+from certify.crosscheck import corrected_crosscheck
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
@@ -153,7 +153,7 @@ def test_a_rounded_plan_is_corrected_to_the_exact_terminal_point(designed):
 
 
 def test_the_simulation_respects_every_certified_claim(designed):
-    x = dmpc_crosscheck(designed)
+    x = corrected_crosscheck(designed)
     assert x["ran"] and x["contradictions"] == []
     fam = x["families"]["undisturbed"]
     assert fam["infeasible_steps"] == [] and not fam["input_violation"]
@@ -260,7 +260,7 @@ def test_certified_corrected_runs_stay_feasible_inside_u_and_within_the_bound(do
     if r.verdict is not Verdict.CERTIFIED:
         note(str({c.id: c.reason for c in r.certificates if c.status is not Status.PASS}))
         return
-    x = dmpc_crosscheck(r)
+    x = corrected_crosscheck(r)
     fam = x["families"]["undisturbed"]
     assert x["contradictions"] == [], x["contradictions"]
     assert fam["steps"] == 200 and fam["infeasible_steps"] == []

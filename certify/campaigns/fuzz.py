@@ -62,19 +62,14 @@ class Outcome:
 
 
 def _evaluate(s: Scenario, *, sim: bool = False, check: bool = False) -> Outcome:
-    from certify.bundle import make_bundle
-    from certify.crosscheck import dmpc_crosscheck, tube_crosscheck
-    from certify.pipeline import run_certificates
+    from certify.run import execute
     from certify.trusted.checker import check_bundle
 
-    r = run_certificates(s)
-    cc: dict[str, Any] = {"ran": False, "reason": "fuzz"}
-    if sim:
-        cc = tube_crosscheck(r) if s.protocol == "tube" else dmpc_crosscheck(r)
+    run = execute(s, command="certify fuzz", simulate=sim, not_simulated="fuzz")
+    r, cc = run.result, run.crosscheck
     failed: list[str] = []
     if check:
-        b = make_bundle(r, crosscheck=cc, command="certify fuzz")
-        failed = [str(f) for f in check_bundle(b) if not f.ok]
+        failed = [str(f) for f in check_bundle(run.bundle) if not f.ok]
     margins = {c.id: float(c.margin) for c in r.certificates if c.margin is not None and math.isfinite(c.margin)}
     statuses = {c.id: c.status.value for c in r.certificates}
     return Outcome(r.verdict.value, margins, list(cc.get("contradictions") or []), failed, statuses)

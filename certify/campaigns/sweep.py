@@ -194,9 +194,8 @@ def run_point(canonical_json: str, out_dir: str, no_sim: bool, no_report: bool) 
 
 
 def _run_point(canonical_json: str, out_dir: str, no_sim: bool, no_report: bool) -> dict[str, Any]:
-    from certify.bundle import make_bundle, write_json_atomic
-    from certify.crosscheck import dmpc_crosscheck, tube_crosscheck
-    from certify.pipeline import run_certificates
+    from certify.bundle import write_json_atomic
+    from certify.run import execute
 
     t0 = time.perf_counter()
     doc = json.loads(canonical_json)
@@ -204,12 +203,12 @@ def _run_point(canonical_json: str, out_dir: str, no_sim: bool, no_report: bool)
     out = Path(out_dir) / s.name
     row: dict[str, Any] = {"name": s.name, "scenario_sha256": s.sha256, "status": "ran", "error": ""}
     try:
-        r = run_certificates(s)
-        if no_sim:
-            cc: dict[str, Any] = {"ran": False, "reason": "options.no_sim"}
-        else:
-            cc = tube_crosscheck(r) if s.protocol == "tube" else dmpc_crosscheck(r)
-        bundle = make_bundle(r, crosscheck=cc, command=f"certify run {s.name}.toml  (from certify sweep)")
+        bundle = execute(
+            s,
+            command=f"certify run {s.name}.toml  (from certify sweep)",
+            simulate=not no_sim,
+            not_simulated="options.no_sim",
+        ).bundle
         write_json_atomic(out / "certificate.json", bundle)
         if not no_report:
             from reports import write_report

@@ -32,18 +32,16 @@ from certify.trusted.catalogue import catalogue, verdict_from
 from certify.trusted.common.rules import RULES as COMMON
 from certify.trusted.core.errors import BundleError, MascertError, printable
 from certify.trusted.core.jsonio import certificates_sha256
-from certify.trusted.core.rules import Context, Refused, Rule, Verified, witness_chars_limit
+from certify.trusted.core.rules import Context, Refused, Verified, witness_chars_limit
 from certify.trusted.core.scenario import Scenario, scenario_from_dict, scenario_sha256
-from certify.trusted.dmpc.rules import RULES as DMPC
-from certify.trusted.tube.rules import RULES as TUBE
+from certify.trusted.kinds import scheme_of
 from certify.trusted.workload import check_workload
 
-__all__ = ["Finding", "check_bundle", "SCHEMA_VERSION", "RULES"]
+__all__ = ["Finding", "check_bundle", "SCHEMA_VERSION"]
 
 SCHEMA_VERSION = "2"
 """The bundle format this checker reads (``schema_version``)."""
 
-RULES: dict[str, Rule] = {**COMMON, **TUBE, **DMPC}
 
 _TOP: dict[str, type] = {
     "schema_version": str,
@@ -154,7 +152,7 @@ def _margin_ok(cert: dict[str, Any], derived: Verified) -> str | None:
 
 def _verify(s: Scenario, cert: dict[str, Any], ctx: Context) -> Finding:
     ident, status = cert["id"], cert["status"]
-    rule = RULES.get(ident)
+    rule = COMMON.get(ident) or scheme_of(s).rules.get(ident)
     if rule is None:
         return Finding(ident, False, "no exact checker exists for this id (fail closed)")
     try:
@@ -326,12 +324,7 @@ def check_bundle(bundle: Any) -> list[Finding]:
                     entry.id,
                     False,
                     f"required is {cert['required']}, the catalogue says {entry.required}"
-                    + (
-                        " (the corrected variant now requires exactly Theorem R's premises, docs/theory.md §6.5; a "
-                        "bundle written by an earlier mascert needs a new run: certify run scenario.toml)"
-                        if s.variant == "corrected" and s.protocol == "dmpc" and cert["required"]
-                        else ""
-                    ),
+                    + (scheme_of(s).earlier_flags if cert["required"] else ""),
                 )
             )
             continue

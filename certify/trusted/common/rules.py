@@ -21,7 +21,7 @@ from certify.trusted.core.proofs import (
     riccati_slack_holds,
     semistability,
 )
-from certify.trusted.core.roots import below, spectral_class, unstable_product
+from certify.trusted.core.roots import below, unstable_product
 from certify.trusted.core.rules import (
     Context,
     Refused,
@@ -258,16 +258,6 @@ def _f_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("A is not Schur, so the printed Lemma 5 inequality has no solution")
 
 
-def _decide_consensus_mode(s: Scenario, ctx: Context) -> str:
-    return "PASS"
-
-
-def _v_consensus_mode(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    kind = spectral_class(s.A)["class"]
-    require(c["witness"].get("class") == kind, f"the spectral class of A is {kind}")
-    return Verified(f"A is {kind}")
-
-
 RULES: dict[str, Rule] = {
     "graph.undirected": Rule(_v_undirected, _v_undirected, _decide_undirected),
     "graph.connected": Rule(_v_connected, _f_connected, _decide_connected),
@@ -278,5 +268,4 @@ RULES: dict[str, Rule] = {
     "gain.riccati": Rule(_v_riccati, _f_riccati),
     "gain.cost_bound": Rule(_v_cost, None, _decide_cost),
     "gain.as_published": Rule(None, _f_as_published, _decide_as_published),
-    "tube.consensus_mode": Rule(_v_consensus_mode, None, _decide_consensus_mode),
 }

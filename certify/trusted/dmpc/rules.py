@@ -28,7 +28,6 @@ from certify.trusted.core.rules import (
     Refused,
     Rule,
     Verified,
-    Verifier,
     integer,
     matrix,
     rational,
@@ -58,7 +57,7 @@ from certify.trusted.dmpc.model import (
     tightening_margins,
 )
 
-__all__ = ["RULES", "MAX_REFUTATION_DIM"]
+__all__ = ["THESIS_RULES", "CORRECTED_RULES", "MAX_REFUTATION_DIM"]
 
 MAX_REFUTATION_DIM = 240
 """Largest (M−1)·n for which a refutation vector on D is checked."""
@@ -324,10 +323,8 @@ def _f_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified(f"P_{i + 1} at k = 1 is infeasible: min ℓ = {float(low):.3g} > 0 with multipliers ≥ 0", -low)
 
 
-def _decide_recursive(s: Scenario, ctx: Context) -> str:
-    if s.variant == "corrected":
-        return "PASS" if all(ctx.status(p) == "PASS" for p in _THEOREM_R) else "INCONCLUSIVE"
-    return "INCONCLUSIVE"
+def _decide_recursive_thesis(s: Scenario, ctx: Context) -> str:
+    return "INCONCLUSIVE"  # no sufficient condition is proved for the thesis' variant (theory.md §9.9)
 
 
 # ----------------------------------------------------------------- the corrected variant (theory.md §6.5)
@@ -395,8 +392,11 @@ def _f_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verifi
     return Verified(f"agent {i + 1} cannot reach r_i(N): the Farkas gap is {float(gap):.4g} > 0", -gap)
 
 
+def _decide_recursive(s: Scenario, ctx: Context) -> str:
+    return "PASS" if all(ctx.status(p) == "PASS" for p in _THEOREM_R) else "INCONCLUSIVE"
+
+
 def _v_recursive(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    require(s.variant == "corrected", "the thesis' variant has no proved recursive feasibility")
     require(
         c["witness"] == {"theorem": "R", "premises": list(_THEOREM_R)},
         f"the witness names Theorem R and its premises {list(_THEOREM_R)}, nothing else",
@@ -419,13 +419,6 @@ def _v_convergence(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified(f"consensus on A^k x̄ with ‖x_i(k) − r_i(k)‖² ≤ J_i ≤ {float(max(J)):.4g}")
 
 
-def _variant(thesis: Verifier, corrected: Verifier) -> Verifier:
-    def pick(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-        return (corrected if s.variant == "corrected" else thesis)(s, c, ctx)
-
-    return pick
-
-
 def _f_terminal_set_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     _S2, K, _b = _data(s)
     w = c["witness"]
@@ -440,15 +433,27 @@ def _f_terminal_set_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -
     return Verified("x_i = 0 lies in X_i^f but its linear input leaves U")
 
 
-RULES: dict[str, Rule] = {
+_SHARED: dict[str, Rule] = {
     "dmpc.s2_lyapunov": Rule(_v_s2, _f_s2, _decide_s2),
     "dmpc.mode_decrease": Rule(_v_mode_decrease, _f_mode_decrease),
     "dmpc.terminal_admissible": Rule(_v_admissible, _f_admissible, _decide_admissible),
     "dmpc.inverse_optimality": Rule(_v_inverse, _f_inverse),
-    "dmpc.tightened_inputs": Rule(_v_tightened, _f_tightened),
-    "dmpc.initial_feasibility": Rule(_variant(_v_initial, _v_initial_corrected), _variant(_f_initial, _f_initial_corrected)),
-    "dmpc.recursive_feasibility": Rule(_v_recursive, None, _decide_recursive),
-    "dmpc.reference": Rule(_v_reference, _v_reference, _decide_reference),
-    "dmpc.convergence": Rule(_v_convergence, None, _decide_convergence),
     "dmpc.terminal_set.as_published": Rule(None, _f_terminal_set_as_published),
 }
+
+THESIS_RULES: dict[str, Rule] = {
+    **_SHARED,
+    "dmpc.tightened_inputs": Rule(_v_tightened, _f_tightened),
+    "dmpc.initial_feasibility": Rule(_v_initial, _f_initial),
+    "dmpc.recursive_feasibility": Rule(None, None, _decide_recursive_thesis),
+}
+"""The checker's rules for the thesis' distributed variant (Algorithm 2)."""
+
+CORRECTED_RULES: dict[str, Rule] = {
+    **_SHARED,
+    "dmpc.reference": Rule(_v_reference, _v_reference, _decide_reference),
+    "dmpc.initial_feasibility": Rule(_v_initial_corrected, _f_initial_corrected),
+    "dmpc.recursive_feasibility": Rule(_v_recursive, None, _decide_recursive),
+    "dmpc.convergence": Rule(_v_convergence, None, _decide_convergence),
+}
+"""The checker's rules for the corrected variant (Theorem R, theory.md §6.5)."""

@@ -15,6 +15,7 @@ from typing import Any
 from certify.trusted.common.rules import enclosure, gain_data
 from certify.trusted.core.exact import format_rational, sqrt_lower, sqrt_upper
 from certify.trusted.core.lp import dual_from_json, verify_dual
+from certify.trusted.core.roots import spectral_class
 from certify.trusted.core.rules import Context, Refused, Rule, Verified, integer, matrix, rational, rational_list, require
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.tube.model import (
@@ -408,6 +409,19 @@ def _f_terminal_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Ve
     return Verified("z ∈ X^f ⊖ R_N leaves it under the worst disturbance: Lemma 6's set is not invariant")
 
 
+# ---------------------------------------------------------------- the consensus mode
+
+
+def _decide_consensus_mode(s: Scenario, ctx: Context) -> str:
+    return "PASS"
+
+
+def _v_consensus_mode(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    kind = spectral_class(s.A)["class"]
+    require(c["witness"].get("class") == kind, f"the spectral class of A is {kind}")
+    return Verified(f"A is {kind}")
+
+
 RULES: dict[str, Rule] = {
     "tube.tightened_inputs": Rule(_v_tightened, _f_tightened),
     "tube.terminal_constraints": Rule(_v_terminal_constraints),
@@ -416,5 +430,6 @@ RULES: dict[str, Rule] = {
     "tube.initial_feasibility": Rule(_v_initial, _f_initial),
     "tube.recursive_feasibility": Rule(_v_recursive, _f_recursive, _decide_recursive),
     "tube.disagreement_bound": Rule(_v_disagreement, None, _decide_disagreement),
+    "tube.consensus_mode": Rule(_v_consensus_mode, None, _decide_consensus_mode),
     "tube.terminal.as_published": Rule(None, _f_terminal_as_published),
 }

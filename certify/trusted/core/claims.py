@@ -1,0 +1,161 @@
+"""What each certificate is called and claims, and the shape of a catalogue line.
+
+The one table of titles and claims (:data:`_CLAIMS`, with the variants' own claims):
+producers take a certificate's title and claim from it (:func:`claim`), the pipeline
+writes the scenario's own claim into the bundle, ``certify check`` requires exactly that
+text and the report shows it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from certify.trusted.core.scenario import Scenario
+
+__all__ = ["Claim", "Entry", "claim", "statement"]
+
+
+@dataclass(frozen=True, slots=True)
+class Entry:
+    """One catalogue line: an id, whether the verdict needs it PASS, its premises and
+    (filled in by :func:`catalogue`) what it claims."""
+
+    id: str
+    required: bool
+    depends_on: tuple[str, ...] = ()
+    statement: str = ""
+    title: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class Claim:
+    """What a certificate is called and what it claims (the report shows both)."""
+
+    title: str
+    statement: str
+
+
+_CLAIMS: dict[str, Claim] = {
+    "graph.undirected": Claim("Undirected simple graph", "L = Lᵀ, L·1 = 0, L_ij ≤ 0 for i ≠ j"),
+    "graph.connected": Claim("Connected graph", "λ2(L) > 0"),
+    "graph.spectrum": Claim("Laplacian spectrum enclosure", "0 < λ_lo < λ2 and λM ≤ λ_hi"),
+    "system.controllable": Claim("Controllable agent", "rank [B, AB, …, A^{n−1}B] = n"),
+    "system.semistable": Claim("Semi-stable agent", "every eigenvalue of A has |λ| < 1 except a simple λ = 1"),
+    "system.consensusable": Claim("Consensusable by a common gain (m = 1)", "Π|λ_u(A)| < (λM + λ2)/(λM − λ2)"),
+    "gain.riccati": Claim(
+        "Consensus gain (modified Riccati inequality)",
+        "P ≻ 0, M(λ_lo) ≺ 0, M(λ_hi) ≺ 0 with [λ2, λM] ⊆ [λ_lo, λ_hi], so every A + λ_iBK is Schur",
+    ),
+    "gain.cost_bound": Claim("Disagreement cost bound", "J = Σ_k ‖x(k)‖²_{L⊗Q} + ‖u(k)‖²_{I⊗R} ≤ ρ = x0ᵀ((I − 11ᵀ/M)⊗P)x0"),
+    "dmpc.s2_lyapunov": Claim("Lyapunov weight S2", "S2 ≻ 0 and S2 − AᵀS2A ⪰ 0"),
+    "dmpc.mode_decrease": Claim(
+        "Decrease of V = xᵀ(L⊗S2)x",
+        (
+            "S2 ≻ 0 and (A + λBK)ᵀS2(A + λBK) − S2 ≺ 0 for λ ∈ [λ_lo, λ_hi] ⊇ [λ2, λM]: V strictly decreases on"
+            " D under the linear protocol, so Ω = {x : xᵀ(L⊗S2)x ≤ β_s²} is invariant"
+        ),
+    ),
+    "dmpc.terminal_admissible": Claim(
+        "Inputs of the linear protocol inside Ω",
+        "β_s²·L_ii·(G_rK)S2⁻¹(G_rK)ᵀ ≤ g_r² for every agent i and input row r: u = (L⊗K)x ∈ U for every x ∈ Ω",
+    ),
+    "dmpc.inverse_optimality": Claim("Inverse optimality of K", "K = −R⁻¹BᵀS2A for some symmetric R ≻ λM·BᵀS2B"),
+    "dmpc.tightened_inputs": Claim(
+        "Tightened local input sets",
+        (
+            "g_r − Ω_i(‖G_rK‖₂ + d_i·Σ_{s<t}‖G_rK(A + d_iBK)^{t−1−s}BK‖₂) > 0 for every agent, row r and t ="
+            " 0..N−2, Ω_i = Σ_{j∈N_i} Δ_j"
+        ),
+    ),
+    "dmpc.terminal_set.as_published": Claim(
+        "Local terminal set (as published)",
+        (
+            "the local terminal set X_i^f = {x_i : x_iᵀΣ_j S2(x_i − x̂_j(k+N|k)) ≤ β_s²/M} bounds the linear"
+            " input (thesis §3.3)"
+        ),
+    ),
+    "dmpc.reference": Claim(
+        "The reference starts inside Ω",
+        "V(r(0)) = θ²·V(x(0)) ≤ β_s² for r(0) = 1⊗x̄ + θ(x(0) − 1⊗x̄), so the reference r(k+1) = Φr(k) stays in Ω",
+    ),
+    "dmpc.convergence": Claim(
+        "Convergence to consensus",
+        (
+            "‖x_i(k) − r_i(k)‖² ≤ J_i for every k and agent, x(k) − r(k) → 0 and r(k) − 1⊗A^k x̄ → 0: the agents"
+            " reach consensus on the trajectory A^k x̄ of their initial average"
+        ),
+    ),
+    "tube.tightened_inputs": Claim("Tightened input sets", "U_t = U ⊖ (L⊗K)R_t has 0 in its interior for t = 0..N"),
+    "tube.terminal_constraints": Claim("Terminal set respects the tightened inputs", "(L⊗K) X_f ⊆ U_N"),
+    "tube.terminal_invariance": Claim("Robust invariance of the terminal set", "Φ X_f ⊕ Φ^N W ⊆ X_f"),
+    "tube.terminal_nonempty": Claim("Terminal set has 0 in its interior", "0 ∈ int X_f"),
+    "tube.initial_feasibility": Claim("Initial feasibility", "Problem 2 has an admissible c-sequence at x0"),
+    "tube.recursive_feasibility": Claim(
+        "Recursive feasibility", "feasible at k ⇒ feasible at k+1 for every disturbance in W"
+    ),
+    "tube.disagreement_bound": Claim("Asymptotic disagreement bound", "limsup_k max_{a,b} ‖x_a(k) − x_b(k)‖∞ ≤ β"),
+    "tube.consensus_mode": Claim("Consensus mode", "the agreed trajectory follows x⁺ = A x (Φ(1⊗c) = 1⊗Ac since L1 = 0)"),
+    "gain.as_published": Claim(
+        "Thesis Lemma 5 as printed", "AᵀPA + γ·AᵀPB(R+BᵀPB)⁻¹BᵀPA + λM·Q − P ≺ 0 (the printed sign) has a solution P ≻ 0"
+    ),
+    "tube.terminal.as_published": Claim(
+        "Thesis terminal set X^f ⊖ R_N (Lemma 6)",
+        "Φ X^f_N ⊕ Φ^N W ⊆ X^f_N for X^f_N = X^f ⊖ R_N, X^f the nominal maximal admissible set",
+    ),
+}
+"""The one table of titles and claims, one per id: producers take their title and
+statement from it, the bundle must carry exactly this statement (``certify check``
+compares), and the report shows it as the claim."""
+
+_VARIANT_CLAIMS: dict[tuple[str, str], Claim] = {
+    ("dmpc.initial_feasibility", "thesis"): Claim(
+        "Initial feasibility (k = 0 and k = 1)",
+        (
+            "at k = 0 every initialisation problem has the exact optimum recorded (KKT verified), and with the"
+            " plans it broadcasts every P_i at k = 1 has an exactly feasible c-sequence"
+        ),
+    ),
+    ("dmpc.recursive_feasibility", "thesis"): Claim(
+        "Recursive feasibility of Algorithm 2", "if every P_i is feasible at k, every P_i is feasible at k + 1"
+    ),
+    ("dmpc.initial_feasibility", "corrected"): Claim(
+        "Initial feasibility (the reference is reachable)",
+        "for every agent i there are u_i(0..N−1) ∈ U with x_i(N) = r_i(N) exactly",
+    ),
+    ("dmpc.recursive_feasibility", "corrected"): Claim(
+        "Recursive feasibility of the corrected scheme",
+        "if every local problem is feasible at k, every local problem is feasible at k + 1",
+    ),
+}
+"""Claims that differ between the distributed variants."""
+
+
+_LOCAL_START_STATEMENTS = {
+    "dmpc.reference": (
+        "V(r(0)) = θ²·V(x(0)) ≤ β_s² for r(0) = θ·x(0) (each agent scales its own state), so the reference "
+        "r(k+1) = Φr(k) stays in Ω"
+    ),
+    "dmpc.convergence": (
+        "‖x_i(k) − r_i(k)‖² ≤ J_i for every k and agent, x(k) − r(k) → 0 and r(k) − 1⊗A^k θx̄ → 0: the agents "
+        "reach consensus on the trajectory A^k θx̄"
+    ),
+}
+"""The corrected variant's claims when its reference starts at θ·x(0) (``reference_start = "local"``)."""
+
+
+def claim(s: Scenario | None, ident: str) -> Claim:
+    """The title and claim of certificate ``ident`` for scenario ``s`` (``None``: what any
+    scenario claims, before its variant and sizes are known)."""
+    base = _CLAIMS.get(ident, Claim("", ""))
+    if s is None:
+        return base
+    if ident == "system.controllable":
+        return Claim(base.title, f"rank [B, AB, …, A^{s.n - 1}B] = {s.n}")
+    if s.reference_start == "local" and ident in _LOCAL_START_STATEMENTS:
+        return Claim(base.title, _LOCAL_START_STATEMENTS[ident])
+    return _VARIANT_CLAIMS.get((ident, s.variant or ""), base)
+
+
+def statement(s: Scenario, ident: str) -> str:
+    """The claim of certificate ``ident`` for scenario ``s``."""
+    return claim(s, ident).statement
