@@ -61,14 +61,10 @@ def problem_data(result: RunResult) -> Any:
     B = np.array([[float(v) for v in r] for r in s.B])
     K = np.array([[float(v) for v in r] for r in tm.K])
     eye = sp.identity(M, format="csr")
-    F = f = P = alpha = T = None
-    if term.kind == "polytope":
-        F = np.asarray(term.data["F"], dtype=np.float64) / term.data["scale"]
-        f = np.asarray(term.data["f"], dtype=np.float64) / term.data["scale"]
-        T = _f(tm.T)
-    else:
-        P = np.array([[float(v) for v in r] for r in term.data["P"]])
-        alpha = float(term.data["alpha"])
+    from certify.tube.terminals import KINDS
+
+    fields: dict[str, Any] = {"F": None, "f": None, "T": None, "P": None, "alpha": None}
+    fields.update(KINDS[term.kind].simulator_fields(tm, term.data))
     return TubeProblemData(
         Phi=(sp.kron(eye, A) + sp.kron(L, B @ K)).tocsr(),
         Bbig=sp.kron(eye, B, format="csr"),
@@ -76,14 +72,10 @@ def problem_data(result: RunResult) -> Any:
         G=sp.kron(eye, np.array([[float(v) for v in r] for r in s.u_H]), format="csr"),
         g=np.array(tm.g, dtype=float),
         tightened=np.array([[float(v) for v in tm.tightened_bounds(t)] for t in range(N + 1)]),
-        F=F,
-        f=f,
-        T=T,
         horizon=N,
         agents=M,
         n=n,
-        P=P,
-        alpha=alpha,
+        **fields,
     )
 
 

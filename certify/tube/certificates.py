@@ -22,26 +22,23 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from fractions import Fraction
 from typing import Any
 
 from certify.analysis.gain import GainResult
 from certify.analysis.modal import ModalContraction, modal_contraction
 from certify.certificate import Certificate, Status, issue
-from certify.trusted.core.exact import format_rational, sqrt_lower, sqrt_upper
+from certify.trusted.core.exact import format_rational, sqrt_upper
 from certify.trusted.core.roots import spectral_class
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.tube.model import TAIL_TERMS, TubeModel
 from certify.trusted.tube.terminal import disagreement_bound_sq
-from certify.tube.ellipsoid import EllipsoidTerminal, ellipsoid_terminal
 from certify.tube.initial import Plan, find_plan
-from certify.tube.polytope import BITS, NegativeBound, PolytopeTerminal, float_model, prove_polytope, search_polytope
+from certify.tube.polytope import NegativeBound
+from certify.tube.terminals import KINDS, POLYTOPE_DIM, Terminal, kinds_to_try
 
 __all__ = ["TubeResult", "Terminal", "certify_tube", "POLYTOPE_DIM", "TAIL_DIM"]
-
-POLYTOPE_DIM = 64
-"""``terminal = "auto"`` tries the polytope first up to this disagreement dimension (M−1)·n."""
 
 TAIL_DIM = 16
 """Up to this M·n the disagreement bound uses the exact geometric tail; above, the modal
@@ -65,30 +62,6 @@ def _fmt(q: Fraction) -> str:
 
 def _undecided(ident: str, reason: str, **kw: Any) -> Certificate:
     return issue(ident, Status.INCONCLUSIVE, time.perf_counter(), reason=reason, **kw)
-
-
-@dataclass
-class Terminal:
-    """The terminal set that was proved (or the attempts), behind one interface.
-
-    ``kind`` is ``"polytope"`` or ``"ellipsoid"``; ``data`` is the exact description the
-    initial problem and the simulator use; the three witnesses go to the bundle."""
-
-    kind: str
-    constraints_ok: bool
-    invariance_ok: bool
-    witness_constraints: dict[str, Any]
-    witness_invariance: dict[str, Any]
-    data: dict[str, Any]
-    nonempty_margin: Fraction | None
-    nonempty_witness: dict[str, Any]
-    invariance_margin: Fraction | None = None
-    reason: str = ""
-    info: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def ok(self) -> bool:
-        return self.constraints_ok and self.invariance_ok and (self.nonempty_margin or 0) > 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -161,84 +134,6 @@ def certify_tightened(tm: TubeModel, *, say: Callable[[str], None]) -> Certifica
 # ---------------------------------------------------------------- the terminal set
 
 
-def _polytope(tm: TubeModel, say: Callable[[str], None]) -> Terminal | NegativeBound | str:
-    fm = float_model(tm)
-    got = search_polytope(tm, fm, progress=say)
-    if isinstance(got, NegativeBound | str):
-        return got
-    found, kappa = got
-    pt: PolytopeTerminal = prove_polytope(tm, found, kappa, progress=say)
-    info = {
-        "kind": "polytope",
-        "index": pt.index,
-        "rows": len(pt.F),
-        "kappa": kappa,
-        "search_lps": found.lps,
-        "lps": pt.lps,
-        "stopped": found.stopped,
-    }
-    base = pt.witness_set()
-    data = {"kind": "polytope", "F": pt.F, "f": pt.f, "scale": 2**BITS}
-    margin = tm.interior_radius(pt.F, pt.f) if pt.box is not None else None
-    return Terminal(
-        "polytope",
-        pt.box is not None and pt.first_ok,
-        pt.box is not None and pt.rows_ok,
-        {**base, "rows": pt.first},
-        {"kind": "polytope", "rows": pt.rows},
-        data,
-        margin,
-        {"kind": "polytope", "margin": _fmt(margin)} if margin is not None else {},
-        None,
-        "; ".join(pt.failures[:5]),
-        info,
-    )
-
-
-def _ellipsoid(tm: TubeModel, mc: ModalContraction | None, say: Callable[[str], None]) -> Terminal | str:
-    if mc is None:
-        return "no common contraction ρ < 1 of the disagreement modes was proved"
-    say("terminal set: modal ellipsoid")
-    et: EllipsoidTerminal = ellipsoid_terminal(tm.s, tm.K, mc, tm.tightened_bounds(tm.N))
-    if et.alpha is None:
-        return et.reason
-    P = [[_fmt(v) for v in r] for r in et.P]
-    common = {"kind": "ellipsoid", "P": P, "alpha": _fmt(et.alpha)}
-    inv = {
-        **common,
-        "rho": _fmt(et.rho),
-        **mc.enclosure_witness(),
-    }
-    r2 = et.alpha / (tm.M * sum((abs(v) for row in et.P for v in row), Fraction(0)))
-    info = {
-        "kind": "ellipsoid",
-        "rho": float(et.rho),
-        "alpha": float(et.alpha),
-        "alpha_min": float(et.alpha_min),
-        "room": float(et.alpha / et.alpha_min) if et.alpha_min else None,
-    }
-    return Terminal(
-        "ellipsoid",
-        True,
-        True,
-        common,
-        inv,
-        {"kind": "ellipsoid", "P": et.P, "alpha": et.alpha, "rho": et.rho},
-        sqrt_lower(r2),
-        {"kind": "ellipsoid", "margin_sq": _fmt(r2)},
-        1 - et.alpha_min / et.alpha,
-        "",
-        info,
-    )
-
-
-def _kinds(s: Scenario) -> tuple[str, ...]:
-    choice = s.terminal
-    if choice != "auto":
-        return (choice,)
-    return ("polytope", "ellipsoid") if (s.agents - 1) * s.n <= POLYTOPE_DIM else ("ellipsoid", "polytope")
-
-
 def find_terminal(
     tm: TubeModel, mc: ModalContraction | None, *, say: Callable[[str], None]
 ) -> tuple[Terminal | None, NegativeBound | None, list[str]]:
@@ -246,8 +141,9 @@ def find_terminal(
     notes: list[str] = []
     negative: NegativeBound | None = None
     best: Terminal | None = None
-    for kind in _kinds(tm.s):
-        got = _polytope(tm, say) if kind == "polytope" else _ellipsoid(tm, mc, say)
+    for k in kinds_to_try(tm.s):
+        kind = k.kind
+        got = k.find(tm, mc, say)
         if isinstance(got, NegativeBound):
             negative = got
             notes.append(
@@ -272,8 +168,8 @@ def _what_to_try(tm: TubeModel) -> list[str]:
     linear in W, so scaling w_inf by s scales the used part by s)."""
     s = tm.s
     out = []
-    tried = _kinds(s)
-    for other in ("polytope", "ellipsoid"):
+    tried = [k.kind for k in kinds_to_try(s)]
+    for other in KINDS:
         if other not in tried:
             out.append(f'try: terminal = "{other}" (mpc.terminal = "{s.terminal}" tried only the {tried[0]})')
     g = [float(v) for v in tm.g]
@@ -323,16 +219,8 @@ def certify_terminal(
         ]
     info = {**terminal.info, "notes": notes}
     kind = terminal.kind
-    how_i = (
-        "one safe bound per input row from the search's multipliers, residual charged to a proved box"
-        if kind == "polytope"
-        else "exact: α‖L_j‖²·k_rP⁻¹k_rᵀ ≤ ū_{N,j,r}² for every agent and input row (α = the largest such value)"
-    )
-    how_ii = (
-        "one safe bound per row: max F_iΦ_D z ≤ f_i − h_W((F_iΦ_D^N T)ᵀ), multipliers from the search, exact residual"
-        if kind == "polytope"
-        else "exact: P ≻ 0, S(λ_lo), S(λ_hi) ⪰ 0 (V(Φz) ≤ ρ²V(z) on D) and ρ^{2N}σ_W² ≤ (1 − ρ)²α"
-    )
+    how = KINDS[kind]
+    how_i, how_ii = how.how_constraints, how.how_invariance
     margin = terminal.nonempty_margin
     ok_n = margin is not None and margin > 0
     later = time.perf_counter()  # the search and the proofs are charged to (i)
@@ -363,8 +251,7 @@ def certify_terminal(
             Status.PASS if ok_n else (Status.FAIL if margin is not None else Status.INCONCLUSIVE),
             later,
             margin=float(margin) if margin is not None else None,
-            method="exact: the radius of an ∞-ball around 0 inside X_f "
-            + ("(min_i f_i/‖F_iT‖₁)" if kind == "polytope" else "(√(α/(M·Σ|P_cd|)), rounded down)"),
+            method="exact: the radius of an ∞-ball around 0 inside X_f " + how.how_nonempty,
             witness=terminal.nonempty_witness,
             reason=""
             if ok_n
@@ -381,7 +268,8 @@ def certify_initial(tm: TubeModel, terminal: Terminal | None, ready: bool, *, sa
     t0 = time.perf_counter()
     if terminal is None or not ready:
         return _undecided("tube.initial_feasibility", "needs the tightened sets and a proved terminal set")
-    got = find_plan(tm.s, tm.K, tm.tightened_bounds, terminal.data, progress=say)
+    kind = KINDS[terminal.kind]
+    got = find_plan(tm.s, tm.K, tm.tightened_bounds, terminal.data, kind, progress=say)
     if isinstance(got, Plan):
         flat = [_fmt(v) for step in got.c for ci in step for v in ci]
         return issue(
@@ -393,74 +281,32 @@ def certify_initial(tm: TubeModel, terminal: Terminal | None, ready: bool, *, sa
             "input bound and the terminal condition (margin: its smallest input slack)",
             witness={"c": flat},
         )
-    outer: dict[str, Any] | None = None
-    if terminal.kind == "ellipsoid":
-        outer = _ellipsoid_outer(tm, terminal)
-    if terminal.kind == "polytope" or outer is not None:
-        far = _farkas(tm, terminal, outer)
+    rows = kind.refutation_rows(tm, terminal) if tm.N * tm.M * tm.m <= 400 else None
+    if rows is not None:
+        F, f, extra = rows
+        far = _farkas(tm, F, f)
         if far is not None:
             return issue(
                 "tube.initial_feasibility",
                 Status.FAIL,
                 t0,
-                method="Farkas certificate y ≥ 0, Aᵀy = 0, bᵀy < 0 for Problem 2 at x0, verified exactly"
-                + (" (with the terminal ellipsoid replaced by a polytope that contains it)" if outer else ""),
-                witness={"farkas": far, **({"outer": outer} if outer else {})},
+                method="Farkas certificate y ≥ 0, Aᵀy = 0, bᵀy < 0 for Problem 2 at x0, verified exactly" + kind.enlarged,
+                witness={"farkas": far, **extra},
                 reason="Problem 2 is infeasible at x0: x0 is too far from consensus for this horizon and these bounds",
             )
     return issue("tube.initial_feasibility", Status.INCONCLUSIVE, t0, reason=got)
 
 
-def _ellipsoid_outer(tm: TubeModel, terminal: Terminal) -> dict[str, Any] | None:
-    """Directions and exact support bounds of a polytope containing the terminal ellipsoid
-    that Problem 2's inputs cannot reach (docs/theory.md §5.3): the normal w = (I⊗P)d* at
-    the reachable point d* closest to it in V, and h ≥ √(α·wᵀ(I⊗P⁻¹)w) rounded up; None
-    when the reachable set meets the ellipsoid or the search fails."""
-    from certify.trusted.core.exact import rationalise
-    from certify.trusted.tube.model import ellipsoid_support_sq
-    from certify.tube.initial import closest_terminal_state
-
-    if tm.N * tm.M * tm.m > 400:
-        return None
-    P, alpha = terminal.data["P"], terminal.data["alpha"]
-    got = closest_terminal_state(tm.s, tm.K, tm.tightened_bounds, P)
-    if got is None or got[1] <= float(alpha) * (1 + 1e-6):
-        return None
-    d, _v = got
-    Pf = [[float(v) for v in r] for r in P]
-    w = [rationalise(sum(Pf[a][b] * d[i][b] for b in range(tm.n)), digits=12) for i in range(tm.M) for a in range(tm.n)]
-    h = sqrt_upper(ellipsoid_support_sq(tm.M, P, alpha, w), bits=40)  # h² ≥ α·wᵀ(I⊗P⁻¹)w: the row holds on X_f
-    return {"directions": [[_fmt(v) for v in w]], "bounds": [_fmt(h)]}
-
-
-def _farkas(tm: TubeModel, terminal: Terminal, outer: dict[str, Any] | None = None) -> dict[str, Any] | None:
-    """A Farkas certificate of Problem 2 from the exact LP (small problems only); for an
-    ellipsoidal terminal set, of the problem with the polytope ``outer`` in its place."""
+def _farkas(tm: TubeModel, F: list[list[Fraction]], f: list[Fraction]) -> dict[str, Any] | None:
+    """A Farkas certificate of Problem 2 from the exact LP (small problems only), with the
+    polytope {Fz ≤ f} (the terminal set, or one that contains it) as terminal constraint."""
     import numpy as np
 
     from certify.trusted.core.lp import DualWitness, verify_dual
-    from certify.trusted.tube.model import ellipsoid_outer_rows, initial_lp
+    from certify.trusted.tube.model import initial_lp
     from sets._lp import LPStatus, maximize
     from sets.witness import rebuild_dual
 
-    if tm.N * tm.M * tm.m > 400:
-        return None
-    if outer is not None:
-        rows = ellipsoid_outer_rows(
-            tm.M,
-            terminal.data["P"],
-            terminal.data["alpha"],
-            [[Fraction(v) for v in w] for w in outer["directions"]],
-            [Fraction(h) for h in outer["bounds"]],
-        )
-        if isinstance(rows, str):
-            return None
-        F, f = rows
-    else:
-        if len(terminal.data["F"]) > 4000:
-            return None
-        F = [[Fraction(v) for v in row] for row in terminal.data["F"]]
-        f = [Fraction(v) for v in terminal.data["f"]]
     A, b = initial_lp(tm, F, f)
     cols = len(A[0])
     Aug = [list(r) + [Fraction(1)] for r in A] + [[Fraction(0)] * cols + [Fraction(1)]]

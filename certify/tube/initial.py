@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -22,10 +22,9 @@ from certify.analysis.conic import solve_conic
 from certify.analysis.graph import sparse_laplacian
 from certify.trusted.core.exact import Matrix, rationalise
 from certify.trusted.core.scenario import Scenario
-from certify.trusted.tube.model import rows_hold
-from certify.trusted.tube.plan import disagreement_part, input_slack, simulate_plan
+from certify.trusted.tube.plan import input_slack, simulate_plan
 
-__all__ = ["Plan", "find_plan", "terminal_holds", "closest_terminal_state", "MARGINS"]
+__all__ = ["Plan", "TerminalForm", "find_plan", "closest_terminal_state", "MARGINS"]
 
 MARGINS = (1e-3, 1e-6, 3e-2)
 SPARSE_MEAN_AGENTS = 64
@@ -41,15 +40,12 @@ class Plan:
     status: str
 
 
-def terminal_holds(s: Scenario, x_N: list[tuple[Fraction, ...]], terminal: dict[str, Any]) -> bool:
-    """The predicted disagreement at N lies in X_f, exactly."""
-    d = disagreement_part(x_N)
-    if terminal["kind"] == "polytope":
-        return rows_hold(terminal["F"], terminal["f"], [v for row in d[:-1] for v in row])
-    P, alpha = terminal["P"], terminal["alpha"]
-    n = len(P)
-    V = sum((row[c] * P[c][e] * row[e] for row in d for c in range(n) for e in range(n)), Fraction(0))
-    return alpha >= V
+class TerminalForm(Protocol):
+    """What the plan search needs of a terminal-set kind (:class:`certify.tube.terminals.TerminalKind`)."""
+
+    def holds(self, s: Scenario, x_N: list[tuple[Fraction, ...]], data: dict[str, Any]) -> bool: ...
+
+    def qp_constraint(self, s: Scenario, X_N: Any, mean_N: Any, data: dict[str, Any], mu: float) -> Any: ...
 
 
 def _input_problem(s: Scenario, K: Matrix, bounds: Callable[[int], list[Fraction]], mu: float) -> tuple[Any, Any, list[Any]]:
@@ -100,6 +96,7 @@ def find_plan(
     K: Matrix,
     bounds: Callable[[int], list[Fraction]],
     terminal: dict[str, Any],
+    kind: TerminalForm,
     *,
     progress: Callable[[str], None] | None = None,
 ) -> Plan | str:
@@ -113,7 +110,7 @@ def find_plan(
     zero = [[tuple(Fraction(0) for _ in range(m)) for _ in range(M)] for _ in range(N)]
     xs, us = simulate_plan(s, K, zero)
     slack = input_slack(s, us, bounds)
-    if slack >= 0 and terminal_holds(s, xs[N], terminal):
+    if slack >= 0 and kind.holds(s, xs[N], terminal):
         return Plan(zero, slack, "the linear protocol (c = 0) is admissible")
     last = "not solved"
     for mu in MARGINS:
@@ -128,16 +125,7 @@ def find_plan(
             cons.append(mean_N == mean_expr)
         else:
             mean_N = mean_expr
-        if terminal["kind"] == "polytope":
-            Ff = np.array(terminal["F"], dtype=float) / terminal["scale"]
-            ff = np.array(terminal["f"], dtype=float) / terminal["scale"]
-            z = X[N][: (M - 1) * n] - cp.hstack([mean_N] * (M - 1))
-            cons.append(Ff @ z <= ff - mu * np.abs(ff).max() * 1e-3)
-        else:
-            Pf = np.array([[float(v) for v in r] for r in terminal["P"]])
-            R = np.linalg.cholesky(Pf + Pf.T) / np.sqrt(2)  # P = R Rᵀ
-            dev = cp.reshape(X[N], (M, n), order="C") - cp.vstack([mean_N] * M)
-            cons.append(cp.norm(dev @ R, "fro") <= np.sqrt(float(terminal["alpha"])) * (1 - mu))
+        cons.append(kind.qp_constraint(s, X[N], mean_N, terminal, mu))
         prob = cp.Problem(cp.Minimize(cp.sum_squares(C)), cons)
         say(f"initial feasibility: Problem 2 ({N}·{M * m} corrections, margin {mu:g})")
         last = solve_conic(prob)
@@ -152,7 +140,7 @@ def find_plan(
             c = [[tuple(_entry(float(v), digits) for v in cf[t, i * m : (i + 1) * m]) for i in range(M)] for t in range(N)]
             xs, us = simulate_plan(s, K, c)
             slack = input_slack(s, us, bounds)
-            if slack >= 0 and terminal_holds(s, xs[N], terminal):
+            if slack >= 0 and kind.holds(s, xs[N], terminal):
                 return Plan(c, slack, last)
     return f"no exactly admissible plan was found (Clarabel: {last})"
 

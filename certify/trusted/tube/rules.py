@@ -13,7 +13,7 @@ from fractions import Fraction
 from typing import Any
 
 from certify.trusted.common.rules import enclosure, gain_data
-from certify.trusted.core.exact import format_rational, sqrt_lower, sqrt_upper
+from certify.trusted.core.exact import format_rational, sqrt_upper
 from certify.trusted.core.lp import dual_from_json, verify_dual
 from certify.trusted.core.roots import spectral_class
 from certify.trusted.core.rules import Context, Refused, Rule, Verified, integer, matrix, rational, rational_list, require
@@ -22,34 +22,22 @@ from certify.trusted.tube.model import (
     TAIL_TERMS,
     TubeModel,
     abs_row_sum,
-    ellipsoid_outer_rows,
     fmat,
     initial_lp,
-    integer_rows,
     mat_to_rows,
-    rows_hold,
 )
 from certify.trusted.tube.plan import disagreement_part, input_slack, simulate_plan
 from certify.trusted.tube.terminal import (
-    box_from_bases,
     disagreement_bound_sq,
-    ellipsoid_alpha_max,
-    ellipsoid_alpha_min,
     modal_contraction_holds,
-    round_up,
-    row_gaps,
 )
+from certify.trusted.tube.terminals import MAX_TERMINAL_ROWS, TerminalRules, terminal_rules
 from certify.trusted.tube.tightening import support_increments
 
 __all__ = ["RULES", "MAX_TERMINAL_ROWS", "MAX_NOMINAL_INDEX"]
 
-MAX_TERMINAL_ROWS = 200_000
-"""Most rows of a polytopic terminal set X_f = {Fz ≤ f} the checker reads."""
-
 MAX_NOMINAL_INDEX = 300
 """Largest admissible index of the thesis' nominal terminal set the checker rebuilds."""
-
-POLYTOPE_BITS = 32
 
 
 def _model(s: Scenario, ctx: Context) -> TubeModel:
@@ -99,135 +87,36 @@ def _f_tightened(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 # ---------------------------------------------------------------- the terminal set
 
 
-def _terminal(s: Scenario, ctx: Context) -> dict[str, Any]:
+def _terminal(s: Scenario, ctx: Context) -> tuple[TerminalRules, dict[str, Any]]:
     """The terminal set of tube.terminal_constraints' witness, read and checked once:
-    its kind and exact data (a polytope with its proved box, or an ellipsoid)."""
-    if "terminal" in ctx.cache:
-        got: dict[str, Any] = ctx.cache["terminal"]
-        return got
-    w = ctx.certificates["tube.terminal_constraints"]["witness"]
-    kind = w.get("kind")
-    require(
-        s.terminal in ("auto", kind),
-        f'the scenario asks for terminal = "{s.terminal}", the witness is a {str(kind)[:20]} (its kind must agree)',
-    )
-    if kind == "polytope":
-        require(w.get("scale_bits") == POLYTOPE_BITS, f"a polytopic terminal set has scale_bits = {POLYTOPE_BITS}")
-        dim = (s.agents - 1) * s.n
-        F = w.get("F")
-        f = w.get("f")
-        require(isinstance(F, list) and 0 < len(F) <= MAX_TERMINAL_ROWS, "witness F is missing or too large")
-        assert isinstance(F, list)
-        require(
-            all(isinstance(r, list) and len(r) == dim and all(type(v) is int for v in r) for r in F),
-            f"witness F must be {dim} integer columns per row",
-        )
-        require(isinstance(f, list) and len(f) == len(F) and all(type(v) is int for v in f), "witness f must be integers")
-        assert isinstance(f, list)
-        bases = (w.get("box") or {}).get("bases") if isinstance(w.get("box"), dict) else None
-        require(
-            isinstance(bases, list)
-            and len(bases) == 2 * dim
-            and all(isinstance(b, list) and all(type(k) is int for k in b) for b in bases),
-            "the box bases are malformed",
-        )
-        assert isinstance(bases, list)
-        box = box_from_bases(F, f, bases)
-        require(box is not None, "the box around X_f is not proved by its bases")
-        assert box is not None
-        got = {"kind": "polytope", "F": F, "f": f, "box": [round_up(b) for b in box]}
-    elif kind == "ellipsoid":
-        P = matrix(w.get("P"), "witness P", rows=s.n, cols=s.n)
-        got = {"kind": "ellipsoid", "P": P, "alpha": rational(w, "alpha")}
-    else:
-        raise Refused("the terminal set's kind must be 'polytope' or 'ellipsoid'")
-    ctx.cache["terminal"] = got
+    its kind's rules (:mod:`certify.trusted.tube.terminals`) and its exact data."""
+    if "terminal" not in ctx.cache:
+        w = ctx.certificates["tube.terminal_constraints"]["witness"]
+        rules = terminal_rules(s, w.get("kind"))
+        ctx.cache["terminal"] = (rules, rules.read(s, w))
+    got: tuple[TerminalRules, dict[str, Any]] = ctx.cache["terminal"]
     return got
 
 
-def _row_witnesses(raw: Any, count: int, rows: int, dim: int) -> list[dict[int, Fraction] | list[int]]:
-    """Per-row witnesses: multipliers {"y": {row: rational}} or an LP basis {"basis": [rows]}."""
-    require(isinstance(raw, list) and len(raw) == count, f"{count} row witnesses are needed")
-    assert isinstance(raw, list)
-    out: list[dict[int, Fraction] | list[int]] = []
-    for d in raw:
-        require(isinstance(d, dict) and len(d) == 1 and ("y" in d or "basis" in d), "a row witness is malformed")
-        if "basis" in d:
-            basis = d["basis"]
-            require(
-                isinstance(basis, list) and len(basis) == dim and all(type(k) is int and 0 <= k < rows for k in basis),
-                "a basis is malformed",
-            )
-            out.append(list(basis))
-            continue
-        y = d["y"]
-        require(isinstance(y, dict) and len(y) <= dim + 1, "a multiplier vector is malformed")
-        parsed: dict[int, Fraction] = {}
-        for k, v in y.items():
-            require(isinstance(k, str) and k.isdigit() and int(k) < rows, "a multiplier names no row")
-            parsed[int(k)] = rational({"v": v}, "v")
-        out.append(parsed)
-    return out
-
-
-def _all_proved(gaps: list[Fraction | None], what: str) -> None:
-    for i, g in enumerate(gaps):
-        require(g is not None and g >= 0, f"{what} {i}: the witness does not prove the bound")
-
-
 def _v_terminal_constraints(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    tm = _model(s, ctx)
-    term = _terminal(s, ctx)
-    uN = tm.tightened_bounds(s.horizon)
-    if term["kind"] == "ellipsoid":
-        amax = ellipsoid_alpha_max(s, tm.K, term["P"], uN)
-        require(
-            term["alpha"] > 0 and amax is not None and term["alpha"] <= amax, "α‖L_j‖²k_rP⁻¹k_rᵀ > ū_{N,j,r}² for some row"
-        )
-        return Verified("α‖L_j‖²k_rP⁻¹k_rᵀ ≤ ū_{N,j,r}² for every agent and input row, exactly")
-    F, f = term["F"], term["f"]
-    gcd, den = integer_rows(tm.G * tm.C_D)
-    wits = _row_witnesses(c["witness"].get("rows"), len(gcd), len(F), len(F[0]))
-    _all_proved(row_gaps(F, f, term["box"], gcd, den, uN, wits), "input row")
-    return Verified(f"{len(gcd)} input rows bounded over X_f (safe bounds with a proved box, or exact bases)")
+    rules, term = _terminal(s, ctx)
+    return rules.constraints(s, _model(s, ctx), term, c)
+
+
+def _same_kind(w: dict[str, Any], term: dict[str, Any]) -> None:
+    require(w.get("kind") == term["kind"], "the kind differs from tube.terminal_constraints'")
 
 
 def _v_terminal_invariance(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    tm = _model(s, ctx)
-    term = _terminal(s, ctx)
-    w = c["witness"]
-    require(w.get("kind") == term["kind"], "the kind differs from tube.terminal_constraints'")
-    if term["kind"] == "ellipsoid":
-        P = matrix(w.get("P"), "witness P", rows=s.n, cols=s.n)
-        require(term["P"] == P and rational(w, "alpha") == term["alpha"], "P or α differs from tube.terminal_constraints'")
-        rho = rational(w, "rho")
-        lo, hi = enclosure(s, w, ctx)
-        require(modal_contraction_holds(s.A, s.B, tm.K, P, rho, lo, hi), "S(λ_lo) ⪰ 0, S(λ_hi) ⪰ 0, P ≻ 0, 0 < ρ < 1 fail")
-        amin = ellipsoid_alpha_min(s, P, rho)
-        require(amin <= term["alpha"], "ρ^{2N}σ_W² > (1 − ρ)²α")
-        return Verified(
-            "V(Φz) ≤ ρ²V(z) on D (exact inertia at λ_lo, λ_hi) and ρ^{2N}σ_W² ≤ (1 − ρ)²α", 1 - amin / term["alpha"]
-        )
-    F, f = term["F"], term["f"]
-    wits = _row_witnesses(w.get("rows"), len(F), len(F), len(F[0]))
-    images, den, sup = tm.invariance_rows(F)
-    betas = [Fraction(f[i]) - sup[i] for i in range(len(F))]
-    _all_proved(row_gaps(F, f, term["box"], images, den, betas, wits), "row")
-    return Verified(f"{len(F)} rows: max F_iΦ_D z ≤ f_i − h_W((F_iΦ_D^N T)ᵀ) over X_f (safe bounds, proved box)")
+    rules, term = _terminal(s, ctx)
+    _same_kind(c["witness"], term)
+    return rules.invariance(s, _model(s, ctx), term, c["witness"], ctx)
 
 
 def _nonempty_margin(s: Scenario, c: dict[str, Any], ctx: Context) -> Fraction:
-    tm = _model(s, ctx)
-    term = _terminal(s, ctx)
-    w = c["witness"]
-    require(w.get("kind") == term["kind"], "the kind differs from tube.terminal_constraints'")
-    if term["kind"] == "polytope":
-        margin = tm.interior_radius(term["F"], term["f"])
-        require(rational(w, "margin") == margin, "the interior radius differs from min_i f_i/‖F_i T‖₁")
-        return margin
-    r2 = term["alpha"] / (s.agents * sum((abs(v) for row in term["P"] for v in row), Fraction(0)))
-    require(rational(w, "margin_sq") == r2, "the stored radius² differs from α/(M·Σ|P_cd|)")
-    return sqrt_lower(r2) if r2 > 0 else r2
+    rules, term = _terminal(s, ctx)
+    _same_kind(c["witness"], term)
+    return rules.interior_radius(s, _model(s, ctx), term, c["witness"])
 
 
 def _v_terminal_nonempty(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
@@ -263,7 +152,7 @@ def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     ctx.passed("tube.tightened_inputs")
     ctx.passed("tube.terminal_constraints")
     tm = _model(s, ctx)
-    term = _terminal(s, ctx)
+    rules, term = _terminal(s, ctx)
     N, M, m = s.horizon, s.agents, s.m
     # the plan is rounded from floats to ≤ 15 significant digits over a power of ten, so no
     # entry needs more than PLAN_CHARS characters; longer ones could only make the exact
@@ -273,45 +162,22 @@ def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     xs, us = simulate_plan(s, tm.K, plan)
     slack = input_slack(s, us, tm.tightened_bounds)
     require(slack >= 0, "an input bound of Problem 2 fails along the plan")
-    d = disagreement_part(xs[N])
-    if term["kind"] == "polytope":
-        z = [v for row in d[:-1] for v in row]
-        require(rows_hold(term["F"], term["f"], z), "x(N) leaves X_f")
-    else:
-        P = term["P"]
-        V = sum((row[a] * P[a][b] * row[b] for row in d for a in range(s.n) for b in range(s.n)), Fraction(0))
-        require(term["alpha"] >= V, "V(Πx(N)) > α")
+    require(rules.holds_at(s, term, disagreement_part(xs[N])), "x(N) leaves X_f")
     return Verified("the rational plan, simulated exactly from x0, keeps every input bound and ends in X_f", slack)
 
 
 def _f_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     tm = _model(s, ctx)
-    term = _terminal(s, ctx)
+    rules, term = _terminal(s, ctx)
     require(s.horizon * s.agents * s.m <= 400, "the exact LP of this size is not rebuilt")
-    if term["kind"] == "polytope":
-        require(len(term["F"]) <= 4000, "the exact LP of this size is not rebuilt")
-        F, f = [[Fraction(v) for v in r] for r in term["F"]], [Fraction(v) for v in term["f"]]
-    else:  # an ellipsoid: Problem 2 with a polytope that contains it in its place is infeasible
-        outer = c["witness"].get("outer")
-        require(isinstance(outer, dict), "an ellipsoidal terminal set needs the outer polytope (witness outer)")
-        assert isinstance(outer, dict)
-        dirs = outer.get("directions")
-        require(isinstance(dirs, list) and 0 < len(dirs) <= 64, "witness outer.directions must be 1 to 64 directions")
-        assert isinstance(dirs, list)
-        W = [rational_list(w, "witness outer.directions", length=s.agents * s.n) for w in dirs]
-        H = rational_list(outer.get("bounds"), "witness outer.bounds", length=len(W))
-        rows = ellipsoid_outer_rows(s.agents, term["P"], term["alpha"], W, H)
-        require(not isinstance(rows, str), f"the outer polytope does not contain X_f: {rows}")
-        assert not isinstance(rows, str)
-        F, f = rows
+    F, f = rules.outer_rows(s, term, c["witness"])
     A, b = initial_lp(tm, F, f)
     try:
         far = dual_from_json(c["witness"].get("farkas"), len(A))
     except ValueError as exc:
         raise Refused(f"the Farkas certificate is malformed ({exc})") from None
     require(verify_dual(A, b, [Fraction(0)] * len(A[0]), far) and far.bound < 0, "the Farkas certificate does not verify")
-    how = "" if term["kind"] == "polytope" else " (even with X_f enlarged to a polytope that contains it)"
-    return Verified(f"y ≥ 0, Aᵀy = 0, bᵀy < 0: Problem 2 is infeasible at x0{how}")
+    return Verified(f"y ≥ 0, Aᵀy = 0, bᵀy < 0: Problem 2 is infeasible at x0{rules.enlarged}")
 
 
 # ---------------------------------------------------------------- recursive feasibility, disagreement
