@@ -75,6 +75,12 @@ def _dmpc(s: Scenario, gain: GainResult, enc: SpectralEnclosure, say: Say) -> Dm
     return certify_dmpc(s, enc, progress=say)
 
 
+def _corrected(s: Scenario, gain: GainResult, enc: SpectralEnclosure, say: Say) -> DmpcResult:
+    from certify.dmpc import certify_dmpc_corrected
+
+    return certify_dmpc_corrected(s, enc, progress=say)
+
+
 def _tube_sim(result: RunResult, **kw: Any) -> dict[str, Any]:
     from certify.crosscheck import tube_crosscheck
 
@@ -99,24 +105,32 @@ _PI_NORM = "‖Πx‖₂ (state units)"
 SCHEMES: dict[str, Scheme] = {
     k.key: k
     for k in (
-        Scheme("tube", "the centralised tube MPC", _tube, _tube_sim, False, _STATE_GAP, "docs/tube.md"),
         Scheme(
-            "dmpc-thesis",
-            "the distributed MPC (the thesis' Algorithm 2)",
-            _dmpc,
-            _thesis_sim,
-            True,
-            _PI_NORM,
-            "docs/dmpc.md",
+            key="tube",
+            title="the centralised tube MPC",
+            certify=_tube,
+            crosscheck=_tube_sim,
+            dask=False,
+            disagreement=_STATE_GAP,
+            docs="docs/certificates.md",
         ),
         Scheme(
-            "dmpc-corrected",
-            "the distributed MPC (corrected: reference tracking)",
-            _dmpc,
-            _corrected_sim,
-            False,
-            _PI_NORM,
-            "docs/dmpc.md",
+            key="dmpc-thesis",
+            title="the distributed MPC (the thesis' Algorithm 2)",
+            certify=_dmpc,
+            crosscheck=_thesis_sim,
+            dask=True,
+            disagreement=_PI_NORM,
+            docs="docs/dmpc.md",
+        ),
+        Scheme(
+            key="dmpc-corrected",
+            title="the distributed MPC (corrected: reference tracking)",
+            certify=_corrected,
+            crosscheck=_corrected_sim,
+            dask=True,
+            disagreement=_PI_NORM,
+            docs="docs/dmpc.md",
         ),
     )
 }

@@ -179,23 +179,11 @@ def terminal_projection(witness: dict[str, Any], M: int, n: int, title: str) -> 
     support √(α(1 − 1/M)·dᵀ[P⁻¹]d)."""
     if n < 2:
         return ""
-    kind = witness.get("kind")
-    if kind == "polytope" and witness.get("F"):
-        from sets import HPolytope
+    from certify.tube.terminals import KINDS
 
-        scale = 2.0 ** int(witness.get("scale_bits", 0))
-        A = np.array(witness["F"], dtype=float) / scale
-        b = np.array(witness["f"], dtype=float) / scale
-        P = HPolytope(A, b).project_2d(0, 1, directions=96)
-        if len(P) < 3:
-            return ""
-    elif kind == "ellipsoid" and witness.get("P"):
-        Pm = np.array([[_q(v) for v in r] for r in witness["P"]])
-        C = (1 - 1 / M) * _q(witness["alpha"]) * np.linalg.inv(Pm)[:2, :2]
-        w, U = np.linalg.eigh((C + C.T) / 2)
-        t = np.linspace(0, 2 * np.pi, 200)
-        P = (U @ (np.sqrt(np.maximum(w, 0))[:, None] * np.vstack([np.cos(t), np.sin(t)]))).T
-    else:
+    kind = KINDS.get(str(witness.get("kind")))
+    P = kind.outline(witness, M) if kind is not None else None
+    if P is None or len(P) < 3:
         return ""
     ang = np.arctan2(P[:, 1] - P[:, 1].mean(), P[:, 0] - P[:, 0].mean())
     P = P[np.argsort(ang)]

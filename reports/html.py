@@ -62,6 +62,18 @@ def _checked_float(v: Any) -> float | None:
         return None
 
 
+def _disagreement_label(s: dict[str, Any]) -> str:
+    """What the scheme's simulations plot as the disagreement (its registry entry)."""
+    from certify.kinds import scheme_of
+    from certify.trusted.core.errors import MascertError
+    from certify.trusted.core.scenario import scenario_from_dict
+
+    try:
+        return scheme_of(scenario_from_dict(s)).disagreement
+    except MascertError:
+        return "disagreement (state units)"
+
+
 def _claims(s: dict[str, Any]) -> dict[str, str]:
     """What each certificate claims, from the catalogue of the bundle's scenario (never the
     bundle's own statement text); empty when the stored scenario does not validate."""
@@ -173,19 +185,11 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
             {**inv, **tw}, M, n, f"Terminal set X_f ({tw['kind']}) projected on agent 1"
         )
         info = term.get("info", {}) if term else {}
-        if tw["kind"] == "polytope":
-            notes.append(
-                f"Terminal set X_f: a polytope of {len(tw['F'])} inequalities in disagreement coordinates "
-                f"(dimension {(M - 1) * n}), found by a float Gilbert–Tan search to step {info.get('index', '—')} and proved "
-                "row by row; the figure shows its projection on agent 1's deviation from the average state."
-            )
-        else:
-            notes.append(
-                f"Terminal set X_f: the ellipsoid V(Πx) ≤ α with α = {float(Fraction(tw['alpha'])):.4g} and a common "
-                f"contraction ρ = {info.get('rho', float('nan')):.4g} of the disagreement modes; (ii) leaves "
-                f"{info.get('room', float('nan')):.3g}× the disturbance's share of α; the figure shows its projection on "
-                "agent 1's deviation from the average state."
-            )
+        from certify.tube.terminals import KINDS
+
+        kind = KINDS.get(str(tw["kind"]))
+        if kind is not None:
+            notes.append(kind.report_note(tw, info, M, n))
     db = by.get("tube.disagreement_bound")
     if db:
         beta = _checked_float((db.get("witness") or {}).get("beta"))  # the witness is re-derived; info is not
@@ -212,7 +216,7 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
     if cc.get("ran"):
         u_box: list[float] | None = [float(Fraction(v)) for v in s["bounds"]["u_inf"]] if s["bounds"].get("u_inf") else None
         for name, fam in cc.get("families", {}).items():
-            label = "‖Πx‖₂ (state units)" if s["protocol"] == "dmpc" else "max_(a,b) ‖x_a − x_b‖∞ (state units)"
+            label = _disagreement_label(s)
             sims.append((name, figures.simulation(fam, M, u_box, fam.get("disagreement_bound"), name, label)))
     fig["sims"] = sims
     fig["timings"] = figures.timings(b["certificates"])

@@ -16,7 +16,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("certify", "sets", "protocols", "reports")
 KINDS = {"tube", "dmpc", "thesis", "corrected", "polytope", "ellipsoid", "auto"}
-REGISTRIES = {"certify/trusted/kinds.py", "certify/kinds.py"}
+REGISTRIES = {
+    "certify/trusted/kinds.py",
+    "certify/kinds.py",
+    "certify/trusted/tube/terminals.py",
+    "certify/tube/terminals.py",
+}
 
 
 def _names(node: ast.expr) -> set[str]:

@@ -76,3 +76,22 @@ def test_the_producer_and_checker_registries_know_the_same_kinds() -> None:
         ids = {e.id for e in (*rules.entries, *rules.audit_before, *rules.audit_after)}
         assert ids <= set(rules.rules) | {"gain.as_published"}, f"{key}: a catalogue line has no checker rule"
         assert not set(rules.rules) & set(COMMON), f"{key}: a rule is defined twice"
+
+
+def test_every_scheme_names_its_docs_and_the_dask_option_is_the_distributed_schemes() -> None:
+    from certify.kinds import SCHEMES
+
+    root = Path(__file__).parent.parent
+    assert all((root / k.docs).is_file() for k in SCHEMES.values())
+    assert {k.key for k in SCHEMES.values() if k.dask} == {"dmpc-thesis", "dmpc-corrected"}
+
+
+def test_the_reader_accepts_exactly_the_registered_kinds() -> None:
+    """The scenario reader (below every room) lists the names; the registries define them."""
+    from certify.kinds import SCHEMES
+    from certify.trusted.core.scenario import DMPC_VARIANTS, TERMINAL_KINDS
+    from certify.trusted.tube.terminals import AUTO, TERMINALS
+    from certify.tube.terminals import KINDS
+
+    assert TERMINAL_KINDS == (AUTO, *TERMINALS) and set(KINDS) == set(TERMINALS)
+    assert {f"dmpc-{v}" for v in DMPC_VARIANTS} | {"tube"} == set(SCHEMES)

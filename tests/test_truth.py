@@ -395,3 +395,20 @@ def test_the_relabel_law_compares_pass_margins_and_not_the_refutation_found(monk
     fz._relational({}, {}, "relabel", margins=True)  # the FAIL margin may move
     with pytest.raises(fz.PropertyViolationError, match="margin of b"):
         fz._relational({}, {}, "relabel", margins=True)
+
+
+def test_the_corrected_variant_with_the_audit_carries_the_catalogues_audit_finding():
+    """audit = "thesis" lists dmpc.terminal_set.as_published for both variants; the
+    corrected variant's producers emitted none before the registry (the run stopped on an
+    assertion), now the finding is there and the bundle re-checks."""
+    import json
+
+    from certify.bundle import make_bundle
+    from certify.trusted.checker import check_bundle
+
+    text = 'audit = "thesis"\n' + example_text("dmpc5_designed")
+    r = run_certificates(loads_scenario(text))
+    ids = [c.id for c in r.certificates]
+    assert ids[-1] == "dmpc.terminal_set.as_published" and "dmpc.convergence" in ids
+    b = json.loads(json.dumps(make_bundle(r, crosscheck={"ran": False, "reason": "t"}, command="t")))
+    assert [f for f in check_bundle(b) if not f.ok] == []

@@ -1,5 +1,5 @@
 """Certificates of the distributed MPC with assumed neighbour trajectories (thesis Chapter 3)."""
 
-from certify.dmpc.certificates import DmpcResult, certify_dmpc
+from certify.dmpc.certificates import DmpcResult, certify_dmpc, certify_dmpc_corrected
 
-__all__ = ["DmpcResult", "certify_dmpc"]
+__all__ = ["DmpcResult", "certify_dmpc", "certify_dmpc_corrected"]

@@ -60,7 +60,7 @@ from certify.trusted.dmpc.model import (
     tightening_margins,
 )
 
-__all__ = ["DmpcResult", "certify_dmpc", "MAX_REFUTATION_DIM", "K1_MARGIN"]
+__all__ = ["DmpcResult", "certify_dmpc", "certify_dmpc_corrected", "MAX_REFUTATION_DIM", "K1_MARGIN"]
 
 MAX_REFUTATION_DIM = 240
 """Largest (M−1)·n for which a failed endpoint check is refuted on D exactly."""
@@ -634,10 +634,19 @@ def certify_terminal_set_as_published(s: Scenario) -> Certificate:
 # ----------------------------------------------------------------- all of them
 
 
-def _certify_corrected(
-    s: Scenario, certs: list[Certificate], bmax2: Fraction | None, say: Callable[[str], None]
-) -> DmpcResult:
-    """The corrected variant's certificates after the shared four (docs/theory.md §6.5)."""
+def _shared(s: Scenario, enc: SpectralEnclosure, say: Callable[[str], None]) -> tuple[list[Certificate], Fraction | None]:
+    """The four certificates both variants begin with."""
+    say("dmpc: S2, modes, terminal admissibility")
+    certs = [certify_s2_lyapunov(s), certify_mode_decrease(s, enc)]
+    adm, bmax2 = certify_terminal_admissible(s)
+    certs.append(adm)
+    certs.append(certify_inverse_optimality(s, enc))
+    return certs, bmax2
+
+
+def certify_dmpc_corrected(s: Scenario, enc: SpectralEnclosure, *, progress: Any = None) -> DmpcResult:
+    """The corrected variant's certificates (docs/theory.md §6.5), with the audit finding
+    on the thesis' terminal set when ``audit``."""
     from certify.dmpc.corrected import (
         certify_convergence,
         certify_initial_corrected,
@@ -646,6 +655,8 @@ def _certify_corrected(
     )
     from certify.trusted.dmpc.corrected import reference
 
+    say = progress or (lambda _m: None)
+    certs, bmax2 = _shared(s, enc, say)
     say("dmpc: the reference trajectory (exact)")
     ref = reference(s)
     certs.append(certify_reference(s, ref))
@@ -656,21 +667,16 @@ def _certify_corrected(
     certs.append(certify_recursive_corrected(statuses))
     statuses["dmpc.recursive_feasibility"] = certs[-1].status
     certs.append(certify_convergence(statuses, init, plans))
+    if s.audit:
+        certs.append(certify_terminal_set_as_published(s))
     return DmpcResult(tuple(certs), plans, bmax2)
 
 
 def certify_dmpc(s: Scenario, enc: SpectralEnclosure, *, progress: Any = None) -> DmpcResult:
-    """Every dmpc.* certificate of docs/theory.md §6 (and the audit findings with ``audit``)."""
+    """The thesis' variant's dmpc.* certificates (docs/theory.md §6), and the audit
+    findings with ``audit``."""
     say = progress or (lambda _m: None)
-    certs: list[Certificate] = []
-    say("dmpc: S2, modes, terminal admissibility")
-    certs.append(certify_s2_lyapunov(s))
-    certs.append(certify_mode_decrease(s, enc))
-    adm, bmax2 = certify_terminal_admissible(s)
-    certs.append(adm)
-    certs.append(certify_inverse_optimality(s, enc))
-    if s.variant == "corrected":
-        return _certify_corrected(s, certs, bmax2, say)
+    certs, bmax2 = _shared(s, enc, say)
     say("dmpc: tightened local input sets")
     certs.append(certify_tightened_inputs(s))
     say("dmpc: local problems at k = 0 and k = 1")

@@ -118,6 +118,15 @@ class TerminalKind:
         """The simulator's terminal data (float)."""
         raise NotImplementedError
 
+    def outline(self, witness: dict[str, Any], M: int) -> np.ndarray | None:
+        """Points outlining the set's projection on agent 1's first two disagreement
+        coordinates, from a bundle's witness (for the report's figure; None if absent)."""
+        raise NotImplementedError
+
+    def report_note(self, witness: dict[str, Any], info: dict[str, Any], M: int, n: int) -> str:
+        """The report's sentence on the set."""
+        raise NotImplementedError
+
 
 class PolytopeKind(TerminalKind):
     """X_f = {z : Fz ≤ f}: the maximal admissible set of the tightened problem by the
@@ -185,6 +194,23 @@ class PolytopeKind(TerminalKind):
             "f": np.asarray(data["f"], dtype=np.float64) / data["scale"],
             "T": np.array(mat_to_rows(tm.T), dtype=float),
         }
+
+    def outline(self, witness: dict[str, Any], M: int) -> np.ndarray | None:
+        from sets import HPolytope
+
+        if not witness.get("F"):
+            return None
+        scale = 2.0 ** int(witness.get("scale_bits", 0))
+        A = np.array(witness["F"], dtype=float) / scale
+        b = np.array(witness["f"], dtype=float) / scale
+        return np.asarray(HPolytope(A, b).project_2d(0, 1, directions=96))
+
+    def report_note(self, witness: dict[str, Any], info: dict[str, Any], M: int, n: int) -> str:
+        return (
+            f"Terminal set X_f: a polytope of {len(witness['F'])} inequalities in disagreement coordinates "
+            f"(dimension {(M - 1) * n}), found by a float Gilbert–Tan search to step {info.get('index', '—')} and proved "
+            "row by row; the figure shows its projection on agent 1's deviation from the average state."
+        )
 
 
 class EllipsoidKind(TerminalKind):
@@ -263,6 +289,24 @@ class EllipsoidKind(TerminalKind):
 
     def simulator_fields(self, tm: TubeModel, data: dict[str, Any]) -> dict[str, Any]:
         return {"P": np.array([[float(v) for v in r] for r in data["P"]]), "alpha": float(data["alpha"])}
+
+    def outline(self, witness: dict[str, Any], M: int) -> np.ndarray | None:
+        """The ellipse with support √(α(1 − 1/M)·dᵀ[P⁻¹]d) (the projection of V(Πx) ≤ α)."""
+        if not witness.get("P"):
+            return None
+        Pm = np.array([[float(Fraction(str(v))) for v in r] for r in witness["P"]])
+        C = (1 - 1 / M) * float(Fraction(str(witness["alpha"]))) * np.linalg.inv(Pm)[:2, :2]
+        w, U = np.linalg.eigh((C + C.T) / 2)
+        t = np.linspace(0, 2 * np.pi, 200)
+        return np.asarray((U @ (np.sqrt(np.maximum(w, 0))[:, None] * np.vstack([np.cos(t), np.sin(t)]))).T)
+
+    def report_note(self, witness: dict[str, Any], info: dict[str, Any], M: int, n: int) -> str:
+        return (
+            f"Terminal set X_f: the ellipsoid V(Πx) ≤ α with α = {float(Fraction(witness['alpha'])):.4g} and a common "
+            f"contraction ρ = {info.get('rho', float('nan')):.4g} of the disagreement modes; (ii) leaves "
+            f"{info.get('room', float('nan')):.3g}× the disturbance's share of α; the figure shows its projection on "
+            "agent 1's deviation from the average state."
+        )
 
 
 KINDS: dict[str, TerminalKind] = {k.kind: k for k in (PolytopeKind(), EllipsoidKind())}

@@ -16,7 +16,14 @@ from fractions import Fraction
 from typing import Any
 
 from certify.trusted.common.rules import enclosure
+from certify.trusted.core.errors import ScenarioError
 from certify.trusted.core.exact import Matrix, sqrt_lower
+from certify.trusted.core.limits import (
+    MAX_EXACT_TIGHTENING_STATES,
+    MAX_TUBE_PROBLEM_ENTRIES,
+    MAX_TUBE_STATES,
+    MAX_TUBE_STATES_ELLIPSOID,
+)
 from certify.trusted.core.rules import Context, Refused, Verified, matrix, rational, rational_list, require
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.tube.model import TubeModel, ellipsoid_outer_rows, integer_rows, rows_hold
@@ -29,7 +36,7 @@ from certify.trusted.tube.terminal import (
     row_gaps,
 )
 
-__all__ = ["TerminalRules", "TERMINALS", "AUTO", "MAX_TERMINAL_ROWS", "POLYTOPE_BITS", "terminal_rules"]
+__all__ = ["TerminalRules", "TERMINALS", "AUTO", "MAX_TERMINAL_ROWS", "POLYTOPE_BITS", "terminal_rules", "terminal_workload"]
 
 AUTO = "auto"
 """``mpc.terminal = "auto"``: the producers try the kinds in order; any kind is accepted."""
@@ -72,6 +79,16 @@ class TerminalRules:
         self, s: Scenario, term: dict[str, Any], w: dict[str, Any]
     ) -> tuple[list[list[Fraction]], list[Fraction]]:
         """Rows {Fz ≤ f} of a polytope that contains X_f (X_f itself for a polytope)."""
+        raise NotImplementedError
+
+    def workload(self, s: Scenario) -> None:
+        """Refuse a scenario too large for this kind's exact certificates.
+
+        Raises
+        ------
+        ScenarioError
+            naming the field whose size breaks a limit.
+        """
         raise NotImplementedError
 
 
@@ -166,6 +183,22 @@ class PolytopeRules(TerminalRules):
         require(len(term["F"]) <= 4000, "the exact LP of this size is not rebuilt")
         return [[Fraction(v) for v in r] for r in term["F"]], [Fraction(v) for v in term["f"]]
 
+    def workload(self, s: Scenario) -> None:
+        if s.agents * s.n > MAX_TUBE_STATES:
+            raise ScenarioError(
+                "graph",
+                f'protocol = "tube" with {s.agents} agents of state dimension {s.n} has {s.agents * s.n} states; '
+                f"the exact tube certificates handle at most {MAX_TUBE_STATES} "
+                f'(terminal = "ellipsoid" handles up to {MAX_TUBE_STATES_ELLIPSOID})',
+            )
+        entries = (s.horizon * s.agents * len(s.u_H)) * (s.horizon * s.agents * s.m)
+        if entries > MAX_TUBE_PROBLEM_ENTRIES:
+            raise ScenarioError(
+                "mpc.horizon",
+                f"N = {s.horizon} makes the exact initial problem {entries} entries "
+                f"(N·M·rows × N·M·m); at most {MAX_TUBE_PROBLEM_ENTRIES} are handled",
+            )
+
 
 class EllipsoidRules(TerminalRules):
     """X_f = {z : Σ_a z_aᵀPz_a ≤ α} with the modal Lyapunov matrix P (theory.md §5.3)."""
@@ -223,9 +256,35 @@ class EllipsoidRules(TerminalRules):
         assert not isinstance(rows, str)
         return rows
 
+    def workload(self, s: Scenario) -> None:
+        if s.agents * s.n > MAX_TUBE_STATES_ELLIPSOID:
+            raise ScenarioError(
+                "graph",
+                f'protocol = "tube" with {s.agents} agents of state dimension {s.n} has {s.agents * s.n} states; '
+                f'with terminal = "ellipsoid" the certificates handle at most {MAX_TUBE_STATES_ELLIPSOID}',
+            )
+        if s.agents * s.n > MAX_EXACT_TIGHTENING_STATES:
+            from certify.trusted.core.polytope import is_box
+            from certify.trusted.tube.tightening_float import not_applicable
+
+            assert s.w_H is not None and s.w_h is not None
+            why = not_applicable(s, len(s.u_H), s.horizon, box=is_box(s.w_H, s.w_h) is not None)
+            if why is not None:
+                raise ScenarioError(
+                    "graph",
+                    f"{s.agents * s.n} states are beyond the exact tightening ({MAX_EXACT_TIGHTENING_STATES}), and its "
+                    f"rigorous float bounds do not apply: {why}",
+                )
+
 
 TERMINALS: dict[str, TerminalRules] = {r.kind: r for r in (PolytopeRules(), EllipsoidRules())}
 """Every terminal-set kind the checker knows, by the name a witness gives."""
+
+
+def terminal_workload(s: Scenario) -> None:
+    """The workload limits of the kind ``mpc.terminal`` names; with ``"auto"`` those of
+    the polytope, which is tried first in small dimensions and has the lower limits."""
+    (TERMINALS["polytope"] if s.terminal == AUTO else TERMINALS[s.terminal]).workload(s)
 
 
 def terminal_rules(s: Scenario, kind: Any) -> TerminalRules:
