@@ -6,9 +6,11 @@ u = (L⊗K)(V⊗I)z, |u_i| ≤ 1/10, K designed for each graph by the modified R
 (docs/theory.md §4).  Columns: determination index, rows of the set, rows kept after exact
 redundancy removal, float search time, exact verification time (the dual witnesses of the
 stopping step and the minimality point), a tolerance-stop baseline written the usual way
-(stop when a float LP says the next step's rows are within 1e-6 of redundant), and the
+(stop when a float LP says the next step's rows are within 1e-6 of redundant), the
 index at which the `polytope` package's set equality stops the same loop (if installed;
-M ≤ 16 only).
+M ≤ 16 only), and the time of the exact loop alone (``search=False``: the exact stopping
+test at every step; M ≤ 16 only) — ``maximal_admissible_set`` runs the float Gilbert–Tan
+search first and proves its index exactly.
 
     python bench/bench_sets.py [--sizes 4,8,16,32] [--cap SECONDS] [--redundancy]
 """
@@ -143,7 +145,15 @@ def _case(m: int, redundancy: bool, q: mp.Queue) -> None:  # type: ignore[type-a
     base = _tolerance_baseline(PhiD, CD, Y)
     t4 = time.perf_counter()
     pkg = _polytope_package_baseline(PhiD, CD, Y) if m <= 16 else "skipped"
-    q.put((O.index, P.rows, kept, t1 - t0, t2 - t1, t3 - t2, base, t4 - t3, pkg, ok, O.minimality is not None))
+    # the same set by the exact loop alone (every step's stopping test exact), the engine
+    # before the float search came first: same index, rows and witnesses (tests/test_sets.py)
+    t5 = time.perf_counter()
+    exact_only = None
+    if m <= 16:
+        same = maximal_admissible_set(PhiD, CD, Y, search=False)
+        exact_only = time.perf_counter() - t5
+        assert same.index == O.index and same.polytope.rows == P.rows
+    q.put((O.index, P.rows, kept, t1 - t0, t2 - t1, t3 - t2, base, t4 - t3, pkg, ok, O.minimality is not None, exact_only))
 
 
 def main() -> None:
@@ -155,7 +165,7 @@ def main() -> None:
     ap.add_argument("--redundancy", action="store_true", help="also time exact redundancy removal")
     args = ap.parse_args()
     head = f"{'M':>3} {'dim':>4} {'index':>5} {'rows':>6} {'kept':>6} {'search s':>9} {'verify s':>9} {'redund s':>9}"
-    print(head + f" {'tol-stop':>8} {'base s':>7} {'polytope':>8}  proof")
+    print(head + f" {'tol-stop':>8} {'base s':>7} {'polytope':>8} {'exact-only s':>12}  proof")
     for m in [int(v) for v in args.sizes.split(",")]:
         q: mp.Queue = mp.Queue()  # type: ignore[type-arg]
         p = mp.Process(target=_case, args=(m, args.redundancy, q))
@@ -169,12 +179,12 @@ def main() -> None:
         if q.empty():
             print(f"{m:3d}  crashed")
             continue
-        idx, rows, kept, ts, tv, tr, base, tb, pkg, ok, minimal = q.get()
+        idx, rows, kept, ts, tv, tr, base, tb, pkg, ok, minimal, exact_only = q.get()
         kept_s = "" if kept is None else str(kept)
         tr_s = "" if kept is None else f"{tr:9.2f}"
         print(
             f"{m:3d} {2 * (m - 1):4d} {idx:5d} {rows:6d} {kept_s:>6} {ts:9.2f} {tv:9.2f} {tr_s:>9} "
-            f"{str(base):>8} {tb:7.2f} {str(pkg):>8}  "
+            f"{str(base):>8} {tb:7.2f} {str(pkg):>8} {'—' if exact_only is None else f'{exact_only:.2f}':>12}  "
             f"{'verified' if ok else 'FAILED'}{', minimal' if minimal else ''}"
         )
 

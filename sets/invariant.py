@@ -205,6 +205,7 @@ def maximal_admissible_set(
     limit: HPolytope | None = None,
     max_steps: int = 500,
     progress: Callable[[int, int], None] | None = None,
+    search: bool = True,
 ) -> AdmissibleSet:
     """The maximal admissible set O∞ = {x : CΦᵗx ∈ Y_t for all t ≥ 0} of x⁺ = Φx.
 
@@ -221,6 +222,13 @@ def maximal_admissible_set(
         It is the caller's claim; mascert's tube certificates prove it separately.
     max_steps : int
         Give up (VerificationError) beyond this index.
+    search : bool
+        For a constant Y, find the determination index first by the float Gilbert–Tan
+        search (:func:`sets.admissible_search`: warm-started float LPs, a pool of known
+        points so that a cutting step costs no LP), then prove it exactly: the exact
+        stopping test below runs from that index on, not at every step before it.  The
+        search proves nothing; if its index does not pass the exact test the loop goes
+        on exactly from there, and if it is not minimal the index is lowered exactly.
 
     Stopping rules (both sound):
 
@@ -255,6 +263,7 @@ def maximal_admissible_set(
     if not constant:
         assert limit is not None
         limit_set = maximal_admissible_set(Phi_q, C_q, limit, max_steps=max_steps)
+    start = _searched_index(Phi_q, C_q, Yt(0), max_steps) if constant and search else 0
     rows: list[list[Fraction]] = []
     rhs: list[Fraction] = []
     step_slices: list[tuple[int, int]] = []
@@ -267,10 +276,12 @@ def maximal_admissible_set(
         step_slices.append((len(rows), len(rows) + len(r)))
         rows += r
         rhs += b
-        P = HPolytope(rows, rhs, dim=n)
         if progress:
             progress(t, len(rows))
         CPt = CPt * Phi_f
+        if constant and t < start:
+            continue  # the float search says the set is not determined before ``start``
+        P = HPolytope(rows, rhs, dim=n)
         if constant:
             nr, nb = _step_rows(CPt, Yt(t + 1))
             w = _implied(P, nr, nb)
@@ -321,10 +332,36 @@ def maximal_admissible_set(
         if index > 0:
             lo, hi = step_slices[index]
             minimality = _violator(HPolytope(rows[:lo], rhs[:lo], dim=n), rows[lo:hi], rhs[lo:hi])
+        if constant and minimality is None and index > 0 and start > 0:
+            assert isinstance(Yc, HPolytope)
+            return _lowered(Phi_q, C_q, Yc, index, max_steps, progress)
         cut = step_slices[index][1]
         P = HPolytope(rows[:cut], rhs[:cut], dim=n)
         return AdmissibleSet(P, index, implied, minimality, method, limit_set)
     raise VerificationError(f"no proof of finite determination within {max_steps} steps")
+
+
+def _searched_index(Phi: Mat, C: Mat, Y: HPolytope, max_steps: int) -> int:
+    """The determination index the float Gilbert–Tan search finds for the constant Y, or
+    0 (start the exact loop at the beginning) when the search does not end by redundancy."""
+    import numpy as np
+
+    from sets.admissible_search import admissible_search
+
+    G = np.array([[float(v) for v in r] for r in Y.H])
+    g = np.array([float(v) for v in Y.h])
+    out = G @ np.array([[float(v) for v in r] for r in C])
+    found = admissible_search(np.array([[float(v) for v in r] for r in Phi]), out, lambda _j: g, max_steps=max_steps)
+    return found.index if found.stopped == "redundant" else 0
+
+
+def _lowered(
+    Phi: Mat, C: Mat, Y: HPolytope, index: int, max_steps: int, progress: Callable[[int, int], None] | None
+) -> AdmissibleSet:
+    """The exact loop from the start, when the searched index proved to be an upper bound
+    that no exact point shows minimal (rare: a float cut of a step that is exactly
+    redundant)."""
+    return maximal_admissible_set(Phi, C, Y, max_steps=min(max_steps, index), progress=progress, search=False)
 
 
 def reach_support_sum(maps: Sequence[Sequence[Sequence[Any]]], W: ConvexSet, d: Sequence[Any]) -> Fraction:

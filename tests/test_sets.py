@@ -4,7 +4,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, note
+from hypothesis import assume, given, note, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
@@ -367,3 +367,21 @@ def test_lazy_sets_concretize_to_the_same_support():
         assert P.support(d) == S.support(d)
     with pytest.raises(SetError):
         Ellipsoid([0, 0], [[1, 0], [0, 1]]).concretize()
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(2, 3), st.lists(st.integers(-6, 6), min_size=9, max_size=9), st.integers(8, 14))
+def test_the_float_search_first_changes_nothing_the_exact_loop_proves(n, entries, den):
+    """maximal_admissible_set finds the index by the float Gilbert–Tan search, then proves
+    it exactly: the result equals the exact loop's from the start (index, rows, the
+    implied rows' witnesses and the minimality point), and it re-verifies."""
+    Phi = [[F(entries[i * n + j], den) for j in range(n)] for i in range(n)]
+    rho = max(abs(np.linalg.eigvals(np.array(Phi, dtype=float))))
+    assume(rho < 0.95)
+    C = [[1] + [0] * (n - 1), [0, 1] + [0] * (n - 2)]
+    Y = HPolytope([[1, 0], [-1, 0], [0, 1], [0, -1]], [1, 2, 1, 1])
+    fast = maximal_admissible_set(Phi, C, Y)
+    slow = maximal_admissible_set(Phi, C, Y, search=False)
+    assert fast.index == slow.index and fast.polytope.H == slow.polytope.H and fast.polytope.h == slow.polytope.h
+    assert [(r.step, r.row, r.witness) for r in fast.implied] == [(r.step, r.row, r.witness) for r in slow.implied]
+    assert fast.minimality == slow.minimality and fast.verify()
