@@ -93,5 +93,5 @@ def test_the_reader_accepts_exactly_the_registered_kinds() -> None:
     from certify.trusted.tube.terminals import AUTO, TERMINALS
     from certify.tube.terminals import KINDS
 
-    assert TERMINAL_KINDS == (AUTO, *TERMINALS) and set(KINDS) == set(TERMINALS)
+    assert (AUTO, *TERMINALS) == TERMINAL_KINDS and set(KINDS) == set(TERMINALS)
     assert {f"dmpc-{v}" for v in DMPC_VARIANTS} | {"tube"} == set(SCHEMES)
