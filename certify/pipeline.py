@@ -1,4 +1,4 @@
-"""scenario → design → analysis → certificates: the one place that decides what a run certifies.
+"""scenario → graph analysis → design → certificates: the one place that decides what a run certifies.
 
 The list of certificates is the scenario's catalogue (:mod:`certify.trusted.catalogue`):
 the run emits exactly those ids, in that order, with the catalogue's ``required`` flags

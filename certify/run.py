@@ -1,4 +1,4 @@
-"""One orchestration: scenario → design → analysis → certificates → crosscheck → bundle.
+"""One orchestration: scenario → graph analysis → design → certificates → crosscheck → bundle.
 
 The command line (``certify run``), the Python interface (:func:`certify.certify`), the
 property campaigns and the sweep all run a scenario through :func:`execute`; only what
@@ -39,7 +39,7 @@ def execute(
     dask: str | None = None,
     workers: int = 2,
 ) -> Run:
-    """scenario → design → analysis → certificates → crosscheck → bundle: the one
+    """scenario → graph analysis → design → certificates → crosscheck → bundle: the one
     orchestration the command line, the Python interface, the campaigns and the sweep use.
 
     Parameters

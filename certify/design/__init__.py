@@ -1,6 +1,7 @@
 """The design stage: between reading a scenario and certifying it.
 
-``scenario → design → analysis → certificates → crosscheck → bundle → report``.  Reading a
+``scenario → graph analysis → design → certificates → crosscheck → bundle → report`` (the
+design uses the Laplacian's proved spectral enclosure, which graph.spectrum reports).  Reading a
 file (:mod:`certify.input.scenario`) validates it and never runs a solver; a scenario
 that asks the tool for its gain arrives here as a :class:`~certify.input.scenario.Draft`
 and leaves as a complete :class:`~certify.trusted.core.scenario.Scenario` whose canonical form
