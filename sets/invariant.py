@@ -333,8 +333,14 @@ def maximal_admissible_set(
             lo, hi = step_slices[index]
             minimality = _violator(HPolytope(rows[:lo], rhs[:lo], dim=n), rows[lo:hi], rhs[lo:hi])
         if constant and minimality is None and index > 0 and start > 0:
-            assert isinstance(Yc, HPolytope)
-            return _lowered(Phi_q, C_q, Yc, index, max_steps, progress)
+            # no exact point shows the searched index minimal: if the rows before it already
+            # imply its step's rows, the exact loop stops earlier, so run it from the start
+            # (O_t = O∞ for some t < index would make the step-index rows implied by
+            # O_{index−1}; when they are not, the index is the one the exact loop finds)
+            lo, hi = step_slices[index]
+            if _implied(HPolytope(rows[:lo], rhs[:lo], dim=n), rows[lo:hi], rhs[lo:hi]) is not None:
+                assert isinstance(Yc, HPolytope)
+                return _lowered(Phi_q, C_q, Yc, index, max_steps, progress)
         cut = step_slices[index][1]
         P = HPolytope(rows[:cut], rhs[:cut], dim=n)
         return AdmissibleSet(P, index, implied, minimality, method, limit_set)
