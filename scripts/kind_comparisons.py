@@ -17,6 +17,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("certify", "sets", "protocols", "reports")
 KINDS = {"tube", "dmpc", "thesis", "corrected", "polytope", "ellipsoid", "auto"}
 REGISTRIES = {
+    "certify/trusted/core/forms.py",
     "certify/trusted/kinds.py",
     "certify/kinds.py",
     "certify/trusted/tube/terminals.py",

@@ -89,9 +89,12 @@ def test_every_scheme_names_its_docs_and_the_dask_option_is_the_distributed_sche
 def test_the_reader_accepts_exactly_the_registered_kinds() -> None:
     """The scenario reader (below every room) lists the names; the registries define them."""
     from certify.kinds import SCHEMES
-    from certify.trusted.core.scenario import DMPC_VARIANTS, TERMINAL_KINDS
+    from certify.trusted.core.forms import FORMS
+    from certify.trusted.core.scenario import TERMINAL_KINDS
+    from certify.trusted.kinds import SCHEMES as CHECKED
     from certify.trusted.tube.terminals import AUTO, TERMINALS
     from certify.tube.terminals import KINDS
 
     assert (AUTO, *TERMINALS) == TERMINAL_KINDS and set(KINDS) == set(TERMINALS)
-    assert {f"dmpc-{v}" for v in DMPC_VARIANTS} | {"tube"} == set(SCHEMES)
+    assert [f.key for f in FORMS] == list(SCHEMES) == list(CHECKED)
+    assert all(f.key == (f.protocol if f.section is None else f"{f.protocol}-{f.variant}") for f in FORMS)

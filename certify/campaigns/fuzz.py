@@ -40,6 +40,7 @@ from hypothesis.errors import Flaky, HypothesisException
 
 from certify.campaigns.strategies import scenario_documents
 from certify.input.scenario import Scenario, scenario_from_dict, scenario_to_toml
+from certify.trusted.core.forms import form_of
 
 __all__ = ["PROPERTIES", "CampaignResult", "run_campaign", "fuzz"]
 
@@ -144,8 +145,9 @@ def transform_coordinates(doc: dict[str, Any], perm: list[int], signs: list[int]
             for j in range(n):
                 newK[r][perm[j]] = format_rational(signs[j] * f(row[j]))
         d["design"]["K"] = newK
-    if "dmpc" in doc:
-        d["dmpc"]["S2"] = sim(doc["dmpc"]["S2"])
+    section = form_of(doc).section  # the scheme's own section holds its S2
+    if section is not None:
+        d[section]["S2"] = sim(doc[section]["S2"])
     w = doc.get("bounds", {}).get("w_inf")
     if isinstance(w, list):
         d["bounds"]["w_inf"] = [w[perm.index(i)] for i in range(n)]
@@ -264,7 +266,7 @@ PROPERTIES: dict[str, tuple[Callable[..., Any], tuple[str, ...]]] = {
 
 def _strategy(prop: str, protocol: str, n: int) -> st.SearchStrategy[Any]:
     docs = scenario_documents(protocol, n=n, steps=15, variant="any")
-    if protocol == "tube":
+    if form_of({"protocol": protocol}).disturbed:
         docs = docs.map(lambda d: {**d, "simulation": {**d["simulation"], "disturbances": ["vertex", "adversarial"]}})
     if prop == "relabel":
         return docs.flatmap(lambda d: st.tuples(st.just(d), st.permutations(range(d["graph"]["agents"])).map(list)))

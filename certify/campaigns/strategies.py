@@ -36,6 +36,7 @@ from hypothesis import strategies as st
 
 from certify.input.scenario import Scenario, scenario_from_dict
 from certify.trusted.core.exact import Matrix, format_rational, from_rows
+from certify.trusted.core.forms import FORMS, form_named
 from certify.trusted.core.proofs import is_controllable
 
 __all__ = [
@@ -163,60 +164,93 @@ def scenario_documents(
     M = len(L)
     edges = [[a + 1, b + 1] for a, b in sorted(g.edges())]
     doc: dict[str, Any] = {"name": "generated", "protocol": protocol, "graph": {"edges": edges, "agents": M}}
-    if protocol == "tube":
-        kind = draw(st.sampled_from(kinds or ("stable", "marginal", "unstable")))
-        A, B = draw(systems(n=n, m=1, kind=kind))
-        doc["description"] = f"generated: {kind} agents, {M} on a graph with {len(edges)} links"
-        doc["agents"] = {"A": _mat(A), "B": _mat(B)}
-        doc["bounds"] = {
-            "u_inf": format_rational(draw(st.sampled_from((Fraction(1, 5), Fraction(1, 10), Fraction(1, 2))))),
-            "w_inf": format_rational(
-                draw(
-                    st.sampled_from(
-                        (Fraction(1, 1000), Fraction(1, 500), Fraction(3, 1000), Fraction(1, 100), Fraction(1, 40))
-                    )
-                )
-            ),
-        }
-        doc["design"] = {
-            "Q": _mat(from_rows([[int(i == j) for j in range(n)] for i in range(n)])),
-            "R": [["1"]],
-            "epsilon": "1/1000",
-        }
-        doc["mpc"] = {"horizon": draw(st.integers(3, 8))}
-        doc["simulation"] = {"steps": steps, "seed": draw(st.integers(0, 3))}
-    elif protocol == "dmpc":
-        A, B = draw(systems(n=n, m=1, kind="semistable"))
-        a = draw(st.sampled_from((Fraction(0), Fraction(1, 2), Fraction(1))))
-        Af = np.array([[float(v) for v in r] for r in A])
-        A2 = [[sum((A[i][k] * A[k][j] for k in range(n)), Fraction(0)) for j in range(n)] for i in range(n)]
-        S2 = [[Fraction(int(i == j)) + a * A2[i][j] for j in range(n)] for i in range(n)]
-        Bf, Sf = np.array([[float(v) for v in r] for r in B]), np.array([[float(v) for v in r] for r in S2])
-        lam_max = float(max(np.linalg.eigvalsh(np.array([[float(v) for v in r] for r in L]))))
-        rho = lam_max * draw(st.sampled_from((1.1, 2.0, 5.0)))
-        Kf = -np.linalg.solve(rho * Bf.T @ Sf @ Bf, Bf.T @ Sf @ Af)
-        K = [[Fraction(round(float(v) * 1000), 1000) for v in Kf[0]]]
-        doc["description"] = f"generated: semi-stable agents, {M} on a graph with {len(edges)} links"
-        doc["agents"] = {"A": _mat(A), "B": _mat(B)}
-        doc["bounds"] = {"u_inf": format_rational(draw(st.sampled_from((Fraction(1, 5), Fraction(1, 2), Fraction(1)))))}
-        doc["design"] = {"K": _mat(K)}
-        doc["mpc"] = {"horizon": draw(st.integers(3, 6))}
-        doc["dmpc"] = {
-            "S2": _mat(S2),
-            "beta_s": format_rational(draw(st.sampled_from((Fraction(1, 10), Fraction(1, 2), Fraction(1))))),
-            "delta": format_rational(draw(st.sampled_from((Fraction(1, 10), Fraction(1, 5), Fraction(1, 2))))),
-        }
-        doc["simulation"] = {"steps": steps}
-        chosen = draw(st.sampled_from(("thesis", "corrected"))) if variant == "any" else variant
-        if chosen == "corrected":  # reference tracking: no Δ, a longer horizon (docs/theory.md §6.5)
-            doc["dmpc"] = {"variant": "corrected", "S2": doc["dmpc"]["S2"], "beta_s": doc["dmpc"]["beta_s"]}
-            doc["mpc"] = {"horizon": draw(st.integers(4, 12))}
-    else:
-        raise ValueError('protocol must be "tube" or "dmpc"')
+    parts = _PARTS.get(protocol)
+    if parts is None:
+        raise ValueError(f"protocol must be one of {', '.join(_PARTS)}")
+    parts(draw, doc, protocol, n, M, L, edges, kinds, steps, variant)
     x_scale = draw(st.sampled_from((Fraction(0), Fraction(1, 20), Fraction(1, 10), Fraction(1, 2), Fraction(2))))
     x0 = [[x_scale * draw(st.sampled_from((0, 1, -1, 2, -2))) / 2 for _ in range(n)] for _ in range(M)]
     doc["initial"] = {"x0": _mat(x0)}
     return doc
+
+
+def _disturbed_parts(
+    draw: Any,
+    doc: dict[str, Any],
+    protocol: str,
+    n: int,
+    M: int,
+    L: Any,
+    edges: list[list[int]],
+    kinds: tuple[str, ...] | None,
+    steps: int,
+    variant: str,
+) -> None:
+    """The tube scheme's parts of a generated scenario."""
+    kind = draw(st.sampled_from(kinds or ("stable", "marginal", "unstable")))
+    A, B = draw(systems(n=n, m=1, kind=kind))
+    doc["description"] = f"generated: {kind} agents, {M} on a graph with {len(edges)} links"
+    doc["agents"] = {"A": _mat(A), "B": _mat(B)}
+    doc["bounds"] = {
+        "u_inf": format_rational(draw(st.sampled_from((Fraction(1, 5), Fraction(1, 10), Fraction(1, 2))))),
+        "w_inf": format_rational(
+            draw(
+                st.sampled_from((Fraction(1, 1000), Fraction(1, 500), Fraction(3, 1000), Fraction(1, 100), Fraction(1, 40)))
+            )
+        ),
+    }
+    doc["design"] = {
+        "Q": _mat(from_rows([[int(i == j) for j in range(n)] for i in range(n)])),
+        "R": [["1"]],
+        "epsilon": "1/1000",
+    }
+    doc["mpc"] = {"horizon": draw(st.integers(3, 8))}
+    doc["simulation"] = {"steps": steps, "seed": draw(st.integers(0, 3))}
+
+
+def _reference_parts(
+    draw: Any,
+    doc: dict[str, Any],
+    protocol: str,
+    n: int,
+    M: int,
+    L: Any,
+    edges: list[list[int]],
+    kinds: tuple[str, ...] | None,
+    steps: int,
+    variant: str,
+) -> None:
+    """The distributed scheme's parts of a generated scenario (either variant)."""
+    A, B = draw(systems(n=n, m=1, kind="semistable"))
+    a = draw(st.sampled_from((Fraction(0), Fraction(1, 2), Fraction(1))))
+    Af = np.array([[float(v) for v in r] for r in A])
+    A2 = [[sum((A[i][k] * A[k][j] for k in range(n)), Fraction(0)) for j in range(n)] for i in range(n)]
+    S2 = [[Fraction(int(i == j)) + a * A2[i][j] for j in range(n)] for i in range(n)]
+    Bf, Sf = np.array([[float(v) for v in r] for r in B]), np.array([[float(v) for v in r] for r in S2])
+    lam_max = float(max(np.linalg.eigvalsh(np.array([[float(v) for v in r] for r in L]))))
+    rho = lam_max * draw(st.sampled_from((1.1, 2.0, 5.0)))
+    Kf = -np.linalg.solve(rho * Bf.T @ Sf @ Bf, Bf.T @ Sf @ Af)
+    K = [[Fraction(round(float(v) * 1000), 1000) for v in Kf[0]]]
+    doc["description"] = f"generated: semi-stable agents, {M} on a graph with {len(edges)} links"
+    doc["agents"] = {"A": _mat(A), "B": _mat(B)}
+    doc["bounds"] = {"u_inf": format_rational(draw(st.sampled_from((Fraction(1, 5), Fraction(1, 2), Fraction(1)))))}
+    doc["design"] = {"K": _mat(K)}
+    doc["mpc"] = {"horizon": draw(st.integers(3, 6))}
+    doc["dmpc"] = {
+        "S2": _mat(S2),
+        "beta_s": format_rational(draw(st.sampled_from((Fraction(1, 10), Fraction(1, 2), Fraction(1))))),
+        "delta": format_rational(draw(st.sampled_from((Fraction(1, 10), Fraction(1, 5), Fraction(1, 2))))),
+    }
+    doc["simulation"] = {"steps": steps}
+    forms = [f for f in FORMS if f.protocol == protocol]
+    chosen = draw(st.sampled_from(forms)) if variant == "any" else form_named(protocol, variant)
+    if chosen.reference:  # reference tracking: no Δ, a longer horizon (docs/theory.md §6.5)
+        doc["dmpc"] = {"variant": chosen.variant, "S2": doc["dmpc"]["S2"], "beta_s": doc["dmpc"]["beta_s"]}
+        doc["mpc"] = {"horizon": draw(st.integers(4, 12))}
+
+
+_PARTS = {f.protocol: (_disturbed_parts if f.disturbed else _reference_parts) for f in FORMS}
+"""Each protocol's generator of the scheme-specific parts (read from the forms)."""
 
 
 def scenarios(protocol: str = "tube", **kw: Any) -> st.SearchStrategy[Scenario]:

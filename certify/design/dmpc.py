@@ -41,6 +41,7 @@ from certify.analysis.conic import solve_conic
 from certify.input.scenario import Draft, unit_delta
 from certify.trusted.core.errors import ScenarioError
 from certify.trusted.core.exact import format_rational, rationalise, rationalise_matrix
+from certify.trusted.core.forms import form_of
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.core.scenario import scenario_from_dict as validate_document
 
@@ -180,7 +181,7 @@ def design_dmpc(draft: Draft, enc: SpectralEnclosure | None = None) -> dict[str,
     dm = dict(doc.get("dmpc") or {})
     dm["S2"] = [[format_rational(v) for v in r] for r in S2]
     provenance: dict[str, Any] = {"construction": CONSTRUCTION, "S2_K": "designed"}
-    s1 = validate_document({**doc, "design": design, "dmpc": {"beta_s": 1, **unit_delta(dm), **dm}})
+    s1 = validate_document({**doc, "design": design, "dmpc": {"beta_s": 1, **unit_delta(doc), **dm}})
     if "beta_s" not in dm:
         _cert, bmax2 = certify_terminal_admissible(s1)
         if bmax2 is None or bmax2 <= 0:
@@ -190,7 +191,7 @@ def design_dmpc(draft: Draft, enc: SpectralEnclosure | None = None) -> dict[str,
             beta = beta * Fraction(999, 1000)
         dm["beta_s"] = format_rational(beta)
         provenance["beta_s"] = "9/10 of the largest admissible"
-    if "delta" not in dm and s1.variant == "thesis":
+    if "delta" not in dm and not form_of(doc).reference:
         s2 = replace(s1, beta_s=Fraction(str(dm["beta_s"])) if isinstance(dm["beta_s"], str) else s1.beta_s)
         dmax = _largest_delta(s2)
         if dmax is None:

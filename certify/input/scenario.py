@@ -38,6 +38,7 @@ from typing import Any
 
 from certify.trusted.core.errors import ScenarioError
 from certify.trusted.core.exact import format_rational
+from certify.trusted.core.forms import form_of
 from certify.trusted.core.limits import (
     MAX_AGENTS,
     MAX_DEPTH,
@@ -260,16 +261,22 @@ def _x0_rows_match(doc: Mapping[str, Any], size: int) -> None:
 
 
 def needs_design(doc: Any) -> bool:
-    """A dmpc scenario whose [design] gives Q and R but no K (the tool designs the gain)."""
-    if not isinstance(doc, Mapping) or doc.get("protocol") != "dmpc":
+    """A scenario of a scheme that certifies a given gain (the distributed one) whose
+    [design] gives Q and R but no K: the tool designs the gain."""
+    if not isinstance(doc, Mapping):
         return False
+    try:
+        form = form_of(doc)
+    except ScenarioError:
+        return False  # reading reports it
     design = doc.get("design")
-    return isinstance(design, Mapping) and "K" not in design and "Q" in design and "R" in design
+    return form.gain_given and isinstance(design, Mapping) and "K" not in design and "Q" in design and "R" in design
 
 
-def unit_delta(dm: Mapping[str, Any]) -> dict[str, Any]:
-    """A placeholder Δ for the thesis' variant (the corrected one has none)."""
-    return {} if dm.get("variant", "thesis") == "corrected" else {"delta": 1}
+def unit_delta(doc: Mapping[str, Any]) -> dict[str, Any]:
+    """A placeholder Δ for a variant that reads one (the thesis'; the corrected one tracks a
+    reference instead)."""
+    return {} if form_of(doc).reference else {"delta": 1}
 
 
 @dataclass(frozen=True, slots=True)
@@ -332,7 +339,7 @@ def _placeholder(doc: Mapping[str, Any]) -> Scenario:
     n, m = len(A), len(B[0])
     d = {**doc, "design": {**given, "K": [[0] * n for _ in range(m)]}}
     dm = dict(doc.get("dmpc") or {})
-    d["dmpc"] = {"S2": [[int(i == j) for j in range(n)] for i in range(n)], "beta_s": 1, **unit_delta(dm), **dm}
+    d["dmpc"] = {"S2": [[int(i == j) for j in range(n)] for i in range(n)], "beta_s": 1, **unit_delta(doc), **dm}
     return validate_document(d)
 
 

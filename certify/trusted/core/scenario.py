@@ -27,6 +27,7 @@ from typing import Any
 
 from certify.trusted.core.errors import ScenarioError
 from certify.trusted.core.exact import Matrix, format_rational, from_rows, identity, inertia, is_symmetric, parse_rational
+from certify.trusted.core.forms import AUDITS, FORMS, Form, form_of
 from certify.trusted.core.graph import Graph
 from certify.trusted.core.jsonio import canonical_text, sha256_of
 from certify.trusted.core.limits import (
@@ -63,7 +64,6 @@ __all__ = [
 
 DISTURBANCE_FAMILIES = ("random", "vertex", "adversarial")
 TERMINAL_KINDS = ("auto", "polytope", "ellipsoid")
-DMPC_VARIANTS = ("thesis", "corrected")
 THETA_DIGITS = 6
 REFERENCE_STARTS = ("mean", "local")
 """How the corrected variant's reference starts (docs/theory.md §6.5)."""
@@ -505,15 +505,17 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     if nesting_depth(dict(doc)) > MAX_DEPTH:
         raise ScenarioError("", f"nested deeper than the limit of {MAX_DEPTH} levels")
     _no_unknown(doc, TOP_LEVEL_KEYS, "")
-    name, description, protocol, audit = _header(doc)
+    name, description, audit = _header(doc)
+    form = form_of(doc)
+    protocol = form.protocol
     A, B = _agents(doc)
     n, m = len(A), len(B[0])
     graph_sec = _section(doc, "graph", required=True)
     assert graph_sec is not None
     graph, graph_canon = graph_from_section(graph_sec)
     size = graph.agents
-    u_H, u_h, u_box, u_canon, w_H, w_h, w_canon = _bounds(doc, protocol, n, m)
-    Q, R, epsilon, K, P, design_canon = _design(doc, protocol, n, m)
+    u_H, u_h, u_box, u_canon, w_H, w_h, w_canon = _bounds(doc, form, n, m)
+    Q, R, epsilon, K, P, design_canon = _design(doc, form, n, m)
     mpc = _section(doc, "mpc", required=True)
     assert mpc is not None
     if "horizon" not in mpc:
@@ -522,15 +524,17 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     terminal = mpc.get("terminal", "auto")
     if terminal not in TERMINAL_KINDS:
         raise ScenarioError("mpc.terminal", f"expected one of {', '.join(TERMINAL_KINDS)}, got {str(terminal)[:40]!r}")
-    if protocol == "dmpc" and "terminal" in mpc:
-        raise ScenarioError("mpc.terminal", 'only for protocol = "tube" (the distributed scheme has its own terminal sets)')
-    if protocol == "dmpc" and not graph.is_unweighted:
+    if not form.terminal_choice and "terminal" in mpc:
         raise ScenarioError(
-            "graph", 'protocol = "dmpc" needs an unweighted graph (its local problems use plain neighbour sums)'
+            "mpc.terminal", f'not for protocol = "{protocol}" (the distributed scheme has its own terminal sets)'
+        )
+    if not form.weighted_graph and not graph.is_unweighted:
+        raise ScenarioError(
+            "graph", f'protocol = "{protocol}" needs an unweighted graph (its local problems use plain neighbour sums)'
         )
     x0 = _initial(doc, size, n)
-    S2, beta, delta, variant, theta, dmpc_canon = _dmpc(doc, protocol, n, size, graph, x0)
-    steps, dist, seed = _simulation(doc, protocol)
+    S2, beta, delta, variant, theta, dmpc_canon = _dmpc(doc, form, n, size, graph, x0)
+    steps, dist, seed = _simulation(doc, form)
     canonical: dict[str, Any] = {
         "name": name,
         "description": description,
@@ -540,12 +544,12 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         "graph": graph_canon,
         "bounds": {**u_canon, **w_canon},
         "design": design_canon,
-        "mpc": {"horizon": horizon, "terminal": terminal} if protocol == "tube" else {"horizon": horizon},
+        "mpc": {"horizon": horizon, "terminal": terminal} if form.terminal_choice else {"horizon": horizon},
         "initial": {"x0": _fmt_matrix(x0)},
         "simulation": {"steps": steps, "disturbances": list(dist), "seed": seed},
     }
-    if dmpc_canon:
-        canonical["dmpc"] = dmpc_canon
+    if form.section is not None:
+        canonical[form.section] = dmpc_canon
     return Scenario(
         name=name,
         description=description,
@@ -564,7 +568,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         K=K,
         P=P,
         horizon=horizon,
-        terminal=terminal if protocol == "tube" else "none",
+        terminal=terminal if form.terminal_choice else "none",
         x0=x0,
         S2=S2,
         beta_s=beta,
@@ -575,12 +579,12 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         steps=steps,
         disturbances=tuple(dist),
         seed=seed,
-        audit=audit == "thesis",
+        audit=AUDITS[audit],
         canonical=canonical,
     )
 
 
-def _header(doc: Mapping[str, Any]) -> tuple[str, str, str, str]:
+def _header(doc: Mapping[str, Any]) -> tuple[str, str, str]:
     if "name" not in doc:
         raise ScenarioError("name", "missing (a name made of [A-Za-z0-9_.-])")
     name = doc["name"]
@@ -591,13 +595,11 @@ def _header(doc: Mapping[str, Any]) -> tuple[str, str, str, str]:
         raise ScenarioError("description", "expected a string")
     if len(description) > _MAX_DESCRIPTION:
         raise ScenarioError("description", f"has {len(description)} characters; at most {_MAX_DESCRIPTION} are accepted")
-    protocol = doc.get("protocol", "tube")
-    if protocol not in ("tube", "dmpc"):
-        raise ScenarioError("protocol", f'expected "tube" or "dmpc", got {str(protocol)[:60]!r}')
+    form_of(doc)  # the protocol (and variant) before anything that depends on them
     audit = doc.get("audit", "none")
-    if audit not in ("none", "thesis"):
+    if not isinstance(audit, str) or audit not in AUDITS:
         raise ScenarioError("audit", f'expected "thesis" or "none", got {str(audit)[:60]!r}')
-    return name, description, protocol, audit
+    return name, description, audit
 
 
 def _agents(doc: Mapping[str, Any]) -> tuple[Matrix, Matrix]:
@@ -617,7 +619,7 @@ def _agents(doc: Mapping[str, Any]) -> tuple[Matrix, Matrix]:
 
 
 def _bounds(
-    doc: Mapping[str, Any], protocol: str, n: int, m: int
+    doc: Mapping[str, Any], form: Form, n: int, m: int
 ) -> tuple[Matrix, tuple[Fraction, ...], bool, dict[str, Any], Matrix | None, tuple[Fraction, ...] | None, dict[str, Any]]:
     bounds = _section(doc, "bounds", required=True)
     assert bounds is not None
@@ -625,11 +627,11 @@ def _bounds(
     if u is None:
         raise ScenarioError("bounds.u_inf", "missing (or give u_H and u_h)")
     w = _polytope(bounds, "w", n, "the disturbance")
-    if protocol == "tube" and w is None:
+    if form.disturbed and w is None:
         raise ScenarioError("bounds.w_inf", "missing: the tube scheme needs a disturbance bound")
-    if protocol == "dmpc" and w is not None:
+    if not form.disturbed and w is not None:
         raise ScenarioError(
-            "bounds.w_inf", 'not used by protocol = "dmpc" (the distributed scheme is undisturbed); remove it'
+            "bounds.w_inf", f'not used by protocol = "{form.protocol}" (the distributed scheme is undisturbed); remove it'
         )
     u_H, u_h, u_box, u_canon = u
     if w is None:
@@ -638,13 +640,13 @@ def _bounds(
 
 
 def _design(
-    doc: Mapping[str, Any], protocol: str, n: int, m: int
+    doc: Mapping[str, Any], form: Form, n: int, m: int
 ) -> tuple[Matrix | None, Matrix | None, Fraction | None, Matrix | None, Matrix | None, dict[str, Any]]:
     design = _section(doc, "design", required=True)
     assert design is not None
     Q = R = K = P = None
     epsilon = None
-    if protocol == "tube" or "Q" in design or "R" in design:
+    if form.weights_required or "Q" in design or "R" in design:
         for k in ("Q", "R"):
             if k not in design:
                 raise ScenarioError(f"design.{k}", "missing (Q and R are always given)")
@@ -673,8 +675,8 @@ def _design(
             _symmetric(P, "design.P")
     else:
         raise ScenarioError("design.epsilon", "missing: give epsilon (design K) or K (certify it)")
-    if protocol == "dmpc" and K is None:
-        raise ScenarioError("design.K", 'protocol = "dmpc" certifies a given gain K')
+    if form.gain_given and K is None:
+        raise ScenarioError("design.K", f'protocol = "{form.protocol}" certifies a given gain K')
     canon: dict[str, Any] = {}
     if Q is not None and R is not None:
         canon.update(Q=_fmt_matrix(Q), R=_fmt_matrix(R))
@@ -723,30 +725,25 @@ def auto_theta(V0: Fraction, beta: Fraction) -> Fraction:
 
 
 def _dmpc(
-    doc: Mapping[str, Any], protocol: str, n: int, size: int, graph: Graph, x0: Matrix
+    doc: Mapping[str, Any], form: Form, n: int, size: int, graph: Graph, x0: Matrix
 ) -> tuple[Matrix | None, Fraction | None, tuple[Fraction, ...] | None, str, Fraction | None, dict[str, Any]]:
-    dmpc = _section(doc, "dmpc", required=False)
-    if protocol != "dmpc":
-        if dmpc is not None:
-            raise ScenarioError("[dmpc]", 'only allowed with protocol = "dmpc"')
-        return None, None, None, "thesis", None, {}
+    for other in FORMS:
+        if other.section is not None and other.section != form.section and other.section in doc:
+            raise ScenarioError(f"[{other.section}]", f'only allowed with protocol = "{other.protocol}"')
+    if form.section is None:
+        return None, None, None, form.variant, None, {}
+    dmpc = _section(doc, form.section, required=False)
     if dmpc is None:
-        raise ScenarioError("[dmpc]", 'missing section: protocol = "dmpc" needs S2, beta_s, delta')
-    variant = dmpc.get("variant", "thesis")
-    if variant not in DMPC_VARIANTS:
-        raise ScenarioError("dmpc.variant", f"expected one of {', '.join(DMPC_VARIANTS)}, got {str(variant)[:40]!r}")
-    needed = ("S2", "beta_s", "delta") if variant == "thesis" else ("S2", "beta_s")
-    for k in needed:
-        if k not in dmpc:
-            raise ScenarioError(f"dmpc.{k}", "missing")
-    if variant == "corrected" and "delta" in dmpc:
         raise ScenarioError(
-            "dmpc.delta", 'variant = "corrected" has no deviation bound (its local problems track a reference); remove it'
+            f"[{form.section}]", f'missing section: protocol = "{form.protocol}" needs {", ".join(form.required)}'
         )
-    if variant == "thesis" and "theta" in dmpc:
-        raise ScenarioError("dmpc.theta", 'only for variant = "corrected" (it scales the reference trajectory)')
-    if variant == "thesis" and "reference_start" in dmpc:
-        raise ScenarioError("dmpc.reference_start", 'only for variant = "corrected" (the thesis\' variant has no reference)')
+    variant = form.variant
+    for k in form.required:
+        if k not in dmpc:
+            raise ScenarioError(f"{form.section}.{k}", "missing")
+    for k, why in form.refused.items():
+        if k in dmpc:
+            raise ScenarioError(f"{form.section}.{k}", why)
     start = dmpc.get("reference_start", "mean")
     if start not in REFERENCE_STARTS:
         raise ScenarioError(
@@ -756,7 +753,7 @@ def _dmpc(
     _shape(S2, "dmpc.S2", n, n, f"A is {n}×{n}")
     _symmetric(S2, "dmpc.S2")
     beta = _positive(dmpc["beta_s"], "dmpc.beta_s")
-    if variant == "corrected":
+    if form.reference:
         if "theta" in dmpc:
             theta = exact_number(dmpc["theta"], "dmpc.theta")
             if not 0 <= theta <= 1:
@@ -783,14 +780,15 @@ def _dmpc(
     return S2, beta, delta, variant, None, canon
 
 
-def _simulation(doc: Mapping[str, Any], protocol: str) -> tuple[int, list[str], int]:
+def _simulation(doc: Mapping[str, Any], form: Form) -> tuple[int, list[str], int]:
     sim = _section(doc, "simulation", required=False) or {}
     steps = _integer(sim.get("steps", 60), "simulation.steps", minimum=1, maximum=MAX_STEPS)
-    if protocol == "dmpc" and sim.get("disturbances"):
+    if not form.disturbed and sim.get("disturbances"):
         raise ScenarioError(
-            "simulation.disturbances", 'not used by protocol = "dmpc" (the distributed scheme is undisturbed); remove it'
+            "simulation.disturbances",
+            f'not used by protocol = "{form.protocol}" (the distributed scheme is undisturbed); remove it',
         )
-    dist = sim.get("disturbances", list(DISTURBANCE_FAMILIES) if protocol == "tube" else [])
+    dist = sim.get("disturbances", list(DISTURBANCE_FAMILIES) if form.disturbed else [])
     if not isinstance(dist, list) or not all(isinstance(d, str) for d in dist):
         raise ScenarioError("simulation.disturbances", "expected a list of family names")
     for i, d in enumerate(dist):
