@@ -118,7 +118,9 @@ def corrected_table(sizes: list[int], steps: int) -> None:
         r = run_certificates(s)
         run = time.perf_counter() - t
         init = next(c for c in r.certificates if c.id == "dmpc.initial_feasibility").elapsed
-        b = make_bundle(r, crosscheck={"ran": False, "reason": "bench"}, command="bench")
+        from certify.results import Crosscheck
+
+        b = make_bundle(r, crosscheck=Crosscheck.skipped("bench"), command="bench")
         t = time.perf_counter()
         ok = all(f.ok for f in check_bundle(b))
         check = time.perf_counter() - t

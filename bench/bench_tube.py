@@ -68,7 +68,9 @@ def _check_seconds(result: Any) -> tuple[float, str]:
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bundle.json"
-        write_json_atomic(path, make_bundle(result, crosscheck={}, command="bench"))
+        from certify.results import Crosscheck
+
+        write_json_atomic(path, make_bundle(result, crosscheck=Crosscheck.skipped("bench"), command="bench"))
         t0 = time.perf_counter()
         proc = subprocess.run([sys.executable, "-m", "certify.cli", "check", str(path)], capture_output=True, text=True)
         return time.perf_counter() - t0, "ok" if proc.returncode == 0 else f"exit {proc.returncode}"

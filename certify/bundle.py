@@ -24,7 +24,7 @@ from certify.trusted.core.errors import BundleError
 from certify.trusted.core.jsonio import certificates_sha256, read_json_file
 
 if TYPE_CHECKING:
-    from certify.results import RunResult
+    from certify.results import Crosscheck, RunResult
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -75,7 +75,7 @@ def environment() -> dict[str, Any]:
     }
 
 
-def make_bundle(result: RunResult, *, crosscheck: dict[str, Any], command: str) -> dict[str, Any]:
+def make_bundle(result: RunResult, *, crosscheck: Crosscheck, command: str) -> dict[str, Any]:
     """The bundle of a run, as a JSON-ready dict."""
     certs = [c.to_json() for c in result.certificates]
     bundle = {
@@ -88,7 +88,7 @@ def make_bundle(result: RunResult, *, crosscheck: dict[str, Any], command: str) 
         "certificates": certs,
         "certificates_sha256": certificates_sha256(certs),
         "analysis": result.analysis,
-        "crosscheck": crosscheck,
+        "crosscheck": crosscheck.as_json(),
         "environment": environment(),
     }
     return bundle

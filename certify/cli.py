@@ -149,12 +149,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(_wrapped(c.reason, "    ↳ "))
             for note in _notes(c.info):
                 print(_wrapped(note, "      note: "))
-    if not crosscheck.get("ran"):
-        print(f"  simulation not run: {crosscheck.get('reason') or 'no reason recorded'}")
-    for name, why in (crosscheck.get("not_run") or {}).items():
+    if not crosscheck.ran:
+        print(f"  simulation not run: {crosscheck.reason or 'no reason recorded'}")
+    for name, why in crosscheck.not_run.items():
         print(f"  simulation {name:12} not run: {why}")
-    if crosscheck.get("ran"):
-        for name, fam in crosscheck["families"].items():
+    if crosscheck.ran:
+        for name, fam in crosscheck.families.items():
             print(
                 f"  simulation {name:12} steps {fam['steps']:4d}  infeasible {len(fam['infeasible_steps']):3d}  "
                 f"max|u| {fam['max_abs_u']:.4g}  tail disagreement {fam['tail_disagreement']:.3g}"
@@ -176,12 +176,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         except Exception as exc:  # the verdict stands; the report is a rendering of it
             log = _write_log(exc)
             print(f"report:  not written ({type(exc).__name__}: {str(exc)[:200]}); traceback in {log}", file=sys.stderr)
-    alarms = crosscheck.get("contradictions") or []
+    alarms = crosscheck.contradictions
     if alarms:
         for a in alarms:
             print(
-                f"SOUNDNESS ALARM: {a['claim']} is contradicted by the {a['family']} simulation "
-                f"at step {a['step']}: {a['detail']}",
+                f"SOUNDNESS ALARM: {a.claim} is contradicted by the {a.family} simulation at step {a.step}: {a.detail}",
                 file=sys.stderr,
             )
         return 4

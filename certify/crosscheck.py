@@ -13,10 +13,12 @@ from typing import Any
 import numpy as np
 
 from certify.certificate import Status
-from certify.results import RunResult
+from certify.results import Contradiction, Crosscheck, RunResult
 from certify.trusted.tube.model import mat_to_rows
 
 __all__ = [
+    "Contradiction",
+    "Crosscheck",
     "corrected_crosscheck",
     "tube_crosscheck",
     "dmpc_crosscheck",
@@ -98,7 +100,7 @@ def _stopped(summ: dict[str, Any], ran: int, steps: int) -> None:
         summ["requested_steps"] = steps
 
 
-def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None) -> dict[str, Any]:
+def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None) -> Crosscheck:
     """Simulate Algorithm 1 (and the linear protocol) for each disturbance family
     (``stop``: asked before each step; a stopped family keeps what it ran)."""
     from protocols import TubeMPC, make_family, simulate, simulate_linear
@@ -106,7 +108,7 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
     say = progress or (lambda _m: None)
     tube = result.tube
     if tube is None or tube.model is None or tube.terminal is None:
-        return {"ran": False, "reason": "no terminal set was certified, so Algorithm 1 cannot be set up"}
+        return Crosscheck.skipped("no terminal set was certified, so Algorithm 1 cannot be set up")
     s = result.scenario
     d = problem_data(result)
     verts = _w_vertices(result)
@@ -116,7 +118,7 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
     x0 = np.array([float(v) for row in s.x0 for v in row])
     mpc = TubeMPC(d)
     families: dict[str, Any] = {}
-    contradictions: list[dict[str, Any]] = []
+    contradictions: list[Contradiction] = []
     scale = float(np.abs(d.g).max())
     not_run: dict[str, str] = {}
     for name in s.disturbances:
@@ -134,43 +136,38 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
             for k, st in enumerate(traj.steps):
                 if not st.feasible:
                     claim = "tube.initial_feasibility" if k == 0 else "tube.recursive_feasibility"
-                    contradictions.append(
-                        {"family": name, "step": k, "claim": claim, "detail": f"Problem 2 reported {st.status} at step {k}"}
-                    )
+                    contradictions.append(Contradiction(name, k, claim, f"Problem 2 reported {st.status} at step {k}"))
                     break
                 if st.input_slack < -INPUT_TOLERANCE * scale:
                     contradictions.append(
-                        {
-                            "family": name,
-                            "step": k,
-                            "claim": "tube.tightened_inputs",
-                            "detail": f"an input leaves U by {-st.input_slack:.3g} at step {k}",
-                        }
+                        Contradiction(
+                            name, k, "tube.tightened_inputs", f"an input leaves U by {-st.input_slack:.3g} at step {k}"
+                        )
                     )
                     break
     lin = make_family("random", agents=d.agents, vertices=verts, seed=s.seed, next_input_rows=d.G @ d.LK, phi=d.Phi)
     linear = simulate_linear(d, x0, lin, steps=s.steps, family="random").summary(bound)
-    return {
-        "ran": True,
-        "protocol": "Algorithm 1 (cvxpy Parameters, Clarabel), fallback: shifted previous plan",
-        "families": families,
-        "linear_protocol": {
+    return Crosscheck(
+        ran=True,
+        protocol="Algorithm 1 (cvxpy Parameters, Clarabel), fallback: shifted previous plan",
+        families=families,
+        linear_protocol={
             k: linear[k]
             for k in ("steps", "min_input_slack", "max_abs_u", "tail_disagreement", "disagreement", "max_abs_u_per_step")
         },
-        "contradictions": contradictions,
-        **({"not_run": not_run} if not_run else {}),
-    }
+        contradictions=tuple(contradictions),
+        not_run=not_run,
+    )
 
 
-def _dmpc_premises(result: RunResult) -> tuple[Any, Any] | dict[str, Any]:
+def _dmpc_premises(result: RunResult) -> tuple[Any, Any] | Crosscheck:
     """What both distributed cross-checks start from: the PASS test of a certificate, or
     the reason they cannot run (S2 not positive semidefinite)."""
     s = result.scenario
     assert s.S2 is not None and s.beta_s is not None
     S2 = np.array([[float(v) for v in r] for r in s.S2])
     if np.linalg.eigvalsh(S2).min() < 0:
-        return {"ran": False, "reason": "S2 is not positive semidefinite: the local terminal constraint is not convex"}
+        return Crosscheck.skipped("S2 is not positive semidefinite: the local terminal constraint is not convex")
     byid = {c.id: c for c in result.certificates}
 
     def passed(i: str) -> bool:
@@ -181,26 +178,26 @@ def _dmpc_premises(result: RunResult) -> tuple[Any, Any] | dict[str, Any]:
 
 def corrected_crosscheck(
     result: RunResult, *, progress: Any = None, dask: str | None = None, workers: int = 2, stop: Any = None
-) -> dict[str, Any]:
+) -> Crosscheck:
     """Simulate the corrected scheme (reference tracking) from x0; see
     :func:`_corrected_crosscheck` for the contradictions it looks for.  It runs in this
     process (``dask`` is recorded as not used)."""
     say = progress or (lambda _m: None)
     got = _dmpc_premises(result)
-    if isinstance(got, dict):
+    if isinstance(got, Crosscheck):
         return got
     passed, _byid = got
     if dask is not None:
         say("--dask runs the thesis' variant's local problems; the corrected scheme is simulated in this process")
     out = _corrected_crosscheck(result, passed, say, stop)
     if dask is not None:
-        out["families"]["undisturbed"]["engine"] = {"dask": None, "note": "--dask given; simulated serially"}
+        out.families["undisturbed"]["engine"] = {"dask": None, "note": "--dask given; simulated serially"}
     return out
 
 
 def dmpc_crosscheck(
     result: RunResult, *, progress: Any = None, dask: str | None = None, workers: int = 2, stop: Any = None
-) -> dict[str, Any]:
+) -> Crosscheck:
     """Simulate Algorithm 2 (the thesis' variant) from x0 and the linear protocol from a
     point of ∂Ω.
 
@@ -214,7 +211,7 @@ def dmpc_crosscheck(
     say = progress or (lambda _m: None)
     s = result.scenario
     got = _dmpc_premises(result)
-    if isinstance(got, dict):
+    if isinstance(got, Crosscheck):
         return got
     passed, byid = got
     data = DmpcData.from_scenario(s)
@@ -243,18 +240,18 @@ def dmpc_crosscheck(
         disagreement_bound=None,
         input_violation=bool(summ["min_input_slack"] < -INPUT_TOLERANCE),
     )
-    contradictions: list[dict[str, Any]] = []
+    contradictions: list[Contradiction] = []
     if passed("dmpc.initial_feasibility"):
         for st in traj.steps[:2]:
             if not st.feasible.all():
                 bad = [i + 1 for i in np.flatnonzero(~st.feasible)]
                 contradictions.append(
-                    {
-                        "family": "undisturbed",
-                        "step": st.k,
-                        "claim": "dmpc.initial_feasibility",
-                        "detail": f"P_i of agent(s) {bad} reported {st.status[bad[0] - 1]} at k = {st.k}",
-                    }
+                    Contradiction(
+                        "undisturbed",
+                        st.k,
+                        "dmpc.initial_feasibility",
+                        f"P_i of agent(s) {bad} reported {st.status[bad[0] - 1]} at k = {st.k}",
+                    )
                 )
                 break
     init = byid.get("dmpc.initial_feasibility")
@@ -267,26 +264,26 @@ def dmpc_crosscheck(
         i = int(init.witness["agent"]) - 1
         if traj.steps[1].feasible[i]:
             contradictions.append(
-                {
-                    "family": "undisturbed",
-                    "step": 1,
-                    "claim": "dmpc.initial_feasibility (FAIL)",
-                    "detail": f"the refuted P_{i + 1} at k = 1 was solved by the simulator",
-                }
+                Contradiction(
+                    "undisturbed",
+                    1,
+                    "dmpc.initial_feasibility (FAIL)",
+                    f"the refuted P_{i + 1} at k = 1 was solved by the simulator",
+                )
             )
     linear = _linear_crosscheck(s, data, x0, passed, contradictions)
-    return {
-        "ran": True,
-        "protocol": (
+    return Crosscheck(
+        ran=True,
+        protocol=(
             "Algorithm 2 (one broadcast round per step; cvxpy Parameters, Clarabel), fallback: P_i without (3.10f)–(3.10g)"
         ),
-        "families": {"undisturbed": summ},
-        "linear_protocol": linear,
-        "contradictions": contradictions,
-    }
+        families={"undisturbed": summ},
+        linear_protocol=linear,
+        contradictions=tuple(contradictions),
+    )
 
 
-def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = None) -> dict[str, Any]:
+def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = None) -> Crosscheck:
     """Simulate the corrected scheme (docs/theory.md §6.5) and the linear protocol.
 
     Contradictions (exit 4): an infeasible local problem while dmpc.initial_feasibility
@@ -312,25 +309,20 @@ def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = 
     tail = summ["disagreement"][int(0.8 * len(summ["disagreement"])) :]
     summ.update(family="undisturbed", disagreement_bound=None, tail_disagreement=float(max(tail)) if tail else None)
     summ["input_violation"] = bool(summ["min_input_slack"] < -INPUT_TOLERANCE)
-    contradictions: list[dict[str, Any]] = []
+    contradictions: list[Contradiction] = []
     for k, feas in enumerate(traj.feasible):
         claim = "dmpc.initial_feasibility" if k == 0 else "dmpc.recursive_feasibility"
         ok = passed("dmpc.initial_feasibility") and (k == 0 or passed("dmpc.recursive_feasibility"))
         if ok and not feas.all():
             bad = [i + 1 for i in np.flatnonzero(~feas)]
             contradictions.append(
-                {
-                    "family": "undisturbed",
-                    "step": k,
-                    "claim": claim,
-                    "detail": f"the local problem of agent(s) {bad[:5]} reported {traj.status[k][bad[0] - 1]}",
-                }
+                Contradiction(
+                    "undisturbed", k, claim, f"the local problem of agent(s) {bad[:5]} reported {traj.status[k][bad[0] - 1]}"
+                )
             )
             break
     if passed("dmpc.recursive_feasibility") and summ["input_violation"]:
-        contradictions.append(
-            {"family": "undisturbed", "step": None, "claim": "dmpc.recursive_feasibility", "detail": "an input left U"}
-        )
+        contradictions.append(Contradiction("undisturbed", None, "dmpc.recursive_feasibility", "an input left U"))
     conv = next((c for c in result.certificates if c.id == "dmpc.convergence"), None)
     if conv is not None and conv.status is Status.PASS:
         J = np.array([float(Fraction(v)) for v in conv.witness["J"]])
@@ -340,30 +332,30 @@ def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = 
             if over.size:
                 i = int(over[0])
                 contradictions.append(
-                    {
-                        "family": "undisturbed",
-                        "step": k,
-                        "claim": "dmpc.convergence",
-                        "detail": f"agent {i + 1}: ‖x_i − r_i‖² = {tr[i]:.4g}, J_i*(k) = {cost[i]:.4g} > J_i = {J[i]:.4g}",
-                    }
+                    Contradiction(
+                        "undisturbed",
+                        k,
+                        "dmpc.convergence",
+                        f"agent {i + 1}: ‖x_i − r_i‖² = {tr[i]:.4g}, J_i*(k) = {cost[i]:.4g} > J_i = {J[i]:.4g}",
+                    )
                 )
                 break
     summ["tracking_bound"] = float(J.max()) if conv is not None and conv.status is Status.PASS else None
     linear = _linear_crosscheck(s, DmpcData.from_scenario(s), x0, passed, contradictions)
-    return {
-        "ran": True,
-        "protocol": (
+    return Crosscheck(
+        ran=True,
+        protocol=(
             "the corrected scheme (reference tracking with terminal equality; one broadcast of r_i(k+N) per step; "
             "cvxpy Parameters, Clarabel), fallback: the reference input clipped into U"
         ),
-        "families": {"undisturbed": summ},
-        "linear_protocol": linear,
-        "contradictions": contradictions,
-    }
+        families={"undisturbed": summ},
+        linear_protocol=linear,
+        contradictions=tuple(contradictions),
+    )
 
 
 def _linear_crosscheck(
-    s: Any, data: Any, x0: np.ndarray, passed: Any, contradictions: list[dict[str, Any]]
+    s: Any, data: Any, x0: np.ndarray, passed: Any, contradictions: list[Contradiction]
 ) -> dict[str, Any]:
     """The linear protocol from x0 and from x0's disagreement scaled onto ∂Ω."""
     from protocols.dmpc import simulate_linear_dmpc
@@ -388,9 +380,7 @@ def _linear_crosscheck(
         linear[name] = {k_: lin[k_] for k_ in ("steps", "lyapunov", "max_abs_u_per_step", "V_increases")}
         linear[name]["min_input_slack"] = float(min(lin["input_slack"]))
         if passed("dmpc.mode_decrease") and rises:
-            contradictions.append(
-                {"family": f"linear from {name}", "step": rises[0], "claim": "dmpc.mode_decrease", "detail": "V increased"}
-            )
+            contradictions.append(Contradiction(f"linear from {name}", rises[0], "dmpc.mode_decrease", "V increased"))
         scale = float(np.abs(data.g).max())
         if (
             name == "boundary_of_omega"
@@ -400,11 +390,11 @@ def _linear_crosscheck(
         ):
             t_bad = int(np.argmin(lin["input_slack"]))
             contradictions.append(
-                {
-                    "family": "linear from ∂Ω",
-                    "step": t_bad,
-                    "claim": "dmpc.terminal_admissible",
-                    "detail": f"a linear input leaves U by {-min(lin['input_slack']):.3g} inside Ω",
-                }
+                Contradiction(
+                    "linear from ∂Ω",
+                    t_bad,
+                    "dmpc.terminal_admissible",
+                    f"a linear input leaves U by {-min(lin['input_slack']):.3g} inside Ω",
+                )
             )
     return linear

@@ -22,7 +22,7 @@ if TYPE_CHECKING:
     from certify.analysis.gain import GainResult
     from certify.analysis.graph import SpectralEnclosure
     from certify.dmpc.certificates import DmpcResult
-    from certify.results import RunResult
+    from certify.results import Crosscheck, RunResult
     from certify.tube.certificates import TubeResult
 
 __all__ = ["Scheme", "SCHEMES", "scheme_of"]
@@ -57,7 +57,7 @@ class Scheme:
     key: str
     title: str
     certify: Callable[[Scenario, GainResult, SpectralEnclosure, Say], TubeResult | DmpcResult]
-    crosscheck: Callable[..., dict[str, Any]]
+    crosscheck: Callable[..., Crosscheck]
     dask: bool
     disagreement: str
     docs: str
@@ -81,19 +81,19 @@ def _corrected(s: Scenario, gain: GainResult, enc: SpectralEnclosure, say: Say) 
     return certify_dmpc_corrected(s, enc, progress=say)
 
 
-def _tube_sim(result: RunResult, **kw: Any) -> dict[str, Any]:
+def _tube_sim(result: RunResult, **kw: Any) -> Crosscheck:
     from certify.crosscheck import tube_crosscheck
 
     return tube_crosscheck(result, progress=kw.get("progress"), stop=kw.get("stop"))
 
 
-def _thesis_sim(result: RunResult, **kw: Any) -> dict[str, Any]:
+def _thesis_sim(result: RunResult, **kw: Any) -> Crosscheck:
     from certify.crosscheck import dmpc_crosscheck
 
     return dmpc_crosscheck(result, **kw)
 
 
-def _corrected_sim(result: RunResult, **kw: Any) -> dict[str, Any]:
+def _corrected_sim(result: RunResult, **kw: Any) -> Crosscheck:
     from certify.crosscheck import corrected_crosscheck
 
     return corrected_crosscheck(result, **kw)

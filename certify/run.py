@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from certify.input.scenario import Draft
-from certify.results import RunResult
+from certify.results import Crosscheck, RunResult
 from certify.trusted.core.scenario import Scenario
 
 __all__ = ["Run", "execute"]
@@ -24,7 +24,7 @@ class Run:
     """One run end to end: the certificates, the cross-check and the bundle."""
 
     result: RunResult
-    crosscheck: dict[str, Any]
+    crosscheck: Crosscheck
     bundle: dict[str, Any]
 
 
@@ -68,5 +68,5 @@ def execute(
         with stoppable() if stoppable is not None else nullcontext(None) as stop:
             crosscheck = scheme.crosscheck(result, progress=progress, stop=stop, dask=dask, workers=workers)
     else:
-        crosscheck = {"ran": False, "reason": not_simulated or "not simulated"}
+        crosscheck = Crosscheck.skipped(not_simulated or "not simulated")
     return Run(result, crosscheck, make_bundle(result, crosscheck=crosscheck, command=command))

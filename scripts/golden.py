@@ -52,7 +52,9 @@ def example_bundle(name: str) -> dict[str, Any]:
     from certify.pipeline import run_certificates
 
     r = run_certificates(loads_scenario(example_text(name)))
-    return make_bundle(r, crosscheck={"ran": False, "reason": "golden"}, command=f"certify run {name}")
+    from certify.results import Crosscheck
+
+    return make_bundle(r, crosscheck=Crosscheck.skipped("golden"), command=f"certify run {name}")
 
 
 def main() -> int:

@@ -13,12 +13,13 @@ from certify.cli import main
 from certify.input.examples import example_names, example_text
 from certify.input.scenario import loads_scenario, scenario_sha256
 from certify.pipeline import run_certificates
+from certify.results import Crosscheck
 from certify.trusted.checker import check_bundle
 
 
 def _bundle(name):
     r = run_certificates(loads_scenario(example_text(name)))
-    return make_bundle(r, crosscheck={"ran": False, "reason": "test"}, command=f"certify run {name}")
+    return make_bundle(r, crosscheck=Crosscheck.skipped("test"), command=f"certify run {name}")
 
 
 @pytest.fixture(scope="module")

@@ -21,6 +21,7 @@ from certify.dmpc.certificates import certify_mode_decrease, certify_terminal_ad
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
+from certify.results import Crosscheck
 from certify.trusted.checker import check_bundle
 from certify.trusted.core.exact import format_rational
 from certify.trusted.dmpc.model import (
@@ -128,7 +129,7 @@ def test_admissible_beta_makes_k1_infeasible_with_an_exact_refutation(admissible
 @pytest.mark.parametrize("name", ["dmpc5", "dmpc5_as_published", "dmpc5_admissible"])
 def test_every_dmpc_pass_and_fail_reverifies(name):
     r = run_certificates(loads_scenario(example_text(name)))
-    b = make_bundle(r, crosscheck={"ran": False, "reason": "test"}, command="test")
+    b = make_bundle(r, crosscheck=Crosscheck.skipped("test"), command="test")
     findings = {f.subject: f for f in check_bundle(b)}
     assert all(f.ok for f in findings.values()), [str(f) for f in findings.values() if not f.ok]
     for cert in b["certificates"]:
@@ -145,9 +146,9 @@ def _tamper(b, ident, edit):
 
 
 def test_tampered_dmpc_witnesses_are_rejected(dmpc5, published, admissible):
-    b5 = make_bundle(dmpc5, crosscheck={"ran": False, "reason": "t"}, command="t")
-    bp = make_bundle(published, crosscheck={"ran": False, "reason": "t"}, command="t")
-    ba = make_bundle(admissible, crosscheck={"ran": False, "reason": "t"}, command="t")
+    b5 = make_bundle(dmpc5, crosscheck=Crosscheck.skipped("t"), command="t")
+    bp = make_bundle(published, crosscheck=Crosscheck.skipped("t"), command="t")
+    ba = make_bundle(admissible, crosscheck=Crosscheck.skipped("t"), command="t")
 
     def bump_c(w):
         w["k1"][2][3][0] = format_rational(Fraction(w["k1"][2][3][0]) + Fraction(1, 2))
@@ -438,7 +439,7 @@ def test_recorded_quantities_match_an_independent_recomputation(dmpc5):
 
 
 def test_crosscheck_agrees_with_the_refutation_and_flags_a_false_pass(published, admissible):
-    cc = dmpc_crosscheck(admissible)
+    cc = dmpc_crosscheck(admissible).as_json()
     assert cc["ran"] and cc["contradictions"] == []
     assert 1 in cc["families"]["undisturbed"]["infeasible_steps"]  # the refuted P_1 at k = 1
     # a mutant: claim mode_decrease PASS for the published (unstable) gain
@@ -446,7 +447,7 @@ def test_crosscheck_agrees_with_the_refutation_and_flags_a_false_pass(published,
         replace(c, status=Status.PASS, reason="", exact=True) if c.id == "dmpc.mode_decrease" else c
         for c in published.certificates
     )
-    cc = dmpc_crosscheck(replace(published, certificates=certs))
+    cc = dmpc_crosscheck(replace(published, certificates=certs)).as_json()
     assert any(a["claim"] == "dmpc.mode_decrease" for a in cc["contradictions"])
 
 
@@ -552,7 +553,7 @@ def test_initial_feasibility_without_the_direct_searches_gives_the_same_k0_optim
 
     swapped = [slow if c.id == slow.id else c for c in r.certificates]
     r = replace(r, certificates=conform_to_catalogue(s, swapped))  # the catalogue's premises and flags
-    b = make_bundle(r, crosscheck={"ran": False, "reason": "test"}, command="test")
+    b = make_bundle(r, crosscheck=Crosscheck.skipped("test"), command="test")
     finding = next(f for f in check_bundle(b) if f.subject == slow.id)
     assert finding.ok and "re-verified" in finding.detail
 
@@ -588,7 +589,7 @@ def test_the_checker_on_workers_finds_what_the_serial_checker_finds(monkeypatch,
     import certify.trusted.core.pool as pool
 
     r = run_certificates(loads_scenario(example_text(name)))
-    b = make_bundle(r, crosscheck={"ran": False, "reason": "t"}, command="t")
+    b = make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")
     bad = copy.deepcopy(b)
     cert = next(c for c in bad["certificates"] if c["id"] == "dmpc.initial_feasibility")
     w = cert["witness"]
@@ -621,7 +622,7 @@ def test_a_singular_s2_is_simulated_not_crashed():
     S2[4][4] = "0"
     doc["dmpc"]["S2"] = S2
     s = scenario_from_dict(doc)
-    out = dmpc_crosscheck(run_certificates(s))
+    out = dmpc_crosscheck(run_certificates(s)).as_json()
     assert out["ran"] and out["families"]["undisturbed"]["steps"] == s.steps
     data = DmpcData.from_scenario(s)
     x0 = np.array([float(v) for v in s.x0[0]])

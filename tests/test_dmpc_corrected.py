@@ -22,6 +22,7 @@ from certify.crosscheck import corrected_crosscheck
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
+from certify.results import Crosscheck
 from certify.trusted.checker import check_bundle
 from certify.trusted.core.errors import ScenarioError
 from certify.trusted.core.exact import matvec
@@ -55,7 +56,7 @@ def short():
 
 
 def _bundle(result: Any) -> dict[str, Any]:
-    return json.loads(json.dumps(make_bundle(result, crosscheck={"ran": False, "reason": "t"}, command="t")))
+    return json.loads(json.dumps(make_bundle(result, crosscheck=Crosscheck.skipped("t"), command="t")))
 
 
 def _failed(b: dict[str, Any]) -> dict[str, str]:
@@ -153,7 +154,7 @@ def test_a_rounded_plan_is_corrected_to_the_exact_terminal_point(designed):
 
 
 def test_the_simulation_respects_every_certified_claim(designed):
-    x = corrected_crosscheck(designed)
+    x = corrected_crosscheck(designed).as_json()
     assert x["ran"] and x["contradictions"] == []
     fam = x["families"]["undisturbed"]
     assert fam["infeasible_steps"] == [] and not fam["input_violation"]
@@ -260,7 +261,7 @@ def test_certified_corrected_runs_stay_feasible_inside_u_and_within_the_bound(do
     if r.verdict is not Verdict.CERTIFIED:
         note(str({c.id: c.reason for c in r.certificates if c.status is not Status.PASS}))
         return
-    x = corrected_crosscheck(r)
+    x = corrected_crosscheck(r).as_json()
     fam = x["families"]["undisturbed"]
     assert x["contradictions"] == [], x["contradictions"]
     assert fam["steps"] == 200 and fam["infeasible_steps"] == []

@@ -25,6 +25,7 @@ from certify.bundle import make_bundle
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario
 from certify.pipeline import run_certificates
+from certify.results import Crosscheck
 from certify.trusted.catalogue import catalogue, verdict_from
 from certify.trusted.checker import check_bundle
 from certify.trusted.core.jsonio import certificates_sha256
@@ -37,7 +38,7 @@ CHECK_SECONDS = 30.0
 @cache
 def _bundle(name: str) -> str:
     r = run_certificates(loads_scenario(example_text(name)))
-    return json.dumps(make_bundle(r, crosscheck={"ran": False, "reason": "test"}, command=f"certify run {name}"))
+    return json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("test"), command=f"certify run {name}"))
 
 
 def bundle(name: str) -> dict[str, Any]:

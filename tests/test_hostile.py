@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from certify.input.examples import example_text
+from certify.results import Crosscheck
 
 OSC = example_text("oscillators")
 DMPC = example_text("dmpc5")
@@ -256,7 +257,7 @@ def _bundle_text(mutate: object = None) -> str:
     from certify.pipeline import run_certificates
     from certify.trusted.core.jsonio import certificates_sha256
 
-    b = make_bundle(run_certificates(loads_scenario(OSC)), crosscheck={"ran": False}, command="certify run osc")
+    b = make_bundle(run_certificates(loads_scenario(OSC)), crosscheck=Crosscheck.skipped("test"), command="certify run osc")
     if callable(mutate):
         mutate(b)
         b["certificates_sha256"] = certificates_sha256(b["certificates"])
@@ -471,7 +472,9 @@ def _example_bundle(example: str) -> str:
     from certify.pipeline import run_certificates
 
     return json.dumps(
-        make_bundle(run_certificates(loads_scenario(example_text(example))), crosscheck={"ran": False}, command="t")
+        make_bundle(
+            run_certificates(loads_scenario(example_text(example))), crosscheck=Crosscheck.skipped("test"), command="t"
+        )
     )
 
 

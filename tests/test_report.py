@@ -17,6 +17,7 @@ from certify.crosscheck import dmpc_crosscheck, tube_crosscheck
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
+from certify.results import Crosscheck
 from reports import SECTIONS, render_index, render_report, write_report
 
 HOSTILE = "<script>alert(1)</script><img src=x onerror=alert(2)>"
@@ -39,7 +40,7 @@ def bundles():
     r = run_certificates(loads_scenario(example_text("oscillators").replace("steps = 60", "steps = 12")))
     out["tube CERTIFIED"] = make_bundle(r, crosscheck=tube_crosscheck(r), command="certify run oscillators.toml")
     r = run_certificates(loads_scenario(example_text("oscillators_as_published")))
-    out["tube NOT CERTIFIED"] = make_bundle(r, crosscheck={"ran": False, "reason": "--no-sim given"}, command="x")
+    out["tube NOT CERTIFIED"] = make_bundle(r, crosscheck=Crosscheck.skipped("--no-sim given"), command="x")
     r = run_certificates(loads_scenario(example_text("dmpc5_as_published").replace("steps = 60", "steps = 8")))
     out["dmpc NOT CERTIFIED"] = make_bundle(r, crosscheck=dmpc_crosscheck(r), command="certify run dmpc5_as_published.toml")
     r = run_certificates(_inconclusive_dmpc())
@@ -106,7 +107,7 @@ def test_scenario_strings_are_escaped():
         'description = "Chapter 2 example: four oscillators on a path, tube-based robust MPC"',
         f'description = "{HOSTILE}"',
     )
-    b = make_bundle(run_certificates(loads_scenario(text)), crosscheck={}, command="certify run x")
+    b = make_bundle(run_certificates(loads_scenario(text)), crosscheck=Crosscheck.skipped("test"), command="certify run x")
     html = render_report(b)
     assert "<script>alert" not in html and "<img src=x" not in html
     assert "&lt;script&gt;alert(1)&lt;/script&gt;" in html

@@ -19,6 +19,7 @@ from certify.certificate import Status, Verdict
 from certify.input.examples import example_text
 from certify.input.scenario import scenario_from_dict
 from certify.pipeline import run_certificates
+from certify.results import Crosscheck
 from certify.trusted.checker import check_bundle
 from certify.trusted.core.errors import ScenarioError
 from certify.trusted.core.jsonio import certificates_sha256
@@ -94,7 +95,7 @@ def test_beyond_the_exact_size_the_ellipsoid_certifies_and_checks(beyond_exact):
     c = {x.id: x for x in r.certificates}
     assert "binary64" in c["tube.tightened_inputs"].method
     assert r.verdict is Verdict.CERTIFIED, {k: v.reason for k, v in c.items() if v.status is not Status.PASS}
-    b = json.loads(json.dumps(make_bundle(r, crosscheck={"ran": False, "reason": "t"}, command="t")))
+    b = json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
     assert all(f.ok for f in check_bundle(b))
     forged = copy.deepcopy(b)
     cert = next(x for x in forged["certificates"] if x["id"] == "tube.tightened_inputs")
@@ -110,7 +111,7 @@ def test_upper_bounds_prove_no_fail():
     r = run_certificates(scenario_from_dict(_doc(_cubic(210), 210, w="0.05", horizon=40, terminal="ellipsoid", u="1")))
     c = {x.id: x for x in r.certificates}["tube.tightened_inputs"]
     assert c.status is Status.INCONCLUSIVE and "upper bounds prove no FAIL" in c.reason
-    b = json.loads(json.dumps(make_bundle(r, crosscheck={"ran": False, "reason": "t"}, command="t")))
+    b = json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
     assert all(f.ok for f in check_bundle(b))
     cert = next(x for x in b["certificates"] if x["id"] == "tube.tightened_inputs")
     cert.update(status="FAIL", exact=True, margin=-1.0, witness={"min_bounds": ["-1"]})

@@ -21,6 +21,7 @@ from certify.design import design
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
+from certify.results import Crosscheck
 from certify.trusted.catalogue import catalogue
 from certify.trusted.core.errors import ScenarioError, printable
 from certify.trusted.core.exact.poly import charpoly, charpoly_faddeev, is_schur
@@ -111,7 +112,7 @@ def test_a_sweep_row_names_the_certificate_that_decides_a_not_certified_verdict(
     from certify.campaigns.sweep import RESULT_COLUMNS, _row_from_bundle
 
     text = example_text("oscillators").replace("w_inf = 0.003", "w_inf = 0.03")
-    b = make_bundle(run_certificates(loads_scenario(text)), crosscheck={}, command="t")
+    b = make_bundle(run_certificates(loads_scenario(text)), crosscheck=Crosscheck.skipped("test"), command="t")
     row = _row_from_bundle(b)
     assert row["verdict"] == "NOT CERTIFIED"
     assert row["first_not_pass"] == "tube.tightened_inputs FAIL" and "too large" in row["first_not_pass_reason"]
@@ -410,5 +411,5 @@ def test_the_corrected_variant_with_the_audit_carries_the_catalogues_audit_findi
     r = run_certificates(loads_scenario(text))
     ids = [c.id for c in r.certificates]
     assert ids[-1] == "dmpc.terminal_set.as_published" and "dmpc.convergence" in ids
-    b = json.loads(json.dumps(make_bundle(r, crosscheck={"ran": False, "reason": "t"}, command="t")))
+    b = json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
     assert [f for f in check_bundle(b) if not f.ok] == []

@@ -12,6 +12,7 @@ from certify.certificate import Status, Verdict
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict, scenario_sha256
 from certify.pipeline import run_certificates
+from certify.results import Crosscheck
 from certify.trusted.checker import check_bundle
 
 TUBE_IDS = [
@@ -41,7 +42,7 @@ def test_seed_examples_are_certified_with_exact_witnesses(name):
     c = _ids(r)
     for ident in TUBE_IDS:
         assert c[ident].status is Status.PASS and c[ident].exact, ident
-    b = make_bundle(r, crosscheck={}, command="test")
+    b = make_bundle(r, crosscheck=Crosscheck.skipped("test"), command="test")
     assert all(f.ok for f in check_bundle(b))
 
 
@@ -67,7 +68,7 @@ def test_far_initial_state_fails_initial_feasibility_with_a_farkas_certificate()
     assert c["tube.initial_feasibility"].status is Status.FAIL and "farkas" in c["tube.initial_feasibility"].witness
     assert c["tube.recursive_feasibility"].status is Status.PASS  # the design itself is fine
     assert r.verdict is Verdict.NOT_CERTIFIED
-    findings = {f.subject: f for f in check_bundle(make_bundle(r, crosscheck={}, command="test"))}
+    findings = {f.subject: f for f in check_bundle(make_bundle(r, crosscheck=Crosscheck.skipped("test"), command="test"))}
     assert findings["tube.initial_feasibility"].ok and "infeasible" in findings["tube.initial_feasibility"].detail
 
 
@@ -115,7 +116,7 @@ def test_tightening_margin_is_monotone_in_w():
 
 def test_edited_tube_witness_fails_the_check():
     r = _run(example_text("oscillators"))
-    b = make_bundle(r, crosscheck={}, command="test")
+    b = make_bundle(r, crosscheck=Crosscheck.skipped("test"), command="test")
     for ident, mutate in [
         ("tube.terminal_invariance", lambda w: w["rows"][0]["y"].update({k: "3" for k in list(w["rows"][0]["y"])[:1]})),
         ("tube.terminal_constraints", lambda w: w["f"].__setitem__(0, w["f"][0] * 4)),
@@ -175,7 +176,7 @@ def test_thesis_terminal_set_fails_condition_ii():
     assert "§9.4" in pub.reason and "§9.3" in pub.reason
     assert c["gain.as_published"].status is Status.FAIL
     assert r.verdict is Verdict.CERTIFIED
-    findings = {f.subject: f for f in check_bundle(make_bundle(r, crosscheck={}, command="test"))}
+    findings = {f.subject: f for f in check_bundle(make_bundle(r, crosscheck=Crosscheck.skipped("test"), command="test"))}
     assert findings["tube.terminal.as_published"].ok
 
 
@@ -213,7 +214,7 @@ def test_an_infeasible_problem_2_with_an_ellipsoidal_terminal_set_is_refuted_exa
     fail = c["tube.initial_feasibility"]
     assert fail.status is Status.FAIL and "farkas" in fail.witness and "outer" in fail.witness
     assert r.verdict is Verdict.NOT_CERTIFIED
-    b = make_bundle(r, crosscheck={}, command="test")
+    b = make_bundle(r, crosscheck=Crosscheck.skipped("test"), command="test")
     findings = {f.subject: f for f in check_bundle(b)}
     assert findings["tube.initial_feasibility"].ok
     # a bound below the ellipsoid's support would make the polytope too small: refused

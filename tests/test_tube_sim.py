@@ -15,6 +15,7 @@ from certify.crosscheck import problem_data, tube_crosscheck
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
+from certify.results import Crosscheck
 from certify.trusted.core.proofs import is_controllable
 from protocols import TubeMPC, box_vertices, make_family, simulate
 
@@ -25,8 +26,8 @@ def _osc():
 
 def test_simulation_is_deterministic_for_a_seed():
     r = _osc()
-    a = tube_crosscheck(r)
-    b = tube_crosscheck(r)
+    a = tube_crosscheck(r).as_json()
+    b = tube_crosscheck(r).as_json()
     for fam in a["families"]:
         assert a["families"][fam]["disagreement"] == b["families"][fam]["disagreement"]
 
@@ -62,7 +63,7 @@ def test_recorded_quantities_match_an_independent_recomputation():
 
 
 def test_certified_oscillators_simulate_inside_bounds():
-    cc = tube_crosscheck(_osc())
+    cc = tube_crosscheck(_osc()).as_json()
     assert cc["contradictions"] == []
     for fam in cc["families"].values():
         assert fam["infeasible_steps"] == [] and fam["min_input_slack"] > -1e-7
@@ -81,7 +82,7 @@ def test_the_checker_rejects_a_mutant_that_forgets_the_tightening(monkeypatch):
     with monkeypatch.context() as mp:
         mp.setattr(tube_model.TubeModel, "tightened_bounds", lambda self, t: list(self.g))
         r = run_certificates(loads_scenario(example_text("oscillators")))
-        b = make_bundle(r, crosscheck={}, command="mutant")
+        b = make_bundle(r, crosscheck=Crosscheck.skipped("test"), command="mutant")
     bad = {f.subject for f in check_bundle(b) if not f.ok}
     assert "tube.tightened_inputs" in bad
 
@@ -152,7 +153,7 @@ def test_certified_implies_no_simulated_violation(s):
         return
     margin = min(c.margin for c in r.certificates if c.id == "tube.tightened_inputs")
     target(-float(margin), label="small tightening margin")
-    cc = tube_crosscheck(r)
+    cc = tube_crosscheck(r).as_json()
     assert cc["contradictions"] == []
     for fam in cc["families"].values():
         assert fam["infeasible_steps"] == []
@@ -178,7 +179,7 @@ def test_an_unstable_agreed_mode_does_not_break_the_simulation():
     }
     r = run_certificates(scenario_from_dict(doc))
     assert r.verdict is Verdict.CERTIFIED
-    cc = tube_crosscheck(r)
+    cc = tube_crosscheck(r).as_json()
     assert cc["contradictions"] == []
     for fam in cc["families"].values():
         assert fam["infeasible_steps"] == []

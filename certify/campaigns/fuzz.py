@@ -73,7 +73,7 @@ def _evaluate(s: Scenario, *, sim: bool = False, check: bool = False) -> Outcome
         failed = [str(f) for f in check_bundle(run.bundle) if not f.ok]
     margins = {c.id: float(c.margin) for c in r.certificates if c.margin is not None and math.isfinite(c.margin)}
     statuses = {c.id: c.status.value for c in r.certificates}
-    return Outcome(r.verdict.value, margins, list(cc.get("contradictions") or []), failed, statuses)
+    return Outcome(r.verdict.value, margins, [c.as_json() for c in cc.contradictions], failed, statuses)
 
 
 # ----------------------------------------------------------------- transformations

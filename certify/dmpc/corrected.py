@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from fractions import Fraction
 from functools import cache, partial
 from typing import Any
@@ -123,6 +124,21 @@ class _Search:
         return np.asarray(r[-1] - self.x.value[-1])
 
 
+@dataclass(frozen=True, slots=True)
+class LocalPlan:
+    """One agent's initial plan as the search leaves it: not ``solved`` (no float plan:
+    refute it), ``broken`` (the rounded and corrected plan fails the named bounds
+    exactly), or exact (``rounded`` as stored, ``exact`` after the correction, its
+    smallest relative input ``slack`` and its ``cost``)."""
+
+    solved: bool
+    broken: str = ""
+    rounded: list[list[str]] | None = None
+    exact: list[tuple[Fraction, ...]] | None = None
+    slack: Fraction | None = None
+    cost: Fraction | None = None
+
+
 def certify_initial_corrected(
     s: Scenario, ref: Reference, say: Callable[[str], None] | None = None
 ) -> tuple[Certificate, list[list[tuple[Fraction, ...]]] | None]:
@@ -150,7 +166,7 @@ def certify_initial_corrected(
     fast = DirectTracking(CorrectedData.from_scenario(s), PLAN_MARGIN)
     search = cache(partial(_Search, s))  # compiled only if the direct search fails
 
-    def task(i: int) -> tuple[Any, ...]:
+    def task(i: int) -> LocalPlan:
         _status, uf, _cost, _dt = fast.solve(
             np.array([float(v) for v in s.x0[i]]),
             np.array(ref.r.floats(i, 0, s.horizon + 1)),
@@ -160,27 +176,30 @@ def certify_initial_corrected(
             search().set(s, ref, i)
             uf = search().plan()
         if uf is None:
-            return ("unsolved",)
+            return LocalPlan(solved=False)
         u_rat = [tuple(rationalise(float(v), digits=12) for v in row) for row in uf]
         u = corrected_plan(s, ref, i, u_rat, W)
         bad, slack, cost = plan_check(s, ref, i, u)
         if bad:
-            return ("broken", ", ".join(bad[:3]))
-        return ("ok", [[_fmt(v) for v in row] for row in u_rat], u, slack, cost)
+            return LocalPlan(solved=True, broken=", ".join(bad[:3]))
+        return LocalPlan(True, "", [[_fmt(v) for v in row] for row in u_rat], u, slack, cost)
 
     plans: list[list[tuple[Fraction, ...]]] = []
     rounded: list[list[list[str]]] = []
     slacks: list[Fraction] = []
     costs: list[Fraction] = []
     for i, out in enumerate(map_agents(task, s.agents, say=say, what="dmpc: initial plans")):
-        if out[0] == "unsolved":
+        if not out.solved:
             return _refute(s, ref, i, search(), done), None
-        if out[0] == "broken":
-            return done(Status.INCONCLUSIVE, reason=f"agent {i + 1}: the rounded and corrected plan breaks {out[1]}"), None
-        rounded.append(out[1])
-        plans.append(out[2])
-        slacks.append(out[3])
-        costs.append(out[4])
+        if out.broken:
+            return done(
+                Status.INCONCLUSIVE, reason=f"agent {i + 1}: the rounded and corrected plan breaks {out.broken}"
+            ), None
+        assert out.rounded is not None and out.exact is not None and out.slack is not None and out.cost is not None
+        rounded.append(out.rounded)
+        plans.append(out.exact)
+        slacks.append(out.slack)
+        costs.append(out.cost)
     margin = min(slacks)
     return done(
         Status.PASS,
