@@ -65,8 +65,6 @@ def problem_data(result: RunResult) -> Any:
     eye = sp.identity(M, format="csr")
     from certify.tube.terminals import KINDS
 
-    fields: dict[str, Any] = {"F": None, "f": None, "T": None, "P": None, "alpha": None}
-    fields.update(KINDS[term.kind].simulator_fields(tm, term.data))
     return TubeProblemData(
         Phi=(sp.kron(eye, A) + sp.kron(L, B @ K)).tocsr(),
         Bbig=sp.kron(eye, B, format="csr"),
@@ -77,7 +75,7 @@ def problem_data(result: RunResult) -> Any:
         horizon=N,
         agents=M,
         n=n,
-        **fields,
+        terminal=KINDS[term.kind].simulator_terminal(tm, term.data),
     )
 
 

@@ -4,14 +4,27 @@ families of docs/theory.md §8) and Algorithm 2 (distributed MPC with explicit m
 
 from protocols.disturbances import box_vertices, make_family
 from protocols.dmpc import DmpcData, DmpcTrajectory, simulate_dmpc, simulate_linear_dmpc
-from protocols.tube_mpc import StepRecord, Trajectory, TubeMPC, TubeProblemData, simulate, simulate_linear
+from protocols.tube_mpc import (
+    EllipsoidTerminal,
+    PolytopeTerminal,
+    StepRecord,
+    TerminalConstraint,
+    Trajectory,
+    TubeMPC,
+    TubeProblemData,
+    simulate,
+    simulate_linear,
+)
 
 __all__ = [
     "DmpcData",
     "DmpcTrajectory",
     "simulate_dmpc",
     "simulate_linear_dmpc",
+    "EllipsoidTerminal",
+    "PolytopeTerminal",
     "StepRecord",
+    "TerminalConstraint",
     "Trajectory",
     "TubeMPC",
     "TubeProblemData",

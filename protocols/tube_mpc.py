@@ -24,6 +24,9 @@ BOUND_TOLERANCE = 1e-6
 
 __all__ = [
     "series",
+    "TerminalConstraint",
+    "PolytopeTerminal",
+    "EllipsoidTerminal",
     "BOUND_TOLERANCE",
     "TubeProblemData",
     "StepRecord",
@@ -32,6 +35,61 @@ __all__ = [
     "simulate",
     "simulate_linear",
 ]
+
+
+class TerminalConstraint:
+    """The terminal constraint x(N|k) ∈ X_f in Problem 2: one per terminal-set kind.
+
+    A kind gives the constraint it adds to the QP (:meth:`constraints`, on the cvxpy
+    expression of x(N|k)) and the same test on a float state (:meth:`holds`); the
+    simulator asks only these two."""
+
+    def constraints(self, x: Any, agents: int, n: int) -> list[Any]:
+        """cvxpy constraints on the predicted terminal state ``x`` (stacked, Mn)."""
+        raise NotImplementedError
+
+    def holds(self, x: np.ndarray, agents: int, n: int) -> bool:
+        """Whether the float state ``x`` lies in X_f."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class PolytopeTerminal(TerminalConstraint):
+    """X_f = {x : F T x ≤ f} with T the map to disagreement coordinates."""
+
+    F: np.ndarray
+    f: np.ndarray
+    T: np.ndarray
+
+    def constraints(self, x: Any, agents: int, n: int) -> list[Any]:
+        return [self.F @ (self.T @ x) <= self.f]
+
+    def holds(self, x: np.ndarray, agents: int, n: int) -> bool:
+        return bool(np.all(self.F @ (self.T @ x) <= self.f))
+
+
+@dataclass(frozen=True)
+class EllipsoidTerminal(TerminalConstraint):
+    """X_f = {x : (Πx)ᵀ(I⊗P)(Πx) ≤ α}, Π the projection on the disagreement subspace."""
+
+    P: np.ndarray
+    alpha: float
+
+    def constraints(self, x: Any, agents: int, n: int) -> list[Any]:
+        # one second-order cone: ‖(I⊗R)ᵀΠx‖ ≤ √α with P = RRᵀ
+        import cvxpy as cp
+        import scipy.sparse as sp
+
+        R = np.linalg.cholesky((self.P + self.P.T) / 2)
+        mean = sp.kron(np.ones((1, agents)) / agents, np.eye(n), format="csr")  # x ↦ x̄
+        spread = sp.kron(np.ones((agents, 1)), np.eye(n), format="csr")  # x̄ ↦ 1⊗x̄
+        dev = x - spread @ (mean @ x)  # Πx without an Mn × Mn matrix
+        return [cp.norm(sp.kron(sp.identity(agents), R.T, format="csr") @ dev) <= np.sqrt(self.alpha)]
+
+    def holds(self, x: np.ndarray, agents: int, n: int) -> bool:
+        X = x.reshape(agents, n)
+        dev = X - X.mean(axis=0)  # Πx, agent by agent
+        return float(np.einsum("ia,ab,ib->", dev, self.P, dev)) <= self.alpha
 
 
 @dataclass(frozen=True)
@@ -45,14 +103,10 @@ class TubeProblemData:
     G: Any  # rows of U (stacked over agents)
     g: np.ndarray
     tightened: np.ndarray  # (N+1) × rows: g − σ_t
-    F: np.ndarray | None  # polytopic terminal set: rows in z-coordinates
-    f: np.ndarray | None
-    T: np.ndarray | None  # x ↦ z (polytopic terminal sets only)
+    terminal: TerminalConstraint  # the terminal set's kind and data
     horizon: int
     agents: int
     n: int
-    P: np.ndarray | None = None  # ellipsoidal terminal set {x : (Πx)ᵀ(I⊗P)(Πx) ≤ α}
-    alpha: float | None = None
 
 
 @dataclass
@@ -135,18 +189,7 @@ class TubeMPC:
             u = d.LK @ x + self.c[t]
             cons.append(d.G @ u <= d.tightened[t])
             x = d.Phi @ x + d.Bbig @ self.c[t]
-        if d.F is not None and d.f is not None:
-            assert d.T is not None
-            cons.append(d.F @ (d.T @ x) <= d.f)
-        else:  # one second-order cone: ‖(I⊗R)ᵀΠx‖ ≤ √α with P = RRᵀ
-            assert d.P is not None and d.alpha is not None
-            import scipy.sparse as sp
-
-            R = np.linalg.cholesky((d.P + d.P.T) / 2)
-            mean = sp.kron(np.ones((1, d.agents)) / d.agents, np.eye(d.n), format="csr")  # x ↦ x̄
-            spread = sp.kron(np.ones((d.agents, 1)), np.eye(d.n), format="csr")  # x̄ ↦ 1⊗x̄
-            dev = x - spread @ (mean @ x)  # Πx without an Mn × Mn matrix
-            cons.append(cp.norm(sp.kron(sp.identity(d.agents), R.T, format="csr") @ dev) <= np.sqrt(d.alpha))
+        cons += d.terminal.constraints(x, d.agents, d.n)
         self.problem = cp.Problem(cp.Minimize(cp.sum_squares(self.c)), cons)
         self._cp = cp
 
@@ -160,13 +203,7 @@ class TubeMPC:
             if np.any(d.G @ (d.LK @ x) > d.tightened[t]):
                 return False
             x = d.Phi @ x
-        if d.F is not None and d.f is not None:
-            assert d.T is not None
-            return bool(np.all(d.F @ (d.T @ x) <= d.f))
-        assert d.P is not None and d.alpha is not None
-        X = x.reshape(d.agents, d.n)
-        dev = X - X.mean(axis=0)  # Πx, agent by agent
-        return float(np.einsum("ia,ab,ib->", dev, d.P, dev)) <= d.alpha
+        return d.terminal.holds(x, d.agents, d.n)
 
     def solve(self, x: np.ndarray) -> tuple[np.ndarray | None, str, float]:
         """Optimal c-sequence (N × Mm) or None, the status, and Clarabel's solve time."""

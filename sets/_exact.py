@@ -78,19 +78,31 @@ def solve_square(a: Sequence[Sequence[Fraction]], b: Sequence[Fraction]) -> tupl
 
 
 def independent_rows(rows: Sequence[Sequence[Fraction]], order: Sequence[int]) -> list[int]:
-    """Indices, in the given order, of a maximal linearly independent subset of the rows
-    (exact: the pivot columns of one FLINT rref of the candidates as columns)."""
+    """Indices, in the given order, of a maximal linearly independent subset of the rows:
+    the greedy choice (each row kept when it is independent of those kept before it).
+
+    Exact: the pivot columns of a FLINT rref of the candidates as columns.  The greedy
+    choice over a prefix of ``order`` is the choice over the whole order up to that
+    prefix, and no row after a full-rank prefix is kept, so the prefixes grow (2n, 4n, …
+    rows) until the rank is full or the order is used up: the answer is the whole order's,
+    at the cost of the rows it needs (a polytope's support point needs n of thousands)."""
     order = list(order)
     if not order:
         return []
     n = len(rows[0])
-    cols = _fmpq_mat([[rows[i][k] for i in order] for k in range(n)])  # n × len(order)
-    red, rank = cols.rref()
+    size = 2 * n
+    while True:
+        head = order[:size]
+        cols = _fmpq_mat([[rows[i][k] for i in head] for k in range(n)])  # n × len(head)
+        red, rank = cols.rref()
+        if rank == n or size >= len(order):
+            break
+        size *= 2
     pivots: list[int] = []
     c = 0
     for r in range(rank):
         while red[r, c] == 0:
             c += 1
-        pivots.append(order[c])
+        pivots.append(head[c])
         c += 1
     return pivots

@@ -139,12 +139,82 @@ def _step_rows(CPt: Any, Y: HPolytope) -> tuple[list[list[Fraction]], list[Fract
     return [list(r) for r in _from_fmpq(_fmpq(Y.H) * CPt)], list(Y.h)
 
 
+def _session(P: HPolytope) -> Any:
+    """A warm-started LP session over P's rows, scaled as P scales them for its LPs."""
+    from sets.session import LPSession
+
+    sess = LPSession(P.dim)
+    sc = P._scale
+    sess.add_rows(P._Hf / sc[:, None], P._hf / sc)
+    return sess
+
+
+def _basis_dual(P: HPolytope, r: list[Fraction], active: tuple[int, ...]) -> DualWitness | None:
+    """The exact multipliers of an optimal basis (n tight rows): y with H_Bᵀy = r, kept
+    when y ≥ 0 (then yᵀh_B bounds max rᵀx on P, whatever the basis' vertex).  One n×n
+    solve, where rebuilding from scratch checks the vertex against every row first."""
+    from sets._exact import _fmpq_mat
+
+    n = P.dim
+    if len(active) != n:
+        return None
+    B = list(active)
+    try:
+        y = _fmpq_mat([P.H[i] for i in B]).transpose().solve(_fmpq_mat([[v] for v in r]))
+    except ZeroDivisionError:
+        return None
+    ys = {B[k]: Fraction(int(y[k, 0].p), int(y[k, 0].q)) for k in range(n)}
+    if any(v < 0 for v in ys.values()):
+        return None
+    ys = {i: v for i, v in ys.items() if v != 0}
+    w = DualWitness(ys, sum((v * P.h[i] for i, v in ys.items()), Fraction(0)))
+    return w if verify_dual(P.H, P.h, r, w) else None
+
+
+def _dot(r: Sequence[Fraction], x: Sequence[Fraction]) -> Fraction:
+    return sum((a * v for a, v in zip(r, x, strict=True)), Fraction(0))
+
+
+def _pulled_inside(P: HPolytope, xf: Any) -> tuple[Fraction, ...] | None:
+    """A float point made an exact point of P by scaling it towards 0: x = μ·x̃ with x̃ the
+    float point read exactly and μ = min(1, min_i h_i/(H x̃)_i over (H x̃)_i > 0), the
+    largest factor with H(μx̃) ≤ h.  Needs h > 0 (0 inside P), else None.  One exact
+    product with H, where an exact vertex costs a basis solve and a rank search."""
+    import flint
+
+    if any(v <= 0 for v in P.h):
+        return None
+    xr = [Fraction(float(v)) for v in xf]
+    Hx = P._Hq * flint.fmpq_mat(len(xr), 1, [flint.fmpq(v.numerator, v.denominator) for v in xr])
+    mu = Fraction(1)
+    for i, b in enumerate(P.h):
+        hx = Hx[i, 0]
+        if hx > 0:
+            ratio = Fraction(b) / Fraction(int(hx.p), int(hx.q))
+            if ratio < mu:
+                mu = ratio
+    return tuple(mu * v for v in xr)
+
+
+def _as_lp(res: Any) -> Any:
+    from sets._lp import LPResult
+
+    return LPResult(res.status, res.x, res.value, res.duals, res.active, "")
+
+
 def _implied(P: HPolytope, rows: list[list[Fraction]], rhs: list[Fraction]) -> list[DualWitness] | None:
     """Exact witnesses that every row holds on P, or None at the first row that cannot be
-    proved (float LP first; exact rebuild only where floats say it holds)."""
+    proved (float LP first; exact rebuild only where floats say it holds).
+
+    The multipliers of the LP's optimal basis are tried first (:func:`_basis_dual`): when
+    they are nonnegative they are exactly the witness :func:`sets.witness.rebuild_dual`
+    returns (its exact pivots start from them, and its first candidate is that basis), so
+    the answer is unchanged while the check of the basis' vertex against every row of P
+    is saved."""
     import numpy as np
 
     from sets._lp import LPStatus, maximize
+    from sets.witness import rebuild_dual
 
     s = P._scale
     Hs, hs = P._Hf / s[:, None], P._hf / s
@@ -160,9 +230,9 @@ def _implied(P: HPolytope, rows: list[list[Fraction]], rhs: list[Fraction]) -> l
             return None
         if lp.value > float(b) + 1e-7 * (1 + abs(float(b))):
             return None
-        from sets.witness import rebuild_dual
-
-        w = rebuild_dual(P.H, P.h, r, lp, row_scale=s, Hq=P._Hq)
+        w = _basis_dual(P, r, lp.active)
+        if w is None:
+            w = rebuild_dual(P.H, P.h, r, lp, row_scale=s, Hq=P._Hq)
         if w is None or w.bound > b:
             return None
         out.append(w)
@@ -171,22 +241,44 @@ def _implied(P: HPolytope, rows: list[list[Fraction]], rhs: list[Fraction]) -> l
 
 def _violator(P: HPolytope, rows: list[list[Fraction]], rhs: list[Fraction]) -> tuple[Fraction, ...] | None:
     """An exact point of P violating one of the rows, if the LPs find one.  Float LPs rank
-    the rows by violation; only the most violated few are certified exactly."""
+    the rows by violation; only the most violated few are certified exactly: first the
+    float maximiser pulled exactly inside P (:func:`_pulled_inside`), then the exact vertex
+    of the float optimal basis, then an exact maximiser over P capped by the row."""
     import numpy as np
 
     from sets._lp import LPStatus, maximize
+    from sets.witness import primal_vertex
 
     s = P._scale
     Hs, hs = P._Hf / s[:, None], P._hf / s
+    sess = _session(P) if rows else None
     scored = []
+    bases: dict[int, tuple[int, ...]] = {}
+    points: dict[int, Any] = {}
     for k, (r, b) in enumerate(zip(rows, rhs, strict=True)):
         rf = np.array([float(v) for v in r])
+        assert sess is not None
+        res = sess.maximize(rf)
+        if res.status is LPStatus.OPTIMAL and res.value is not None:
+            scored.append((res.value - float(b), k))
+            bases[k] = res.active
+            if res.x is not None:
+                points[k] = res.x
+            continue
         # cap the row at b + 1 so the LP is bounded even when P is unbounded along r
         lp = maximize(rf, np.vstack([Hs, rf]), np.r_[hs, float(b) + 1])
         if lp.status is LPStatus.OPTIMAL and lp.value is not None:
             scored.append((lp.value - float(b), k))
     for _gap, k in sorted(scored, reverse=True)[:3]:
         r, b = rows[k], rhs[k]
+        if k in points:
+            x = _pulled_inside(P, points[k])
+            if x is not None and _dot(r, x) > b and P.contains(x):
+                return x
+        if len(bases.get(k, ())) == P.dim:
+            x = primal_vertex(P.H, P.h, bases[k])
+            if x is not None and _dot(r, x) > b and P.contains(x):
+                return x
         capped = HPolytope(list(P.H) + [list(r)], list(P.h) + [b + 1], dim=P.dim)
         try:
             cert = capped.support_certificate(r)

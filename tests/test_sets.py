@@ -385,3 +385,23 @@ def test_the_float_search_first_changes_nothing_the_exact_loop_proves(n, entries
     assert fast.index == slow.index and fast.polytope.H == slow.polytope.H and fast.polytope.h == slow.polytope.h
     assert [(r.step, r.row, r.witness) for r in fast.implied] == [(r.step, r.row, r.witness) for r in slow.implied]
     assert fast.minimality == slow.minimality and fast.verify()
+
+
+@given(
+    st.integers(1, 4).flatmap(
+        lambda n: st.lists(st.lists(st.integers(-2, 2), min_size=n, max_size=n), min_size=1, max_size=30)
+    ),
+    st.randoms(use_true_random=False),
+)
+def test_independent_rows_is_the_greedy_choice_over_the_whole_order(rows, rnd):
+    """The grown-prefix rref keeps exactly the rows a one-by-one rank test keeps."""
+    from sets._exact import independent_rows
+
+    order = list(range(len(rows)))
+    rnd.shuffle(order)
+    q = [[Fraction(v) for v in r] for r in rows]
+    kept: list[int] = []
+    for i in order:  # the definition: keep a row when it raises the rank
+        if np.linalg.matrix_rank(np.array([rows[k] for k in [*kept, i]], dtype=float)) > len(kept):
+            kept.append(i)
+    assert independent_rows(q, order) == kept

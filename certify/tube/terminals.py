@@ -30,6 +30,7 @@ from certify.trusted.tube.terminals import AUTO, TERMINALS
 if TYPE_CHECKING:
     from certify.analysis.modal import ModalContraction
     from certify.tube.polytope import NegativeBound
+    from protocols.tube_mpc import TerminalConstraint
 
 __all__ = ["Terminal", "TerminalKind", "KINDS", "POLYTOPE_DIM", "kinds_to_try"]
 
@@ -114,8 +115,8 @@ class TerminalKind:
         with what the witness must carry to rebuild them; None when there are none."""
         raise NotImplementedError
 
-    def simulator_fields(self, tm: TubeModel, data: dict[str, Any]) -> dict[str, Any]:
-        """The simulator's terminal data (float)."""
+    def simulator_terminal(self, tm: TubeModel, data: dict[str, Any]) -> TerminalConstraint:
+        """The simulator's terminal constraint (float data)."""
         raise NotImplementedError
 
     def outline(self, witness: dict[str, Any], M: int) -> np.ndarray | None:
@@ -188,12 +189,14 @@ class PolytopeKind(TerminalKind):
         F = [[Fraction(v) for v in row] for row in terminal.data["F"]]
         return F, [Fraction(v) for v in terminal.data["f"]], {}
 
-    def simulator_fields(self, tm: TubeModel, data: dict[str, Any]) -> dict[str, Any]:
-        return {
-            "F": np.asarray(data["F"], dtype=np.float64) / data["scale"],
-            "f": np.asarray(data["f"], dtype=np.float64) / data["scale"],
-            "T": np.array(mat_to_rows(tm.T), dtype=float),
-        }
+    def simulator_terminal(self, tm: TubeModel, data: dict[str, Any]) -> TerminalConstraint:
+        from protocols.tube_mpc import PolytopeTerminal
+
+        return PolytopeTerminal(
+            F=np.asarray(data["F"], dtype=np.float64) / data["scale"],
+            f=np.asarray(data["f"], dtype=np.float64) / data["scale"],
+            T=np.array(mat_to_rows(tm.T), dtype=float),
+        )
 
     def outline(self, witness: dict[str, Any], M: int) -> np.ndarray | None:
         from sets import HPolytope
@@ -287,8 +290,10 @@ class EllipsoidKind(TerminalKind):
             return None
         return rows[0], rows[1], {"outer": outer}
 
-    def simulator_fields(self, tm: TubeModel, data: dict[str, Any]) -> dict[str, Any]:
-        return {"P": np.array([[float(v) for v in r] for r in data["P"]]), "alpha": float(data["alpha"])}
+    def simulator_terminal(self, tm: TubeModel, data: dict[str, Any]) -> TerminalConstraint:
+        from protocols.tube_mpc import EllipsoidTerminal
+
+        return EllipsoidTerminal(P=np.array([[float(v) for v in r] for r in data["P"]]), alpha=float(data["alpha"]))
 
     def outline(self, witness: dict[str, Any], M: int) -> np.ndarray | None:
         """The ellipse with support √(α(1 − 1/M)·dᵀ[P⁻¹]d) (the projection of V(Πx) ≤ α)."""
