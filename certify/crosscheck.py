@@ -76,7 +76,36 @@ def problem_data(result: RunResult) -> Any:
         agents=M,
         n=n,
         terminal=KINDS[term.kind].simulator_terminal(tm, term.data),
+        **_state_data(result),
     )
+
+
+def _state_data(result: RunResult) -> dict[str, Any]:
+    """The relative state rows (E⊗H) and their tightened bounds h − τ_t, t = 0..N (float)."""
+    s = result.scenario
+    tube = result.tube
+    if s.rel_H is None or s.rel_h is None or tube is None or tube.model is None or tube.model.state_tau is None:
+        return {}
+    import scipy.sparse as sp
+
+    from certify.trusted.tube.states import state_rows
+
+    rows = state_rows(s)
+    n = s.n
+    data, ri, ci = [], [], []
+    for k, (i, j, r) in enumerate(rows):
+        for c in range(n):
+            v = float(s.rel_H[r][c])
+            if v:
+                data += [v, -v]
+                ri += [k, k]
+                ci += [i * n + c, j * n + c]
+    h = np.array([float(s.rel_h[r]) for _i, _j, r in rows])
+    tau = np.array([[float(v) for v in row] for row in tube.model.state_tau])
+    return {
+        "state_rows": sp.csr_matrix((data, (ri, ci)), shape=(len(rows), s.agents * n)),
+        "state_bounds": h[None, :] - tau,
+    }
 
 
 def _w_vertices(result: RunResult) -> np.ndarray:
@@ -118,6 +147,7 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
     families: dict[str, Any] = {}
     contradictions: list[Contradiction] = []
     scale = float(np.abs(d.g).max())
+    state_scale = float(np.abs(d.state_bounds[0]).max()) if d.state_bounds is not None else 1.0
     not_run: dict[str, str] = {}
     for name in s.disturbances:
         if stop is not None and stop():
@@ -135,6 +165,16 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
                 if not st.feasible:
                     claim = "tube.initial_feasibility" if k == 0 else "tube.recursive_feasibility"
                     contradictions.append(Contradiction(name, k, claim, f"Problem 2 reported {st.status} at step {k}"))
+                    break
+                if st.state_slack is not None and st.state_slack < -INPUT_TOLERANCE * state_scale:
+                    contradictions.append(
+                        Contradiction(
+                            name,
+                            k,
+                            "tube.recursive_feasibility",
+                            f"a relative state bound is exceeded by {-st.state_slack:.3g}",
+                        )
+                    )
                     break
                 if st.input_slack < -INPUT_TOLERANCE * scale:
                     contradictions.append(

@@ -107,6 +107,8 @@ class TubeProblemData:
     horizon: int
     agents: int
     n: int
+    state_rows: Any = None  # (E⊗H): the relative state rows of the constrained pairs, or None
+    state_bounds: np.ndarray | None = None  # (N+1) × rows: h − τ_t (row t = 0 is the bound itself)
 
 
 @dataclass
@@ -120,6 +122,7 @@ class StepRecord:
     input_slack: float  # min_r (g_r − G_r u), negative = a bound is violated
     disagreement: float  # max_{a,b} ‖x_a − x_b‖∞ before the step
     solve_time: float
+    state_slack: float | None = None  # min over the relative state rows of h − (E⊗H)x, before the step
 
 
 @dataclass
@@ -143,6 +146,11 @@ class Trajectory:
             "min_input_slack": float(worst.input_slack) if worst else None,
             "max_abs_u": float(max(np.abs(s.u).max() for s in self.steps)) if self.steps else None,
             "final_c_norm": float(np.linalg.norm(self.steps[-1].c)) if self.steps else None,
+            "min_state_slack": (
+                float(min(s.state_slack for s in self.steps if s.state_slack is not None))
+                if any(s.state_slack is not None for s in self.steps)
+                else None
+            ),
             "tail_disagreement": float(max(s.disagreement for s in tail)) if tail else None,
             "disagreement_bound": bound,
             # a tight bound is attained by vertex/adversarial disturbances; the QP solver's c is
@@ -188,6 +196,8 @@ class TubeMPC:
         for t in range(N):
             u = d.LK @ x + self.c[t]
             cons.append(d.G @ u <= d.tightened[t])
+            if d.state_rows is not None and d.state_bounds is not None:
+                cons.append(d.state_rows @ x <= d.state_bounds[t])
             x = d.Phi @ x + d.Bbig @ self.c[t]
         cons += d.terminal.constraints(x, d.agents, d.n)
         self.problem = cp.Problem(cp.Minimize(cp.sum_squares(self.c)), cons)
@@ -201,6 +211,8 @@ class TubeMPC:
         d = self.d
         for t in range(d.horizon):
             if np.any(d.G @ (d.LK @ x) > d.tightened[t]):
+                return False
+            if d.state_rows is not None and d.state_bounds is not None and np.any(d.state_rows @ x > d.state_bounds[t]):
                 return False
             x = d.Phi @ x
         return d.terminal.holds(x, d.agents, d.n)
@@ -259,7 +271,9 @@ def simulate(
         c = plan[0]
         u = d.LK @ dev + c
         slack = float((d.g - d.G @ u).min())
-        traj.steps.append(StepRecord(feasible, status, u, c, slack, _disagreement(dev, d.agents, d.n), elapsed))
+        traj.steps.append(
+            StepRecord(feasible, status, u, c, slack, _disagreement(dev, d.agents, d.n), elapsed, _state_slack(d, dev))
+        )
         w = disturbance(k, dev)  # type: ignore[operator]  # the rows it reads vanish on C
         x = d.Phi @ x + d.Bbig @ c + w
         # projected again every step: a rounding error along the consensus subspace would
@@ -267,6 +281,13 @@ def simulate(
         dev = _project(d, d.Phi @ dev + d.Bbig @ c + w)
         prev = plan
     return traj
+
+
+def _state_slack(d: TubeProblemData, x: np.ndarray) -> float | None:
+    """min over the relative state rows of h − (E⊗H)x (the untightened bound), or None."""
+    if d.state_rows is None or d.state_bounds is None:
+        return None
+    return float((d.state_bounds[0] - d.state_rows @ x).min())
 
 
 def _project(d: TubeProblemData, x: np.ndarray) -> np.ndarray:
@@ -286,7 +307,16 @@ def simulate_linear(d: TubeProblemData, x0: np.ndarray, disturbance: object, *, 
         u = d.LK @ dev
         c = np.zeros(d.Bbig.shape[1])
         traj.steps.append(
-            StepRecord(True, "linear", u, c, float((d.g - d.G @ u).min()), _disagreement(dev, d.agents, d.n), 0.0)
+            StepRecord(
+                True,
+                "linear",
+                u,
+                c,
+                float((d.g - d.G @ u).min()),
+                _disagreement(dev, d.agents, d.n),
+                0.0,
+                _state_slack(d, dev),
+            )
         )
         w = disturbance(k, dev)  # type: ignore[operator]  # the rows it reads vanish on C
         x = d.Phi @ x + w

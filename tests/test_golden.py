@@ -26,6 +26,14 @@ from golden import example_bundle, fingerprint  # noqa: E402
 CORRECTED_BEFORE_ISSUE_21 = {"dmpc5_designed", "dmpc5_designed_short"}
 """Corrected-variant bundles of 9609abf: their required flags predate Theorem R's premises."""
 
+NEW_SINCE_THE_REDESIGN = {"platoon6_spacing", "platoon6_spacing_too_tight"}
+"""Examples of a feature added after 786a25c (relative state bounds, docs/theory.md §5.6):
+they have no bundle from before, and their fingerprints were written when they were added."""
+
+
+def _before() -> list[str]:
+    return [n for n in example_names() if n not in NEW_SINCE_THE_REDESIGN]
+
 
 def _load(path: Path) -> dict[str, Any]:
     with gzip.open(path, "rt", encoding="utf-8") as fh:
@@ -44,7 +52,7 @@ def test_example_certificates_unchanged(name: str) -> None:
     assert got == want
 
 
-@pytest.mark.parametrize("name", example_names())
+@pytest.mark.parametrize("name", _before())
 def test_example_bundles_equal_those_written_before(name: str) -> None:
     """Everything but the timings: titles, statements, methods, reasons, witnesses,
     margins, information and the graph analysis, as the bundle of 786a25c holds them.
@@ -78,7 +86,7 @@ def test_every_example_has_a_fingerprint() -> None:
 @pytest.mark.parametrize("commit", ["786a25c", "9609abf"])
 def test_bundles_written_before_pass_or_say_how_to_rerun(commit: str) -> None:
     paths = sorted((DATA / "bundles" / commit).glob("*.json.gz"))
-    assert [p.name.removesuffix(".json.gz") for p in paths] == example_names()
+    assert [p.name.removesuffix(".json.gz") for p in paths] == _before()
     for p in paths:
         name = p.name.removesuffix(".json.gz")
         bad = [f for f in check_bundle(_load(p)) if not f.ok]
@@ -95,7 +103,7 @@ def test_a_changed_witness_changes_the_fingerprint() -> None:
     assert fingerprint(b) != before
 
 
-@pytest.mark.parametrize("name", example_names())
+@pytest.mark.parametrize("name", _before())
 def test_fingerprints_are_those_of_the_stored_bundles(name: str) -> None:
     want = json.loads((DATA / "golden" / f"{name}.json").read_text(encoding="utf-8"))
     assert fingerprint(_load(DATA / "bundles" / "786a25c" / f"{name}.json.gz")) == want

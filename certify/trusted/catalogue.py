@@ -50,10 +50,30 @@ def catalogue(s: Scenario) -> tuple[Entry, ...]:
     ]
     if s.audit:
         out += k.audit_before
-    out += k.entries
+    out += _with_states(s, k.entries, k.states, k.states_before, k.state_premises)
     if s.audit:
         out += k.audit_after
     return tuple(replace(e, statement=(c := claim(s, e.id)).statement, title=c.title) for e in out)
+
+
+def _with_states(
+    s: Scenario,
+    entries: tuple[Entry, ...],
+    states: tuple[Entry, ...],
+    before: str,
+    premises: Mapping[str, tuple[str, ...]],
+) -> list[Entry]:
+    """The scheme's lines, with the state-bound lines and premises when the scenario has a
+    relative state bound (Theorem S, docs/theory.md §5.6)."""
+    if s.rel_H is None:
+        return list(entries)
+    out: list[Entry] = []
+    for e in entries:
+        if e.id == before:
+            out += states
+        extra = premises.get(e.id, ())
+        out.append(replace(e, depends_on=(*e.depends_on, *extra)) if extra else e)
+    return out
 
 
 def verdict_from(entries: Iterable[Entry], statuses: Mapping[str, str]) -> str:

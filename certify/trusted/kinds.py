@@ -13,7 +13,7 @@ Adding a variant is one record here, one there, its rules module and its docs se
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from certify.trusted.core.claims import Entry
 from certify.trusted.core.rules import Rule
@@ -52,6 +52,13 @@ class SchemeRules:
         scenario the exact methods could not finish.
     earlier_flags : str
         What to tell the owner of a bundle whose required flags an earlier release wrote.
+    states : tuple of Entry
+        The lines a relative state bound adds (docs/theory.md §5.6), inserted before
+        ``states_before``; empty when the scheme does not certify state bounds.
+    states_before : str
+        The id they are inserted before.
+    state_premises : mapping
+        Ids whose premises a state bound extends, with the premises it adds.
     """
 
     key: str
@@ -64,6 +71,9 @@ class SchemeRules:
     rules: Mapping[str, Rule]
     workload: Callable[[Scenario], None]
     earlier_flags: str = ""
+    states: tuple[Entry, ...] = ()
+    states_before: str = ""
+    state_premises: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
 
 
 TUBE = SchemeRules(
@@ -89,6 +99,15 @@ TUBE = SchemeRules(
     audit_after=(Entry("tube.terminal.as_published", False, ("gain.riccati",)),),
     rules=TUBE_RULES,
     workload=check_tube,
+    states=(
+        Entry("tube.tightened_states", True, ("gain.riccati",)),
+        Entry("tube.terminal_states", True, ("tube.tightened_states", "tube.terminal_constraints")),
+    ),
+    states_before="tube.initial_feasibility",
+    state_premises={
+        "tube.initial_feasibility": ("tube.tightened_states", "tube.terminal_states"),
+        "tube.recursive_feasibility": ("tube.tightened_states", "tube.terminal_states"),
+    },
 )
 
 _DMPC_SHARED = (

@@ -269,7 +269,7 @@ def certify_initial(tm: TubeModel, terminal: Terminal | None, ready: bool, *, sa
     if terminal is None or not ready:
         return _undecided("tube.initial_feasibility", "needs the tightened sets and a proved terminal set")
     kind = KINDS[terminal.kind]
-    got = find_plan(tm.s, tm.K, tm.tightened_bounds, terminal.data, kind, progress=say)
+    got = find_plan(tm.s, tm.K, tm.tightened_bounds, terminal.data, kind, progress=say, state_tau=tm.state_tau)
     if isinstance(got, Plan):
         flat = [_fmt(v) for step in got.c for ci in step for v in ci]
         return issue(
@@ -278,7 +278,9 @@ def certify_initial(tm: TubeModel, terminal: Terminal | None, ready: bool, *, sa
             t0,
             margin=float(got.slack),
             method="sparse QP (Clarabel) with shrunk bounds; the rational plan simulated exactly from x0 satisfies every "
-            "input bound and the terminal condition (margin: its smallest input slack)",
+            "input bound"
+            + (", every tightened relative state bound" if tm.state_tau is not None else "")
+            + " and the terminal condition (margin: its smallest input slack)",
             witness={"c": flat},
         )
     rows = kind.refutation_rows(tm, terminal) if tm.N * tm.M * tm.m <= 400 else None
@@ -328,9 +330,15 @@ def _farkas(tm: TubeModel, F: list[list[Fraction]], f: list[Fraction]) -> dict[s
 # ---------------------------------------------------------------- recursive feasibility
 
 
-def certify_recursive(certs: dict[str, Certificate]) -> Certificate:
-    """The conjunction of the tightening, (i) and (ii) (shift the plan, append 0)."""
-    needed = ("tube.tightened_inputs", "tube.terminal_constraints", "tube.terminal_invariance")
+def _states(s: Scenario) -> tuple[str, ...]:
+    """The state-bound certificates a scenario carries (Theorem S), none without a bound."""
+    return ("tube.tightened_states", "tube.terminal_states") if s.rel_H is not None else ()
+
+
+def certify_recursive(certs: dict[str, Certificate], states: tuple[str, ...] = ()) -> Certificate:
+    """The conjunction of the tightening, (i) and (ii) (shift the plan, append 0), and with a
+    state bound its tightening and (iii) (Theorem S)."""
+    needed = ("tube.tightened_inputs", "tube.terminal_constraints", "tube.terminal_invariance", *states)
     st = [certs[i].status for i in needed]
     ok = all(v is Status.PASS for v in st)
     failed = any(v is Status.FAIL for v in st)
@@ -341,7 +349,7 @@ def certify_recursive(certs: dict[str, Certificate]) -> Certificate:
         time.perf_counter(),
         exact=ok or failed,
         method="the shifted sequence with a 0 appended is admissible at k+1 (thesis Lemma 6 with the corrected terminal "
-        "conditions (i), (ii))",
+        "conditions (i), (ii)" + (", and Theorem S for the state bounds: their tightening and (iii))" if states else ")"),
         reason="" if ok else f"{', '.join(bad)} not PASS",
     )
 
@@ -459,12 +467,18 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
     else:
         notes = ["needs the tightened sets (tube.tightened_inputs is not PASS)"]
     out = [tight, *certify_terminal(tm, terminal, negative, notes, t_term)]
-    byid = {c.id: c for c in out}
-    ready = all(byid[i].status is Status.PASS for i in ("tube.tightened_inputs", "tube.terminal_constraints"))
     proved = terminal if terminal is not None and terminal.ok else None
+    if s.rel_H is not None:  # Theorem S (docs/theory.md §5.6)
+        from certify.tube.states import certify_terminal_states, certify_tightened_states
+
+        say("tightened relative state bounds")
+        tight_states = certify_tightened_states(tm)
+        out += [tight_states, certify_terminal_states(tm, proved, tight_states.status is Status.PASS)]
+    byid = {c.id: c for c in out}
+    ready = all(byid[i].status is Status.PASS for i in ("tube.tightened_inputs", "tube.terminal_constraints", *_states(s)))
     out.append(certify_initial(tm, proved, ready, say=say))
     byid = {c.id: c for c in out}
-    out.append(certify_recursive(byid))
+    out.append(certify_recursive(byid, _states(s)))
     byid = {c.id: c for c in out}
     dis, beta = certify_disagreement(tm, byid, mc, say=say)
     out.append(dis)

@@ -23,6 +23,7 @@ from certify.analysis.graph import sparse_laplacian
 from certify.trusted.core.exact import Matrix, rationalise
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.tube.plan import input_slack, simulate_plan
+from certify.trusted.tube.states import state_rows, state_slack
 
 __all__ = ["Plan", "TerminalForm", "find_plan", "closest_terminal_state", "MARGINS"]
 
@@ -70,6 +71,28 @@ def _input_problem(s: Scenario, K: Matrix, bounds: Callable[[int], list[Fraction
     return X, C, cons
 
 
+def _state_rows(s: Scenario, X: Any, tau: list[list[Fraction]], mu: float) -> list[Any]:
+    """Problem 2's relative state rows, (E⊗H)x(t) ≤ 1⊗h − τ_t for t = 0..N−1, the bounds
+    shrunk by ``mu``·max h (X holds the disagreement states; the rows see only them)."""
+    import scipy.sparse as sp
+
+    assert s.rel_H is not None and s.rel_h is not None
+    rows = state_rows(s)
+    n = s.n
+    data, ri, ci = [], [], []
+    for k, (i, j, r) in enumerate(rows):
+        for c in range(n):
+            v = float(s.rel_H[r][c])
+            if v:
+                data += [v, -v]
+                ri += [k, k]
+                ci += [i * n + c, j * n + c]
+    EH = sp.csr_matrix((data, (ri, ci)), shape=(len(rows), s.agents * n))
+    h = np.array([float(s.rel_h[r]) for _i, _j, r in rows])
+    cut = mu * float(max(s.rel_h))
+    return [EH @ X[t] <= h - np.array([float(v) for v in tau[t]]) - cut for t in range(s.horizon)]
+
+
 def _entry(v: float, digits: int) -> Fraction:
     """A plan entry rounded to ``digits`` significant digits; below 10⁻⁶⁰ it is 0, so that
     every entry fits the checker's format limit (the plan is checked exactly either way)."""
@@ -99,8 +122,10 @@ def find_plan(
     kind: TerminalForm,
     *,
     progress: Callable[[str], None] | None = None,
+    state_tau: list[list[Fraction]] | None = None,
 ) -> Plan | str:
-    """An exactly admissible plan, or why none was found."""
+    """An exactly admissible plan, or why none was found (``state_tau``: the tightening of a
+    relative state bound, whose rows the plan then keeps for t = 0..N−1)."""
     import cvxpy as cp
 
     say = progress or (lambda _m: None)
@@ -108,13 +133,19 @@ def find_plan(
     # the linear protocol itself (c = 0) first: when it is admissible no search is needed, and
     # the centralised QP, whose KKT factor fills in on expander graphs, is never built
     zero = [[tuple(Fraction(0) for _ in range(m)) for _ in range(M)] for _ in range(N)]
+
+    def states_ok(xs: Any) -> bool:
+        return state_tau is None or state_slack(s, xs, state_tau) >= 0
+
     xs, us = simulate_plan(s, K, zero)
     slack = input_slack(s, us, bounds)
-    if slack >= 0 and kind.holds(s, xs[N], terminal):
+    if slack >= 0 and states_ok(xs) and kind.holds(s, xs[N], terminal):
         return Plan(zero, slack, "the linear protocol (c = 0) is admissible")
     last = "not solved"
     for mu in MARGINS:
         X, C, cons = _input_problem(s, K, bounds, mu)
+        if state_tau is not None:
+            cons += _state_rows(s, X, state_tau, mu)
         # beyond a few dozen agents the mean at N is its own variable, so that x − 1⊗mean is
         # sparse (the mean written inside every row couples all M agents in each of them and
         # the KKT factor fills in); small problems keep the direct form, which Clarabel
@@ -140,7 +171,7 @@ def find_plan(
             c = [[tuple(_entry(float(v), digits) for v in cf[t, i * m : (i + 1) * m]) for i in range(M)] for t in range(N)]
             xs, us = simulate_plan(s, K, c)
             slack = input_slack(s, us, bounds)
-            if slack >= 0 and kind.holds(s, xs[N], terminal):
+            if slack >= 0 and states_ok(xs) and kind.holds(s, xs[N], terminal):
                 return Plan(c, slack, last)
     return f"no exactly admissible plan was found (Clarabel: {last})"
 

@@ -25,6 +25,7 @@ from certify.trusted.core.exact import format_rational, rationalise, sqrt_lower,
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.tube.model import TubeModel, ellipsoid_outer_rows, ellipsoid_support_sq, mat_to_rows
 from certify.trusted.tube.plan import disagreement_part
+from certify.trusted.tube.states import state_alpha_cap
 from certify.trusted.tube.terminals import AUTO, TERMINALS
 
 if TYPE_CHECKING:
@@ -141,6 +142,11 @@ class PolytopeKind(TerminalKind):
     how_nonempty = "(min_i f_i/‖F_iT‖₁)"
 
     def find(self, tm: TubeModel, mc: ModalContraction | None, say: Say) -> Terminal | NegativeBound | str:
+        if tm.s.rel_H is not None:
+            return (
+                "condition (iii) for a polytopic X_f (the state rows joined to the Gilbert–Tan search) is not "
+                "implemented in this release; the ellipsoid terminal set certifies state bounds"
+            )
         from certify.tube.polytope import BITS, NegativeBound, PolytopeTerminal, float_model, prove_polytope, search_polytope
 
         fm = float_model(tm)
@@ -235,24 +241,35 @@ class EllipsoidKind(TerminalKind):
         et: EllipsoidTerminal = ellipsoid_terminal(tm.s, tm.K, mc, tm.tightened_bounds(tm.N))
         if et.alpha is None:
             return et.reason
-        common = {"kind": self.kind, "P": [[_fmt(v) for v in r] for r in et.P], "alpha": _fmt(et.alpha)}
-        r2 = et.alpha / (tm.M * sum((abs(v) for row in et.P for v in row), Fraction(0)))
+        alpha = et.alpha
+        if tm.state_tau is not None:  # condition (iii) caps α (docs/theory.md §5.6)
+            cap = state_alpha_cap(tm.s, tm.state_tau[tm.N], et.P)
+            if cap is None:
+                return "a tightened relative state bound at N is not positive, so no X_f satisfies (iii)"
+            if cap < et.alpha_min:
+                return (
+                    f"condition (iii) needs α ≤ {float(cap):.4g}, below the smallest invariant level "
+                    f"{float(et.alpha_min):.4g} of (ii): the state bounds leave the ellipsoid no room"
+                )
+            alpha = min(alpha, cap)
+        common = {"kind": self.kind, "P": [[_fmt(v) for v in r] for r in et.P], "alpha": _fmt(alpha)}
+        r2 = alpha / (tm.M * sum((abs(v) for row in et.P for v in row), Fraction(0)))
         return Terminal(
             kind=self.kind,
             constraints_ok=True,
             invariance_ok=True,
             witness_constraints=common,
             witness_invariance={**common, "rho": _fmt(et.rho), **mc.enclosure_witness()},
-            data={"kind": self.kind, "P": et.P, "alpha": et.alpha, "rho": et.rho},
+            data={"kind": self.kind, "P": et.P, "alpha": alpha, "rho": et.rho},
             nonempty_margin=sqrt_lower(r2),
             nonempty_witness={"kind": self.kind, "margin_sq": _fmt(r2)},
-            invariance_margin=1 - et.alpha_min / et.alpha,
+            invariance_margin=1 - et.alpha_min / alpha,
             info={
                 "kind": self.kind,
                 "rho": float(et.rho),
-                "alpha": float(et.alpha),
+                "alpha": float(alpha),
                 "alpha_min": float(et.alpha_min),
-                "room": float(et.alpha / et.alpha_min) if et.alpha_min else None,
+                "room": float(alpha / et.alpha_min) if et.alpha_min else None,
             },
         )
 

@@ -86,6 +86,13 @@ _CLAIMS: dict[str, Claim] = {
         ),
     ),
     "tube.tightened_inputs": Claim("Tightened input sets", "U_t = U ⊖ (L⊗K)R_t has 0 in its interior for t = 0..N"),
+    "tube.tightened_states": Claim(
+        "Tightened relative state sets",
+        "X_t = X_rel ⊖ R_t has 0 in its interior for t = 0..N: every constrained pair keeps room (Theorem S)",
+    ),
+    "tube.terminal_states": Claim(
+        "Terminal set inside the state bounds", "X_f ⊆ X_N: condition (iii) of Theorem S for every constrained pair"
+    ),
     "tube.terminal_constraints": Claim("Terminal set respects the tightened inputs", "(L⊗K) X_f ⊆ U_N"),
     "tube.terminal_invariance": Claim("Robust invariance of the terminal set", "Φ X_f ⊕ Φ^N W ⊆ X_f"),
     "tube.terminal_nonempty": Claim("Terminal set has 0 in its interior", "0 ∈ int X_f"),

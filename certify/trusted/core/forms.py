@@ -21,6 +21,13 @@ from certify.trusted.core.errors import ScenarioError
 __all__ = ["Form", "FORMS", "PROTOCOLS", "AUDITS", "form_of", "form_named"]
 
 
+_ABSOLUTE_NOT_YET = (
+    "absolute state bounds are not certified by this release: the agreed trajectory is not steered by "
+    "the consensus law, and docs/theory.md §5.7 says when such a bound can hold; bound the relative "
+    "states (relative_inf) instead"
+)
+
+
 @dataclass(frozen=True, slots=True)
 class Form:
     """The fields one scheme or variant reads.
@@ -53,6 +60,11 @@ class Form:
     reference : bool
         The variant tracks a reference trajectory (it reads ``theta`` and
         ``reference_start``); otherwise it reads a deviation bound ``delta``.
+    relative_states : str
+        Empty when the scheme certifies bounds on neighbours' relative states
+        (``bounds.relative_*``); otherwise why they are refused.
+    absolute_states : str
+        Likewise for bounds on each agent's state (``bounds.x_*``).
     """
 
     key: str
@@ -67,6 +79,8 @@ class Form:
     required: tuple[str, ...] = ()
     refused: Mapping[str, str] = field(default_factory=dict)
     reference: bool = False
+    relative_states: str = ""
+    absolute_states: str = _ABSOLUTE_NOT_YET
 
 
 FORMS: tuple[Form, ...] = (
@@ -90,6 +104,14 @@ FORMS: tuple[Form, ...] = (
         weights_required=False,
         gain_given=True,
         section="dmpc",
+        relative_states=(
+            "the thesis' variant cannot certify state bounds (it has no reference to bound the relative "
+            'states by); use [dmpc] variant = "corrected" (docs/theory.md §6.6)'
+        ),
+        absolute_states=(
+            "the thesis' variant cannot certify state bounds; the corrected variant is the one to extend "
+            "(docs/theory.md §6.6)"
+        ),
         required=("S2", "beta_s", "delta"),
         refused={
             "theta": 'only for variant = "corrected" (it scales the reference trajectory)',
@@ -109,6 +131,10 @@ FORMS: tuple[Form, ...] = (
         required=("S2", "beta_s"),
         refused={"delta": 'variant = "corrected" has no deviation bound (its local problems track a reference); remove it'},
         reference=True,
+        relative_states=(
+            "relative state bounds for the corrected variant (Theorem Rₛ, docs/theory.md §6.6) are not "
+            "certified by this release yet; the tube scheme certifies them"
+        ),
     ),
 )
 """Every form, the default variant of each protocol first."""

@@ -66,6 +66,8 @@ DISTURBANCE_FAMILIES = ("random", "vertex", "adversarial")
 TERMINAL_KINDS = ("auto", "polytope", "ellipsoid")
 THETA_DIGITS = 6
 REFERENCE_STARTS = ("mean", "local")
+RELATIVE_PAIRS = ("edges", "all")
+"""Which pairs of agents a relative state bound constrains: neighbours, or every pair."""
 """How the corrected variant's reference starts (docs/theory.md §6.5)."""
 """θ chosen automatically is rounded down to this many decimal places."""
 _NAME = re.compile(r"[A-Za-z0-9_.-]{1,100}")
@@ -85,7 +87,21 @@ TOP_LEVEL_KEYS = (
 )
 SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "agents": ("A", "B"),
-    "bounds": ("u_inf", "u_H", "u_h", "w_inf", "w_H", "w_h"),
+    "bounds": (
+        "u_inf",
+        "u_H",
+        "u_h",
+        "w_inf",
+        "w_H",
+        "w_h",
+        "x_inf",
+        "x_H",
+        "x_h",
+        "relative_inf",
+        "relative_H",
+        "relative_h",
+        "relative_pairs",
+    ),
     "design": ("Q", "R", "epsilon", "K", "P", "generated_from"),
     "mpc": ("horizon", "terminal"),
     "initial": ("x0",),
@@ -125,6 +141,11 @@ class Scenario:
     u_is_box: bool
     w_H: Matrix | None
     w_h: tuple[Fraction, ...] | None
+    rel_H: Matrix | None
+    """Rows H of the relative state bound H(x_i − x_j) ≤ h (None: no state bound)."""
+    rel_h: tuple[Fraction, ...] | None
+    relative_pairs: str
+    """"edges" (neighbours) or "all" (every pair)."""
     Q: Matrix | None
     R: Matrix | None
     epsilon: Fraction | None
@@ -161,6 +182,17 @@ class Scenario:
     def agents(self) -> int:
         """Number of agents M."""
         return self.graph.agents
+
+    @property
+    def state_pairs(self) -> tuple[tuple[int, int], ...]:
+        """The constrained pairs (i, j), i < j, 0-based: the edges, or every pair; empty
+        without a relative state bound."""
+        if self.rel_H is None:
+            return ()
+        if self.relative_pairs == "all":
+            M = self.agents
+            return tuple((i, j) for i in range(M) for j in range(i + 1, M))
+        return tuple(sorted((min(i, j), max(i, j)) for i, j in self.graph.edges))
 
     @property
     def laplacian(self) -> Matrix:
@@ -515,6 +547,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     graph, graph_canon = graph_from_section(graph_sec)
     size = graph.agents
     u_H, u_h, u_box, u_canon, w_H, w_h, w_canon = _bounds(doc, form, n, m)
+    rel_H, rel_h, pairs, state_canon = _states(doc, form, n)
     Q, R, epsilon, K, P, design_canon = _design(doc, form, n, m)
     mpc = _section(doc, "mpc", required=True)
     assert mpc is not None
@@ -542,7 +575,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         "audit": audit,
         "agents": {"A": _fmt_matrix(A), "B": _fmt_matrix(B)},
         "graph": graph_canon,
-        "bounds": {**u_canon, **w_canon},
+        "bounds": {**u_canon, **w_canon, **state_canon},
         "design": design_canon,
         "mpc": {"horizon": horizon, "terminal": terminal} if form.terminal_choice else {"horizon": horizon},
         "initial": {"x0": _fmt_matrix(x0)},
@@ -562,6 +595,9 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         u_is_box=u_box,
         w_H=w_H,
         w_h=w_h,
+        rel_H=rel_H,
+        rel_h=rel_h,
+        relative_pairs=pairs,
         Q=Q,
         R=R,
         epsilon=epsilon,
@@ -637,6 +673,37 @@ def _bounds(
     if w is None:
         return u_H, u_h, u_box, u_canon, None, None, {}
     return u_H, u_h, u_box, u_canon, w[0], w[1], w[3]
+
+
+def _states(
+    doc: Mapping[str, Any], form: Form, n: int
+) -> tuple[Matrix | None, tuple[Fraction, ...] | None, str, dict[str, Any]]:
+    """The state bounds of [bounds]: relative (H(x_i − x_j) ≤ h over the constrained pairs)
+    and absolute (refused with the reason while no scheme certifies them)."""
+    bounds = _section(doc, "bounds", required=True)
+    assert bounds is not None
+    for key in ("x_inf", "x_H", "x_h"):
+        if key in bounds:
+            _polytope(bounds, "x", n, "the state")  # a malformed bound is named first
+            raise ScenarioError(f"bounds.{key}", form.absolute_states)
+    rel = _polytope(bounds, "relative", n, "the relative state")
+    pairs = bounds.get("relative_pairs", "edges")
+    if "relative_pairs" in bounds:
+        if rel is None:
+            raise ScenarioError("bounds.relative_pairs", "goes with a relative state bound (relative_inf or relative_H)")
+        if not isinstance(pairs, str) or pairs not in RELATIVE_PAIRS:
+            raise ScenarioError(
+                "bounds.relative_pairs", f"expected one of {', '.join(RELATIVE_PAIRS)}, got {str(pairs)[:40]!r}"
+            )
+    if rel is None:
+        return None, None, "edges", {}
+    if form.relative_states:
+        key = "relative_inf" if "relative_inf" in bounds else "relative_H"
+        raise ScenarioError(f"bounds.{key}", form.relative_states)
+    H, h, _box, canon = rel
+    if pairs != "edges":  # the default is left out, so that canonical forms stay unique
+        canon = {**canon, "relative_pairs": pairs}
+    return H, h, str(pairs), canon
 
 
 def _design(

@@ -246,6 +246,16 @@ class TubeModel:
         return None if b is None else list(b) * self.M
 
     @cached_property
+    def state_tau(self) -> list[list[Fraction]] | None:
+        """τ_t, t = 0..N, of the relative state bound (docs/theory.md §5.6), exactly; None
+        without one."""
+        if self.s.rel_H is None:
+            return None
+        from certify.trusted.tube.states import state_tightening
+
+        return state_tightening(self.s, self.K, self.N)
+
+    @cached_property
     def w_vertices(self) -> list[tuple[Fraction, ...]]:
         """The vertices of one agent's disturbance set W_i (exact)."""
         s = self.s

@@ -27,6 +27,14 @@ from certify.trusted.tube.model import (
     mat_to_rows,
 )
 from certify.trusted.tube.plan import disagreement_part, input_slack, simulate_plan
+from certify.trusted.tube.states import (
+    binding,
+    ellipsoid_state_margin,
+    first_empty_step,
+    state_rows,
+    state_slack,
+    terminal_state_margin,
+)
 from certify.trusted.tube.terminal import (
     disagreement_bound_sq,
     modal_contraction_holds,
@@ -163,6 +171,11 @@ def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     slack = input_slack(s, us, tm.tightened_bounds)
     require(slack >= 0, "an input bound of Problem 2 fails along the plan")
     require(rules.holds_at(s, term, disagreement_part(xs[N])), "x(N) leaves X_f")
+    if s.rel_H is not None:
+        ctx.passed("tube.tightened_states")
+        ctx.passed("tube.terminal_states")
+        assert tm.state_tau is not None
+        require(state_slack(s, xs, tm.state_tau) >= 0, "a tightened relative state bound fails along the plan")
     return Verified("the rational plan, simulated exactly from x0, keeps every input bound and ends in X_f", slack)
 
 
@@ -180,13 +193,58 @@ def _f_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified(f"y ≥ 0, Aᵀy = 0, bᵀy < 0: Problem 2 is infeasible at x0{rules.enlarged}")
 
 
+# ---------------------------------------------------------------- relative state bounds (Theorem S)
+
+
+def _state_binding(s: Scenario, c: dict[str, Any], ctx: Context) -> tuple[int, Fraction, list[list[Fraction]]]:
+    """The binding row recomputed here, checked against the witness's pair, row and τ_N."""
+    tm = _model(s, ctx)
+    tau = tm.state_tau
+    assert tau is not None and s.rel_h is not None
+    k, room = binding(s, tau[s.horizon])
+    i, j, r = state_rows(s)[k]
+    w = c["witness"]
+    require(
+        w.get("pair") == [i + 1, j + 1] and w.get("row") == r + 1, "the binding pair or row differs from the one recomputed"
+    )
+    require(w.get("tau_N") == format_rational(tau[s.horizon][k]), "τ_N differs from the exact support sums")
+    return k, room, tau
+
+
+def _v_tightened_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    _k, room, _tau = _state_binding(s, c, ctx)
+    require(room > 0, "some X_t does not contain 0 in its interior")
+    return Verified(f"X_0..X_{s.horizon} recomputed exactly, least relative room {float(room):.6g} > 0", room)
+
+
+def _f_tightened_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    k, room, tau = _state_binding(s, c, ctx)
+    require(room <= 0, "every tightened relative state bound is positive")
+    step = first_empty_step(s, tau, k)
+    require(c["witness"].get("step") == step, "the step at which the bound is reached differs")
+    return Verified(f"the tightened relative bound of the binding pair is ≤ 0 from step {step}", room)
+
+
+def _v_terminal_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    ctx.passed("tube.tightened_states")
+    _rules, term = _terminal(s, ctx)
+    _same_kind(c["witness"], term)
+    require("P" in term and "alpha" in term, "condition (iii) is re-proved for an ellipsoidal terminal set only")
+    tm = _model(s, ctx)
+    assert tm.state_tau is not None
+    margin = terminal_state_margin(ellipsoid_state_margin(s, tm.state_tau[s.horizon], term["P"], term["alpha"]))
+    require(margin is not None, "X_f reaches beyond X_N along a state row")
+    return Verified("2α·H_rP⁻¹H_rᵀ ≤ (h_r − τ_N)² for every row of H at its binding pair: X_f ⊆ X_N", margin)
+
+
 # ---------------------------------------------------------------- recursive feasibility, disagreement
 
 _PREMISES = ("tube.tightened_inputs", "tube.terminal_constraints", "tube.terminal_invariance")
+_STATE_PREMISES = ("tube.tightened_states", "tube.terminal_states")
 
 
 def _decide_recursive(s: Scenario, ctx: Context) -> str:
-    st = [ctx.status(i) for i in _PREMISES]
+    st = [ctx.status(i) for i in (*_PREMISES, *(_STATE_PREMISES if s.rel_H is not None else ()))]
     if all(v == "PASS" for v in st):
         return "PASS"
     return "FAIL" if "FAIL" in st else "INCONCLUSIVE"
@@ -293,6 +351,8 @@ RULES: dict[str, Rule] = {
     "tube.terminal_constraints": Rule(_v_terminal_constraints),
     "tube.terminal_invariance": Rule(_v_terminal_invariance),
     "tube.terminal_nonempty": Rule(_v_terminal_nonempty, _f_terminal_nonempty),
+    "tube.tightened_states": Rule(_v_tightened_states, _f_tightened_states),
+    "tube.terminal_states": Rule(_v_terminal_states),
     "tube.initial_feasibility": Rule(_v_initial, _f_initial),
     "tube.recursive_feasibility": Rule(_v_recursive, _f_recursive, _decide_recursive),
     "tube.disagreement_bound": Rule(_v_disagreement, None, _decide_disagreement),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from certify.trusted.core.scenario import Scenario
+from certify.trusted.tube.states import check_state_workload
 from certify.trusted.tube.terminals import terminal_workload
 
 __all__ = ["check_tube"]
@@ -18,3 +19,4 @@ def check_tube(s: Scenario) -> None:
         naming the field whose size breaks a limit.
     """
     terminal_workload(s)
+    check_state_workload(s)

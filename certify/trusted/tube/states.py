@@ -1,0 +1,212 @@
+"""Relative state bounds of the tube scheme: the exact tightening and condition (iii).
+
+The bound H(x_i − x_j) ≤ h on the constrained pairs tightens like the inputs
+(docs/theory.md §5.6, Theorem S): X_t = {x : (E⊗H)x ≤ 1⊗h − τ_t} with
+
+    τ_t[(i, j), r] = Σ_{s<t} h_W(((e_i − e_j)ᵀ⊗H_r)Φ^s)ᵀ),   Φ = I⊗A + L⊗BK.
+
+The rows ((e_i − e_j)ᵀ⊗H_r)Φ^s are kept as one exact FLINT matrix and multiplied by Φ
+once per step; W = W_1 × … × W_M, so each support is a sum over the agents' blocks (a
+weighted 1-norm for a box W_1, the largest value over its exact vertices otherwise).  The
+producers and the checker both call :func:`state_tightening`; the checker recomputes it
+from the scenario and the gain, never reading it from a bundle.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from fractions import Fraction
+from typing import Any
+
+import flint
+
+from certify.trusted.core.errors import ScenarioError
+from certify.trusted.core.exact import Matrix
+from certify.trusted.core.polytope import is_box, vertices
+from certify.trusted.core.scenario import Scenario
+
+__all__ = [
+    "MAX_STATE_ROW_WORK",
+    "state_rows",
+    "state_tightening",
+    "binding",
+    "ellipsoid_state_margin",
+    "check_state_workload",
+    "state_slack",
+    "first_empty_step",
+    "state_alpha_cap",
+    "terminal_state_margin",
+]
+
+MAX_STATE_ROW_WORK = 20_000_000
+"""Largest (pairs · rows of H) · (M·n)² · N of the exact state tightening (one dense
+product per step; a path of 16 two-state agents with N = 10 is 0.6 million)."""
+
+
+def _q(v: Fraction) -> Any:
+    return flint.fmpq(v.numerator, v.denominator)
+
+
+def _fr(v: Any) -> Fraction:
+    return Fraction(int(v.p), int(v.q))
+
+
+def state_rows(s: Scenario) -> list[tuple[int, int, int]]:
+    """(i, j, r) of every stacked state row, in order: pair by pair, row r of H within."""
+    assert s.rel_H is not None
+    return [(i, j, r) for i, j in s.state_pairs for r in range(len(s.rel_H))]
+
+
+def check_state_workload(s: Scenario) -> None:
+    """Refuse a relative state bound whose exact tightening is beyond the documented limit.
+
+    Raises
+    ------
+    ScenarioError
+        naming bounds.relative_pairs (or the bound) with the size.
+    """
+    if s.rel_H is None:
+        return
+    size = s.agents * s.n
+    work = len(s.state_pairs) * len(s.rel_H) * size * size * max(s.horizon, 1)
+    if work > MAX_STATE_ROW_WORK:
+        key = "bounds.relative_pairs" if s.relative_pairs == "all" else "bounds.relative_inf"
+        raise ScenarioError(
+            key,
+            f"the exact tightening of {len(s.state_pairs)} pairs × {len(s.rel_H)} rows over {size} states and "
+            f"N = {s.horizon} steps is {work:.3g} operations, beyond the limit of {MAX_STATE_ROW_WORK:.3g}",
+        )
+
+
+def _phi(s: Scenario, K: Matrix) -> Any:
+    """Φ = I⊗A + L⊗BK as an exact FLINT matrix."""
+    M, n, m = s.agents, s.n, s.m
+    BK = [[sum((s.B[i][a] * K[a][c] for a in range(m)), Fraction(0)) for c in range(n)] for i in range(n)]
+    Phi = flint.fmpq_mat(M * n, M * n)
+    rows = s.graph.laplacian_rows()
+    for a in range(M):
+        for i in range(n):
+            for c in range(n):
+                if s.A[i][c]:
+                    Phi[a * n + i, a * n + c] = _q(s.A[i][c])
+        for b, lab in rows[a].items():
+            for i in range(n):
+                for c in range(n):
+                    if BK[i][c] and lab:
+                        Phi[a * n + i, b * n + c] += _q(lab * BK[i][c])
+    return Phi
+
+
+def state_tightening(s: Scenario, K: Matrix, t_max: int) -> list[list[Fraction]]:
+    """τ_t for t = 0..t_max, per stacked state row (:func:`state_rows`), exactly."""
+    assert s.rel_H is not None and s.w_H is not None and s.w_h is not None
+    M, n = s.agents, s.n
+    rows = state_rows(s)
+    H = s.rel_H
+    R = flint.fmpq_mat(len(rows), M * n)
+    for k, (i, j, r) in enumerate(rows):
+        for c in range(n):
+            if H[r][c]:
+                R[k, i * n + c] = _q(H[r][c])
+                R[k, j * n + c] = _q(-H[r][c])
+    Phi = _phi(s, K)
+    box = is_box(s.w_H, s.w_h)
+    verts = None if box is not None else vertices(s.w_H, s.w_h)
+    out = [[Fraction(0)] * len(rows)]
+    for _t in range(t_max):
+        inc = _supports(R, M, n, box, verts)
+        out.append([a + b for a, b in zip(out[-1], inc, strict=True)])
+        R = R * Phi
+    return out
+
+
+def _supports(R: Any, M: int, n: int, box: list[Fraction] | None, verts: list[Any] | None) -> list[Fraction]:
+    """h_W(row) for each row of R, W = W_1^M: a sum over the agents' n-blocks."""
+    out = []
+    for k in range(R.nrows()):
+        total = Fraction(0)
+        for a in range(M):
+            blk = [_fr(R[k, a * n + c]) for c in range(n)]
+            if not any(blk):
+                continue
+            if box is not None:
+                total += sum((abs(v) * w for v, w in zip(blk, box, strict=True)), Fraction(0))
+            else:
+                assert verts is not None
+                total += max(sum((v * x for v, x in zip(blk, vert, strict=True)), Fraction(0)) for vert in verts)
+        out.append(total)
+    return out
+
+
+def binding(s: Scenario, tau: Sequence[Fraction]) -> tuple[int, Fraction]:
+    """(stacked row, relative room (h_r − τ)/h_r) of the row with the least room."""
+    assert s.rel_h is not None
+    rows = state_rows(s)
+    rooms = [(s.rel_h[r] - t) / s.rel_h[r] for (_i, _j, r), t in zip(rows, tau, strict=True)]
+    k = min(range(len(rooms)), key=lambda q: (rooms[q], q))
+    return k, rooms[k]
+
+
+def ellipsoid_state_margin(
+    s: Scenario, tau_N: Sequence[Fraction], P: Matrix, alpha: Fraction
+) -> list[tuple[int, Fraction, Fraction]]:
+    """Condition (iii) for X_f = {x : Σ_i (Πx)_iᵀP(Πx)_i ≤ α} (docs/theory.md §5.6): for each
+    row r of H, its binding pair's stacked row k (largest τ_N), the room s_r = h_r − τ_N[k]
+    and the squared support q_r = 2α·H_rP⁻¹H_rᵀ; (iii) holds iff s_r ≥ 0 and s_r² ≥ q_r."""
+    assert s.rel_H is not None and s.rel_h is not None
+    rows = state_rows(s)
+    n = s.n
+    Pq = flint.fmpq_mat(n, n, [_q(v) for row in P for v in row])
+    out = []
+    for r, Hr in enumerate(s.rel_H):
+        ks = [k for k, (_i, _j, rr) in enumerate(rows) if rr == r]
+        k = max(ks, key=lambda q: (tau_N[q], -q))
+        y = Pq.solve(flint.fmpq_mat(n, 1, [_q(v) for v in Hr]))
+        q = 2 * alpha * sum((Hr[c] * _fr(y[c, 0]) for c in range(n)), Fraction(0))
+        out.append((k, s.rel_h[r] - tau_N[k], q))
+    return out
+
+
+def state_slack(s: Scenario, xs: Sequence[Sequence[Sequence[Fraction]]], tau: Sequence[Sequence[Fraction]]) -> Fraction:
+    """min over t = 0..N−1 and the stacked state rows of (h_r − τ_t) − H_r(x_i(t) − x_j(t)),
+    exactly (negative: a state row of Problem 2 is broken)."""
+    assert s.rel_H is not None and s.rel_h is not None
+    rows = state_rows(s)
+    worst: Fraction | None = None
+    for t in range(s.horizon):
+        x = xs[t]
+        for k, (i, j, r) in enumerate(rows):
+            v = (
+                s.rel_h[r]
+                - tau[t][k]
+                - sum((a * (p - q) for a, p, q in zip(s.rel_H[r], x[i], x[j], strict=True)), Fraction(0))
+            )
+            worst = v if worst is None else min(worst, v)
+    return worst if worst is not None else Fraction(0)
+
+
+def first_empty_step(s: Scenario, tau: Sequence[Sequence[Fraction]], k: int) -> int | None:
+    """The first t at which the tightened bound of stacked row k is ≤ 0 (None if none)."""
+    assert s.rel_h is not None
+    r = state_rows(s)[k][2]
+    return next((t for t, row in enumerate(tau) if s.rel_h[r] - row[k] <= 0), None)
+
+
+def state_alpha_cap(s: Scenario, tau_N: Sequence[Fraction], P: Matrix) -> Fraction | None:
+    """The largest α with condition (iii) for the ellipsoid {Σ_i (Πx)_iᵀP(Πx)_i ≤ α}:
+    min_r s_r²/(2·H_rP⁻¹H_rᵀ) over the rows of H (None when some room s_r is ≤ 0)."""
+    cap: Fraction | None = None
+    for _k, room, q in ellipsoid_state_margin(s, tau_N, P, Fraction(1)):
+        if room <= 0:
+            return None
+        v = room * room / q
+        cap = v if cap is None else min(cap, v)
+    return cap
+
+
+def terminal_state_margin(rows: Sequence[tuple[int, Fraction, Fraction]]) -> Fraction | None:
+    """Condition (iii)'s margin from :func:`ellipsoid_state_margin`: min_r 1 − q_r/s_r² (the
+    share of the room the ellipsoid leaves), or None when (iii) fails."""
+    if not all(room >= 0 and room * room >= q for _k, room, q in rows):
+        return None
+    return min((1 - q / (room * room)) if room > 0 else Fraction(0) for _k, room, q in rows)

@@ -1,0 +1,180 @@
+"""Relative state bounds in the tube scheme (docs/theory.md §5.6, Theorem S): reading,
+the exact tightening against an independent float computation, the shipped platoon
+examples, tampering, monotonicity and the simulations."""
+
+from __future__ import annotations
+
+import copy
+import json
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from certify.bundle import make_bundle
+from certify.certificate import Status, Verdict
+from certify.crosscheck import tube_crosscheck
+from certify.input.examples import example_text
+from certify.input.scenario import loads_scenario
+from certify.pipeline import run_certificates
+from certify.results import Crosscheck
+from certify.trusted.checker import check_bundle
+from certify.trusted.core.errors import ScenarioError
+from certify.trusted.tube.states import state_rows, state_tightening
+
+OSC = example_text("oscillators")
+
+
+def _with(text: str, bounds: str) -> str:
+    return text.replace("w_inf = 0.003", "w_inf = 0.003\n" + bounds)
+
+
+@pytest.mark.parametrize(
+    ("bounds", "field", "words"),
+    [
+        ("relative_inf = -1", "bounds.relative_inf", "positive"),
+        ("relative_inf = [0.5, 0]", "bounds.relative_inf[1]", "positive"),
+        ("relative_inf = [0.5]", "bounds.relative_inf", "2"),
+        ("relative_H = [[1, 0]]\nrelative_h = [1]", "bounds.relative_H", "unbounded"),
+        ("relative_H = [[1, 0], [-1, 0], [0, 1], [0, -1]]", "bounds.relative_H", "go together"),
+        ("relative_H = [[1, 0], [-1, 0], [0, 1], [0, -1]]\nrelative_h = [1, 1, 1, -1]", "bounds.relative_h[3]", "positive"),
+        ('relative_inf = 1\nrelative_pairs = "some"', "bounds.relative_pairs", "edges"),
+        ('relative_pairs = "all"', "bounds.relative_pairs", "goes with"),
+        ("relative_inf = 1\nrelative_H = [[1, 0]]\nrelative_h = [1]", "bounds.relative_inf", "not both"),
+        ("x_inf = [5, 1]", "bounds.x_inf", "absolute state bounds are not certified"),
+        ("x_inf = -5", "bounds.x_inf", "positive"),
+        ("relative_inf = 1e40", "bounds.relative_inf", ""),
+    ],
+)
+def test_hostile_state_bounds_are_refused_by_name(bounds: str, field: str, words: str) -> None:
+    with pytest.raises(ScenarioError) as err:
+        loads_scenario(_with(OSC, bounds))
+    assert err.value.field == field
+    assert words in str(err.value)
+
+
+def test_the_distributed_variants_refuse_state_bounds_and_say_which_can() -> None:
+    thesis = example_text("dmpc5").replace("u_inf = 0.3", "u_inf = 0.3\nrelative_inf = 1")
+    with pytest.raises(ScenarioError) as err:
+        loads_scenario(thesis)
+    assert err.value.field == "bounds.relative_inf" and 'variant = "corrected"' in str(err.value)
+    corrected = example_text("dmpc5_designed").replace("u_inf = 0.3", "u_inf = 0.3\nrelative_inf = 1")
+    with pytest.raises(ScenarioError) as err:
+        loads_scenario(corrected)
+    assert err.value.field == "bounds.relative_inf" and "not" in str(err.value)
+
+
+def test_the_canonical_form_keeps_the_bound_and_is_a_fixed_point() -> None:
+    from certify.trusted.core.scenario import scenario_from_dict
+
+    s = loads_scenario(_with(OSC, 'relative_inf = [0.5, 0.4]\nrelative_pairs = "all"'))
+    assert s.canonical["bounds"]["relative_inf"] == ["1/2", "2/5"] and s.canonical["bounds"]["relative_pairs"] == "all"
+    assert scenario_from_dict(s.canonical).canonical == s.canonical
+    assert len(s.state_pairs) == 6 and len(state_rows(s)) == 6 * 4
+    edges = loads_scenario(_with(OSC, "relative_inf = 0.5"))
+    assert "relative_pairs" not in edges.canonical["bounds"] and edges.state_pairs == ((0, 1), (1, 2), (2, 3))
+
+
+@pytest.mark.parametrize("pairs", ["edges", "all"])
+def test_the_exact_tightening_is_the_float_support_sum(pairs: str) -> None:
+    """τ_N computed independently with dense float powers of Φ."""
+    s = loads_scenario(_with(OSC, f'relative_inf = [0.5, 0.4]\nrelative_pairs = "{pairs}"'))
+    K = run_certificates(loads_scenario(OSC)).gain.K
+    tau = state_tightening(s, K, s.horizon)
+    A, B, Kf = (np.array(v, dtype=float) for v in (s.A, s.B, K))
+    L = np.array(s.laplacian, dtype=float)
+    M, n = s.agents, s.n
+    Phi = np.kron(np.eye(M), A) + np.kron(L, B @ Kf)
+    H = np.array(s.rel_H, dtype=float)
+    rows = state_rows(s)
+    R = np.zeros((len(rows), M * n))
+    for k, (i, j, r) in enumerate(rows):
+        R[k, i * n : (i + 1) * n] = H[r]
+        R[k, j * n : (j + 1) * n] = -H[r]
+    acc, P = np.zeros(len(rows)), np.eye(M * n)
+    for t in range(s.horizon):
+        assert np.allclose([float(v) for v in tau[t]], acc, rtol=1e-12, atol=1e-15)
+        acc = acc + np.abs(R @ P).sum(axis=1) * 0.003
+        P = Phi @ P
+    assert np.allclose([float(v) for v in tau[s.horizon]], acc, rtol=1e-12, atol=1e-15)
+    assert all(b >= a for a, b in zip(tau[1], tau[2], strict=True))  # the sets shrink
+
+
+@pytest.fixture(scope="module")
+def platoon():
+    r = run_certificates(loads_scenario(example_text("platoon6_spacing")))
+    return r, json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("test"), command="t")))
+
+
+def test_the_platoon_is_certified_with_its_state_bounds_and_rechecks(platoon) -> None:
+    r, b = platoon
+    assert r.verdict is Verdict.CERTIFIED
+    by = {c.id: c for c in r.certificates}
+    for ident in ("tube.tightened_states", "tube.terminal_states"):
+        assert by[ident].status is Status.PASS and by[ident].required
+    assert "tube.terminal_states" in by["tube.recursive_feasibility"].depends_on
+    assert [f for f in check_bundle(b) if not f.ok] == []
+
+
+def test_the_too_tight_platoon_names_the_pair_the_row_and_the_step() -> None:
+    r = run_certificates(loads_scenario(example_text("platoon6_spacing_too_tight")))
+    assert r.verdict is Verdict.NOT_CERTIFIED
+    c = next(c for c in r.certificates if c.id == "tube.tightened_states")
+    assert c.status is Status.FAIL and c.witness["row"] == 1 and 1 <= c.witness["step"] <= r.scenario.horizon
+    i, j = c.witness["pair"]
+    assert abs(i - j) == 1  # an edge of the path
+    tau = Fraction(c.witness["tau_N"])
+    assert tau >= Fraction(1, 100)  # the disturbance's reach is at least the bound
+    b = make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")
+    assert [f for f in check_bundle(json.loads(json.dumps(b))) if not f.ok] == []
+
+
+@pytest.mark.parametrize(
+    ("ident", "key", "value"),
+    [
+        ("tube.tightened_states", "pair", [1, 2]),
+        ("tube.tightened_states", "row", 2),
+        ("tube.tightened_states", "tau_N", "1/1000"),
+        ("tube.terminal_states", "kind", "polytope"),
+    ],
+)
+def test_tampering_with_a_state_witness_is_caught(platoon, ident: str, key: str, value: object) -> None:
+    _r, b = platoon
+    forged = copy.deepcopy(b)
+    c = next(c for c in forged["certificates"] if c["id"] == ident)
+    assert c["witness"].get(key) != value
+    c["witness"][key] = value
+    from certify.bundle import certificates_sha256
+
+    forged["certificates_sha256"] = certificates_sha256(forged["certificates"])
+    bad = {f.subject for f in check_bundle(forged) if not f.ok}
+    assert ident in bad
+
+
+def test_a_forged_pass_of_the_too_tight_platoon_is_refused() -> None:
+    r = run_certificates(loads_scenario(example_text("platoon6_spacing_too_tight")))
+    b = json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
+    c = next(c for c in b["certificates"] if c["id"] == "tube.tightened_states")
+    c["status"], c["reason"] = "PASS", ""
+    c["witness"].pop("step")
+    from certify.bundle import certificates_sha256
+
+    b["certificates_sha256"] = certificates_sha256(b["certificates"])
+    assert "tube.tightened_states" in {f.subject for f in check_bundle(b) if not f.ok}
+
+
+@pytest.mark.parametrize("looser", ["[0.6, 0.5]", "[0.5, 0.8]", "[2, 2]"])
+def test_a_looser_bound_keeps_the_platoon_certified(looser: str) -> None:
+    text = example_text("platoon6_spacing").replace("relative_inf = [0.5, 0.5]", f"relative_inf = {looser}")
+    assert run_certificates(loads_scenario(text)).verdict is Verdict.CERTIFIED
+
+
+def test_the_simulations_keep_every_relative_state_inside_its_bound(platoon) -> None:
+    """Random, vertex and adversarial disturbances: the smallest slack of the untightened
+    relative rows stays ≥ 0 and nothing contradicts a PASS."""
+    r, _b = platoon
+    cc = tube_crosscheck(r).as_json()
+    assert cc["ran"] and cc["contradictions"] == []
+    for fam in cc["families"].values():
+        assert fam["infeasible_steps"] == []
+        assert fam["min_state_slack"] is not None and fam["min_state_slack"] >= -1e-9
