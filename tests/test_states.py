@@ -135,7 +135,8 @@ def test_the_too_tight_platoon_names_the_pair_the_row_and_the_step() -> None:
         ("tube.tightened_states", "pair", [1, 2]),
         ("tube.tightened_states", "row", 2),
         ("tube.tightened_states", "tau_N", "1/1000"),
-        ("tube.terminal_states", "kind", "polytope"),
+        ("tube.terminal_states", "kind", "ellipsoid"),
+        ("tube.terminal_states", "rows", []),
     ],
 )
 def test_tampering_with_a_state_witness_is_caught(platoon, ident: str, key: str, value: object) -> None:
@@ -161,6 +162,26 @@ def test_a_forged_pass_of_the_too_tight_platoon_is_refused() -> None:
 
     b["certificates_sha256"] = certificates_sha256(b["certificates"])
     assert "tube.tightened_states" in {f.subject for f in check_bundle(b) if not f.ok}
+
+
+def test_both_terminal_kinds_prove_condition_iii_and_a_forged_multiplier_is_caught() -> None:
+    """The polytope (state rows in its search) and the ellipsoid (level capped by (iii))."""
+    from certify.bundle import certificates_sha256
+
+    for kind in ("polytope", "ellipsoid"):
+        text = example_text("platoon6_spacing").replace("horizon = 10", f'horizon = 10\nterminal = "{kind}"')
+        r = run_certificates(loads_scenario(text))
+        c = next(c for c in r.certificates if c.id == "tube.terminal_states")
+        assert r.verdict is Verdict.CERTIFIED and c.status is Status.PASS and c.witness["kind"] == kind, kind
+        b = json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
+        assert [f for f in check_bundle(b) if not f.ok] == []
+        if kind == "polytope":  # scale up one multiplier of a state row's safe bound
+            cw = next(c for c in b["certificates"] if c["id"] == "tube.terminal_states")["witness"]
+            row = next(w for w in cw["rows"] if "y" in w and w["y"])
+            k = next(iter(row["y"]))
+            row["y"][k] = str(Fraction(row["y"][k]) * 1000)
+            b["certificates_sha256"] = certificates_sha256(b["certificates"])
+            assert "tube.terminal_states" in {f.subject for f in check_bundle(b) if not f.ok}
 
 
 @pytest.mark.parametrize("looser", ["[0.6, 0.5]", "[0.5, 0.8]", "[2, 2]"])

@@ -61,6 +61,9 @@ class FloatModel:
     w_box: np.ndarray | None
     w_vertices: np.ndarray | None
     n: int
+    EH: np.ndarray | None = None  # relative state rows (E⊗H), full coordinates
+    SD: np.ndarray | None = None  # the same in disagreement coordinates
+    h_rel: np.ndarray | None = None  # their bounds h_r, one per stacked row
 
 
 def _f(m: Any) -> np.ndarray:
@@ -68,8 +71,23 @@ def _f(m: Any) -> np.ndarray:
 
 
 def float_model(tm: TubeModel) -> FloatModel:
-    """The float matrices of a tube model."""
+    """The float matrices of a tube model (with its relative state rows, if any)."""
     box = tm._w_box
+    states: dict[str, Any] = {}
+    if tm.state_rows_D is not None and tm.s.rel_h is not None:
+        from certify.trusted.tube.states import state_rows
+
+        rows, den = tm.state_rows_D
+        M, n = tm.M, tm.n
+        EH = np.zeros((len(rows), M * n))
+        for k, (i, j, r) in enumerate(state_rows(tm.s)):
+            EH[k, i * n : (i + 1) * n] = [float(v) for v in tm.s.rel_H[r]]  # type: ignore[index]
+            EH[k, j * n : (j + 1) * n] = [-float(v) for v in tm.s.rel_H[r]]  # type: ignore[index]
+        states = {
+            "EH": EH,
+            "SD": np.array(rows, dtype=float) / den,
+            "h_rel": np.array([float(tm.s.rel_h[r]) for _i, _j, r in state_rows(tm.s)]),
+        }
     return FloatModel(
         Phi=_f(tm.Phi),
         Phi_D=_f(tm.Phi_D),
@@ -80,6 +98,7 @@ def float_model(tm: TubeModel) -> FloatModel:
         w_box=None if box is None else np.array([float(v) for v in box]),
         w_vertices=None if box is not None else np.array(tm.w_vertices, dtype=float),
         n=tm.n,
+        **states,
     )
 
 
@@ -117,6 +136,9 @@ class PolytopeTerminal:
     rows: list[dict[str, Any]] = field(default_factory=list)
     first_ok: bool = False
     rows_ok: bool = False
+    states: list[dict[str, Any]] = field(default_factory=list)
+    states_ok: bool = True
+    states_margin: Fraction | None = None
     failures: list[str] = field(default_factory=list)
     lps: int = 0
     float_F: np.ndarray | None = None
@@ -136,28 +158,38 @@ def search_polytope(
     N = tm.N
     reason = ""
     negative: NegativeBound | None = None
+    # with a relative state bound its rows join the outputs (condition (iii), docs/theory.md §5.6)
+    C = fm.GCD if fm.SD is None else np.vstack([fm.GCD, fm.SD])
+    full = fm.GLK if fm.EH is None else np.vstack([fm.GLK, fm.EH])
+    top = fm.g if fm.h_rel is None else np.concatenate([fm.g, fm.h_rel])
     for kappa in KAPPAS:
-        sig = [np.zeros(fm.g.size)]
-        R = fm.GLK.copy()
+        sig = [np.zeros(top.size)]
+        R = full.copy()
 
         def bounds(j: int, sig: list[np.ndarray] = sig, kappa: float = kappa) -> np.ndarray:
             nonlocal R
             while len(sig) <= N + j:
                 sig.append(sig[-1] + (1 + kappa) * _float_supports(fm, R))
                 R = R @ fm.Phi
-            return np.asarray(fm.g - sig[N + j])
+            return np.asarray(top - sig[N + j])
 
         def tick(j: int, rows: int, kappa: float = kappa) -> None:
             if j % 10 == 0:
                 say(f"terminal set search (κ = {kappa:g}): step {j}, {rows} rows")
 
-        found = admissible_search(fm.Phi_D, fm.GCD, bounds, max_steps=max_steps, progress=tick)
+        found = admissible_search(fm.Phi_D, C, bounds, max_steps=max_steps, progress=tick)
         if found.stopped == "redundant":
             return found, kappa
         if found.stopped == "empty":
             j = found.index + 1
             b = bounds(j)
             r = int(np.argmin(b))
+            if r >= fm.g.size:  # a state row: no exact refutation of (i) from it, only the reason
+                reason = (
+                    f"the tightened bound of relative state row {r - fm.g.size} at step N + {j} is {float(b[r]):.3g} "
+                    f"≤ 0 (κ = {kappa:g}): no polytope keeps the state bound beyond N"
+                )
+                continue
             negative = NegativeBound(j, r, float(b[r]))
             reason = f"the tightened bound of input row {r} at step N + {j} is {float(b[r]):.3g} ≤ 0 (κ = {kappa:g})"
             continue
@@ -206,8 +238,29 @@ class _ExactLP:
             return None
         y = basis_dual(self.F, a, basis)
         if y is None or any(v < 0 for v in y.values()):
-            return None
+            # dual degenerate (multipliers like −1e−20): finish the simplex exactly, then
+            # complete the final support to a basis (its multipliers are the same)
+            got = self._pivoted(a, basis)
+            if got is None:
+                return None
+            basis, y = got
         return basis, sum((v * self.f[k] for k, v in y.items()), Fraction(0))
+
+    def _pivoted(self, a: list[Fraction], basis: list[int]) -> tuple[list[int], dict[int, Fraction]] | None:
+        from sets.witness import exact_pivots
+
+        w = exact_pivots(self.F, [Fraction(v) for v in self.f], a, basis)
+        if w is None:
+            return None
+        order = sorted(w.y) + [b for b in basis if b not in w.y] + [k for k in range(len(self.F)) if k not in w.y]
+        sub = [[Fraction(v) for v in self.F[i]] for i in order[: 4 * len(a)]]
+        full = [order[k] for k in independent_rows(sub, range(len(sub)))]
+        if len(full) != len(a):
+            return None
+        y = basis_dual(self.F, a, full)
+        if y is None or any(v < 0 for v in y.values()):
+            return None
+        return full, y
 
 
 def _box_bases(F: list[list[int]], f: list[int], step: list[int], index: int, dim: int) -> list[list[int]] | None:
@@ -308,6 +361,22 @@ def prove_polytope(
     out.first, gaps_i = _prove_rows(lp, F, f, out.box, gcd, den_i, uN, guesses_i)
     out.first_ok = all(g is not None and g >= 0 for g in gaps_i)
     out.failures += [f"(i) input row {r}: not proved" for r, g in enumerate(gaps_i) if g is None or g < 0][:5]
+    if tm.state_rows_D is not None and tm.state_tau is not None and tm.s.rel_h is not None:
+        # (iii): each relative state row, from its step-0 record (outputs after the input rows)
+        from certify.trusted.tube.states import state_rows
+
+        srows, den_s = tm.state_rows_D
+        hs = [tm.s.rel_h[r] for _i, _j, r in state_rows(tm.s)]
+        betas_s = [h - t for h, t in zip(hs, tm.state_tau[tm.N], strict=True)]
+        guesses_s = []
+        for k in range(len(srows)):
+            how, scale = found.first.get(len(gcd) + k, (Implied({}), 0.0))
+            guesses_s.append(_witness(how, scale / 2**BITS))
+        out.states, gaps_s = _prove_rows(lp, F, f, out.box, srows, den_s, betas_s, guesses_s)
+        out.states_ok = all(g is not None and g >= 0 for g in gaps_s)
+        if out.states_ok:
+            out.states_margin = min(g / h for g, h in zip(gaps_s, hs, strict=True) if g is not None)
+        out.failures += [f"(iii) state row {k}: not proved" for k, g in enumerate(gaps_s) if g is None or g < 0][:5]
     # (ii): each kept row, from the record of its successor (F_iΦ_D ≈ λ·F_succ ≈ λ·Σ y_k F_k)
     say(f"terminal invariance: {len(F)} rows, exact images and safe bounds")
     images, den_ii, sup = tm.invariance_rows(F)

@@ -14,13 +14,8 @@ from typing import Any
 from certify.certificate import Certificate, Status, issue
 from certify.trusted.core.exact import format_rational
 from certify.trusted.tube.model import TubeModel
-from certify.trusted.tube.states import (
-    binding,
-    ellipsoid_state_margin,
-    first_empty_step,
-    state_rows,
-    terminal_state_margin,
-)
+from certify.trusted.tube.states import binding, first_empty_step, state_rows
+from certify.tube.terminals import KINDS
 
 __all__ = ["certify_tightened_states", "certify_terminal_states"]
 
@@ -69,41 +64,30 @@ def certify_tightened_states(tm: TubeModel) -> Certificate:
 
 
 def certify_terminal_states(tm: TubeModel, terminal: Any, tight_ok: bool) -> Certificate:
-    """Condition (iii), X_f ⊆ X_N, for the proved terminal set."""
+    """Condition (iii), X_f ⊆ X_N, for the proved terminal set (its kind proved it while
+    finding the set: the ellipsoid's level is capped by it, the polytope's search carries
+    the state rows and each is bounded over X_f like an input row)."""
     t0 = time.perf_counter()
     if not tight_ok:
         return issue("tube.terminal_states", Status.INCONCLUSIVE, t0, reason="needs tube.tightened_states PASS")
     if terminal is None:
         return issue("tube.terminal_states", Status.INCONCLUSIVE, t0, reason="no terminal set was proved")
-    data = terminal.data
-    if "alpha" not in data or "P" not in data:
+    if not terminal.states_ok or terminal.states_margin is None:
         return issue(
             "tube.terminal_states",
             Status.INCONCLUSIVE,
             t0,
-            reason="condition (iii) is proved for the ellipsoidal terminal set only in this release",
+            reason=f"condition (iii) was not proved for the {terminal.kind} terminal set found",
         )
     tau = tm.state_tau
     assert tau is not None
-    rows = ellipsoid_state_margin(tm.s, tau[tm.N], data["P"], data["alpha"])
-    worst = min(rows, key=lambda v: (v[1] * v[1] - v[2]) if v[1] >= 0 else Fraction(-1))
-    got = terminal_state_margin(rows)
-    where = _pair(tm, worst[0])
-    if got is None:
-        return issue(
-            "tube.terminal_states",
-            Status.INCONCLUSIVE,
-            t0,
-            reason=f"this X_f reaches beyond X_N at pair {where['pair']} row {where['row']}: condition (iii) is not met "
-            "by the set found (a smaller level would be needed)",
-        )
+    k, _room = binding(tm.s, tau[tm.N])
     return issue(
         "tube.terminal_states",
         Status.PASS,
         t0,
-        margin=float(got),
-        method="exact: the support of X_f along (e_i − e_j)⊗H_rᵀ is √(2α·H_rP⁻¹H_rᵀ) (a row in D), compared with "
-        "h_r − τ_N at the pair with the largest τ_N, squared (margin: 1 − support²/room², least over the rows)",
-        witness={"kind": data.get("kind", "ellipsoid")},
-        info={"binding_pair": where["pair"], "row": where["row"]},
+        margin=float(terminal.states_margin),
+        method=KINDS[terminal.kind].how_states,
+        witness=terminal.witness_states,
+        info={"binding_pair": _pair(tm, k)["pair"], "row": _pair(tm, k)["row"]},
     )

@@ -25,7 +25,7 @@ from certify.trusted.core.exact import format_rational, rationalise, sqrt_lower,
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.tube.model import TubeModel, ellipsoid_outer_rows, ellipsoid_support_sq, mat_to_rows
 from certify.trusted.tube.plan import disagreement_part
-from certify.trusted.tube.states import state_alpha_cap
+from certify.trusted.tube.states import ellipsoid_state_margin, state_alpha_cap, terminal_state_margin
 from certify.trusted.tube.terminals import AUTO, TERMINALS
 
 if TYPE_CHECKING:
@@ -80,6 +80,10 @@ class Terminal:
     invariance_margin: Fraction | None = None
     reason: str = ""
     info: dict[str, Any] = field(default_factory=dict)
+    states_ok: bool = False
+    """Whether condition (iii) of Theorem S (X_f ⊆ X_N) was proved (scenarios with a state bound)."""
+    witness_states: dict[str, Any] = field(default_factory=dict)
+    states_margin: Fraction | None = None
 
     @property
     def ok(self) -> bool:
@@ -96,6 +100,8 @@ class TerminalKind:
     how_nonempty: str = ""
     enlarged: str = ""
     """How a Farkas refutation of Problem 2 treats the set (said in its method)."""
+    how_states: str = ""
+    """How condition (iii) of Theorem S is proved for the set (tube.terminal_states' method)."""
 
     def find(self, tm: TubeModel, mc: ModalContraction | None, say: Say) -> Terminal | NegativeBound | str:
         """Search for the set and prove what can be proved of it (or say why not)."""
@@ -140,13 +146,13 @@ class PolytopeKind(TerminalKind):
         "one safe bound per row: max F_iΦ_D z ≤ f_i − h_W((F_iΦ_D^N T)ᵀ), multipliers from the search, exact residual"
     )
     how_nonempty = "(min_i f_i/‖F_iT‖₁)"
+    how_states = (
+        "the relative state rows join the Gilbert–Tan search's outputs; each is bounded over X_f by h_r − τ_N with "
+        "a safe bound from the search's multipliers (or an exact LP basis) against a proved box (margin: the least "
+        "relative room)"
+    )
 
     def find(self, tm: TubeModel, mc: ModalContraction | None, say: Say) -> Terminal | NegativeBound | str:
-        if tm.s.rel_H is not None:
-            return (
-                "condition (iii) for a polytopic X_f (the state rows joined to the Gilbert–Tan search) is not "
-                "implemented in this release; the ellipsoid terminal set certifies state bounds"
-            )
         from certify.tube.polytope import BITS, NegativeBound, PolytopeTerminal, float_model, prove_polytope, search_polytope
 
         fm = float_model(tm)
@@ -172,6 +178,9 @@ class PolytopeKind(TerminalKind):
             witness_constraints={**pt.witness_set(), "rows": pt.first},
             witness_invariance={"kind": self.kind, "rows": pt.rows},
             data={"kind": self.kind, "F": pt.F, "f": pt.f, "scale": 2**BITS},
+            states_ok=pt.states_ok and pt.box is not None and tm.state_tau is not None,
+            witness_states={"kind": self.kind, "rows": pt.states},
+            states_margin=pt.states_margin,
             nonempty_margin=margin,
             nonempty_witness={"kind": self.kind, "margin": _fmt(margin)} if margin is not None else {},
             reason="; ".join(pt.failures[:5]),
@@ -230,6 +239,10 @@ class EllipsoidKind(TerminalKind):
     how_constraints = "exact: α‖L_j‖²·k_rP⁻¹k_rᵀ ≤ ū_{N,j,r}² for every agent and input row (α = the largest such value)"
     how_invariance = "exact: P ≻ 0, S(λ_lo), S(λ_hi) ⪰ 0 (V(Φz) ≤ ρ²V(z) on D) and ρ^{2N}σ_W² ≤ (1 − ρ)²α"
     how_nonempty = "(√(α/(M·Σ|P_cd|)), rounded down)"
+    how_states = (
+        "exact: the support of X_f along (e_i − e_j)⊗H_rᵀ is √(2α·H_rP⁻¹H_rᵀ) (a row in D), compared with h_r − τ_N "
+        "at the pair with the largest τ_N, squared; α is capped by it (margin: 1 − support²/room², least over the rows)"
+    )
     enlarged = " (with the terminal ellipsoid replaced by a polytope that contains it)"
 
     def find(self, tm: TubeModel, mc: ModalContraction | None, say: Say) -> Terminal | NegativeBound | str:
@@ -252,6 +265,14 @@ class EllipsoidKind(TerminalKind):
                     f"{float(et.alpha_min):.4g} of (ii): the state bounds leave the ellipsoid no room"
                 )
             alpha = min(alpha, cap)
+        states: dict[str, Any] = {}
+        if tm.state_tau is not None:
+            margin_iii = terminal_state_margin(ellipsoid_state_margin(tm.s, tm.state_tau[tm.N], et.P, alpha))
+            states = {
+                "states_ok": margin_iii is not None,
+                "witness_states": {"kind": self.kind},
+                "states_margin": margin_iii,
+            }
         common = {"kind": self.kind, "P": [[_fmt(v) for v in r] for r in et.P], "alpha": _fmt(alpha)}
         r2 = alpha / (tm.M * sum((abs(v) for row in et.P for v in row), Fraction(0)))
         return Terminal(
@@ -264,6 +285,7 @@ class EllipsoidKind(TerminalKind):
             nonempty_margin=sqrt_lower(r2),
             nonempty_witness={"kind": self.kind, "margin_sq": _fmt(r2)},
             invariance_margin=1 - et.alpha_min / alpha,
+            **states,
             info={
                 "kind": self.kind,
                 "rho": float(et.rho),

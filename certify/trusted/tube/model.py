@@ -246,6 +246,23 @@ class TubeModel:
         return None if b is None else list(b) * self.M
 
     @cached_property
+    def state_rows_D(self) -> tuple[list[list[int]], int] | None:
+        """The relative state rows (E⊗H)(V⊗I) in disagreement coordinates, as integer
+        numerators over one denominator (None without a relative state bound)."""
+        s = self.s
+        if s.rel_H is None:
+            return None
+        from certify.trusted.tube.states import state_rows
+
+        M, n = self.M, self.n
+        EH = [[Fraction(0)] * (M * n) for _ in state_rows(s)]
+        for k, (i, j, r) in enumerate(state_rows(s)):
+            for c in range(n):
+                EH[k][i * n + c] = s.rel_H[r][c]
+                EH[k][j * n + c] = -s.rel_H[r][c]
+        return integer_rows(fmat(EH) * self.VI)
+
+    @cached_property
     def state_tau(self) -> list[list[Fraction]] | None:
         """τ_t, t = 0..N, of the relative state bound (docs/theory.md §5.6), exactly; None
         without one."""

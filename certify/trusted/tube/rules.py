@@ -29,11 +29,9 @@ from certify.trusted.tube.model import (
 from certify.trusted.tube.plan import disagreement_part, input_slack, simulate_plan
 from certify.trusted.tube.states import (
     binding,
-    ellipsoid_state_margin,
     first_empty_step,
     state_rows,
     state_slack,
-    terminal_state_margin,
 )
 from certify.trusted.tube.terminal import (
     disagreement_bound_sq,
@@ -227,14 +225,9 @@ def _f_tightened_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verifie
 
 def _v_terminal_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     ctx.passed("tube.tightened_states")
-    _rules, term = _terminal(s, ctx)
+    rules, term = _terminal(s, ctx)
     _same_kind(c["witness"], term)
-    require("P" in term and "alpha" in term, "condition (iii) is re-proved for an ellipsoidal terminal set only")
-    tm = _model(s, ctx)
-    assert tm.state_tau is not None
-    margin = terminal_state_margin(ellipsoid_state_margin(s, tm.state_tau[s.horizon], term["P"], term["alpha"]))
-    require(margin is not None, "X_f reaches beyond X_N along a state row")
-    return Verified("2α·H_rP⁻¹H_rᵀ ≤ (h_r − τ_N)² for every row of H at its binding pair: X_f ⊆ X_N", margin)
+    return rules.states(s, _model(s, ctx), term, c["witness"])
 
 
 # ---------------------------------------------------------------- recursive feasibility, disagreement

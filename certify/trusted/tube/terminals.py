@@ -27,6 +27,7 @@ from certify.trusted.core.limits import (
 from certify.trusted.core.rules import Context, Refused, Verified, matrix, rational, rational_list, require
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.tube.model import TubeModel, ellipsoid_outer_rows, integer_rows, rows_hold
+from certify.trusted.tube.states import ellipsoid_state_margin, state_rows, terminal_state_margin
 from certify.trusted.tube.terminal import (
     box_from_bases,
     ellipsoid_alpha_max,
@@ -69,6 +70,10 @@ class TerminalRules:
 
     def interior_radius(self, s: Scenario, tm: TubeModel, term: dict[str, Any], w: dict[str, Any]) -> Fraction:
         """A lower bound of the radius of an ∞-ball around 0 inside X_f, as stored."""
+        raise NotImplementedError
+
+    def states(self, s: Scenario, tm: TubeModel, term: dict[str, Any], w: dict[str, Any]) -> Verified:
+        """Condition (iii) of Theorem S: X_f ⊆ X_N for the relative state bound."""
         raise NotImplementedError
 
     def holds_at(self, s: Scenario, term: dict[str, Any], d: Sequence[Sequence[Fraction]]) -> bool:
@@ -169,6 +174,19 @@ class PolytopeRules(TerminalRules):
         _all_proved(row_gaps(F, f, term["box"], images, den, betas, wits), "row")
         return Verified(f"{len(F)} rows: max F_iΦ_D z ≤ f_i − h_W((F_iΦ_D^N T)ᵀ) over X_f (safe bounds, proved box)")
 
+    def states(self, s: Scenario, tm: TubeModel, term: dict[str, Any], w: dict[str, Any]) -> Verified:
+        F, f = term["F"], term["f"]
+        got = tm.state_rows_D
+        require(got is not None and tm.state_tau is not None, "the scenario has no relative state bound")
+        assert got is not None and tm.state_tau is not None and s.rel_h is not None
+        rows, den = got
+        wits = _row_witnesses(w.get("rows"), len(rows), len(F), len(F[0]))
+        betas = [s.rel_h[r] - t for (_i, _j, r), t in zip(state_rows(s), tm.state_tau[s.horizon], strict=True)]
+        gaps = row_gaps(F, f, term["box"], rows, den, betas, wits)
+        _all_proved(gaps, "state row")
+        room = min(g / b for g, b in zip(gaps, [s.rel_h[r] for _i, _j, r in state_rows(s)], strict=True) if g is not None)
+        return Verified(f"{len(rows)} state rows bounded over X_f by h_r − τ_N (safe bounds, proved box)", room)
+
     def interior_radius(self, s: Scenario, tm: TubeModel, term: dict[str, Any], w: dict[str, Any]) -> Fraction:
         margin = tm.interior_radius(term["F"], term["f"])
         require(rational(w, "margin") == margin, "the interior radius differs from min_i f_i/‖F_i T‖₁")
@@ -209,6 +227,14 @@ class EllipsoidRules(TerminalRules):
     def read(self, s: Scenario, w: dict[str, Any]) -> dict[str, Any]:
         P = matrix(w.get("P"), "witness P", rows=s.n, cols=s.n)
         return {"kind": self.kind, "P": P, "alpha": rational(w, "alpha")}
+
+    def states(self, s: Scenario, tm: TubeModel, term: dict[str, Any], w: dict[str, Any]) -> Verified:
+        require(tm.state_tau is not None, "the scenario has no relative state bound")
+        assert tm.state_tau is not None
+        margin = terminal_state_margin(ellipsoid_state_margin(s, tm.state_tau[s.horizon], term["P"], term["alpha"]))
+        require(margin is not None, "X_f reaches beyond X_N along a state row")
+        assert margin is not None
+        return Verified("2α·H_rP⁻¹H_rᵀ ≤ (h_r − τ_N)² for every row of H at its binding pair: X_f ⊆ X_N", margin)
 
     def constraints(self, s: Scenario, tm: TubeModel, term: dict[str, Any], c: dict[str, Any]) -> Verified:
         amax = ellipsoid_alpha_max(s, tm.K, term["P"], tm.tightened_bounds(s.horizon))
