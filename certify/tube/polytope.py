@@ -249,7 +249,7 @@ class _ExactLP:
     def _pivoted(self, a: list[Fraction], basis: list[int]) -> tuple[list[int], dict[int, Fraction]] | None:
         from sets.witness import exact_pivots
 
-        w = exact_pivots(self.F, [Fraction(v) for v in self.f], a, basis)
+        w = exact_pivots([[Fraction(v) for v in r] for r in self.F], [Fraction(v) for v in self.f], a, basis)
         if w is None:
             return None
         order = sorted(w.y) + [b for b in basis if b not in w.y] + [k for k in range(len(self.F)) if k not in w.y]
