@@ -151,8 +151,15 @@ def mode_radii(radii: Sequence[float], eigs: Sequence[float]) -> str:
     return _svg(fig)
 
 
-def tightened_bounds(bounds: Sequence[Sequence[float]], original: Sequence[float], labels: Sequence[str], title: str) -> str:
-    """Tightened input bounds against the prediction step t, one line per bound row."""
+def tightened_bounds(
+    bounds: Sequence[Sequence[float]],
+    original: Sequence[float],
+    labels: Sequence[str],
+    title: str,
+    *,
+    ylabel: str = "remaining input bound (input units)",
+) -> str:
+    """Tightened bounds against the prediction step t, one line per bound row."""
     if not bounds:
         return ""
     arr = np.array(bounds, dtype=float)
@@ -165,7 +172,7 @@ def tightened_bounds(bounds: Sequence[Sequence[float]], original: Sequence[float
         ax.axhline(g, color="#555", ls="--", lw=0.8)
     ax.axhline(0, color="#c0392b", lw=0.8)
     ax.set_xlabel("prediction step t")
-    ax.set_ylabel("remaining input bound (input units)")
+    ax.set_ylabel(ylabel)
     ax.set_title(title + (f" (first {shown} of {arr.shape[1]} rows)" if arr.shape[1] > shown else ""))
     if shown <= 12:
         ax.legend(fontsize=6, ncol=2, loc="best")

@@ -177,6 +177,33 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
         fig["tightened"] = figures.tightened_bounds(
             rows, [float(Fraction(v)) for v in u_h], lab, "Tightened local input bounds (dmpc.tightened_inputs)"
         )
+    ts = by.get("tube.tightened_states")
+    rel_rows = s["bounds"].get("relative_H")
+    rel_h = s["bounds"].get("relative_h")
+    if s["bounds"].get("relative_inf") is not None:
+        rb = [Fraction(v) for v in s["bounds"]["relative_inf"]]
+        k = len(rb)
+        rel_rows = [[str(int(i == j)) for j in range(k)] for i in range(k)] + [
+            [str(-int(i == j)) for j in range(k)] for i in range(k)
+        ]
+        rel_h = [str(v) for v in rb + rb]
+    if ts and ts["witness"].get("least_bounds") and rel_rows is not None and rel_h is not None:
+        least = [[float(Fraction(v)) for v in row] for row in ts["witness"]["least_bounds"]]
+        lab = [f"x_i − x_j: {_row_label(r)}" for r in rel_rows]
+        fig["tightened_states"] = figures.tightened_bounds(
+            least,
+            [float(Fraction(v)) for v in rel_h],
+            lab,
+            "Tightened relative state bounds X_t, least over the pairs (tube.tightened_states)",
+            ylabel="remaining relative state bound",
+        )
+        pair = ts["witness"].get("pair") or ["—", "—"]
+        notes.append(
+            f"Relative state bound (tube.tightened_states, {ts['status']}): over "
+            + ("every pair" if s["bounds"].get("relative_pairs") == "all" else "the neighbours")
+            + f", the binding pair is agents {pair[0]} and {pair[1]}, "
+            f"row {ts['witness'].get('row', '—')}."
+        )
     term = by.get("tube.terminal_constraints")
     tw = (term or {}).get("witness") or {}
     if tw.get("kind"):
@@ -215,6 +242,13 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
     sims = []
     if cc.get("ran"):
         u_box: list[float] | None = [float(Fraction(v)) for v in s["bounds"]["u_inf"]] if s["bounds"].get("u_inf") else None
+        slacks = [fam.get("min_state_slack") for fam in cc.get("families", {}).values()]
+        if any(isinstance(v, int | float) for v in slacks):
+            low = min(float(v) for v in slacks if isinstance(v, int | float))
+            notes.append(
+                f"Simulated relative states: the smallest slack of the relative state bound over every run is {low:.4g}"
+                + (" (inside the bound)." if low >= 0 else " — OUTSIDE the bound.")
+            )
         for name, fam in cc.get("families", {}).items():
             label = _disagreement_label(s)
             sims.append((name, figures.simulation(fam, M, u_box, fam.get("disagreement_bound"), name, label)))

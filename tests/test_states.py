@@ -199,3 +199,14 @@ def test_the_simulations_keep_every_relative_state_inside_its_bound(platoon) -> 
     for fam in cc["families"].values():
         assert fam["infeasible_steps"] == []
         assert fam["min_state_slack"] is not None and fam["min_state_slack"] >= -1e-9
+
+
+def test_the_report_shows_the_state_bounds_and_the_simulated_slack(platoon) -> None:
+    from reports import render_report
+
+    r, _b = platoon
+    b = json.loads(json.dumps(make_bundle(r, crosscheck=tube_crosscheck(r), command="t")))
+    html = render_report(b)
+    i, j = next(c for c in b["certificates"] if c["id"] == "tube.tightened_states")["witness"]["pair"]
+    assert "Tightened relative state bounds" in html and f"the binding pair is agents {i} and {j}" in html
+    assert "Simulated relative states" in html and "inside the bound" in html

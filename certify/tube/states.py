@@ -14,7 +14,7 @@ from typing import Any
 from certify.certificate import Certificate, Status, issue
 from certify.trusted.core.exact import format_rational
 from certify.trusted.tube.model import TubeModel
-from certify.trusted.tube.states import binding, first_empty_step, state_rows
+from certify.trusted.tube.states import binding, first_empty_step, least_bounds, state_rows
 from certify.tube.terminals import KINDS
 
 __all__ = ["certify_tightened_states", "certify_terminal_states"]
@@ -37,7 +37,11 @@ def certify_tightened_states(tm: TubeModel) -> Certificate:
     k, room = binding(tm.s, tau[tm.N])
     where = _pair(tm, k)
     r = where["row"] - 1
-    witness = {**where, "tau_N": _fmt(tau[tm.N][k])}
+    witness = {
+        **where,
+        "tau_N": _fmt(tau[tm.N][k]),
+        "least_bounds": [[_fmt(v) for v in row] for row in least_bounds(tm.s, tau)],
+    }
     method = (
         "exact support sums τ_t = Σ_{s<t} h_W(((e_i − e_j)ᵀ⊗H_r)Φ^s)ᵀ) over every constrained pair "
         f"({len(tm.s.state_pairs)} {tm.s.relative_pairs}), one exact product with Φ per step"

@@ -30,6 +30,7 @@ from certify.trusted.tube.plan import disagreement_part, input_slack, simulate_p
 from certify.trusted.tube.states import (
     binding,
     first_empty_step,
+    least_bounds,
     state_rows,
     state_slack,
 )
@@ -206,6 +207,8 @@ def _state_binding(s: Scenario, c: dict[str, Any], ctx: Context) -> tuple[int, F
         w.get("pair") == [i + 1, j + 1] and w.get("row") == r + 1, "the binding pair or row differs from the one recomputed"
     )
     require(w.get("tau_N") == format_rational(tau[s.horizon][k]), "τ_N differs from the exact support sums")
+    want = [[format_rational(v) for v in row] for row in least_bounds(s, tau)]
+    require(w.get("least_bounds") == want, "the stored least tightened state bounds differ from the exact ones")
     return k, room, tau
 
 

@@ -36,6 +36,7 @@ __all__ = [
     "first_empty_step",
     "state_alpha_cap",
     "terminal_state_margin",
+    "least_bounds",
 ]
 
 MAX_STATE_ROW_WORK = 20_000_000
@@ -210,3 +211,18 @@ def terminal_state_margin(rows: Sequence[tuple[int, Fraction, Fraction]]) -> Fra
     if not all(room >= 0 and room * room >= q for _k, room, q in rows):
         return None
     return min((1 - q / (room * room)) if room > 0 else Fraction(0) for _k, room, q in rows)
+
+
+def least_bounds(s: Scenario, tau: Sequence[Sequence[Fraction]]) -> list[list[Fraction]]:
+    """For t = 0..N and each row r of H, the least tightened bound h_r − τ_t over the pairs."""
+    assert s.rel_H is not None and s.rel_h is not None
+    rows = state_rows(s)
+    out = []
+    for step in tau:
+        least: list[Fraction | None] = [None] * len(s.rel_H)
+        for (_i, _j, r), t in zip(rows, step, strict=True):
+            v = s.rel_h[r] - t
+            if least[r] is None or v < least[r]:  # type: ignore[operator]
+                least[r] = v
+        out.append([v if v is not None else s.rel_h[r] for r, v in enumerate(least)])
+    return out
