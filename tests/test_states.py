@@ -7,9 +7,13 @@ from __future__ import annotations
 import copy
 import json
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, assume, given, note, settings
+from hypothesis import strategies as st
+from strategies import connected_graphs, laplacian_of
 
 from certify.bundle import make_bundle
 from certify.certificate import Status, Verdict
@@ -210,3 +214,92 @@ def test_the_report_shows_the_state_bounds_and_the_simulated_slack(platoon) -> N
     i, j = next(c for c in b["certificates"] if c["id"] == "tube.tightened_states")["witness"]["pair"]
     assert "Tightened relative state bounds" in html and f"the binding pair is agents {i} and {j}" in html
     assert "Simulated relative states" in html and "inside the bound" in html
+
+
+_DEEP = __import__("os").environ.get("HYPOTHESIS_PROFILE") == "deep"
+
+
+@st.composite
+def _bounded_scenarios(draw: Any) -> Any:
+    """Small random tube scenarios with a relative state bound of the size of x0's spread."""
+    from certify.trusted.core.proofs import is_controllable
+    from certify.trusted.core.scenario import scenario_from_dict
+
+    n = 2
+    den = draw(st.integers(4, 8))
+    Aq = [[Fraction(draw(st.integers(-6, 6)), den) for _ in range(n)] for _ in range(n)]
+    Bq = [[Fraction(draw(st.integers(-2, 2)), 2)] for _ in range(n)]
+    assume(is_controllable(tuple(map(tuple, Aq)), tuple(map(tuple, Bq))))
+    g = draw(connected_graphs(min_agents=2, max_agents=4))
+    L = laplacian_of(g)
+    M = len(L)
+    x0 = [[str(Fraction(draw(st.integers(-5, 5)), 100)) for _ in range(n)] for _ in range(M)]
+    rel = [draw(st.sampled_from(["3/20", "3/10", "1"])) for _ in range(n)]
+    doc = {
+        "name": "random",
+        "protocol": "tube",
+        "agents": {"A": [[str(v) for v in r] for r in Aq], "B": [[str(v) for v in r] for r in Bq]},
+        "graph": {"laplacian": [[str(v) for v in r] for r in L]},
+        "bounds": {
+            "u_inf": "1/10",
+            "w_inf": draw(st.sampled_from(["1/1000", "1/500"])),
+            "relative_inf": rel,
+            "relative_pairs": draw(st.sampled_from(["edges", "all"])),
+        },
+        "design": {"Q": [["1", "0"], ["0", "1"]], "R": [["1"]], "epsilon": "1/1000"},
+        "mpc": {"horizon": draw(st.integers(3, 8))},
+        "initial": {"x0": x0},
+        "simulation": {"steps": 60, "disturbances": ["random", "vertex", "adversarial"], "seed": draw(st.integers(0, 5))},
+    }
+    return scenario_from_dict(doc)
+
+
+@settings(
+    max_examples=200 if _DEEP else 6,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+@given(_bounded_scenarios())
+def test_certified_state_bounds_hold_in_every_simulation(s: Any) -> None:
+    """Theorem S's soundness: CERTIFIED ⇒ random, vertex and adversarial disturbances keep
+    every constrained pair's relative state inside its bound, every step feasible."""
+    r = run_certificates(s)
+    note(str([(c.id, c.status.value, c.reason[:80]) for c in r.certificates]))
+    if r.verdict is not Verdict.CERTIFIED:
+        return
+    cc = tube_crosscheck(r).as_json()
+    assert cc["contradictions"] == []
+    for fam in cc["families"].values():
+        assert fam["infeasible_steps"] == []
+        assert fam["min_state_slack"] is not None and fam["min_state_slack"] > -1e-7
+
+
+def test_relabelling_the_agents_leaves_the_tightening_and_the_verdict() -> None:
+    """The tightening of a pair depends on the graph, not on the agents' names: relabel a
+    path (1 2 3 4 ↦ 4 3 2 1 and 2 4 1 3) and the multiset of τ_N and the verdict stay."""
+    text = _with(OSC, 'relative_inf = [0.5, 0.4]\nrelative_pairs = "all"')
+    s = loads_scenario(text)
+    K = run_certificates(loads_scenario(OSC)).gain.K
+    base = sorted(state_tightening(s, K, s.horizon)[-1])
+    for perm in ([3, 2, 1, 0], [1, 3, 0, 2]):
+        from certify.trusted.core.scenario import scenario_from_dict
+
+        doc = copy.deepcopy(s.canonical)
+        inv = {old: new for new, old in enumerate(perm)}
+        doc["graph"]["edges"] = [[inv[a - 1] + 1, inv[b - 1] + 1] for a, b in doc["graph"]["edges"]]
+        doc["initial"]["x0"] = [doc["initial"]["x0"][old] for old in perm]
+        t = scenario_from_dict(doc)
+        assert sorted(state_tightening(t, K, t.horizon)[-1]) == base
+        assert run_certificates(t).verdict is run_certificates(s).verdict
+
+
+def test_an_uncertified_gain_leaves_the_state_certificates_undecided() -> None:
+    """The published oscillator gain fails gain.riccati: every tube line, the state ones
+    included, is INCONCLUSIVE, and the bundle still re-checks."""
+    text = _with(example_text("oscillators_as_published"), "relative_inf = 0.5")
+    r = run_certificates(loads_scenario(text))
+    by = {c.id: c for c in r.certificates}
+    assert by["gain.riccati"].status is Status.FAIL
+    assert by["tube.tightened_states"].status is Status.INCONCLUSIVE and by["tube.terminal_states"].required
+    b = json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
+    assert [f for f in check_bundle(b) if not f.ok] == []

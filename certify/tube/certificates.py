@@ -444,7 +444,10 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
     say = progress or (lambda _m: None)
     if gain.certificate.status is not Status.PASS or gain.K is None:
         reason = "gain.riccati is not PASS: the tube construction needs a certified gain with Schur disagreement modes"
-        certs = [_undecided(ident, reason) for ident in _NEEDS_GAIN]
+        ids = list(_NEEDS_GAIN)
+        at = ids.index("tube.initial_feasibility")
+        ids[at:at] = _states(s)
+        certs = [_undecided(ident, reason) for ident in ids]
         certs.append(certify_consensus_mode(s))
         if s.audit:
             certs.append(_undecided("tube.terminal.as_published", "needs a certified gain (gain.riccati is not PASS)"))
