@@ -348,6 +348,13 @@ def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = 
     summ.update(family="undisturbed", disagreement_bound=None, tail_disagreement=float(max(tail)) if tail else None)
     summ["input_violation"] = bool(summ["min_input_slack"] < -INPUT_TOLERANCE)
     contradictions: list[Contradiction] = []
+    if s.rel_H is not None and s.rel_h is not None and traj.states:
+        slack = _relative_slack(s, traj.states)
+        summ["min_state_slack"] = slack
+        if passed("dmpc.state_bounds") and passed("dmpc.recursive_feasibility") and slack < -INPUT_TOLERANCE:
+            contradictions.append(
+                Contradiction("undisturbed", None, "dmpc.state_bounds", f"a relative state bound is off by {-slack:.3g}")
+            )
     for k, feas in enumerate(traj.feasible):
         claim = "dmpc.initial_feasibility" if k == 0 else "dmpc.recursive_feasibility"
         ok = passed("dmpc.initial_feasibility") and (k == 0 or passed("dmpc.recursive_feasibility"))
@@ -390,6 +397,18 @@ def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = 
         linear_protocol=linear,
         contradictions=tuple(contradictions),
     )
+
+
+def _relative_slack(s: Any, states: list[np.ndarray]) -> float:
+    """min over the steps, the constrained pairs and the rows of h_r − H_r(x_i − x_j)."""
+    H = np.array([[float(v) for v in r] for r in s.rel_H])
+    h = np.array([float(v) for v in s.rel_h])
+    pairs = np.array(s.state_pairs)
+    worst = float("inf")
+    for X in states:
+        D = X[pairs[:, 0]] - X[pairs[:, 1]]  # one row per pair
+        worst = min(worst, float((h[None, :] - D @ H.T).min()))
+    return worst
 
 
 def _linear_crosscheck(

@@ -45,6 +45,7 @@ class CorrectedData:
     horizon: int
     neighbours: tuple[tuple[int, ...], ...]
     edges: tuple[tuple[int, int], ...]
+    rho: np.ndarray | None = None  # the local tube |x_i − r_i| ≤ ρ per state (with a relative state bound)
 
     @property
     def agents(self) -> int:
@@ -60,6 +61,7 @@ class CorrectedData:
             horizon=s.horizon,
             neighbours=tuple(s.graph.neighbours(i) for i in range(s.agents)),
             edges=tuple(s.graph.edges),
+            rho=None if getattr(s, "rho", None) is None else np.array([float(v) for v in s.rho]),
         )
 
 
@@ -78,6 +80,8 @@ class TrackingProblem:
         cons = [x[0] == self.x0, x[N] == self.r[N]]
         cons += [x[t + 1] == data.A @ x[t] + data.B @ self.u[t] for t in range(N)]
         cons += [data.G @ self.u[t] <= data.g for t in range(N)]
+        if data.rho is not None:  # the local tube around the reference (docs/theory.md §6.6)
+            cons += [cp.abs(x[t] - self.r[t]) <= data.rho for t in range(N + 1)]
         cost = cp.sum_squares(x[:N] - self.r[:N]) + cp.sum_squares(self.u - self.nu)
         self.problem = cp.Problem(cp.Minimize(cost), cons)
 
@@ -126,7 +130,10 @@ class DirectTracking:
                 Pu[t * n : (t + 1) * n, tau * m : (tau + 1) * m] = powers[t - 1 - tau] @ data.B
         self.Pu, self.Pt, self.PuN = Pu, Pu[: N * n], Pu[N * n :]
         self.P = sp.csc_matrix(sp.triu(2.0 * (self.Pt.T @ self.Pt + np.eye(N * m))))
-        self.A = sp.csc_matrix(np.vstack([self.PuN, np.kron(np.eye(N), data.G)]))
+        rows = [self.PuN, np.kron(np.eye(N), data.G)]
+        if data.rho is not None:  # the local tube for t = 1..N: ±(x(t) − r(t)) ≤ ρ
+            rows += [Pu[n:], -Pu[n:]]
+        self.A = sp.csc_matrix(np.vstack(rows))
         self.b_ineq = np.tile((1.0 - margin) * data.g, N)
         self._fallback: TrackingProblem | None = None
 
@@ -139,7 +146,16 @@ class DirectTracking:
         free = self.Px @ x0
         q = 2.0 * (self.Pt.T @ (free[: N * n] - r[:N].ravel()) - nu.ravel())
         b = np.concatenate([r[N] - free[N * n :], self.b_ineq])
-        cones = [clarabel.ZeroConeT(n), clarabel.NonnegativeConeT(self.b_ineq.size)]
+        ineq = self.b_ineq.size
+        rho = self.data.rho
+        if rho is not None:
+            tube = np.tile((1.0 - self.margin) * rho, N)
+            if np.any(np.abs(x0 - r[0]) > (1.0 - self.margin) * rho):
+                return "infeasible", None, float("nan"), time.perf_counter() - t0  # x(0) is outside the tube
+            off = r[1:].ravel() - free[n:]
+            b = np.concatenate([b, tube + off, tube - off])
+            ineq += 2 * tube.size
+        cones = [clarabel.ZeroConeT(n), clarabel.NonnegativeConeT(ineq)]
         status, z = self._solve(self.P, q, self.A, b, cones)
         if status not in ("optimal", "infeasible") and self.margin == 0.0:
             if self._fallback is None:

@@ -57,15 +57,89 @@ def test_hostile_state_bounds_are_refused_by_name(bounds: str, field: str, words
     assert words in str(err.value)
 
 
-def test_the_distributed_variants_refuse_state_bounds_and_say_which_can() -> None:
+def test_the_thesis_variant_refuses_state_bounds_and_names_the_corrected_one() -> None:
     thesis = example_text("dmpc5").replace("u_inf = 0.3", "u_inf = 0.3\nrelative_inf = 1")
     with pytest.raises(ScenarioError) as err:
         loads_scenario(thesis)
     assert err.value.field == "bounds.relative_inf" and 'variant = "corrected"' in str(err.value)
-    corrected = example_text("dmpc5_designed").replace("u_inf = 0.3", "u_inf = 0.3\nrelative_inf = 1")
     with pytest.raises(ScenarioError) as err:
-        loads_scenario(corrected)
-    assert err.value.field == "bounds.relative_inf" and "not" in str(err.value)
+        loads_scenario(example_text("dmpc5").replace("u_inf = 0.3", "u_inf = 0.3\nx_inf = 1"))
+    assert err.value.field == "bounds.x_inf"
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        ("rho = -1", "dmpc.rho[0]"),
+        ("rho = [1, 1]", "dmpc.rho"),
+        ("rho = 1e40", "dmpc.rho"),
+    ],
+)
+def test_hostile_tube_radii_are_refused_by_name(change: str, field: str) -> None:
+    text = example_text("dmpc5_designed_spacing").replace('variant = "corrected"', f'variant = "corrected"\n{change}')
+    with pytest.raises(ScenarioError) as err:
+        loads_scenario(text)
+    assert err.value.field == field
+
+
+def test_a_radius_without_a_state_bound_is_refused() -> None:
+    text = example_text("dmpc5_designed").replace('variant = "corrected"', 'variant = "corrected"\nrho = 1')
+    with pytest.raises(ScenarioError) as err:
+        loads_scenario(text)
+    assert err.value.field == "dmpc.rho" and "goes with" in str(err.value)
+
+
+@pytest.fixture(scope="module")
+def corrected():
+
+    r = run_certificates(loads_scenario(example_text("dmpc5_designed_spacing")))
+    return r, json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
+
+
+def test_theorem_rs_certifies_the_corrected_spacing_example_exactly(corrected) -> None:
+    """The condition of Theorem Rₛ recomputed here from the scenario's numbers: the
+    default ρ leaves room s_r ≥ √(V(r(0))·R̄·(S2⁻¹)_cc) in every state (R̄ = 1 on edges)."""
+    from certify.trusted.core.exact import solve
+
+    r, b = corrected
+    s = r.scenario
+    assert r.verdict is Verdict.CERTIFIED and [f for f in check_bundle(b) if not f.ok] == []
+    by = {c.id: c for c in r.certificates}
+    assert by["dmpc.state_bounds"].status is Status.PASS and by["dmpc.state_bounds"].required
+    V0 = Fraction(by["dmpc.reference"].witness["V0"])
+    assert s.rho is not None and all(v > 0 for v in s.rho)
+    for c in range(s.n):
+        e = tuple((Fraction(int(k == c)),) for k in range(s.n))
+        inv_cc = solve(s.S2, e)[c][0]
+        room = Fraction(4) - 2 * s.rho[c]
+        assert room > 0 and room * room >= V0 * inv_cc
+        # the default is the largest with six decimals: one more millionth breaks it
+        over = Fraction(4) - 2 * (s.rho[c] + Fraction(1, 10**6))
+        assert over < 0 or over * over < V0 * inv_cc
+
+
+def test_the_corrected_plans_keep_the_local_tube_and_a_forged_one_is_caught(corrected) -> None:
+    from certify.bundle import certificates_sha256
+
+    r, b = corrected
+    forged = copy.deepcopy(b)
+    forged["scenario"]["dmpc"]["rho"] = ["1/1000"] * r.scenario.n  # a tube the plans do not keep
+    from certify.trusted.core.scenario import scenario_sha256
+
+    forged["scenario_sha256"] = scenario_sha256(forged["scenario"])
+    forged["certificates_sha256"] = certificates_sha256(forged["certificates"])
+    bad = {f.subject for f in check_bundle(forged) if not f.ok}
+    assert "dmpc.initial_feasibility" in bad
+
+
+def test_the_corrected_simulation_keeps_the_relative_bound(corrected) -> None:
+    from certify.crosscheck import corrected_crosscheck
+
+    r, _b = corrected
+    cc = corrected_crosscheck(r).as_json()
+    fam = cc["families"]["undisturbed"]
+    assert cc["contradictions"] == [] and fam["infeasible_steps"] == []
+    assert fam["min_state_slack"] >= 0
 
 
 def test_the_canonical_form_keeps_the_bound_and_is_a_fixed_point() -> None:

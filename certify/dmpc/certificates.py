@@ -652,6 +652,7 @@ def certify_dmpc_corrected(s: Scenario, enc: SpectralEnclosure, *, progress: Any
         certify_initial_corrected,
         certify_recursive_corrected,
         certify_reference,
+        certify_state_bounds,
     )
     from certify.trusted.dmpc.corrected import reference
 
@@ -660,6 +661,8 @@ def certify_dmpc_corrected(s: Scenario, enc: SpectralEnclosure, *, progress: Any
     say("dmpc: the reference trajectory (exact)")
     ref = reference(s)
     certs.append(certify_reference(s, ref))
+    if s.rel_H is not None:
+        certs.append(certify_state_bounds(s, ref))
     say("dmpc: local problems at k = 0 (reach the reference)")
     init, plans = certify_initial_corrected(s, ref, say)
     certs.append(init)

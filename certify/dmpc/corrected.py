@@ -74,6 +74,50 @@ def certify_reference(s: Scenario, ref: Reference) -> Certificate:
     )
 
 
+# ----------------------------------------------------------------- dmpc.state_bounds
+
+
+def certify_state_bounds(s: Scenario, ref: Reference) -> Certificate:
+    """Theorem Rₛ's condition (docs/theory.md §6.6): with the local tube ρ, every
+    constrained pair keeps H_r(x_i − x_j) ≤ h_r, decided exactly from V(r(0))."""
+    from certify.trusted.core.spread import resistance_bound, spread_margin, spread_rows
+
+    assert s.rel_H is not None and s.rel_h is not None and s.rho is not None and s.S2 is not None
+    t0 = time.perf_counter()
+    ident = "dmpc.state_bounds"
+    R = resistance_bound(s.graph, s.relative_pairs)
+    rows = spread_rows(s.rel_H, s.S2, ref.V0, R) if R is not None else None
+    if R is None or rows is None:
+        return issue(ident, Status.INCONCLUSIVE, t0, reason="S2 is singular: the reference's spread is not bounded by V")
+    got = spread_margin(s.rel_H, s.rel_h, rows, s.rho)
+    method = "exact: with s_r = h_r − 2|H_r|·ρ, s_r ≥ 0 and s_r² ≥ V(r(0))·R̄·H_rS2⁻¹H_rᵀ for every row, R̄ ≥ the " + (
+        "effective resistance of an edge (1)" if s.relative_pairs == "edges" else "graph distance of any pair (2·ecc)"
+    )
+    info = {"rho": [float(v) for v in s.rho], "resistance_bound": float(R)}
+    if got is None:
+        return issue(
+            ident,
+            Status.INCONCLUSIVE,
+            t0,
+            method=method,
+            info=info,
+            reason=(
+                "the reference's spread bound plus the local tubes exceed a relative state bound: a smaller θ (a start "
+                "nearer agreement), a smaller radius rho, or a looser bound"
+            ),
+        )
+    margin, worst = got
+    return issue(
+        ident,
+        Status.PASS,
+        t0,
+        margin=float(margin),
+        method=method,
+        witness={"resistance_bound": _fmt(R)},
+        info={**info, "binding_row": worst + 1},
+    )
+
+
 # ----------------------------------------------------------------- dmpc.initial_feasibility
 
 
@@ -96,6 +140,9 @@ class _Search:
         x = cp.Variable((N + 1, n))
         dyn = [x[0] == self.x0] + [x[t + 1] == A @ x[t] + B @ u[t] for t in range(N)]
         box = [G @ u[t] <= (1 - PLAN_MARGIN) * g for t in range(N)]
+        if s.rho is not None:  # the local tube, shrunk like the input bounds (docs/theory.md §6.6)
+            rho = np.array([float(v) for v in s.rho])
+            box += [cp.abs(x[t] - self.r[t]) <= (1 - PLAN_MARGIN) * rho for t in range(N + 1)]
         cost = cp.sum_squares(x[:N] - self.r[:N]) + cp.sum_squares(u - self.nu)
         self.track = cp.Problem(cp.Minimize(cost), dyn + box + [x[N] == self.r[N]])
         self.dist = cp.Problem(cp.Minimize(cp.sum_squares(x[N] - self.r[N])), dyn + [G @ u[t] <= g for t in range(N)])

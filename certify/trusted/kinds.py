@@ -155,6 +155,8 @@ DMPC_CORRECTED = SchemeRules(
     audit_after=_DMPC_AUDIT,
     rules=CORRECTED_RULES,
     workload=check_corrected,
+    states=(Entry("dmpc.state_bounds", True, ("dmpc.mode_decrease", "dmpc.reference")),),
+    states_before="dmpc.initial_feasibility",
     earlier_flags=(
         " (the corrected variant now requires exactly Theorem R's premises, docs/theory.md §6.5; a "
         "bundle written by an earlier mascert needs a new run: certify run scenario.toml)"

@@ -85,6 +85,10 @@ _CLAIMS: dict[str, Claim] = {
             " reach consensus on the trajectory A^k x̄ of their initial average"
         ),
     ),
+    "dmpc.state_bounds": Claim(
+        "Relative state bounds (Theorem Rₛ)",
+        "H_r(x_i(k) − x_j(k)) ≤ h_r for every constrained pair and k: the reference's spread in Ω plus the local tubes",
+    ),
     "tube.tightened_inputs": Claim("Tightened input sets", "U_t = U ⊖ (L⊗K)R_t has 0 in its interior for t = 0..N"),
     "tube.tightened_states": Claim(
         "Tightened relative state sets",

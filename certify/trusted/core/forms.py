@@ -115,6 +115,7 @@ FORMS: tuple[Form, ...] = (
         required=("S2", "beta_s", "delta"),
         refused={
             "theta": 'only for variant = "corrected" (it scales the reference trajectory)',
+            "rho": 'only for variant = "corrected" (the radius of its local tubes around the reference)',
             "reference_start": 'only for variant = "corrected" (the thesis\' variant has no reference)',
         },
     ),
@@ -131,10 +132,6 @@ FORMS: tuple[Form, ...] = (
         required=("S2", "beta_s"),
         refused={"delta": 'variant = "corrected" has no deviation bound (its local problems track a reference); remove it'},
         reference=True,
-        relative_states=(
-            "relative state bounds for the corrected variant (Theorem Rₛ, docs/theory.md §6.6) are not "
-            "certified by this release yet; the tube scheme certifies them"
-        ),
     ),
 )
 """Every form, the default variant of each protocol first."""

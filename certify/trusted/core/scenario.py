@@ -47,6 +47,7 @@ from certify.trusted.core.limits import (
     nesting_depth,
 )
 from certify.trusted.core.polytope import enumeration_size, recession_direction
+from certify.trusted.core.spread import default_rho, resistance_bound, spread_rows
 
 __all__ = [
     "Scenario",
@@ -105,7 +106,7 @@ SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "design": ("Q", "R", "epsilon", "K", "P", "generated_from"),
     "mpc": ("horizon", "terminal"),
     "initial": ("x0",),
-    "dmpc": ("variant", "S2", "beta_s", "delta", "theta", "reference_start"),
+    "dmpc": ("variant", "S2", "beta_s", "delta", "theta", "reference_start", "rho"),
     "simulation": ("steps", "disturbances", "seed"),
 }
 """The keys each section accepts (``graph`` has its own forms)."""
@@ -159,6 +160,9 @@ class Scenario:
     delta: tuple[Fraction, ...] | None
     variant: str
     theta: Fraction | None
+    rho: tuple[Fraction, ...] | None
+    """The corrected variant's local tube radius per state, |x_i − r_i| ≤ ρ (with a relative
+    state bound only; docs/theory.md §6.6)."""
     reference_start: str
     """The corrected variant's reference start: "mean" (r(0) = 1⊗x̄ + θ(x(0) − 1⊗x̄), needs
     the network-wide mean x̄) or "local" (r(0) = θ·x(0), computed by each agent alone)."""
@@ -567,6 +571,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         )
     x0 = _initial(doc, size, n)
     S2, beta, delta, variant, theta, dmpc_canon = _dmpc(doc, form, n, size, graph, x0)
+    rho = _tube_radius(doc, form, S2, theta, graph, x0, rel_H, rel_h, pairs, dmpc_canon)
     steps, dist, seed = _simulation(doc, form)
     canonical: dict[str, Any] = {
         "name": name,
@@ -611,6 +616,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         delta=delta,
         variant=variant,
         theta=theta,
+        rho=rho,
         reference_start=str(dmpc_canon.get("reference_start", "mean")),
         steps=steps,
         disturbances=tuple(dist),
@@ -845,6 +851,54 @@ def _dmpc(
         delta = (_positive(dmpc["delta"], "dmpc.delta"),) * size
     canon = {"S2": _fmt_matrix(S2), "beta_s": format_rational(beta), "delta": [format_rational(d) for d in delta]}
     return S2, beta, delta, variant, None, canon
+
+
+def _tube_radius(
+    doc: Mapping[str, Any],
+    form: Form,
+    S2: Matrix | None,
+    theta: Fraction | None,
+    graph: Graph,
+    x0: Matrix,
+    rel_H: Matrix | None,
+    rel_h: tuple[Fraction, ...] | None,
+    pairs: str,
+    canon: dict[str, Any],
+) -> tuple[Fraction, ...] | None:
+    """The corrected variant's local tube radius ρ (docs/theory.md §6.6): given, or the
+    largest common one that meets Theorem Rₛ's condition; stored in the canonical form."""
+    if form.section is None or not form.reference:
+        return None
+    sec = doc.get(form.section) or {}
+    n = len(x0[0])
+    if rel_H is None or rel_h is None:
+        if "rho" in sec:
+            raise ScenarioError(
+                f"{form.section}.rho", "goes with a relative state bound (bounds.relative_inf or relative_H)"
+            )
+        return None
+    assert S2 is not None and theta is not None
+    if "rho" in sec:
+        raw = sec["rho"]
+        rho = (
+            _vector(raw, f"{form.section}.rho", n)
+            if isinstance(raw, list)
+            else (exact_number(raw, f"{form.section}.rho"),) * n
+        )
+        for c, v in enumerate(rho):
+            if v < 0:
+                raise ScenarioError(f"{form.section}.rho[{c}]", f"must be nonnegative, got {format_rational(v)}")
+    else:
+        R = resistance_bound(graph, pairs)
+        rows = spread_rows(rel_H, S2, theta * theta * disagreement_value(graph, S2, x0), R) if R is not None else None
+        if rows is None:
+            raise ScenarioError(
+                f"{form.section}.rho",
+                "missing, and S2 is singular, so the default radius (docs/theory.md §6.6) cannot be computed: give rho",
+            )
+        rho = default_rho(rel_H, rel_h, rows)
+    canon["rho"] = [format_rational(v) for v in rho]
+    return rho
 
 
 def _simulation(doc: Mapping[str, Any], form: Form) -> tuple[int, list[str], int]:

@@ -241,6 +241,12 @@ def plan_check(
     cost = _fr((dx.transpose() * dx)[0, 0] + (du.transpose() * du)[0, 0])
     if flint.fmpq_mat(n, 1, X.entries()[N * n :]) != ref.r.column(i, start + N, start + N + 1):
         bad.append("terminal equality x(N) = r_i(N)")
+    if s.rho is not None:  # the local tube |x(t) − r_i(t)| ≤ ρ for t = 0..N (docs/theory.md §6.6)
+        rho = [_q(v) for v in s.rho]
+        diff = (X - ref.r.column(i, start, start + N + 1)).entries()
+        out = [k for k, v in enumerate(diff) if abs(v) > rho[k % n]]
+        if out:
+            bad.append(f"the local tube at t = {out[0] // n}, state {out[0] % n + 1}")
     return bad, slack, cost
 
 

@@ -38,6 +38,7 @@ from certify.trusted.core.rules import (
     witness_chars_limit,
 )
 from certify.trusted.core.scenario import Scenario
+from certify.trusted.core.spread import resistance_bound, spread_margin, spread_rows
 from certify.trusted.dmpc.corrected import Reference, corrected_plan, correction_map, farkas_gap, plan_check, reference
 from certify.trusted.dmpc.model import (
     LocalData,
@@ -356,6 +357,28 @@ def _v_reference(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified(f"V(r(0)) = {float(ref.V0):.6g} against β_s² = {float(b2):.6g}", 1 - ref.V0 / b2)
 
 
+def _state_margin(s: Scenario, ctx: Context) -> tuple[Fraction, int] | None:
+    assert s.rel_H is not None and s.rel_h is not None and s.rho is not None and s.S2 is not None
+    R = resistance_bound(s.graph, s.relative_pairs)
+    rows = spread_rows(s.rel_H, s.S2, _reference(s, ctx).V0, R) if R is not None else None
+    return None if rows is None else spread_margin(s.rel_H, s.rel_h, rows, s.rho)
+
+
+def _decide_state_bounds(s: Scenario, ctx: Context) -> str:
+    ok = ctx.status("dmpc.mode_decrease") == "PASS" and _state_margin(s, ctx) is not None
+    return "PASS" if ok else "INCONCLUSIVE"
+
+
+def _v_state_bounds(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    ctx.passed("dmpc.mode_decrease")  # S2 ≻ 0 and V(r(k)) ≤ V(r(0))
+    R = resistance_bound(s.graph, s.relative_pairs)
+    require(R is not None and c["witness"] == {"resistance_bound": format_rational(R)}, "the resistance bound differs")
+    got = _state_margin(s, ctx)
+    require(got is not None, "a relative state bound is not met by the reference's spread and the local tubes")
+    assert got is not None
+    return Verified("Theorem Rₛ: s_r ≥ 0 and s_r² ≥ V(r(0))·R̄·H_rS2⁻¹H_rᵀ for every row, exactly", got[0])
+
+
 def _v_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     w = c["witness"]
     ref = _reference(s, ctx)
@@ -452,6 +475,7 @@ THESIS_RULES: dict[str, Rule] = {
 CORRECTED_RULES: dict[str, Rule] = {
     **_SHARED,
     "dmpc.reference": Rule(_v_reference, _v_reference, _decide_reference),
+    "dmpc.state_bounds": Rule(_v_state_bounds, None, _decide_state_bounds),
     "dmpc.initial_feasibility": Rule(_v_initial_corrected, _f_initial_corrected),
     "dmpc.recursive_feasibility": Rule(_v_recursive, None, _decide_recursive),
     "dmpc.convergence": Rule(_v_convergence, None, _decide_convergence),

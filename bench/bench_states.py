@@ -1,0 +1,88 @@
+"""Benchmark (relative state bounds, docs/theory.md §5.6): the tube scheme's certificates
+with a bound on neighbours' relative states against the same scenario without it, in one
+run.  Printed, never asserted; the ratio is the figure that holds on a noisy machine.
+
+Rows: the oscillator example (its A, B, Q, R, N = 10, u = 0.1) on a path, w = 0.04/M²
+(as in bench_tube.py), once per terminal kind, with |x_i − x_j|∞ ≤ (0.5, 0.5) over the
+edges, then over every pair, and without a bound.  Columns: verdict, seconds of every
+certificate (no simulation), and the ratio to the run without the bound; the seconds of
+``certify check`` on the bundle.  A scenario the exact tightening refuses at read (its
+documented workload limit) is printed as refused with the reason.
+
+    python bench/bench_states.py [--sizes 4,8,16] [--kinds polytope,ellipsoid]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any
+
+
+def _scenario(m: int, kind: str, relative: str | None) -> Any:
+    import tomllib
+
+    from certify.input.examples import example_text
+    from certify.input.scenario import scenario_from_dict
+
+    doc = tomllib.loads(example_text("oscillators"))
+    doc["graph"] = {"family": "path", "agents": m}
+    w = 0.04 / m**2
+    doc["bounds"]["w_inf"] = f"{w:.3g}"
+    if relative is not None:
+        doc["bounds"]["relative_inf"] = ["0.5", "0.5"]
+        doc["bounds"]["relative_pairs"] = relative
+    doc["mpc"]["terminal"] = kind
+    base = [[-0.8, 1.1], [1.2, -0.8], [-0.9, -1.4], [-1.2, 0.4]]
+    doc["initial"] = {"x0": [[f"{v * 10 * w:.3g}" for v in base[i % 4]] for i in range(m)]}
+    return scenario_from_dict(doc)
+
+
+def _check_seconds(result: Any) -> str:
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    from certify.bundle import make_bundle, write_json_atomic
+    from certify.results import Crosscheck
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bundle.json"
+        write_json_atomic(path, make_bundle(result, crosscheck=Crosscheck.skipped("bench"), command="bench"))
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-m", "certify.cli", "check", str(path)], capture_output=True, text=True)
+        ok = "ok" if proc.returncode == 0 else f"exit {proc.returncode}"
+        return f"{time.perf_counter() - t0:6.2f} {ok}"
+
+
+def main() -> None:
+    from certify.pipeline import run_certificates
+    from certify.trusted.core.errors import ScenarioError
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="4,8,16")
+    ap.add_argument("--kinds", default="polytope,ellipsoid")
+    args = ap.parse_args()
+    print(f"{'M':>4} {'terminal':10} {'pairs':6} {'verdict':14} {'run s':>7} {'× without':>9}  check s")
+    for kind in args.kinds.split(","):
+        for m in (int(v) for v in args.sizes.split(",")):
+            base_s = None
+            for relative in (None, "edges", "all"):
+                label = relative or "none"
+                try:
+                    s = _scenario(m, kind, relative)
+                except ScenarioError as exc:
+                    print(f"{m:4d} {kind:10} {label:6} refused: {exc}"[:160])
+                    continue
+                t0 = time.perf_counter()
+                r = run_certificates(s)
+                sec = time.perf_counter() - t0
+                if relative is None:
+                    base_s = sec
+                ratio = f"{sec / base_s:9.2f}" if base_s else f"{'—':>9}"
+                print(f"{m:4d} {kind:10} {label:6} {r.verdict.value:14} {sec:7.2f} {ratio}  {_check_seconds(r)}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
