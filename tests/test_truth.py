@@ -357,10 +357,8 @@ def test_the_thesis_variants_open_claim_names_the_corrected_variant():
     assert rec.status is Status.INCONCLUSIVE and 'variant = "corrected"' in rec.reason
 
 
-def test_a_terminal_set_that_is_not_proved_says_what_to_try():
-    """Six oscillators, N = 5, the polytope only: not proved, and the notes name the other
-    kind and how much of the input bound the disturbance uses."""
-    text = (
+def _six_oscillators() -> str:
+    return (
         example_text("oscillators")
         .replace("laplacian = [[1, -1, 0, 0], [-1, 2, -1, 0], [0, -1, 2, -1], [0, 0, -1, 1]]", 'family = "path"\nagents = 6')
         .replace("u_inf = 0.1", "u_inf = 0.2")
@@ -371,11 +369,35 @@ def test_a_terminal_set_that_is_not_proved_says_what_to_try():
             "x0 = [[0.5, 0.3], [-0.6, 0.3], [0.7, -0.3], [-0.8, -0.3], [0.9, 0.3], [-1.0, 0.3]]",
         )
     )
-    r = run_certificates(loads_scenario(text))
+
+
+def test_a_terminal_set_that_is_not_proved_says_what_to_try(monkeypatch):
+    """Six oscillators, N = 5, the polytope only, its proof made to fail: not proved, and
+    the notes name the other kind and how much of the input bound the disturbance uses."""
+    from certify.tube.terminals import PolytopeKind
+
+    monkeypatch.setattr(PolytopeKind, "find", lambda self, tm, mc, say: "no box around X_f was proved")
+    r = run_certificates(loads_scenario(_six_oscillators()))
     c = next(c for c in r.certificates if c.id == "tube.terminal_constraints")
-    assert c.status is Status.INCONCLUSIVE
-    notes = " ".join(c.info.get("notes", []))
+    assert c.status is Status.INCONCLUSIVE and "no box around X_f was proved" in c.reason
+    notes = c.reason  # no set was returned: the notes are the reason
     assert 'try: terminal = "ellipsoid"' in notes and "a smaller disturbance" in notes and "%" in notes
+
+
+def test_a_dual_degenerate_box_is_finished_by_exact_pivots_and_rechecks():
+    """The same six oscillators: the box LPs around X_f have multipliers like −1e−20 (dual
+    degenerate); exact pivots finish them, so the polytope is proved, and the bundle checks."""
+    import json
+
+    from certify.bundle import make_bundle
+    from certify.results import Crosscheck
+    from certify.trusted.checker import check_bundle
+
+    r = run_certificates(loads_scenario(_six_oscillators()))
+    by = {c.id: c for c in r.certificates}
+    assert by["tube.terminal_constraints"].status is Status.PASS
+    b = json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
+    assert [f for f in check_bundle(b) if not f.ok] == []
 
 
 def test_the_relabel_law_compares_pass_margins_and_not_the_refutation_found(monkeypatch):
