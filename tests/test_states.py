@@ -377,3 +377,35 @@ def test_an_uncertified_gain_leaves_the_state_certificates_undecided() -> None:
     assert by["tube.tightened_states"].status is Status.INCONCLUSIVE and by["tube.terminal_states"].required
     b = json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
     assert [f for f in check_bundle(b) if not f.ok] == []
+
+
+@settings(
+    max_examples=100 if _DEEP else 5,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+@given(
+    st.builds(
+        lambda doc, d, pairs: {**doc, "bounds": {**doc["bounds"], "relative_inf": d, "relative_pairs": pairs}},
+        __import__("certify.campaigns.strategies", fromlist=["scenario_documents"]).scenario_documents(
+            "dmpc", variant="corrected", steps=40
+        ),
+        st.sampled_from(["1/2", "1", "3"]),
+        st.sampled_from(["edges", "all"]),
+    )
+)
+def test_theorem_rs_is_sound_in_simulation(doc: dict[str, Any]) -> None:
+    """Theorem Rₛ's soundness on random semi-stable agents and graphs: CERTIFIED ⇒ the
+    corrected scheme's simulation keeps every constrained pair inside the bound and every
+    local problem feasible."""
+    from certify.crosscheck import corrected_crosscheck
+    from certify.trusted.core.scenario import scenario_from_dict
+
+    r = run_certificates(scenario_from_dict(doc))
+    note(str([(c.id, c.status.value, c.reason[:80]) for c in r.certificates]))
+    if r.verdict is not Verdict.CERTIFIED:
+        return
+    cc = corrected_crosscheck(r).as_json()
+    fam = cc["families"]["undisturbed"]
+    assert cc["contradictions"] == [] and fam["infeasible_steps"] == []
+    assert fam["min_state_slack"] >= -1e-9
