@@ -409,3 +409,25 @@ def test_theorem_rs_is_sound_in_simulation(doc: dict[str, Any]) -> None:
     fam = cc["families"]["undisturbed"]
     assert cc["contradictions"] == [] and fam["infeasible_steps"] == []
     assert fam["min_state_slack"] >= -1e-9
+
+
+def test_a_start_outside_the_bound_is_refuted_by_a_farkas_vector_naming_the_state_row() -> None:
+    """Agents 1 and 2 start 0.8 apart in position, beyond the spacing bound 0.5: Problem 2
+    is infeasible at x0, and the exact Farkas vector uses the state row of that pair at t = 0."""
+    text = example_text("platoon6_spacing").replace("x0 = [[0.2, 0.05]", "x0 = [[0.9, 0.05]")
+    r = run_certificates(loads_scenario(text))
+    c = next(c for c in r.certificates if c.id == "tube.initial_feasibility")
+    assert r.verdict is Verdict.NOT_CERTIFIED and c.status is Status.FAIL
+    assert "row 1 of agents 1 and 2 at t = 0" in c.reason
+    b = json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
+    assert [f for f in check_bundle(b) if not f.ok] == []
+    # the same vector does not refute Problem 2 without the state rows: the checker, told
+    # the scenario has no bound, refuses it
+    forged = copy.deepcopy(b)
+    forged["scenario"]["bounds"].pop("relative_inf")
+    from certify.bundle import certificates_sha256
+    from certify.trusted.core.scenario import scenario_sha256
+
+    forged["scenario_sha256"] = scenario_sha256(forged["scenario"])
+    forged["certificates_sha256"] = certificates_sha256(forged["certificates"])
+    assert any(not f.ok for f in check_bundle(forged))

@@ -294,9 +294,30 @@ def certify_initial(tm: TubeModel, terminal: Terminal | None, ready: bool, *, sa
                 t0,
                 method="Farkas certificate y ≥ 0, Aᵀy = 0, bᵀy < 0 for Problem 2 at x0, verified exactly" + kind.enlarged,
                 witness={"farkas": far, **extra},
-                reason="Problem 2 is infeasible at x0: x0 is too far from consensus for this horizon and these bounds",
+                reason="Problem 2 is infeasible at x0: x0 is too far from consensus for this horizon and these bounds"
+                + _state_rows_named(tm, far, len(F)),
             )
     return issue("tube.initial_feasibility", Status.INCONCLUSIVE, t0, reason=got)
+
+
+def _state_rows_named(tm: TubeModel, far: dict[str, Any], terminal_rows: int) -> str:
+    """The relative state rows a Farkas certificate uses, in words ("" when none): the rows
+    of Problem 2 come as N input blocks, the terminal rows, then N blocks of state rows."""
+    if tm.state_tau is None:
+        return ""
+    from certify.trusted.tube.states import state_rows
+
+    start = tm.N * len(tm.g) + terminal_rows
+    rows = state_rows(tm.s)
+    used = sorted(int(k) - start for k in far.get("y", {}) if int(k) >= start)
+    if not used:
+        return ""
+    t, k = divmod(used[0], len(rows))
+    i, j, r = rows[k]
+    return (
+        f"; the refutation uses {len(used)} relative state row(s), first row {r + 1} of agents {i + 1} and {j + 1} "
+        f"at t = {t}"
+    )
 
 
 def _farkas(tm: TubeModel, F: list[list[Fraction]], f: list[Fraction]) -> dict[str, Any] | None:

@@ -246,12 +246,10 @@ class TubeModel:
         return None if b is None else list(b) * self.M
 
     @cached_property
-    def state_rows_D(self) -> tuple[list[list[int]], int] | None:
-        """The relative state rows (E⊗H)(V⊗I) in disagreement coordinates, as integer
-        numerators over one denominator (None without a relative state bound)."""
+    def state_EH(self) -> Any:
+        """The relative state rows E⊗H in full coordinates (exact FLINT matrix); needs a bound."""
         s = self.s
-        if s.rel_H is None:
-            return None
+        assert s.rel_H is not None
         from certify.trusted.tube.states import state_rows
 
         M, n = self.M, self.n
@@ -260,7 +258,23 @@ class TubeModel:
             for c in range(n):
                 EH[k][i * n + c] = s.rel_H[r][c]
                 EH[k][j * n + c] = -s.rel_H[r][c]
-        return integer_rows(fmat(EH) * self.VI)
+        return fmat(EH)
+
+    @cached_property
+    def state_h(self) -> list[Fraction]:
+        """h_r of each stacked relative state row; needs a bound."""
+        from certify.trusted.tube.states import state_rows
+
+        assert self.s.rel_h is not None
+        return [self.s.rel_h[r] for _i, _j, r in state_rows(self.s)]
+
+    @cached_property
+    def state_rows_D(self) -> tuple[list[list[int]], int] | None:
+        """The relative state rows (E⊗H)(V⊗I) in disagreement coordinates, as integer
+        numerators over one denominator (None without a relative state bound)."""
+        if self.s.rel_H is None:
+            return None
+        return integer_rows(self.state_EH * self.VI)
 
     @cached_property
     def state_tau(self) -> list[list[Fraction]] | None:
@@ -464,6 +478,18 @@ def initial_lp(
             row += blk[r]
         A.append(row)
         b.append(f[r] - term_const[r][0])
+    if tm.state_tau is not None:  # the relative state rows (E⊗H)x(t) ≤ h − τ_t, t < N (Theorem S)
+        EH = tm.state_EH
+        h = tm.state_h
+        for t in range(N):
+            sblocks = [mat_to_rows(EH * tm.phi_power(t - 1 - s_) * Bbig) if s_ < t else None for s_ in range(N)]
+            sconst = mat_to_rows(EH * tm.phi_power(t) * x0)
+            for k in range(len(h)):
+                row = []
+                for sblk in sblocks:
+                    row += sblk[k] if sblk is not None else [Fraction(0)] * (M * m)
+                A.append(row)
+                b.append(h[k] - tm.state_tau[t][k] - sconst[k][0])
     assert all(len(r) == cols for r in A)
     return A, b
 
