@@ -421,13 +421,17 @@ def test_a_start_outside_the_bound_is_refuted_by_a_farkas_vector_naming_the_stat
     assert "row 1 of agents 1 and 2 at t = 0" in c.reason
     b = json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
     assert [f for f in check_bundle(b) if not f.ok] == []
-    # the same vector does not refute Problem 2 without the state rows: the checker, told
-    # the scenario has no bound, refuses it
+    # without its state rows the vector is no refutation: the checker refuses the rest
     forged = copy.deepcopy(b)
-    forged["scenario"]["bounds"].pop("relative_inf")
+    cf = next(c for c in forged["certificates"] if c["id"] == "tube.initial_feasibility")
+    term = next(c for c in forged["certificates"] if c["id"] == "tube.terminal_constraints")["witness"]
+    assert term["kind"] == "polytope"
+    start = r.scenario.horizon * 2 * r.scenario.agents + len(term["F"])  # input rows, terminal rows, state rows
+    y = cf["witness"]["farkas"]["y"]
+    kept = {k: v for k, v in y.items() if int(k) < start}
+    assert kept != y
+    cf["witness"]["farkas"]["y"] = kept
     from certify.bundle import certificates_sha256
-    from certify.trusted.core.scenario import scenario_sha256
 
-    forged["scenario_sha256"] = scenario_sha256(forged["scenario"])
     forged["certificates_sha256"] = certificates_sha256(forged["certificates"])
-    assert any(not f.ok for f in check_bundle(forged))
+    assert "tube.initial_feasibility" in {f.subject for f in check_bundle(forged) if not f.ok}
