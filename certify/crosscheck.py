@@ -160,6 +160,20 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
         summ = traj.summary(bound)
         _stopped(summ, len(traj.steps), s.steps)
         families[name] = summ
+        if s.abs_H is not None and s.abs_h is not None and traj.states:
+            Ha = np.array([[float(v) for v in r] for r in s.abs_H])
+            ha = np.array([float(v) for v in s.abs_h])
+            slack = min(float((ha[None, :] - x.reshape(s.agents, s.n) @ Ha.T).min()) for x in traj.states)
+            summ["min_absolute_slack"] = slack
+            absolute = byid.get("tube.absolute_states")
+            if (
+                absolute is not None
+                and absolute.status is Status.PASS
+                and slack < -INPUT_TOLERANCE * float(np.abs(ha).max())
+            ):
+                contradictions.append(
+                    Contradiction(name, None, "tube.absolute_states", f"an absolute state bound is off by {-slack:.3g}")
+                )
         if feasible_claimed:
             for k, st in enumerate(traj.steps):
                 if not st.feasible:

@@ -45,7 +45,8 @@ def _with(text: str, bounds: str) -> str:
         ('relative_inf = 1\nrelative_pairs = "some"', "bounds.relative_pairs", "edges"),
         ('relative_pairs = "all"', "bounds.relative_pairs", "goes with"),
         ("relative_inf = 1\nrelative_H = [[1, 0]]\nrelative_h = [1]", "bounds.relative_inf", "not both"),
-        ("x_inf = [5, 1]", "bounds.x_inf", "absolute state bounds are not certified"),
+        ("x_inf = [5]", "bounds.x_inf", "2"),
+        ("x_H = [[1, 0]]\nx_h = [1]", "bounds.x_H", "unbounded"),
         ("x_inf = -5", "bounds.x_inf", "positive"),
         ("relative_inf = 1e40", "bounds.relative_inf", ""),
     ],
@@ -435,3 +436,68 @@ def test_a_start_outside_the_bound_is_refuted_by_a_farkas_vector_naming_the_stat
 
     forged["certificates_sha256"] = certificates_sha256(forged["certificates"])
     assert "tube.initial_feasibility" in {f.subject for f in check_bundle(forged) if not f.ok}
+
+
+def _stable(bounds: str) -> str:
+    return example_text("stable").replace("w_inf = 0.003", "w_inf = 0.003\n" + bounds)
+
+
+def test_absolute_bounds_for_schur_agents_are_certified_from_the_mean_and_the_deviation() -> None:
+    """Schur A: sup_k H_a x̄(k) plus the deviation the relative bound allows; exact, and the
+    simulations stay inside."""
+    r = run_certificates(loads_scenario(_stable("relative_inf = [0.5, 0.5]\nx_inf = [2, 2]")))
+    c = next(c for c in r.certificates if c.id == "tube.absolute_states")
+    assert r.verdict is Verdict.CERTIFIED and c.status is Status.PASS and c.required and 0 < c.margin < 1
+    cc = tube_crosscheck(r).as_json()
+    assert cc["contradictions"] == [] and all(f["min_absolute_slack"] > 0 for f in cc["families"].values())
+    b = json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
+    assert [f for f in check_bundle(b) if not f.ok] == []
+    # a bound below what the proof gives is undecided, never refuted by it
+    tight = run_certificates(loads_scenario(_stable("relative_inf = [0.5, 0.5]\nx_inf = [1, 1]")))
+    assert next(c for c in tight.certificates if c.id == "tube.absolute_states").status is Status.INCONCLUSIVE
+    # without a relative bound the deviation from the mean is not bounded for all k
+    alone = run_certificates(loads_scenario(_stable("x_inf = [2, 2]")))
+    c = next(c for c in alone.certificates if c.id == "tube.absolute_states")
+    assert c.status is Status.INCONCLUSIVE and "relative_inf" in c.reason
+
+
+def _platoon_in_agreement(extra: str = "x_inf = [5, 1]") -> str:
+    return (
+        example_text("platoon6_spacing")
+        .replace("relative_inf = [0.5, 0.5]", "relative_inf = [0.5, 0.5]\n" + extra)
+        .replace(
+            "x0 = [[0.2, 0.05], [0.1, -0.05], [0, 0], [-0.1, 0.05], [-0.15, 0], [-0.2, -0.05]]",
+            "x0 = [[0.1, 0], [0.1, 0], [0.1, 0], [0.1, 0], [0.1, 0], [0.1, 0]]",
+        )
+    )
+
+
+def test_double_integrators_in_agreement_are_driven_out_of_an_absolute_bound() -> None:
+    """A = [1 0.1; 0 1] is not Schur: the same disturbance on every agent moves the platoon,
+    in agreement, out of |x_i| ≤ (5, 1); the FAIL names the step, the checker re-simulates
+    it exactly, and a forged step or disturbance is caught."""
+    from certify.bundle import certificates_sha256
+
+    r = run_certificates(loads_scenario(_platoon_in_agreement()))
+    c = next(c for c in r.certificates if c.id == "tube.absolute_states")
+    assert r.verdict is Verdict.NOT_CERTIFIED and c.status is Status.FAIL
+    step = c.witness["step"]
+    assert 0 < step <= 5000 and f"at step {step}" in c.reason
+    b = json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
+    assert [f for f in check_bundle(b) if not f.ok] == []
+    for key, value in (("step", step + 1), ("w", [["1", "1"]])):
+        forged = copy.deepcopy(b)
+        next(c for c in forged["certificates"] if c["id"] == "tube.absolute_states")["witness"][key] = value
+        forged["certificates_sha256"] = certificates_sha256(forged["certificates"])
+        assert "tube.absolute_states" in {f.subject for f in check_bundle(forged) if not f.ok}, key
+
+
+def test_an_absolute_bound_is_undecided_for_a_start_out_of_agreement_and_refused_elsewhere() -> None:
+    text = example_text("platoon6_spacing").replace("relative_inf = [0.5, 0.5]", "relative_inf = [0.5, 0.5]\nx_inf = 5")
+    r = run_certificates(loads_scenario(text))
+    c = next(c for c in r.certificates if c.id == "tube.absolute_states")
+    assert c.status is Status.INCONCLUSIVE and "agreement" in c.reason
+    for name in ("dmpc5", "dmpc5_designed"):
+        with pytest.raises(ScenarioError) as err:
+            loads_scenario(example_text(name).replace("u_inf = 0.3", "u_inf = 0.3\nx_inf = 5"))
+        assert err.value.field == "bounds.x_inf"

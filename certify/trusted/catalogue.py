@@ -17,7 +17,7 @@ from dataclasses import replace
 
 from certify.trusted.core.claims import Claim, Entry, claim, statement
 from certify.trusted.core.scenario import Scenario
-from certify.trusted.kinds import scheme_of
+from certify.trusted.kinds import SchemeRules, scheme_of
 
 __all__ = ["Claim", "Entry", "catalogue", "claim", "statement", "verdict_from"]
 
@@ -50,7 +50,7 @@ def catalogue(s: Scenario) -> tuple[Entry, ...]:
     ]
     if s.audit:
         out += k.audit_before
-    out += _with_states(s, k.entries, k.states, k.states_before, k.state_premises)
+    out += _with_absolute(s, _with_states(s, k.entries, k.states, k.states_before, k.state_premises), k)
     if s.audit:
         out += k.audit_after
     return tuple(replace(e, statement=(c := claim(s, e.id)).statement, title=c.title) for e in out)
@@ -73,6 +73,18 @@ def _with_states(
             out += states
         extra = premises.get(e.id, ())
         out.append(replace(e, depends_on=(*e.depends_on, *extra)) if extra else e)
+    return out
+
+
+def _with_absolute(s: Scenario, entries: list[Entry], k: SchemeRules) -> list[Entry]:
+    """The scheme's lines with the absolute state bound's, when the scenario has one."""
+    if s.abs_H is None:
+        return entries
+    out: list[Entry] = []
+    for e in entries:
+        if e.id == k.absolute_before:
+            out += k.absolute
+        out.append(e)
     return out
 
 

@@ -59,6 +59,10 @@ class SchemeRules:
         The id they are inserted before.
     state_premises : mapping
         Ids whose premises a state bound extends, with the premises it adds.
+    absolute : tuple of Entry
+        The lines an absolute state bound adds (docs/theory.md §5.7), inserted before
+        ``absolute_before``.
+    absolute_before : str
     """
 
     key: str
@@ -74,6 +78,8 @@ class SchemeRules:
     states: tuple[Entry, ...] = ()
     states_before: str = ""
     state_premises: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    absolute: tuple[Entry, ...] = ()
+    absolute_before: str = ""
 
 
 TUBE = SchemeRules(
@@ -104,6 +110,8 @@ TUBE = SchemeRules(
         Entry("tube.terminal_states", True, ("tube.tightened_states", "tube.terminal_constraints")),
     ),
     states_before="tube.initial_feasibility",
+    absolute=(Entry("tube.absolute_states", True, ("tube.recursive_feasibility", "tube.initial_feasibility")),),
+    absolute_before="tube.consensus_mode",
     state_premises={
         "tube.initial_feasibility": ("tube.tightened_states", "tube.terminal_states"),
         "tube.recursive_feasibility": ("tube.tightened_states", "tube.terminal_states"),

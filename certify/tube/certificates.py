@@ -468,6 +468,8 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
         ids = list(_NEEDS_GAIN)
         at = ids.index("tube.initial_feasibility")
         ids[at:at] = _states(s)
+        if s.abs_H is not None:
+            ids.append("tube.absolute_states")
         certs = [_undecided(ident, reason) for ident in ids]
         certs.append(certify_consensus_mode(s))
         if s.audit:
@@ -506,6 +508,11 @@ def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], Non
     byid = {c.id: c for c in out}
     dis, beta = certify_disagreement(tm, byid, mc, say=say)
     out.append(dis)
+    if s.abs_H is not None:  # docs/theory.md §5.7
+        from certify.tube.absolute import certify_absolute_states
+
+        say("absolute state bounds")
+        out.append(certify_absolute_states(s, {c.id: c for c in out}))
     out.append(certify_consensus_mode(s))
     if s.audit:
         out.append(certify_terminal_as_published(tm))

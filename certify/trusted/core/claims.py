@@ -90,6 +90,10 @@ _CLAIMS: dict[str, Claim] = {
         "H_r(x_i(k) − x_j(k)) ≤ h_r for every constrained pair and k: the reference's spread in Ω plus the local tubes",
     ),
     "tube.tightened_inputs": Claim("Tightened input sets", "U_t = U ⊖ (L⊗K)R_t has 0 in its interior for t = 0..N"),
+    "tube.absolute_states": Claim(
+        "Absolute state bounds",
+        "H_a x_i(k) ≤ h_a for every agent and every k ≥ 0 (the agreed trajectory and the deviations from it)",
+    ),
     "tube.tightened_states": Claim(
         "Tightened relative state sets",
         "X_t = X_rel ⊖ R_t has 0 in its interior for t = 0..N: every constrained pair keeps room (Theorem S)",

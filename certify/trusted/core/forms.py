@@ -22,9 +22,8 @@ __all__ = ["Form", "FORMS", "PROTOCOLS", "AUDITS", "form_of", "form_named"]
 
 
 _ABSOLUTE_NOT_YET = (
-    "absolute state bounds are not certified by this release: the agreed trajectory is not steered by "
-    "the consensus law, and docs/theory.md §5.7 says when such a bound can hold; bound the relative "
-    "states (relative_inf) instead"
+    "absolute state bounds are not certified by this scheme: the agreed trajectory is not steered by "
+    "the consensus law (docs/theory.md §5.7); bound the relative states (relative_inf) instead"
 )
 
 
@@ -93,6 +92,7 @@ FORMS: tuple[Form, ...] = (
         weighted_graph=True,
         weights_required=True,
         gain_given=False,
+        absolute_states="",
     ),
     Form(
         key="dmpc-thesis",
@@ -132,6 +132,10 @@ FORMS: tuple[Form, ...] = (
         required=("S2", "beta_s"),
         refused={"delta": 'variant = "corrected" has no deviation bound (its local problems track a reference); remove it'},
         reference=True,
+        absolute_states=(
+            "absolute state bounds are not certified for the corrected variant by this release (docs/theory.md §5.7 "
+            "says what they need); the tube scheme certifies them for Schur A"
+        ),
     ),
 )
 """Every form, the default variant of each protocol first."""

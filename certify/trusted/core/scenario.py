@@ -147,6 +147,9 @@ class Scenario:
     rel_h: tuple[Fraction, ...] | None
     relative_pairs: str
     """"edges" (neighbours) or "all" (every pair)."""
+    abs_H: Matrix | None
+    """Rows H_a of the absolute state bound H_a x_i ≤ h_a, every agent (None: no bound)."""
+    abs_h: tuple[Fraction, ...] | None
     Q: Matrix | None
     R: Matrix | None
     epsilon: Fraction | None
@@ -552,6 +555,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     size = graph.agents
     u_H, u_h, u_box, u_canon, w_H, w_h, w_canon = _bounds(doc, form, n, m)
     rel_H, rel_h, pairs, state_canon = _states(doc, form, n)
+    abs_H, abs_h, abs_canon = _absolute(doc, form, n)
     Q, R, epsilon, K, P, design_canon = _design(doc, form, n, m)
     mpc = _section(doc, "mpc", required=True)
     assert mpc is not None
@@ -580,7 +584,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         "audit": audit,
         "agents": {"A": _fmt_matrix(A), "B": _fmt_matrix(B)},
         "graph": graph_canon,
-        "bounds": {**u_canon, **w_canon, **state_canon},
+        "bounds": {**u_canon, **w_canon, **state_canon, **abs_canon},
         "design": design_canon,
         "mpc": {"horizon": horizon, "terminal": terminal} if form.terminal_choice else {"horizon": horizon},
         "initial": {"x0": _fmt_matrix(x0)},
@@ -603,6 +607,8 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         rel_H=rel_H,
         rel_h=rel_h,
         relative_pairs=pairs,
+        abs_H=abs_H,
+        abs_h=abs_h,
         Q=Q,
         R=R,
         epsilon=epsilon,
@@ -681,17 +687,28 @@ def _bounds(
     return u_H, u_h, u_box, u_canon, w[0], w[1], w[3]
 
 
+def _absolute(
+    doc: Mapping[str, Any], form: Form, n: int
+) -> tuple[Matrix | None, tuple[Fraction, ...] | None, dict[str, Any]]:
+    """The absolute state bound of [bounds], H_a x_i ≤ h_a for every agent (refused, with
+    the reason, by a scheme that does not certify it)."""
+    bounds = _section(doc, "bounds", required=True)
+    assert bounds is not None
+    got = _polytope(bounds, "x", n, "the state")
+    if got is None:
+        return None, None, {}
+    if form.absolute_states:
+        raise ScenarioError("bounds.x_inf" if "x_inf" in bounds else "bounds.x_H", form.absolute_states)
+    H, h, _box, canon = got
+    return H, h, canon
+
+
 def _states(
     doc: Mapping[str, Any], form: Form, n: int
 ) -> tuple[Matrix | None, tuple[Fraction, ...] | None, str, dict[str, Any]]:
-    """The state bounds of [bounds]: relative (H(x_i − x_j) ≤ h over the constrained pairs)
-    and absolute (refused with the reason while no scheme certifies them)."""
+    """The relative state bound of [bounds]: H(x_i − x_j) ≤ h over the constrained pairs."""
     bounds = _section(doc, "bounds", required=True)
     assert bounds is not None
-    for key in ("x_inf", "x_H", "x_h"):
-        if key in bounds:
-            _polytope(bounds, "x", n, "the state")  # a malformed bound is named first
-            raise ScenarioError(f"bounds.{key}", form.absolute_states)
     rel = _polytope(bounds, "relative", n, "the relative state")
     pairs = bounds.get("relative_pairs", "edges")
     if "relative_pairs" in bounds:

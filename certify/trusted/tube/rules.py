@@ -18,6 +18,14 @@ from certify.trusted.core.lp import dual_from_json, verify_dual
 from certify.trusted.core.roots import spectral_class
 from certify.trusted.core.rules import Context, Refused, Rule, Verified, integer, matrix, rational, rational_list, require
 from certify.trusted.core.scenario import Scenario
+from certify.trusted.tube.absolute import (
+    MAX_DRIFT_STEPS,
+    a_is_schur,
+    absolute_rows,
+    agreement_start,
+    drift_crossing,
+    in_disturbance_set,
+)
 from certify.trusted.tube.model import (
     TAIL_TERMS,
     TubeModel,
@@ -233,6 +241,44 @@ def _v_terminal_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified
     return rules.states(s, _model(s, ctx), term, c["witness"])
 
 
+def _absolute_pass(s: Scenario) -> tuple[Fraction, int] | None:
+    rows = absolute_rows(s)
+    if rows is None or not all(v <= b for v, b in rows):
+        return None
+    worst = min(range(len(rows)), key=lambda r: (rows[r][1] - rows[r][0]) / rows[r][1])
+    return min((b - v) / b for v, b in rows), worst
+
+
+def _v_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    ctx.passed("tube.recursive_feasibility")
+    ctx.passed("tube.initial_feasibility")
+    ctx.passed("tube.tightened_states")
+    require(a_is_schur(s), "A is not Schur: the mean's reach is not bounded by the inputs")
+    require(c["witness"] == {}, "the claim is re-derived from the scenario alone; the witness is empty")
+    got = _absolute_pass(s)
+    require(got is not None, "a row's mean-plus-deviation bound exceeds its limit")
+    assert got is not None
+    return Verified("sup_k H_a x̄(k) + the deviation the relative bound allows ≤ h_a, every row, exactly", got[0])
+
+
+def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    ctx.passed("tube.tightened_inputs")
+    ctx.passed("tube.terminal_nonempty")
+    if s.rel_H is not None:
+        ctx.passed("tube.tightened_states")
+    require(not a_is_schur(s) and agreement_start(s), "the refutation needs A not Schur and a start in agreement")
+    w = c["witness"]
+    raw = w.get("w")
+    require(isinstance(raw, list) and 1 <= len(raw) <= 2, "the disturbance cycle has one or two points")
+    assert isinstance(raw, list)
+    cycle = [tuple(rational_list(v, "w", length=s.n)) for v in raw]
+    require(all(in_disturbance_set(s, v) for v in cycle), "a disturbance of the cycle is not in W_i")
+    step = integer(w, "step", minimum=0, maximum=MAX_DRIFT_STEPS)
+    got = drift_crossing(s, cycle, step)
+    require(got is not None and got[0] == step and got[1] + 1 == w.get("row"), "the bound is not first left there")
+    return Verified(f"identical disturbances move the agreed state out of row {w.get('row')} at step {step}, exactly")
+
+
 # ---------------------------------------------------------------- recursive feasibility, disagreement
 
 _PREMISES = ("tube.tightened_inputs", "tube.terminal_constraints", "tube.terminal_invariance")
@@ -354,4 +400,5 @@ RULES: dict[str, Rule] = {
     "tube.disagreement_bound": Rule(_v_disagreement, None, _decide_disagreement),
     "tube.consensus_mode": Rule(_v_consensus_mode, None, _decide_consensus_mode),
     "tube.terminal.as_published": Rule(None, _f_terminal_as_published),
+    "tube.absolute_states": Rule(_v_absolute, _f_absolute),
 }

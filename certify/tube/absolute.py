@@ -1,0 +1,154 @@
+"""tube.absolute_states: each agent's state inside an absolute bound (docs/theory.md §5.7).
+
+PASS for Schur A from the mean's reach bound plus the certified relative bound (exact);
+FAIL for A with an eigenvalue on or outside the unit circle and a start in agreement,
+with an identical disturbance sequence (a vertex of W_1, constant or alternating in sign)
+that the checker re-simulates exactly to the first step outside the bound; otherwise
+INCONCLUSIVE with the reason.
+"""
+
+from __future__ import annotations
+
+import time
+from fractions import Fraction
+
+import numpy as np
+
+from certify.certificate import Certificate, Status, issue
+from certify.trusted.core.exact import format_rational
+from certify.trusted.core.polytope import is_box, vertices
+from certify.trusted.core.scenario import Scenario
+from certify.trusted.tube.absolute import (
+    MAX_DRIFT_STEPS,
+    a_is_schur,
+    absolute_rows,
+    agreement_start,
+    drift_crossing,
+)
+
+__all__ = ["certify_absolute_states"]
+
+_ID = "tube.absolute_states"
+
+
+def _fmt(q: Fraction) -> str:
+    return format_rational(q)
+
+
+def _candidates(s: Scenario) -> list[list[tuple[Fraction, ...]]]:
+    """Disturbance cycles to try: for the dominant eigenvalue's left eigenvector l (float),
+    the vertex w of W_1 that maximises Re(lᵀw), held constant, and the cycle (w, −w) when
+    −w ∈ W_1 (for a negative eigenvalue); then each coordinate's extreme vertex."""
+    assert s.w_H is not None and s.w_h is not None
+    A = np.array([[float(v) for v in r] for r in s.A])
+    box = is_box(s.w_H, s.w_h)
+    if box is not None:
+
+        def best(d: np.ndarray) -> tuple[Fraction, ...]:
+            return tuple(b if x >= 0 else -b for x, b in zip(d, box, strict=True))
+    else:
+        verts = vertices(s.w_H, s.w_h)
+
+        def best(d: np.ndarray) -> tuple[Fraction, ...]:
+            return max(verts, key=lambda v: float(np.dot(d, [float(x) for x in v])))
+
+    vals, vecs = np.linalg.eig(A.T)
+    out: list[list[tuple[Fraction, ...]]] = []
+    for k in np.argsort(-np.abs(vals))[:2]:
+        d = np.real(vecs[:, k])
+        if np.linalg.norm(d) == 0:
+            d = np.imag(vecs[:, k])
+        for sign in (1.0, -1.0):
+            w = best(sign * d)
+            out.append([w])
+            neg = tuple(-x for x in w)
+            out.append([w, neg])
+    return out
+
+
+def certify_absolute_states(s: Scenario, certs: dict[str, Certificate]) -> Certificate:
+    """Decide H_a x_i(k) ≤ h_a for every agent and time (the catalogue's premises first)."""
+    from certify.trusted.tube.absolute import in_disturbance_set
+
+    t0 = time.perf_counter()
+    assert s.abs_H is not None and s.abs_h is not None
+    if a_is_schur(s):
+        need = ("tube.recursive_feasibility", "tube.initial_feasibility")
+        if not all(certs[i].status is Status.PASS for i in need):
+            return issue(_ID, Status.INCONCLUSIVE, t0, reason="needs recursive and initial feasibility PASS")
+        if (
+            s.rel_H is None
+            or "tube.tightened_states" not in certs
+            or certs["tube.tightened_states"].status is not Status.PASS
+        ):
+            return issue(
+                _ID,
+                Status.INCONCLUSIVE,
+                t0,
+                reason="a certified relative state bound is needed to bound each agent's deviation from the mean "
+                "(add relative_inf)",
+            )
+        rows = absolute_rows(s)
+        if rows is None:
+            return issue(_ID, Status.INCONCLUSIVE, t0, reason="no contraction ‖A^k‖_∞ < 1 was found within 2000 powers")
+        ok = all(v <= b for v, b in rows)
+        worst = min(range(len(rows)), key=lambda r: (rows[r][1] - rows[r][0]) / rows[r][1])
+        margin = min((b - v) / b for v, b in rows)
+        method = (
+            "exact: sup_k H_a x̄(k) ≤ sup_k H_aA^k x̄(0) + Σ_s [h_U(BᵀA^sᵀH_aᵀ) + h_W(A^sᵀH_aᵀ)] (60 exact terms and a "
+            "geometric tail, ‖A^k‖_∞ < 1), plus the deviation from the mean that the relative bound allows"
+        )
+        if not ok:
+            return issue(
+                _ID,
+                Status.INCONCLUSIVE,
+                t0,
+                method=method,
+                info={"row": worst + 1, "bound": float(rows[worst][0])},
+                reason=f"the proved bound {float(rows[worst][0]):.4g} of row {worst + 1} exceeds its limit "
+                f"{float(rows[worst][1]):.4g} (the bound is not attained in general: it claims nothing false)",
+            )
+        return issue(
+            _ID,
+            Status.PASS,
+            t0,
+            margin=float(margin),
+            method=method,
+            info={"row": worst + 1, "bounds": [float(v) for v, _b in rows]},
+        )
+    if not agreement_start(s):
+        return issue(
+            _ID,
+            Status.INCONCLUSIVE,
+            t0,
+            reason="A is not Schur, so the agreed trajectory is not bounded by the inputs; the refutation by identical "
+            "disturbances needs a start in agreement, and this x0 is not (docs/theory.md §5.7)",
+        )
+    zero = ("tube.tightened_inputs", "tube.terminal_nonempty", *(("tube.tightened_states",) if s.rel_H is not None else ()))
+    if not all(certs[i].status is Status.PASS for i in zero):
+        return issue(_ID, Status.INCONCLUSIVE, t0, reason=f"the refutation needs {', '.join(zero)} PASS (c = 0 optimal)")
+    for cycle in _candidates(s):
+        if not all(in_disturbance_set(s, w) for w in cycle):
+            continue
+        got = drift_crossing(s, cycle, MAX_DRIFT_STEPS)
+        if got is None:
+            continue
+        step, row = got
+        return issue(
+            _ID,
+            Status.FAIL,
+            t0,
+            method="exact simulation of the agreed trajectory x̄⁺ = Ax̄ + w(k) under the identical disturbance "
+            "sequence of the witness (c = 0 is Problem 2's optimum in agreement)",
+            witness={"w": [[_fmt(v) for v in w] for w in cycle], "step": step, "row": row + 1},
+            reason=(
+                f"A is not Schur: the same disturbance on every agent moves them together out of the absolute bound "
+                f"(row {row + 1}) at step {step}, though they stay in agreement"
+            ),
+        )
+    return issue(
+        _ID,
+        Status.INCONCLUSIVE,
+        t0,
+        reason=f"A is not Schur, but no constant or alternating disturbance left the bound within {MAX_DRIFT_STEPS} steps",
+    )
