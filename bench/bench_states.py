@@ -9,7 +9,12 @@ certificate (no simulation), and the ratio to the run without the bound; the sec
 ``certify check`` on the bundle.  A scenario the exact tightening refuses at read (its
 documented workload limit) is printed as refused with the reason.
 
-    python bench/bench_states.py [--sizes 4,8,16] [--kinds polytope,ellipsoid]
+A second table runs the corrected distributed variant (docs/theory.md §6.6) on random
+3-regular graphs (bench_dmpc.py's corrected scenario: dmpc5's agents, N = 30, β_s = 1)
+with |x_i − x_j|∞ ≤ 2 on the edges against the same without, in the same process: every
+certificate, no simulation.
+
+    python bench/bench_states.py [--sizes 4,8,16] [--kinds polytope,ellipsoid] [--corrected 1000,10000]
 """
 
 from __future__ import annotations
@@ -63,7 +68,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="4,8,16")
     ap.add_argument("--kinds", default="polytope,ellipsoid")
+    ap.add_argument("--corrected", default="1000,10000")
     args = ap.parse_args()
+    _warm_up()
     print(f"{'M':>4} {'terminal':10} {'pairs':6} {'verdict':14} {'run s':>7} {'× without':>9}  check s")
     for kind in args.kinds.split(","):
         for m in (int(v) for v in args.sizes.split(",")):
@@ -82,6 +89,43 @@ def main() -> None:
                     base_s = sec
                 ratio = f"{sec / base_s:9.2f}" if base_s else f"{'—':>9}"
                 print(f"{m:4d} {kind:10} {label:6} {r.verdict.value:14} {sec:7.2f} {ratio}  {_check_seconds(r)}", flush=True)
+    if args.corrected:
+        _corrected([int(v) for v in args.corrected.split(",")])
+
+
+def _warm_up() -> None:
+    """One small run first, so that no row carries the imports and compilations."""
+    from certify.pipeline import run_certificates
+
+    run_certificates(_scenario(4, "polytope", "edges"))
+
+
+def _corrected(sizes: list[int]) -> None:
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from bench_dmpc import _document
+
+    from certify.input.scenario import scenario_from_dict
+    from certify.pipeline import run_certificates
+
+    print(f"\n{'M':>6} {'bound':6} {'verdict':14} {'run s':>7} {'× without':>9}  rho")
+    for M in sizes:
+        base_s = None
+        for bound in (None, "2"):
+            doc = _document("3-regular", M, 0, "bench_corrected")
+            doc["dmpc"] = {"variant": "corrected", "S2": doc["dmpc"]["S2"], "beta_s": "1"}
+            doc["mpc"] = {"horizon": 30}
+            if bound is not None:
+                doc["bounds"]["relative_inf"] = bound
+            s = scenario_from_dict(doc)
+            t0 = time.perf_counter()
+            r = run_certificates(s)
+            sec = time.perf_counter() - t0
+            base_s = base_s or sec
+            rho = "—" if s.rho is None else ", ".join(f"{float(v):.3f}" for v in s.rho)
+            print(f"{M:6d} {bound or 'none':6} {r.verdict.value:14} {sec:7.2f} {sec / base_s:9.2f}  {rho}", flush=True)
 
 
 if __name__ == "__main__":
