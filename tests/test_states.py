@@ -501,3 +501,22 @@ def test_an_absolute_bound_is_undecided_for_a_start_out_of_agreement_and_refused
         with pytest.raises(ScenarioError) as err:
             loads_scenario(example_text(name).replace("u_inf = 0.3", "u_inf = 0.3\nx_inf = 5"))
         assert err.value.field == "bounds.x_inf"
+
+
+def test_oscillators_in_agreement_are_driven_out_by_a_resonant_disturbance() -> None:
+    """A = [0 1; −1 0] has eigenvalues ±i: a constant disturbance keeps x̄ bounded, the
+    orbit w, Aw, A²w, A³w (all in the box) makes x̄(k) = A^k x̄(0) + k·A^(k−1)w grow; the
+    checker re-simulates the cycle exactly."""
+    text = (
+        example_text("oscillators")
+        .replace("w_inf = 0.003", "w_inf = 0.003\nx_inf = [5, 5]")
+        .replace("x0 = [[-0.08, 0.11], [0.12, -0.08], [-0.09, -0.14], [-0.12, 0.04]]", "x0 = [[0.1, 0]] * 4")
+    )
+    text = text.replace("x0 = [[0.1, 0]] * 4", "x0 = [[0.1, 0], [0.1, 0], [0.1, 0], [0.1, 0]]")
+    r = run_certificates(loads_scenario(text))
+    c = next(c for c in r.certificates if c.id == "tube.absolute_states")
+    assert c.status is Status.FAIL and len(c.witness["w"]) == 4
+    # 5 = |k·w̄| needs about 5/0.003 steps: the crossing is not early by accident
+    assert 1000 < c.witness["step"] < 5000
+    b = json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
+    assert [f for f in check_bundle(b) if not f.ok] == []

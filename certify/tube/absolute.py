@@ -19,6 +19,7 @@ from certify.trusted.core.exact import format_rational
 from certify.trusted.core.polytope import is_box, vertices
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.tube.absolute import (
+    MAX_CYCLE,
     MAX_DRIFT_STEPS,
     a_is_schur,
     absolute_rows,
@@ -37,8 +38,10 @@ def _fmt(q: Fraction) -> str:
 
 def _candidates(s: Scenario) -> list[list[tuple[Fraction, ...]]]:
     """Disturbance cycles to try: for the dominant eigenvalue's left eigenvector l (float),
-    the vertex w of W_1 that maximises Re(lᵀw), held constant, and the cycle (w, −w) when
-    −w ∈ W_1 (for a negative eigenvalue); then each coordinate's extreme vertex."""
+    the vertex w of W_1 that maximises Re(lᵀw), held constant, the cycle (w, −w) (for a
+    negative eigenvalue) and the orbit w, Aw, A²w, … when it closes (resonant with
+    eigenvalues on the unit circle: x̄(k) = A^k x̄(0) + k·A^(k−1)w grows); the checker
+    keeps only cycles inside W_1."""
     assert s.w_H is not None and s.w_h is not None
     A = np.array([[float(v) for v in r] for r in s.A])
     box = is_box(s.w_H, s.w_h)
@@ -63,7 +66,22 @@ def _candidates(s: Scenario) -> list[list[tuple[Fraction, ...]]]:
             out.append([w])
             neg = tuple(-x for x in w)
             out.append([w, neg])
+            orbit = _orbit(s.A, w)  # w(k) = A^k w: resonant with eigenvalues on the circle
+            if orbit is not None and len(orbit) > 2:
+                out.append(orbit)
     return out
+
+
+def _orbit(A: tuple[tuple[Fraction, ...], ...], w: tuple[Fraction, ...]) -> list[tuple[Fraction, ...]] | None:
+    """w, Aw, A²w, … while they are new, if the orbit closes within MAX_CYCLE points."""
+    pts = [w]
+    n = len(w)
+    for _ in range(MAX_CYCLE):
+        nxt = tuple(sum((A[i][j] * pts[-1][j] for j in range(n)), Fraction(0)) for i in range(n))
+        if nxt == pts[0]:
+            return pts
+        pts.append(nxt)
+    return None
 
 
 def certify_absolute_states(s: Scenario, certs: dict[str, Certificate]) -> Certificate:
@@ -139,7 +157,7 @@ def certify_absolute_states(s: Scenario, certs: dict[str, Certificate]) -> Certi
             Status.FAIL,
             t0,
             method="exact simulation of the agreed trajectory x̄⁺ = Ax̄ + w(k) under the identical disturbance "
-            "sequence of the witness (c = 0 is Problem 2's optimum in agreement)",
+            "cycle of the witness (c = 0 is Problem 2's optimum in agreement)",
             witness={"w": [[_fmt(v) for v in w] for w in cycle], "step": step, "row": row + 1},
             reason=(
                 f"A is not Schur: the same disturbance on every agent moves them together out of the absolute bound "
@@ -150,5 +168,5 @@ def certify_absolute_states(s: Scenario, certs: dict[str, Certificate]) -> Certi
         _ID,
         Status.INCONCLUSIVE,
         t0,
-        reason=f"A is not Schur, but no constant or alternating disturbance left the bound within {MAX_DRIFT_STEPS} steps",
+        reason=f"A is not Schur, but no disturbance cycle tried left the bound within {MAX_DRIFT_STEPS} steps",
     )

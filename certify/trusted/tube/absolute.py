@@ -10,8 +10,9 @@ evolves by x̄⁺ = Ax̄ + Bū + w̄ with ū ∈ U_1 and w̄ ∈ W_1 (1ᵀL = 0,
   |x_ic − x̄_c| ≤ (1/M)Σ_j dist(i, j)·d_c (each pair a path of constrained pairs).
 * A not Schur and a start in agreement: identical disturbances w(k) ∈ W_1 keep the
   agents in agreement, Problem 2's optimum is c = 0, and x̄⁺ = Ax̄ + w(k) exactly; a
-  constant (or sign-alternating) vertex of W_1 drives x̄ out of the bound, at a step the
-  checker re-simulates exactly.
+  disturbance cycle in W_1 (a vertex held constant or alternating in sign, or its orbit
+  under A, resonant with eigenvalues on the unit circle) drives x̄ out of the bound, at a
+  step the checker re-simulates exactly.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from certify.trusted.core.scenario import Scenario
 __all__ = [
     "MEAN_TERMS",
     "MAX_DRIFT_STEPS",
+    "MAX_CYCLE",
     "a_is_schur",
     "agreement_start",
     "mean_bound",
@@ -41,6 +43,9 @@ MEAN_TERMS = 60
 
 MAX_DRIFT_STEPS = 5000
 """Longest exact simulation of the agreed trajectory in a refutation."""
+
+MAX_CYCLE = 12
+"""Most points of the identical disturbance cycle of a refutation."""
 
 _MAX_K = 2000
 

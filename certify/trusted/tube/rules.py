@@ -19,6 +19,7 @@ from certify.trusted.core.roots import spectral_class
 from certify.trusted.core.rules import Context, Refused, Rule, Verified, integer, matrix, rational, rational_list, require
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.tube.absolute import (
+    MAX_CYCLE,
     MAX_DRIFT_STEPS,
     a_is_schur,
     absolute_rows,
@@ -269,7 +270,7 @@ def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     require(not a_is_schur(s) and agreement_start(s), "the refutation needs A not Schur and a start in agreement")
     w = c["witness"]
     raw = w.get("w")
-    require(isinstance(raw, list) and 1 <= len(raw) <= 2, "the disturbance cycle has one or two points")
+    require(isinstance(raw, list) and 1 <= len(raw) <= MAX_CYCLE, f"the disturbance cycle has 1 to {MAX_CYCLE} points")
     assert isinstance(raw, list)
     cycle = [tuple(rational_list(v, "w", length=s.n)) for v in raw]
     require(all(in_disturbance_set(s, v) for v in cycle), "a disturbance of the cycle is not in W_i")
