@@ -510,9 +510,11 @@ def test_oscillators_in_agreement_are_driven_out_by_a_resonant_disturbance() -> 
     text = (
         example_text("oscillators")
         .replace("w_inf = 0.003", "w_inf = 0.003\nx_inf = [5, 5]")
-        .replace("x0 = [[-0.08, 0.11], [0.12, -0.08], [-0.09, -0.14], [-0.12, 0.04]]", "x0 = [[0.1, 0]] * 4")
+        .replace(
+            "x0 = [[-0.08, 0.11], [0.12, -0.08], [-0.09, -0.14], [-0.12, 0.04]]",
+            "x0 = [[0.1, 0], [0.1, 0], [0.1, 0], [0.1, 0]]",
+        )
     )
-    text = text.replace("x0 = [[0.1, 0]] * 4", "x0 = [[0.1, 0], [0.1, 0], [0.1, 0], [0.1, 0]]")
     r = run_certificates(loads_scenario(text))
     c = next(c for c in r.certificates if c.id == "tube.absolute_states")
     assert c.status is Status.FAIL and len(c.witness["w"]) == 4
