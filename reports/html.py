@@ -204,6 +204,13 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
             + f", the binding pair is agents {pair[0]} and {pair[1]}, "
             f"row {ts['witness'].get('row', '—')}."
         )
+    sb = by.get("dmpc.state_bounds")
+    if sb and (s.get("dmpc") or {}).get("rho"):
+        rho = ", ".join(f"{float(Fraction(v)):.4g}" for v in s["dmpc"]["rho"])
+        notes.append(
+            f"Relative state bound (dmpc.state_bounds, {sb['status']}): every agent keeps |x_i − r_i| ≤ ρ = ({rho}) "
+            "around its reference in its local problems (the scenario's rho, or the largest that Theorem Rₛ admits)."
+        )
     term = by.get("tube.terminal_constraints")
     tw = (term or {}).get("witness") or {}
     if tw.get("kind"):
@@ -242,6 +249,13 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
     sims = []
     if cc.get("ran"):
         u_box: list[float] | None = [float(Fraction(v)) for v in s["bounds"]["u_inf"]] if s["bounds"].get("u_inf") else None
+        absl = [fam.get("min_absolute_slack") for fam in cc.get("families", {}).values()]
+        if any(isinstance(v, int | float) for v in absl):
+            low_a = min(float(v) for v in absl if isinstance(v, int | float))
+            notes.append(
+                f"Simulated absolute states: the smallest slack of the absolute state bound over every run is {low_a:.4g}"
+                + (" (inside the bound)." if low_a >= 0 else " — OUTSIDE the bound.")
+            )
         slacks = [fam.get("min_state_slack") for fam in cc.get("families", {}).values()]
         if any(isinstance(v, int | float) for v in slacks):
             low = min(float(v) for v in slacks if isinstance(v, int | float))

@@ -522,3 +522,14 @@ def test_oscillators_in_agreement_are_driven_out_by_a_resonant_disturbance() -> 
     assert 1000 < c.witness["step"] < 5000
     b = json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
     assert [f for f in check_bundle(b) if not f.ok] == []
+
+
+def test_the_corrected_report_states_the_tube_radius_and_the_simulated_slack(corrected) -> None:
+    from certify.crosscheck import corrected_crosscheck
+    from reports import render_report
+
+    r, _b = corrected
+    b = json.loads(json.dumps(make_bundle(r, crosscheck=corrected_crosscheck(r), command="t")))
+    html = render_report(b)
+    first = f"{float(r.scenario.rho[0]):.4g}"
+    assert "dmpc.state_bounds, PASS" in html and f"ρ = ({first}" in html and "Simulated relative states" in html
