@@ -86,24 +86,12 @@ def _state_data(result: RunResult) -> dict[str, Any]:
     tube = result.tube
     if s.rel_H is None or s.rel_h is None or tube is None or tube.model is None or tube.model.state_tau is None:
         return {}
-    import scipy.sparse as sp
+    from certify.tube.initial import float_state_rows
 
-    from certify.trusted.tube.states import state_rows
-
-    rows = state_rows(s)
-    n = s.n
-    data, ri, ci = [], [], []
-    for k, (i, j, r) in enumerate(rows):
-        for c in range(n):
-            v = float(s.rel_H[r][c])
-            if v:
-                data += [v, -v]
-                ri += [k, k]
-                ci += [i * n + c, j * n + c]
-    h = np.array([float(s.rel_h[r]) for _i, _j, r in rows])
+    EH, h = float_state_rows(s)
     tau = np.array([[float(v) for v in row] for row in tube.model.state_tau])
     return {
-        "state_rows": sp.csr_matrix((data, (ri, ci)), shape=(len(rows), s.agents * n)),
+        "state_rows": EH,
         "state_bounds": h[None, :] - tau,
     }
 

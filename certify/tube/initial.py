@@ -25,7 +25,7 @@ from certify.trusted.core.scenario import Scenario
 from certify.trusted.tube.plan import input_slack, simulate_plan
 from certify.trusted.tube.states import state_rows, state_slack
 
-__all__ = ["Plan", "TerminalForm", "find_plan", "closest_terminal_state", "MARGINS"]
+__all__ = ["Plan", "TerminalForm", "find_plan", "closest_terminal_state", "float_state_rows", "MARGINS"]
 
 MARGINS = (1e-3, 1e-6, 3e-2)
 SPARSE_MEAN_AGENTS = 64
@@ -71,9 +71,9 @@ def _input_problem(s: Scenario, K: Matrix, bounds: Callable[[int], list[Fraction
     return X, C, cons
 
 
-def _state_rows(s: Scenario, X: Any, tau: list[list[Fraction]], mu: float) -> list[Any]:
-    """Problem 2's relative state rows, (E⊗H)x(t) ≤ 1⊗h − τ_t for t = 0..N−1, the bounds
-    shrunk by ``mu``·max h (X holds the disagreement states; the rows see only them)."""
+def float_state_rows(s: Scenario) -> tuple[Any, np.ndarray]:
+    """The relative state rows E⊗H as a sparse float matrix over the stacked states, and
+    their bounds h_r (one per pair and row of H, in :func:`state_rows` order)."""
     import scipy.sparse as sp
 
     assert s.rel_H is not None and s.rel_h is not None
@@ -88,7 +88,14 @@ def _state_rows(s: Scenario, X: Any, tau: list[list[Fraction]], mu: float) -> li
                 ri += [k, k]
                 ci += [i * n + c, j * n + c]
     EH = sp.csr_matrix((data, (ri, ci)), shape=(len(rows), s.agents * n))
-    h = np.array([float(s.rel_h[r]) for _i, _j, r in rows])
+    return EH, np.array([float(s.rel_h[r]) for _i, _j, r in rows])
+
+
+def _state_rows(s: Scenario, X: Any, tau: list[list[Fraction]], mu: float) -> list[Any]:
+    """Problem 2's relative state rows, (E⊗H)x(t) ≤ 1⊗h − τ_t for t = 0..N−1, the bounds
+    shrunk by ``mu``·max h (X holds the disagreement states; the rows see only them)."""
+    assert s.rel_h is not None
+    EH, h = float_state_rows(s)
     cut = mu * float(max(s.rel_h))
     return [EH @ X[t] <= h - np.array([float(v) for v in tau[t]]) - cut for t in range(s.horizon)]
 
