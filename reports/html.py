@@ -249,20 +249,14 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
     sims = []
     if cc.get("ran"):
         u_box: list[float] | None = [float(Fraction(v)) for v in s["bounds"]["u_inf"]] if s["bounds"].get("u_inf") else None
-        absl = [fam.get("min_absolute_slack") for fam in cc.get("families", {}).values()]
-        if any(isinstance(v, int | float) for v in absl):
-            low_a = min(float(v) for v in absl if isinstance(v, int | float))
-            notes.append(
-                f"Simulated absolute states: the smallest slack of the absolute state bound over every run is {low_a:.4g}"
-                + (" (inside the bound)." if low_a >= 0 else " — OUTSIDE the bound.")
-            )
-        slacks = [fam.get("min_state_slack") for fam in cc.get("families", {}).values()]
-        if any(isinstance(v, int | float) for v in slacks):
-            low = min(float(v) for v in slacks if isinstance(v, int | float))
-            notes.append(
-                f"Simulated relative states: the smallest slack of the relative state bound over every run is {low:.4g}"
-                + (" (inside the bound)." if low >= 0 else " — OUTSIDE the bound.")
-            )
+        for key, what in (("min_absolute_slack", "absolute"), ("min_state_slack", "relative")):
+            got = [v for fam in cc.get("families", {}).values() if isinstance(v := fam.get(key), int | float)]
+            if got:
+                low = min(float(v) for v in got)
+                notes.append(
+                    f"Simulated {what} states: the smallest slack of the {what} state bound over every run is {low:.4g}"
+                    + (" (inside the bound)." if low >= 0 else " — OUTSIDE the bound.")
+                )
         for name, fam in cc.get("families", {}).items():
             label = _disagreement_label(s)
             sims.append((name, figures.simulation(fam, M, u_box, fam.get("disagreement_bound"), name, label)))
