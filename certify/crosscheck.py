@@ -402,11 +402,17 @@ def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = 
 
 
 def _relative_slack(s: Any, states: list[np.ndarray]) -> float:
-    """min over the steps, the constrained pairs and the rows of h_r − H_r(x_i − x_j)."""
+    """min over the steps, the constrained pairs and the rows of h_r − H_r(x_i − x_j); for
+    every pair, max_(i,j) H_r(x_i − x_j) = max_i H_rx_i − min_j H_rx_j, in O(M)."""
     H = np.array([[float(v) for v in r] for r in s.rel_H])
     h = np.array([float(v) for v in s.rel_h])
-    pairs = np.array(s.state_pairs)
     worst = float("inf")
+    if s.relative_pairs == "all":
+        for X in states:
+            Y = X @ H.T  # agent × row
+            worst = min(worst, float((h - (Y.max(axis=0) - Y.min(axis=0))).min()))
+        return worst
+    pairs = np.array(s.state_pairs)
     for X in states:
         D = X[pairs[:, 0]] - X[pairs[:, 1]]  # one row per pair
         worst = min(worst, float((h[None, :] - D @ H.T).min()))

@@ -533,3 +533,19 @@ def test_the_corrected_report_states_the_tube_radius_and_the_simulated_slack(cor
     html = render_report(b)
     first = f"{float(r.scenario.rho[0]):.4g}"
     assert "dmpc.state_bounds, PASS" in html and f"ρ = ({first}" in html and "Simulated relative states" in html
+
+
+def test_every_pair_of_a_large_graph_is_refused_at_read_without_listing_the_pairs() -> None:
+    """300 agents, every pair: 44,850 pairs are counted, not listed, and the exact
+    tightening's workload is refused by name before any work."""
+    x0 = "x0 = [" + ", ".join(["[0, 0]"] * 300) + "]"
+    text = (
+        OSC.replace(
+            "laplacian = [[1, -1, 0, 0], [-1, 2, -1, 0], [0, -1, 2, -1], [0, 0, -1, 1]]", 'family = "path"\nagents = 300'
+        )
+        .replace("x0 = [[-0.08, 0.11], [0.12, -0.08], [-0.09, -0.14], [-0.12, 0.04]]", x0)
+        .replace("horizon = 10", 'horizon = 10\nterminal = "ellipsoid"')
+    )
+    with pytest.raises(ScenarioError) as err:
+        loads_scenario(_with(text, 'relative_inf = 1\nrelative_pairs = "all"'))
+    assert err.value.field == "bounds.relative_pairs" and "44850 pairs" in str(err.value)

@@ -44,9 +44,9 @@ def certify_tightened_states(tm: TubeModel) -> Certificate:
     }
     method = (
         "exact support sums τ_t = Σ_{s<t} h_W(((e_i − e_j)ᵀ⊗H_r)Φ^s)ᵀ) over every constrained pair "
-        f"({len(tm.s.state_pairs)} {tm.s.relative_pairs}), one exact product with Φ per step"
+        f"({tm.s.pair_count} {tm.s.relative_pairs}), one exact product with Φ per step"
     )
-    info = {"binding_pair": where["pair"], "row": where["row"], "room": float(room), "pairs": len(tm.s.state_pairs)}
+    info = {"binding_pair": where["pair"], "row": where["row"], "room": float(room), "pairs": tm.s.pair_count}
     if room > 0:
         return issue("tube.tightened_states", Status.PASS, t0, margin=float(room), method=method, witness=witness, info=info)
     step = first_empty_step(tm.s, tau, k)

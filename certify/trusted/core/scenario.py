@@ -191,6 +191,15 @@ class Scenario:
         return self.graph.agents
 
     @property
+    def pair_count(self) -> int:
+        """How many pairs a relative state bound constrains (0 without one), without
+        listing them."""
+        if self.rel_H is None:
+            return 0
+        M = self.agents
+        return M * (M - 1) // 2 if self.relative_pairs == "all" else len(self.graph.edges)
+
+    @property
     def state_pairs(self) -> tuple[tuple[int, int], ...]:
         """The constrained pairs (i, j), i < j, 0-based: the edges, or every pair; empty
         without a relative state bound."""

@@ -69,12 +69,12 @@ def check_state_workload(s: Scenario) -> None:
     if s.rel_H is None:
         return
     size = s.agents * s.n
-    work = len(s.state_pairs) * len(s.rel_H) * size * size * max(s.horizon, 1)
+    work = s.pair_count * len(s.rel_H) * size * size * max(s.horizon, 1)
     if work > MAX_STATE_ROW_WORK:
         key = "bounds.relative_pairs" if s.relative_pairs == "all" else "bounds.relative_inf"
         raise ScenarioError(
             key,
-            f"the exact tightening of {len(s.state_pairs)} pairs × {len(s.rel_H)} rows over {size} states and "
+            f"the exact tightening of {s.pair_count} pairs × {len(s.rel_H)} rows over {size} states and "
             f"N = {s.horizon} steps is {work:.3g} operations, beyond the limit of {MAX_STATE_ROW_WORK:.3g}",
         )
 
