@@ -549,3 +549,27 @@ def test_every_pair_of_a_large_graph_is_refused_at_read_without_listing_the_pair
     with pytest.raises(ScenarioError) as err:
         loads_scenario(_with(text, 'relative_inf = 1\nrelative_pairs = "all"'))
     assert err.value.field == "bounds.relative_pairs" and "44850 pairs" in str(err.value)
+
+
+def test_without_a_decreasing_v_the_relative_bound_is_undecided_on_both_sides(corrected) -> None:
+    """S2 = −I: no default radius (the reader says why, by name), and with a given rho
+    dmpc.mode_decrease fails, so dmpc.state_bounds is INCONCLUSIVE; the checker agrees."""
+    from certify.trusted.core.scenario import scenario_from_dict
+
+    r, _b = corrected
+    doc = copy.deepcopy(r.scenario.canonical)
+    n = r.scenario.n
+    doc["dmpc"]["S2"] = [["-1" if i == j else "0" for j in range(n)] for i in range(n)]
+    doc["dmpc"].pop("theta")
+    doc["dmpc"].pop("rho")
+    doc["design"].pop("generated_from", None)
+    with pytest.raises(ScenarioError) as err:
+        scenario_from_dict(doc)
+    assert err.value.field == "dmpc.rho" and "positive definite" in str(err.value)
+    doc["dmpc"]["rho"] = ["1/2"] * n
+    t = run_certificates(scenario_from_dict(doc))
+    by = {c.id: c for c in t.certificates}
+    assert by["dmpc.mode_decrease"].status is Status.FAIL
+    assert by["dmpc.state_bounds"].status is Status.INCONCLUSIVE and "mode_decrease" in by["dmpc.state_bounds"].reason
+    b = json.loads(json.dumps(make_bundle(t, crosscheck=Crosscheck.skipped("t"), command="t")))
+    assert [f for f in check_bundle(b) if not f.ok] == []

@@ -662,7 +662,8 @@ def certify_dmpc_corrected(s: Scenario, enc: SpectralEnclosure, *, progress: Any
     ref = reference(s)
     certs.append(certify_reference(s, ref))
     if s.rel_H is not None:
-        certs.append(certify_state_bounds(s, ref))
+        decreasing = any(c.id == "dmpc.mode_decrease" and c.status is Status.PASS for c in certs)
+        certs.append(certify_state_bounds(s, ref, decreasing))
     say("dmpc: local problems at k = 0 (reach the reference)")
     init, plans = certify_initial_corrected(s, ref, say)
     certs.append(init)

@@ -77,18 +77,23 @@ def certify_reference(s: Scenario, ref: Reference) -> Certificate:
 # ----------------------------------------------------------------- dmpc.state_bounds
 
 
-def certify_state_bounds(s: Scenario, ref: Reference) -> Certificate:
+def certify_state_bounds(s: Scenario, ref: Reference, decreasing: bool) -> Certificate:
     """Theorem Rₛ's condition (docs/theory.md §6.6): with the local tube ρ, every
-    constrained pair keeps H_r(x_i − x_j) ≤ h_r, decided exactly from V(r(0))."""
+    constrained pair keeps H_r(x_i − x_j) ≤ h_r, decided exactly from V(r(0)); it rests
+    on dmpc.mode_decrease (``decreasing``: S2 ≻ 0 and V(r(k)) ≤ V(r(0)))."""
     from certify.trusted.core.spread import resistance_bound, spread_margin, spread_rows
 
     assert s.rel_H is not None and s.rel_h is not None and s.rho is not None and s.S2 is not None
     t0 = time.perf_counter()
     ident = "dmpc.state_bounds"
+    if not decreasing:
+        return issue(ident, Status.INCONCLUSIVE, t0, reason="needs dmpc.mode_decrease PASS (S2 ≻ 0 and V decreasing)")
     R = resistance_bound(s.graph, s.relative_pairs)
     rows = spread_rows(s.rel_H, s.S2, ref.V0, R) if R is not None else None
     if R is None or rows is None:
-        return issue(ident, Status.INCONCLUSIVE, t0, reason="S2 is singular: the reference's spread is not bounded by V")
+        return issue(
+            ident, Status.INCONCLUSIVE, t0, reason="S2 is not positive definite: the reference's spread is not bounded by V"
+        )
     got = spread_margin(s.rel_H, s.rel_h, rows, s.rho)
     method = "exact: with s_r = h_r − 2|H_r|·ρ, s_r ≥ 0 and s_r² ≥ V(r(0))·R̄·H_rS2⁻¹H_rᵀ for every row, R̄ ≥ the " + (
         "effective resistance of an edge (1)" if s.relative_pairs == "edges" else "graph distance of any pair (2·ecc)"

@@ -920,7 +920,8 @@ def _tube_radius(
         if rows is None:
             raise ScenarioError(
                 f"{form.section}.rho",
-                "missing, and S2 is singular, so the default radius (docs/theory.md §6.6) cannot be computed: give rho",
+                "missing, and S2 is not positive definite, so the default radius (docs/theory.md §6.6) cannot be "
+                "computed: give rho",
             )
         rho = default_rho(rel_H, rel_h, rows)
     canon["rho"] = [format_rational(v) for v in rho]

@@ -48,7 +48,10 @@ def resistance_bound(graph: Graph, pairs: str) -> Fraction | None:
 
 def spread_rows(H: Matrix, S2: Matrix, V0: Fraction, R: Fraction) -> list[tuple[Fraction, Fraction]] | None:
     """For each row H_r: (‖H_r‖₁, V0·R̄·H_rS2⁻¹H_rᵀ), the squared bound of the reference's
-    spread along it; None when S2 is singular."""
+    spread along it; None when S2 is singular or H_rS2⁻¹H_rᵀ ≤ 0 for a row, or V0 < 0
+    (then S2 is not positive definite and the Lemma says nothing)."""
+    if V0 < 0:
+        return None
     out = []
     for row in H:
         try:
@@ -56,6 +59,8 @@ def spread_rows(H: Matrix, S2: Matrix, V0: Fraction, R: Fraction) -> list[tuple[
         except ValueError:  # S2 singular
             return None
         q = sum((a * b[0] for a, b in zip(row, y, strict=True)), Fraction(0))
+        if q <= 0:
+            return None
         out.append((sum((abs(v) for v in row), Fraction(0)), V0 * R * q))
     return out
 
