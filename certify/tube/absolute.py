@@ -84,6 +84,25 @@ def _orbit(A: tuple[tuple[Fraction, ...], ...], w: tuple[Fraction, ...]) -> list
     return None
 
 
+def _float_crossing(s: Scenario, cycle: list[tuple[Fraction, ...]]) -> int | None:
+    """The first step at which the float agreed trajectory leaves the bound (None within
+    MAX_DRIFT_STEPS, or when it overflows): where the exact simulation has to look."""
+    assert s.abs_H is not None and s.abs_h is not None
+    A = np.array([[float(v) for v in r] for r in s.A])
+    H = np.array([[float(v) for v in r] for r in s.abs_H])
+    h = np.array([float(v) for v in s.abs_h])
+    W = [np.array([float(v) for v in w]) for w in cycle]
+    x = np.array([float(v) for v in s.x0[0]])
+    with np.errstate(all="ignore"):
+        for k in range(MAX_DRIFT_STEPS + 1):
+            if not np.all(np.isfinite(x)):
+                return None
+            if np.any(H @ x > h * (1 - 1e-12) - 1e-300):
+                return k
+            x = A @ x + W[k % len(W)]
+    return None
+
+
 def certify_absolute_states(s: Scenario, certs: dict[str, Certificate]) -> Certificate:
     """Decide H_a x_i(k) ≤ h_a for every agent and time (the catalogue's premises first)."""
     from certify.trusted.tube.absolute import in_disturbance_set
@@ -148,7 +167,10 @@ def certify_absolute_states(s: Scenario, certs: dict[str, Certificate]) -> Certi
     for cycle in _candidates(s):
         if not all(in_disturbance_set(s, w) for w in cycle):
             continue
-        got = drift_crossing(s, cycle, MAX_DRIFT_STEPS)
+        guess = _float_crossing(s, cycle)  # floats find the step; the exact run goes only that far
+        if guess is None:
+            continue
+        got = drift_crossing(s, cycle, min(MAX_DRIFT_STEPS, guess + 2))
         if got is None:
             continue
         step, row = got

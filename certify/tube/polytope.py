@@ -74,20 +74,12 @@ def float_model(tm: TubeModel) -> FloatModel:
     """The float matrices of a tube model (with its relative state rows, if any)."""
     box = tm._w_box
     states: dict[str, Any] = {}
-    if tm.state_rows_D is not None and tm.s.rel_h is not None:
-        from certify.trusted.tube.states import state_rows
+    if tm.state_rows_D is not None:
+        from certify.tube.initial import float_state_rows
 
         rows, den = tm.state_rows_D
-        M, n = tm.M, tm.n
-        EH = np.zeros((len(rows), M * n))
-        for k, (i, j, r) in enumerate(state_rows(tm.s)):
-            EH[k, i * n : (i + 1) * n] = [float(v) for v in tm.s.rel_H[r]]  # type: ignore[index]
-            EH[k, j * n : (j + 1) * n] = [-float(v) for v in tm.s.rel_H[r]]  # type: ignore[index]
-        states = {
-            "EH": EH,
-            "SD": np.array(rows, dtype=float) / den,
-            "h_rel": np.array([float(tm.s.rel_h[r]) for _i, _j, r in state_rows(tm.s)]),
-        }
+        EH, h_rel = float_state_rows(tm.s)
+        states = {"EH": EH.toarray(), "SD": np.array(rows, dtype=float) / den, "h_rel": h_rel}
     return FloatModel(
         Phi=_f(tm.Phi),
         Phi_D=_f(tm.Phi_D),
