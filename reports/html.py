@@ -416,9 +416,42 @@ def _index_rows(folder: Path) -> list[dict[str, Any]]:
     return rows
 
 
+def _limits_rows(folder: Path) -> list[dict[str, Any]]:
+    """One row per ``limits.json`` under ``folder`` (written by ``certify limits``): the
+    parameter, the bracket as the search found it, and its page.  The probes' bundles are
+    rows of the bundle table like any other."""
+    rows: list[dict[str, Any]] = []
+    for p in sorted(folder.rglob("limits.json")):
+        page = p.with_name("limits.html")
+        row: dict[str, Any] = {
+            "where": str(p.parent.relative_to(folder)) or ".",
+            "page": str(page.relative_to(folder)) if page.exists() else None,
+            "json": str(p.relative_to(folder)),
+        }
+        try:
+            data = json.loads(p.read_text(encoding="utf-8"))
+            if "region" in data:
+                row["parameter"] = f"{data['parameter']} against {data['over']}"
+                done = sum(1 for r in data["region"] if r.get("certified"))
+                row["certified"] = f"a limit at {done} of {len(data['region'])} values"
+                row["failing"] = ""
+            else:
+                row["parameter"] = f"{data['parameter']} ({data['better']} is better)"
+                row["certified"] = data["certified"]["value"] if data.get("certified") else "— (none)"
+                fail = data.get("failing")
+                row["failing"] = f"{fail['value']}: {fail['verdict']}" if fail else "— (certified across the range)"
+        except (OSError, ValueError, KeyError, TypeError):
+            row.update(parameter="unreadable limits.json", certified="", failing="")
+        rows.append(row)
+    return rows
+
+
 def render_index(folder: Path, title: str = "mascert results") -> str:
-    """An index page: one row per bundle under ``folder`` (verdict, smallest margin, time, links)."""
-    return _ENV.get_template("index.html.j2").render(rows=_index_rows(folder), title=title, folder=str(folder))
+    """An index page: one row per bundle under ``folder`` (verdict, smallest margin, time,
+    links), and one per certified limit (``limits.json``) found there."""
+    return _ENV.get_template("index.html.j2").render(
+        rows=_index_rows(folder), limits=_limits_rows(folder), title=title, folder=str(folder)
+    )
 
 
 def write_index(folder: Path, path: Path | None = None) -> Path:

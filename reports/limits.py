@@ -40,6 +40,36 @@ def _margin_figure(lim: dict[str, Any]) -> str:
     return _svg(fig)
 
 
+def _region_figure(data: dict[str, Any]) -> str:
+    """Every probe of the region at (second parameter, first parameter), coloured by its
+    verdict, with the certified limit of each row joined: the certified region is the
+    side of that line the green points lie on."""
+    rows = [r for r in data["region"] if r.get("probes")]
+    if not rows:
+        return ""
+    fig, ax = plt.subplots(figsize=(6.4, 3.4))
+    xs_line, ys_line = [], []
+    every = []
+    for r in rows:
+        x = float(r["value"])
+        for p in r["probes"]:
+            if p.get("verdict"):
+                every.append(float(p["value"]))
+                ax.scatter([x], [float(p["value"])], color=_COLOURS.get(p["verdict"], "#888888"), s=16, zorder=3)
+        if r.get("certified"):
+            xs_line.append(x)
+            ys_line.append(float(r["certified"]["value"]))
+    if xs_line:
+        ax.plot(xs_line, ys_line, "-", color="#2e8b57", lw=1.2, label=f"certified {data['parameter']}")
+        ax.legend(fontsize=7)
+    if every and min(every) > 0 and max(every) / min(every) > 20:
+        ax.set_yscale("log")
+    ax.set_xlabel(data["over"])
+    ax.set_ylabel(data["parameter"])
+    ax.set_title("Probes (green CERTIFIED, red NOT CERTIFIED, amber INCONCLUSIVE)")
+    return _svg(fig)
+
+
 def _table(lim: dict[str, Any]) -> str:
     rows = []
     for p in lim["probes"]:
@@ -74,25 +104,16 @@ def render_limits(data: dict[str, Any]) -> str:
     """The page of a ``limits.json`` document (one parameter, or a region)."""
     if "region" in data:
         body = [f"<h1>Certified region: {_e(data['parameter'])} against {_e(data['over'])}</h1>"]
-        xs, ys = [], []
         rows = ""
         for r in data["region"]:
             cert = r.get("certified")
             rows += (
-                f"<tr><td>{_e(r['value'])}</td><td>{_e(cert['value']) if cert else '—'}</td>"
+                f"<tr><td>{_e(r['value'])}</td><td>{_e(cert['value']) if cert else '—'}"
+                + (f' (<a href="{_e(cert["bundle"])}">bundle</a>)' if cert and cert.get("bundle") else "")
+                + "</td>"
                 f"<td>{_e(r['failing']['value']) if r.get('failing') else '—'}</td><td>{_e(r.get('note', ''))}</td></tr>"
             )
-            if cert:
-                xs.append(float(r["value"]))
-                ys.append(float(cert["value"]))
-        if xs:
-            fig, ax = plt.subplots(figsize=(6.4, 2.6))
-            ax.plot(xs, ys, "o-", color="#2e8b57")
-            ax.fill_between(xs, ys, min(ys) * 0.0, color="#2e8b57", alpha=0.12)
-            ax.set_xlabel(data["over"])
-            ax.set_ylabel(f"certified {data['parameter']}")
-            ax.set_title("The certified limit against the second parameter")
-            body.append(_svg(fig))
+        body.append(_region_figure(data))
         body.append(
             f"<table><tr><th>{_e(data['over'])}</th><th>certified {_e(data['parameter'])}</th><th>first failing</th>"
             f"<th>note</th></tr>{rows}</table>"

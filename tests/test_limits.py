@@ -56,12 +56,41 @@ def test_a_second_search_reuses_every_probe(w_limit) -> None:
     assert {p: p.stat().st_mtime_ns for p in out.glob("*/certificate.json")} == stamps
 
 
-def test_the_shortest_horizon_is_refuted_exactly_one_step_below(tmp_path: Path) -> None:
-    lim = api_limits(Scenario.from_toml(example_text("oscillators")), "mpc.horizon", out=tmp_path)
+@pytest.fixture(scope="module")
+def horizon_limit(tmp_path_factory):
+    out = tmp_path_factory.mktemp("n")
+    return out, api_limits(Scenario.from_toml(example_text("oscillators")), "mpc.horizon", out=out)
+
+
+def test_the_shortest_horizon_is_refuted_exactly_one_step_below(horizon_limit) -> None:
+    out, lim = horizon_limit
     assert lim.certified is not None and lim.failing is not None
     assert lim.failing.value == lim.certified.value - 1
-    bad = _bundle(tmp_path, lim.failing.as_json())
+    bad = _bundle(out, lim.failing.as_json())
     assert bad["verdict"] == "NOT CERTIFIED" and "FAIL" in lim.failing.why  # an exact refutation, not a guess
+
+
+def test_the_search_on_a_dask_cluster_finds_the_serial_bracket(horizon_limit, tmp_path: Path) -> None:
+    """Two Dask workers (a trisection, other probes than the serial bisection) end at the
+    same adjacent pair, and their bundles re-check."""
+    _out, serial = horizon_limit
+    lim = limits(OSC, "mpc.horizon", out=tmp_path, workers=2, mode="local", dask_processes=False, progress=lambda _m: None)
+    assert lim.certified is not None and lim.failing is not None and serial.certified and serial.failing
+    assert (lim.certified.value, lim.failing.value) == (serial.certified.value, serial.failing.value)
+    assert {p.value for p in lim.probes} != {p.value for p in serial.probes}  # a different search, same answer
+    for probe in (lim.certified, lim.failing):
+        assert all(f.ok for f in check_bundle(_bundle(tmp_path, probe.as_json())))
+
+
+def test_the_index_of_a_results_folder_links_its_limits(w_limit) -> None:
+    """``certify report DIR`` lists each limits.json with its bracket and page, beside the
+    probes' bundles."""
+    out, lim = w_limit
+    assert main(["report", str(out)]) == 0
+    page = (out / "index.html").read_text(encoding="utf-8")
+    assert 'href="limits.html"' in page and "bounds.w_inf (larger is better)" in page
+    assert f"<td>{lim.certified.text}</td>" in page and f"{lim.failing.text}: {lim.failing.verdict}" in page
+    assert page.count("certificate.json") == len(list(out.glob("*/certificate.json")))  # every probe a row
 
 
 class _Fake(_Search):
@@ -119,3 +148,7 @@ def test_two_parameters_give_a_region(tmp_path: Path) -> None:
     for _v, lim in reg.rows:
         if lim.certified is not None:
             assert _bundle(tmp_path, lim.certified.as_json())["verdict"] == "CERTIFIED"
+    page = (tmp_path / "limits.html").read_text(encoding="utf-8")
+    probes = sum(len(r["probes"]) for r in data["region"])
+    assert page.count("<svg") == 1 and page.count("<use") >= probes  # every probe of the grid is a marker
+    assert page.count("bundle</a>") == sum(1 for r in data["region"] if r["certified"])

@@ -305,6 +305,7 @@ def limits(
     out: Path | str = "limits-out",
     workers: int = 1,
     mode: str = "pool",
+    dask_processes: bool = True,
     progress: Callable[[str], None] | None = None,
 ) -> Limit:
     """The certified limit of ``vary`` for the scenario document ``base_doc`` (see the
@@ -323,7 +324,7 @@ def limits(
     lo, hi = _range(base, p, s, value_range, rel_tol)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
-    submit, close = _executor(mode, max(workers, 1), True) if workers > 1 or mode != "pool" else (_serial, _noop)
+    submit, close = _executor(mode, max(workers, 1), dask_processes) if workers > 1 or mode != "pool" else (_serial, _noop)
     try:
         sr = _Search(base, p, folder, submit, say)
         span = f"[{_text(lo, p.integer)}, {_text(hi, p.integer)}]"
@@ -346,6 +347,7 @@ def region(
     out: Path | str = "limits-out",
     workers: int = 1,
     mode: str = "pool",
+    dask_processes: bool = True,
     progress: Callable[[str], None] | None = None,
 ) -> Region:
     """The limit of ``vary`` for each value of ``over`` (its grid: ``over_values``, else
@@ -367,7 +369,15 @@ def region(
         doc["name"] = f"{base['name']}.{q.key.split('.')[-1]}-{_slug(_text(v, q.integer))}"[:100]
         say(f"{q.key} = {_text(v, q.integer)}")
         lim = limits(
-            doc, vary, value_range=value_range, rel_tol=rel_tol, out=folder, workers=workers, mode=mode, progress=say
+            doc,
+            vary,
+            value_range=value_range,
+            rel_tol=rel_tol,
+            out=folder,
+            workers=workers,
+            mode=mode,
+            dask_processes=dask_processes,
+            progress=say,
         )
         rows.append((_text(v, q.integer), lim))
     got = Region(vary, over, rows)
