@@ -35,6 +35,7 @@ NEW_SINCE_THE_REDESIGN = {
     "dmpc5_designed_failures",
     "platoon6_spacing_continuous",
     "quadrotors_altitude",
+    "unicycles_lateral",
     "dmpc5_designed_switching",
 }
 """Examples of a feature added after 786a25c (relative state bounds, docs/theory.md §5.6):

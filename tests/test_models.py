@@ -162,26 +162,33 @@ def test_the_report_says_which_model_is_certified(platoons) -> None:
     assert "zero-order-hold model rounded to 10⁻³²" in html and "A_c" in html
 
 
-def test_the_quadrotor_example_is_the_python_control_model() -> None:
-    """examples/quadrotors_altitude.toml and control.ss of the same altitude loop give the
-    same rounded model, within the stated distance of scipy's float exponential."""
+@pytest.mark.parametrize(
+    ("example", "Ac", "Bc", "graph"),
+    [
+        ("quadrotors_altitude", [[0, 1], [0, -0.5]], [[0], [1]], [[1, 2], [2, 3], [3, 4], [1, 4]]),
+        ("unicycles_lateral", [[0, 1, 0], [0, 0, 1], [0, 0, -2]], [[0], [0], [2]], [[1, 2], [2, 3], [3, 4]]),
+    ],
+)
+def test_the_continuous_examples_are_the_python_control_models(example: str, Ac: Any, Bc: Any, graph: Any) -> None:
+    """examples/quadrotors_altitude.toml (an altitude loop with drag) and
+    unicycles_lateral.toml (a unicycle's lateral loop with a steering lag) and control.ss
+    of the same plants give the same rounded model, within the stated distance of scipy's
+    float exponential."""
     control = pytest.importorskip("control")
-    s = loads_scenario(example_text("quadrotors_altitude"))
-    sys_ct = control.ss([[0, 1], [0, -0.5]], [[0], [1]], [[1, 0]], [[0]])
+    s = loads_scenario(example_text(example))
+    n = len(Ac)
+    sys_ct = control.ss(Ac, Bc, [[1] + [0] * (n - 1)], [[0]])
     doc = s.canonical
-    t = Scenario.from_arrays(
-        system=sys_ct,
-        dt=0.1,
-        graph=[[1, 2], [2, 3], [3, 4], [1, 4]],
-        x0=doc["initial"]["x0"],
-        name="quadrotors",
-        **_TUBE_DESIGN,
-    ).data
+    design = {**_TUBE_DESIGN, "Q": np.eye(n), "w_inf": float(F(doc["bounds"]["w_inf"][0]))}
+    t = Scenario.from_arrays(system=sys_ct, dt=0.1, graph=graph, x0=doc["initial"]["x0"], name=example, **design).data
     assert (t.A, t.B) == (s.A, s.B) and s.discretisation_distance is not None
     assert s.discretisation_distance < F(1, 10**30)
-    E = scipy.linalg.expm(np.array([[0, 1, 0], [0, -0.5, 1], [0, 0, 0]]) * 0.1)
-    assert np.allclose(np.array(s.A, dtype=float), E[:2, :2], atol=1e-15)
-    assert np.allclose(np.array(s.B, dtype=float), E[:2, 2:], atol=1e-15)
+    Z = np.zeros((n + 1, n + 1))
+    Z[:n, :n], Z[:n, n:] = Ac, Bc
+    E = scipy.linalg.expm(Z * 0.1)
+    assert np.allclose(np.array(s.A, dtype=float), E[:n, :n], atol=1e-15)
+    assert np.allclose(np.array(s.B, dtype=float), E[:n, n:], atol=1e-15)
+    assert any(a.denominator > 10**30 for row in s.A for a in row)  # irrational: a rounding, not an exact copy
 
 
 @pytest.mark.parametrize(
