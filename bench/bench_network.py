@@ -37,7 +37,7 @@ def _members(sizes: list[int]) -> None:
     from certify.analysis.graph import analyse_graph, spectral_enclosure
     from certify.analysis.network import certify_network_connected, certify_network_spectrum
     from certify.trusted.core.graph import Graph
-    from certify.trusted.core.network import Network
+    from certify.trusted.core.network import Failures, Network
 
     print(f"{'M':>6} {'members':>8} {'lower':8} {'base s':>7} {'family s':>9} {'members/s':>10} {'× base':>8}")
     for M in sizes:
@@ -47,7 +47,7 @@ def _members(sizes: list[int]) -> None:
         a = analyse_graph(g)
         enc = spectral_enclosure(g, a.algebraic_connectivity, a.lambda_max)
         base = time.perf_counter() - t0
-        net = Network(1, "arbitrary")
+        net = Network(Failures(1), "arbitrary")
         t0 = time.perf_counter()
         conn = certify_network_connected(g, net)
         spec, _fam = certify_network_spectrum(g, net, enc, conn.status.value == "PASS")

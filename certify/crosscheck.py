@@ -387,7 +387,10 @@ def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = 
     summ["tracking_bound"] = float(J.max()) if conv is not None and conv.status is Status.PASS else None
     families = {"undisturbed": summ}
     if s.network is not None and not MODES[s.network.switching].members_certify:  # a run meets several members
-        families["random switching"] = _switched_corrected(result, data, x0, r, nu, passed, contradictions, say, stop)
+        for mode in ("random", "bursts"):
+            families[f"{mode} switching"] = _switched_corrected(
+                result, data, x0, r, nu, passed, contradictions, say, stop, mode
+            )
     linear = _linear_crosscheck(s, DmpcData.from_scenario(s), x0, passed, contradictions)
     return Crosscheck(
         ran=True,
@@ -411,28 +414,26 @@ def _switched_corrected(
     contradictions: list[Contradiction],
     say: Any,
     stop: Any,
+    mode: str,
 ) -> dict[str, Any]:
-    """The corrected scheme under a random failure schedule of the family (each link down
-    with probability 0.2 at each step, at most k), every reference extension computed with
-    the links up at that step (docs/theory.md §13.5).  While dmpc.switching is PASS, an
+    """The corrected scheme under a schedule of the family's members (``mode``: a fresh
+    member at each step, or in bursts; :class:`MemberSchedule`), every reference extension computed with the
+    links up at that step (docs/theory.md §13.5).  While dmpc.switching is PASS, an
     infeasible local problem or an input outside U is a contradiction (Theorem R′)."""
-    from certify.trusted.core.network import member_graph
     from protocols.dmpc_corrected import simulate_corrected
 
     s = result.scenario
     net = s.network
     assert net is not None
-    rng = np.random.default_rng(s.seed)
-    schedule: list[tuple[int, ...]] = []
+    fam = net.family
+    schedule = MemberSchedule(fam, s.graph, np.random.default_rng(s.seed), mode)
+    family = f"{mode} switching"
 
     def neighbours_at(k: int) -> list[list[int]]:
-        while len(schedule) <= k:
-            down = [e for e in range(len(s.graph.edges)) if rng.random() < SWITCH_PROBABILITY]
-            schedule.append(tuple(sorted(rng.permutation(down)[: net.failures].tolist())) if down else ())
-        h = member_graph(s.graph, schedule[k])
+        h = fam.graph(s.graph, schedule.at(k))
         return [list(h.neighbours(i)) for i in range(h.agents)]
 
-    say(f"simulating the corrected scheme under random link failures ({s.steps} steps)")
+    say(f"simulating the corrected scheme, {family} ({s.steps} steps)")
     traj = simulate_corrected(
         data,
         x0,
@@ -444,9 +445,10 @@ def _switched_corrected(
     )
     summ = traj.summary()
     tail = summ["disagreement"][int(0.8 * len(summ["disagreement"])) :]
-    summ.update(family="random switching", disagreement_bound=None, tail_disagreement=float(max(tail)) if tail else None)
+    summ.update(family=family, disagreement_bound=None, tail_disagreement=float(max(tail)) if tail else None)
     summ["input_violation"] = bool(summ["min_input_slack"] < -INPUT_TOLERANCE)
-    summ["schedule"] = [[[s.graph.edges[e][0] + 1, s.graph.edges[e][1] + 1] for e in f] for f in schedule]
+    summ["schedule"] = schedule.names()
+    summ["members_met"] = len(set(schedule.labels))
     conv = next((c for c in result.certificates if c.id == "dmpc.convergence"), None)
     ok = conv is not None and conv.status is Status.PASS
     summ["tracking_bound"] = max(float(Fraction(v)) for v in conv.witness["J"]) if ok and conv is not None else None
@@ -454,10 +456,10 @@ def _switched_corrected(
         bad = next((k for k, feas in enumerate(traj.feasible) if not feas.all()), None)
         if bad is not None:
             contradictions.append(
-                Contradiction("random switching", bad, "dmpc.switching", f"a local problem reported {traj.status[bad]}")
+                Contradiction(family, bad, "dmpc.switching", f"a local problem reported {traj.status[bad]}")
             )
         if summ["input_violation"]:
-            contradictions.append(Contradiction("random switching", None, "dmpc.switching", "an input left U"))
+            contradictions.append(Contradiction(family, None, "dmpc.switching", "an input left U"))
     return summ
 
 
@@ -565,21 +567,46 @@ def _linear_crosscheck(
 # ----------------------------------------------------------------- a network that changes
 
 SWITCH_PROBABILITY = 0.2
-"""Probability that a link is down at a step of the random schedule (at most k of them)."""
+"""The chance that a link is down (failures), or that a listed topology is met
+(topologies), at a step of a random schedule."""
+
+BURST_LENGTH = 8
+"""The mean number of steps a member lasts in a schedule of bursts."""
+
+SCHEDULES = ("random", "bursts", "adversarial")
+"""The failure schedules of the crosscheck: a member drawn afresh at each step
+(memoryless), a member kept for a geometric number of steps of mean BURST_LENGTH (links
+that stay down, then recover), and the member that maximises the next disagreement."""
+
+
+class MemberSchedule:
+    """A schedule of the family's members, drawn lazily: ``at(k)`` is the member's label at
+    step k (``mode`` "random" or "bursts")."""
+
+    def __init__(self, fam: Any, g: Any, rng: np.random.Generator, mode: str) -> None:
+        self.fam, self.g, self.rng, self.mode = fam, g, rng, mode
+        self.labels: list[tuple[int, ...]] = []
+
+    def at(self, k: int) -> tuple[int, ...]:
+        while len(self.labels) <= k:
+            keep = self.mode == "bursts" and self.labels and self.rng.random() >= 1 / BURST_LENGTH
+            self.labels.append(self.labels[-1] if keep else self.fam.draw(self.g, self.rng, SWITCH_PROBABILITY))
+        return self.labels[k]
+
+    def names(self) -> list[Any]:
+        return [self.fam.name(self.g, lab) for lab in self.labels]
 
 
 def network_crosscheck(result: RunResult, *, seed: int = 0) -> tuple[dict[str, Any], list[Contradiction]]:
     """The linear protocol x⁺ = Φ_σ(k)x under failure schedules drawn from the family
-    (docs/theory.md §13): ``random`` (each link down with probability 0.2, memoryless, at
-    most k down) and ``adversarial`` (at each step the member that maximises the next
-    V(x) = xᵀ((I − 11ᵀ/M)⊗P)x, while the family has at most 200 members).  Recorded: the
-    schedule, the members met, the largest one-step ratio V(x⁺)/V(x) and its member; a
-    ratio ≥ 1 while gain.switching is PASS is a contradiction (Theorem N)."""
-    from certify.trusted.core.network import member_graph, members
-
+    (docs/theory.md §13; :data:`SCHEDULES`; adversarial while the family has at most 200
+    members).  Recorded: the schedule, the members met, the largest one-step ratio
+    V(x⁺)/V(x) of V(x) = xᵀ((I − 11ᵀ/M)⊗P)x and its member; a ratio ≥ 1 while
+    gain.switching is PASS is a contradiction (Theorem N)."""
     s = result.scenario
     net = s.network
     assert net is not None
+    fam = net.family
     byid = {c.id: c for c in result.certificates}
     gain = byid.get("gain.riccati")
     if gain is None or gain.status is not Status.PASS:
@@ -591,9 +618,9 @@ def network_crosscheck(result: RunResult, *, seed: int = 0) -> tuple[dict[str, A
     P = np.array([[float(Fraction(v)) for v in r] for r in gain.witness["P"]])
     proj = np.kron(np.eye(M) - np.ones((M, M)) / M, np.eye(n))
 
-    def phi(failed: tuple[int, ...]) -> Any:
+    def phi(label: tuple[int, ...]) -> Any:
         L = np.zeros((M, M))
-        for i, row in enumerate(member_graph(s.graph, failed).laplacian_rows()):
+        for i, row in enumerate(fam.graph(s.graph, label).laplacian_rows()):
             for j, v in row.items():
                 L[i, j] = float(v)
         return np.kron(np.eye(M), A) + np.kron(L, B @ K)
@@ -603,40 +630,40 @@ def network_crosscheck(result: RunResult, *, seed: int = 0) -> tuple[dict[str, A
         return float(np.einsum("ia,ab,ib->", d, P, d))
 
     rng = np.random.default_rng(seed)
-    family = list(members(s.graph, net.failures)) if net.count(s.graph) <= 200 else None
+    family = list(fam.labels(s.graph)) if net.count(s.graph) <= 200 else None
     cache: dict[tuple[int, ...], Any] = {}
     out: dict[str, Any] = {}
     contradictions: list[Contradiction] = []
     x0 = proj @ np.array([float(v) for row in s.x0 for v in row])
     if not np.any(x0):
         x0 = proj @ rng.normal(size=M * n)
-    for schedule in ("random", "adversarial"):
+    for schedule in SCHEDULES:
         if schedule == "adversarial" and family is None:
             out[schedule] = {"skipped": f"{net.count(s.graph)} members: more than 200 to search at every step"}
             continue
+        drawn = MemberSchedule(fam, s.graph, rng, schedule)
         x, sched, ratios = x0.copy(), [], []
-        for _k in range(s.steps):
-            if schedule == "random":
-                down = [e for e in range(len(s.graph.edges)) if rng.random() < SWITCH_PROBABILITY]
-                failed = tuple(sorted(rng.permutation(down)[: net.failures].tolist())) if down else ()
-            else:
+        for k in range(s.steps):
+            if schedule == "adversarial":
                 assert family is not None
-                failed = max(family, key=lambda f: V(cache.setdefault(f, phi(f)) @ x))
-            step = cache.setdefault(failed, phi(failed))
+                label = max(family, key=lambda f: V(cache.setdefault(f, phi(f)) @ x))
+            else:
+                label = drawn.at(k)
+            step = cache.setdefault(label, phi(label))
             v0 = V(x)
             if v0 <= 1e-300:
                 break
             x = proj @ (step @ x)
             ratios.append(V(x) / v0)
-            sched.append([[s.graph.edges[e][0] + 1, s.graph.edges[e][1] + 1] for e in failed])
+            sched.append(label)
             x = x / np.sqrt(V(x)) if V(x) > 0 else x  # renormalised: the claim is the ratio
         worst = int(np.argmax(ratios)) if ratios else None
         out[schedule] = {
             "steps": len(ratios),
-            "members_met": len({tuple(map(tuple, f)) for f in sched}),
+            "members_met": len(set(sched)),
             "max_ratio": float(max(ratios)) if ratios else None,
-            "worst_member": sched[worst] if worst is not None else None,
-            "schedule": sched,
+            "worst_member": fam.describe(s.graph, sched[worst]) if worst is not None else None,
+            "schedule": [fam.name(s.graph, lab) for lab in sched],
             "ratios": [float(r) for r in ratios],
         }
         sw = byid.get("gain.switching")
@@ -647,7 +674,7 @@ def network_crosscheck(result: RunResult, *, seed: int = 0) -> tuple[dict[str, A
                     f"network, {schedule} switching",
                     worst,
                     "gain.switching",
-                    f"V grew by a factor {max(ratios):.6g} without the links {sched[worst]}",
+                    f"V grew by a factor {max(ratios):.6g} on {fam.describe(s.graph, sched[worst])}",
                 )
             )
     return out, contradictions

@@ -97,7 +97,7 @@ def run_certificates(loaded: Scenario | Draft, *, progress: Callable[[str], None
     if net is not None:  # docs/theory.md §13: the gain is designed and proved for every member
         from certify.analysis.network import certify_network_connected, certify_network_spectrum
 
-        say(f"network: {net.count(g)} members (at most {net.failures} links down)")
+        say(f"network: {net.count(g)} members ({net.family.meaning()})")
         conn = certify_network_connected(g, net)
         spec, fam = certify_network_spectrum(g, net, enc, conn.status is Status.PASS and analysis.connected, say)
         net_certs = [conn, spec]

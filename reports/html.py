@@ -125,29 +125,54 @@ def _audit(certs: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def _network_notes(s: dict[str, Any], by: dict[str, dict[str, Any]]) -> list[str]:
+def _member_name(net: dict[str, Any], name: Any) -> str:
+    """A member as the bundle names it: its failed links, or its position in topologies."""
+    if isinstance(name, int):
+        return "the scenario's graph" if name == 0 else f"topologies[{name - 1}]"
+    return "without " + (", ".join(f"{a}–{b}" for a, b in name) or "none")
+
+
+def _network_notes(s: dict[str, Any], by: dict[str, dict[str, Any]], cc: dict[str, Any]) -> list[str]:
     """What the report says about a [network] family (docs/theory.md §13)."""
     net = s.get("network")
     if not net:
         return []
     conn, fam, scheme = by.get("network.connected"), by.get("network.spectrum"), by.get("network.scheme")
     info = (fam or {}).get("info", {})
+    what = (
+        f"at most {net['failures']} link(s) down"
+        if "failures" in net
+        else f"the scenario's graph or one of the {len(net.get('topologies', []))} listed topologies"
+    )
     out = [
-        f'Network: at most {net["failures"]} link(s) down, switching "{net["switching"]}"; '
+        f'Network: {what}, switching "{net["switching"]}"; '
         f"{info.get('members', (conn or {}).get('info', {}).get('members', '—'))} member graphs."
     ]
     if conn and conn["status"] == "FAIL":
-        cut = conn["witness"].get("cut") or []
-        out.append(
-            f"Losing the link(s) {', '.join(f'{a}–{b}' for a, b in cut)} disconnects the agents (network.connected FAIL)."
-        )
+        w = conn["witness"]
+        if w.get("cut") is not None:
+            out.append(
+                f"Losing the link(s) {', '.join(f'{a}–{b}' for a, b in w['cut'])} disconnects the agents "
+                "(network.connected FAIL)."
+            )
+        else:
+            out.append(f"{_member_name(net, w.get('member'))} is disconnected (network.connected FAIL).")
     if info.get("weakest_member") is not None:
-        links = ", ".join(f"{a}–{b}" for a, b in info["weakest_member"]) or "none"
-        out.append(f"Weakest member: without {links}, λ2 ≈ {info['weakest_lambda2']:.4g}.")
+        out.append(f"Weakest member: {info['weakest_member']}, λ2 ≈ {info['weakest_lambda2']:.4g}.")
     if info.get("fiedler_looseness") is not None:
         out.append(f"Fiedler's bound λ_lo is {info['fiedler_looseness']:.3g} times the least member λ2 found.")
     if scheme:
         out.append(f"The scheme on the family (network.scheme): {scheme['status']}. {scheme.get('reason', '')}".strip())
+        ms = (scheme.get("witness") or {}).get("members") or []
+        if ms:
+            shown = "; ".join(f"{_member_name(net, m.get('member'))}: {m.get('verdict')}" for m in ms[:40])
+            out.append(f"Per member: {shown}{'; …' if len(ms) > 40 else ''}.")
+    for name, sched in ((cc or {}).get("network") or {}).items():
+        if isinstance(sched, dict) and sched.get("max_ratio") is not None:
+            out.append(
+                f"Linear protocol, {name} schedule: {sched['steps']} steps, {sched['members_met']} members met, "
+                f"largest one-step V ratio {sched['max_ratio']:.4g} ({sched['worst_member']})."
+            )
     return out
 
 
@@ -176,7 +201,7 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
     gain = by.get("gain.riccati")
     radii = (gain or {}).get("info", {}).get("mode_spectral_radii") or []
     fig["modes"] = figures.mode_radii(radii, (g.get("eigenvalues") or [None])[1:])
-    notes: list[str] = _network_notes(s, by)
+    notes: list[str] = _network_notes(s, by, b.get("crosscheck") or {})
     model = _model(b)
     if model["continuous"] is not None:
         notes.append(

@@ -29,6 +29,7 @@ from certify.trusted.core.errors import ScenarioError
 from certify.trusted.core.graph import Graph
 from certify.trusted.core.jsonio import certificates_sha256
 from certify.trusted.core.network import (
+    Failures,
     cut_disconnects,
     edge_connectivity,
     fiedler_lower,
@@ -269,7 +270,7 @@ def test_static_failures_certify_the_family_member_by_member(static_cycle) -> No
     c = {x.id: x for x in r.certificates}["network.scheme"]
     assert r.verdict is Verdict.CERTIFIED and c.status is Status.PASS
     got = c.witness["members"]
-    assert [m["failed"] for m in got] == [[[1, 2]], [[1, 4]], [[2, 3]], [[3, 4]]]
+    assert [m["member"] for m in got] == [[[1, 2]], [[1, 4]], [[2, 3]], [[3, 4]]]
     assert all(m["verdict"] == "CERTIFIED" for m in got)
     K = r.gain.certificate.witness["K"]
     for m in got:  # the deployed gain, not one designed per member
@@ -305,11 +306,11 @@ def test_a_member_that_fails_refutes_the_family_and_the_refutation_rechecks() ->
     c = {x.id: x for x in r.certificates}["network.scheme"]
     assert c.status is Status.FAIL and r.verdict is Verdict.NOT_CERTIFIED
     (member,) = c.witness["members"]
-    assert member["verdict"] == "NOT CERTIFIED" and member["failed"] == [[1, 2]]
+    assert member["verdict"] == "NOT CERTIFIED" and member["member"] == [[1, 2]]
     b = _bundle(r)
     assert all(f.ok for f in check_bundle(b))
     forged = copy.deepcopy(b)
-    _members(forged)[0]["failed"] = [[1, 3]]  # not a link
+    _members(forged)[0]["member"] = [[1, 3]]  # not a link
     assert _refused(forged, "network.scheme")
 
 
@@ -484,7 +485,7 @@ def test_a_large_family_s_enclosure_is_one_the_checker_can_prove_on_a_large_grap
 
     g0 = nx.random_regular_graph(3, 210, seed=1)
     G = Graph(210, tuple(sorted((min(a, b), max(a, b)) for a, b in g0.edges())))
-    net = Network(2, "static")
+    net = Network(Failures(2), "static")
     a = analyse_graph(G)
     enc = spectral_enclosure(G, a.algebraic_connectivity, a.lambda_max)
     conn = certify_network_connected(G, net)
@@ -492,3 +493,152 @@ def test_a_large_family_s_enclosure_is_one_the_checker_can_prove_on_a_large_grap
     assert spec.status is Status.PASS and spec.witness["lower"] == "fiedler" and fam is not None
     assert fam.lower_method == "tree" and fam.lower is not None
     assert rump.lambda2_above(G, fam.lower, "tree", 0)[0]
+
+
+# ----------------------------------------------------------------- an explicit list of topologies
+
+_PATHS = (
+    "[{edges = [[2, 3], [3, 4], [1, 4]]}, {edges = [[1, 2], [3, 4], [1, 4]]}, "
+    "{edges = [[1, 2], [2, 3], [1, 4]]}, {edges = [[1, 2], [2, 3], [3, 4]]}]"
+)
+
+
+@pytest.mark.parametrize(
+    ("topologies", "field", "words"),
+    [
+        ("[]", "network.topologies", "non-empty"),
+        ('"path"', "network.topologies", "non-empty"),
+        ("[1, 2]", "network.topologies[0]", "table"),
+        ("[{edges = [[1, 2], [2, 3], [3, 4], [1, 4]]}]", "network.topologies[0]", "same graph as [graph]"),
+        (
+            "[{edges = [[1, 2], [2, 3], [3, 4]]}, {edges = [[3, 4], [2, 3], [1, 2]]}]",
+            "network.topologies[1]",
+            "same graph as network.topologies[0]",
+        ),
+        ("[{edges = [[1, 2], [2, 3]]}]", "network.topologies[0].agents", "has 3 agents"),
+        ('[{family = "path", agents = 5}]', "network.topologies[0].agents", "has 5 agents"),
+        ('[{family = "moebius", agents = 4}]', "network.topologies[0].family", "unknown family"),
+        ("[{edges = [[1, 1]], agents = 4}]", "network.topologies[0].edges[0]", "self loop"),
+        ("[{edges = [[1, 2]], agents = 4, colour = 3}]", "network.topologies[0].colour", "unknown"),
+    ],
+)
+def test_hostile_topologies_are_refused_by_name(topologies: str, field: str, words: str) -> None:
+    with pytest.raises(ScenarioError) as err:
+        loads_scenario(_text("cycle", 4, f"topologies = {topologies}"))
+    assert err.value.field == field and words in str(err.value)
+
+
+def test_a_huge_list_of_topologies_is_refused_before_it_is_read() -> None:
+    many = ", ".join("{edges = [[1, 2], [2, 3], [3, 4]]}" for _ in range(2000))
+    with pytest.raises(ScenarioError) as err:
+        loads_scenario(_text("cycle", 4, f"topologies = [{many}]"))
+    assert err.value.field == "network.topologies" and "at most 1999" in str(err.value)
+    both = _text("cycle", 4, "failures = 1\ntopologies = [{edges = [[1, 2], [2, 3], [3, 4]]}]")
+    with pytest.raises(ScenarioError, match="got both"):
+        loads_scenario(both)
+
+
+@pytest.fixture(scope="module")
+def listed_paths():
+    r = run_certificates(loads_scenario(_text("cycle", 4, f"topologies = {_PATHS}")))
+    return r, _bundle(r)
+
+
+def test_listing_the_failure_family_certifies_the_same_members(listed_paths, static_cycle) -> None:
+    """The cycle's four paths listed as topologies are the members of failures = 1: the
+    same enclosure, and each member's certificates equal those of the same graph in the
+    failures family (matched by its links); the bundle names members by position and
+    re-checks."""
+    r, b = listed_paths
+    r1, _b1 = static_cycle
+    by, by1 = ({c.id: c for c in x.certificates} for x in (r, r1))
+    assert r.verdict is Verdict.CERTIFIED and by["network.scheme"].status is Status.PASS
+    assert by["network.spectrum"].witness == by1["network.spectrum"].witness  # the cover graph is the cycle
+    assert by["network.connected"].witness == {"connected_members": 5}
+    got = by["network.scheme"].witness["members"]
+    assert [m["member"] for m in got] == [1, 2, 3, 4]
+    listed = r.scenario.network.family.graphs  # type: ignore[union-attr]
+    failures = {
+        r1.scenario.network.family.graph(
+            r1.scenario.graph, r1.scenario.network.family.parse(r1.scenario.graph, m["member"])
+        ).edges: m  # type: ignore[union-attr]
+        for m in by1["network.scheme"].witness["members"]
+    }
+    for m, h in zip(got, listed, strict=True):
+        assert m["certificates"] == failures[h.edges]["certificates"]
+    assert all(f.ok for f in check_bundle(b))
+    forged = copy.deepcopy(b)
+    _cert(forged, "network.scheme")["witness"]["members"][0]["member"] = 2  # another member's certificates
+    assert not all(f.ok for f in check_bundle(forged))
+    forged = copy.deepcopy(b)
+    _cert(forged, "network.connected")["witness"] = {"connected_members": 4}
+    assert not all(f.ok for f in check_bundle(forged))
+
+
+def test_a_topology_beyond_the_graph_raises_the_upper_end_to_its_cover() -> None:
+    """A path with a star listed: λ_hi must lie above λM of the union (the star has λM = 4,
+    the path 2 + √2); a forged λ_hi between the two is refused."""
+    r = run_certificates(loads_scenario(_text("path", 4, 'topologies = [{family = "star", agents = 4}]')))
+    c = {x.id: x for x in r.certificates}["network.spectrum"]
+    assert c.status is Status.PASS
+    cover = r.scenario.network.family.cover(r.scenario.graph)  # type: ignore[union-attr]
+    assert (
+        len(cover.edges) == 5 and Fraction(c.witness["lambda_hi"]) >= float(max(np.linalg.eigvalsh(_dense(cover)))) - 1e-12
+    )
+    assert Fraction(c.witness["lambda_hi"]) >= 4 > 2 + math.sqrt(2)
+    b = _bundle(r)
+    assert all(f.ok for f in check_bundle(b))
+    forged = copy.deepcopy(b)
+    _cert(forged, "network.spectrum")["witness"].update(lambda_hi="7/2", upper_method="inertia")
+    bad = [f for f in check_bundle(forged) if not f.ok]
+    assert bad and any("network.spectrum" in f.subject for f in bad)
+
+
+def _dense(g: Graph) -> np.ndarray:
+    L = np.zeros((g.agents, g.agents))
+    for i, row in enumerate(g.laplacian_rows()):
+        for j, v in row.items():
+            L[i, j] = float(v)
+    return L
+
+
+def test_a_disconnected_topology_is_refuted_by_a_part_of_its_agents() -> None:
+    r = run_certificates(loads_scenario(_text("path", 4, "topologies = [{edges = [[1, 2], [3, 4]], agents = 4}]")))
+    c = {x.id: x for x in r.certificates}["network.connected"]
+    assert c.status is Status.FAIL and c.witness == {"member": 1, "part": [1, 2]} and r.verdict is Verdict.NOT_CERTIFIED
+    b = _bundle(r)
+    assert all(f.ok for f in check_bundle(b))
+    for w in ({"member": 1, "part": [1, 3]}, {"member": 0, "part": [1, 2]}, {"member": 1, "part": [1, 2, 3, 4]}):
+        forged = copy.deepcopy(b)
+        _cert(forged, "network.connected")["witness"] = w
+        assert not all(f.ok for f in check_bundle(forged)), w
+
+
+def test_switching_among_topologies_uses_their_largest_laplacian_row() -> None:
+    """The corrected scheme on a 5-cycle that may switch to the cycle with the chord 1–3
+    (degree 3 at agents 1 and 3): β_c² is computed with ℓ² = 3² + 3 = 12, not the cycle's
+    6; the switched simulation among the two keeps Theorem R′."""
+    from certify.crosscheck import corrected_crosscheck
+    from certify.trusted.core.network import common_level_sq
+
+    chord = "{edges = [[1, 2], [2, 3], [3, 4], [4, 5], [1, 5], [1, 3]]}"
+    text = example_text("dmpc5_designed_switching").replace("failures = 1", f"topologies = [{chord}]")
+    r = run_certificates(loads_scenario(text))
+    s = r.scenario
+    c = {x.id: x for x in r.certificates}["dmpc.switching"]
+    assert c.status is Status.PASS and r.verdict is Verdict.CERTIFIED
+    assert s.K is not None and s.S2 is not None
+    want = common_level_sq(s.K, s.S2, s.u_H, s.u_h, Fraction(12))
+    assert want is not None and Fraction(c.witness["beta_c_sq"]) == want
+    assert want < common_level_sq(s.K, s.S2, s.u_H, s.u_h, Fraction(6))  # type: ignore[operator]
+    assert all(f.ok for f in check_bundle(_bundle(r)))
+    x = corrected_crosscheck(r).as_json()
+    assert x["contradictions"] == []
+    for mode in ("random", "bursts"):
+        fam = x["families"][f"{mode} switching"]
+        assert set(fam["schedule"]) == {0, 1} and fam["infeasible_steps"] == [] and not fam["input_violation"]
+    changes = {
+        m: sum(a != b for a, b in zip(f["schedule"], f["schedule"][1:], strict=False))
+        for m, f in ((k, x["families"][f"{k} switching"]) for k in ("random", "bursts"))
+    }
+    assert changes["bursts"] < changes["random"]  # a burst keeps its member

@@ -27,12 +27,8 @@ from certify.trusted.core.network import (
     MAX_SCHEME_MEMBERS,
     MODES,
     Network,
-    edge_connectivity,
     fiedler_lower,
     member_document,
-    member_graph,
-    members,
-    minimum_cut,
 )
 from certify.trusted.core.proofs import lambda2_exceeds
 from certify.trusted.core.scenario import Scenario, scenario_from_dict
@@ -44,27 +40,17 @@ _HISTOGRAM = 2000
 
 
 def certify_network_connected(g: Graph, net: Network) -> Certificate:
-    """Every member connected ⟺ κ(G) > k (Menger); FAIL carries a cut of ≤ k edges."""
+    """Every member connected: for failures = k, κ(G) > k (Menger), FAIL carrying a cut of
+    ≤ k edges; for a list of topologies, each member by breadth-first search, FAIL naming a
+    disconnected member and one of its components."""
     t0 = time.perf_counter()
-    k = net.failures
-    kappa = edge_connectivity(g, cap=k + 1)
-    method = "exact edge connectivity: edge-disjoint paths from agent 1 to every agent by unit-capacity augmenting paths"
-    info = {"members": net.count(g), "failures": k, "edge_connectivity_at_least": kappa}
-    if kappa > k:
-        return issue("network.connected", Status.PASS, t0, method=method, witness={"disjoint_paths": k + 1}, info=info)
-    cut = minimum_cut(g)
-    return issue(
-        "network.connected",
-        Status.FAIL,
-        t0,
-        method=method,
-        witness={"cut": [[g.edges[e][0] + 1, g.edges[e][1] + 1] for e in cut]},
-        info=info,
-        reason=(
-            f"{len(cut)} link(s) {[[g.edges[e][0] + 1, g.edges[e][1] + 1] for e in cut][:6]} disconnect the graph, and "
-            f"failures = {k} allows them all down: that member has agents that never hear the others"
-        ),
-    )
+    fam = net.family
+    ok, witness = fam.connected(g)
+    info: dict[str, Any] = {"members": net.count(g), **fam.facts(g)}
+    if ok:
+        return issue("network.connected", Status.PASS, t0, method=fam.method, witness=witness, info=info)
+    why = fam.why_disconnected(g, witness)
+    return issue("network.connected", Status.FAIL, t0, method=fam.method, witness=witness, info=info, reason=why)
 
 
 def _member_lambda2(h: Graph) -> float:
@@ -88,8 +74,9 @@ def _prove_member(h: Graph, lo: Fraction) -> bool:
 def certify_network_spectrum(
     g: Graph, net: Network, base: SpectralEnclosure, connected: bool, say: Any = None
 ) -> tuple[Certificate, SpectralEnclosure | None]:
-    """[λ_lo, λ_hi] for every member: λ_hi from the base graph (deletion lowers the
-    spectrum), λ_lo proved member by member, or Fiedler's bound beyond MAX_MEMBER_PROOFS.
+    """[λ_lo, λ_hi] for every member: λ_hi from the members' cover graph (the base graph
+    for failures: deletion lowers the spectrum), λ_lo proved member by member, or Fiedler's
+    bound beyond MAX_MEMBER_PROOFS.
     Returns the certificate and the family's enclosure (None when not proved)."""
     t0 = time.perf_counter()
     say = say or (lambda _m: None)
@@ -100,45 +87,49 @@ def certify_network_spectrum(
     if base.lower is None or base.upper is None:
         return issue(ident, Status.INCONCLUSIVE, t0, reason="the base graph's enclosure is not proved"), None
     count = net.count(g)
+    fam = net.family
     info: dict[str, Any] = {"members": count}
     method = "inertia" if g.agents <= MAX_EXACT_SPECTRUM_AGENTS else "tree"
+    upper = _cover_upper(fam.cover(g), g, base)
+    if upper is None:
+        return issue(ident, Status.INCONCLUSIVE, t0, reason="λM of the members' cover graph is not proved"), None
     lam2: list[float] = []
     if count <= MAX_MEMBER_PROOFS:
         say(f"network: λ2 of {count} members")
         worst: float | None = None
-        worst_failed: tuple[int, ...] = ()
-        for failed in members(g, net.failures):
-            v = _member_lambda2(member_graph(g, failed))
+        worst_label: tuple[int, ...] = ()
+        for label in fam.labels(g):
+            v = _member_lambda2(fam.graph(g, label))
             lam2.append(v)
             if worst is None or v < worst:
-                worst, worst_failed = v, failed
+                worst, worst_label = v, label
         assert worst is not None
         info.update(
-            weakest_member=[[g.edges[e][0] + 1, g.edges[e][1] + 1] for e in worst_failed],
+            weakest_member=fam.describe(g, worst_label),
             weakest_lambda2=worst,
             lambda2=lam2[:_HISTOGRAM],
         )
         for rel in (1e-6, 1e-4, 1e-2):
             lo = simplest_between(Fraction(worst) * (1 - 2 * Fraction(rel)), Fraction(worst) * (1 - Fraction(rel)))
             say(f"network: proving λ_lo = {float(lo):.6g} below λ2 of every member")
-            if lo > 0 and all(_prove_member(member_graph(g, f), lo) for f in members(g, net.failures)):
+            if lo > 0 and all(_prove_member(fam.graph(g, f), lo) for f in fam.labels(g)):
                 how = (
-                    f"λ_lo proved below λ2 of each of the {count} members ({method}); λ_hi ≥ λM of the base graph, "
-                    "which bounds every member's (L_G − L_member ⪰ 0)"
+                    f"λ_lo proved below λ2 of each of the {count} members ({method}); λ_hi ≥ λM of the members' cover "
+                    "graph, which bounds every member's (L_cover − L_member ⪰ 0)"
                 )
-                return _spectrum_pass(lo, base, {"lower": "members", "lower_method": method}, how, rel, info, t0, g.agents)
-    if g.is_unweighted:
-        kappa = edge_connectivity(g)
-        lo = fiedler_lower(kappa - net.failures, g.agents)
+                return _spectrum_pass(lo, upper, {"lower": "members", "lower_method": method}, how, rel, info, t0, g.agents)
+    kappa = fam.fiedler_connectivity(g)
+    if kappa is not None:
+        lo = fiedler_lower(kappa, g.agents)
         if lo > 0:
             if lam2:
                 info["fiedler_looseness"] = float(lo) / min(lam2)
-            info["edge_connectivity"] = kappa
+            info["members_edge_connectivity_at_least"] = kappa
             how = (
-                f"Fiedler's bound λ2 ≥ 2κ(1 − cos(π/M)) with κ ≥ κ(G) − k = {kappa - net.failures} for every "
+                f"Fiedler's bound λ2 ≥ 2κ(1 − cos(π/M)) with κ ≥ κ(G) − k = {kappa} for every "
                 "member, rounded down exactly; λ_hi ≥ λM of the base graph"
             )
-            return _spectrum_pass(lo, base, {"lower": "fiedler"}, how, 0.0, info, t0, g.agents)
+            return _spectrum_pass(lo, upper, {"lower": "fiedler"}, how, 0.0, info, t0, g.agents)
     return (
         issue(
             ident,
@@ -154,9 +145,22 @@ def certify_network_spectrum(
     )
 
 
+def _cover_upper(cover: Graph, g: Graph, base: SpectralEnclosure) -> tuple[Fraction, str] | None:
+    """λ_hi ≥ λM of the cover graph, and its method: the base graph's own when the cover is
+    the base graph (every member a subgraph), else proved for the cover."""
+    if cover == g:
+        assert base.upper is not None
+        return base.upper, base.upper_method
+    from certify.analysis.graph import analyse_graph, spectral_enclosure
+
+    a = analyse_graph(cover)
+    enc = spectral_enclosure(cover, a.algebraic_connectivity, a.lambda_max)
+    return None if enc.upper is None else (enc.upper, enc.upper_method)
+
+
 def _spectrum_pass(
     lo: Fraction,
-    base: SpectralEnclosure,
+    upper: tuple[Fraction, str],
     how_lo: dict[str, str],
     how: str,
     rel: float,
@@ -166,17 +170,13 @@ def _spectrum_pass(
 ) -> tuple[Certificate, SpectralEnclosure]:
     """network.spectrum's PASS and the family's enclosure.  The enclosure's lower method is
     how the gain's witness proves λ_lo below the base graph's λ2 (it lies below it: the
-    base graph is a member): exact inertia up to MAX_EXACT_SPECTRUM_AGENTS, Rump's above."""
-    assert base.upper is not None
+    base graph is a member): exact inertia up to MAX_EXACT_SPECTRUM_AGENTS, Rump's above;
+    its upper end (λ_hi ≥ λM of the cover graph) bounds the base graph's λM as well."""
+    hi, hi_method = upper
     method = how_lo.get("lower_method") or ("inertia" if agents <= MAX_EXACT_SPECTRUM_AGENTS else "tree")
-    enc = SpectralEnclosure(lo, base.upper, rel, 1, method, base.upper_method)
-    witness = {
-        "lambda_lo": format_rational(lo),
-        **how_lo,
-        "lambda_hi": format_rational(base.upper),
-        "upper_method": base.upper_method,
-    }
-    cert = issue("network.spectrum", Status.PASS, t0, margin=float(lo / base.upper), method=how, witness=witness, info=info)
+    enc = SpectralEnclosure(lo, hi, rel, 1, method, hi_method)
+    witness = {"lambda_lo": format_rational(lo), **how_lo, "lambda_hi": format_rational(hi), "upper_method": hi_method}
+    cert = issue("network.spectrum", Status.PASS, t0, margin=float(lo / hi), method=how, witness=witness, info=info)
     return cert, enc
 
 
@@ -251,24 +251,23 @@ def certify_network_scheme(
     K, P = gain.witness["K"], gain.witness["P"]
     entries: list[dict[str, Any]] = []
     open_members: list[str] = []
-    for failed in members(s.graph, net.failures):
-        if not failed:
-            continue  # the scenario's own graph: its certificates are this bundle's
-        links = [[s.graph.edges[e][0] + 1, s.graph.edges[e][1] + 1] for e in failed]
-        say(f"network: member without {links} ({len(entries) + 2}/{count})")
-        r = run(scenario_from_dict(member_document(s.canonical, s.graph, failed, K, P)))
+    fam = net.family
+    for label in list(fam.labels(s.graph))[1:]:  # the scenario's own graph: its certificates are this bundle's
+        shown = fam.describe(s.graph, label)
+        say(f"network: member {shown} ({len(entries) + 2}/{count})")
+        r = run(scenario_from_dict(member_document(s.canonical, fam, s.graph, label, K, P)))
         # the evidence only: timings and float information would make the witness differ run to run
         stored = [{**c.to_json(), "elapsed": 0.0, "info": {}} for c in r.certificates]
-        entry = {"failed": links, "verdict": r.verdict.value, "certificates": stored}
+        entry = {"member": fam.name(s.graph, label), "verdict": r.verdict.value, "certificates": stored}
         if r.verdict.value == "NOT CERTIFIED":
             return done(
                 Status.FAIL,
                 method="the member's own certificates, with the deployed gain, re-derived by certify check",
                 witness={"members": [entry]},
-                reason=f"without the link(s) {links} {scheme_title} is NOT CERTIFIED: that member may be the one met",
+                reason=f"{shown}, {scheme_title} is NOT CERTIFIED: that member may be the one met",
             )
         if r.verdict.value != "CERTIFIED":
-            open_members.append(str(links))
+            open_members.append(shown)
         entries.append(entry)
     if base_open or open_members:
         return done(
@@ -277,13 +276,13 @@ def certify_network_scheme(
                 "not every member is certified: "
                 + (f"the scenario's own graph ({', '.join(base_open[:3])} not PASS)" if base_open else "")
                 + ("; " if base_open and open_members else "")
-                + (f"members without {', '.join(open_members[:3])} INCONCLUSIVE" if open_members else "")
+                + (f"members {', '.join(open_members[:3])} INCONCLUSIVE" if open_members else "")
             ),
         )
     return done(
         Status.PASS,
         method=(
-            f"each of the {count - 1} members with links down certified in full with the deployed gain (its own "
+            f"each of the {count - 1} other members certified in full with the deployed gain (its own "
             "certificates, re-derived by certify check), and the scenario's own graph by this bundle; the claim is for "
             "a member that holds from k = 0, run with its own sets (docs/theory.md §13.4)"
         ),

@@ -289,8 +289,8 @@ def _setup(base_doc: Mapping[str, Any], vary: str) -> Parameter:
     if vary not in PARAMETERS:
         raise ScenarioError("--vary", f"unknown parameter {vary[:60]!r} (one of {', '.join(PARAMETERS)})")
     p = PARAMETERS[vary]
-    if p.key == "network.failures" and "network" not in base_doc:
-        raise ScenarioError("--vary", "network.failures needs a [network] section in the scenario")
+    if p.key == "network.failures" and "failures" not in (base_doc.get("network") or {}):
+        raise ScenarioError("--vary", "network.failures needs a [network] section with failures = k in the scenario")
     if p.key == "bounds.relative_inf" and _get(base_doc, p.key) is None:
         raise ScenarioError("--vary", "bounds.relative_inf needs a relative state bound in the scenario")
     return p

@@ -45,6 +45,7 @@ from certify.trusted.core.limits import (
     MAX_EDGES,
     MAX_SCENARIO_BYTES,
 )
+from certify.trusted.core.network import MAX_TOPOLOGIES
 from certify.trusted.core.scenario import (
     DISTURBANCE_FAMILIES,
     FloatText,
@@ -236,6 +237,23 @@ def expand_graph(graph: Mapping[str, Any]) -> dict[str, Any]:
     return {"agents": size, "edges": [[i + 1, j + 1] for i, j in edges], "generated_from": prov}
 
 
+def _expand_topologies(entries: list[Any]) -> list[Any]:
+    """``[network] topologies`` with each ``family`` entry expanded as ``[graph]``'s is
+    (errors name the entry: network.topologies[i].…)."""
+    if len(entries) > MAX_TOPOLOGIES:  # refused by name by the reader, before any generation
+        return entries
+    out = []
+    for i, entry in enumerate(entries):
+        try:
+            got = expand_graph(entry)
+        except ScenarioError as exc:
+            raise ScenarioError(f"network.topologies[{i}]" + exc.field.removeprefix("graph"), exc.message) from None
+        if isinstance(got, dict):
+            got.pop("generated_from", None)
+        out.append(got)
+    return out
+
+
 # --------------------------------------------------------------------------- entry points
 
 
@@ -359,6 +377,9 @@ def read_scenario(doc: Mapping[str, Any]) -> Scenario | Draft:
         if "family" in graph and not any(k in graph for k in ("laplacian", "edges", "generated_from")):
             _x0_rows_match(doc, _family_size(graph)[0])  # before a single edge is generated
         doc = {**doc, "graph": expand_graph(graph)}
+    net = doc.get("network") if isinstance(doc, Mapping) else None
+    if isinstance(net, Mapping) and isinstance(net.get("topologies"), list):
+        doc = {**doc, "network": {**net, "topologies": _expand_topologies(net["topologies"])}}
     if needs_design(doc):
         return Draft(dict(doc), check_workload(_placeholder(doc)))
     return check_workload(validate_document(doc))

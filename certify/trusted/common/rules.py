@@ -6,6 +6,7 @@ from fractions import Fraction
 from typing import Any
 
 from certify.trusted.core.exact import Matrix, charpoly, format_rational, is_schur, zeros
+from certify.trusted.core.graph import Graph
 from certify.trusted.core.limits import MAX_EXACT_SPECTRUM_AGENTS
 from certify.trusted.core.margins import bracket_holds
 from certify.trusted.core.proofs import (
@@ -101,19 +102,21 @@ def _prove_lower(s: Scenario, lo: Fraction, w: dict[str, Any]) -> str:
     return f"Rump's criterion on the {method} matrix"
 
 
-def prove_upper(s: Scenario, hi: Fraction, w: dict[str, Any]) -> str:
+def prove_upper(s: Scenario, hi: Fraction, w: dict[str, Any], graph: Graph | None = None) -> str:
+    """Prove λ_hi ≥ λM of ``graph`` (default: the scenario's) by the witness' method."""
+    g = s.graph if graph is None else graph
     method = w.get("upper_method", "inertia")
     require(method in UPPER_METHODS, f"witness 'upper_method' must be one of {list(UPPER_METHODS)}")
     if method == "gershgorin":
-        require(bool(s.graph.degrees) and hi >= 2 * max(s.graph.degrees), f"λ_hi = {hi} is below 2·max degree")
+        require(bool(g.degrees) and hi >= 2 * max(g.degrees), f"λ_hi = {hi} is below 2·max degree")
         return "Gershgorin"
     if method == "inertia":
-        require(s.agents <= MAX_EXACT_SPECTRUM_AGENTS, _TOO_BIG_FOR_INERTIA)
-        require(lambda_max_at_most(s.graph, hi), f"λ_hi = {hi} is not proved ≥ λM")
+        require(g.agents <= MAX_EXACT_SPECTRUM_AGENTS, _TOO_BIG_FOR_INERTIA)
+        require(lambda_max_at_most(g, hi), f"λ_hi = {hi} is not proved ≥ λM")
         return "exact inertia"
     from certify.trusted.common import rump
 
-    ok, why = rump.lambda_max_below(s.graph, hi)
+    ok, why = rump.lambda_max_below(g, hi)
     require(ok, f"λ_hi = {hi} is not proved above λM by Rump's criterion: {why}")
     return "Rump's criterion on λ_hi·I − L"
 

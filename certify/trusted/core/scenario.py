@@ -594,10 +594,19 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
             "graph", f'protocol = "{protocol}" needs an unweighted graph (its local problems use plain neighbour sums)'
         )
     x0 = _initial(doc, size, n)
-    network, network_canon = read_network(doc, graph)
+    network, network_canon = read_network(doc, graph, lambda entry: graph_from_section(entry)[0])
+    if network is not None and not form.weighted_graph:
+        for label in network.family.labels(graph):
+            if not network.family.graph(graph, label).is_unweighted:
+                raise ScenarioError(
+                    "network.topologies",
+                    f'protocol = "{protocol}" needs unweighted graphs ({network.family.describe(graph, label)} has weights)',
+                )
     # under switching the corrected reference must start in the common level set as well
     # (docs/theory.md §13.5): the default θ is chosen for both
-    common = (K, u_H, u_h) if network is not None and not MODES[network.switching].members_certify else None
+    common = None
+    if network is not None and not MODES[network.switching].members_certify:
+        common = (K, u_H, u_h, network.family.largest_row_sq(graph))
     S2, beta, delta, variant, theta, dmpc_canon = _dmpc(doc, form, n, size, graph, x0, common)
     rho = _tube_radius(doc, form, S2, theta, graph, x0, rel_H, rel_h, pairs, dmpc_canon)
     steps, dist, seed = _simulation(doc, form)
@@ -881,7 +890,7 @@ def _dmpc(
     size: int,
     graph: Graph,
     x0: Matrix,
-    common: tuple[Matrix | None, Matrix, tuple[Fraction, ...]] | None = None,
+    common: tuple[Matrix | None, Matrix, tuple[Fraction, ...], Fraction] | None = None,
 ) -> tuple[Matrix | None, Fraction | None, tuple[Fraction, ...] | None, str, Fraction | None, dict[str, Any]]:
     for other in FORMS:
         if other.section is not None and other.section != form.section and other.section in doc:
@@ -917,7 +926,7 @@ def _dmpc(
         else:
             theta = auto_theta(disagreement_value(graph, S2, x0), beta)
             if common is not None and common[0] is not None and inertia(S2)[0] == n:
-                level = common_level_sq(common[0], S2, common[1], common[2], int(max(graph.degrees)))
+                level = common_level_sq(common[0], S2, common[1], common[2], common[3])
                 if level is not None:  # θ²·Σ(x_i − x̄)ᵀS2(x_i − x̄) ≤ β_c² as well
                     theta = min(theta, auto_theta_sq(disagreement_cost(x0, S2), level))
         canon = {

@@ -17,10 +17,11 @@ __all__ = ["common_level", "common_start"]
 
 
 def common_level(s: Scenario) -> Fraction | None:
-    """β_c² = min over the input rows with q_r > 0 of g_r²/((d² + d)·q_r), d the base graph's
-    largest degree (which bounds every member's); None when every q_r = 0 (any level)."""
-    assert s.S2 is not None and s.K is not None
-    return common_level_sq(s.K, s.S2, s.u_H, s.u_h, int(max(s.graph.degrees)))
+    """β_c² = min over the input rows with q_r > 0 of g_r²/(ℓ²·q_r), ℓ² the largest ‖l_i‖² over
+    the members' Laplacian rows (d_i² + d_i for an unweighted member); None when every
+    q_r = 0 (any level)."""
+    assert s.S2 is not None and s.K is not None and s.network is not None
+    return common_level_sq(s.K, s.S2, s.u_H, s.u_h, s.network.family.largest_row_sq(s.graph))
 
 
 def common_start(s: Scenario) -> Fraction:
