@@ -32,6 +32,8 @@ def _check_seconds(result: Any) -> str:
 
 
 def _members(sizes: list[int]) -> None:
+    import os
+
     import networkx as nx
 
     from certify.analysis.graph import analyse_graph, spectral_enclosure
@@ -39,7 +41,10 @@ def _members(sizes: list[int]) -> None:
     from certify.trusted.core.graph import Graph
     from certify.trusted.core.network import Failures, Network
 
-    print(f"{'M':>6} {'members':>8} {'lower':8} {'base s':>7} {'family s':>9} {'members/s':>10} {'× base':>8}")
+    print(
+        f"{'M':>6} {'members':>8} {'lower':8} {'base s':>7} {'1 proc s':>9} {'pool s':>7} {'members/s':>10} "
+        f"{'× base':>8} {'pool ×':>7}"
+    )
     for M in sizes:
         g0 = nx.random_regular_graph(3, M, seed=1)
         g = Graph(M, tuple(sorted((min(a, b), max(a, b)) for a, b in g0.edges())))
@@ -48,14 +53,21 @@ def _members(sizes: list[int]) -> None:
         enc = spectral_enclosure(g, a.algebraic_connectivity, a.lambda_max)
         base = time.perf_counter() - t0
         net = Network(Failures(1), "arbitrary")
-        t0 = time.perf_counter()
-        conn = certify_network_connected(g, net)
-        spec, _fam = certify_network_spectrum(g, net, enc, conn.status.value == "PASS")
-        fam_s = time.perf_counter() - t0
+        seconds = {}
+        for label, workers in (("serial", "1"), ("pool", "")):
+            if workers:
+                os.environ["MASCERT_WORKERS"] = workers
+            else:
+                os.environ.pop("MASCERT_WORKERS", None)
+            t0 = time.perf_counter()
+            conn = certify_network_connected(g, net)
+            spec, _fam = certify_network_spectrum(g, net, enc, conn.status.value == "PASS")
+            seconds[label] = time.perf_counter() - t0
         count = net.count(g)
+        fam_s = seconds["pool"]
         print(
-            f"{M:6d} {count:8d} {spec.witness.get('lower', spec.status.value):8} {base:7.2f} {fam_s:9.2f} "
-            f"{count / fam_s:10.1f} {fam_s / base:8.1f}",
+            f"{M:6d} {count:8d} {spec.witness.get('lower', spec.status.value):8} {base:7.2f} {seconds['serial']:9.2f} "
+            f"{fam_s:7.2f} {count / fam_s:10.1f} {fam_s / base:8.1f} {seconds['serial'] / fam_s:7.2f}",
             flush=True,
         )
 

@@ -642,3 +642,22 @@ def test_switching_among_topologies_uses_their_largest_laplacian_row() -> None:
         for m, f in ((k, x["families"][f"{k} switching"]) for k in ("random", "bursts"))
     }
     assert changes["bursts"] < changes["random"]  # a burst keeps its member
+
+
+def test_the_members_proofs_on_spawned_processes_equal_the_serial_ones(monkeypatch: Any) -> None:
+    """prove_lower on two spawned workers (the work threshold lowered) gives the serial
+    answer: None for a λ_lo below every member's λ2, and the same first failing member for
+    one above the weakest member's."""
+    from certify.trusted.common import members as netmod
+
+    g = _graph(nx.circulant_graph(12, [1, 2]))
+    fam = Failures(2)
+    lam = min(float(np.linalg.eigvalsh(_dense(fam.graph(g, lab)))[1]) for lab in fam.labels(g))
+    good, bad = Fraction(lam * 0.99), Fraction(lam * 1.01)
+    serial = (netmod.prove_lower(g, fam, good, "inertia"), netmod.prove_lower(g, fam, bad, "inertia"))
+    monkeypatch.setattr(netmod, "PARALLEL_MEMBER_WORK", 10)
+    monkeypatch.setenv("MASCERT_WORKERS", "2")
+    pooled = (netmod.prove_lower(g, fam, good, "inertia"), netmod.prove_lower(g, fam, bad, "inertia"))
+    assert serial == pooled and serial[0] is None and serial[1] is not None
+    h = fam.graph(g, serial[1])
+    assert float(np.linalg.eigvalsh(_dense(h))[1]) < float(bad)  # the member named does fail

@@ -19,6 +19,7 @@ import numpy as np
 from certify.analysis.graph import SpectralEnclosure, _extreme_eigenvalues, simplest_between
 from certify.certificate import Certificate, Status, issue
 from certify.trusted.catalogue import catalogue
+from certify.trusted.common.members import PARALLEL_MEMBER_WORK, chunks, prove_lower
 from certify.trusted.core.exact import format_rational
 from certify.trusted.core.graph import Graph
 from certify.trusted.core.limits import MAX_EXACT_SPECTRUM_AGENTS
@@ -30,7 +31,7 @@ from certify.trusted.core.network import (
     fiedler_lower,
     member_document,
 )
-from certify.trusted.core.proofs import lambda2_exceeds
+from certify.trusted.core.pool import default_workers, map_spawned
 from certify.trusted.core.scenario import Scenario, scenario_from_dict
 
 __all__ = ["certify_network_connected", "certify_network_spectrum", "certify_gain_switching", "certify_network_scheme"]
@@ -63,12 +64,10 @@ def _member_lambda2(h: Graph) -> float:
     return _extreme_eigenvalues(h)[0]
 
 
-def _prove_member(h: Graph, lo: Fraction) -> bool:
-    if h.agents <= MAX_EXACT_SPECTRUM_AGENTS:
-        return lambda2_exceeds(h, lo)
-    from certify.trusted.common import rump
-
-    return rump.lambda2_above(h, lo, "tree", 0)[0]
+def _lambda2_chunk(job: tuple[Graph, Any, list[tuple[int, ...]]]) -> list[float]:
+    """The float λ2 of each member of a chunk (module-level: a spawned worker runs it)."""
+    g, fam, labels = job
+    return [_member_lambda2(fam.graph(g, label)) for label in labels]
 
 
 def certify_network_spectrum(
@@ -98,9 +97,11 @@ def certify_network_spectrum(
         say(f"network: λ2 of {count} members")
         worst: float | None = None
         worst_label: tuple[int, ...] = ()
-        for label in fam.labels(g):
-            v = _member_lambda2(fam.graph(g, label))
-            lam2.append(v)
+        labels = list(fam.labels(g))
+        w = default_workers() if count * g.agents > PARALLEL_MEMBER_WORK else 1
+        jobs = [(g, fam, part) for part in chunks(labels, w)]
+        lam2 = [v for part in map_spawned(_lambda2_chunk, jobs, workers=w, say=say, what="member λ2 (chunks)") for v in part]
+        for label, v in zip(labels, lam2, strict=True):
             if worst is None or v < worst:
                 worst, worst_label = v, label
         assert worst is not None
@@ -112,7 +113,7 @@ def certify_network_spectrum(
         for rel in (1e-6, 1e-4, 1e-2):
             lo = simplest_between(Fraction(worst) * (1 - 2 * Fraction(rel)), Fraction(worst) * (1 - Fraction(rel)))
             say(f"network: proving λ_lo = {float(lo):.6g} below λ2 of every member")
-            if lo > 0 and all(_prove_member(fam.graph(g, f), lo) for f in fam.labels(g)):
+            if lo > 0 and prove_lower(g, fam, lo, method, say) is None:
                 how = (
                     f"λ_lo proved below λ2 of each of the {count} members ({method}); λ_hi ≥ λM of the members' cover "
                     "graph, which bounds every member's (L_cover − L_member ⪰ 0)"

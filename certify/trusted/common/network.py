@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from certify.trusted.common.members import prove_lower
 from certify.trusted.common.rules import UPPER_METHODS, prove_upper
 from certify.trusted.core.limits import MAX_EXACT_SPECTRUM_AGENTS
 from certify.trusted.core.network import (
@@ -14,7 +15,6 @@ from certify.trusted.core.network import (
     fiedler_lower,
     member_document,
 )
-from certify.trusted.core.proofs import lambda2_exceeds
 from certify.trusted.core.rules import Context, Refused, Rule, Verified, rational, require
 from certify.trusted.core.scenario import Scenario
 
@@ -57,15 +57,10 @@ def _member_lower(s: Scenario, w: dict[str, Any]) -> str:
         method = w.get("lower_method")
         want = "inertia" if s.agents <= MAX_EXACT_SPECTRUM_AGENTS else "tree"
         require(method == want, f"the members' lower bounds are proved by {want} at this size")
-        for label in fam.labels(s.graph):
-            h = fam.graph(s.graph, label)
-            if method == "inertia":
-                ok = lambda2_exceeds(h, lo)
-            else:
-                from certify.trusted.common import rump
-
-                ok = rump.lambda2_above(h, lo, "tree", 0)[0]
-            require(ok, f"λ_lo is not proved below λ2 of {fam.describe(s.graph, label)}")
+        assert isinstance(method, str)
+        bad = prove_lower(s.graph, fam, lo, method)
+        if bad is not None:
+            raise Refused(f"λ_lo is not proved below λ2 of {fam.describe(s.graph, bad)}")
         return f"below λ2 of each of the {count} members ({method})"
     require(how == "fiedler", "witness 'lower' must be 'members' or 'fiedler'")
     require(s.graph.is_unweighted, "Fiedler's bound is for unweighted graphs")

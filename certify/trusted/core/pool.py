@@ -19,7 +19,7 @@ import time
 from collections.abc import Callable, Iterator
 from typing import Any
 
-__all__ = ["map_agents", "MIN_PARALLEL", "default_workers"]
+__all__ = ["map_agents", "map_spawned", "MIN_PARALLEL", "default_workers"]
 
 MIN_PARALLEL = 200
 """Below this many agents the loop runs in this process (starting workers costs more)."""
@@ -102,3 +102,48 @@ def map_agents(
                 yield out
     finally:
         _TASK = None
+
+
+def _one_thread() -> None:
+    """A spawned worker's first act, before numpy is imported: one BLAS thread each, so
+    the workers share the CPUs instead of oversubscribing them."""
+    for key in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[key] = "1"
+
+
+def map_spawned(
+    fn: Callable[[Any], Any],
+    items: list[Any],
+    *,
+    workers: int | None = None,
+    say: Callable[[str], None] | None = None,
+    what: str = "items",
+) -> list[Any]:
+    """``fn(item)`` for every item, in order, on ``workers`` *spawned* processes (fresh
+    interpreters: ``fn`` must be a module-level function and the items picklable).  Used
+    where the work calls float linear algebra (eigen and Cholesky solves), which forked
+    children inherit in a state that can hang; one item, or one worker, runs here."""
+    w = default_workers() if workers is None else workers
+    if w <= 1 or len(items) < 2:
+        return [fn(x) for x in items]
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    out: list[Any] = []
+    start = last = time.perf_counter()
+    try:
+        with ProcessPoolExecutor(max_workers=w, mp_context=mp.get_context("spawn"), initializer=_one_thread) as ex:
+            for i, got in enumerate(ex.map(fn, items)):
+                out.append(got)
+                now = time.perf_counter()
+                if say is not None and now - last >= 5.0:
+                    last = now
+                    eta = (now - start) / (i + 1) * (len(items) - i - 1)
+                    say(f"{what}: {i + 1}/{len(items)} on {w} processes, about {eta:.0f} s left")
+    except (BrokenProcessPool, OSError):
+        # a worker could not start (e.g. a __main__ that a fresh interpreter cannot import):
+        # the rest runs here, with the same results
+        if say is not None:
+            say(f"{what}: the worker processes failed to start; continuing in this process")
+        out += [fn(x) for x in items[len(out) :]]
+    return out
