@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
 
-from certify.trusted.core.exact import Matrix, from_rows, parse_rational
+from certify.trusted.core.exact import Matrix, format_rational, from_rows, parse_rational
 from certify.trusted.core.limits import MAX_WITNESS_DIGITS
 from certify.trusted.core.scenario import Scenario
 
@@ -50,8 +50,10 @@ def witness_chars_limit(s: Scenario) -> int:
     own numbers have (dmpc5_designed: 2016 characters at N = 30, 6626 at N = 100); the
     other witnesses of the shipped examples stay below a thousand.  The limit is
     5000 + 150·N·⌈g/20⌉ characters, g the longest number of the scenario as written
-    canonically, and never more than the reader's global limit: a forged number beyond
-    it is refused before any arithmetic is done with it."""
+    canonically or of the model certified (a continuous-time model's A and B are its
+    rounded zero-order hold, with 32-digit denominators), and never more than the
+    reader's global limit: a forged number beyond it is refused before any arithmetic is
+    done with it."""
     longest = 1
     stack: list[Any] = [s.canonical]
     while stack:
@@ -63,6 +65,8 @@ def witness_chars_limit(s: Scenario) -> int:
             stack.extend(v.values())
         elif isinstance(v, list):
             stack.extend(v)
+    for row in (*s.A, *s.B):
+        longest = max([longest, *(len(format_rational(x)) for x in row)])
     return min(_MAX_CHARS, 5000 + 150 * s.horizon * -(-min(longest, 200) // 20))
 
 
