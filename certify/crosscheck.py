@@ -177,6 +177,12 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
                         )
                     )
                     break
+    if s.network is not None and not (stop is not None and stop()):
+        for name, got in _tube_switching(result, d, x0, mpc, verts, say, stop).items():
+            if "skipped" in got:
+                not_run[name] = got["skipped"]
+            else:
+                families[name] = got
     lin = make_family("random", agents=d.agents, vertices=verts, seed=s.seed, next_input_rows=d.G @ d.LK, phi=d.Phi)
     linear = simulate_linear(d, x0, lin, steps=s.steps, family="random").summary(bound)
     return Crosscheck(
@@ -190,6 +196,82 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
         contradictions=tuple(contradictions),
         not_run=not_run,
     )
+
+
+def _tube_switching(result: RunResult, d: Any, x0: np.ndarray, mpc: Any, verts: Any, say: Any, stop: Any) -> dict[str, Any]:
+    """Algorithm 1 planning with the scenario's graph while the feedback and the plant run
+    on the member of a failure schedule (:data:`SCHEDULES`; adversarial: at each step the
+    member whose feedback uses the most of an input bound, while the family has at most 200
+    members), random disturbances.  Information: no certificate claims Algorithm 1 under
+    switching (network.scheme is INCONCLUSIVE for it, and a static member is certified
+    with its own sets from k = 0), so what it meets is recorded, never an alarm."""
+    import scipy.sparse as sp
+
+    from protocols import make_family, simulate
+
+    s = result.scenario
+    net = s.network
+    assert net is not None and result.tube is not None and result.tube.model is not None
+    fam = net.family
+    K = np.array([[float(v) for v in r] for r in result.tube.model.K])
+    A = np.array([[float(v) for v in r] for r in s.A])
+    B = np.array([[float(v) for v in r] for r in s.B])
+    eye = sp.identity(s.agents, format="csr")
+    cache: dict[tuple[int, ...], tuple[Any, Any]] = {}
+
+    def mats(label: tuple[int, ...]) -> tuple[Any, Any]:
+        if label not in cache:
+            rows = fam.graph(s.graph, label).laplacian_rows()
+            L = sp.csr_matrix(
+                (
+                    [float(v) for r in rows for v in r.values()],
+                    ([i for i, r in enumerate(rows) for _ in r], [j for r in rows for j in r]),
+                ),
+                shape=(s.agents, s.agents),
+            )
+            cache[label] = ((sp.kron(eye, A) + sp.kron(L, B @ K)).tocsr(), sp.kron(L, K, format="csr"))
+        return cache[label]
+
+    family = list(fam.labels(s.graph)) if net.count(s.graph) <= 200 else None
+    out: dict[str, Any] = {}
+    for mode in SCHEDULES:
+        name = f"{mode} switching"
+        if mode == "adversarial" and family is None:
+            out[name] = {"skipped": f"{net.count(s.graph)} members: more than 200 to search at every step"}
+            continue
+        if stop is not None and stop():
+            break
+        drawn = MemberSchedule(fam, s.graph, np.random.default_rng(s.seed), mode)
+        met: list[tuple[int, ...]] = []
+
+        def plant_at(k: int, dev: np.ndarray, c: np.ndarray, drawn: Any = drawn, met: Any = met, mode: str = mode) -> Any:
+            if mode == "adversarial":
+                assert family is not None
+                label = min(family, key=lambda f: float((d.g - d.G @ (mats(f)[1] @ dev + c)).min()))
+            else:
+                label = drawn.at(k)
+            met.append(label)
+            return mats(label)
+
+        say(f"simulating Algorithm 1, {name} of the network ({s.steps} steps)")
+        noise = make_family("random", agents=d.agents, vertices=verts, seed=s.seed, next_input_rows=d.G @ d.LK, phi=d.Phi)
+        traj = simulate(
+            d, x0, noise, steps=s.steps, family=name, mpc=mpc, control=_control(say, stop, name), plant_at=plant_at
+        )
+        summ = traj.summary(None)  # the disagreement bound is the scenario graph's: not claimed here
+        slacks = [st.input_slack for st in traj.steps]
+        worst = int(np.argmin(slacks)) if slacks else None
+        summ.update(
+            schedule=[fam.name(s.graph, lab) for lab in met],
+            members_met=len(set(met)),
+            worst_member=fam.describe(s.graph, met[worst]) if worst is not None else None,
+            information=(
+                "Algorithm 1 plans with the scenario's graph; the links of each step's member carry the feedback. "
+                "No certificate claims this run: what it meets is recorded, not an alarm"
+            ),
+        )
+        out[name] = summ
+    return out
 
 
 def _dmpc_premises(result: RunResult) -> tuple[Any, Any] | Crosscheck:
@@ -303,16 +385,57 @@ def dmpc_crosscheck(
                     f"the refuted P_{i + 1} at k = 1 was solved by the simulator",
                 )
             )
+    families = {"undisturbed": summ}
+    if s.network is not None and passed("network.connected"):
+        for mode in ("random", "burst"):
+            if stop is not None and stop():
+                break
+            families[f"{mode} switching"] = _thesis_switching(result, data, x0, mode, say, stop)
     linear = _linear_crosscheck(s, data, x0, passed, contradictions)
     return Crosscheck(
         ran=True,
         protocol=(
             "Algorithm 2 (one broadcast round per step; cvxpy Parameters, Clarabel), fallback: P_i without (3.10f)–(3.10g)"
         ),
-        families={"undisturbed": summ},
+        families=families,
         linear_protocol=linear,
         contradictions=tuple(contradictions),
     )
+
+
+def _thesis_switching(result: RunResult, data: Any, x0: np.ndarray, mode: str, say: Any, stop: Any) -> dict[str, Any]:
+    """Algorithm 2 under a failure schedule of the family (:class:`MemberSchedule`): each
+    step's plans travel over the links of that step's member, each agent solving the
+    problem of its degree there.  Information: the thesis' variant is simulated only under
+    switching (no certificate claims it), so what it meets is recorded, never an alarm."""
+    from protocols.dmpc import simulate_dmpc
+
+    s = result.scenario
+    assert s.network is not None
+    fam = s.network.family
+    schedule = MemberSchedule(fam, s.graph, np.random.default_rng(s.seed), mode)
+
+    def neighbours_at(k: int) -> list[list[int]]:
+        h = fam.graph(s.graph, schedule.at(k))
+        return [list(h.neighbours(i)) for i in range(h.agents)]
+
+    name = f"{mode} switching"
+    say(f"simulating Algorithm 2, {name} of the network ({s.steps} steps)")
+    traj = simulate_dmpc(
+        data, x0, steps=s.steps, control=_control(say, stop, f"Algorithm 2, {name}"), neighbours_at=neighbours_at
+    )
+    summ = traj.summary()
+    tail = summ["disagreement"][int(0.8 * len(summ["disagreement"])) :] if summ.get("disagreement") else []
+    summ.update(
+        family=name,
+        tail_disagreement=float(max(tail)) if tail else None,
+        disagreement_bound=None,
+        input_violation=bool(summ.get("min_input_slack", 0.0) < -INPUT_TOLERANCE),
+        schedule=schedule.names()[: len(traj.steps)],
+        members_met=len(set(schedule.labels[: len(traj.steps)])),
+        information="the thesis' variant under switching is simulated only: no certificate claims it",
+    )
+    return summ
 
 
 def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = None) -> Crosscheck:
@@ -386,11 +509,14 @@ def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = 
                 break
     summ["tracking_bound"] = float(J.max()) if conv is not None and conv.status is Status.PASS else None
     families = {"undisturbed": summ}
+    not_run: dict[str, str] = {}
     if s.network is not None and not MODES[s.network.switching].members_certify:  # a run meets several members
-        for mode in ("random", "bursts"):
-            families[f"{mode} switching"] = _switched_corrected(
-                result, data, x0, r, nu, passed, contradictions, say, stop, mode
-            )
+        for mode in SCHEDULES:
+            got = _switched_corrected(result, data, x0, r, nu, passed, contradictions, say, stop, mode)
+            if "skipped" in got:
+                not_run[f"{mode} switching"] = got["skipped"]
+            else:
+                families[f"{mode} switching"] = got
     linear = _linear_crosscheck(s, DmpcData.from_scenario(s), x0, passed, contradictions)
     return Crosscheck(
         ran=True,
@@ -401,6 +527,7 @@ def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = 
         families=families,
         linear_protocol=linear,
         contradictions=tuple(contradictions),
+        not_run=not_run,
     )
 
 
@@ -428,8 +555,32 @@ def _switched_corrected(
     fam = net.family
     schedule = MemberSchedule(fam, s.graph, np.random.default_rng(s.seed), mode)
     family = f"{mode} switching"
+    labels = list(fam.labels(s.graph)) if net.count(s.graph) <= 200 else None
+    if mode == "adversarial" and labels is None:
+        return {"skipped": f"{net.count(s.graph)} members: more than 200 to search at every step"}
+    A, B, K = data.A, data.B, data.K
+    S2 = np.array([[float(v) for v in row] for row in s.S2]) if s.S2 is not None else np.eye(s.n)
+    laps: dict[tuple[int, ...], np.ndarray] = {}
 
-    def neighbours_at(k: int) -> list[list[int]]:
+    def lap(label: tuple[int, ...]) -> np.ndarray:
+        if label not in laps:
+            L = np.zeros((s.agents, s.agents))
+            for i, row in enumerate(fam.graph(s.graph, label).laplacian_rows()):
+                for j, v in row.items():
+                    L[i, j] = float(v)
+            laps[label] = L
+        return laps[label]
+
+    def v_c(ends: np.ndarray) -> float:
+        dev = ends - ends.mean(axis=0)
+        return float(np.einsum("ia,ab,ib->", dev, S2, dev))
+
+    def neighbours_at(k: int, ends: np.ndarray) -> list[list[int]]:
+        if mode == "adversarial":  # the member that keeps the next reference points farthest apart in V_c
+            assert labels is not None
+            best = max(labels, key=lambda f: v_c(ends @ A.T + (lap(f) @ ends) @ K.T @ B.T))
+            while len(schedule.labels) <= k:
+                schedule.labels.append(best)
         h = fam.graph(s.graph, schedule.at(k))
         return [list(h.neighbours(i)) for i in range(h.agents)]
 
@@ -573,7 +724,7 @@ SWITCH_PROBABILITY = 0.2
 BURST_LENGTH = 8
 """The mean number of steps a member lasts in a schedule of bursts."""
 
-SCHEDULES = ("random", "bursts", "adversarial")
+SCHEDULES = ("random", "burst", "adversarial")
 """The failure schedules of the crosscheck: a member drawn afresh at each step
 (memoryless), a member kept for a geometric number of steps of mean BURST_LENGTH (links
 that stay down, then recover), and the member that maximises the next disagreement."""
@@ -581,7 +732,7 @@ that stay down, then recover), and the member that maximises the next disagreeme
 
 class MemberSchedule:
     """A schedule of the family's members, drawn lazily: ``at(k)`` is the member's label at
-    step k (``mode`` "random" or "bursts")."""
+    step k (``mode`` "random" or "burst")."""
 
     def __init__(self, fam: Any, g: Any, rng: np.random.Generator, mode: str) -> None:
         self.fam, self.g, self.rng, self.mode = fam, g, rng, mode
@@ -589,7 +740,7 @@ class MemberSchedule:
 
     def at(self, k: int) -> tuple[int, ...]:
         while len(self.labels) <= k:
-            keep = self.mode == "bursts" and self.labels and self.rng.random() >= 1 / BURST_LENGTH
+            keep = self.mode == "burst" and self.labels and self.rng.random() >= 1 / BURST_LENGTH
             self.labels.append(self.labels[-1] if keep else self.fam.draw(self.g, self.rng, SWITCH_PROBABILITY))
         return self.labels[k]
 

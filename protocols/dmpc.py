@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -574,6 +574,22 @@ def make_agents(data: DmpcData, x0: np.ndarray) -> list[Agent]:
     return agents
 
 
+def _rewire(data: DmpcData, agents: list[Agent], nbrs: Sequence[Sequence[int]]) -> None:
+    """Give each agent the neighbours ``nbrs`` (a member of a failure schedule) and the
+    local problems of its degree there (compiled once per (degree, Δ), cached)."""
+    cache = _PROBLEMS.setdefault(id(data), {})
+    for a in agents:
+        nb = tuple(nbrs[a.index])
+        if nb == a.neighbours:
+            continue
+        a.neighbours = nb
+        dlt = float(data.delta[a.index])
+        for key in ((len(nb), dlt, True), (len(nb), dlt, False)):
+            if key not in cache:
+                cache[key] = DirectProblem(data, key[0], key[1], full=key[2])
+        a.problem, a.relaxed = cache[(len(nb), dlt, True)], cache[(len(nb), dlt, False)]
+
+
 def _broadcast(agents: list[Agent], keep_log: bool, log: list[dict[int, dict[int, np.ndarray]]]) -> int:
     """One round: every agent's outbox to each neighbour (and to itself, which is local
     memory, not a message).  Returns the number of messages sent."""
@@ -605,17 +621,25 @@ def simulate_dmpc(
     keep_messages: bool = False,
     engine: Engine | None = None,
     control: StepControl | None = None,
+    neighbours_at: Callable[[int], Sequence[Sequence[int]]] | None = None,
 ) -> DmpcTrajectory:
     """Run Algorithm 2 for ``steps`` steps from ``x0`` (M × n), undisturbed (docs/theory.md §6).
 
     ``engine`` solves one step's local problems (default: in this process, one after the
     other); :class:`DaskEngine` runs them as task batches on a Dask cluster.  The
-    messages and the states stay here: only the step's inputs travel."""
+    messages and the states stay here: only the step's inputs travel.
+    ``neighbours_at(k)``: the neighbour lists of the network at step k (a failure
+    schedule, in this process only): the plans broadcast before step k travel over its
+    links, and each agent's local problem is the one of its degree then."""
+    if neighbours_at is not None and engine is not None:
+        raise ValueError("a failure schedule runs in this process (the Dask engine holds the scenario's graph)")
     M, n, N = data.agents, data.n, data.horizon
     X0 = np.asarray(x0, dtype=float).reshape(M, n)
     agents = make_agents(data, X0)
     ops = data.graph
     traj = DmpcTrajectory()
+    if neighbours_at is not None:
+        _rewire(data, agents, neighbours_at(0))
     for a in agents:  # Require: x̂_i(t|0) = A^t x_i0, transmitted once obtained
         a.outbox = open_loop(a.x, data.A, N)
     traj.initial_messages = _broadcast(agents, keep_messages, traj.messages_log)
@@ -651,6 +675,8 @@ def simulate_dmpc(
         for a in agents:  # apply: x_i(k+1) = A x_i + B u_i, then broadcast the plans
             a.x = data.A @ a.x + data.B @ U[a.index]
             a.outbox = a.plan
+        if neighbours_at is not None:  # over the links of step k + 1
+            _rewire(data, agents, neighbours_at(k + 1))
         msgs = _broadcast(agents, keep_messages, traj.messages_log)
         traj.steps.append(
             DmpcStep(

@@ -229,14 +229,15 @@ def simulate_corrected(
     *,
     steps: int,
     control: StepControl | None = None,
-    neighbours_at: Callable[[int], Sequence[Sequence[int]]] | None = None,
+    neighbours_at: Callable[[int, np.ndarray], Sequence[Sequence[int]]] | None = None,
 ) -> CorrectedTrajectory:
     """Run the corrected scheme for ``steps`` steps.
 
     ``r`` (M × (N+1) × n) and ``nu`` (M × N × m) are every agent's reference stretch at
     k = 0, as the certificate computed them (exactly, then rounded to floats).
-    ``neighbours_at(k)``: the neighbour lists of the network at step k (a failure
-    schedule); each reference extension then uses the links up when it is computed."""
+    ``neighbours_at(k, ends)``: the neighbour lists of the network at step k (a failure
+    schedule; ``ends`` the M × n reference points r_i(k+N) about to be extended, for an
+    adversary); each reference extension then uses the links up when it is computed."""
     M, N = data.agents, data.horizon
     X = np.array(x0, dtype=float).reshape(M, -1)
     R = [np.array(r[i], dtype=float) for i in range(M)]
@@ -275,7 +276,7 @@ def simulate_corrected(
         traj.solve_time.append(float(np.mean(times)))
         X = X @ data.A.T + U @ data.B.T
         # one broadcast round: r_j(k+N) to every neighbour, then the next reference point
-        nbrs = data.neighbours if neighbours_at is None else neighbours_at(k)
+        nbrs = data.neighbours if neighbours_at is None else neighbours_at(k, np.array([R[i][N] for i in range(M)]))
         inbox = [[R[j][N] for j in nbrs[i]] for i in range(M)]
         new_R, new_NU = [], []
         for i in range(M):

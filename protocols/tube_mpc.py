@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -244,9 +245,14 @@ def simulate(
     family: str,
     mpc: TubeMPC | None = None,
     control: StepControl | None = None,
+    plant_at: Callable[[int, np.ndarray, np.ndarray], tuple[Any, Any]] | None = None,
 ) -> Trajectory:
     """Algorithm 1 in closed loop with x⁺ = Φx + (I⊗B)c + w (``control``: progress, and a
-    stop before any step, keeping the steps run)."""
+    stop before any step, keeping the steps run).
+
+    ``plant_at(k, Πx, c)``: the (Φ_σ, L_σ⊗K) of the network at step k (a failure schedule):
+    the controller plans with the scenario's graph, the feedback and the plant run on the
+    links that are up, u = (L_σ⊗K)x + c and x⁺ = Φ_σx + (I⊗B)c + w."""
     mpc = mpc or TubeMPC(d)
     traj = Trajectory(family)
     x = np.array(x0, dtype=float)
@@ -269,16 +275,17 @@ def simulate(
                 else np.zeros((d.horizon, d.Bbig.shape[1]))
             )
         c = plan[0]
-        u = d.LK @ dev + c
+        Phi, LK = (d.Phi, d.LK) if plant_at is None else plant_at(k, dev, c)
+        u = LK @ dev + c
         slack = float((d.g - d.G @ u).min())
         traj.steps.append(
             StepRecord(feasible, status, u, c, slack, _disagreement(dev, d.agents, d.n), elapsed, _state_slack(d, dev))
         )
         w = disturbance(k, dev)  # type: ignore[operator]  # the rows it reads vanish on C
-        x = d.Phi @ x + d.Bbig @ c + w
+        x = Phi @ x + d.Bbig @ c + w
         # projected again every step: a rounding error along the consensus subspace would
         # otherwise grow with an unstable A (2.47^88 · 1e-17 ≈ 1e17 was seen) and swamp Πx
-        dev = _project(d, d.Phi @ dev + d.Bbig @ c + w)
+        dev = _project(d, Phi @ dev + d.Bbig @ c + w)
         prev = plan
     return traj
 

@@ -634,14 +634,14 @@ def test_switching_among_topologies_uses_their_largest_laplacian_row() -> None:
     assert all(f.ok for f in check_bundle(_bundle(r)))
     x = corrected_crosscheck(r).as_json()
     assert x["contradictions"] == []
-    for mode in ("random", "bursts"):
+    for mode in ("random", "burst"):
         fam = x["families"][f"{mode} switching"]
         assert set(fam["schedule"]) == {0, 1} and fam["infeasible_steps"] == [] and not fam["input_violation"]
     changes = {
         m: sum(a != b for a, b in zip(f["schedule"], f["schedule"][1:], strict=False))
-        for m, f in ((k, x["families"][f"{k} switching"]) for k in ("random", "bursts"))
+        for m, f in ((k, x["families"][f"{k} switching"]) for k in ("random", "burst"))
     }
-    assert changes["bursts"] < changes["random"]  # a burst keeps its member
+    assert changes["burst"] < changes["random"]  # a burst keeps its member
 
 
 def test_the_members_proofs_on_spawned_processes_equal_the_serial_ones(monkeypatch: Any) -> None:
@@ -661,3 +661,60 @@ def test_the_members_proofs_on_spawned_processes_equal_the_serial_ones(monkeypat
     assert serial == pooled and serial[0] is None and serial[1] is not None
     h = fam.graph(g, serial[1])
     assert float(np.linalg.eigvalsh(_dense(h))[1]) < float(bad)  # the member named does fail
+
+
+def test_algorithm_1_runs_under_every_failure_schedule_as_information(static_cycle) -> None:
+    """The tube's crosscheck under [network]: Algorithm 1 planning with the cycle while the
+    plant runs on each step's member — random, burst and adversarial schedules, each step's
+    member recorded, no alarm raised (no certificate claims it); the adversary picks the
+    member using the most of an input bound."""
+    from certify.crosscheck import tube_crosscheck
+
+    r, _b = static_cycle
+    x = tube_crosscheck(r).as_json()
+    fams = x["families"]
+    for mode in ("random", "burst", "adversarial"):
+        f = fams[f"{mode} switching"]
+        assert f["steps"] == r.scenario.steps == len(f["schedule"]) and "No certificate claims" in f["information"]
+        assert all(len(m) <= 1 for m in f["schedule"]) and f["disagreement_bound"] is None
+    assert fams["random switching"]["members_met"] >= 3
+    rand = fams["random switching"]["schedule"]
+    burst = fams["burst switching"]["schedule"]
+    assert sum(a != b for a, b in zip(burst, burst[1:], strict=False)) < sum(
+        a != b for a, b in zip(rand, rand[1:], strict=False)
+    )
+    assert not any("switching" in c["family"] for c in x["contradictions"])
+
+
+def test_the_corrected_scheme_under_an_adversarial_schedule_keeps_theorem_r_prime(switching) -> None:
+    """At each step the member that drives the next reference points farthest apart in
+    V_c: Theorem R′ holds for any schedule, so no local problem fails and no input leaves U."""
+    from certify.crosscheck import corrected_crosscheck
+
+    r, _b = switching
+    x = corrected_crosscheck(r).as_json()
+    fam = x["families"]["adversarial switching"]
+    assert x["contradictions"] == [] and fam["infeasible_steps"] == [] and not fam["input_violation"]
+    assert len(fam["schedule"]) == r.scenario.steps and fam["schedule"] != x["families"]["random switching"]["schedule"]
+    assert fam["members_met"] >= 1 and max(fam["max_tracking_per_step"]) <= fam["tracking_bound"] * (1 + 1e-6) + 1e-9
+
+
+def test_algorithm_2_under_a_schedule_sends_each_steps_plans_over_its_links() -> None:
+    """The thesis' Algorithm 2 with a failure schedule: the schedule that always names the
+    scenario's graph reproduces the plain run exactly; a schedule alternating the cycle
+    and the cycle without link 1–2 sends 2·|E| messages over the member's links at each
+    step, and the plans differ from the plain run's (the thesis' variant is simulated only)."""
+    from protocols.dmpc import DmpcData, simulate_dmpc
+
+    s = loads_scenario(example_text("dmpc5"))
+    data = DmpcData.from_scenario(s)
+    x0 = np.array([[float(v) for v in r] for r in s.x0])
+    plain = simulate_dmpc(data, x0, steps=6)
+    same = simulate_dmpc(data, x0, steps=6, neighbours_at=lambda _k: data.neighbours)
+    assert all(np.array_equal(a, b) for a, b in zip(plain.states, same.states, strict=True))
+    down = member_graph(s.graph, (0,))
+    cut = [list(down.neighbours(i)) for i in range(s.agents)]
+    members = [cut if k % 2 else data.neighbours for k in range(8)]
+    got = simulate_dmpc(data, x0, steps=6, neighbours_at=lambda k: members[k])
+    assert [st.messages for st in got.steps] == [2 * (len(s.graph.edges) - (k + 1) % 2) for k in range(6)]
+    assert not np.array_equal(got.states[-1], plain.states[-1])  # the missing link changed the plans
