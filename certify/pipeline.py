@@ -76,6 +76,18 @@ def _agents_record(s: Scenario, cls: Any) -> dict[str, Any]:
     return out
 
 
+def member_certificates(doc_json: str) -> tuple[str, list[dict[str, Any]]]:
+    """The verdict and certificates (as JSON) of one member's scenario (its canonical form
+    as JSON text): network.scheme's unit of work, module-level so that a spawned worker
+    can run it (docs/theory.md §13.4)."""
+    import json
+
+    from certify.trusted.core.scenario import scenario_from_dict
+
+    r = run_certificates(scenario_from_dict(json.loads(doc_json)))
+    return r.verdict.value, [c.to_json() for c in r.certificates]
+
+
 def run_certificates(loaded: Scenario | Draft, *, progress: Callable[[str], None] | None = None) -> RunResult:
     """Design what the scenario asks for, then compute every certificate (no simulation,
     no report).  The graph is analysed first: its proved spectral enclosure serves the
@@ -146,7 +158,7 @@ def run_certificates(loaded: Scenario | Draft, *, progress: Callable[[str], None
             assert scheme.switching is not None, f"{scheme.key} lists a switching theorem but has no producer for it"
             certs += scheme.switching(s, certs)
         else:
-            certs.append(certify_network_scheme(s, certs, gain.certificate, scheme.title, run_certificates, say))
+            certs.append(certify_network_scheme(s, certs, gain.certificate, scheme.title, member_certificates, say))
         certs += [c for c in artefacts.certificates if c.id in audit]
     return RunResult(
         s,

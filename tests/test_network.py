@@ -718,3 +718,17 @@ def test_algorithm_2_under_a_schedule_sends_each_steps_plans_over_its_links() ->
     got = simulate_dmpc(data, x0, steps=6, neighbours_at=lambda k: members[k])
     assert [st.messages for st in got.steps] == [2 * (len(s.graph.edges) - (k + 1) % 2) for k in range(6)]
     assert not np.array_equal(got.states[-1], plain.states[-1])  # the missing link changed the plans
+
+
+def test_the_static_members_on_spawned_processes_give_the_serial_witness(static_cycle, monkeypatch: Any) -> None:
+    """network.scheme with its members certified on two spawned workers: the same member
+    certificates, in the family's order, as the serial run (timings are not evidence)."""
+    from certify.analysis import network as producer
+
+    _r, b = static_cycle
+    monkeypatch.setattr(producer, "PARALLEL_SCHEME_SECONDS", 0.0)
+    monkeypatch.setenv("MASCERT_WORKERS", "2")
+    said: list[str] = []
+    r = run_certificates(loads_scenario(_text("cycle", 4, "failures = 1")), progress=said.append)
+    assert any("on 2 processes" in m for m in said)
+    assert {x.id: x for x in r.certificates}["network.scheme"].witness == _cert(b, "network.scheme")["witness"]

@@ -8,8 +8,9 @@ that ``certify check`` runs again.
 
 from __future__ import annotations
 
+import json
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from fractions import Fraction
 from functools import partial
 from typing import Any
@@ -32,7 +33,7 @@ from certify.trusted.core.network import (
     member_document,
 )
 from certify.trusted.core.pool import default_workers, map_spawned
-from certify.trusted.core.scenario import Scenario, scenario_from_dict
+from certify.trusted.core.scenario import Scenario
 
 __all__ = ["certify_network_connected", "certify_network_spectrum", "certify_gain_switching", "certify_network_scheme"]
 
@@ -215,14 +216,16 @@ def certify_network_scheme(
     certs: Sequence[Certificate],
     gain: Certificate,
     scheme_title: str,
-    run: Callable[[Scenario], Any],
+    run: Callable[[str], tuple[str, list[dict[str, Any]]]],
     say: Any = None,
 ) -> Certificate:
     """The scheme's claim for the whole family (docs/theory.md §13.4): with static switching
     and at most MAX_SCHEME_MEMBERS members, every member certified in full with the one
     deployed gain (PASS), or a member NOT CERTIFIED (FAIL, its certificates the witness);
     otherwise INCONCLUSIVE with the reason.  ``certs``: the base graph's certificates so
-    far; ``run``: the pipeline, applied to each member's scenario."""
+    far; ``run``: the pipeline on one member's scenario (canonical JSON text) → its verdict
+    and certificates (JSON); module-level, since a large family runs its members on
+    spawned processes (in the family's order, stopping at the first NOT CERTIFIED)."""
     t0 = time.perf_counter()
     say = say or (lambda _m: None)
     ident = "network.scheme"
@@ -253,21 +256,25 @@ def certify_network_scheme(
     entries: list[dict[str, Any]] = []
     open_members: list[str] = []
     fam = net.family
-    for label in list(fam.labels(s.graph))[1:]:  # the scenario's own graph: its certificates are this bundle's
+    labels = list(fam.labels(s.graph))[1:]  # the scenario's own graph: its certificates are this bundle's
+    docs = [json.dumps(member_document(s.canonical, fam, s.graph, lab, K, P)) for lab in labels]
+    base_seconds = sum(c.elapsed for c in certs)
+    w = default_workers() if len(labels) * base_seconds > PARALLEL_SCHEME_SECONDS else 1
+    say(f"network: {len(labels)} other members" + (f" on {w} processes" if w > 1 else ""))
+    for label, (verdict, got) in zip(labels, _members_in_order(run, docs, w), strict=False):
         shown = fam.describe(s.graph, label)
-        say(f"network: member {shown} ({len(entries) + 2}/{count})")
-        r = run(scenario_from_dict(member_document(s.canonical, fam, s.graph, label, K, P)))
+        say(f"network: member {shown}: {verdict}")
         # the evidence only: timings and float information would make the witness differ run to run
-        stored = [{**c.to_json(), "elapsed": 0.0, "info": {}} for c in r.certificates]
-        entry = {"member": fam.name(s.graph, label), "verdict": r.verdict.value, "certificates": stored}
-        if r.verdict.value == "NOT CERTIFIED":
+        stored = [{**c, "elapsed": 0.0, "info": {}} for c in got]
+        entry = {"member": fam.name(s.graph, label), "verdict": verdict, "certificates": stored}
+        if verdict == "NOT CERTIFIED":
             return done(
                 Status.FAIL,
                 method="the member's own certificates, with the deployed gain, re-derived by certify check",
                 witness={"members": [entry]},
                 reason=f"{shown}, {scheme_title} is NOT CERTIFIED: that member may be the one met",
             )
-        if r.verdict.value != "CERTIFIED":
+        if verdict != "CERTIFIED":
             open_members.append(shown)
         entries.append(entry)
     if base_open or open_members:
@@ -290,3 +297,38 @@ def certify_network_scheme(
         witness={"members": entries},
         info={"members": count},
     )
+
+
+PARALLEL_SCHEME_SECONDS = 5.0
+"""Members × the base graph's certificate seconds above which network.scheme certifies
+the members on spawned processes (each worker starts a fresh interpreter: seconds)."""
+
+
+def _members_in_order(
+    run: Callable[[str], tuple[str, list[dict[str, Any]]]], docs: list[str], workers: int
+) -> Iterator[tuple[str, list[dict[str, Any]]]]:
+    """``run`` over the members' documents, yielded in order; on ``workers`` spawned
+    processes when more than one (the consumer may stop early: the rest is cancelled)."""
+    if workers <= 1:
+        for doc in docs:
+            yield run(doc)
+        return
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    from certify.trusted.core.pool import _one_thread
+
+    ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_one_thread)
+    done = 0
+    try:
+        futures = [ex.submit(run, doc) for doc in docs]
+        for f in futures:
+            got = f.result()
+            done += 1
+            yield got
+    except BrokenProcessPool:  # a worker could not start: the rest runs here, the same results
+        for doc in docs[done:]:
+            yield run(doc)
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
