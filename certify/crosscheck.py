@@ -603,6 +603,17 @@ def _switched_corrected(
     conv = next((c for c in result.certificates if c.id == "dmpc.convergence"), None)
     ok = conv is not None and conv.status is Status.PASS
     summ["tracking_bound"] = max(float(Fraction(v)) for v in conv.witness["J"]) if ok and conv is not None else None
+    if s.rel_H is not None and s.rel_h is not None and traj.states:  # Theorem R′ₛ
+        summ["min_state_slack"] = slack = _relative_slack(s, traj.states)
+        if passed("dmpc.state_bounds") and passed("dmpc.switching") and slack < -INPUT_TOLERANCE:
+            contradictions.append(
+                Contradiction(family, None, "dmpc.state_bounds", f"a relative state bound is off by {-slack:.3g}")
+            )
+    if traj.states:
+        summ.update(_state_use(s, traj.states))
+    if s.abs_H is not None and traj.states:  # Theorem R′ₐ
+        absolute = next((c for c in result.certificates if c.id == "dmpc.absolute_states"), None)
+        _absolute_check(s, traj.states, summ, absolute if passed("dmpc.switching") else None, contradictions, family)
     if passed("dmpc.switching"):
         bad = next((k for k, feas in enumerate(traj.feasible) if not feas.all()), None)
         if bad is not None:

@@ -457,21 +457,45 @@ def test_the_corrected_simulation_under_random_failures_keeps_theorem_r_prime(sw
     assert max(fam["max_tracking_per_step"]) <= fam["tracking_bound"] * (1 + 1e-6) + 1e-9
 
 
-def test_state_bounds_are_not_carried_into_switching(switching) -> None:
-    """Theorems Rₛ and Rₐ use the graph's own V, which switching does not keep: with a
-    relative bound, dmpc.switching is INCONCLUSIVE and a forged PASS is refused."""
-    text = example_text("dmpc5_designed_switching").replace("u_inf = 0.3", "u_inf = 0.3\nrelative_inf = 4")
+@pytest.fixture(scope="module")
+def switching_bounded():
+    text = example_text("dmpc5_designed_switching").replace("u_inf = 0.3", "u_inf = 0.3\nrelative_inf = 4\nx_inf = 4")
     r = run_certificates(loads_scenario(text))
-    c = {x.id: x for x in r.certificates}["dmpc.switching"]
-    assert c.status is Status.INCONCLUSIVE and "state bounds" in c.reason and r.verdict is not Verdict.CERTIFIED
-    b = _bundle(r)
-    _r0, good = switching
+    return r, _bundle(r)
+
+
+def test_state_bounds_under_switching_rest_on_the_common_set(switching_bounded) -> None:
+    """Theorems R′ₛ and R′ₐ (docs/theory.md §13.5): under arbitrary switching the relative
+    bound is checked with V_c(r(0)) and ‖e_i − e_j‖² = 2 (not the graph's V and resistance),
+    the absolute one with V_c(r(0)) and no λ_lo; the default ρ is the largest meeting R′ₛ
+    (one more millionth breaks it); the switched simulations keep both bounds; a witness
+    with the graph's resistance bound is refused."""
+    from certify.crosscheck import corrected_crosscheck
+    from certify.trusted.core.spread import spread_margin, spread_rows
+    from certify.trusted.dmpc.switching import common_start
+
+    r, b = switching_bounded
+    s = r.scenario
+    by = {x.id: x for x in r.certificates}
+    assert r.verdict is Verdict.CERTIFIED, [
+        (c.id, c.status.value, c.reason) for c in r.certificates if c.status.value != "PASS"
+    ]
+    assert by["dmpc.state_bounds"].witness == {"resistance_bound": "2"} and "R′ₛ" in by["dmpc.state_bounds"].method
+    assert "R′ₐ" in by["dmpc.absolute_states"].method and by["dmpc.switching"].status is Status.PASS
+    assert s.rel_H is not None and s.rel_h is not None and s.rho is not None and s.S2 is not None
+    rows = spread_rows(s.rel_H, s.S2, common_start(s), Fraction(2))
+    assert rows is not None and spread_margin(s.rel_H, s.rel_h, rows, s.rho) is not None
+    wider = tuple(v + Fraction(1, 10**6) for v in s.rho)
+    assert spread_margin(s.rel_H, s.rel_h, rows, wider) is None  # the default ρ is the largest
+    assert all(f.ok for f in check_bundle(b))
+    x = corrected_crosscheck(r).as_json()
+    assert x["contradictions"] == []
+    for mode in ("random", "burst", "adversarial"):
+        fam = x["families"][f"{mode} switching"]
+        assert fam["min_state_slack"] >= 0 and fam["min_absolute_slack"] >= 0
     forged = copy.deepcopy(b)
-    _cert(forged, "dmpc.switching").update(
-        status="PASS", exact=True, margin=0.5, witness=_cert(good, "dmpc.switching")["witness"]
-    )
-    forged["verdict"] = "CERTIFIED"
-    assert _refused(forged, "dmpc.switching")
+    _cert(forged, "dmpc.state_bounds")["witness"] = {"resistance_bound": "1"}
+    assert _refused(forged, "dmpc.state_bounds")
 
 
 def test_a_large_family_s_enclosure_is_one_the_checker_can_prove_on_a_large_graph() -> None:

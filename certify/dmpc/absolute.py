@@ -146,7 +146,10 @@ def certify_absolute_corrected(
     if got is not None:
         case, sups, P = got
         info.update(orbit=case, mean_bound=[float(v) for v in sups])
-        rows = absolute_rows(s, sups, ref.V0, enc.lower, J_max)
+        from certify.trusted.dmpc.switching import deviation_premise, switched
+
+        V0, lam = deviation_premise(s, ref.V0, enc.lower)
+        rows = absolute_rows(s, sups, V0, lam, J_max)
         margin = absolute_margin(rows)
         if margin is not None:
             witness: dict[str, Any] = {**enc.witness(), "orbit": case}
@@ -159,8 +162,12 @@ def certify_absolute_corrected(
                 t0,
                 margin=float(margin[0]),
                 method=(
-                    f"Theorem Rₐ: the agreed trajectory A^k m₀ bounded exactly ({case} orbit), the reference's deviation "
-                    "by V(r(0)) and λ_lo, the tracking error by J̄ (or the local tube)"
+                    f"Theorem R′ₐ (docs/theory.md §13.5): the agreed trajectory A^k m₀ bounded exactly ({case} orbit) "
+                    "for every switching sequence, the reference's deviation by V_c(r(0)), the tracking error by J̄ (or "
+                    "the local tube)"
+                    if switched(s)
+                    else f"Theorem Rₐ: the agreed trajectory A^k m₀ bounded exactly ({case} orbit), the reference's "
+                    "deviation by V(r(0)) and λ_lo, the tracking error by J̄ (or the local tube)"
                 ),
                 witness=witness,
                 info=info,

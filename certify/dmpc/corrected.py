@@ -81,15 +81,16 @@ def certify_state_bounds(s: Scenario, ref: Reference, decreasing: bool) -> Certi
     """Theorem Rₛ's condition (docs/theory.md §6.6): with the local tube ρ, every
     constrained pair keeps H_r(x_i − x_j) ≤ h_r, decided exactly from V(r(0)); it rests
     on dmpc.mode_decrease (``decreasing``: S2 ≻ 0 and V(r(k)) ≤ V(r(0)))."""
-    from certify.trusted.core.spread import resistance_bound, spread_margin, spread_rows
+    from certify.trusted.core.spread import spread_margin, spread_rows
+    from certify.trusted.dmpc.switching import spread_premise, switched
 
     assert s.rel_H is not None and s.rel_h is not None and s.rho is not None and s.S2 is not None
     t0 = time.perf_counter()
     ident = "dmpc.state_bounds"
     if not decreasing:
         return issue(ident, Status.INCONCLUSIVE, t0, reason="needs dmpc.mode_decrease PASS (S2 ≻ 0 and V decreasing)")
-    R = resistance_bound(s.graph, s.relative_pairs)
-    rows = spread_rows(s.rel_H, s.S2, ref.V0, R) if R is not None else None
+    V0, R = spread_premise(s, ref.V0)
+    rows = spread_rows(s.rel_H, s.S2, V0, R) if R is not None else None
     if R is None or rows is None:
         return issue(
             ident, Status.INCONCLUSIVE, t0, reason="S2 is not positive definite: the reference's spread is not bounded by V"
@@ -98,6 +99,11 @@ def certify_state_bounds(s: Scenario, ref: Reference, decreasing: bool) -> Certi
     method = "exact: with s_r = h_r − 2|H_r|·ρ, s_r ≥ 0 and s_r² ≥ V(r(0))·R̄·H_rS2⁻¹H_rᵀ for every row, R̄ ≥ the " + (
         "effective resistance of an edge (1)" if s.relative_pairs == "edges" else "graph distance of any pair (2·ecc)"
     )
+    if switched(s):
+        method = (
+            "Theorem R′ₛ (docs/theory.md §13.5), exact: with s_r = h_r − 2|H_r|·ρ, s_r ≥ 0 and s_r² ≥ "
+            "V_c(r(0))·2·H_rS2⁻¹H_rᵀ for every row, under any switching among the members (with dmpc.switching's premises)"
+        )
     info = {"rho": [float(v) for v in s.rho], "resistance_bound": float(R)}
     if got is None:
         return issue(

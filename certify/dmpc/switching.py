@@ -20,16 +20,6 @@ def certify_switching_corrected(s: Scenario, certs: Sequence[Certificate]) -> Ce
     network.spectrum's, dmpc.initial_feasibility, and V_c(r(0)) ≤ the largest admissible β_c²."""
     t0 = time.perf_counter()
     ident = "dmpc.switching"
-    if s.rel_H is not None or s.abs_H is not None:
-        return issue(
-            ident,
-            Status.INCONCLUSIVE,
-            t0,
-            reason=(
-                "Theorem R′ does not extend the state bounds to switching: Theorems Rₛ and Rₐ bound the reference's "
-                "spread by the graph's own V = xᵀ(L⊗S2)x, which switching does not keep (docs/theory.md §13.5)"
-            ),
-        )
     by = {c.id: c for c in certs}
     need = ("dmpc.mode_decrease", "network.spectrum", "dmpc.initial_feasibility")
     missing = [i for i in need if i not in by or by[i].status is not Status.PASS]

@@ -49,7 +49,7 @@ from certify.trusted.core.limits import (
 from certify.trusted.core.network import MODES, Network, common_level_sq, read_network
 from certify.trusted.core.polytope import enumeration_size, recession_direction
 from certify.trusted.core.proofs import disagreement_cost
-from certify.trusted.core.spread import default_rho, resistance_bound, spread_rows
+from certify.trusted.core.spread import SWITCHED_PAIR_FACTOR, default_rho, resistance_bound, spread_rows
 
 __all__ = [
     "Scenario",
@@ -608,7 +608,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     if network is not None and not MODES[network.switching].members_certify:
         common = (K, u_H, u_h, network.family.largest_row_sq(graph))
     S2, beta, delta, variant, theta, dmpc_canon = _dmpc(doc, form, n, size, graph, x0, common)
-    rho = _tube_radius(doc, form, S2, theta, graph, x0, rel_H, rel_h, pairs, dmpc_canon)
+    rho = _tube_radius(doc, form, S2, theta, graph, x0, rel_H, rel_h, pairs, dmpc_canon, common is not None)
     steps, dist, seed = _simulation(doc, form)
     canonical: dict[str, Any] = {
         "name": name,
@@ -960,9 +960,11 @@ def _tube_radius(
     rel_h: tuple[Fraction, ...] | None,
     pairs: str,
     canon: dict[str, Any],
+    switched: bool = False,
 ) -> tuple[Fraction, ...] | None:
     """The corrected variant's local tube radius ρ (docs/theory.md §6.6): given, or the
-    largest common one that meets Theorem Rₛ's condition; stored in the canonical form."""
+    largest common one that meets Theorem Rₛ's condition (R′ₛ's under arbitrary switching,
+    ``switched``); stored in the canonical form."""
     if form.section is None or not form.reference:
         return None
     sec = doc.get(form.section) or {}
@@ -985,8 +987,12 @@ def _tube_radius(
             if v < 0:
                 raise ScenarioError(f"{form.section}.rho[{c}]", f"must be nonnegative, got {format_rational(v)}")
     else:
-        R = resistance_bound(graph, pairs)
-        rows = spread_rows(rel_H, S2, theta * theta * disagreement_value(graph, S2, x0), R) if R is not None else None
+        R: Fraction | None
+        if switched:  # Theorem R′ₛ (docs/theory.md §13.5): V_c(r(0)) and ‖e_i − e_j‖² = 2
+            V0, R = theta * theta * disagreement_cost(x0, S2), SWITCHED_PAIR_FACTOR
+        else:
+            V0, R = theta * theta * disagreement_value(graph, S2, x0), resistance_bound(graph, pairs)
+        rows = spread_rows(rel_H, S2, V0, R) if R is not None else None
         if rows is None:
             raise ScenarioError(
                 f"{form.section}.rho",

@@ -17,10 +17,14 @@ from fractions import Fraction
 from certify.trusted.core.exact import Matrix, solve, sqrt_upper
 from certify.trusted.core.graph import Graph
 
-__all__ = ["RHO_DIGITS", "resistance_bound", "spread_rows", "default_rho", "spread_margin"]
+__all__ = ["RHO_DIGITS", "SWITCHED_PAIR_FACTOR", "resistance_bound", "spread_rows", "default_rho", "spread_margin"]
 
 RHO_DIGITS = 6
 """The default local tube radius is rounded down to this many decimals."""
+
+SWITCHED_PAIR_FACTOR = Fraction(2)
+"""‖e_i − e_j‖², the factor in place of R̄ when V_c = rᵀ((I − 11ᵀ/M)⊗S2)r bounds the spread
+under arbitrary switching (docs/theory.md §13.5, Theorem R′ₛ)."""
 
 
 def _eccentricity(graph: Graph, start: int) -> int | None:

@@ -39,7 +39,7 @@ from certify.trusted.core.rules import (
     witness_chars_limit,
 )
 from certify.trusted.core.scenario import Scenario
-from certify.trusted.core.spread import resistance_bound, spread_margin, spread_rows
+from certify.trusted.core.spread import spread_margin, spread_rows
 from certify.trusted.dmpc.absolute import MAX_CROSSING_STEPS, absolute_margin, absolute_rows, mean_start, refutes
 from certify.trusted.dmpc.corrected import Reference, corrected_plan, correction_map, farkas_gap, plan_check, reference
 from certify.trusted.dmpc.model import (
@@ -59,7 +59,7 @@ from certify.trusted.dmpc.model import (
     plan,
     tightening_margins,
 )
-from certify.trusted.dmpc.switching import common_level, common_start
+from certify.trusted.dmpc.switching import common_level, common_start, deviation_premise, spread_premise, switched
 
 __all__ = ["THESIS_RULES", "CORRECTED_RULES", "MAX_REFUTATION_DIM"]
 
@@ -362,8 +362,8 @@ def _v_reference(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 def _state_margin(s: Scenario, ctx: Context) -> tuple[Fraction, int] | None:
     assert s.rel_H is not None and s.rel_h is not None and s.rho is not None and s.S2 is not None
-    R = resistance_bound(s.graph, s.relative_pairs)
-    rows = spread_rows(s.rel_H, s.S2, _reference(s, ctx).V0, R) if R is not None else None
+    V0, R = spread_premise(s, _reference(s, ctx).V0)
+    rows = spread_rows(s.rel_H, s.S2, V0, R) if R is not None else None
     return None if rows is None else spread_margin(s.rel_H, s.rel_h, rows, s.rho)
 
 
@@ -374,11 +374,13 @@ def _decide_state_bounds(s: Scenario, ctx: Context) -> str:
 
 def _v_state_bounds(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     ctx.passed("dmpc.mode_decrease")  # S2 ≻ 0 and V(r(k)) ≤ V(r(0))
-    R = resistance_bound(s.graph, s.relative_pairs)
+    _V0, R = spread_premise(s, Fraction(0))
     require(R is not None and c["witness"] == {"resistance_bound": format_rational(R)}, "the resistance bound differs")
     got = _state_margin(s, ctx)
     require(got is not None, "a relative state bound is not met by the reference's spread and the local tubes")
     assert got is not None
+    if switched(s):
+        return Verified("Theorem R′ₛ: s_r ≥ 0 and s_r² ≥ V_c(r(0))·2·H_rS2⁻¹H_rᵀ for every row, exactly", got[0])
     return Verified("Theorem Rₛ: s_r ≥ 0 and s_r² ≥ V(r(0))·R̄·H_rS2⁻¹H_rᵀ for every row, exactly", got[0])
 
 
@@ -465,7 +467,8 @@ def _v_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     m0 = mean_start(s)
     sups = [orbit_sup(s.A, m0, a, case, P) for a in s.abs_H]
     require(all(v is not None for v in sups), f"the {case} bound of the agreed trajectory does not apply")
-    rows = absolute_rows(s, [v for v in sups if v is not None], _reference(s, ctx).V0, lo, _j_max(ctx))
+    V0, lam = deviation_premise(s, _reference(s, ctx).V0, lo)
+    rows = absolute_rows(s, [v for v in sups if v is not None], V0, lam, _j_max(ctx))
     got = absolute_margin(rows)
     require(got is not None, "a row's mean, deviation and tracking bounds exceed its limit")
     assert got is not None
@@ -486,7 +489,6 @@ def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 def _v_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    require(s.rel_H is None and s.abs_H is None, "Theorem R′ does not carry state bounds (their spread bounds use L)")
     wm = ctx.passed("dmpc.mode_decrease")  # S2 ≻ 0 and F(λ) ≺ 0 on the gain's interval
     wn = ctx.passed("network.spectrum")  # every member's nonzero spectrum inside [λ_lo, λ_hi]
     ctx.passed("dmpc.initial_feasibility")

@@ -9,11 +9,32 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from certify.trusted.core.network import common_level_sq
+from certify.trusted.core.network import MODES, common_level_sq
 from certify.trusted.core.proofs import disagreement_cost
 from certify.trusted.core.scenario import Scenario
+from certify.trusted.core.spread import SWITCHED_PAIR_FACTOR, resistance_bound
 
-__all__ = ["common_level", "common_start"]
+__all__ = ["common_level", "common_start", "switched", "spread_premise", "deviation_premise"]
+
+
+def switched(s: Scenario) -> bool:
+    """Whether a run may meet several members (``switching = "arbitrary"``): then the state
+    bounds rest on V_c (Theorems R′ₛ and R′ₐ), not on the graph's own V."""
+    return s.network is not None and not MODES[s.network.switching].members_certify
+
+
+def spread_premise(s: Scenario, V0: Fraction) -> tuple[Fraction, Fraction | None]:
+    """(V0, R̄) of the relative bounds' condition: V(r(0)) and the resistance bound of the
+    graph (Theorem Rₛ), or under switching V_c(r(0)) and ‖e_i − e_j‖² = 2 (Theorem R′ₛ)."""
+    if switched(s):
+        return common_start(s), SWITCHED_PAIR_FACTOR
+    return V0, resistance_bound(s.graph, s.relative_pairs)
+
+
+def deviation_premise(s: Scenario, V0: Fraction, lam_lo: Fraction) -> tuple[Fraction, Fraction]:
+    """(V0, λ) of the absolute bounds' deviation term V0·(1 − 1/M)·aS2⁻¹aᵀ/λ: V(r(0)) and the
+    proved λ_lo (Theorem Rₐ), or under switching V_c(r(0)) and 1 (Theorem R′ₐ)."""
+    return (common_start(s), Fraction(1)) if switched(s) else (V0, lam_lo)
 
 
 def common_level(s: Scenario) -> Fraction | None:
