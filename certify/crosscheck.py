@@ -337,8 +337,14 @@ def dmpc_crosscheck(
         say(f"starting Dask ({dask}, {workers} workers)")
         engine = DaskEngine(dask, data, workers=workers)
     say(f"simulating Algorithm 2 ({s.steps} steps, {s.agents} agents)" + (f" on Dask ({dask})" if dask else ""))
+    switched: dict[str, Any] = {}
     try:
         traj = simulate_dmpc(data, x0, steps=s.steps, engine=engine, control=_control(say, stop, "Algorithm 2"))
+        if s.network is not None and passed("network.connected"):
+            for mode in ("random", "burst"):
+                if stop is not None and stop():
+                    break
+                switched[f"{mode} switching"] = _thesis_switching(result, data, x0, mode, say, stop, engine)
     finally:
         if engine is not None:
             engine.close()
@@ -385,12 +391,7 @@ def dmpc_crosscheck(
                     f"the refuted P_{i + 1} at k = 1 was solved by the simulator",
                 )
             )
-    families = {"undisturbed": summ}
-    if s.network is not None and passed("network.connected"):
-        for mode in ("random", "burst"):
-            if stop is not None and stop():
-                break
-            families[f"{mode} switching"] = _thesis_switching(result, data, x0, mode, say, stop)
+    families = {"undisturbed": summ, **switched}
     linear = _linear_crosscheck(s, data, x0, passed, contradictions)
     return Crosscheck(
         ran=True,
@@ -403,7 +404,9 @@ def dmpc_crosscheck(
     )
 
 
-def _thesis_switching(result: RunResult, data: Any, x0: np.ndarray, mode: str, say: Any, stop: Any) -> dict[str, Any]:
+def _thesis_switching(
+    result: RunResult, data: Any, x0: np.ndarray, mode: str, say: Any, stop: Any, engine: Any = None
+) -> dict[str, Any]:
     """Algorithm 2 under a failure schedule of the family (:class:`MemberSchedule`): each
     step's plans travel over the links of that step's member, each agent solving the
     problem of its degree there.  Information: the thesis' variant is simulated only under
@@ -422,7 +425,12 @@ def _thesis_switching(result: RunResult, data: Any, x0: np.ndarray, mode: str, s
     name = f"{mode} switching"
     say(f"simulating Algorithm 2, {name} of the network ({s.steps} steps)")
     traj = simulate_dmpc(
-        data, x0, steps=s.steps, control=_control(say, stop, f"Algorithm 2, {name}"), neighbours_at=neighbours_at
+        data,
+        x0,
+        steps=s.steps,
+        engine=engine,
+        control=_control(say, stop, f"Algorithm 2, {name}"),
+        neighbours_at=neighbours_at,
     )
     summ = traj.summary()
     tail = summ["disagreement"][int(0.8 * len(summ["disagreement"])) :] if summ.get("disagreement") else []

@@ -577,17 +577,20 @@ def make_agents(data: DmpcData, x0: np.ndarray) -> list[Agent]:
 def _rewire(data: DmpcData, agents: list[Agent], nbrs: Sequence[Sequence[int]]) -> None:
     """Give each agent the neighbours ``nbrs`` (a member of a failure schedule) and the
     local problems of its degree there (compiled once per (degree, Δ), cached)."""
-    cache = _PROBLEMS.setdefault(id(data), {})
     for a in agents:
-        nb = tuple(nbrs[a.index])
-        if nb == a.neighbours:
-            continue
-        a.neighbours = nb
-        dlt = float(data.delta[a.index])
-        for key in ((len(nb), dlt, True), (len(nb), dlt, False)):
-            if key not in cache:
-                cache[key] = DirectProblem(data, key[0], key[1], full=key[2])
-        a.problem, a.relaxed = cache[(len(nb), dlt, True)], cache[(len(nb), dlt, False)]
+        _rewire_one(data, a, tuple(nbrs[a.index]))
+
+
+def _rewire_one(data: DmpcData, a: Agent, nb: tuple[int, ...]) -> None:
+    if nb == a.neighbours:
+        return
+    cache = _PROBLEMS.setdefault(id(data), {})
+    a.neighbours = nb
+    dlt = float(data.delta[a.index])
+    for key in ((len(nb), dlt, True), (len(nb), dlt, False)):
+        if key not in cache:
+            cache[key] = DirectProblem(data, key[0], key[1], full=key[2])
+    a.problem, a.relaxed = cache[(len(nb), dlt, True)], cache[(len(nb), dlt, False)]
 
 
 def _broadcast(agents: list[Agent], keep_log: bool, log: list[dict[int, dict[int, np.ndarray]]]) -> int:
@@ -629,10 +632,9 @@ def simulate_dmpc(
     other); :class:`DaskEngine` runs them as task batches on a Dask cluster.  The
     messages and the states stay here: only the step's inputs travel.
     ``neighbours_at(k)``: the neighbour lists of the network at step k (a failure
-    schedule, in this process only): the plans broadcast before step k travel over its
-    links, and each agent's local problem is the one of its degree then."""
-    if neighbours_at is not None and engine is not None:
-        raise ValueError("a failure schedule runs in this process (the Dask engine holds the scenario's graph)")
+    schedule; the Dask engine ships each step's lists with the batch): the plans broadcast
+    before step k travel over its links, and each agent's local problem is the one of its
+    degree then."""
     M, n, N = data.agents, data.n, data.horizon
     X0 = np.asarray(x0, dtype=float).reshape(M, n)
     agents = make_agents(data, X0)
@@ -725,7 +727,14 @@ _WORKER_AGENTS: dict[tuple[int, int], Agent] = {}
 
 
 def _solve_batch(
-    data: DmpcData, k: int, indices: np.ndarray, X: np.ndarray, senders: np.ndarray, plans: np.ndarray
+    data: DmpcData,
+    k: int,
+    indices: np.ndarray,
+    X: np.ndarray,
+    senders: np.ndarray,
+    plans: np.ndarray,
+    flat: np.ndarray | None = None,
+    ptr: np.ndarray | None = None,
 ) -> tuple[Any, ...]:
     """On a worker: the local problems of a batch of agents at step k.
 
@@ -750,6 +759,8 @@ def _solve_batch(
                 _WORKER_AGENTS.clear()
             a = make_agents_subset(data, [i])[0]
             _WORKER_AGENTS[key] = a
+        if flat is not None and ptr is not None:  # this step's neighbours (a failure schedule)
+            _rewire_one(data, a, tuple(int(j) for j in flat[ptr[b] : ptr[b + 1]]))
         a.x = X[b]
         a.inbox = {j: plans[row[j]] for j in (*a.neighbours, i)}
         sol, used, _s_hat, mine = a.solve(k, data.A)
@@ -777,14 +788,18 @@ def make_agents_subset(data: DmpcData, indices: list[int]) -> list[Agent]:
 _PROBLEMS: dict[int, dict[tuple[int, float, bool], DirectProblem]] = {}
 
 
-def pack_batch(agents: list[Agent], chunk: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def pack_batch(agents: list[Agent], chunk: np.ndarray) -> tuple[np.ndarray, ...]:
     """A batch for :func:`_solve_batch`: the agents, their states, the senders whose plans
     their inboxes hold, and those plans, each once (a sender's message sits in every
-    receiver's inbox and in its own: the same array)."""
+    receiver's inbox and in its own: the same array); and the agents' current neighbours
+    (flat, with offsets), which a failure schedule changes from step to step."""
     senders = np.unique(np.concatenate([np.array([*agents[i].neighbours, i]) for i in chunk.tolist()]))
     plans = np.stack([agents[j].inbox[j] for j in senders.tolist()])
     X = np.array([agents[i].x for i in chunk.tolist()])
-    return chunk, X, senders, plans
+    lists = [agents[i].neighbours for i in chunk.tolist()]
+    flat = np.fromiter((j for nb in lists for j in nb), dtype=np.int64, count=sum(len(nb) for nb in lists))
+    ptr = np.cumsum([0, *(len(nb) for nb in lists)]).astype(np.int64)
+    return chunk, X, senders, plans, flat, ptr
 
 
 def unpack_results(parts: list[tuple[Any, ...]]) -> list[Any]:

@@ -727,7 +727,8 @@ def test_algorithm_2_under_a_schedule_sends_each_steps_plans_over_its_links() ->
     """The thesis' Algorithm 2 with a failure schedule: the schedule that always names the
     scenario's graph reproduces the plain run exactly; a schedule alternating the cycle
     and the cycle without link 1–2 sends 2·|E| messages over the member's links at each
-    step, and the plans differ from the plain run's (the thesis' variant is simulated only)."""
+    step, and the plans differ from the plain run's; on a Dask cluster, bit for bit the same
+    (the thesis' variant is simulated only)."""
     from protocols.dmpc import DmpcData, simulate_dmpc
 
     s = loads_scenario(example_text("dmpc5"))
@@ -742,6 +743,15 @@ def test_algorithm_2_under_a_schedule_sends_each_steps_plans_over_its_links() ->
     got = simulate_dmpc(data, x0, steps=6, neighbours_at=lambda k: members[k])
     assert [st.messages for st in got.steps] == [2 * (len(s.graph.edges) - (k + 1) % 2) for k in range(6)]
     assert not np.array_equal(got.states[-1], plain.states[-1])  # the missing link changed the plans
+    from protocols.dmpc import DaskEngine
+
+    engine = DaskEngine("local", data, workers=2, processes=False)  # each step's links shipped with its batches
+    try:
+        dist = simulate_dmpc(data, x0, steps=6, engine=engine, neighbours_at=lambda k: members[k])
+    finally:
+        engine.close()
+    for a, b in zip(got.states, dist.states, strict=True):
+        assert np.array_equal(a, b)
 
 
 def test_the_static_members_on_spawned_processes_give_the_serial_witness(static_cycle, monkeypatch: Any) -> None:

@@ -249,6 +249,24 @@ def _long_number(certs: list[dict[str, Any]], limit: int) -> tuple[str, int] | N
     return None
 
 
+PARALLEL_MEMBERS = 4
+"""Members re-checked on spawned processes from this many on (each worker starts a fresh
+interpreter that imports the checker only)."""
+
+
+def _recheck_job(job: tuple[dict[str, Any], list[Any], str]) -> list[Finding]:
+    return _recheck(*job)
+
+
+def _recheck_all(jobs: list[tuple[dict[str, Any], list[Any], str]]) -> list[list[Finding]]:
+    """:func:`_recheck` over every member, in order; on spawned processes from
+    PARALLEL_MEMBERS members on (the same findings: each member is checked on its own)."""
+    from certify.trusted.core.pool import default_workers, map_spawned
+
+    w = default_workers() if len(jobs) >= PARALLEL_MEMBERS else 1
+    return map_spawned(_recheck_job, jobs, workers=w, what="members re-checked")
+
+
 def _recheck(scenario: dict[str, Any], certificates: list[Any], verdict: str) -> list[Finding]:
     """The findings of another scenario's certificates (a family's member), checked as a
     bundle of their own: the scenario is the caller's, rebuilt, never read from a file."""
@@ -338,7 +356,7 @@ def check_bundle(bundle: Any) -> list[Finding]:
     # witness is evidence by being there
     read: dict[str, set[str]] = {c["id"]: set() for c in certs}
     logged = [{**c, "witness": _ReadLog(c["witness"], read[c["id"]])} for c in certs]
-    ctx = Context(s, {c["id"]: c for c in logged}, recheck=_recheck)
+    ctx = Context(s, {c["id"]: c for c in logged}, recheck=_recheck, recheck_all=_recheck_all)
     first = len(out)
     for entry, cert in zip(entries, logged, strict=True):
         if cert["required"] != entry.required:

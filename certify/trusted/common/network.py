@@ -110,9 +110,12 @@ def _decide_scheme(s: Scenario, ctx: Context) -> str | None:
     return None
 
 
-def _member_findings(s: Scenario, entry: Any, ctx: Context, want: str) -> tuple[tuple[int, ...], str]:
-    """Re-check one member's stored certificates as a bundle of the member's scenario,
-    which is rebuilt here from the base scenario and the verified gain (never read)."""
+def _member_job(
+    s: Scenario, entry: Any, ctx: Context, want: str
+) -> tuple[tuple[int, ...], str, tuple[dict[str, Any], list[Any], str]]:
+    """One member's label, name and re-check job: its certificates as a bundle of the
+    member's scenario, which is rebuilt here from the base scenario and the verified gain
+    (never read)."""
     from certify.trusted.core.scenario import scenario_from_dict
 
     require(isinstance(entry, dict) and set(entry) == {"member", "verdict", "certificates"}, "a member entry is malformed")
@@ -127,11 +130,21 @@ def _member_findings(s: Scenario, entry: Any, ctx: Context, want: str) -> tuple[
     certs = entry["certificates"]
     require(isinstance(certs, list), "a member's certificates are not a list")
     require(entry["verdict"] == want, f"the member {name} is not {want}")
+    return label, name, (member.canonical, certs, entry["verdict"])
+
+
+def _recheck(ctx: Context, jobs: list[tuple[dict[str, Any], list[Any], str]]) -> list[list[Any]]:
+    if ctx.recheck_all is not None:
+        return ctx.recheck_all(jobs)
     require(ctx.recheck is not None, "no checker to re-check a member with")
     assert ctx.recheck is not None
-    bad = [f for f in ctx.recheck(member.canonical, certs, entry["verdict"]) if not f.ok]
-    require(not bad, f"the member {name}: {bad[0].subject}: {bad[0].detail}" if bad else "")
-    return label, f"the member {name} re-checked: {want}"
+    return [ctx.recheck(*job) for job in jobs]
+
+
+def _judge(name: str, findings: list[Any]) -> None:
+    bad = [f for f in findings if not f.ok]
+    if bad:
+        raise Refused(f"the member {name}: {bad[0].subject}: {bad[0].detail}")
 
 
 def _v_scheme(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
@@ -146,9 +159,13 @@ def _v_scheme(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     required = [i for i, c in ctx.certificates.items() if c["required"] and i != "network.scheme"]
     open_ = [i for i in required if ctx.status(i) != "PASS"]
     require(not open_, f"the scenario's own graph is not certified ({', '.join(open_[:3])})")
+    jobs = []
     for entry, label in zip(entries, want, strict=True):
-        got, _ = _member_findings(s, entry, ctx, "CERTIFIED")
+        got, name, job = _member_job(s, entry, ctx, "CERTIFIED")
         require(got == label, "the members are not in the family's order")
+        jobs.append((name, job))
+    for (name, _job), findings in zip(jobs, _recheck(ctx, [j for _n, j in jobs]), strict=True):
+        _judge(name, findings)
     return Verified(f"every one of the {len(labels)} members certified (each re-checked in full here)")
 
 
@@ -156,9 +173,10 @@ def _f_scheme(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     entries = c["witness"].get("members")
     require(isinstance(entries, list) and len(entries) == 1, "a refutation holds one member")
     assert isinstance(entries, list)
-    label, detail = _member_findings(s, entries[0], ctx, "NOT CERTIFIED")
+    label, name, job = _member_job(s, entries[0], ctx, "NOT CERTIFIED")
     require(label != next(iter(_net(s).family.labels(s.graph))), "the refuting member is the scenario's own graph")
-    return Verified(detail)
+    _judge(name, _recheck(ctx, [job])[0])
+    return Verified(f"the member {name} re-checked: NOT CERTIFIED")
 
 
 NETWORK_RULES: dict[str, Rule] = {

@@ -113,6 +113,9 @@ class Context:
     recheck: Callable[[dict[str, Any], list[Any], str], list[Any]] | None = None
     """The checker applied to another scenario's certificates (canonical scenario,
     certificates, verdict) → its findings: a family's members are re-checked with it."""
+    recheck_all: Callable[[list[tuple[dict[str, Any], list[Any], str]]], list[list[Any]]] | None = None
+    """``recheck`` over many members at once (on spawned processes when they are many),
+    the findings in order."""
 
     def passed(self, ident: str) -> dict[str, Any]:
         """The witness of ``ident``, which must have been verified as PASS."""
