@@ -164,6 +164,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 + (f"  max ‖x−r‖² {max(fam['max_tracking_per_step']):.3g}" if "max_tracking_per_step" in fam else "")
                 + (f"  messages/step {fam['messages_per_step']}" if "messages_per_step" in fam else "")
                 + (f"  STOPPED at step {fam['stopped_at']} of {fam['requested_steps']}" if "stopped_at" in fam else "")
+                + (f"  members met {fam['members_met']}" if "members_met" in fam else "")
+                + ("  (information: no certificate claims this run)" if "information" in fam else "")
             )
     print(f"\nverdict: {result.verdict.value}   ({time.perf_counter() - start:.2f} s)")
     print(f"bundle:  {path}")

@@ -36,6 +36,7 @@ NEW_SINCE_THE_REDESIGN = {
     "platoon6_spacing_continuous",
     "quadrotors_altitude",
     "unicycles_lateral",
+    "oscillators_topologies",
     "dmpc5_designed_switching",
 }
 """Examples of a feature added after 786a25c (relative state bounds, docs/theory.md §5.6):

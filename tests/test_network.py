@@ -766,3 +766,18 @@ def test_the_static_members_on_spawned_processes_give_the_serial_witness(static_
     r = run_certificates(loads_scenario(_text("cycle", 4, "failures = 1")), progress=said.append)
     assert any("on 2 processes" in m for m in said)
     assert {x.id: x for x in r.certificates}["network.scheme"].witness == _cert(b, "network.scheme")["witness"]
+
+
+def test_the_topologies_example_and_its_report() -> None:
+    """examples/oscillators_topologies.toml: CERTIFIED member by member (the cycle, a star
+    and a path), and the report names the family, each member's verdict and the switched
+    simulations of Algorithm 1 as information."""
+    from certify.api import Scenario, certify
+    from reports.html import render_report
+
+    b = json.loads(certify(Scenario.from_toml(example_text("oscillators_topologies"))).to_json())
+    assert b["verdict"] == "CERTIFIED" and all(f.ok for f in check_bundle(b))
+    assert [m["member"] for m in _cert(b, "network.scheme")["witness"]["members"]] == [1, 2]
+    page = render_report(b)
+    assert "one of the 2 listed topologies" in page and "topologies[0]: CERTIFIED; topologies[1]: CERTIFIED" in page
+    assert page.count("(information: ") == 3
