@@ -781,3 +781,17 @@ def test_the_topologies_example_and_its_report() -> None:
     page = render_report(b)
     assert "one of the 2 listed topologies" in page and "topologies[0]: CERTIFIED; topologies[1]: CERTIFIED" in page
     assert page.count("(information: ") == 3
+
+
+def test_a_hostile_list_of_generated_topologies_is_refused_before_anything_is_generated() -> None:
+    """Two thousand lines of text can ask for 1999 random graphs of 10⁵ agents: refused by
+    name, before one edge is generated, whether the sizes differ from the scenario's or the
+    total is beyond the limit."""
+    big = ", ".join('{family = "random_regular", agents = 100000, degree = 3}' for _ in range(1999))
+    with pytest.raises(ScenarioError) as err:
+        loads_scenario(_text("cycle", 4, f"topologies = [{big}]"))
+    assert err.value.field == "network.topologies[0].agents" and "has 100000 agents" in str(err.value)
+    same = ", ".join('{family = "random_regular", agents = 1000, degree = 3}' for _ in range(1999))
+    with pytest.raises(ScenarioError) as err:
+        loads_scenario(_text("cycle", 1000, f"topologies = [{same}]"))
+    assert err.value.field == "network.topologies" and "agents accepted in all" in str(err.value)

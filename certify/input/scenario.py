@@ -45,7 +45,7 @@ from certify.trusted.core.limits import (
     MAX_EDGES,
     MAX_SCENARIO_BYTES,
 )
-from certify.trusted.core.network import MAX_TOPOLOGIES
+from certify.trusted.core.network import MAX_TOPOLOGIES, MAX_TOPOLOGY_WORK
 from certify.trusted.core.scenario import (
     DISTURBANCE_FAMILIES,
     FloatText,
@@ -237,14 +237,21 @@ def expand_graph(graph: Mapping[str, Any]) -> dict[str, Any]:
     return {"agents": size, "edges": [[i + 1, j + 1] for i, j in edges], "generated_from": prov}
 
 
-def _expand_topologies(entries: list[Any]) -> list[Any]:
+def _expand_topologies(entries: list[Any], agents: Any) -> list[Any]:
     """``[network] topologies`` with each ``family`` entry expanded as ``[graph]``'s is
-    (errors name the entry: network.topologies[i].…)."""
-    if len(entries) > MAX_TOPOLOGIES:  # refused by name by the reader, before any generation
-        return entries
+    (errors name the entry: network.topologies[i].…).  Nothing is generated for a list the
+    reader refuses by its size, or for a family of another size than the scenario's
+    ``agents`` (when known), which is refused here, before its edges exist."""
+    known = isinstance(agents, int) and not isinstance(agents, bool)
+    if len(entries) > MAX_TOPOLOGIES or (known and len(entries) * agents > MAX_TOPOLOGY_WORK):
+        return entries  # refused by name by the reader, before any generation
     out = []
     for i, entry in enumerate(entries):
         try:
+            if known and isinstance(entry, Mapping) and "family" in entry:
+                size = _family_size(entry)[0]
+                if size != agents:
+                    raise ScenarioError("graph.agents", f"has {size} agents; the scenario's graph has {agents}")
             got = expand_graph(entry)
         except ScenarioError as exc:
             raise ScenarioError(f"network.topologies[{i}]" + exc.field.removeprefix("graph"), exc.message) from None
@@ -379,7 +386,12 @@ def read_scenario(doc: Mapping[str, Any]) -> Scenario | Draft:
         doc = {**doc, "graph": expand_graph(graph)}
     net = doc.get("network") if isinstance(doc, Mapping) else None
     if isinstance(net, Mapping) and isinstance(net.get("topologies"), list):
-        doc = {**doc, "network": {**net, "topologies": _expand_topologies(net["topologies"])}}
+        g = doc.get("graph")
+        agents = g.get("agents") if isinstance(g, Mapping) else None
+        if agents is None:  # a Laplacian or an edge list without agents: x0's rows
+            x0 = (doc.get("initial") or {}).get("x0") if isinstance(doc.get("initial"), Mapping) else None
+            agents = len(x0) if isinstance(x0, list) else None
+        doc = {**doc, "network": {**net, "topologies": _expand_topologies(net["topologies"], agents)}}
     if needs_design(doc):
         return Draft(dict(doc), check_workload(_placeholder(doc)))
     return check_workload(validate_document(doc))

@@ -29,6 +29,7 @@ __all__ = [
     "Failures",
     "Topologies",
     "MAX_TOPOLOGIES",
+    "MAX_TOPOLOGY_WORK",
     "MODES",
     "SWITCHING",
     "Switching",
@@ -91,6 +92,10 @@ _KEYS = ("failures", "switching", "topologies")
 
 MAX_TOPOLOGIES = MAX_MEMBER_PROOFS - 1
 """Most graphs a ``topologies`` list may give (each member's λ2 is proved on its own)."""
+
+MAX_TOPOLOGY_WORK = 10**6
+"""Most agents over the graphs a ``topologies`` list gives (listed graphs × agents): each is
+generated, stored and proved on its own (1000 graphs of 1000 agents take about a minute)."""
 
 Label = tuple[int, ...]
 """A member's name within its family (see the module docstring)."""
@@ -377,6 +382,10 @@ def _read_topologies(raw: Any, g: Graph, read_graph: Any) -> tuple[Graph, ...]:
         raise ScenarioError(where, "expected a non-empty list of graphs ({edges = [[i, j], ...]} or {family = ...})")
     if len(raw) > MAX_TOPOLOGIES:
         raise ScenarioError(where, f"lists {len(raw)} graphs; at most {MAX_TOPOLOGIES} are accepted")
+    if len(raw) * g.agents > MAX_TOPOLOGY_WORK:
+        raise ScenarioError(
+            where, f"{len(raw)} graphs of {g.agents} agents are more than the {MAX_TOPOLOGY_WORK} agents accepted in all"
+        )
     seen: dict[Any, str] = {(g.edges, g.weights): "[graph]"}
     out = []
     for i, entry in enumerate(raw):
