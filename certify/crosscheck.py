@@ -441,6 +441,11 @@ def _thesis_switching(
         input_violation=bool(summ.get("min_input_slack", 0.0) < -INPUT_TOLERANCE),
         schedule=schedule.names()[: len(traj.steps)],
         members_met=len(set(schedule.labels[: len(traj.steps)])),
+        worst_member=(  # the member of the step with the largest input
+            fam.describe(s.graph, schedule.labels[int(np.argmax(summ["max_abs_u_per_step"]))])
+            if summ.get("max_abs_u_per_step")
+            else None
+        ),
         information="the thesis' variant under switching is simulated only: no certificate claims it",
     )
     return summ
@@ -608,6 +613,10 @@ def _switched_corrected(
     summ["input_violation"] = bool(summ["min_input_slack"] < -INPUT_TOLERANCE)
     summ["schedule"] = schedule.names()
     summ["members_met"] = len(set(schedule.labels))
+    per = summ.get("max_tracking_per_step") or []
+    if per and schedule.labels:  # the member of the step with the largest tracking error
+        k = min(int(np.argmax(per)), len(schedule.labels) - 1)
+        summ["worst_member"] = fam.describe(s.graph, schedule.labels[k])
     conv = next((c for c in result.certificates if c.id == "dmpc.convergence"), None)
     ok = conv is not None and conv.status is Status.PASS
     summ["tracking_bound"] = max(float(Fraction(v)) for v in conv.witness["J"]) if ok and conv is not None else None

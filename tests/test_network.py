@@ -721,6 +721,7 @@ def test_the_corrected_scheme_under_an_adversarial_schedule_keeps_theorem_r_prim
     assert x["contradictions"] == [] and fam["infeasible_steps"] == [] and not fam["input_violation"]
     assert len(fam["schedule"]) == r.scenario.steps and fam["schedule"] != x["families"]["random switching"]["schedule"]
     assert fam["members_met"] >= 1 and max(fam["max_tracking_per_step"]) <= fam["tracking_bound"] * (1 + 1e-6) + 1e-9
+    assert isinstance(fam["worst_member"], str)
 
 
 def test_algorithm_2_under_a_schedule_sends_each_steps_plans_over_its_links() -> None:
