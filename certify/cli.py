@@ -166,6 +166,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 + (f"  STOPPED at step {fam['stopped_at']} of {fam['requested_steps']}" if "stopped_at" in fam else "")
                 + (f"  members met {fam['members_met']}" if "members_met" in fam else "")
                 + ("  (information: no certificate claims this run)" if "information" in fam else "")
+                + (f"  (claimed by {fam['claimed_by']})" if "claimed_by" in fam else "")
             )
     print(f"\nverdict: {result.verdict.value}   ({time.perf_counter() - start:.2f} s)")
     print(f"bundle:  {path}")

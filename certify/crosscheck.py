@@ -178,7 +178,8 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
                     )
                     break
     if s.network is not None and not (stop is not None and stop()):
-        for name, got in _tube_switching(result, d, x0, mpc, verts, say, stop).items():
+        claimed = "tube.switching" in byid and byid["tube.switching"].status is Status.PASS
+        for name, got in _tube_switching(result, d, x0, mpc, verts, say, stop, claimed, contradictions).items():
             if "skipped" in got:
                 not_run[name] = got["skipped"]
             else:
@@ -198,13 +199,24 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
     )
 
 
-def _tube_switching(result: RunResult, d: Any, x0: np.ndarray, mpc: Any, verts: Any, say: Any, stop: Any) -> dict[str, Any]:
+def _tube_switching(
+    result: RunResult,
+    d: Any,
+    x0: np.ndarray,
+    mpc: Any,
+    verts: Any,
+    say: Any,
+    stop: Any,
+    claimed: bool = False,
+    contradictions: list[Contradiction] | None = None,
+) -> dict[str, Any]:
     """Algorithm 1 planning with the scenario's graph while the feedback and the plant run
     on the member of a failure schedule (:data:`SCHEDULES`; adversarial: at each step the
     member whose feedback uses the most of an input bound, while the family has at most 200
-    members), random disturbances.  Information: no certificate claims Algorithm 1 under
-    switching (network.scheme is INCONCLUSIVE for it, and a static member is certified
-    with its own sets from k = 0), so what it meets is recorded, never an alarm."""
+    members), random disturbances.  While tube.switching is PASS (``claimed``: Theorem T′)
+    an infeasible Problem 2 or an input outside U is a contradiction; otherwise no
+    certificate claims the run (a static member is certified with its own sets from k = 0)
+    and what it meets is recorded as information."""
     import scipy.sparse as sp
 
     from protocols import make_family, simulate
@@ -265,11 +277,22 @@ def _tube_switching(result: RunResult, d: Any, x0: np.ndarray, mpc: Any, verts: 
             schedule=[fam.name(s.graph, lab) for lab in met],
             members_met=len(set(met)),
             worst_member=fam.describe(s.graph, met[worst]) if worst is not None else None,
-            information=(
+        )
+        if claimed and contradictions is not None:
+            summ["claimed_by"] = "tube.switching (Theorem T′)"
+            scale = float(np.abs(d.g).max())
+            for k, st in enumerate(traj.steps):
+                if not st.feasible or st.input_slack < -INPUT_TOLERANCE * scale:
+                    what = (
+                        f"Problem 2 reported {st.status}" if not st.feasible else f"an input left U by {-st.input_slack:.3g}"
+                    )
+                    contradictions.append(Contradiction(name, k, "tube.switching", f"{what} at step {k}"))
+                    break
+        else:
+            summ["information"] = (
                 "Algorithm 1 plans with the scenario's graph; the links of each step's member carry the feedback. "
                 "No certificate claims this run: what it meets is recorded, not an alarm"
-            ),
-        )
+            )
         out[name] = summ
     return out
 

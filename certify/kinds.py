@@ -104,6 +104,12 @@ def _corrected_sim(result: RunResult, **kw: Any) -> Crosscheck:
     return corrected_crosscheck(result, **kw)
 
 
+def _tube_switching(s: Scenario, certs: Sequence[Certificate]) -> list[Certificate]:
+    from certify.tube.switching import certify_switching_tube
+
+    return [certify_switching_tube(s, certs)]
+
+
 def _corrected_switching(s: Scenario, certs: Sequence[Certificate]) -> list[Certificate]:
     from certify.dmpc.switching import certify_switching_corrected
 
@@ -124,6 +130,7 @@ SCHEMES: dict[str, Scheme] = {
             dask=False,
             disagreement=_STATE_GAP,
             docs="docs/certificates.md",
+            switching=_tube_switching,
         ),
         Scheme(
             key="dmpc-thesis",

@@ -160,8 +160,9 @@ def test_a_cycle_survives_one_failure_with_a_common_lyapunov_function(cycle) -> 
     lo = Fraction(c["network.spectrum"].witness["lambda_lo"])
     assert lo < Fraction(2) * (1 - Fraction(math.cos(math.pi / 6)))  # the weakest member is a path of 6
     assert Fraction(c["gain.riccati"].witness["lambda_lo"]) <= lo  # the gain is proved on the family's interval
-    # every certificate of the base graph PASS: the family's line alone keeps the verdict open
-    assert [x.id for x in r.certificates if x.status is not Status.PASS] == ["network.scheme"]
+    # every certificate of the base graph PASS: the family's line alone (Theorem T′, whose
+    # premises fail for this polytopic X_f) keeps the verdict open
+    assert [x.id for x in r.certificates if x.status is not Status.PASS] == ["tube.switching"]
     assert r.verdict is Verdict.INCONCLUSIVE
     assert all(f.ok for f in check_bundle(b))
 
@@ -213,9 +214,9 @@ def test_tampering_with_the_network_witnesses_is_caught(cycle, ident: str, edit:
 def test_a_forged_pass_of_the_family_is_refused(cycle) -> None:
     _r, b = cycle
     forged = copy.deepcopy(b)
-    _cert(forged, "network.scheme").update(status="PASS", exact=True, witness={})
+    _cert(forged, "tube.switching").update(status="PASS", exact=True, witness={})
     forged["verdict"] = "CERTIFIED"
-    assert _refused(forged, "network.scheme")
+    assert _refused(forged, "tube.switching")
 
 
 def test_a_path_with_one_failure_is_not_certified_and_the_cut_is_the_witness() -> None:
@@ -316,7 +317,10 @@ def test_a_member_that_fails_refutes_the_family_and_the_refutation_rechecks() ->
 
 def test_switching_and_large_families_leave_the_scheme_undecided(cycle) -> None:
     r, _b = cycle
-    c = {x.id: x for x in r.certificates}["network.scheme"]
+    c = {x.id: x for x in r.certificates}["tube.switching"]
+    assert c.status is Status.INCONCLUSIVE and "modal ellipsoid" in c.reason
+    thesis = run_certificates(loads_scenario(example_text("dmpc5") + '\n[network]\nfailures = 1\nswitching = "arbitrary"\n'))
+    c = {x.id: x for x in thesis.certificates}["network.scheme"]
     assert c.status is Status.INCONCLUSIVE and "arbitrary" in c.reason
     big = run_certificates(loads_scenario(_text("complete", 8, "failures = 2")))
     c = {x.id: x for x in big.certificates}["network.scheme"]
@@ -796,3 +800,94 @@ def test_a_hostile_list_of_generated_topologies_is_refused_before_anything_is_ge
     with pytest.raises(ScenarioError) as err:
         loads_scenario(_text("cycle", 1000, f"topologies = [{same}]"))
     assert err.value.field == "network.topologies" and "agents accepted in all" in str(err.value)
+
+
+# ----------------------------------------------------------------- Theorem T′: the tube under switching
+
+
+def _t_prime(w_inf: str = "0.0005", terminal: str = "ellipsoid", small: bool = True) -> str:
+    t = _text("cycle", 6, 'failures = 1\nswitching = "arbitrary"').replace("w_inf = 0.003", f"w_inf = {w_inf}")
+    t = t.replace("horizon = 10", f'horizon = 10\nterminal = "{terminal}"')
+    if small:  # a start nearer agreement, inside the common ellipsoid
+        t = t.replace("[0.01, -0.02]", "[0.005, -0.01]").replace("[-0.02, 0.01]", "[-0.01, 0.005]")
+    else:  # farther: outside it
+        t = t.replace("[0.01, -0.02]", "[0.02, -0.04]").replace("[-0.02, 0.01]", "[-0.04, 0.02]")
+    return t
+
+
+@pytest.fixture(scope="module")
+def t_prime():
+    r = run_certificates(loads_scenario(_t_prime()))
+    return r, _bundle(r)
+
+
+def test_theorem_t_prime_certifies_the_tube_under_arbitrary_switching(t_prime) -> None:
+    """Six oscillators on a cycle, any one link down at any step, the modal ellipsoid as
+    X_f: tube.switching PASS with α_s = min(α, min_r g_r²/(ℓ²·k_rP⁻¹k_rᵀ)), ℓ² = 2² + 2
+    (recomputed here in floats, independently), and Algorithm 1 under random, burst and
+    adversarial schedules keeps every input in U with Problem 2 always feasible."""
+    from certify.crosscheck import tube_crosscheck
+
+    r, b = t_prime
+    by = {c.id: c for c in r.certificates}
+    assert r.verdict is Verdict.CERTIFIED and by["tube.switching"].status is Status.PASS and "network.scheme" not in by
+    w_inv = by["tube.terminal_invariance"].witness
+    P = np.array([[float(Fraction(v)) for v in row] for row in w_inv["P"]])
+    K = np.array([[float(Fraction(v)) for v in row] for row in by["gain.riccati"].witness["K"]])
+    k = K[0]  # one input, |u| ≤ 0.1: rows ±k
+    level = 0.1**2 / (6 * float(k @ np.linalg.solve(P, k)))
+    want = min(float(Fraction(w_inv["alpha"])), level)
+    assert float(Fraction(by["tube.switching"].witness["alpha_s"])) == pytest.approx(want, rel=1e-12)
+    X = np.array([[float(v) for v in row] for row in r.scenario.x0])
+    D = X - X.mean(axis=0)
+    assert float(Fraction(by["tube.switching"].witness["V0"])) == pytest.approx(float(np.einsum("ia,ab,ib->", D, P, D)))
+    assert all(f.ok for f in check_bundle(b))
+    x = tube_crosscheck(r).as_json()
+    assert x["contradictions"] == []
+    for mode in ("random", "burst", "adversarial"):
+        f = x["families"][f"{mode} switching"]
+        assert f["claimed_by"].startswith("tube.switching") and "information" not in f
+        assert f["infeasible_steps"] == [] and f["max_abs_u"] <= 0.1 * (1 + 1e-9) and f["members_met"] >= 1
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "words"),
+    [
+        ({"terminal": "polytope"}, "modal ellipsoid"),
+        ({"small": False}, "start's disagreement"),
+        ({"w_inf": "0.001"}, "not robustly invariant"),
+    ],
+)
+def test_theorem_t_prime_is_undecided_outside_its_premises(kwargs: dict[str, Any], words: str, t_prime) -> None:
+    """A polytopic X_f, a start outside the common ellipsoid, a disturbance that the
+    ellipsoid cannot absorb: INCONCLUSIVE with the reason, and a PASS forged from the
+    certified run's witness is refused (the checker decides the status outright)."""
+    r = run_certificates(loads_scenario(_t_prime(**kwargs)))
+    c = {x.id: x for x in r.certificates}["tube.switching"]
+    assert c.status is Status.INCONCLUSIVE and words in c.reason and r.verdict is not Verdict.CERTIFIED
+    forged = _bundle(r)
+    _cert(forged, "tube.switching").update(
+        status="PASS", exact=True, margin=0.5, witness=_cert(t_prime[1], "tube.switching")["witness"]
+    )
+    assert _refused(forged, "tube.switching")
+
+
+def test_a_forged_level_and_a_false_claim_are_caught(t_prime) -> None:
+    """An α_s one part in 10⁹ larger is refused; and with tube.switching forged to PASS on
+    a design whose switched Algorithm 1 leaves U (the reconfigurable oscillators, made to
+    switch at every step), the simulation raises the soundness alarm."""
+    from dataclasses import replace
+
+    from certify.crosscheck import tube_crosscheck
+
+    _r, b = t_prime
+    forged = copy.deepcopy(b)
+    w = _cert(forged, "tube.switching")["witness"]
+    w["alpha_s"] = format(Fraction(w["alpha_s"]) * (1 + Fraction(1, 10**9)))
+    assert _refused(forged, "tube.switching")
+    text = example_text("oscillators_topologies").replace('switching = "static"', 'switching = "arbitrary"')
+    r = run_certificates(loads_scenario(text))
+    assert {x.id: x for x in r.certificates}["tube.switching"].status is Status.INCONCLUSIVE
+    lie = [replace(c, status=Status.PASS, exact=True) if c.id == "tube.switching" else c for c in r.certificates]
+    x = tube_crosscheck(replace(r, certificates=tuple(lie))).as_json()
+    assert any(a["claim"] == "tube.switching" for a in x["contradictions"])

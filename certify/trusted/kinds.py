@@ -118,6 +118,9 @@ TUBE = SchemeRules(
     states_before="tube.initial_feasibility",
     absolute=(Entry("tube.absolute_states", True, ("tube.recursive_feasibility", "tube.initial_feasibility")),),
     absolute_before="tube.consensus_mode",
+    switching=(
+        Entry("tube.switching", True, ("tube.terminal_constraints", "tube.terminal_invariance", "network.spectrum")),
+    ),
     state_premises={
         "tube.initial_feasibility": ("tube.tightened_states", "tube.terminal_states"),
         "tube.recursive_feasibility": ("tube.tightened_states", "tube.terminal_states"),

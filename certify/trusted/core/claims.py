@@ -113,6 +113,13 @@ _CLAIMS: dict[str, Claim] = {
             " reach consensus on A^k x̄"
         ),
     ),
+    "tube.switching": Claim(
+        "The tube scheme under any switching (Theorem T′)",
+        (
+            "under any switching among the members, from the start inside the common ellipsoid, Problem 2's optimum is"
+            " c = 0 at every step, every input lies in U and the disagreement stays in the ellipsoid"
+        ),
+    ),
     "network.scheme": Claim(
         "The scheme under the network's failures",
         "the scheme's claims hold for every member of the family (not certified by this release)",

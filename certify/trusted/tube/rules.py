@@ -44,6 +44,7 @@ from certify.trusted.tube.states import (
     state_rows,
     state_slack,
 )
+from certify.trusted.tube.switching import SwitchingPremises, switching_premises
 from certify.trusted.tube.terminal import (
     disagreement_bound_sq,
     modal_contraction_holds,
@@ -391,6 +392,43 @@ def _v_consensus_mode(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified(f"A is {kind}")
 
 
+def _switching(s: Scenario, ctx: Context) -> tuple[SwitchingPremises | None, str]:
+    """Theorem T′'s premises from the verified terminal set, gain and family (or None with
+    the reason they do not apply)."""
+    if s.rel_H is not None or s.abs_H is not None:
+        return None, "state bounds are not carried to switching for the tube scheme"
+    if any(ctx.status(i) != "PASS" for i in ("tube.terminal_constraints", "tube.terminal_invariance", "network.spectrum")):
+        return None, "needs tube.terminal_constraints, tube.terminal_invariance and network.spectrum PASS"
+    rules, term = _terminal(s, ctx)
+    got = rules.common_ellipsoid(s, term, ctx.certificates["tube.terminal_invariance"]["witness"])
+    if got is None:
+        return None, "Theorem T′ rests on the modal ellipsoid terminal set"
+    P, alpha, rho, lo, hi = got
+    wn = ctx.certificates["network.spectrum"]["witness"]
+    if not (lo <= rational(wn, "lambda_lo") and rational(wn, "lambda_hi") <= hi):
+        return None, "the terminal set's contraction is not proved on the family's interval"
+    return switching_premises(s, _model(s, ctx).K, P, alpha, rho), ""
+
+
+def _decide_switching(s: Scenario, ctx: Context) -> str:
+    got, _why = _switching(s, ctx)
+    return "PASS" if got is not None and got.disturbance_ok and got.start_ok else "INCONCLUSIVE"
+
+
+def _v_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    got, why = _switching(s, ctx)
+    require(got is not None, why)
+    assert got is not None
+    want = {"alpha_s": format_rational(got.alpha_s), "V0": format_rational(got.start)}
+    require(c["witness"] == want, "α_s or V(Πx(0)) differs from the exact values")
+    require(got.disturbance_ok and got.start_ok, "σ_W² > (1 − ρ)²α_s or V(Πx(0)) > α_s")
+    return Verified(
+        "Theorem T′: σ_W² ≤ (1 − ρ)²α_s and V(Πx(0)) ≤ α_s, exactly, with the terminal ellipsoid's contraction "
+        "on the family's interval",
+        1 - got.start / got.alpha_s if got.alpha_s else Fraction(1),
+    )
+
+
 RULES: dict[str, Rule] = {
     "tube.tightened_inputs": Rule(_v_tightened, _f_tightened),
     "tube.terminal_constraints": Rule(_v_terminal_constraints),
@@ -404,4 +442,5 @@ RULES: dict[str, Rule] = {
     "tube.consensus_mode": Rule(_v_consensus_mode, None, _decide_consensus_mode),
     "tube.terminal.as_published": Rule(None, _f_terminal_as_published),
     "tube.absolute_states": Rule(_v_absolute, _f_absolute),
+    "tube.switching": Rule(_v_switching, None, _decide_switching),
 }

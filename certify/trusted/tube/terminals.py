@@ -96,6 +96,12 @@ class TerminalRules:
         """
         raise NotImplementedError
 
+    def common_ellipsoid(self, s: Scenario, term: dict[str, Any], w: dict[str, Any]) -> tuple[Any, ...] | None:
+        """(P, α, ρ, λ_lo, λ_hi) of a terminal ellipsoid {V(Πx) ≤ α} that contracts by ρ for
+        every λ in [λ_lo, λ_hi] (from the verified invariance witness ``w``), which Theorem
+        T′ (docs/theory.md §13.6) rests on; None for a kind without one."""
+        return None
+
 
 def _row_witnesses(raw: Any, count: int, rows: int, dim: int) -> list[dict[int, Fraction] | list[int]]:
     """Per-row witnesses: multipliers {"y": {row: rational}} or an LP basis {"basis": [rows]}."""
@@ -254,6 +260,9 @@ class EllipsoidRules(TerminalRules):
         return Verified(
             "V(Φz) ≤ ρ²V(z) on D (exact inertia at λ_lo, λ_hi) and ρ^{2N}σ_W² ≤ (1 − ρ)²α", 1 - amin / term["alpha"]
         )
+
+    def common_ellipsoid(self, s: Scenario, term: dict[str, Any], w: dict[str, Any]) -> tuple[Any, ...] | None:
+        return term["P"], term["alpha"], rational(w, "rho"), rational(w, "lambda_lo"), rational(w, "lambda_hi")
 
     def interior_radius(self, s: Scenario, tm: TubeModel, term: dict[str, Any], w: dict[str, Any]) -> Fraction:
         r2 = term["alpha"] / (s.agents * sum((abs(v) for row in term["P"] for v in row), Fraction(0)))
