@@ -37,6 +37,7 @@ NEW_SINCE_THE_REDESIGN = {
     "quadrotors_altitude",
     "unicycles_lateral",
     "oscillators_topologies",
+    "oscillators_switching",
     "dmpc5_designed_switching",
 }
 """Examples of a feature added after 786a25c (relative state bounds, docs/theory.md §5.6):
