@@ -891,3 +891,37 @@ def test_a_forged_level_and_a_false_claim_are_caught(t_prime) -> None:
     lie = [replace(c, status=Status.PASS, exact=True) if c.id == "tube.switching" else c for c in r.certificates]
     x = tube_crosscheck(replace(r, certificates=tuple(lie))).as_json()
     assert any(a["claim"] == "tube.switching" for a in x["contradictions"])
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(seed=st.integers(0, 2**32 - 1), level=st.floats(0.0, 1.0))
+def test_theorem_t_prime_holds_from_any_start_in_the_ellipsoid_under_random_switching(t_prime, seed, level) -> None:
+    """Theorem T′'s conclusion, in floats, from a random start on the level set
+    {V(Πx) = level·α_s}: with c = 0, a random member at each step and a random disturbance
+    in W (often a vertex), V(Πx) ≤ α_s and every input |u_i| ≤ u_inf for 40 steps."""
+    r, _b = t_prime
+    s = r.scenario
+    by = {c.id: c for c in r.certificates}
+    P = np.array([[float(Fraction(v)) for v in row] for row in by["tube.terminal_invariance"].witness["P"]])
+    K = np.array([[float(Fraction(v)) for v in row] for row in by["gain.riccati"].witness["K"]])
+    A = np.array([[float(v) for v in row] for row in s.A])
+    B = np.array([[float(v) for v in row] for row in s.B])
+    alpha_s = float(Fraction(by["tube.switching"].witness["alpha_s"]))
+    w_max = 0.0005
+    M, n = s.agents, s.n
+    rng = np.random.default_rng(seed)
+    fam = list(members(s.graph, 1))
+
+    def V(x: np.ndarray) -> float:
+        d = x - x.mean(axis=0)
+        return float(np.einsum("ia,ab,ib->", d, P, d))
+
+    x = rng.normal(size=(M, n))
+    x *= np.sqrt(level * alpha_s / V(x)) if V(x) > 0 else 0.0
+    for _k in range(40):
+        L = _dense(member_graph(s.graph, fam[int(rng.integers(len(fam)))]))
+        u = (L @ x) @ K.T
+        assert np.abs(u).max() <= 0.1 * (1 + 1e-9)
+        w = rng.choice([-w_max, w_max], size=(M, n)) if rng.random() < 0.5 else rng.uniform(-w_max, w_max, size=(M, n))
+        x = x @ A.T + u @ B.T + w
+        assert V(x) <= alpha_s * (1 + 1e-9)
