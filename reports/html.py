@@ -137,7 +137,10 @@ def _network_notes(s: dict[str, Any], by: dict[str, dict[str, Any]], cc: dict[st
     net = s.get("network")
     if not net:
         return []
-    conn, fam, scheme = by.get("network.connected"), by.get("network.spectrum"), by.get("network.scheme")
+    conn, fam = by.get("network.connected"), by.get("network.spectrum")
+    # the family's claim: member by member, or a switching theorem in its place
+    line = next((i for i in ("network.scheme", "tube.switching", "dmpc.switching") if i in by), "network.scheme")
+    scheme = by.get(line)
     info = (fam or {}).get("info", {})
     what = (
         f"at most {net['failures']} link(s) down"
@@ -162,7 +165,7 @@ def _network_notes(s: dict[str, Any], by: dict[str, dict[str, Any]], cc: dict[st
     if info.get("fiedler_looseness") is not None:
         out.append(f"Fiedler's bound λ_lo is {info['fiedler_looseness']:.3g} times the least member λ2 found.")
     if scheme:
-        out.append(f"The scheme on the family (network.scheme): {scheme['status']}. {scheme.get('reason', '')}".strip())
+        out.append(f"The scheme on the family ({line}): {scheme['status']}. {scheme.get('reason', '')}".strip())
         ms = (scheme.get("witness") or {}).get("members") or []
         if ms:
             shown = "; ".join(f"{_member_name(net, m.get('member'))}: {m.get('verdict')}" for m in ms[:40])

@@ -848,6 +848,9 @@ def test_theorem_t_prime_certifies_the_tube_under_arbitrary_switching(t_prime) -
         f = x["families"][f"{mode} switching"]
         assert f["claimed_by"].startswith("tube.switching") and "information" not in f
         assert f["infeasible_steps"] == [] and f["max_abs_u"] <= 0.1 * (1 + 1e-9) and f["members_met"] >= 1
+    from reports.html import render_report
+
+    assert "The scheme on the family (tube.switching): PASS" in render_report(b)
 
 
 @pytest.mark.parametrize(
