@@ -245,12 +245,12 @@ def test_a_cut_that_leaves_a_cycle_connected_is_refused() -> None:
 
 
 def test_a_large_family_uses_fiedlers_bound_and_reports_its_looseness() -> None:
-    """K_8 with three links down: 3,683 members, more than are proved one by one; every
-    member keeps κ ≥ 7 − 3 = 4, so λ2 ≥ 8(1 − cos(π/8))."""
-    r = run_certificates(loads_scenario(_text("complete", 8, "failures = 3")))
+    """K_8 with four links down: 24,158 members, more than the 10⁴ proved one by one; every
+    member keeps κ ≥ 7 − 4 = 3, so λ2 ≥ 6(1 − cos(π/8))."""
+    r = run_certificates(loads_scenario(_text("complete", 8, "failures = 4")))
     c = {x.id: x for x in r.certificates}["network.spectrum"]
-    assert c.status is Status.PASS and c.witness["lower"] == "fiedler" and c.info["members"] == 3683
-    assert Fraction(c.witness["lambda_lo"]) == fiedler_lower(4, 8) < 8 * (1 - Fraction(math.cos(math.pi / 8)))
+    assert c.status is Status.PASS and c.witness["lower"] == "fiedler" and c.info["members"] == 24158
+    assert Fraction(c.witness["lambda_lo"]) == fiedler_lower(3, 8) < 6 * (1 - Fraction(math.cos(math.pi / 8)))
     assert all(f.ok for f in check_bundle(_bundle(r)))
 
 
@@ -928,3 +928,20 @@ def test_theorem_t_prime_holds_from_any_start_in_the_ellipsoid_under_random_swit
         w = rng.choice([-w_max, w_max], size=(M, n)) if rng.random() < 0.5 else rng.uniform(-w_max, w_max, size=(M, n))
         x = x @ A.T + u @ B.T + w
         assert V(x) <= alpha_s * (1 + 1e-9)
+
+
+def test_the_member_budget_follows_the_work() -> None:
+    """10⁴ members on small graphs, 2000 on 1000 agents, never fewer: a family of 7,807
+    members on 12 agents (more than the 2000 of a large graph) is proved member by member."""
+    from certify.analysis.graph import analyse_graph, spectral_enclosure
+    from certify.analysis.network import certify_network_connected, certify_network_spectrum
+    from certify.trusted.core.network import Network, member_proof_budget
+
+    assert member_proof_budget(12) == 10_000 and member_proof_budget(1000) == 2000 == member_proof_budget(10**5)
+    assert member_proof_budget(400) == 5000
+    g = _graph(nx.circulant_graph(12, [1, 2, 3]))  # 36 links, three down: 1 + 36 + 630 + 7140 members
+    net = Network(Failures(3), "arbitrary")
+    a = analyse_graph(g)
+    enc = spectral_enclosure(g, a.algebraic_connectivity, a.lambda_max)
+    c, _fam = certify_network_spectrum(g, net, enc, certify_network_connected(g, net).status is Status.PASS)
+    assert c.status is Status.PASS and c.witness["lower"] == "members" and net.count(g) == 7807

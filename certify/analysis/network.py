@@ -25,12 +25,12 @@ from certify.trusted.core.exact import format_rational
 from certify.trusted.core.graph import Graph
 from certify.trusted.core.limits import MAX_EXACT_SPECTRUM_AGENTS
 from certify.trusted.core.network import (
-    MAX_MEMBER_PROOFS,
     MAX_SCHEME_MEMBERS,
     MODES,
     Network,
     fiedler_lower,
     member_document,
+    member_proof_budget,
 )
 from certify.trusted.core.pool import default_workers, map_spawned
 from certify.trusted.core.scenario import Scenario
@@ -76,7 +76,7 @@ def certify_network_spectrum(
 ) -> tuple[Certificate, SpectralEnclosure | None]:
     """[λ_lo, λ_hi] for every member: λ_hi from the members' cover graph (the base graph
     for failures: deletion lowers the spectrum), λ_lo proved member by member, or Fiedler's
-    bound beyond MAX_MEMBER_PROOFS.
+    bound beyond the member budget (member_proof_budget).
     Returns the certificate and the family's enclosure (None when not proved)."""
     t0 = time.perf_counter()
     say = say or (lambda _m: None)
@@ -94,7 +94,8 @@ def certify_network_spectrum(
     if upper is None:
         return issue(ident, Status.INCONCLUSIVE, t0, reason="λM of the members' cover graph is not proved"), None
     lam2: list[float] = []
-    if count <= MAX_MEMBER_PROOFS:
+    budget = member_proof_budget(g.agents)
+    if count <= budget:
         say(f"network: λ2 of {count} members")
         worst: float | None = None
         worst_label: tuple[int, ...] = ()
@@ -139,7 +140,7 @@ def certify_network_spectrum(
             t0,
             info=info,
             reason=(
-                f"{count} members are more than the {MAX_MEMBER_PROOFS} proved one by one, or a member's proof failed, and "
+                f"{count} members are more than the {budget} proved one by one, or a member's proof failed, and "
                 "Fiedler's bound needs an unweighted graph"
             ),
         ),

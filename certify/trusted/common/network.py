@@ -8,12 +8,12 @@ from certify.trusted.common.members import prove_lower
 from certify.trusted.common.rules import UPPER_METHODS, prove_upper
 from certify.trusted.core.limits import MAX_EXACT_SPECTRUM_AGENTS
 from certify.trusted.core.network import (
-    MAX_MEMBER_PROOFS,
     MAX_SCHEME_MEMBERS,
     MODES,
     Network,
     fiedler_lower,
     member_document,
+    member_proof_budget,
 )
 from certify.trusted.core.rules import Context, Refused, Rule, Verified, rational, require
 from certify.trusted.core.scenario import Scenario
@@ -53,7 +53,8 @@ def _member_lower(s: Scenario, w: dict[str, Any]) -> str:
     fam = net.family
     if how == "members":
         count = net.count(s.graph)
-        require(count <= MAX_MEMBER_PROOFS, f"{count} members are more than the {MAX_MEMBER_PROOFS} proved one by one")
+        budget = member_proof_budget(s.agents)
+        require(count <= budget, f"{count} members are more than the {budget} proved one by one")
         method = w.get("lower_method")
         want = "inertia" if s.agents <= MAX_EXACT_SPECTRUM_AGENTS else "tree"
         require(method == want, f"the members' lower bounds are proved by {want} at this size")

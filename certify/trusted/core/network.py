@@ -34,6 +34,8 @@ __all__ = [
     "SWITCHING",
     "Switching",
     "MAX_MEMBER_PROOFS",
+    "MEMBER_PROOF_WORK",
+    "member_proof_budget",
     "MAX_SCHEME_MEMBERS",
     "member_document",
     "PI_LOWER",
@@ -82,15 +84,28 @@ MODES: dict[str, Switching] = {
 
 SWITCHING = tuple(MODES)
 
-MAX_MEMBER_PROOFS = 2000
-"""Largest family whose spectral enclosure is proved member by member (above: Fiedler's bound)."""
+MAX_MEMBER_PROOFS = 10_000
+"""Largest family whose spectral enclosure is proved member by member (above: Fiedler's
+bound), on graphs of at most MEMBER_PROOF_WORK / MAX_MEMBER_PROOFS agents; see
+:func:`member_proof_budget`."""
+
+MEMBER_PROOF_WORK = 2 * 10**6
+"""Members × agents proved one by one at most (1500 members of 1000 agents: 48 s on two
+workers), and never fewer than 2000 members."""
+
+
+def member_proof_budget(agents: int) -> int:
+    """The most members proved one by one on a graph of ``agents`` agents:
+    min(MAX_MEMBER_PROOFS, max(2000, MEMBER_PROOF_WORK // agents))."""
+    return min(MAX_MEMBER_PROOFS, max(2000, MEMBER_PROOF_WORK // max(agents, 1)))
+
 
 PI_LOWER = Fraction(314159, 100000)
 """A rational lower bound of π."""
 
 _KEYS = ("failures", "switching", "topologies")
 
-MAX_TOPOLOGIES = MAX_MEMBER_PROOFS - 1
+MAX_TOPOLOGIES = 1999
 """Most graphs a ``topologies`` list may give (each member's λ2 is proved on its own)."""
 
 MAX_TOPOLOGY_WORK = 10**6
@@ -245,7 +260,7 @@ class Topologies:
         return max(h.row_norm_sq(i) for h in (g, *self.graphs) for i in range(g.agents))
 
     def fiedler_connectivity(self, g: Graph) -> int | None:
-        return None  # every member is proved on its own (at most MAX_MEMBER_PROOFS)
+        return None  # every member is proved on its own (at most MAX_TOPOLOGIES + 1)
 
     def name(self, g: Graph, label: Label) -> Any:
         """The bundle's name of a member: its position (0: the scenario's graph, i: the
