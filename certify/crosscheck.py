@@ -364,7 +364,7 @@ def dmpc_crosscheck(
     try:
         traj = simulate_dmpc(data, x0, steps=s.steps, engine=engine, control=_control(say, stop, "Algorithm 2"))
         if s.network is not None and passed("network.connected"):
-            for mode in ("random", "burst"):
+            for mode in SCHEDULES:
                 if stop is not None and stop():
                     break
                 switched[f"{mode} switching"] = _thesis_switching(result, data, x0, mode, say, stop, engine)
@@ -414,7 +414,8 @@ def dmpc_crosscheck(
                     f"the refuted P_{i + 1} at k = 1 was solved by the simulator",
                 )
             )
-    families = {"undisturbed": summ, **switched}
+    families = {"undisturbed": summ, **{k: v for k, v in switched.items() if "skipped" not in v}}
+    not_run = {k: v["skipped"] for k, v in switched.items() if "skipped" in v}
     linear = _linear_crosscheck(s, data, x0, passed, contradictions)
     return Crosscheck(
         ran=True,
@@ -424,7 +425,16 @@ def dmpc_crosscheck(
         families=families,
         linear_protocol=linear,
         contradictions=tuple(contradictions),
+        not_run=not_run,
     )
+
+
+def _dense_laplacian(g: Any) -> np.ndarray:
+    L = np.zeros((g.agents, g.agents))
+    for i, row in enumerate(g.laplacian_rows()):
+        for j, v in row.items():
+            L[i, j] = float(v)
+    return L
 
 
 def _thesis_switching(
@@ -440,8 +450,24 @@ def _thesis_switching(
     assert s.network is not None
     fam = s.network.family
     schedule = MemberSchedule(fam, s.graph, np.random.default_rng(s.seed), mode)
+    labels = list(fam.labels(s.graph)) if s.network.count(s.graph) <= 200 else None
+    if mode == "adversarial" and labels is None:
+        return {"skipped": f"{s.network.count(s.graph)} members: more than 200 to search at every step"}
+    laps: dict[tuple[int, ...], np.ndarray] = {}
 
-    def neighbours_at(k: int) -> list[list[int]]:
+    def spread(label: tuple[int, ...], X: np.ndarray) -> float:
+        """‖Π((I⊗A) + (L_σ⊗BK))x‖²: the next disagreement of the linear part on the member."""
+        if label not in laps:
+            laps[label] = _dense_laplacian(fam.graph(s.graph, label))
+        Y = X @ data.A.T + (laps[label] @ X) @ data.K.T @ data.B.T
+        return float(((Y - Y.mean(axis=0)) ** 2).sum())
+
+    def neighbours_at(k: int, X: np.ndarray) -> list[list[int]]:
+        if mode == "adversarial":
+            assert labels is not None
+            best = max(labels, key=lambda f: spread(f, X))
+            while len(schedule.labels) <= k:
+                schedule.labels.append(best)
         h = fam.graph(s.graph, schedule.at(k))
         return [list(h.neighbours(i)) for i in range(h.agents)]
 

@@ -624,24 +624,24 @@ def simulate_dmpc(
     keep_messages: bool = False,
     engine: Engine | None = None,
     control: StepControl | None = None,
-    neighbours_at: Callable[[int], Sequence[Sequence[int]]] | None = None,
+    neighbours_at: Callable[[int, np.ndarray], Sequence[Sequence[int]]] | None = None,
 ) -> DmpcTrajectory:
     """Run Algorithm 2 for ``steps`` steps from ``x0`` (M × n), undisturbed (docs/theory.md §6).
 
     ``engine`` solves one step's local problems (default: in this process, one after the
     other); :class:`DaskEngine` runs them as task batches on a Dask cluster.  The
     messages and the states stay here: only the step's inputs travel.
-    ``neighbours_at(k)``: the neighbour lists of the network at step k (a failure
-    schedule; the Dask engine ships each step's lists with the batch): the plans broadcast
-    before step k travel over its links, and each agent's local problem is the one of its
-    degree then."""
+    ``neighbours_at(k, X)``: the neighbour lists of the network at step k (a failure
+    schedule; ``X`` the M × n states x(k), for an adversary; the Dask engine ships each
+    step's lists with the batch): the plans broadcast before step k travel over its links,
+    and each agent's local problem is the one of its degree then."""
     M, n, N = data.agents, data.n, data.horizon
     X0 = np.asarray(x0, dtype=float).reshape(M, n)
     agents = make_agents(data, X0)
     ops = data.graph
     traj = DmpcTrajectory()
     if neighbours_at is not None:
-        _rewire(data, agents, neighbours_at(0))
+        _rewire(data, agents, neighbours_at(0, X0))
     for a in agents:  # Require: x̂_i(t|0) = A^t x_i0, transmitted once obtained
         a.outbox = open_loop(a.x, data.A, N)
     traj.initial_messages = _broadcast(agents, keep_messages, traj.messages_log)
@@ -678,7 +678,7 @@ def simulate_dmpc(
             a.x = data.A @ a.x + data.B @ U[a.index]
             a.outbox = a.plan
         if neighbours_at is not None:  # over the links of step k + 1
-            _rewire(data, agents, neighbours_at(k + 1))
+            _rewire(data, agents, neighbours_at(k + 1, np.array([a.x for a in agents])))
         msgs = _broadcast(agents, keep_messages, traj.messages_log)
         traj.steps.append(
             DmpcStep(

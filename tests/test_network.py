@@ -740,19 +740,19 @@ def test_algorithm_2_under_a_schedule_sends_each_steps_plans_over_its_links() ->
     data = DmpcData.from_scenario(s)
     x0 = np.array([[float(v) for v in r] for r in s.x0])
     plain = simulate_dmpc(data, x0, steps=6)
-    same = simulate_dmpc(data, x0, steps=6, neighbours_at=lambda _k: data.neighbours)
+    same = simulate_dmpc(data, x0, steps=6, neighbours_at=lambda _k, _x: data.neighbours)
     assert all(np.array_equal(a, b) for a, b in zip(plain.states, same.states, strict=True))
     down = member_graph(s.graph, (0,))
     cut = [list(down.neighbours(i)) for i in range(s.agents)]
     members = [cut if k % 2 else data.neighbours for k in range(8)]
-    got = simulate_dmpc(data, x0, steps=6, neighbours_at=lambda k: members[k])
+    got = simulate_dmpc(data, x0, steps=6, neighbours_at=lambda k, _x: members[k])
     assert [st.messages for st in got.steps] == [2 * (len(s.graph.edges) - (k + 1) % 2) for k in range(6)]
     assert not np.array_equal(got.states[-1], plain.states[-1])  # the missing link changed the plans
     from protocols.dmpc import DaskEngine
 
     engine = DaskEngine("local", data, workers=2, processes=False)  # each step's links shipped with its batches
     try:
-        dist = simulate_dmpc(data, x0, steps=6, engine=engine, neighbours_at=lambda k: members[k])
+        dist = simulate_dmpc(data, x0, steps=6, engine=engine, neighbours_at=lambda k, _x: members[k])
     finally:
         engine.close()
     for a, b in zip(got.states, dist.states, strict=True):
@@ -945,3 +945,29 @@ def test_the_member_budget_follows_the_work() -> None:
     enc = spectral_enclosure(g, a.algebraic_connectivity, a.lambda_max)
     c, _fam = certify_network_spectrum(g, net, enc, certify_network_connected(g, net).status is Status.PASS)
     assert c.status is Status.PASS and c.witness["lower"] == "members" and net.count(g) == 7807
+
+
+def test_algorithm_2_under_random_burst_and_adversarial_schedules() -> None:
+    """The thesis' variant with one link of its cycle allowed down at any step: Algorithm 2
+    runs under the three schedules as information; the adversary's first member is the
+    one that maximises the next disagreement of the linear part, recomputed here."""
+    from certify.crosscheck import dmpc_crosscheck
+    from protocols.dmpc import DmpcData
+
+    text = example_text("dmpc5") + '\n[network]\nfailures = 1\nswitching = "arbitrary"\n'
+    r = run_certificates(loads_scenario(text))
+    x = dmpc_crosscheck(r).as_json()
+    fams = x["families"]
+    for mode in ("random", "burst", "adversarial"):
+        f = fams[f"{mode} switching"]
+        assert f["steps"] == r.scenario.steps and "simulated only" in f["information"] and f["members_met"] >= 1
+    s = r.scenario
+    data = DmpcData.from_scenario(s)
+    X = np.array([[float(v) for v in row] for row in s.x0])
+
+    def spread(failed: tuple[int, ...]) -> float:
+        Y = X @ data.A.T + (_dense(member_graph(s.graph, failed)) @ X) @ data.K.T @ data.B.T
+        return float(((Y - Y.mean(axis=0)) ** 2).sum())
+
+    best = max(members(s.graph, 1), key=spread)
+    assert fams["adversarial switching"]["schedule"][0] == [[s.graph.edges[e][0] + 1, s.graph.edges[e][1] + 1] for e in best]
