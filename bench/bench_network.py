@@ -93,6 +93,34 @@ def _cycles(sizes: list[int]) -> None:
             print(f"{M:7d} {label:10} {r.verdict.value:14} {sec:7.2f} {sec / base_s:9.2f}  {_check_seconds(r)}", flush=True)
 
 
+def _tube_switching(sizes: list[int]) -> None:
+    """Theorem T′: the tube under arbitrary switching (modal ellipsoid), against the same
+    scenario without [network]; the disturbance scaled by 6/M so that σ_W = √M·‖w‖_P stays."""
+    import re
+
+    from certify.input.examples import example_text
+    from certify.input.scenario import loads_scenario
+    from certify.pipeline import run_certificates
+
+    print(f"\n{'cycle M':>7} {'network':16} {'verdict':14} {'run s':>7} {'× without':>9}  check s  tube.switching")
+    base_text = example_text("oscillators_switching")
+    for M in sizes:
+        text = base_text.replace("agents = 6", f"agents = {M}").replace("w_inf = 0.0005", f"w_inf = {0.0005 * 6 / M:.3g}")
+        x0 = ", ".join(["[0.005, -0.01]", "[-0.01, 0.005]"] * (M // 2) + ["[0, 0]"] * (M % 2))
+        text = re.sub(r"x0 = \[\[.*\]\]", f"x0 = [{x0}]", text)
+        base_s = None
+        for label, doc in (("none", text.split("\n[network]\n")[0]), ("arbitrary k=1", text)):
+            t0 = time.perf_counter()
+            r = run_certificates(loads_scenario(doc))
+            sec = time.perf_counter() - t0
+            base_s = base_s or sec
+            sw = next((c.status.value for c in r.certificates if c.id == "tube.switching"), "—")
+            print(
+                f"{M:7d} {label:16} {r.verdict.value:14} {sec:7.2f} {sec / base_s:9.2f}  {_check_seconds(r)}  {sw}",
+                flush=True,
+            )
+
+
 def _corrected(sizes: list[int]) -> None:
     sys.path.insert(0, str(Path(__file__).parent))
     from bench_dmpc import _document
@@ -120,12 +148,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="20,100,1000")
     ap.add_argument("--cycles", default="4,8")
+    ap.add_argument("--switching", default="6,10,20")
     ap.add_argument("--corrected", default="1000")
     args = ap.parse_args()
     if args.sizes:
         _members([int(v) for v in args.sizes.split(",")])
     if args.cycles:
         _cycles([int(v) for v in args.cycles.split(",")])
+    if args.switching:
+        _tube_switching([int(v) for v in args.switching.split(",")])
     if args.corrected:
         _corrected([int(v) for v in args.corrected.split(",")])
 
