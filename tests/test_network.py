@@ -7,6 +7,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 import re
 from fractions import Fraction
 from typing import Any
@@ -896,7 +897,11 @@ def test_a_forged_level_and_a_false_claim_are_caught(t_prime) -> None:
     assert any(a["claim"] == "tube.switching" for a in x["contradictions"])
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=400 if os.environ.get("HYPOTHESIS_PROFILE") == "deep" else 25,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
 @given(seed=st.integers(0, 2**32 - 1), level=st.floats(0.0, 1.0))
 def test_theorem_t_prime_holds_from_any_start_in_the_ellipsoid_under_random_switching(t_prime, seed, level) -> None:
     """Theorem T′'s conclusion, in floats, from a random start on the level set
