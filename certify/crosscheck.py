@@ -430,6 +430,7 @@ def dmpc_crosscheck(
 
 
 def _dense_laplacian(g: Any) -> np.ndarray:
+    """A member's Laplacian as a dense float matrix (the families searched are small)."""
     L = np.zeros((g.agents, g.agents))
     for i, row in enumerate(g.laplacian_rows()):
         for j, v in row.items():
@@ -626,11 +627,7 @@ def _switched_corrected(
 
     def lap(label: tuple[int, ...]) -> np.ndarray:
         if label not in laps:
-            L = np.zeros((s.agents, s.agents))
-            for i, row in enumerate(fam.graph(s.graph, label).laplacian_rows()):
-                for j, v in row.items():
-                    L[i, j] = float(v)
-            laps[label] = L
+            laps[label] = _dense_laplacian(fam.graph(s.graph, label))
         return laps[label]
 
     def v_c(ends: np.ndarray) -> float:
@@ -847,11 +844,7 @@ def network_crosscheck(result: RunResult, *, seed: int = 0) -> tuple[dict[str, A
     proj = np.kron(np.eye(M) - np.ones((M, M)) / M, np.eye(n))
 
     def phi(label: tuple[int, ...]) -> Any:
-        L = np.zeros((M, M))
-        for i, row in enumerate(fam.graph(s.graph, label).laplacian_rows()):
-            for j, v in row.items():
-                L[i, j] = float(v)
-        return np.kron(np.eye(M), A) + np.kron(L, B @ K)
+        return np.kron(np.eye(M), A) + np.kron(_dense_laplacian(fam.graph(s.graph, label)), B @ K)
 
     def V(x: np.ndarray) -> float:
         d = (proj @ x).reshape(M, n)
