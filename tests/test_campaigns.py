@@ -208,6 +208,26 @@ def test_sweep_resumes_after_an_interruption(pool_run, tmp_path):
     assert _rows(g2.out / "results.csv") == _rows(grid.out / "results.csv")
 
 
+def test_a_resumed_sweep_runs_again_a_point_whose_bundle_was_edited(pool_run, tmp_path):
+    """Editing only a point's verdict used to give ``skipped,CERTIFIED`` in results.csv: a
+    bundle on disk is re-checked before its verdict is reused."""
+    import json
+    import shutil
+    from dataclasses import replace
+
+    d, grid, rows = pool_run
+    g2 = replace(grid, out=tmp_path / "forged")
+    shutil.copytree(grid.out, g2.out)
+    path = g2.out / rows[0]["name"] / "certificate.json"
+    bundle = json.loads(path.read_text())
+    true_verdict = bundle["verdict"]
+    bundle["verdict"] = "NOT CERTIFIED" if true_verdict == "CERTIFIED" else "CERTIFIED"
+    path.write_text(json.dumps(bundle))
+    again = sweep(g2, mode="pool", workers=1, progress=lambda m: None)
+    assert again[0]["status"] == "ran" and again[0]["verdict"] == true_verdict
+    assert [r["status"] for r in again[1:]] == ["skipped"] * (len(again) - 1)
+
+
 def test_grid_errors_name_the_field_and_exit_2(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text(GRID.replace("[0.001, 0.002]", '[0.001, "many"]'))

@@ -152,3 +152,43 @@ def test_two_parameters_give_a_region(tmp_path: Path) -> None:
     probes = sum(len(r["probes"]) for r in data["region"])
     assert page.count("<svg") == 1 and page.count("<use") >= probes  # every probe of the grid is a marker
     assert page.count("bundle</a>") == sum(1 for r in data["region"] if r["certified"])
+
+
+def test_a_resumed_search_rechecks_its_probes_and_runs_a_forged_one_again(w_limit, tmp_path: Path) -> None:
+    """A probe's bundle on disk is evidence, not a result: the failing probe edited to
+    CERTIFIED (it no longer passes certify check) is run again, and the limit is the true one."""
+    import shutil
+
+    out, lim = w_limit
+    copy = tmp_path / "forged"
+    shutil.copytree(out, copy)
+    data = json.loads((copy / "limits.json").read_text(encoding="utf-8"))
+    path = copy / data["failing"]["bundle"]
+    forged = json.loads(path.read_text(encoding="utf-8"))
+    forged["verdict"] = "CERTIFIED"
+    path.write_text(json.dumps(forged), encoding="utf-8")
+    again = limits(OSC, "bounds.w_inf", out=copy, progress=lambda _m: None)
+    assert again.failing is not None and again.failing.text == lim.failing.text
+    assert again.failing.verdict != "CERTIFIED" and again.certified.text == lim.certified.text
+    rerun = json.loads(path.read_text(encoding="utf-8"))
+    assert rerun["verdict"] != "CERTIFIED" and all(f.ok for f in check_bundle(rerun))
+
+
+def test_the_index_shows_no_verdict_from_a_bundle_that_does_not_check(w_limit, tmp_path: Path) -> None:
+    import shutil
+
+    from reports import render_index
+
+    out, lim = w_limit
+    copy = tmp_path / "index"
+    shutil.copytree(out, copy)
+    data = json.loads((copy / "limits.json").read_text(encoding="utf-8"))
+    path = copy / data["failing"]["bundle"]
+    forged = json.loads(path.read_text(encoding="utf-8"))
+    forged["verdict"] = "CERTIFIED"
+    path.write_text(json.dumps(forged), encoding="utf-8")
+    data["certified"] = {**data["failing"], "verdict": "CERTIFIED"}  # limits.json edited to claim it
+    (copy / "limits.json").write_text(json.dumps(data), encoding="utf-8")
+    page = render_index(copy)
+    assert "does not pass certify check (claims CERTIFIED)" in page
+    assert f"{data['failing']['value']} claimed; its bundle does not pass certify check" in page

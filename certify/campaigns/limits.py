@@ -26,6 +26,7 @@ from typing import Any
 
 from certify.campaigns.sweep import _done, _executor, _set, _slug, run_point
 from certify.design import designed_from_dict
+from certify.trusted.checker import passes_check
 from certify.trusted.core.errors import ScenarioError
 from certify.trusted.core.exact import format_rational
 
@@ -332,8 +333,29 @@ def limits(
         got = _bracket(sr, lo, hi, rel_tol, workers)
     finally:
         close()
+    _recheck_ends(got, folder, say)
     _write(folder, got.as_json())
     return got
+
+
+def _recheck_ends(got: Limit, folder: Path, say: Callable[[str], None]) -> None:
+    """Re-check the bracket's two bundles exactly before they are reported: an end whose
+    bundle does not pass ``certify check`` is not reported as certified (or failing)."""
+    for end in ("certified", "failing"):
+        probe = getattr(got, end)
+        if probe is None or probe.verdict == "INVALID":
+            continue
+        try:
+            bundle = json.loads((folder / probe.bundle).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            bundle = None
+        if bundle is None or not passes_check(bundle) or bundle.get("verdict") != probe.verdict:
+            say(f"  {got.parameter} = {probe.text}: its bundle does not pass certify check; not reported")
+            setattr(got, end, None)
+            got.note = (
+                f"the {end} end ({got.parameter} = {probe.text}) did not pass certify check on its bundle: "
+                "no limit is reported (run again into an empty folder)"
+            )
 
 
 def region(

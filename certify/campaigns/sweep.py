@@ -41,6 +41,7 @@ from typing import Any
 
 from certify.design import designed_from_dict
 from certify.input.scenario import loads_document, read_scenario, read_text_file, refuse_tool_fields, scenario_from_dict
+from certify.trusted.checker import passes_check
 from certify.trusted.core.errors import ScenarioError
 
 __all__ = ["Grid", "load_grid", "run_point", "sweep", "RESULT_COLUMNS"]
@@ -247,7 +248,10 @@ def _row_from_bundle(bundle: dict[str, Any]) -> dict[str, Any]:
 
 
 def _done(out: Path, point: dict[str, Any]) -> dict[str, Any] | None:
-    """The row of a point already certified with the same scenario hash, else None."""
+    """The row of a point already certified with the same scenario hash, else None.
+
+    A bundle found on disk is evidence, not a result: it is re-checked exactly (``certify
+    check``) before its verdict is reused, and a bundle that does not check is run again."""
     from certify.input.scenario import scenario_sha256
 
     p = out / point["name"] / "certificate.json"
@@ -255,7 +259,7 @@ def _done(out: Path, point: dict[str, Any]) -> dict[str, Any] | None:
         b = json.loads(p.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    if b.get("scenario_sha256") != scenario_sha256(point):
+    if b.get("scenario_sha256") != scenario_sha256(point) or not passes_check(b):
         return None
     row = {
         "name": point["name"],

@@ -41,7 +41,7 @@ from certify.trusted.workload import check_workload
 COMMON = {**RULES, **NETWORK_RULES}
 """The rules every scheme shares: the graph, the agents, the gain, the network."""
 
-__all__ = ["Finding", "check_bundle", "SCHEMA_VERSION"]
+__all__ = ["Finding", "check_bundle", "passes_check", "SCHEMA_VERSION"]
 
 SCHEMA_VERSION = "2"
 """The bundle format this checker reads (``schema_version``)."""
@@ -284,6 +284,15 @@ def _recheck(scenario: dict[str, Any], certificates: list[Any], verdict: str) ->
             "environment": {},
         }
     )
+
+
+def passes_check(bundle: Any) -> bool:
+    """Whether every finding of :func:`check_bundle` is ok (a bundle the checker cannot
+    read does not pass): what a resumed search or an index asks before it shows a verdict."""
+    try:
+        return all(f.ok for f in check_bundle(bundle))
+    except Exception:  # noqa: BLE001 — any failure to re-derive is a failed check
+        return False
 
 
 def check_bundle(bundle: Any) -> list[Finding]:
