@@ -16,6 +16,7 @@ from certify.certificate import Certificate, Status
 from certify.results import Contradiction, Crosscheck, RunResult
 from certify.trusted.core.network import MODES
 from certify.trusted.tube.model import mat_to_rows
+from protocols.tube_mpc import BOUND_TOLERANCE
 
 __all__ = [
     "Contradiction",
@@ -245,28 +246,41 @@ def _tube_switching(
         return cache[label]
 
     family = list(fam.labels(s.graph)) if net.count(s.graph) <= 200 else None
+    envelope = _switching_envelope(result) if claimed else None
     out: dict[str, Any] = {}
-    for mode in SCHEDULES:
+    for mode in (*SCHEDULES, "spreading"):
         name = f"{mode} switching"
-        if mode == "adversarial" and family is None:
+        if mode in ("adversarial", "spreading") and family is None:
             out[name] = {"skipped": f"{net.count(s.graph)} members: more than 200 to search at every step"}
             continue
         if stop is not None and stop():
             break
-        drawn = MemberSchedule(fam, s.graph, np.random.default_rng(s.seed), mode)
+        drawn = MemberSchedule(fam, s.graph, np.random.default_rng(s.seed), mode if mode in SCHEDULES else "random")
         met: list[tuple[int, ...]] = []
+        ahead: list[np.ndarray] = []  # the spreading adversary's next state before the disturbance
 
-        def plant_at(k: int, dev: np.ndarray, c: np.ndarray, drawn: Any = drawn, met: Any = met, mode: str = mode) -> Any:
+        def plant_at(
+            k: int, dev: np.ndarray, c: np.ndarray, drawn: Any = drawn, met: Any = met, mode: str = mode, ahead: Any = ahead
+        ) -> Any:
             if mode == "adversarial":
                 assert family is not None
                 label = min(family, key=lambda f: float((d.g - d.G @ (mats(f)[1] @ dev + c)).min()))
+            elif mode == "spreading":  # the member that drives the worst pair farthest apart
+                assert family is not None
+                nxt = {f: mats(f)[0] @ dev + d.Bbig @ c for f in family}
+                label = max(family, key=lambda f: _pair_norm(_pushed(nxt[f], verts, d.agents, d.n), d.agents, d.n))
+                ahead[:] = [nxt[label]]
             else:
                 label = drawn.at(k)
             met.append(label)
             return mats(label)
 
         say(f"simulating Algorithm 1, {name} of the network ({s.steps} steps)")
-        noise = make_family("random", agents=d.agents, vertices=verts, seed=s.seed, next_input_rows=d.G @ d.LK, phi=d.Phi)
+        noise = (
+            _spreading_w(verts, d.agents, d.n, ahead)
+            if mode == "spreading"
+            else make_family("random", agents=d.agents, vertices=verts, seed=s.seed, next_input_rows=d.G @ d.LK, phi=d.Phi)
+        )
         traj = simulate(
             d, x0, noise, steps=s.steps, family=name, mpc=mpc, control=_control(say, stop, name), plant_at=plant_at
         )
@@ -288,6 +302,17 @@ def _tube_switching(
                     )
                     contradictions.append(Contradiction(name, k, "tube.switching", f"{what} at step {k}"))
                     break
+            if envelope is not None:  # Theorem T′'s bound at every step, not only in the limit
+                summ["switching_bound"] = envelope(len(traj.steps))
+                for k, st in enumerate(traj.steps):
+                    bound = envelope(k)
+                    if st.disagreement > bound * (1 + BOUND_TOLERANCE) + 1e-12:
+                        contradictions.append(
+                            Contradiction(
+                                name, k, "tube.switching", f"the disagreement {st.disagreement:.4g} exceeds T′'s {bound:.4g}"
+                            )
+                        )
+                        break
         else:
             summ["information"] = (
                 "Algorithm 1 plans with the scenario's graph; the links of each step's member carry the feedback. "
@@ -295,6 +320,61 @@ def _tube_switching(
             )
         out[name] = summ
     return out
+
+
+def _spread(x: np.ndarray, agents: int, n: int) -> float:
+    """max_{a,b} ‖x_a − x_b‖∞ of a stacked state."""
+    X = x.reshape(agents, n)
+    return float((X.max(axis=0) - X.min(axis=0)).max())
+
+
+def _spreading_w(verts: np.ndarray, agents: int, n: int, ahead: list[np.ndarray]) -> Any:
+    """The disturbance that pushes every agent of the next state (``ahead``, before the
+    disturbance) further from the mean: the vertex of W₁ most aligned with its deviation."""
+
+    def w(step: int, x: np.ndarray) -> np.ndarray:
+        return _pushed(ahead[0], verts, agents, n) - ahead[0] if ahead else np.zeros(agents * n)
+
+    return w
+
+
+def _pair_norm(x: np.ndarray, agents: int, n: int) -> float:
+    """max_{a,b} ‖x_a − x_b‖₂ (invariant under a rotating A, unlike the ∞-norm of one
+    coordinate, so a greedy adversary does not chase the phase)."""
+    X = x.reshape(agents, n)
+    G = X @ X.T
+    sq = np.diag(G)[:, None] + np.diag(G)[None, :] - 2 * G
+    return float(np.sqrt(max(float(sq.max()), 0.0)))
+
+
+def _pushed(y: np.ndarray, verts: np.ndarray, agents: int, n: int) -> np.ndarray:
+    """y plus the disturbance that pushes each agent further from the mean: the vertex of
+    W₁ most aligned with its deviation."""
+    Y = y.reshape(agents, n)
+    D = Y - Y.mean(axis=0)
+    return (Y + verts[np.argmax(D @ verts.T, axis=1)]).ravel()
+
+
+def _switching_envelope(result: RunResult) -> Any:
+    """k ↦ Theorem T′'s bound on max ‖x_a(k) − x_b(k)‖∞ at step k (docs/theory.md §13.6):
+    √(2 max(P⁻¹)_ii)·(ρᵏ√V(Πx(0)) + σ_W(1 − ρᵏ)/(1 − ρ)), from tube.switching's numbers
+    (√(2 max(P⁻¹)_ii) = β′(1 − ρ)/σ_W); None when they are missing."""
+    c = next((c for c in result.certificates if c.id == "tube.switching"), None)
+    if c is None or c.status is not Status.PASS:
+        return None
+    info = c.info
+    try:
+        beta, rho, sigma, v0 = (float(info[k]) for k in ("beta", "rho", "sigma_W", "V0"))
+    except (KeyError, TypeError, ValueError):
+        return None
+    if sigma <= 0 or not 0 <= rho < 1:
+        return None
+    gain = beta * (1 - rho) / sigma
+
+    def bound(k: int) -> float:
+        return gain * (rho**k * v0**0.5 + sigma * (1 - rho**k) / (1 - rho))
+
+    return bound
 
 
 def _dmpc_premises(result: RunResult) -> tuple[Any, Any] | Crosscheck:

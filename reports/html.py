@@ -16,6 +16,7 @@ from typing import Any
 from jinja2 import Environment, PackageLoader, select_autoescape
 
 import reports.figures as figures
+from certify.trusted.checker import passes_check
 
 __all__ = ["render_report", "write_report", "render_index", "write_index", "SECTIONS"]
 
@@ -29,6 +30,15 @@ _ENV = Environment(
 )
 
 _REFUTATION_KEYS = ("x", "z", "y", "alpha", "agent", "row", "neighbour", "x_hat_j", "component", "refutation", "point")
+
+
+def _pairs_words(pairs: Any) -> str:
+    """The pairs a relative state bound constrains, from the scenario (the same for every
+    member of a network family and every switching step)."""
+    if isinstance(pairs, list):
+        shown = ", ".join(f"({a}, {b})" for a, b in pairs[:8])
+        return f"the listed pairs {shown}" + (f", … ({len(pairs)} pairs)" if len(pairs) > 8 else "")
+    return "every pair" if pairs == "all" else "the edges of the scenario's graph (whichever links are up)"
 
 
 def _round(m: list[list[str]] | None) -> list[list[str]] | None:
@@ -265,7 +275,7 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
         pair = ts["witness"].get("pair") or ["—", "—"]
         notes.append(
             f"Relative state bound (tube.tightened_states, {ts['status']}): over "
-            + ("every pair" if s["bounds"].get("relative_pairs") == "all" else "the neighbours")
+            + _pairs_words(s["bounds"].get("relative_pairs", "edges"))
             + f", the binding pair is agents {pair[0]} and {pair[1]}, "
             f"row {ts['witness'].get('row', '—')}."
         )
@@ -429,10 +439,15 @@ def _index_rows(folder: Path) -> list[dict[str, Any]]:
         if blocking is not None:
             low = (blocking.get("margin"), f"{blocking['id']} {blocking.get('status')}")
         rep = p.parent / "report.html"
+        claimed = str(b.get("verdict", "?"))
+        checks = passes_check(b)
+        if not checks:
+            low = None
         rows.append(
             {
                 "name": b.get("scenario", {}).get("name", p.parent.name),
-                "verdict": b.get("verdict", "?"),
+                # a verdict is shown only from a bundle that certify check passes
+                "verdict": claimed if checks else f"does not pass certify check (claims {claimed[:40]})",
                 "margin": low[0] if low else None,
                 "margin_id": low[1] if low else "",
                 "time": sum(float(c.get("elapsed", 0.0)) for c in certs),
@@ -442,6 +457,16 @@ def _index_rows(folder: Path) -> list[dict[str, Any]]:
             }
         )
     return rows
+
+
+def _end_checks(folder: Path, end: Any) -> bool:
+    """Whether a limit's end (a probe of limits.json) has a bundle that checks with the
+    verdict the probe claims."""
+    try:
+        b = json.loads((folder / str(end["bundle"])).read_text(encoding="utf-8"))
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+    return b.get("verdict") == end.get("verdict") and passes_check(b)
 
 
 def _limits_rows(folder: Path) -> list[dict[str, Any]]:
@@ -465,9 +490,22 @@ def _limits_rows(folder: Path) -> list[dict[str, Any]]:
                 row["failing"] = ""
             else:
                 row["parameter"] = f"{data['parameter']} ({data['better']} is better)"
-                row["certified"] = data["certified"]["value"] if data.get("certified") else "— (none)"
-                fail = data.get("failing")
-                row["failing"] = f"{fail['value']}: {fail['verdict']}" if fail else "— (certified across the range)"
+                good, fail = data.get("certified"), data.get("failing")
+                here = p.parent
+                row["certified"] = (
+                    "— (none)"
+                    if not good
+                    else good["value"]
+                    if _end_checks(here, good)
+                    else f"— ({good['value']} claimed; its bundle does not pass certify check)"
+                )
+                row["failing"] = (
+                    "— (certified across the range)"
+                    if not fail
+                    else f"{fail['value']}: {fail['verdict']}"
+                    if fail.get("verdict") == "INVALID" or _end_checks(here, fail)
+                    else f"{fail['value']}: its bundle does not pass certify check"
+                )
         except (OSError, ValueError, KeyError, TypeError):
             row.update(parameter="unreadable limits.json", certified="", failing="")
         rows.append(row)

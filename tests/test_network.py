@@ -786,7 +786,8 @@ def test_the_topologies_example_and_its_report() -> None:
     assert [m["member"] for m in _cert(b, "network.scheme")["witness"]["members"]] == [1, 2]
     page = render_report(b)
     assert "one of the 2 listed topologies" in page and "topologies[0]: CERTIFIED; topologies[1]: CERTIFIED" in page
-    assert page.count("(information: ") == 3
+    runs = [k for k in b["crosscheck"]["families"] if k.endswith(" switching")]
+    assert len(runs) == 4 and page.count("(information: ") == len(runs)  # random, burst, adversarial, spreading
 
 
 def test_a_hostile_list_of_generated_topologies_is_refused_before_anything_is_generated() -> None:

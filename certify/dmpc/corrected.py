@@ -96,8 +96,16 @@ def certify_state_bounds(s: Scenario, ref: Reference, decreasing: bool) -> Certi
             ident, Status.INCONCLUSIVE, t0, reason="S2 is not positive definite: the reference's spread is not bounded by V"
         )
     got = spread_margin(s.rel_H, s.rel_h, rows, s.rho)
-    method = "exact: with s_r = h_r − 2|H_r|·ρ, s_r ≥ 0 and s_r² ≥ V(r(0))·R̄·H_rS2⁻¹H_rᵀ for every row, R̄ ≥ the " + (
-        "effective resistance of an edge (1)" if s.relative_pairs == "edges" else "graph distance of any pair (2·ecc)"
+    method = (
+        "exact: with s_r = h_r − 2|H_r|·ρ, s_r ≥ 0 and s_r² ≥ V(r(0))·R̄·H_rS2⁻¹H_rᵀ for every row, R̄ ≥ the "
+        + (
+            "effective resistance of an edge (1/w)"
+            if s.relative_pairs == "edges"
+            else "path resistance of each listed pair"
+            if isinstance(s.relative_pairs, tuple)
+            else "graph distance of any pair (2·ecc)"
+        )
+        + f", over {s.pairs_label}"
     )
     if switched(s):
         method = (

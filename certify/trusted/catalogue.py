@@ -70,7 +70,67 @@ def catalogue(s: Scenario) -> tuple[Entry, ...]:
             out.append(Entry("network.scheme", True, ("network.connected", "network.spectrum")))
     if s.audit:
         out += k.audit_after
-    return tuple(replace(e, statement=(c := claim(s, e.id)).statement, title=c.title) for e in out)
+    if net is not None:
+        out = _scoped(out, members_certify=MODES[net.switching].members_certify, switched_lines=k.switched_lines)
+    return tuple(replace(e, statement=(c := claim(s, e.id)).statement + _SCOPE_WORDS[e.scope], title=c.title) for e in out)
+
+
+_SCOPE_WORDS = {
+    "": "",
+    "agents": "",
+    "graph": " [for the scenario's graph, every link up]",
+    "graph-only": " [for the scenario's graph only: not claimed under switching]",
+    "members": " [for every member of the family]",
+    "switching": " [under every switching sequence among the members]",
+}
+"""What each scope adds to a claim under ``[network]``: the claim text says which graph or
+family it is for (docs/theory.md §13.7)."""
+
+_AGENT_LINES = ("system.",)
+_FAMILY_LINES = ("network.", "gain.riccati")
+_SWITCHED_LINES = ("gain.switching", "tube.switching", "dmpc.switching")
+
+
+def _scoped(entries: list[Entry], *, members_certify: bool, switched_lines: tuple[str, ...]) -> list[Entry]:
+    """The lines of a ``[network]`` scenario with their scope (docs/theory.md §13.7).
+
+    Facts of the agents hold whatever the links; network.* and the gain (proved on the
+    family's interval) hold for every member; the switching theorems and the lines that rest
+    on them (``switched_lines``) for every switching sequence.  The other lines are proved
+    for the scenario's graph.  With a static family that graph is a member and
+    network.scheme proves every member's lines in full, so they stay required.  Under
+    arbitrary switching a line about the scenario's graph's closed loop (its feasibility
+    over time, its disagreement bound, its cost) is not a claim about the deployed network:
+    it is kept as information, and the switching theorem's line carries the claim."""
+    out = []
+    for e in entries:
+        if e.id.startswith(_AGENT_LINES):
+            scope = "agents"
+        elif e.id.startswith(_FAMILY_LINES):
+            scope = "members"
+        elif e.id.startswith(_SWITCHED_LINES) or (not members_certify and e.id in switched_lines):
+            scope = "switching"
+        elif members_certify or e.id not in _CLOSED_LOOP_LINES:
+            scope = "graph"
+        else:
+            out.append(replace(e, required=False, scope="graph-only"))
+            continue
+        out.append(replace(e, scope=scope))
+    return out
+
+
+_CLOSED_LOOP_LINES = frozenset(
+    {
+        "gain.cost_bound",
+        "tube.recursive_feasibility",
+        "tube.disagreement_bound",
+        "tube.absolute_states",
+        "dmpc.recursive_feasibility",
+        "dmpc.convergence",
+    }
+)
+"""Lines whose claim is about the scenario's graph's closed loop over time: under arbitrary
+switching they are not claims about the deployed network (the switching theorem's is)."""
 
 
 def _with_states(

@@ -86,6 +86,9 @@ class SchemeRules:
     absolute: tuple[Entry, ...] = ()
     absolute_before: str = ""
     switching: tuple[Entry, ...] = ()
+    switched_lines: tuple[str, ...] = ()
+    """Lines that, under arbitrary switching, rest on the switching theorem (their claims
+    hold for every switching sequence)."""
 
 
 TUBE = SchemeRules(
@@ -176,6 +179,7 @@ DMPC_CORRECTED = SchemeRules(
     states_before="dmpc.initial_feasibility",
     absolute=(Entry("dmpc.absolute_states", True, ("dmpc.recursive_feasibility", "dmpc.initial_feasibility")),),
     switching=(Entry("dmpc.switching", True, ("dmpc.mode_decrease", "network.spectrum", "dmpc.initial_feasibility")),),
+    switched_lines=("dmpc.state_bounds", "dmpc.absolute_states"),  # Theorems R′ₛ and R′ₐ (§13.5)
     earlier_flags=(
         " (the corrected variant now requires exactly Theorem R's premises, docs/theory.md §6.5; a "
         "bundle written by an earlier mascert needs a new run: certify run scenario.toml)"

@@ -53,7 +53,7 @@ def certify_tightened_states(tm: TubeModel, error: str | None = None) -> Certifi
         if exact
         else "rigorous binary64 upper bounds of the support sums τ_t = Σ_{s<t} h_W(((e_i − e_j)ᵀ⊗H_r)Φ^s)ᵀ)"
     ) + (
-        f" over every constrained pair ({tm.s.pair_count} {tm.s.relative_pairs}), as differences of the sparse "
+        f" over every constrained pair ({tm.s.pair_count}: {tm.s.pairs_label}), as differences of the sparse "
         "column blocks of (I⊗H)Φ^s"
     )
     info = {"binding_pair": where["pair"], "row": where["row"], "room": float(room), "pairs": tm.s.pair_count}

@@ -69,8 +69,13 @@ def certify_switching_tube(s: Scenario, certs: Sequence[Certificate]) -> Certifi
         method=(
             "Theorem T′ (docs/theory.md §13.6): the terminal ellipsoid {V(Πx) ≤ α} contracts by ρ for every member, "
             "α_s = min(α, min_r g_r²/(ℓ²·k_rP⁻¹k_rᵀ)) keeps every member's inputs in U, σ_W² ≤ (1 − ρ)²α_s and "
-            "V(Πx(0)) ≤ α_s, exactly: Problem 2's optimum is c = 0 at every step under any switching"
+            "V(Πx(0)) ≤ α_s, exactly: Problem 2's optimum is c = 0 at every step under any switching, and "
+            f"limsup max ‖x_a − x_b‖∞ ≤ β′ = {float(pre.beta):.6g} (rounded up)"
         ),
-        witness={"alpha_s": format_rational(pre.alpha_s), "V0": format_rational(pre.start)},
-        info=info,
+        witness={
+            "alpha_s": format_rational(pre.alpha_s),
+            "V0": format_rational(pre.start),
+            "beta": format_rational(pre.beta),
+        },
+        info={**info, "beta": float(pre.beta)},
     )

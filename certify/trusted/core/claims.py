@@ -25,6 +25,9 @@ class Entry:
     depends_on: tuple[str, ...] = ()
     statement: str = ""
     title: str = ""
+    scope: str = ""
+    """Under ``[network]``: what the claim is proved for (``"agents"``, ``"graph"``,
+    ``"graph-only"``, ``"members"``, ``"switching"``; docs/theory.md §13.7); empty without."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -117,12 +120,16 @@ _CLAIMS: dict[str, Claim] = {
         "The tube scheme under any switching (Theorem T′)",
         (
             "under any switching among the members, from the start inside the common ellipsoid, Problem 2's optimum is"
-            " c = 0 at every step, every input lies in U and the disagreement stays in the ellipsoid"
+            " c = 0 at every step, every input lies in U, the disagreement stays in the ellipsoid and"
+            " limsup_k max_{a,b} ‖x_a(k) − x_b(k)‖∞ ≤ β′ = max_i √(2(P⁻¹)_ii)·σ_W/(1 − ρ)"
         ),
     ),
     "network.scheme": Claim(
         "The scheme under the network's failures",
-        "the scheme's claims hold for every member of the family (not certified by this release)",
+        (
+            "every member of the family is certified in full with the deployed gain (its own certificates PASS,"
+            " re-checked): whichever member occurs, the scheme's claims hold for it, with that member's own numbers"
+        ),
     ),
     "tube.tightened_inputs": Claim("Tightened input sets", "U_t = U ⊖ (L⊗K)R_t has 0 in its interior for t = 0..N"),
     "tube.absolute_states": Claim(

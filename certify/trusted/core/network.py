@@ -429,7 +429,8 @@ MAX_SCHEME_MEMBERS = 64
 
 def member_document(canonical: Mapping[str, Any], family: Family, g: Graph, label: Label, K: Any, P: Any) -> dict[str, Any]:
     """The scenario of one member: the base scenario's canonical form with the member's
-    graph, no ``[network]``, and a gain the tool would design (``epsilon``) pinned to the
+    graph, the base's constrained pairs (a relative bound over ``"edges"`` becomes the list
+    of the base graph's edges), no ``[network]``, and a gain the tool would design (``epsilon``) pinned to the
     base's K and P (as rational strings), since one gain is deployed whichever member
     occurs."""
     doc = copy.deepcopy(dict(canonical))
@@ -439,6 +440,11 @@ def member_document(canonical: Mapping[str, Any], family: Family, g: Graph, labe
     if h.weights is not None:
         graph["weights"] = [format_rational(w) for w in h.weights]
     doc["graph"] = graph
+    bounds = doc.get("bounds", {})
+    if any(k.startswith("relative_") for k in bounds) and "relative_pairs" not in bounds:
+        # the constrained pairs are the scenario's, not the member's links (§13.4): a pair
+        # whose link failed is still a pair of neighbouring vehicles
+        bounds["relative_pairs"] = [[a + 1, b + 1] for a, b in sorted(g.edges)]
     design = doc.get("design", {})
     if "epsilon" in design:
         doc["design"] = {"Q": design["Q"], "R": design["R"], "K": K, "P": P}

@@ -49,7 +49,7 @@ from certify.trusted.core.limits import (
 from certify.trusted.core.network import MODES, Network, common_level_sq, read_network
 from certify.trusted.core.polytope import enumeration_size, recession_direction
 from certify.trusted.core.proofs import disagreement_cost
-from certify.trusted.core.spread import SWITCHED_PAIR_FACTOR, default_rho, resistance_bound, spread_rows
+from certify.trusted.core.spread import SWITCHED_PAIR_FACTOR, Pairs, default_rho, resistance_bound, spread_rows
 
 __all__ = [
     "Scenario",
@@ -149,8 +149,9 @@ class Scenario:
     rel_H: Matrix | None
     """Rows H of the relative state bound H(x_i − x_j) ≤ h (None: no state bound)."""
     rel_h: tuple[Fraction, ...] | None
-    relative_pairs: str
-    """"edges" (neighbours) or "all" (every pair)."""
+    relative_pairs: Pairs
+    """"edges" (the edges of ``[graph]``, whatever the member or switching step), "all"
+    (every pair), or an explicit tuple of 0-based pairs (i, j), i < j."""
     abs_H: Matrix | None
     """Rows H_a of the absolute state bound H_a x_i ≤ h_a, every agent (None: no bound)."""
     abs_h: tuple[Fraction, ...] | None
@@ -208,18 +209,31 @@ class Scenario:
         if self.rel_H is None:
             return 0
         M = self.agents
+        if isinstance(self.relative_pairs, tuple):
+            return len(self.relative_pairs)
         return M * (M - 1) // 2 if self.relative_pairs == "all" else len(self.graph.edges)
 
     @property
     def state_pairs(self) -> tuple[tuple[int, int], ...]:
-        """The constrained pairs (i, j), i < j, 0-based: the edges, or every pair; empty
-        without a relative state bound."""
+        """The constrained pairs (i, j), i < j, 0-based: the edges of the scenario's graph,
+        every pair, or the listed ones; empty without a relative state bound."""
         if self.rel_H is None:
             return ()
+        if isinstance(self.relative_pairs, tuple):
+            return self.relative_pairs
         if self.relative_pairs == "all":
             M = self.agents
             return tuple((i, j) for i in range(M) for j in range(i + 1, M))
         return tuple(sorted((min(i, j), max(i, j)) for i, j in self.graph.edges))
+
+    @property
+    def pairs_label(self) -> str:
+        """The constrained pairs in words, for claims and reports."""
+        if isinstance(self.relative_pairs, tuple):
+            shown = ", ".join(f"({i + 1}, {j + 1})" for i, j in self.relative_pairs[:8])
+            more = f", … ({len(self.relative_pairs)} pairs)" if len(self.relative_pairs) > 8 else ""
+            return f"the listed pairs {shown}{more}"
+        return "every pair of agents" if self.relative_pairs == "all" else "the edges of the scenario's graph"
 
     @property
     def laplacian(self) -> Matrix:
@@ -574,7 +588,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     graph, graph_canon = graph_from_section(graph_sec)
     size = graph.agents
     u_H, u_h, u_box, u_canon, w_H, w_h, w_canon = _bounds(doc, form, n, m)
-    rel_H, rel_h, pairs, state_canon = _states(doc, form, n)
+    rel_H, rel_h, pairs, state_canon = _states(doc, form, n, size)
     abs_H, abs_h, abs_canon = _absolute(doc, form, n)
     Q, R, epsilon, K, P, design_canon = _design(doc, form, n, m)
     mpc = _section(doc, "mpc", required=True)
@@ -767,21 +781,54 @@ def _absolute(
     return H, h, canon
 
 
+MAX_LISTED_PAIRS = 10**6
+"""Longest explicit ``bounds.relative_pairs`` list."""
+
+
+def _listed_pairs(raw: list[Any], agents: int) -> tuple[tuple[int, int], ...]:
+    """An explicit list of 1-based pairs [[i, j], ...], as sorted 0-based pairs i < j."""
+    where = "bounds.relative_pairs"
+    if not raw:
+        raise ScenarioError(where, "an explicit list names at least one pair [i, j]")
+    if len(raw) > MAX_LISTED_PAIRS:
+        raise ScenarioError(where, f"lists {len(raw)} pairs; at most {MAX_LISTED_PAIRS} are accepted")
+    seen: set[tuple[int, int]] = set()
+    for k, pair in enumerate(raw):
+        at = f"{where}[{k}]"
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise ScenarioError(at, f"expected a pair [i, j] of agents, got {str(pair)[:40]!r}")
+        i, j = (_integer(v, at, minimum=1, maximum=agents) - 1 for v in pair)
+        if i == j:
+            raise ScenarioError(at, f"pairs two different agents, got [{i + 1}, {j + 1}]")
+        key = (min(i, j), max(i, j))
+        if key in seen:
+            raise ScenarioError(at, f"lists the pair [{key[0] + 1}, {key[1] + 1}] a second time")
+        seen.add(key)
+    return tuple(sorted(seen))
+
+
 def _states(
-    doc: Mapping[str, Any], form: Form, n: int
-) -> tuple[Matrix | None, tuple[Fraction, ...] | None, str, dict[str, Any]]:
-    """The relative state bound of [bounds]: H(x_i − x_j) ≤ h over the constrained pairs."""
+    doc: Mapping[str, Any], form: Form, n: int, agents: int
+) -> tuple[Matrix | None, tuple[Fraction, ...] | None, Pairs, dict[str, Any]]:
+    """The relative state bound of [bounds]: H(x_i − x_j) ≤ h over the constrained pairs,
+    which are the scenario's own and the same for every member of a ``[network]`` family
+    and every switching step (docs/theory.md §13.4)."""
     bounds = _section(doc, "bounds", required=True)
     assert bounds is not None
     rel = _polytope(bounds, "relative", n, "the relative state")
-    pairs = bounds.get("relative_pairs", "edges")
-    if "relative_pairs" in bounds:
-        if rel is None:
-            raise ScenarioError("bounds.relative_pairs", "goes with a relative state bound (relative_inf or relative_H)")
-        if not isinstance(pairs, str) or pairs not in RELATIVE_PAIRS:
-            raise ScenarioError(
-                "bounds.relative_pairs", f"expected one of {', '.join(RELATIVE_PAIRS)}, got {str(pairs)[:40]!r}"
-            )
+    raw = bounds.get("relative_pairs", "edges")
+    pairs: Pairs
+    if "relative_pairs" in bounds and rel is None:
+        raise ScenarioError("bounds.relative_pairs", "goes with a relative state bound (relative_inf or relative_H)")
+    if isinstance(raw, list):
+        pairs = _listed_pairs(raw, agents)
+    elif isinstance(raw, str) and raw in RELATIVE_PAIRS:
+        pairs = raw
+    else:
+        raise ScenarioError(
+            "bounds.relative_pairs",
+            f"expected one of {', '.join(RELATIVE_PAIRS)} or a list of pairs [[i, j], ...], got {str(raw)[:40]!r}",
+        )
     if rel is None:
         return None, None, "edges", {}
     if form.relative_states:
@@ -789,8 +836,9 @@ def _states(
         raise ScenarioError(f"bounds.{key}", form.relative_states)
     H, h, _box, canon = rel
     if pairs != "edges":  # the default is left out, so that canonical forms stay unique
-        canon = {**canon, "relative_pairs": pairs}
-    return H, h, str(pairs), canon
+        shown: Any = pairs if isinstance(pairs, str) else [[i + 1, j + 1] for i, j in pairs]
+        canon = {**canon, "relative_pairs": shown}
+    return H, h, pairs, canon
 
 
 def _design(
@@ -958,7 +1006,7 @@ def _tube_radius(
     x0: Matrix,
     rel_H: Matrix | None,
     rel_h: tuple[Fraction, ...] | None,
-    pairs: str,
+    pairs: Pairs,
     canon: dict[str, Any],
     switched: bool = False,
 ) -> tuple[Fraction, ...] | None:

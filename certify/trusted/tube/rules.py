@@ -419,12 +419,12 @@ def _v_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     got, why = _switching(s, ctx)
     require(got is not None, why)
     assert got is not None
-    want = {"alpha_s": format_rational(got.alpha_s), "V0": format_rational(got.start)}
-    require(c["witness"] == want, "α_s or V(Πx(0)) differs from the exact values")
+    want = {"alpha_s": format_rational(got.alpha_s), "V0": format_rational(got.start), "beta": format_rational(got.beta)}
+    require(c["witness"] == want, "α_s, V(Πx(0)) or β′ differs from the exact values")
     require(got.disturbance_ok and got.start_ok, "σ_W² > (1 − ρ)²α_s or V(Πx(0)) > α_s")
     return Verified(
         "Theorem T′: σ_W² ≤ (1 − ρ)²α_s and V(Πx(0)) ≤ α_s, exactly, with the terminal ellipsoid's contraction "
-        "on the family's interval",
+        f"on the family's interval; β′ = {float(got.beta):.6g} recomputed",
         1 - got.start / got.alpha_s if got.alpha_s else Fraction(1),
     )
 

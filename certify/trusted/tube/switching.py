@@ -11,11 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 
-from certify.trusted.core.exact import Matrix
+from certify.trusted.core.exact import Matrix, sqrt_upper
 from certify.trusted.core.network import common_level_sq
 from certify.trusted.core.proofs import disagreement_cost
 from certify.trusted.core.scenario import Scenario
-from certify.trusted.tube.terminal import w_energy
+from certify.trusted.tube.terminal import disagreement_bound_sq, w_energy
 
 __all__ = ["SwitchingPremises", "switching_premises"]
 
@@ -28,6 +28,9 @@ class SwitchingPremises:
     start: Fraction
     sigma_sq: Fraction
     rho: Fraction
+    beta: Fraction
+    """β′ ≥ max_i √(2(P⁻¹)_ii)·σ_W/(1 − ρ), rounded up: the ultimate disagreement bound
+    under every switching sequence."""
 
     @property
     def disturbance_ok(self) -> bool:
@@ -42,8 +45,10 @@ class SwitchingPremises:
 
 def switching_premises(s: Scenario, K: Matrix, P: Matrix, alpha: Fraction, rho: Fraction) -> SwitchingPremises:
     """α_s = min(α, min_r g_r²/(ℓ²·k_rP⁻¹k_rᵀ)) with ℓ² the largest squared Laplacian row
-    over the members, V(Πx(0)) = Σ_i (x_i − x̄)ᵀP(x_i − x̄), and σ_W² = M·max_{v ∈ W₁} vᵀPv."""
+    over the members, V(Πx(0)) = Σ_i (x_i − x̄)ᵀP(x_i − x̄), σ_W² = M·max_{v ∈ W₁} vᵀPv, and
+    Theorem T′'s ultimate bound β′ (rounded up to 32 bits, as tube.disagreement_bound's β)."""
     assert s.network is not None
     level = common_level_sq(K, P, s.u_H, s.u_h, s.network.family.largest_row_sq(s.graph))
     alpha_s = alpha if level is None else min(alpha, level)
-    return SwitchingPremises(alpha_s, disagreement_cost(s.x0, P), s.agents * w_energy(s, P), rho)
+    beta = sqrt_upper(disagreement_bound_sq(s, P, rho), bits=32)
+    return SwitchingPremises(alpha_s, disagreement_cost(s.x0, P), s.agents * w_energy(s, P), rho, beta)
