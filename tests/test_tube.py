@@ -2,6 +2,7 @@
 that must not certify fail the right certificate, relabelling and monotonicity laws."""
 
 import copy
+import json
 from fractions import Fraction
 
 import numpy as np
@@ -70,6 +71,47 @@ def test_far_initial_state_fails_initial_feasibility_with_a_farkas_certificate()
     assert r.verdict is Verdict.NOT_CERTIFIED
     findings = {f.subject: f for f in check_bundle(make_bundle(r, crosscheck=Crosscheck.skipped("test"), command="test"))}
     assert findings["tube.initial_feasibility"].ok and "infeasible" in findings["tube.initial_feasibility"].detail
+
+
+P2_POLYTOPE = """
+name = "p2infeasible"
+protocol = "tube"
+[agents]
+A = [[0.95, 0], [0, 0.7]]
+B = [[1], [0.5]]
+[graph]
+laplacian = [[1, -1, 0, 0, 0, 0], [-1, 2, -1, 0, 0, 0], [0, -1, 2, -1, 0, 0], [0, 0, -1, 2, -1, 0],
+             [0, 0, 0, -1, 2, -1], [0, 0, 0, 0, -1, 1]]
+[bounds]
+u_inf = 0.2
+w_inf = 0.004
+[design]
+Q = [[1, 0], [0, 1]]
+R = [[1]]
+epsilon = 0.01
+[mpc]
+horizon = 5
+[initial]
+x0 = [[0.8, -1.5], [4, 2.2], [-3.1, 0.9], [1.7, -4], [-2.6, 3.3], [2.9, -0.85]]
+"""
+
+
+def test_an_infeasible_problem_2_with_a_polytopic_terminal_set_is_refuted_exactly():
+    """The hold-out (a path of 6, X_f a polytope of 84 rows): it was INCONCLUSIVE, "no exactly
+    admissible plan was found (Clarabel: infeasible)", because the float LP behind the Farkas
+    search, with X_f's integer rows of very different sizes, was called unbounded.  An exact
+    Farkas vector refutes it; the checker re-verifies it, and a forged one is refused."""
+    r = _run(P2_POLYTOPE)
+    c = _ids(r)["tube.initial_feasibility"]
+    assert c.status is Status.FAIL and "farkas" in c.witness and r.verdict is Verdict.NOT_CERTIFIED
+    assert _ids(r)["tube.terminal_constraints"].witness["kind"] == "polytope"
+    b = json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("test"), command="test")))
+    assert all(f.ok for f in check_bundle(b))
+    cert = next(x for x in b["certificates"] if x["id"] == "tube.initial_feasibility")
+    y = cert["witness"]["farkas"]["y"]
+    first = next(iter(y))
+    y[first] = str(Fraction(y[first]) * 2)
+    assert not all(f.ok for f in check_bundle(b))
 
 
 def _permuted(text, perm):

@@ -332,8 +332,13 @@ def _farkas(tm: TubeModel, F: list[list[Fraction]], f: list[Fraction]) -> dict[s
 
     A, b = initial_lp(tm, F, f)
     cols = len(A[0])
-    Aug = [list(r) + [Fraction(1)] for r in A] + [[Fraction(0)] * cols + [Fraction(1)]]
-    bb = list(b) + [Fraction(1)]
+    # each row scaled to unit ∞-norm, so that the float LP is well conditioned (a polytopic
+    # X_f has integer rows of very different sizes: HiGHS called one such LP unbounded);
+    # a Farkas vector ŷ of the scaled rows is y_i = ŷ_i/s_i for the rows as they are
+    scale = [max((abs(v) for v in r), default=Fraction(0)) or Fraction(1) for r in A]
+    Aug = [[v / s for v in r] + [Fraction(1)] for r, s in zip(A, scale, strict=True)]
+    Aug.append([Fraction(0)] * cols + [Fraction(1)])
+    bb = [v / s for v, s in zip(b, scale, strict=True)] + [Fraction(1)]
     obj = [Fraction(0)] * cols + [Fraction(1)]
     lp = maximize(
         np.array([float(v) for v in obj]), np.array([[float(v) for v in r] for r in Aug]), np.array([float(v) for v in bb])
@@ -343,7 +348,7 @@ def _farkas(tm: TubeModel, F: list[list[Fraction]], f: list[Fraction]) -> dict[s
     w = rebuild_dual(Aug, bb, obj, lp)
     if w is None or w.bound >= 0:
         return None
-    y = {i: v for i, v in w.y.items() if i < len(A)}
+    y = {i: v / scale[i] for i, v in w.y.items() if i < len(A)}
     far = DualWitness(y, sum((v * b[i] for i, v in y.items()), Fraction(0)))
     return far.to_json() if verify_dual(A, b, [Fraction(0)] * cols, far) and far.bound < 0 else None
 
