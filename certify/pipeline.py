@@ -71,7 +71,11 @@ def _agents_record(s: Scenario, cls: Any) -> dict[str, Any]:
             "A": [[format_rational(v) for v in r] for r in s.A],
             "B": [[format_rational(v) for v in r] for r in s.B],
             "distance_bound": float(s.discretisation_distance),
-            "method": "zero-order hold, exp([Ac Bc; 0 0]·dt) in Arb balls at 256 bits, rounded to 10⁻³²",
+            "method": (
+                "zero-order hold, exact: Ac is nilpotent, so exp([Ac Bc; 0 0]·dt) is a finite rational series"
+                if s.discretisation_distance == 0
+                else "zero-order hold, exp([Ac Bc; 0 0]·dt) in Arb balls at 256 bits, rounded to 10⁻³²"
+            ),
         }
     return out
 

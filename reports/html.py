@@ -218,9 +218,14 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
     model = _model(b)
     if model["continuous"] is not None:
         notes.append(
-            f"Continuous-time agents (Ac, Bc, dt = {model['continuous']['dt']}): the certificates are exact statements "
-            f"about the zero-order-hold model rounded to 10⁻³² — every entry of A and B within {model['distance']:.3g} of "
-            "the exact one (docs/theory.md §2.7)."
+            f"Continuous-time agents (Ac, Bc, dt = {model['continuous']['dt']}): "
+            + (
+                "A_c is nilpotent, so the zero-order hold is a finite rational series and the certificates are exact "
+                "statements about the exact sampled model (docs/theory.md §2.7)."
+                if model["distance"] == 0
+                else "the certificates are exact statements about the zero-order-hold model rounded to 10⁻³² — every "
+                f"entry of A and B within {model['distance']:.3g} of the exact one (docs/theory.md §2.7)."
+            )
         )
     u_rows = s["bounds"].get("u_H")
     u_h = s["bounds"].get("u_h")

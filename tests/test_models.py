@@ -21,7 +21,7 @@ from certify.input.scenario import loads_scenario
 from certify.pipeline import run_certificates
 from certify.results import Crosscheck
 from certify.trusted.checker import check_bundle
-from certify.trusted.core.discretise import MAX_DISTANCE, zero_order_hold
+from certify.trusted.core.discretise import MAX_DISTANCE, nilpotent_hold, zero_order_hold
 from certify.trusted.core.errors import ScenarioError
 
 F = Fraction
@@ -39,7 +39,20 @@ def _mat(rows: list[list[int]], den: int) -> list[list[Fraction]]:
 def test_the_hold_of_double_integrators_is_exact() -> None:
     got_a, got_b, dist = zero_order_hold(_mat([[0, 1], [0, 0]], 1), _mat([[0], [1]], 1), F(1, 10))
     assert got_a == ((1, F(1, 10)), (0, 1)) and got_b == ((F(1, 200),), (F(1, 10),))
-    assert 0 <= dist < F(1, 10**70)
+    assert dist == 0
+
+
+def test_a_nilpotent_hold_is_the_exact_one_even_where_rounding_is_not() -> None:
+    """dt = 1/3: B = (1/18, 1/3), and 1/18 is no multiple of 10⁻³²: rounding would be 4e-33
+    away, the finite series is exact (docs/theory.md §2.7)."""
+    got_a, got_b, dist = zero_order_hold(_mat([[0, 1], [0, 0]], 1), _mat([[0], [1]], 1), F(1, 3))
+    assert got_a == ((1, F(1, 3)), (0, 1)) and got_b == ((F(1, 18),), (F(1, 3),)) and dist == 0
+    # a triple integrator with a gain, against the closed form e^{A_c t} = I + A_c t + A_c²t²/2
+    Ac, Bc, t = _mat([[0, 1, 0], [0, 0, 1], [0, 0, 0]], 1), _mat([[0], [0], [2]], 1), F(3, 10)
+    got_a, got_b, dist = zero_order_hold(Ac, Bc, t)
+    assert got_a == ((1, t, t * t / 2), (0, 1, t), (0, 0, 1)) and dist == 0
+    assert got_b == ((2 * t**3 / 6,), (2 * t * t / 2,), (2 * t,))
+    assert nilpotent_hold(_mat([[0, 1], [0, -1]], 2), _mat([[0], [1]], 1), F(1, 10)) is None  # not nilpotent
 
 
 def test_a_rotation_is_within_the_stated_distance_of_cos_and_sin() -> None:
@@ -159,7 +172,7 @@ def test_the_report_says_which_model_is_certified(platoons) -> None:
 
     _d, continuous = platoons
     html = render_report(json.loads(json.dumps(make_bundle(continuous, crosscheck=Crosscheck.skipped("t"), command="t"))))
-    assert "zero-order-hold model rounded to 10⁻³²" in html and "A_c" in html
+    assert "A_c is nilpotent" in html and "exact sampled model" in html and "A_c" in html
 
 
 @pytest.mark.parametrize(

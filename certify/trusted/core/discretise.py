@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from fractions import Fraction
 from typing import Any
 
-__all__ = ["ZOH_BITS", "ROUND_DIGITS", "MAX_DISTANCE", "MAX_EXPONENT_NORM", "zero_order_hold"]
+__all__ = ["ZOH_BITS", "ROUND_DIGITS", "MAX_DISTANCE", "MAX_EXPONENT_NORM", "nilpotent_hold", "zero_order_hold"]
 
 ZOH_BITS = 256
 """Working precision of the enclosure (bits)."""
@@ -42,11 +42,41 @@ def _fraction(x: Any) -> Fraction:
     return Fraction(int(m)) * (Fraction(2) ** int(e))
 
 
+def _mul(X: Sequence[Sequence[Fraction]], Y: Sequence[Sequence[Fraction]]) -> list[list[Fraction]]:
+    return [[sum((a * b for a, b in zip(row, col, strict=True)), Fraction(0)) for col in zip(*Y, strict=True)] for row in X]
+
+
+def nilpotent_hold(
+    Ac: Sequence[Sequence[Fraction]], Bc: Sequence[Sequence[Fraction]], dt: Fraction
+) -> tuple[tuple[tuple[Fraction, ...], ...], tuple[tuple[Fraction, ...], ...]] | None:
+    """The exact zero-order hold of a nilpotent A_c (A_cⁿ = 0, as for chains of
+    integrators), where the exponential's series ends: A = Σ_{k<n} (A_c·dt)ᵏ/k! and
+    B = Σ_{k<n} (A_c·dt)ᵏ/(k+1)!·B_c·dt, rational; None when A_c is not nilpotent."""
+    n = len(Ac)
+    step = [[v * dt for v in row] for row in Ac]
+    power = [[Fraction(int(i == j)) for j in range(n)] for i in range(n)]  # (A_c·dt)^k
+    A = [[Fraction(0)] * n for _ in range(n)]
+    S = [[Fraction(0)] * n for _ in range(n)]  # Σ (A_c·dt)^k/(k+1)!
+    fact = 1
+    for k in range(n):
+        fact *= k + 1  # (k+1)!
+        for i in range(n):
+            for j in range(n):
+                A[i][j] += power[i][j] * (k + 1) / fact  # /k!
+                S[i][j] += power[i][j] / fact
+        power = _mul(power, step)
+    if any(v != 0 for row in power for v in row):
+        return None
+    B = _mul(S, [[v * dt for v in row] for row in Bc])
+    return tuple(tuple(r) for r in A), tuple(tuple(r) for r in B)
+
+
 def zero_order_hold(
     Ac: Sequence[Sequence[Fraction]], Bc: Sequence[Sequence[Fraction]], dt: Fraction
 ) -> tuple[tuple[tuple[Fraction, ...], ...], tuple[tuple[Fraction, ...], ...], Fraction]:
     """(A, B, distance): the rounded zero-order-hold model and a rigorous upper bound of
-    max |entry − exact entry| over A and B.
+    max |entry − exact entry| over A and B; for a nilpotent A_c the exact model and 0
+    (:func:`nilpotent_hold`).
 
     Raises
     ------
@@ -58,6 +88,9 @@ def zero_order_hold(
 
     if dt <= 0:
         raise ValueError("dt must be positive")
+    exact = nilpotent_hold(Ac, Bc, dt)
+    if exact is not None:
+        return exact[0], exact[1], Fraction(0)
     n, m = len(Ac), len(Bc[0])
     size = n + m
     rows = [[Fraction(0)] * size for _ in range(size)]
