@@ -170,12 +170,23 @@ def _network_notes(s: dict[str, Any], by: dict[str, dict[str, Any]], cc: dict[st
             )
         else:
             out.append(f"{_member_name(net, w.get('member'))} is disconnected (network.connected FAIL).")
-    if info.get("weakest_member") is not None:
-        out.append(f"Weakest member: {info['weakest_member']}, λ2 ≈ {info['weakest_lambda2']:.4g}.")
-    if info.get("fiedler_looseness") is not None:
-        out.append(f"Fiedler's bound λ_lo is {info['fiedler_looseness']:.3g} times the least member λ2 found.")
+    # what certify check re-derives is the witness (λ_lo, λ_hi); the members' float λ2 are
+    # commentary: shown as such, and only when they agree with the proved enclosure
+    proved = (fam or {}).get("witness", {}) if (fam or {}).get("status") == "PASS" else {}
+    if proved.get("lambda_lo") is not None and proved.get("lambda_hi") is not None:
+        lo, hi = float(Fraction(proved["lambda_lo"])), float(Fraction(proved["lambda_hi"]))
+        out.append(f"Proved for every member (network.spectrum, re-checked): λ_lo = {lo:.4g} < λ2 and λM ≤ λ_hi = {hi:.4g}.")
+        weak = info.get("weakest_lambda2")
+        if info.get("weakest_member") is not None and isinstance(weak, int | float) and lo <= weak <= hi * (1 + 1e-9):
+            out.append(f"Weakest member found: {info['weakest_member']}, λ2 ≈ {weak:.4g} (a float estimate: information).")
+        if isinstance(info.get("fiedler_looseness"), int | float):
+            out.append(
+                f"Fiedler's bound λ_lo is {info['fiedler_looseness']:.3g} times the least member λ2 found "
+                "(a float estimate: information)."
+            )
     if scheme:
-        out.append(f"The scheme on the family ({line}): {scheme['status']}. {scheme.get('reason', '')}".strip())
+        why = f" {scheme.get('reason', '')}" if scheme["status"] != "PASS" else ""
+        out.append(f"The scheme on the family ({line}): {scheme['status']}.{why}".rstrip())
         ms = (scheme.get("witness") or {}).get("members") or []
         if ms:
             shown = "; ".join(f"{_member_name(net, m.get('member'))}: {m.get('verdict')}" for m in ms[:40])

@@ -333,11 +333,28 @@ def test_the_report_shows_the_family_the_weakest_member_and_the_cut(static_cycle
 
     _r, b = static_cycle
     html = render_report(b)
-    assert "members: algebraic connectivity" in html and "Weakest member: without" in html
-    assert "network.scheme): PASS" in html
+    assert "members: algebraic connectivity" in html and "Weakest member found: without" in html
+    assert "network.scheme): PASS" in html and "re-checked): λ_lo = " in html
     r = run_certificates(loads_scenario(example_text("oscillators_link_failure")))
     html = render_report(_bundle(r))
     assert "disconnects the agents (network.connected FAIL)" in html
+
+
+def test_the_report_does_not_show_commentary_as_evidence(static_cycle) -> None:
+    """A forged ``reason`` on a PASS line was printed as "Why it fails: …", and a forged
+    ``info`` as "weakest member … λ2 ≈ 3.142e+04" above the proved λ_hi: neither is shown."""
+    from reports.html import render_report
+
+    _r, b = static_cycle
+    forged = copy.deepcopy(b)
+    _cert(forged, "tube.terminal_invariance")["reason"] = "FORGED-REASON the invariance fails"
+    _cert(forged, "network.scheme")["reason"] = "FORGED-SCHEME-REASON"
+    info = _cert(forged, "network.spectrum")["info"]
+    info["weakest_lambda2"] = 31415.9
+    html = render_report(forged)
+    assert "FORGED-REASON" not in html and "FORGED-SCHEME-REASON" not in html
+    assert "3.142e+04" not in html and "Weakest member found" not in html
+    assert "re-checked): λ_lo = " in html  # the proved enclosure is still shown
 
 
 def test_the_switching_simulation_agrees_with_theorem_n_and_a_wrong_gain_is_an_alarm(cycle) -> None:
