@@ -19,7 +19,7 @@ from certify.bundle import make_bundle
 from certify.certificate import Status, Verdict
 from certify.crosscheck import tube_crosscheck
 from certify.input.examples import example_text
-from certify.input.scenario import loads_scenario
+from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
 from certify.results import Crosscheck
 from certify.trusted.checker import check_bundle
@@ -595,3 +595,37 @@ def test_a_loose_bound_is_proved_over_the_input_only_terminal_set() -> None:
     row["y"][k] = str(Fraction(row["y"][k]) * 10**6)
     b["certificates_sha256"] = certificates_sha256(b["certificates"])
     assert "tube.terminal_states" in {f.subject for f in check_bundle(b) if not f.ok}
+
+
+def _bundle_of(r: Any) -> dict[str, Any]:
+    return json.loads(json.dumps(make_bundle(r, crosscheck=Crosscheck.skipped("t"), command="t")))
+
+
+def test_a_start_outside_a_state_bound_is_an_exact_fail_at_k_0_in_every_scheme() -> None:
+    """x(0) itself refutes "for every k ≥ 0": the corrected scheme's relative bound and the
+    absolute bound of both schemes were INCONCLUSIVE ("no exactly admissible plan was
+    found"); each is now an exact FAIL naming the agent(s), the row and k = 0, re-checked,
+    and a witness naming other agents is refused."""
+    spacing = example_text("dmpc5_designed_spacing")
+    start = "x0 = [[0.9442, 1.2174, -1.1190, 1.2401, 0.3971],"
+    outside = spacing.replace(start, "x0 = [[0.9442, 1.2174, -1.1190, 1.2401, 4.5],")
+    apart = spacing.replace("x_inf = 4 ", "x_inf = 9 ").replace(start, "x0 = [[0.9442, 1.2174, -1.1190, 1.2401, 6.5],")
+    stable = loads_scenario(_stable("relative_inf = [0.5, 0.5]\nx_inf = [2, 2]"))
+    doc = copy.deepcopy(stable.canonical)
+    doc["initial"]["x0"][2][1] = "-5/2"  # agent 3, state 2: |x| = 2.5 > 2
+    runs = [
+        (loads_scenario(outside), "dmpc.absolute_states", [1], 5),  # row +e_5 of |x|∞ ≤ 4
+        (loads_scenario(apart), "dmpc.state_bounds", [1, 2], 5),  # x_1 − x_2 = 5.1 > 4 in state 5
+        (scenario_from_dict(doc), "tube.absolute_states", [3], 4),  # row −e_2
+    ]
+    for s, ident, agents, row in runs:
+        r = run_certificates(s)
+        c = next(c for c in r.certificates if c.id == ident)
+        assert c.status is Status.FAIL and c.witness == {"step": 0, "agents": agents, "row": row}, ident
+        assert "k = 0" in c.reason and r.verdict is Verdict.NOT_CERTIFIED
+        b = _bundle_of(r)
+        assert [f for f in check_bundle(b) if not f.ok] == [], ident
+        forged = copy.deepcopy(b)
+        cert = next(x for x in forged["certificates"] if x["id"] == ident)
+        cert["witness"]["agents"] = [a % len(b["scenario"]["initial"]["x0"]) + 1 for a in agents]
+        assert not all(f.ok for f in check_bundle(forged)), ident

@@ -23,6 +23,7 @@ from certify.certificate import Certificate, Status, issue
 from certify.trusted.core.exact import Matrix, format_rational, rationalise
 from certify.trusted.core.orbit import ORBIT_CASES, invariant_form, orbit_sup
 from certify.trusted.core.scenario import Scenario
+from certify.trusted.core.start import start_witness, start_words
 from certify.trusted.dmpc.absolute import MAX_CROSSING_STEPS, absolute_margin, absolute_rows, mean_start, refutes
 from certify.trusted.dmpc.corrected import Reference
 
@@ -134,6 +135,16 @@ def certify_absolute_corrected(
     """Theorem Rₐ's condition, an exact refutation, or INCONCLUSIVE with the reason."""
     t0 = time.perf_counter()
     ident = "dmpc.absolute_states"
+    at_start = start_witness(s, "absolute")
+    if at_start is not None:  # refuted by x(0) itself, whatever the premises
+        return issue(
+            ident,
+            Status.FAIL,
+            t0,
+            method="exact: x(0) is outside the bound",
+            witness=at_start,
+            reason=start_words(at_start, "absolute"),
+        )
     missing = [d for d in _DEPS if d not in certs or certs[d].status is not Status.PASS]
     if missing:
         return issue(ident, Status.INCONCLUSIVE, t0, reason=f"Theorem Rₐ needs {', '.join(missing)} PASS")

@@ -40,6 +40,7 @@ from certify.trusted.core.rules import (
 )
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.core.spread import spread_margin, spread_rows
+from certify.trusted.core.start import refuted_at_start, start_witness, start_words
 from certify.trusted.dmpc.absolute import MAX_CROSSING_STEPS, absolute_margin, absolute_rows, mean_start, refutes
 from certify.trusted.dmpc.corrected import Reference, corrected_plan, correction_map, farkas_gap, plan_check, reference
 from certify.trusted.dmpc.model import (
@@ -368,6 +369,8 @@ def _state_margin(s: Scenario, ctx: Context) -> tuple[Fraction, int] | None:
 
 
 def _decide_state_bounds(s: Scenario, ctx: Context) -> str:
+    if start_witness(s, "relative") is not None:
+        return "FAIL"
     ok = ctx.status("dmpc.mode_decrease") == "PASS" and _state_margin(s, ctx) is not None
     return "PASS" if ok else "INCONCLUSIVE"
 
@@ -382,6 +385,11 @@ def _v_state_bounds(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     if switched(s):
         return Verified("Theorem R′ₛ: s_r ≥ 0 and s_r² ≥ V_c(r(0))·2·H_rS2⁻¹H_rᵀ for every row, exactly", got[0])
     return Verified("Theorem Rₛ: s_r ≥ 0 and s_r² ≥ V(r(0))·R̄·H_rS2⁻¹H_rᵀ for every row, exactly", got[0])
+
+
+def _f_state_bounds(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    require(refuted_at_start(s, c, "relative"), "the witness is not the start's first violation of the relative bound")
+    return Verified(start_words(c["witness"], "relative"))
 
 
 def _v_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
@@ -476,6 +484,9 @@ def _v_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    if (c.get("witness") or {}).get("step") == 0 and "agents" in (c.get("witness") or {}):
+        require(refuted_at_start(s, c, "absolute"), "the witness is not the start's first violation of the absolute bound")
+        return Verified(start_words(c["witness"], "absolute"))
     ctx.passed("dmpc.recursive_feasibility")
     ctx.passed("dmpc.initial_feasibility")
     assert s.abs_H is not None
@@ -536,7 +547,7 @@ THESIS_RULES: dict[str, Rule] = {
 CORRECTED_RULES: dict[str, Rule] = {
     **_SHARED,
     "dmpc.reference": Rule(_v_reference, _v_reference, _decide_reference),
-    "dmpc.state_bounds": Rule(_v_state_bounds, None, _decide_state_bounds),
+    "dmpc.state_bounds": Rule(_v_state_bounds, _f_state_bounds, _decide_state_bounds),
     "dmpc.initial_feasibility": Rule(_v_initial_corrected, _f_initial_corrected),
     "dmpc.recursive_feasibility": Rule(_v_recursive, None, _decide_recursive),
     "dmpc.convergence": Rule(_v_convergence, None, _decide_convergence),

@@ -18,6 +18,7 @@ from certify.trusted.core.lp import dual_from_json, verify_dual
 from certify.trusted.core.roots import spectral_class
 from certify.trusted.core.rules import Context, Refused, Rule, Verified, integer, matrix, rational, rational_list, require
 from certify.trusted.core.scenario import Scenario
+from certify.trusted.core.start import refuted_at_start, start_words
 from certify.trusted.tube.absolute import (
     MAX_CYCLE,
     MAX_DRIFT_STEPS,
@@ -266,6 +267,9 @@ def _v_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    if (c.get("witness") or {}).get("step") == 0 and "agents" in (c.get("witness") or {}):
+        require(refuted_at_start(s, c, "absolute"), "the witness is not the start's first violation of the absolute bound")
+        return Verified(start_words(c["witness"], "absolute"))
     ctx.passed("tube.tightened_inputs")
     ctx.passed("tube.terminal_nonempty")
     if s.rel_H is not None:
