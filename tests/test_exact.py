@@ -144,3 +144,21 @@ def test_rationalise_is_close(x):
 def test_rationalise_rejects_nan():
     with pytest.raises(ValueError, match="non-finite"):
         rationalise(float("nan"))
+
+
+def test_the_schur_cohn_test_in_flint_agrees_with_the_roots() -> None:
+    """The exact test runs in FLINT's rationals (Fraction's gcds took 115 s at degree 78 in a
+    complete graph of 40 agents); its answer matches numpy's roots on both sides of 1."""
+    import numpy as np
+
+    from certify.trusted.core.exact.poly import is_schur
+
+    rng = np.random.default_rng(3)
+    for trial in range(6):
+        roots = rng.uniform(0.2, 1.02, 12) * np.exp(2j * np.pi * rng.uniform(0, 1, 12))
+        roots = np.concatenate([roots, roots.conj()])
+        coeffs = np.real(np.poly(roots))[::-1]  # lowest degree first
+        p = tuple(Fraction(float(c)).limit_denominator(2**20) for c in coeffs)
+        radius = np.abs(np.roots([float(c) for c in p[::-1]])).max()
+        if abs(radius - 1) > 1e-6:
+            assert is_schur(p) == bool(radius < 1), trial

@@ -994,3 +994,14 @@ def test_algorithm_2_under_random_burst_and_adversarial_schedules() -> None:
 
     best = max(members(s.graph, 1), key=spread)
     assert fams["adversarial switching"]["schedule"][0] == [[s.graph.edges[e][0] + 1, s.graph.edges[e][1] + 1] for e in best]
+
+
+@pytest.mark.parametrize("switching", ["static", "arbitrary"])
+def test_a_complete_graph_of_40_with_four_links_down_ends_undecided_without_the_exact_refutation(switching: str) -> None:
+    """1.5·10¹⁰ members: counted, never enumerated; the gain is not proved on the family's
+    wide interval, and the exact Schur–Cohn refutation of Φ|_D (dimension 78, which took
+    minutes) is not tried beyond dimension 48 — the reason says so."""
+    r = run_certificates(loads_scenario(_text("complete", 40, f'failures = 4\nswitching = "{switching}"')))
+    gain = next(c for c in r.certificates if c.id == "gain.riccati")
+    assert r.verdict is Verdict.INCONCLUSIVE
+    assert gain.status is Status.INCONCLUSIVE and "dimension 78; the exact refutation is limited to 48" in gain.reason

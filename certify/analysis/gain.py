@@ -42,7 +42,11 @@ __all__ = [
 ]
 
 _MIN_REL_WIDTH = 1e-13
-_MAX_DISAGREEMENT_DIM = 120
+_MAX_DISAGREEMENT_DIM = 48
+"""Largest dimension (M − 1)·n of Φ|_D that the exact Schur–Cohn refutation is tried for: its
+cost grows about as the fourth power (a Schur Φ|_D of dimension 58 took 5 s, of 78 over 100 s
+with Fraction and 25 s with FLINT), so a complete graph of 40 agents no longer runs for minutes
+to end INCONCLUSIVE."""
 
 
 def _f(m: Matrix) -> np.ndarray:

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from fractions import Fraction
+from functools import cache
+from typing import Any
 
 from certify.trusted.core.exact import (
     Matrix,
@@ -77,18 +79,35 @@ def inf_norm(A: Matrix) -> Fraction:
     return max(sum((abs(x) for x in row), Fraction(0)) for row in A)
 
 
+def _flint(A: Matrix) -> Any:
+    import flint
+
+    return flint.fmpq_mat([[flint.fmpq(v.numerator, v.denominator) for v in row] for row in A])
+
+
+def _fraction(v: Any) -> Fraction:
+    return Fraction(int(v.p), int(v.q))
+
+
+@cache
 def contraction(A: Matrix) -> tuple[int, Fraction] | None:
-    """The smallest q ≤ MAX_POWER with ‖A^q‖_∞ ≤ 1/2, or the best γ < 1 found; None if none."""
-    P = A
-    best: tuple[int, Fraction] | None = None
+    """The smallest q ≤ MAX_POWER with ‖A^q‖_∞ ≤ 1/2, or the best γ < 1 found; None if none.
+
+    The powers are exact in FLINT's rationals (their digits grow linearly with q: with
+    Fraction a contraction of 0.9999 took over 100 s), and the answer is cached per A."""
+    Af = _flint(A)
+    P = Af
+    rows, cols = P.nrows(), P.ncols()
+    best: tuple[int, Any] | None = None
+    half = _flint(((Fraction(1, 2),),))[0, 0]
     for q in range(1, MAX_POWER + 1):
-        g = inf_norm(P)
+        g = max(sum((abs(P[i, j]) for j in range(cols)), 0 * half) for i in range(rows))
         if g < 1 and (best is None or g < best[1]):
             best = (q, g)
-        if g <= Fraction(1, 2):
-            return q, g
-        P = matmul(P, A)
-    return best
+        if g <= half:
+            return q, _fraction(g)
+        P = P * Af
+    return None if best is None else (best[0], _fraction(best[1]))
 
 
 def period(A: Matrix, m: Sequence[Fraction]) -> int | None:
@@ -133,12 +152,21 @@ def invariant_form(A: Matrix, P: Matrix) -> bool:
     return matmul(matmul(At, P), A) == P
 
 
-def _schur_sup(A: Matrix, m: Sequence[Fraction], a: Sequence[Fraction]) -> Fraction | None:
+@cache
+def _fixed_part(A: Matrix) -> tuple[Matrix, Matrix] | None:
+    """(Z, Ā = A − Z) of :func:`fixed_projector`, once per A."""
     Z = fixed_projector(A)
     if Z is None:
         return None
     n = len(A)
-    Ab = tuple(tuple(A[i][j] - Z[i][j] for j in range(n)) for i in range(n))
+    return Z, tuple(tuple(A[i][j] - Z[i][j] for j in range(n)) for i in range(n))
+
+
+def _schur_sup(A: Matrix, m: Sequence[Fraction], a: Sequence[Fraction]) -> Fraction | None:
+    parts = _fixed_part(A)
+    if parts is None:
+        return None
+    Z, Ab = parts
     got = contraction(Ab)
     if got is None:
         return None
@@ -146,17 +174,19 @@ def _schur_sup(A: Matrix, m: Sequence[Fraction], a: Sequence[Fraction]) -> Fract
     fixed = _times(Z, m)
     rest = [x - y for x, y in zip(m, fixed, strict=True)]
     x_inf = max((abs(c) for c in rest), default=Fraction(0))
-    row = list(a)
-    best: Fraction | None = None
+    Abf, restf = _flint(Ab), _flint(tuple((v,) for v in rest))
+    row = _flint((tuple(a),))  # the row aĀ^k, exactly in FLINT's rationals
+    best: Any = None
     for _k in range(ORBIT_TERMS):
-        v = _dot(row, rest)
+        v = (row * restf)[0, 0]
         best = v if best is None or v > best else best
-        row = row_times(row, Ab)
+        row = row * Abf
     assert best is not None
+    xf = _flint(((x_inf,),))[0, 0]
     for _r in range(q):  # k = T + r + jq: |a·Ā^k m| ≤ ‖aĀ^{T+r}‖₁ γ^j ‖m‖_∞ ≤ ‖aĀ^{T+r}‖₁ ‖m‖_∞
-        best = max(best, sum((abs(c) for c in row), Fraction(0)) * x_inf)
-        row = row_times(row, Ab)
-    return _dot(a, fixed) + best
+        best = max(best, sum((abs(row[0, j]) for j in range(row.ncols())), 0 * xf) * xf)
+        row = row * Abf
+    return _dot(a, fixed) + _fraction(best)
 
 
 def orbit_sup(

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from fractions import Fraction
+from typing import Any
 
 from certify.trusted.core.exact.linalg import Matrix, identity, matmul, shape
 
@@ -91,6 +92,14 @@ def poly_divide_linear(p: Sequence[Fraction], r: Fraction) -> Poly:
     return tuple(q)
 
 
+def _trim_flint(p: Sequence[Any]) -> tuple[Any, ...]:
+    """Drop trailing zero coefficients (FLINT rationals)."""
+    k = len(p)
+    while k and p[k - 1] == 0:
+        k -= 1
+    return tuple(p[:k])
+
+
 def is_schur(p: Sequence[Fraction]) -> bool:
     """True iff every root of p lies strictly inside the unit circle (Schur–Cohn test).
 
@@ -104,9 +113,13 @@ def is_schur(p: Sequence[Fraction]) -> bool:
     >>> is_schur((Fraction(1), Fraction(0), Fraction(1)))       # z² + 1
     False
     """
-    q = trim(p)
-    if not q:
+    import flint
+
+    trimmed = trim(p)
+    if not trimmed:
         raise ValueError("the zero polynomial has no roots to test")
+    # the same recursion in FLINT's rationals: Fraction's Python gcds took 115 s at degree 78
+    q: Sequence[Any] = tuple(flint.fmpq(v.numerator, v.denominator) for v in map(Fraction, trimmed))
     while len(q) > 1:
         a0, an = q[0], q[-1]
         if abs(a0) >= abs(an):
@@ -115,7 +128,7 @@ def is_schur(p: Sequence[Fraction]) -> bool:
         t = [an * x - a0 * y for x, y in zip(q, rev, strict=True)]
         if t[0] != 0:  # pragma: no cover - algebraically zero
             raise AssertionError("Schur transform is not divisible by z")
-        q = trim(t[1:])
+        q = _trim_flint(t[1:])
         if not q:  # pragma: no cover - |a_0| < |a_n| keeps the leading coefficient nonzero
             raise AssertionError("the Schur transform vanished")
         # a nonzero scale changes no root: made monic, the coefficients stay the size of the
