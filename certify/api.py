@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import html
 import json
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -54,6 +54,50 @@ def _num(v: Any) -> Any:
         pass
     f = float(v)
     return int(f) if f.is_integer() and abs(f) < 2**53 else repr(f)
+
+
+def _field_sections() -> dict[str, str]:
+    """Each key of a scenario file's sections, with its section (the reader's own table)."""
+    from certify.trusted.core.scenario import SECTION_KEYS
+
+    return {key: section for section, keys in SECTION_KEYS.items() for key in keys if section != "initial"}
+
+
+def _plain(v: Any, where: str) -> Any:
+    """A value as a scenario document holds it: numpy arrays and scalars become lists and
+    Python numbers, floats their shortest decimal text; anything else a ScenarioError
+    naming ``where``."""
+    import numbers
+    from fractions import Fraction
+
+    if isinstance(v, bool | str | Fraction):
+        return v
+    if hasattr(v, "tolist") and not isinstance(v, list | tuple):  # numpy array or scalar
+        v = v.tolist()
+        if isinstance(v, bool | str):
+            return v
+    if isinstance(v, numbers.Integral):
+        return int(v)
+    if isinstance(v, numbers.Complex) and not isinstance(v, numbers.Real):
+        raise ScenarioError(where, f"expected a real number, got the complex {v!r}")
+    if isinstance(v, numbers.Real):
+        return _num(float(v))
+    if isinstance(v, Mapping):
+        return {str(k): _plain(x, f"{where}.{k}") for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_plain(x, f"{where}[{i}]") for i, x in enumerate(v)]
+    raise ScenarioError(where, f"expected a number, a list or an array, got {type(v).__name__}")
+
+
+def _section_value(section: str, key: str, value: Any) -> Any:
+    """One field of a section; a ``topologies`` entry may be a graph in any form ``graph``
+    takes."""
+    if section == "network" and key == "topologies" and isinstance(value, list | tuple):
+        return [
+            dict(_plain(g, f"network.topologies[{i}]")) if isinstance(g, Mapping) else _graph_section(g)
+            for i, g in enumerate(value)
+        ]
+    return _plain(value, f"{section}.{key}")
 
 
 def _mat(m: Any) -> list[list[Any]]:
@@ -168,9 +212,9 @@ def _agents_section(A: Any, B: Any, system: Any, dt: Any) -> dict[str, Any]:
     if system is None:
         if A is None or B is None:
             raise ScenarioError("agents.A", "give A and B, or system = a control.StateSpace")
-        out = {"A": _mat(A), "B": _mat(B)}
+        out = {"A": _plain(A, "agents.A"), "B": _plain(B, "agents.B")}
         if dt is not None:
-            out["dt"] = _num(dt)
+            out["dt"] = _plain(dt, "agents.dt")
         return out
     if A is not None or B is not None:
         raise ScenarioError("agents.A", "give either A and B or system, not both")
@@ -202,99 +246,91 @@ class Scenario:
     def from_arrays(
         cls,
         *,
-        A: Any = None,
-        B: Any = None,
-        system: Any = None,
-        dt: Any = None,
         graph: Any,
         x0: Any,
-        u_inf: Any = None,
-        w_inf: Any = None,
+        system: Any = None,
         protocol: str = "tube",
-        Q: Any = None,
-        R: Any = None,
-        epsilon: Any = None,
-        K: Any = None,
-        P: Any = None,
-        horizon: int = 10,
+        horizon: Any = 10,
         name: str = "scenario",
         description: str = "",
-        terminal: str | None = None,
+        audit: bool = False,
         dmpc: Mapping[str, Any] | None = None,
         simulation: Mapping[str, Any] | None = None,
-        audit: bool = False,
+        network: Mapping[str, Any] | None = None,
+        **fields: Any,
     ) -> Scenario:
-        """A scenario from numpy arrays (or nested lists) and a graph.
+        """A scenario from numpy arrays (or nested lists) and a graph: every field of the
+        scenario file, by its key.
 
         Parameters
         ----------
-        A, B : array_like, optional
-            The agents' dynamics (n×n and n×m), discrete time.
-        system : control.StateSpace, optional
-            Instead of A and B, a python-control state-space model (``pip install
-            '.[control]'``): a discrete-time one gives A, B and its sampling period; a
-            continuous-time one (dt = 0) is discretised by a rigorous zero-order hold with
-            the period ``dt`` (docs/theory.md §2.7). Only A and B are used (C and D are
-            outputs, not constrained).
-        dt : float, optional
-            The sampling period of a continuous-time ``system`` (required then), or the
-            period recorded with discrete A and B.
         graph : networkx.Graph, sequence of pairs, array_like or scipy sparse matrix
             An undirected networkx graph (agent i is the i-th node of ``graph.nodes``,
             counted from 1; directed graphs, parallel edges and self loops are refused),
             a list of 1-based edges, or a symmetric Laplacian (dense or scipy sparse).
         x0 : array_like
             One initial state per agent (M×n).
-        u_inf, w_inf : float or sequence, optional
-            Box bounds ‖u_i‖∞ ≤ u_inf, ‖w_i‖∞ ≤ w_inf (w_inf: tube only).
+        system : control.StateSpace, optional
+            Instead of A and B, a python-control state-space model (``pip install
+            '.[control]'``): a discrete-time one gives A, B and its sampling period; a
+            continuous-time one (dt = 0) is discretised by a rigorous zero-order hold with
+            the period ``dt`` (docs/theory.md §2.7). Only A and B are used (C and D are
+            outputs, not constrained).
         protocol : {"tube", "dmpc"}
             The centralised tube MPC (docs/theory.md §5) or the distributed MPC (§6).
-        Q, R, epsilon : array_like, array_like, float, optional
-            Design the gain from the modified Riccati equation (§4.2).
-        K, P : array_like, optional
-            Certify a given gain (and Lyapunov matrix) instead (§4.3).
         horizon : int
-            The MPC horizon N.
-        name, description : str
+            The MPC horizon N (``[mpc] horizon``).
+        name, description, audit
             As in a scenario file.
-        terminal : {"auto", "polytope", "ellipsoid"}, optional
-            The tube scheme's terminal-set kind (§12).
-        dmpc, simulation : mapping, optional
-            The ``[dmpc]`` and ``[simulation]`` sections (S2, beta_s, delta; steps, …).
-        audit : bool
-            Add the published-design audit.
+        dmpc, simulation, network : mapping, optional
+            Whole ``[dmpc]``, ``[simulation]`` and ``[network]`` sections (their keys may
+            also be given one by one; a ``topologies`` entry may be a networkx graph).
+        **fields
+            Any other key of a scenario file's sections, by its name (the one table the
+            file reader uses, :data:`certify.trusted.core.scenario.SECTION_KEYS`):
+            ``A, B, Ac, Bc, dt``; ``u_inf, u_H, u_h, w_inf, w_H, w_h, x_inf, x_H, x_h,
+            relative_inf, relative_H, relative_h, relative_pairs``; ``Q, R, epsilon, K,
+            P``; ``terminal``; ``variant, S2, beta_s, delta, theta, reference_start,
+            rho``; ``steps, disturbances, seed``; ``failures, switching, topologies``.
+            Numbers may be Python or numpy scalars, arrays or nested lists, ``"p/q"``
+            strings or Fractions; a float is read as its shortest decimal text.
 
         Raises
         ------
         certify.trusted.core.errors.ScenarioError
-            With the field named, exactly as for a scenario file.
+            With the field (or the argument) named, exactly as for a scenario file: an
+            unknown argument, a complex or non-numeric value, a wrong shape.
         """
+        where = _field_sections()
         doc: dict[str, Any] = {"name": name, "protocol": protocol}
         if description:
             doc["description"] = description
         if audit:
             doc["audit"] = True
-        doc["agents"] = _agents_section(A, B, system, dt)
+        agents = {k: fields.pop(k) for k in ("A", "B", "dt") if k in fields}
+        if system is not None or "Ac" not in fields:
+            doc["agents"] = _agents_section(agents.get("A"), agents.get("B"), system, agents.get("dt"))
+        else:
+            doc["agents"] = {k: _plain(v, f"agents.{k}") for k, v in agents.items()}
         doc["graph"] = _graph_section(graph)
         refuse_tool_fields(doc)
-        bounds: dict[str, Any] = {}
-        for key, v in (("u_inf", u_inf), ("w_inf", w_inf)):
-            if v is not None:
-                items = v.tolist() if hasattr(v, "tolist") else v
-                bounds[key] = (
-                    [_num(x) for x in items] if isinstance(items, Sequence) and not isinstance(items, str) else _num(items)
+        doc.update(bounds={}, design={}, mpc={"horizon": _plain(horizon, "mpc.horizon")}, initial={"x0": _plain(x0, "x0")})
+        for section, given in (("dmpc", dmpc), ("simulation", simulation), ("network", network)):
+            if given is not None:
+                if not isinstance(given, Mapping):
+                    raise ScenarioError(
+                        section, f"expected a mapping of the [{section}] section, got {type(given).__name__}"
+                    )
+                doc[section] = {str(k): _section_value(section, str(k), v) for k, v in given.items()}
+        for key, value in fields.items():
+            if key not in where:
+                raise ScenarioError(
+                    key, f"unknown argument (from_arrays takes the scenario file's keys: {', '.join(sorted(where))})"
                 )
-        doc["bounds"] = bounds
-        design = {k: _mat(v) for k, v in (("Q", Q), ("R", R), ("K", K), ("P", P)) if v is not None}
-        if epsilon is not None:
-            design["epsilon"] = _num(epsilon)
-        doc["design"] = design
-        doc["mpc"] = {"horizon": horizon, **({"terminal": terminal} if terminal else {})}
-        doc["initial"] = {"x0": _mat(x0)}
-        if dmpc is not None:
-            doc["dmpc"] = {k: (_mat(v) if k == "S2" else _num(v)) for k, v in dmpc.items()}
-        if simulation is not None:
-            doc["simulation"] = dict(simulation)
+            section = where[key]
+            if value is None:
+                continue
+            doc.setdefault(section, {})[key] = _section_value(section, key, value)
         return cls(read_scenario(doc))
 
     @classmethod

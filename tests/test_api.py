@@ -86,3 +86,67 @@ def test_numpy_scalars_and_vectors_as_bounds():
     s = Scenario.from_arrays(graph=nx.path_graph(4), **{**OSC, "u_inf": np.float64(0.1), "w_inf": np.array([0.003, 0.003])})
     t = Scenario.from_arrays(graph=nx.path_graph(4), **OSC)
     assert s.data.u_h == t.data.u_h and s.data.w_h == t.data.w_h
+
+
+def _file_fields(example: str) -> dict:
+    """Every field of an example's scenario file, flattened into from_arrays' arguments."""
+    import tomllib
+
+    doc = tomllib.loads(example_text(example))
+    out = {
+        "name": doc["name"],
+        "protocol": doc["protocol"],
+        "graph": doc["graph"]["edges"] if "edges" in doc["graph"] else None,
+    }
+    for section in ("agents", "bounds", "design", "mpc", "dmpc", "simulation", "network"):
+        for key, value in (doc.get(section) or {}).items():
+            out[key] = np.array(value) if isinstance(value, list) and key not in ("relative_pairs", "topologies") else value
+    out["x0"] = np.array(doc["initial"]["x0"])
+    return out, doc
+
+
+@pytest.mark.parametrize("example", ["dmpc5_designed_spacing", "platoon6_spacing_continuous", "oscillators_switching"])
+def test_from_arrays_takes_every_field_of_the_file_format(example: str) -> None:
+    """The state bounds, the continuous-time model, [network] and the corrected variant's
+    keys were a raw TypeError; every key of a file's sections is an argument, from one
+    table shared with the reader."""
+    fields, doc = _file_fields(example)
+    if fields["graph"] is None:  # a generated family: the same graph as its edge list
+        fields["graph"] = _canonical(Scenario.from_toml(example_text(example)))["graph"]["edges"]
+    s = Scenario.from_arrays(**fields)
+    toml = Scenario.from_toml(example_text(example))
+    assert _core(_canonical(s)) == _core(_canonical(toml))
+
+
+def _canonical(s: Scenario) -> dict:
+    """The canonical form (of the placeholder, for a scenario whose design is still to run)."""
+    data = s.data
+    return data.canonical if hasattr(data, "canonical") else data.placeholder.canonical
+
+
+def test_from_arrays_takes_numpy_scalars_and_explicit_pairs() -> None:
+    s = Scenario.from_arrays(
+        graph=nx.path_graph(4),
+        **{**OSC, "horizon": np.int64(10), "epsilon": np.float32(0.5)},
+        relative_inf=np.array([0.5, 0.5]),
+        relative_pairs=[[1, 3], [2, 4]],
+    )
+    assert s.data.horizon == 10 and s.data.state_pairs == ((0, 2), (1, 3))
+
+
+@pytest.mark.parametrize(
+    ("change", "field", "words"),
+    [
+        ({"A": np.array([[1j, 0], [0, 1]])}, "agents.A[0][0]", "complex"),
+        ({"A": np.zeros((2, 2, 2))}, "agents.A", ""),
+        ({"horizon": np.float64(2.5)}, "mpc.horizon", "integer"),
+        ({"relative_infinity": 1}, "relative_infinity", "unknown argument"),
+        ({"u_inf": object()}, "bounds.u_inf", "expected a number"),
+        ({"network": [1, 2]}, "network", "mapping"),
+        ({"failures": 1.5}, "network.failures", ""),
+    ],
+)
+def test_from_arrays_refuses_bad_arguments_by_name(change: dict, field: str, words: str) -> None:
+    with pytest.raises(ScenarioError) as err:
+        Scenario.from_arrays(graph=nx.path_graph(4), **{**OSC, **change})
+    assert err.value.field.startswith(field) and words in err.value.message
