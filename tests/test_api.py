@@ -88,7 +88,7 @@ def test_numpy_scalars_and_vectors_as_bounds():
     assert s.data.u_h == t.data.u_h and s.data.w_h == t.data.w_h
 
 
-def _file_fields(example: str) -> dict:
+def _file_fields(example: str) -> tuple[dict, dict]:
     """Every field of an example's scenario file, flattened into from_arrays' arguments."""
     import tomllib
 
@@ -96,7 +96,7 @@ def _file_fields(example: str) -> dict:
     out = {
         "name": doc["name"],
         "protocol": doc["protocol"],
-        "graph": doc["graph"]["edges"] if "edges" in doc["graph"] else None,
+        "graph": doc["graph"].get("edges"),
     }
     for section in ("agents", "bounds", "design", "mpc", "dmpc", "simulation", "network"):
         for key, value in (doc.get(section) or {}).items():
