@@ -323,17 +323,17 @@ def _cmd_limits(args: argparse.Namespace) -> int:
     if len(args.vary) == 2:
         reg = region(doc, args.vary[0], args.vary[1], **kw)
         for v, lim in reg.rows:
-            got = lim.certified.text if lim.certified else "—"
+            got = lim.certified.label if lim.certified else "—"
             print(f"{args.vary[1]} = {v}: certified {args.vary[0]} = {got}")
         print(f"limits: {out / 'limits.json'}\npage:   {out / 'limits.html'}")
         return 0 if any(lim.certified for _v, lim in reg.rows) else 3
     lim = limits(doc, args.vary[0], **kw)
     if lim.certified is not None:
-        print(f"certified: {lim.parameter} = {lim.certified.text}  ({out / lim.certified.bundle})")
+        print(f"certified: {lim.parameter} = {lim.certified.label}  ({out / lim.certified.bundle})")
     else:
         print(f"certified: none in the range ({lim.note})")
     if lim.failing is not None:
-        print(f"failing:   {lim.parameter} = {lim.failing.text}  {lim.failing.verdict}: {lim.failing.why[:300]}")
+        print(f"failing:   {lim.parameter} = {lim.failing.label}  {lim.failing.verdict}: {lim.failing.why[:300]}")
     if lim.note:
         print(f"note:      {lim.note}")
     print(f"limits: {out / 'limits.json'}\npage:   {out / 'limits.html'}")

@@ -18,6 +18,14 @@ def _e(v: Any) -> str:
     return html.escape(str(v))
 
 
+def _axis(parameter: str, probes: list[dict[str, Any]]) -> str:
+    """The axis of a parameter in the scenario's units: a whole list-valued bound is varied
+    by a factor, and the axis says so."""
+    if any(str(p.get("shown", "")).startswith("×") for p in probes):
+        return f"{parameter}: the factor on the scenario's bound"
+    return parameter
+
+
 def _margin_figure(lim: dict[str, Any]) -> str:
     probes = [p for p in lim["probes"] if p.get("verdict")]
     if not probes:
@@ -29,11 +37,12 @@ def _margin_figure(lim: dict[str, Any]) -> str:
         ax.scatter([x], [y], color=_COLOURS.get(p["verdict"], "#888888"), s=22, zorder=3)
     for key, style in (("certified", "-"), ("failing", "--")):
         if lim.get(key):
-            ax.axvline(float(lim[key]["value"]), color="#555555", ls=style, lw=1, label=f"{key}: {lim[key]['value']}")
+            shown = lim[key].get("shown") or lim[key]["value"]
+            ax.axvline(float(lim[key]["value"]), color="#555555", ls=style, lw=1, label=f"{key}: {shown}")
     xs = [float(p["value"]) for p in probes]
     if min(xs) > 0 and max(xs) / min(xs) > 20:
         ax.set_xscale("log")
-    ax.set_xlabel(lim["parameter"])
+    ax.set_xlabel(_axis(lim["parameter"], probes))
     ax.set_ylabel("smallest required margin")
     ax.set_title("Probes (green CERTIFIED, red NOT CERTIFIED, amber INCONCLUSIVE)")
     ax.legend(fontsize=7)
@@ -65,7 +74,7 @@ def _region_figure(data: dict[str, Any]) -> str:
     if every and min(every) > 0 and max(every) / min(every) > 20:
         ax.set_yscale("log")
     ax.set_xlabel(data["over"])
-    ax.set_ylabel(data["parameter"])
+    ax.set_ylabel(_axis(data["parameter"], [p for r in rows for p in r["probes"]]))
     ax.set_title("Probes (green CERTIFIED, red NOT CERTIFIED, amber INCONCLUSIVE)")
     return _svg(fig)
 
@@ -75,8 +84,9 @@ def _table(lim: dict[str, Any]) -> str:
     for p in lim["probes"]:
         margin = "" if p["margin"] is None else f"{p['margin']:.4g}"
         link = f'<a href="{_e(p["bundle"])}">{_e(p["bundle"])}</a>' if p["bundle"] else ""
+        value = _e(p.get("shown") or p["value"])
         rows.append(
-            f"<tr><td>{_e(p['value'])}</td><td>{_e(p['verdict'])}</td><td>{margin}</td><td>{link}</td><td>{_e(p['why'])}</td></tr>"
+            f"<tr><td>{value}</td><td>{_e(p['verdict'])}</td><td>{margin}</td><td>{link}</td><td>{_e(p['why'])}</td></tr>"
         )
     return (
         "<table><tr><th>value</th><th>verdict</th><th>smallest margin</th><th>bundle</th><th>why not CERTIFIED</th></tr>"
@@ -88,10 +98,11 @@ def _table(lim: dict[str, Any]) -> str:
 def _bracket(lim: dict[str, Any]) -> str:
     cert, fail = lim.get("certified"), lim.get("failing")
     parts = [
-        f"<p><b>certified</b>: {_e(cert['value']) if cert else '— (no probe certified)'}"
+        f"<p><b>certified</b>: {_e(cert.get('shown') or cert['value']) if cert else '— (no probe certified)'}"
         + (f' (<a href="{_e(cert["bundle"])}">bundle</a>)' if cert and cert["bundle"] else "")
         + "</p>",
-        f"<p><b>first value past it</b>: {_e(fail['value']) if fail else '— (certified across the range)'}"
+        "<p><b>first value past it</b>: "
+        + (_e(fail.get("shown") or fail["value"]) if fail else "— (certified across the range)")
         + (f" — {_e(fail['verdict'])}: {_e(fail['why'])}" if fail else "")
         + "</p>",
     ]

@@ -18,6 +18,7 @@ from certify.campaigns.limits import PARAMETERS, Probe, _bracket, _Search, limit
 from certify.cli import main
 from certify.input.examples import example_text
 from certify.trusted.checker import check_bundle
+from certify.trusted.core.errors import ScenarioError
 
 OSC = tomllib.loads(example_text("oscillators"))
 
@@ -96,8 +97,8 @@ def test_the_index_of_a_results_folder_links_its_limits(w_limit) -> None:
 class _Fake(_Search):
     """A search whose verdicts come from a function, not from certify (the logic alone)."""
 
-    def __init__(self, verdict: Any) -> None:
-        super().__init__({}, PARAMETERS["bounds.w_inf"], Path("."), None, lambda _m: None)  # type: ignore[arg-type]
+    def __init__(self, verdict: Any, key: str = "bounds.w_inf") -> None:
+        super().__init__({}, PARAMETERS[key], Path("."), None, lambda _m: None)  # type: ignore[arg-type]
         self.verdict = verdict
 
     def probe(self, values: list[Fraction]) -> None:
@@ -192,3 +193,41 @@ def test_the_index_shows_no_verdict_from_a_bundle_that_does_not_check(w_limit, t
     page = render_index(copy)
     assert "does not pass certify check (claims CERTIFIED)" in page
     assert f"{data['failing']['value']} claimed; its bundle does not pass certify check" in page
+
+
+def test_the_notes_say_what_the_ends_are() -> None:
+    """A refused end is said to be refused (not "not certified"), and N = 1 certified is
+    the shortest horizon there is, not "a limit beyond mpc.horizon = 1"."""
+    refused = _bracket(
+        _Fake(lambda v: "INVALID" if v < Fraction(1, 10**6) else "CERTIFIED"), Fraction(1, 10**9), Fraction(1), 0.01, 1
+    )
+    assert "was refused as input" in refused.note and "not certified even" not in refused.note
+    short = _bracket(_Fake(lambda v: "CERTIFIED", "mpc.horizon"), Fraction(1), Fraction(8), 0.01, 1)
+    assert short.certified is not None and short.certified.value == 1
+    assert "shortest horizon there is" in short.note and "beyond" not in short.note
+
+
+def test_one_entry_of_a_bound_is_varied_in_the_scenarios_units(tmp_path: Path) -> None:
+    """``--vary bounds.relative_inf[1]`` varies the speed entry only; the whole bound's
+    probes show the factor and the bound it gives, not the factor as if it were the value."""
+    platoon = tomllib.loads(example_text("platoon6_spacing"))
+    lim = limits(
+        platoon,
+        "bounds.relative_inf[1]",
+        value_range=("0.05", "0.5"),
+        rel_tol=0.1,
+        out=tmp_path / "one",
+        progress=lambda _m: None,
+    )
+    assert lim.parameter == "bounds.relative_inf[1]" and lim.certified is not None
+    good = json.loads((tmp_path / "one" / lim.certified.bundle).read_text(encoding="utf-8"))
+    entries = [Fraction(v) for v in good["scenario"]["bounds"]["relative_inf"]]
+    assert entries[0] == Fraction(1, 2) and entries[1] == Fraction(lim.certified.text)  # position kept, speed probed
+    whole = limits(
+        platoon, "bounds.relative_inf", value_range=("0.5", "2"), rel_tol=0.5, out=tmp_path / "all", progress=lambda _m: None
+    )
+    probe = whole.probes[0]
+    assert probe.shown.startswith("×") and "= [" in probe.shown and Fraction(probe.text) == probe.value
+    with pytest.raises(ScenarioError) as err:
+        limits(platoon, "bounds.relative_inf[2]", out=tmp_path / "bad", progress=lambda _m: None)
+    assert err.value.field == "--vary" and "[0] to [1]" in err.value.message

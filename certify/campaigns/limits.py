@@ -17,9 +17,10 @@ from __future__ import annotations
 import copy
 import json
 import math
+import re
 import sys
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -41,6 +42,14 @@ class Parameter:
     better: str  # "larger" (the limit is the largest certified value) or "smaller"
     integer: bool
     meaning: str
+    entry: int | None = None
+    """For a per-state or per-input bound, the one entry varied (0-based, as the reader
+    names fields: ``bounds.relative_inf[1]``); None: the whole bound."""
+
+    @property
+    def name(self) -> str:
+        """The parameter as the user wrote it."""
+        return self.key if self.entry is None else f"{self.key}[{self.entry}]"
 
 
 PARAMETERS: dict[str, Parameter] = {
@@ -67,13 +76,27 @@ class Probe:
     bundle: str = ""
     why: str = ""
     margin: float | None = None
+    shown: str = ""
+    """The value in the scenario's own units (a whole list-valued bound: the factor and the
+    bound it gives); ``text`` is the number itself."""
+
+    @property
+    def label(self) -> str:
+        return self.shown or self.text
 
     @property
     def good(self) -> bool:
         return self.verdict == "CERTIFIED"
 
     def as_json(self) -> dict[str, Any]:
-        return {"value": self.text, "verdict": self.verdict, "bundle": self.bundle, "why": self.why, "margin": self.margin}
+        return {
+            "value": self.text,
+            "shown": self.label,
+            "verdict": self.verdict,
+            "bundle": self.bundle,
+            "why": self.why,
+            "margin": self.margin,
+        }
 
 
 @dataclass
@@ -137,6 +160,16 @@ def _text(v: Fraction, integer: bool) -> str:
     return f"{float(v):.6g}"
 
 
+def _shown(base: Mapping[str, Any], p: Parameter, v: Fraction) -> str:
+    """A probe's value in the scenario's own units: a list-valued bound scaled as a whole
+    shows the factor and the bound it gives (``×2 = [0.2, 1]``)."""
+    old = _get(base, p.key)
+    if p.entry is None and isinstance(old, list) and not p.integer:
+        values = ", ".join(f"{float(Fraction(str(x)) * v):.6g}" for x in old)
+        return f"×{_text(v, False)} = [{values}]"
+    return _text(v, p.integer)
+
+
 def _apply(base: dict[str, Any], p: Parameter, value: Fraction) -> dict[str, Any]:
     """The base document with ``p`` set to ``value`` (a list-valued bound scaled by it)."""
     doc = copy.deepcopy(base)
@@ -147,7 +180,12 @@ def _apply(base: dict[str, Any], p: Parameter, value: Fraction) -> dict[str, Any
         doc["initial"]["x0"] = [[format_rational(mean[c] + value * (r[c] - mean[c])) for c in range(n)] for r in x0]
         return doc
     old = _get(base, p.key)
-    if p.integer:
+    if p.entry is not None:
+        assert isinstance(old, list)  # made a list by _setup
+        new = list(old)
+        new[p.entry] = format_rational(value)
+        _set(doc, p.key, new)
+    elif p.integer:
         _set(doc, p.key, int(value))
     elif isinstance(old, list):
         _set(doc, p.key, [format_rational(Fraction(str(v)) * value) for v in old])
@@ -158,6 +196,8 @@ def _apply(base: dict[str, Any], p: Parameter, value: Fraction) -> dict[str, Any
 
 def _base_value(base: Mapping[str, Any], p: Parameter) -> Fraction:
     old = _get(base, p.key)
+    if p.entry is not None:
+        return Fraction(str(old[p.entry]))
     if p.key == "initial.scale" or isinstance(old, list):
         return Fraction(1)
     if old is None:
@@ -194,14 +234,15 @@ class _Search:
             if v in self.done:
                 continue
             doc = _apply(self.base, self.p, v)
-            text = _text(v, self.p.integer)
-            doc["name"] = f"{self.base['name']}.{self.p.key.split('.')[-1]}-{_slug(text)}"[:100]
+            text, shown = _text(v, self.p.integer), _shown(self.base, self.p, v)
+            tag = self.p.key.split(".")[-1] + ("" if self.p.entry is None else str(self.p.entry))
+            doc["name"] = f"{self.base['name']}.{tag}-{_slug(text)}"[:100]
             try:
                 s = designed_from_dict(doc)
             except ScenarioError as exc:  # a value the reader refuses is a failing probe with the reason
-                self.done[v] = Probe(v, text, "INVALID", "", f"{exc.field}: {exc.message}")
+                self.done[v] = Probe(v, text, "INVALID", "", f"{exc.field}: {exc.message}", shown=shown)
                 continue
-            probe = Probe(v, text, bundle=f"{s.name}/certificate.json")
+            probe = Probe(v, text, bundle=f"{s.name}/certificate.json", shown=shown)
             row = _done(self.out, s.canonical)
             if row is not None:
                 self._record(probe, row)
@@ -220,7 +261,7 @@ class _Search:
         m = row.get("smallest_margin")
         probe.margin = float(m) if m not in ("", None) else None
         self.done[probe.value] = probe
-        self.say(f"  {self.p.key} = {probe.text}: {probe.verdict}")
+        self.say(f"  {self.p.name} = {probe.label}: {probe.verdict}")
 
 
 def _interior(a: Fraction, b: Fraction, k: int, integer: bool) -> list[Fraction]:
@@ -249,13 +290,22 @@ def _bracket(sr: _Search, lo: Fraction, hi: Fraction, rel_tol: float, workers: i
     larger = p.better == "larger"
     easy, hard = (lo, hi) if larger else (hi, lo)
     sr.probe([easy, hard])
-    out = Limit(p.key, p.better, None, None)
-    if not sr.done[easy].good:
+    out = Limit(p.name, p.better, None, None)
+    if sr.done[easy].verdict == "INVALID":
         out.failing = sr.done[easy]
-        out.note = f"not certified even at the easy end of the range ({p.key} = {sr.done[easy].text})"
+        out.note = (
+            f"the easy end of the range ({p.name} = {sr.done[easy].label}) was refused as input, not certified: "
+            f"{sr.done[easy].why} (choose a range the scenario accepts)"
+        )
+    elif not sr.done[easy].good:
+        out.failing = sr.done[easy]
+        out.note = f"not certified even at the easy end of the range ({p.name} = {sr.done[easy].label})"
+    elif sr.done[hard].good and p.key == "mpc.horizon" and hard == 1:
+        out.certified = sr.done[hard]
+        out.note = "mpc.horizon = 1 is certified: it is the shortest horizon there is"
     elif sr.done[hard].good:
         out.certified = sr.done[hard]
-        out.note = f"certified across the range: the limit lies beyond {p.key} = {sr.done[hard].text}"
+        out.note = f"certified across the range: the limit lies beyond {p.name} = {sr.done[hard].label}"
     else:
         good, bad = easy, hard
         for _round in range(200):
@@ -275,20 +325,52 @@ def _bracket(sr: _Search, lo: Fraction, hi: Fraction, rel_tol: float, workers: i
                     break
         out.certified, out.failing = sr.done[good], sr.done[bad]
     out.probes = list(sr.done.values())
-    beyond = [q for q in out.probes if q.good and out.failing is not None and ((q.value > out.failing.value) == larger)]
+    beyond = [
+        q
+        for q in out.probes
+        if q.good
+        and out.failing is not None
+        and out.failing.verdict != "INVALID"  # a refused end says nothing of monotonicity
+        and ((q.value > out.failing.value) == larger)
+    ]
     if beyond:
         out.monotone = False
-        past = out.failing.text if out.failing else ""
+        past = out.failing.label if out.failing else ""
         out.note = (
-            f"not monotone: {p.key} = {beyond[0].text} is CERTIFIED beyond the failing {past}; "
+            f"not monotone: {p.name} = {beyond[0].label} is CERTIFIED beyond the failing {past}; "
             "the bracket holds for the probes made"
         )
     return out
 
 
-def _setup(base_doc: Mapping[str, Any], vary: str) -> Parameter:
+_ENTRY = re.compile(r"^(?P<key>[a-z_.]+)\[(?P<entry>[0-9]{1,4})\]$")
+_PER_ENTRY = {"bounds.w_inf": "n", "bounds.u_inf": "m", "bounds.relative_inf": "n"}
+"""The bounds that may be varied one entry at a time, with the dimension of their list."""
+
+
+def _setup(base_doc: dict[str, Any], vary: str) -> Parameter:
+    """The parameter ``vary`` names; for one entry of a bound, the base's bound is made a
+    list first (a scalar bound is the same on every entry)."""
+    got = _ENTRY.match(vary)
+    if got and got["key"] in _PER_ENTRY:
+        p = replace(PARAMETERS[got["key"]], entry=int(got["entry"]))
+        old = _get(base_doc, p.key)
+        if old is None:
+            raise ScenarioError("--vary", f"{p.key} is not in the scenario")
+        dims = designed_from_dict(base_doc)
+        size = dims.n if _PER_ENTRY[p.key] == "n" else dims.m
+        if not isinstance(old, list):
+            old = [old] * size
+            _set(base_doc, p.key, old)
+        if p.entry is not None and not 0 <= p.entry < len(old):
+            raise ScenarioError("--vary", f"{p.key} has entries [0] to [{len(old) - 1}], got [{p.entry}]")
+        return p
     if vary not in PARAMETERS:
-        raise ScenarioError("--vary", f"unknown parameter {vary[:60]!r} (one of {', '.join(PARAMETERS)})")
+        raise ScenarioError(
+            "--vary",
+            f"unknown parameter {vary[:60]!r} (one of {', '.join(PARAMETERS)}; one entry of a bound as "
+            f"{', '.join(k + '[i]' for k in _PER_ENTRY)})",
+        )
     p = PARAMETERS[vary]
     if p.key == "network.failures" and "failures" not in (base_doc.get("network") or {}):
         raise ScenarioError("--vary", "network.failures needs a [network] section with failures = k in the scenario")
@@ -329,7 +411,7 @@ def limits(
     try:
         sr = _Search(base, p, folder, submit, say)
         span = f"[{_text(lo, p.integer)}, {_text(hi, p.integer)}]"
-        say(f"certify limits: {p.key} ({p.meaning}) in {span}, {p.better} is better")
+        say(f"certify limits: {p.name} ({p.meaning}) in {span}, {p.better} is better")
         got = _bracket(sr, lo, hi, rel_tol, workers)
     finally:
         close()
@@ -350,10 +432,10 @@ def _recheck_ends(got: Limit, folder: Path, say: Callable[[str], None]) -> None:
         except (OSError, ValueError):
             bundle = None
         if bundle is None or not passes_check(bundle) or bundle.get("verdict") != probe.verdict:
-            say(f"  {got.parameter} = {probe.text}: its bundle does not pass certify check; not reported")
+            say(f"  {got.parameter} = {probe.label}: its bundle does not pass certify check; not reported")
             setattr(got, end, None)
             got.note = (
-                f"the {end} end ({got.parameter} = {probe.text}) did not pass certify check on its bundle: "
+                f"the {end} end ({got.parameter} = {probe.label}) did not pass certify check on its bundle: "
                 "no limit is reported (run again into an empty folder)"
             )
 
