@@ -629,3 +629,23 @@ def test_a_start_outside_a_state_bound_is_an_exact_fail_at_k_0_in_every_scheme()
         cert = next(x for x in forged["certificates"] if x["id"] == ident)
         cert["witness"]["agents"] = [a % len(b["scenario"]["initial"]["x0"]) + 1 for a in agents]
         assert not all(f.ok for f in check_bundle(forged)), ident
+
+
+def test_advice_comes_once_from_checked_facts_with_one_numbering_of_rows() -> None:
+    """A too-tight spacing bound on an 8-agent platoon printed the same paragraph on three
+    lines, ending "a horizon N ≥ 50 would close the gap … or a longer horizon" (N = 50 is
+    still not certified: the state tightening grows with every step), and called one
+    constraint "row 12" and "row 1"."""
+    text = (
+        example_text("platoon6_spacing_too_tight")
+        .replace("agents = 6", "agents = 8")
+        .replace("relative_inf = [0.01, 0.5]", "relative_inf = [0.05, 0.5]")
+        .replace("[-0.2, -0.05]]", "[-0.2, -0.05], [0.05, 0], [0.1, 0]]")
+    )
+    r = run_certificates(loads_scenario(text))
+    by = {c.id: c for c in r.certificates}
+    first = by["tube.terminal_constraints"].reason
+    assert "row 1 for agents" in first and "relative state row 1" not in first
+    assert "would close the gap" not in first and "longer horizon" not in first
+    for other in ("tube.terminal_invariance", "tube.terminal_nonempty"):
+        assert by[other].reason == "no terminal set was proved (why: tube.terminal_constraints)"

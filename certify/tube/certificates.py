@@ -177,8 +177,9 @@ def _what_to_try(tm: TubeModel) -> list[str]:
     used = max((1 - b / a) for a, b in zip(g, low, strict=True) if a > 0)
     if used > 0:
         out.append(
-            f"try: a smaller disturbance — by step N it already uses {used:.0%} of the input bound (the tightening is "
-            f"linear in w_inf: w_inf/2 uses {used / 2:.0%}), which leaves the terminal set more room; or a longer horizon"
+            f"by step N the disturbance already uses {used:.0%} of the input bound (the tightening is linear in w_inf: "
+            f"w_inf/2 uses {used / 2:.0%})"
+            + (", and a relative state bound's tightening grows with every step" if s.rel_H is not None else "")
         )
     return out
 
@@ -212,9 +213,13 @@ def certify_terminal(
             )
         else:
             nonempty = issue("tube.terminal_nonempty", Status.INCONCLUSIVE, started, reason=reason)
+        # the reason once, on the first line; the other two point to it
+        see = "no terminal set was proved (why: tube.terminal_constraints)"
+        if nonempty.status is Status.INCONCLUSIVE:
+            nonempty = issue("tube.terminal_nonempty", Status.INCONCLUSIVE, started, reason=see)
         return [
             issue("tube.terminal_constraints", Status.INCONCLUSIVE, started, reason=reason),
-            issue("tube.terminal_invariance", Status.INCONCLUSIVE, started, reason=reason),
+            issue("tube.terminal_invariance", Status.INCONCLUSIVE, started, reason=see),
             nonempty,
         ]
     info = {**terminal.info, "notes": notes}

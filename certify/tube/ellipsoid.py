@@ -9,13 +9,13 @@ scalar inequalities between rationals (:mod:`certify.trusted.tube.terminal`):
 
 α is the largest value (i) allows, so the set is as large as this construction gives.
 The cost is O(M) after the n×n algebra, whatever the network size.  When α_min > α_max
-the reason says which horizon would close the gap (ρ^N shrinks α_min geometrically; the
-estimate keeps α_max fixed, which the longer tightening lowers a little).
+the reason gives both numbers; it does not guess a horizon that would close the gap (α_max
+shrinks with the horizon too, and a relative state bound's tightening grows with it, so
+such a guess was wrong: "N ≥ 50 would close the gap" on a platoon NOT CERTIFIED at N = 50).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -38,7 +38,6 @@ class EllipsoidTerminal:
     alpha_min: Fraction
     sigma_w2: Fraction
     reason: str
-    horizon_needed: int | None
 
     @property
     def ok(self) -> bool:
@@ -53,15 +52,11 @@ def ellipsoid_terminal(s: Scenario, K: Matrix, mc: ModalContraction, uN: list[Fr
     alpha_min = ellipsoid_alpha_min(s, P, rho)
     alpha_max = ellipsoid_alpha_max(s, K, P, uN)
     if alpha_max is None:
-        return EllipsoidTerminal(P, rho, None, None, alpha_min, sigma2, "a tightened bound ū_N is ≤ 0", None)
+        return EllipsoidTerminal(P, rho, None, None, alpha_min, sigma2, "a tightened bound ū_N is ≤ 0")
     if alpha_min <= alpha_max:
-        return EllipsoidTerminal(P, rho, alpha_max, alpha_max, alpha_min, sigma2, "", None)
-    # ρ^{2N'}·σ_W²/(1 − ρ)² ≤ α_max  ⇔  N' ≥ log(α_max(1 − ρ)²/σ_W²) / (2 log ρ)
-    target = float(alpha_max) * (1 - float(rho)) ** 2 / float(sigma2)
-    needed = math.ceil(math.log(target) / (2 * math.log(float(rho)))) if 0 < target < 1 else None
+        return EllipsoidTerminal(P, rho, alpha_max, alpha_max, alpha_min, sigma2, "")
     reason = (
         f"condition (ii) needs α ≥ ρ^2N·σ_W²/(1 − ρ)² = {float(alpha_min):.3g}, but (i) allows at most α = "
         f"{float(alpha_max):.3g} ({float(alpha_min / alpha_max):.3g}× too small) with ρ = {float(rho):.4g}"
-        + (f"; a horizon N ≥ {needed} would close the gap (estimate, at this α_max)" if needed else "")
     )
-    return EllipsoidTerminal(P, rho, None, alpha_max, alpha_min, sigma2, reason, needed)
+    return EllipsoidTerminal(P, rho, None, alpha_max, alpha_min, sigma2, reason)

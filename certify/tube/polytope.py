@@ -177,9 +177,13 @@ def search_polytope(
             b = bounds(j)
             r = int(np.argmin(b))
             if r >= fm.g.size:  # a state row: no exact refutation of (i) from it, only the reason
+                from certify.trusted.tube.states import state_rows
+
+                i, k, row = state_rows(tm.s)[r - fm.g.size]
                 reason = (
-                    f"the tightened bound of relative state row {r - fm.g.size} at step N + {j} is {float(b[r]):.3g} "
-                    f"≤ 0 (κ = {kappa:g}): no polytope keeps the state bound beyond N"
+                    f"the tightened relative bound, row {row + 1} for agents {i + 1} and {k + 1}, is {float(b[r]):.3g} ≤ 0 "
+                    f"at step N + {j} (κ = {kappa:g}): the disturbance's reach by then exceeds the bound, so no polytope "
+                    "keeps it beyond N"
                 )
                 continue
             negative = NegativeBound(j, r, float(b[r]))
