@@ -328,7 +328,7 @@ def simulation(
     dis = [max(v, 1e-300) for v in (fam.get("disagreement") or [])]
     axes[1].semilogy(dis, color="#2c5aa0", label="simulated")
     if bound is not None:
-        axes[1].axhline(bound, color="#c0392b", ls="--", label=f"certified bound {bound:.3g}")
+        axes[1].axhline(bound, color="#c0392b", ls="--", label=f"certified limsup bound {bound:.3g} (as k → ∞)")
         axes[1].legend(fontsize=7)
     axes[1].set_xlabel("time step k")
     axes[1].set_ylabel(disagreement_label)

@@ -139,3 +139,16 @@ def test_reading_a_designed_scenario_runs_no_solver():
     assert "IMPORTED []" in proc.stdout, proc.stdout
     s = design(loads_scenario(example_text("dmpc5_designed")))
     assert s.K is not None and s.canonical["design"]["generated_from"]["construction"] == "lmi_modified_riccati"
+
+
+def test_the_rounding_note_is_only_for_an_s2_given_to_three_decimals() -> None:
+    """dmpc.s2_lyapunov on a tool-designed S2 said "the printed S2 has 3 decimals; the defect
+    is of rounding size" for a defect of −11: the note is for the thesis' printed S2 only."""
+    from certify.input.examples import example_text
+    from certify.input.scenario import loads_scenario
+    from certify.pipeline import run_certificates
+
+    for name, noted in (("dmpc5_designed", False), ("dmpc5", True)):
+        r = run_certificates(loads_scenario(example_text(name)))
+        c = next(c for c in r.certificates if c.id == "dmpc.s2_lyapunov")
+        assert c.status.value == "FAIL" and ("3 decimals" in c.reason) is noted, name

@@ -160,3 +160,12 @@ def test_big_graph_figures_replace_the_drawing():
     assert "Degrees of the 5000 agents" in figures.degree_histogram({"3": 5000}, 5000)
     svg = figures.spectrum_histogram({"edges": [0, 1, 2], "counts": [3, 4]}, "1/10", "3", 0.11, 2.9)
     assert "float estimate" in svg and "certified" in svg
+
+
+def test_an_isolated_agent_is_the_part_named() -> None:
+    """graph.connected named the big component, not the agent that has no link."""
+    from certify.analysis.graph import certify_connected
+    from certify.trusted.core.graph import Graph
+
+    c = certify_connected(Graph(5, ((0, 1), (1, 2), (2, 3)), None))
+    assert c.status.value == "FAIL" and c.witness["component"] == [5] and "agents [5]" in c.reason

@@ -463,7 +463,7 @@ def certify_connected(g: Graph) -> Certificate:
     with Timer() as t:
         comps = g.components
     if len(comps) > 1:
-        part = comps[0]
+        part = min(comps, key=len)  # the smallest part: an isolated agent is named, not the rest
         assert g.separates(part)
         shown = [i + 1 for i in part[:20]] + (["…"] if len(part) > 20 else [])
         return issue(

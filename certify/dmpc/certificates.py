@@ -130,13 +130,21 @@ def certify_s2_lyapunov(s: Scenario) -> Certificate:
         reason=(
             f"S2 − AᵀS2A has a negative eigenvalue ({_min_eig(D):.3g}): xᵀ(S2 − AᵀS2A)x = {float(val):.3g} < 0 for the "
             "witness x.  Information only: the safety claims rest on dmpc.mode_decrease and S2 ≻ 0, not on this"
-            + (
-                " (the printed S2 has 3 decimals; the defect is of rounding size)"
-                if s.audit or s.name.startswith("dmpc5")
-                else ""
-            )
+            + (" (S2 is given to 3 decimals, and the defect is of that rounding's size)" if _rounding_size(s, D) else "")
         ),
     )
+
+
+def _rounding_size(s: Scenario, D: Matrix) -> bool:
+    """Whether S2's entries have at most 3 decimals (as the thesis prints them) and the
+    defect of S2 − AᵀS2A is no larger than rounding them could cause: a change of at most
+    5·10⁻⁴ an entry moves an eigenvalue of S2 − AᵀS2A by at most n·5·10⁻⁴·(1 + ‖A‖²)."""
+    assert s.S2 is not None
+    if any(1000 % v.denominator for row in s.S2 for v in row):
+        return False
+    n = len(s.A)
+    norm_a = max(sum(abs(v) for v in row) for row in s.A)  # ‖A‖_∞ ≥ the spectral norm/√n
+    return -_min_eig(D) <= n * 5e-4 * (1 + n * float(norm_a) ** 2)
 
 
 def _strictly_negative_direction(D: Matrix) -> tuple[Fraction, ...] | None:
