@@ -53,10 +53,23 @@ def conform_to_catalogue(s: Scenario, certs: list[Certificate]) -> tuple[Certifi
     want = [e.id for e in entries]
     if got != want:
         raise AssertionError(f"the certificates {got} differ from the catalogue {want}")
-    return tuple(
-        replace(c, required=e.required, depends_on=e.depends_on, statement=e.statement, title=e.title)
-        for c, e in zip(certs, entries, strict=True)
-    )
+    out: list[Certificate] = []
+    status: dict[str, Status] = {}
+    for c, e in zip(certs, entries, strict=True):
+        c = replace(c, required=e.required, depends_on=e.depends_on, statement=e.statement, title=e.title)
+        unproved = [d for d in e.depends_on if status.get(d) is not Status.PASS]
+        if c.status is Status.PASS and unproved:  # a PASS rests on its theorem's premises
+            c = replace(
+                c,
+                status=Status.INCONCLUSIVE,
+                margin=None,
+                exact=False,
+                witness={},
+                reason=f"its theorem needs {', '.join(unproved)} PASS",
+            )
+        status[c.id] = c.status
+        out.append(c)
+    return tuple(out)
 
 
 def _agents_record(s: Scenario, cls: Any) -> dict[str, Any]:

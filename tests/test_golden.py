@@ -70,9 +70,13 @@ def test_example_bundles_equal_those_written_before(name: str) -> None:
     """Everything but the timings: titles, statements, methods, reasons, witnesses,
     margins, information and the graph analysis, as the bundle of 786a25c holds them.
 
-    One deliberate change: an INCONCLUSIVE decides nothing, so its ``exact`` flag is now
+    Deliberate changes: an INCONCLUSIVE decides nothing, so its ``exact`` flag is now
     always False (one constructor; before, 6 of the examples' 24 INCONCLUSIVE
-    certificates said True), and the flag is compared for PASS and FAIL only."""
+    certificates said True), and the flag is compared for PASS and FAIL only; the rounding
+    note of dmpc.s2_lyapunov is said only of an S2 given to 3 decimals whose defect is of
+    that size (it was said of a designed S2's defect of −1.6); and the reason why no
+    terminal set was proved is given once, on tube.terminal_constraints, the two other
+    terminal lines pointing to it."""
     old = _load(DATA / "bundles" / "786a25c" / f"{name}.json.gz")
     new = json.loads(json.dumps(example_bundle(name)))
 
@@ -86,6 +90,16 @@ def test_example_bundles_equal_those_written_before(name: str) -> None:
         return {"certificates": certs, **{k: b[k] for k in keep}}
 
     assert all(not c["exact"] for c in new["certificates"] if c["status"] == "INCONCLUSIVE")
+    note = " (the printed S2 has 3 decimals; the defect is of rounding size)"
+    for c in old["certificates"]:
+        if c["id"] == "dmpc.s2_lyapunov" and c["reason"].endswith(note):
+            c["reason"] = c["reason"].removesuffix(note) + (
+                " (S2 is given to 3 decimals, and the defect is of that rounding's size)" if "e-08" in c["reason"] else ""
+            )
+        first = next((x["reason"] for x in old["certificates"] if x["id"] == "tube.terminal_constraints"), None)
+        terminal = c["id"] in ("tube.terminal_invariance", "tube.terminal_nonempty") and c["status"] == "INCONCLUSIVE"
+        if terminal and c["reason"] == first and not first.startswith("gain.riccati"):
+            c["reason"] = "no terminal set was proved (why: tube.terminal_constraints)"
     want, got = timeless(old), timeless(new)
     for a, b in zip(want["certificates"], got["certificates"], strict=True):
         assert a == b, a["id"]

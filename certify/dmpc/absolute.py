@@ -29,8 +29,6 @@ from certify.trusted.dmpc.corrected import Reference
 
 __all__ = ["certify_absolute_corrected", "invariant_form_search"]
 
-_DEPS = ("dmpc.recursive_feasibility", "dmpc.initial_feasibility")
-
 
 def _symmetric_basis(n: int) -> list[tuple[int, int]]:
     return [(i, j) for i in range(n) for j in range(i, n)]
@@ -145,7 +143,10 @@ def certify_absolute_corrected(
             witness=at_start,
             reason=start_words(at_start, "absolute"),
         )
-    missing = [d for d in _DEPS if d not in certs or certs[d].status is not Status.PASS]
+    from certify.trusted.catalogue import catalogue
+
+    premises = next(e.depends_on for e in catalogue(s) if e.id == ident)
+    missing = [d for d in premises if d in certs and certs[d].status is not Status.PASS]
     if missing:
         return issue(ident, Status.INCONCLUSIVE, t0, reason=f"Theorem Rₐ needs {', '.join(missing)} PASS")
     if enc.lower is None or enc.upper is None:

@@ -669,15 +669,15 @@ def certify_dmpc_corrected(s: Scenario, enc: SpectralEnclosure, *, progress: Any
     say("dmpc: the reference trajectory (exact)")
     ref = reference(s)
     certs.append(certify_reference(s, ref))
-    if s.rel_H is not None:
-        decreasing = any(c.id == "dmpc.mode_decrease" and c.status is Status.PASS for c in certs)
-        certs.append(certify_state_bounds(s, ref, decreasing))
     say("dmpc: local problems at k = 0 (reach the reference)")
     init, plans = certify_initial_corrected(s, ref, say)
     certs.append(init)
     statuses = {c.id: c.status for c in certs}
     certs.append(certify_recursive_corrected(statuses))
     statuses["dmpc.recursive_feasibility"] = certs[-1].status
+    if s.rel_H is not None:  # Theorem Rₛ (R′ₛ): after the feasibility it rests on
+        decreasing = statuses.get("dmpc.mode_decrease") is Status.PASS
+        certs.append(certify_state_bounds(s, ref, decreasing))
     certs.append(certify_convergence(statuses, init, plans))
     if s.abs_H is not None:  # Theorem Rₐ (docs/theory.md §6.7)
         from certify.dmpc.absolute import certify_absolute_corrected

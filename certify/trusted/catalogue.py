@@ -71,7 +71,13 @@ def catalogue(s: Scenario) -> tuple[Entry, ...]:
     if s.audit:
         out += k.audit_after
     if net is not None:
-        out = _scoped(out, members_certify=MODES[net.switching].members_certify, switched_lines=k.switched_lines)
+        premises = k.switching[0].depends_on if k.switching else ()
+        out = _scoped(
+            out,
+            members_certify=MODES[net.switching].members_certify,
+            switched_lines=k.switched_lines,
+            switch_premises=premises,
+        )
     return tuple(replace(e, statement=(c := claim(s, e.id)).statement + _SCOPE_WORDS[e.scope], title=c.title) for e in out)
 
 
@@ -91,12 +97,16 @@ _FAMILY_LINES = ("network.", "gain.riccati")
 _SWITCHED_LINES = ("gain.switching", "tube.switching", "dmpc.switching")
 
 
-def _scoped(entries: list[Entry], *, members_certify: bool, switched_lines: tuple[str, ...]) -> list[Entry]:
+def _scoped(
+    entries: list[Entry], *, members_certify: bool, switched_lines: tuple[str, ...], switch_premises: tuple[str, ...]
+) -> list[Entry]:
     """The lines of a ``[network]`` scenario with their scope (docs/theory.md §13.7).
 
     Facts of the agents hold whatever the links; network.* and the gain (proved on the
     family's interval) hold for every member; the switching theorems and the lines that rest
-    on them (``switched_lines``) for every switching sequence.  The other lines are proved
+    on them (``switched_lines``, whose premises become the switching theorem's,
+    ``switch_premises``: Theorems R′ₛ and R′ₐ rest on Theorem R′, not on Theorem R) for every
+    switching sequence.  The other lines are proved
     for the scenario's graph.  With a static family that graph is a member and
     network.scheme proves every member's lines in full, so they stay required.  Under
     arbitrary switching a line about the scenario's graph's closed loop (its feasibility
@@ -108,7 +118,10 @@ def _scoped(entries: list[Entry], *, members_certify: bool, switched_lines: tupl
             scope = "agents"
         elif e.id.startswith(_FAMILY_LINES):
             scope = "members"
-        elif e.id.startswith(_SWITCHED_LINES) or (not members_certify and e.id in switched_lines):
+        elif not members_certify and e.id in switched_lines:
+            out.append(replace(e, scope="switching", depends_on=switch_premises))
+            continue
+        elif e.id.startswith(_SWITCHED_LINES):
             scope = "switching"
         elif members_certify or e.id not in _CLOSED_LOOP_LINES:
             scope = "graph"

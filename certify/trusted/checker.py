@@ -154,14 +154,22 @@ def _margin_ok(cert: dict[str, Any], derived: Verified) -> str | None:
     return None
 
 
-def _verify(s: Scenario, cert: dict[str, Any], ctx: Context) -> Finding:
+def _verify(s: Scenario, cert: dict[str, Any], ctx: Context, premises: tuple[str, ...]) -> Finding:
+    """Re-derive one certificate.  A PASS rests on its theorem: every premise the catalogue
+    lists (``premises``) must have been re-verified PASS before it, whatever its own rule
+    checks (a FAIL needs none: a refutation stands on its own witness)."""
     ident, status = cert["id"], cert["status"]
     rule = COMMON.get(ident) or scheme_of(s).rules.get(ident)
     if rule is None:
         return Finding(ident, False, "no exact checker exists for this id (fail closed)")
+    unproved = [d for d in premises if ctx.verified.get(d) != "PASS"]
+    if status == "PASS" and unproved:
+        return Finding(ident, False, f"a PASS needs its premises PASS (re-verified): {', '.join(unproved)} is not")
     try:
         if rule.decide is not None:
             decided = rule.decide(s, ctx)
+            if decided == "PASS" and unproved:
+                decided = "INCONCLUSIVE"
             if decided is not None and decided != status:
                 return Finding(
                     ident,
@@ -384,7 +392,7 @@ def check_bundle(bundle: Any) -> list[Finding]:
         if cert["statement"] != entry.statement:
             out.append(Finding(entry.id, False, f"the statement differs from the catalogue's claim ({entry.statement!r})"))
             continue
-        out.append(_verify(s, cert, ctx))
+        out.append(_verify(s, cert, ctx, entry.depends_on))
     for k, cert in enumerate(logged):
         f = out[first + k] if first + k < len(out) else None
         if f is None or f.subject != cert["id"] or not f.ok or cert["status"] == "INCONCLUSIVE":

@@ -175,8 +175,10 @@ DMPC_CORRECTED = SchemeRules(
     audit_after=_DMPC_AUDIT,
     rules=CORRECTED_RULES,
     workload=check_corrected,
-    states=(Entry("dmpc.state_bounds", True, ("dmpc.mode_decrease", "dmpc.reference")),),
-    states_before="dmpc.initial_feasibility",
+    # Theorem Rₛ: Theorem R's premises and the initial plans, i.e. recursive and initial
+    # feasibility (under arbitrary switching, dmpc.switching's: the catalogue swaps them)
+    states=(Entry("dmpc.state_bounds", True, ("dmpc.recursive_feasibility", "dmpc.initial_feasibility")),),
+    states_before="dmpc.convergence",
     absolute=(Entry("dmpc.absolute_states", True, ("dmpc.recursive_feasibility", "dmpc.initial_feasibility")),),
     switching=(Entry("dmpc.switching", True, ("dmpc.mode_decrease", "network.spectrum", "dmpc.initial_feasibility")),),
     switched_lines=("dmpc.state_bounds", "dmpc.absolute_states"),  # Theorems R′ₛ and R′ₐ (§13.5)

@@ -337,25 +337,29 @@ def _farkas(tm: TubeModel, F: list[list[Fraction]], f: list[Fraction]) -> dict[s
 
     A, b = initial_lp(tm, F, f)
     cols = len(A[0])
-    # each row scaled to unit ∞-norm, so that the float LP is well conditioned (a polytopic
-    # X_f has integer rows of very different sizes: HiGHS called one such LP unbounded);
-    # a Farkas vector ŷ of the scaled rows is y_i = ŷ_i/s_i for the rows as they are
-    scale = [max((abs(v) for v in r), default=Fraction(0)) or Fraction(1) for r in A]
-    Aug = [[v / s for v in r] + [Fraction(1)] for r, s in zip(A, scale, strict=True)]
-    Aug.append([Fraction(0)] * cols + [Fraction(1)])
-    bb = [v / s for v, s in zip(b, scale, strict=True)] + [Fraction(1)]
     obj = [Fraction(0)] * cols + [Fraction(1)]
-    lp = maximize(
-        np.array([float(v) for v in obj]), np.array([[float(v) for v in r] for r in Aug]), np.array([float(v) for v in bb])
-    )
-    if lp.status is not LPStatus.OPTIMAL:
-        return None
-    w = rebuild_dual(Aug, bb, obj, lp)
-    if w is None or w.bound >= 0:
-        return None
-    y = {i: v / scale[i] for i, v in w.y.items() if i < len(A)}
-    far = DualWitness(y, sum((v * b[i] for i, v in y.items()), Fraction(0)))
-    return far.to_json() if verify_dual(A, b, [Fraction(0)] * cols, far) and far.bound < 0 else None
+    # the rows as they are first, then each scaled to unit ∞-norm (a polytopic X_f has
+    # integer rows of very different sizes, and HiGHS called one such LP unbounded); a
+    # Farkas vector ŷ of scaled rows is y_i = ŷ_i/s_i for the rows as they are
+    for scale in ([Fraction(1)] * len(A), [max((abs(v) for v in r), default=Fraction(0)) or Fraction(1) for r in A]):
+        Aug = [[v / s for v in r] + [Fraction(1)] for r, s in zip(A, scale, strict=True)]
+        Aug.append([Fraction(0)] * cols + [Fraction(1)])
+        bb = [v / s for v, s in zip(b, scale, strict=True)] + [Fraction(1)]
+        lp = maximize(
+            np.array([float(v) for v in obj]),
+            np.array([[float(v) for v in r] for r in Aug]),
+            np.array([float(v) for v in bb]),
+        )
+        if lp.status is not LPStatus.OPTIMAL:
+            continue
+        w = rebuild_dual(Aug, bb, obj, lp)
+        if w is None or w.bound >= 0:
+            continue
+        y = {i: v / scale[i] for i, v in w.y.items() if i < len(A)}
+        far = DualWitness(y, sum((v * b[i] for i, v in y.items()), Fraction(0)))
+        if verify_dual(A, b, [Fraction(0)] * cols, far) and far.bound < 0:
+            return far.to_json()
+    return None
 
 
 # ---------------------------------------------------------------- recursive feasibility

@@ -464,7 +464,8 @@ def _j_max(ctx: Context) -> Fraction:
 
 
 def _v_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    ctx.passed("dmpc.recursive_feasibility")  # Theorem R: V(r(k)) ≤ V(r(0)), ‖x_i − r_i‖² ≤ J_i
+    # Theorem R (R′ under switching): V(r(k)) ≤ V(r(0)) (V_c), ‖x_i − r_i‖² ≤ J_i; the
+    # catalogue's premises are checked before any rule
     ctx.passed("dmpc.initial_feasibility")
     assert s.abs_H is not None
     w = c["witness"]
@@ -487,8 +488,8 @@ def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     if (c.get("witness") or {}).get("step") == 0 and "agents" in (c.get("witness") or {}):
         require(refuted_at_start(s, c, "absolute"), "the witness is not the start's first violation of the absolute bound")
         return Verified(start_words(c["witness"], "absolute"))
-    ctx.passed("dmpc.recursive_feasibility")
-    ctx.passed("dmpc.initial_feasibility")
+    ctx.passed("dmpc.recursive_feasibility")  # the tracking error ‖x_i − r_i‖² ≤ J_i holds
+    ctx.passed("dmpc.initial_feasibility")  # J_i: the tracking error the crossing must exceed
     assert s.abs_H is not None
     w = c["witness"]
     k = integer(w, "step", minimum=0, maximum=MAX_CROSSING_STEPS)
