@@ -247,6 +247,40 @@ SCENARIOS = [
         2,
         "design",
     ),
+    # ---------------------------------------------------------------- relative pairs listed
+    Case(
+        "pairs-huge-agent",
+        _osc("w_inf = 0.003", "w_inf = 0.003\nrelative_inf = 1\nrelative_pairs = [[1, 1e400]]"),
+        2,
+        "bounds.relative_pairs[0]",
+    ),
+    Case(
+        "pairs-nested",
+        _osc("w_inf = 0.003", "w_inf = 0.003\nrelative_inf = 1\nrelative_pairs = [[[1, 2]]]"),
+        2,
+        "bounds.relative_pairs[0]",
+    ),
+    Case(
+        "pairs-empty",
+        _osc("w_inf = 0.003", "w_inf = 0.003\nrelative_inf = 1\nrelative_pairs = []"),
+        2,
+        "bounds.relative_pairs",
+    ),
+    Case(
+        "pairs-self",
+        _osc("w_inf = 0.003", "w_inf = 0.003\nrelative_inf = 1\nrelative_pairs = [[3, 3]]"),
+        2,
+        "bounds.relative_pairs[0]",
+    ),
+    Case(
+        "pairs-without-bound", _osc("w_inf = 0.003", "w_inf = 0.003\nrelative_pairs = [[1, 2]]"), 2, "bounds.relative_pairs"
+    ),
+    Case(
+        "pairs-a-table",
+        _osc("w_inf = 0.003", "w_inf = 0.003\nrelative_inf = 1\nrelative_pairs = {a = 1}"),
+        2,
+        "bounds.relative_pairs",
+    ),
 ]
 
 
