@@ -210,24 +210,27 @@ def test_the_notes_say_what_the_ends_are() -> None:
 def test_one_entry_of_a_bound_is_varied_in_the_scenarios_units(tmp_path: Path) -> None:
     """``--vary bounds.relative_inf[1]`` varies the speed entry only; the whole bound's
     probes show the factor and the bound it gives, not the factor as if it were the value."""
+    from certify.campaigns.limits import _setup, _shown
+
     platoon = tomllib.loads(example_text("platoon6_spacing"))
+    osc = tomllib.loads(example_text("oscillators").replace("w_inf = 0.003", "w_inf = 0.003\nrelative_inf = [0.5, 0.4]"))
     lim = limits(
-        platoon,
+        osc,
         "bounds.relative_inf[1]",
-        value_range=("0.05", "0.5"),
-        rel_tol=0.1,
+        value_range=("0.15", "0.3"),
+        rel_tol=0.5,
         out=tmp_path / "one",
         progress=lambda _m: None,
     )
-    assert lim.parameter == "bounds.relative_inf[1]" and lim.certified is not None
+    assert lim.parameter == "bounds.relative_inf[1]" and lim.certified is not None and lim.failing is not None
     good = json.loads((tmp_path / "one" / lim.certified.bundle).read_text(encoding="utf-8"))
     entries = [Fraction(v) for v in good["scenario"]["bounds"]["relative_inf"]]
-    assert entries[0] == Fraction(1, 2) and entries[1] == Fraction(lim.certified.text)  # position kept, speed probed
-    whole = limits(
-        platoon, "bounds.relative_inf", value_range=("0.5", "2"), rel_tol=0.5, out=tmp_path / "all", progress=lambda _m: None
-    )
-    probe = whole.probes[0]
-    assert probe.shown.startswith("×") and "= [" in probe.shown and Fraction(probe.text) == probe.value
+    assert entries[0] == Fraction(1, 2) and entries[1] == Fraction(lim.certified.text)  # entry 0 kept, entry 1 probed
+    whole = PARAMETERS["bounds.relative_inf"]
+    assert _shown(platoon, whole, Fraction(2)) == "×2 = [1, 1]" and lim.certified.label == lim.certified.text
+    scalar = {**platoon, "bounds": {**platoon["bounds"], "relative_inf": 0.5}}
+    p = _setup(scalar, "bounds.relative_inf[0]")  # a scalar bound becomes the list it means
+    assert p.entry == 0 and scalar["bounds"]["relative_inf"] == [0.5, 0.5]
     with pytest.raises(ScenarioError) as err:
         limits(platoon, "bounds.relative_inf[2]", out=tmp_path / "bad", progress=lambda _m: None)
     assert err.value.field == "--vary" and "[0] to [1]" in err.value.message

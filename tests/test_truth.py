@@ -381,7 +381,7 @@ def test_a_terminal_set_that_is_not_proved_says_what_to_try(monkeypatch):
     c = next(c for c in r.certificates if c.id == "tube.terminal_constraints")
     assert c.status is Status.INCONCLUSIVE and "no box around X_f was proved" in c.reason
     notes = c.reason  # no set was returned: the notes are the reason
-    assert 'try: terminal = "ellipsoid"' in notes and "a smaller disturbance" in notes and "%" in notes
+    assert 'try: terminal = "ellipsoid"' in notes and "the disturbance already uses" in notes and "%" in notes
 
 
 def test_a_dual_degenerate_box_is_finished_by_exact_pivots_and_rechecks():

@@ -353,7 +353,8 @@ def _setup(base_doc: dict[str, Any], vary: str) -> Parameter:
     list first (a scalar bound is the same on every entry)."""
     got = _ENTRY.match(vary)
     if got and got["key"] in _PER_ENTRY:
-        p = replace(PARAMETERS[got["key"]], entry=int(got["entry"]))
+        key, entry = got["key"], int(got["entry"])
+        p = replace(PARAMETERS[key], entry=entry, meaning=f"entry [{entry}] of {key}, the others fixed")
         old = _get(base_doc, p.key)
         if old is None:
             raise ScenarioError("--vary", f"{p.key} is not in the scenario")
