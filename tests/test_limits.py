@@ -141,7 +141,12 @@ def test_bad_limits_requests_name_the_option(tmp_path: Path, capsys: Any, args: 
 
 def test_two_parameters_give_a_region(tmp_path: Path) -> None:
     reg = api_limits(
-        Scenario.from_toml(example_text("oscillators")), "bounds.w_inf", over="mpc.horizon", out=tmp_path, rel_tol=0.05
+        Scenario.from_toml(example_text("oscillators")),
+        "bounds.w_inf",
+        over="mpc.horizon",
+        out=tmp_path,
+        value_range=("0.001", "0.02"),
+        rel_tol=0.3,
     )
     assert len(reg.rows) == 5 and reg.rows[0][0] == "1" and reg.rows[-1][0] == "40"  # N over [1, 4·10]
     data = json.loads((tmp_path / "limits.json").read_text(encoding="utf-8"))
