@@ -246,6 +246,17 @@ def _tube_switching(
         return cache[label]
 
     family = list(fam.labels(s.graph)) if net.count(s.graph) <= 200 else None
+    powers: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
+
+    def _powers(label: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """(Φ_σ^H, (Φ_σ^{H−1})ᵀ) of a member, H = LOOKAHEAD, once each."""
+        if label not in powers:
+            Phi = mats(label)[0].toarray()
+            prev = np.linalg.matrix_power(Phi, LOOKAHEAD - 1)
+            powers[label] = (prev @ Phi, prev.T)
+        return powers[label]
+
+    powers_of = _powers
     envelope = _switching_envelope(result) if claimed else None
     out: dict[str, Any] = {}
     for mode in (*SCHEDULES, "spreading"):
@@ -253,11 +264,14 @@ def _tube_switching(
         if mode in ("adversarial", "spreading") and family is None:
             out[name] = {"skipped": f"{net.count(s.graph)} members: more than 200 to search at every step"}
             continue
+        if mode == "spreading" and d.agents * d.n > SPREADING_STATES:
+            out[name] = {"skipped": f"{d.agents * d.n} states: the look-ahead adversary is run up to {SPREADING_STATES}"}
+            continue
         if stop is not None and stop():
             break
         drawn = MemberSchedule(fam, s.graph, np.random.default_rng(s.seed), mode if mode in SCHEDULES else "random")
         met: list[tuple[int, ...]] = []
-        ahead: list[np.ndarray] = []  # the spreading adversary's next state before the disturbance
+        ahead: list[np.ndarray] = []  # the spreading adversary's next disturbance
 
         def plant_at(
             k: int, dev: np.ndarray, c: np.ndarray, drawn: Any = drawn, met: Any = met, mode: str = mode, ahead: Any = ahead
@@ -265,11 +279,10 @@ def _tube_switching(
             if mode == "adversarial":
                 assert family is not None
                 label = min(family, key=lambda f: float((d.g - d.G @ (mats(f)[1] @ dev + c)).min()))
-            elif mode == "spreading":  # the member that drives the worst pair farthest apart
+            elif mode == "spreading":  # the member and disturbance that drive a pair apart LOOKAHEAD steps on
                 assert family is not None
-                nxt = {f: mats(f)[0] @ dev + d.Bbig @ c for f in family}
-                label = max(family, key=lambda f: _pair_norm(_pushed(nxt[f], verts, d.agents, d.n), d.agents, d.n))
-                ahead[:] = [nxt[label]]
+                label, w = _look_ahead(family, dev, d.agents, d.n, verts, powers_of)
+                ahead[:] = [w]
             else:
                 label = drawn.at(k)
             met.append(label)
@@ -277,7 +290,7 @@ def _tube_switching(
 
         say(f"simulating Algorithm 1, {name} of the network ({s.steps} steps)")
         noise = (
-            _spreading_w(verts, d.agents, d.n, ahead)
+            (lambda _k, _x, ahead=ahead: ahead[0] if ahead else np.zeros(d.agents * d.n))
             if mode == "spreading"
             else make_family("random", agents=d.agents, vertices=verts, seed=s.seed, next_input_rows=d.G @ d.LK, phi=d.Phi)
         )
@@ -322,37 +335,37 @@ def _tube_switching(
     return out
 
 
-def _spread(x: np.ndarray, agents: int, n: int) -> float:
-    """max_{a,b} ‖x_a − x_b‖∞ of a stacked state."""
-    X = x.reshape(agents, n)
-    return float((X.max(axis=0) - X.min(axis=0)).max())
+LOOKAHEAD = 50
+"""Steps the spreading adversary looks ahead (docs/theory.md §13.6)."""
+
+SPREADING_STATES = 400
+"""Largest M·n for which the spreading adversary runs (dense powers of each member's Φ)."""
 
 
-def _spreading_w(verts: np.ndarray, agents: int, n: int, ahead: list[np.ndarray]) -> Any:
-    """The disturbance that pushes every agent of the next state (``ahead``, before the
-    disturbance) further from the mean: the vertex of W₁ most aligned with its deviation."""
-
-    def w(step: int, x: np.ndarray) -> np.ndarray:
-        return _pushed(ahead[0], verts, agents, n) - ahead[0] if ahead else np.zeros(agents * n)
-
-    return w
-
-
-def _pair_norm(x: np.ndarray, agents: int, n: int) -> float:
-    """max_{a,b} ‖x_a − x_b‖₂ (invariant under a rotating A, unlike the ∞-norm of one
-    coordinate, so a greedy adversary does not chase the phase)."""
-    X = x.reshape(agents, n)
-    G = X @ X.T
-    sq = np.diag(G)[:, None] + np.diag(G)[None, :] - 2 * G
-    return float(np.sqrt(max(float(sq.max()), 0.0)))
-
-
-def _pushed(y: np.ndarray, verts: np.ndarray, agents: int, n: int) -> np.ndarray:
-    """y plus the disturbance that pushes each agent further from the mean: the vertex of
-    W₁ most aligned with its deviation."""
-    Y = y.reshape(agents, n)
-    D = Y - Y.mean(axis=0)
-    return (Y + verts[np.argmax(D @ verts.T, axis=1)]).ravel()
+def _look_ahead(
+    family: list[Any], dev: np.ndarray, agents: int, n: int, verts: np.ndarray, powers: Any
+) -> tuple[Any, np.ndarray]:
+    """The spreading adversary's member and disturbance at one step: for each member σ, the
+    pair and coordinate widest apart in Φ_σ^H·Πx (H = LOOKAHEAD, the member kept), and the
+    vertex of W₁ per agent that pushes that pair apart H steps on, (Φ_σ^{H−1})ᵀg; the member
+    whose pushed value is largest.  A one-step greedy choice stays below the scenario
+    graph's β on the oscillators; looking ahead, the disagreement reaches 1.37β there —
+    below Theorem T′'s bound, which is what is claimed under switching."""
+    best: tuple[float, Any, np.ndarray] | None = None
+    for f in family:
+        ahead, back = powers(f)
+        Y = (ahead @ dev).reshape(agents, n)
+        c = int(np.argmax(Y.max(axis=0) - Y.min(axis=0)))
+        a, b = int(np.argmax(Y[:, c])), int(np.argmin(Y[:, c]))
+        g = np.zeros(agents * n)
+        g[a * n + c], g[b * n + c] = 1.0, -1.0
+        grad = (back @ g).reshape(agents, n)
+        w = verts[np.argmax(grad @ verts.T, axis=1)]
+        value = float(g @ (ahead @ dev)) + float((grad * w).sum())
+        if best is None or value > best[0]:
+            best = (value, f, w.ravel())
+    assert best is not None
+    return best[1], best[2]
 
 
 def _switching_envelope(result: RunResult) -> Any:

@@ -196,3 +196,18 @@ def _beta(r: Any) -> float:
 def _ellipsoid_P(b: dict[str, Any]) -> Any:
     w = _cert(b, "tube.terminal_constraints")["witness"]
     return w["P"]
+
+
+def test_the_spreading_adversary_breaks_the_graphs_beta_but_not_theorem_t_primes() -> None:
+    """The hold-out: the switched loop, members and disturbances chosen by an adversary,
+    goes above tube.disagreement_bound's β (computed for the cycle's Φ alone: 0.0148) —
+    the claim that was required under switching and was false — and stays below Theorem
+    T′'s per-step bound, which is what is claimed now."""
+    text = example_text("oscillators_switching").replace("steps = 60", "steps = 300")
+    r = run_certificates(loads_scenario(text))
+    beta = float(Fraction(next(c for c in r.certificates if c.id == "tube.disagreement_bound").witness["beta"]))
+    cc = tube_crosscheck(r)
+    run = cc.families["spreading switching"]
+    assert max(run["disagreement"]) > 1.3 * beta  # the old claim would have raised the alarm
+    bound = _switching_envelope(r)
+    assert not cc.contradictions and all(v <= bound(k) * (1 + 1e-6) for k, v in enumerate(run["disagreement"]))
