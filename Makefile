@@ -27,7 +27,7 @@ demo: $(STAMP)
 	@echo "report: $(CURDIR)/certify-out/oscillators/report.html"
 
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q
+	$(VENV)/bin/python -m pytest -q -n auto
 
 bench: $(STAMP)
 	$(VENV)/bin/python bench/bench_gain.py
