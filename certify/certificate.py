@@ -9,7 +9,7 @@ from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Any
 
-__all__ = ["Status", "Verdict", "Certificate", "verdict_of", "Timer", "issue", "maker"]
+__all__ = ["Status", "Verdict", "Certificate", "verdict_of", "Timer", "issue", "maker", "start_fail"]
 
 
 class Status(StrEnum):
@@ -189,3 +189,16 @@ class Timer:
 
     def __exit__(self, *exc: object) -> None:
         self.seconds = time.perf_counter() - self._start
+
+
+def start_fail(ident: str, s: Any, kind: str, started: float) -> Certificate | None:
+    """The FAIL of a state-bound line whose bound x(0) already violates (``kind``
+    "relative" or "absolute"; docs/theory.md §14), or None when x(0) meets it."""
+    from certify.trusted.core.start import start_witness, start_words
+
+    w = start_witness(s, kind)
+    if w is None:
+        return None
+    return issue(
+        ident, Status.FAIL, started, method="exact: x(0) is outside the bound", witness=w, reason=start_words(w, kind)
+    )

@@ -160,19 +160,24 @@ def test_two_parameters_give_a_region(tmp_path: Path) -> None:
     assert page.count("bundle</a>") == sum(1 for r in data["region"] if r["certified"])
 
 
-def test_a_resumed_search_rechecks_its_probes_and_runs_a_forged_one_again(w_limit, tmp_path: Path) -> None:
-    """A probe's bundle on disk is evidence, not a result: the failing probe edited to
-    CERTIFIED (it no longer passes certify check) is run again, and the limit is the true one."""
+def _forged_failing_probe(out: Path, copy: Path) -> tuple[Path, dict[str, Any], Path]:
+    """A copy of a search's folder whose failing probe's bundle was edited to CERTIFIED."""
     import shutil
 
-    out, lim = w_limit
-    copy = tmp_path / "forged"
     shutil.copytree(out, copy)
     data = json.loads((copy / "limits.json").read_text(encoding="utf-8"))
     path = copy / data["failing"]["bundle"]
     forged = json.loads(path.read_text(encoding="utf-8"))
     forged["verdict"] = "CERTIFIED"
     path.write_text(json.dumps(forged), encoding="utf-8")
+    return copy, data, path
+
+
+def test_a_resumed_search_rechecks_its_probes_and_runs_a_forged_one_again(w_limit, tmp_path: Path) -> None:
+    """A probe's bundle on disk is evidence, not a result: the failing probe edited to
+    CERTIFIED (it no longer passes certify check) is run again, and the limit is the true one."""
+    out, lim = w_limit
+    copy, data, path = _forged_failing_probe(out, tmp_path / "forged")
     again = limits(OSC, "bounds.w_inf", out=copy, progress=lambda _m: None)
     assert again.failing is not None and again.failing.text == lim.failing.text
     assert again.failing.verdict != "CERTIFIED" and again.certified.text == lim.certified.text
@@ -181,18 +186,10 @@ def test_a_resumed_search_rechecks_its_probes_and_runs_a_forged_one_again(w_limi
 
 
 def test_the_index_shows_no_verdict_from_a_bundle_that_does_not_check(w_limit, tmp_path: Path) -> None:
-    import shutil
-
     from reports import render_index
 
-    out, lim = w_limit
-    copy = tmp_path / "index"
-    shutil.copytree(out, copy)
-    data = json.loads((copy / "limits.json").read_text(encoding="utf-8"))
-    path = copy / data["failing"]["bundle"]
-    forged = json.loads(path.read_text(encoding="utf-8"))
-    forged["verdict"] = "CERTIFIED"
-    path.write_text(json.dumps(forged), encoding="utf-8")
+    out, _lim = w_limit
+    copy, data, _path = _forged_failing_probe(out, tmp_path / "index")
     data["certified"] = {**data["failing"], "verdict": "CERTIFIED"}  # limits.json edited to claim it
     (copy / "limits.json").write_text(json.dumps(data), encoding="utf-8")
     page = render_index(copy)

@@ -19,11 +19,10 @@ from typing import Any
 import numpy as np
 
 from certify.analysis.graph import SpectralEnclosure
-from certify.certificate import Certificate, Status, issue
+from certify.certificate import Certificate, Status, issue, start_fail
 from certify.trusted.core.exact import Matrix, format_rational, rationalise
 from certify.trusted.core.orbit import ORBIT_CASES, invariant_form, orbit_sup
 from certify.trusted.core.scenario import Scenario
-from certify.trusted.core.start import start_witness, start_words
 from certify.trusted.dmpc.absolute import MAX_CROSSING_STEPS, absolute_margin, absolute_rows, mean_start, refutes
 from certify.trusted.dmpc.corrected import Reference
 
@@ -133,16 +132,9 @@ def certify_absolute_corrected(
     """Theorem Rₐ's condition, an exact refutation, or INCONCLUSIVE with the reason."""
     t0 = time.perf_counter()
     ident = "dmpc.absolute_states"
-    at_start = start_witness(s, "absolute")
-    if at_start is not None:  # refuted by x(0) itself, whatever the premises
-        return issue(
-            ident,
-            Status.FAIL,
-            t0,
-            method="exact: x(0) is outside the bound",
-            witness=at_start,
-            reason=start_words(at_start, "absolute"),
-        )
+    refuted = start_fail(ident, s, "absolute", t0)  # by x(0) itself, whatever the premises
+    if refuted is not None:
+        return refuted
     from certify.trusted.catalogue import catalogue
 
     premises = next(e.depends_on for e in catalogue(s) if e.id == ident)

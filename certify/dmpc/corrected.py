@@ -20,11 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from certify.certificate import Certificate, Status, issue
+from certify.certificate import Certificate, Status, issue, start_fail
 from certify.trusted.core.exact import format_rational, rationalise
 from certify.trusted.core.pool import map_agents
 from certify.trusted.core.scenario import Scenario
-from certify.trusted.core.start import start_witness, start_words
 from certify.trusted.dmpc.corrected import (
     Reference,
     corrected_plan,
@@ -88,16 +87,9 @@ def certify_state_bounds(s: Scenario, ref: Reference, decreasing: bool) -> Certi
     assert s.rel_H is not None and s.rel_h is not None and s.rho is not None and s.S2 is not None
     t0 = time.perf_counter()
     ident = "dmpc.state_bounds"
-    at_start = start_witness(s, "relative")
-    if at_start is not None:  # refuted by x(0) itself
-        return issue(
-            ident,
-            Status.FAIL,
-            t0,
-            method="exact: x(0) is outside the bound",
-            witness=at_start,
-            reason=start_words(at_start, "relative"),
-        )
+    refuted = start_fail(ident, s, "relative", t0)  # by x(0) itself
+    if refuted is not None:
+        return refuted
     if not decreasing:
         return issue(ident, Status.INCONCLUSIVE, t0, reason="needs dmpc.mode_decrease PASS (S2 ≻ 0 and V decreasing)")
     V0, R = spread_premise(s, ref.V0)

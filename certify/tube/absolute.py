@@ -14,11 +14,10 @@ from fractions import Fraction
 
 import numpy as np
 
-from certify.certificate import Certificate, Status, issue
+from certify.certificate import Certificate, Status, issue, start_fail
 from certify.trusted.core.exact import format_rational
 from certify.trusted.core.polytope import is_box, vertices
 from certify.trusted.core.scenario import Scenario
-from certify.trusted.core.start import start_witness, start_words
 from certify.trusted.tube.absolute import (
     MAX_CYCLE,
     MAX_DRIFT_STEPS,
@@ -110,16 +109,9 @@ def certify_absolute_states(s: Scenario, certs: dict[str, Certificate]) -> Certi
 
     t0 = time.perf_counter()
     assert s.abs_H is not None and s.abs_h is not None
-    at_start = start_witness(s, "absolute")
-    if at_start is not None:  # refuted by x(0) itself, whatever the premises
-        return issue(
-            _ID,
-            Status.FAIL,
-            t0,
-            method="exact: x(0) is outside the bound",
-            witness=at_start,
-            reason=start_words(at_start, "absolute"),
-        )
+    refuted = start_fail(_ID, s, "absolute", t0)  # by x(0) itself, whatever the premises
+    if refuted is not None:
+        return refuted
     if a_is_schur(s):
         need = ("tube.recursive_feasibility", "tube.initial_feasibility")
         if not all(certs[i].status is Status.PASS for i in need):
