@@ -40,7 +40,9 @@ __all__ = ["RunResult", "run_certificates", "conform_to_catalogue"]
 
 
 def conform_to_catalogue(s: Scenario, certs: list[Certificate]) -> tuple[Certificate, ...]:
-    """The certificates with the catalogue's ``required`` flags, premises and statements.
+    """The certificates with the catalogue's ``required`` flags, premises and statements; a
+    PASS whose premises are not all PASS becomes INCONCLUSIVE (it rests on its theorem's
+    premises, docs/theory.md §14; the checker refuses such a PASS too).
 
     Raises
     ------
