@@ -211,3 +211,17 @@ def test_the_spreading_adversary_breaks_the_graphs_beta_but_not_theorem_t_primes
     assert max(run["disagreement"]) > 1.3 * beta  # the old claim would have raised the alarm
     bound = _switching_envelope(r)
     assert not cc.contradictions and all(v <= bound(k) * (1 + 1e-6) for k, v in enumerate(run["disagreement"]))
+
+
+def test_a_network_bundle_written_before_the_scopes_says_how_to_rerun() -> None:
+    """oscillators_switching as 95ad5bf wrote it (β of the cycle required under switching):
+    it no longer checks, and every differing line says to run it again."""
+    import gzip
+    from pathlib import Path
+
+    path = Path(__file__).parent / "data" / "bundles" / "95ad5bf" / "oscillators_switching.json.gz"
+    old = json.loads(gzip.decompress(path.read_bytes()))
+    bad = [f for f in check_bundle(old) if not f.ok]
+    differ = [f for f in bad if "statement differs" in f.detail or "required is" in f.detail]
+    assert differ and all("certify run scenario.toml" in f.detail for f in differ)
+    assert any(f.subject == "tube.disagreement_bound" and "required is True" in f.detail for f in bad)

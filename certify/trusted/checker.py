@@ -294,6 +294,12 @@ def _recheck(scenario: dict[str, Any], certificates: list[Any], verdict: str) ->
     )
 
 
+_EARLIER_SCOPE = (
+    " (under [network] each claim now names what it is proved for, docs/theory.md §13.7: a bundle written "
+    "by an earlier mascert needs a new run: certify run scenario.toml)"
+)
+
+
 def passes_check(bundle: Any) -> bool:
     """Whether every finding of :func:`check_bundle` is ok (a bundle the checker cannot
     read does not pass): what a resumed search or an index asks before it shows a verdict."""
@@ -382,7 +388,8 @@ def check_bundle(bundle: Any) -> list[Finding]:
                     entry.id,
                     False,
                     f"required is {cert['required']}, the catalogue says {entry.required}"
-                    + (scheme_of(s).earlier_flags if cert["required"] else ""),
+                    + (scheme_of(s).earlier_flags if cert["required"] else "")
+                    + (_EARLIER_SCOPE if s.network is not None else ""),
                 )
             )
             continue
@@ -390,7 +397,15 @@ def check_bundle(bundle: Any) -> list[Finding]:
             out.append(Finding(entry.id, False, f"depends_on differs from the catalogue ({list(entry.depends_on)})"))
             continue
         if cert["statement"] != entry.statement:
-            out.append(Finding(entry.id, False, f"the statement differs from the catalogue's claim ({entry.statement!r})"))
+            earlier = s.network is not None  # the claims of a [network] scenario changed with their scopes
+            out.append(
+                Finding(
+                    entry.id,
+                    False,
+                    f"the statement differs from the catalogue's claim ({entry.statement!r})"
+                    + (_EARLIER_SCOPE if earlier else ""),
+                )
+            )
             continue
         out.append(_verify(s, cert, ctx, entry.depends_on))
     for k, cert in enumerate(logged):
