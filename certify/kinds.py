@@ -11,7 +11,7 @@ two key sets equal.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -19,10 +19,8 @@ from certify.trusted.core.scenario import Scenario
 from certify.trusted.kinds import scheme_key
 
 if TYPE_CHECKING:
-    from certify.analysis.gain import GainResult
-    from certify.analysis.graph import SpectralEnclosure
-    from certify.certificate import Certificate
     from certify.dmpc.certificates import DmpcResult
+    from certify.producers import Producer, Run
     from certify.results import Crosscheck, RunResult
     from certify.tube.certificates import TubeResult
 
@@ -41,9 +39,12 @@ class Scheme:
         The registry key, the trusted registry's too.
     title : str
         What the command line and the report call it.
-    certify : callable
-        ``certify(s, gain, enclosure, say)``: the scheme's own certificates, in the
-        catalogue's order, with the artefacts the simulations and the report use.
+    producers : callable
+        ``producers()``: the scheme's producers by certificate id (:mod:`certify.producers`),
+        its own lines' and those its extensions add; imported on first use.
+    artefacts : callable
+        ``artefacts(run)``: what its producers built (exact models, terminal set, plans),
+        for the simulations and the report.
     crosscheck : callable
         ``crosscheck(result, progress=, stop=, dask=, workers=)``: the simulations.
     dask : bool
@@ -53,37 +54,52 @@ class Scheme:
         The report's label for the disagreement it plots.
     docs : str
         The page of the docs that explains it.
-    switching : callable, optional
-        ``switching(s, certificates)``: the certificates of the trusted registry's
-        switching theorem (``SchemeRules.switching``), for ``[network]`` under switching.
     """
 
     key: str
     title: str
-    certify: Callable[[Scenario, GainResult, SpectralEnclosure, Say], TubeResult | DmpcResult]
+    producers: Callable[[], Mapping[str, Producer]]
+    artefacts: Callable[[Run], TubeResult | DmpcResult]
     crosscheck: Callable[..., Crosscheck]
     dask: bool
     disagreement: str
     docs: str
-    switching: Callable[[Scenario, Sequence[Certificate]], list[Certificate]] | None = None
 
 
-def _tube(s: Scenario, gain: GainResult, enc: SpectralEnclosure, say: Say) -> TubeResult:
-    from certify.tube import certify_tube
+def _tube() -> Mapping[str, Producer]:
+    from certify.tube.certificates import PRODUCERS
 
-    return certify_tube(s, gain, progress=say)
-
-
-def _dmpc(s: Scenario, gain: GainResult, enc: SpectralEnclosure, say: Say) -> DmpcResult:
-    from certify.dmpc import certify_dmpc
-
-    return certify_dmpc(s, enc, progress=say)
+    return PRODUCERS
 
 
-def _corrected(s: Scenario, gain: GainResult, enc: SpectralEnclosure, say: Say) -> DmpcResult:
-    from certify.dmpc import certify_dmpc_corrected
+def _thesis() -> Mapping[str, Producer]:
+    from certify.dmpc.certificates import THESIS_PRODUCERS
 
-    return certify_dmpc_corrected(s, enc, progress=say)
+    return THESIS_PRODUCERS
+
+
+def _corrected() -> Mapping[str, Producer]:
+    from certify.dmpc.certificates import CORRECTED_PRODUCERS
+
+    return CORRECTED_PRODUCERS
+
+
+def _tube_artefacts(run: Run) -> TubeResult:
+    from certify.tube.certificates import artefacts
+
+    return artefacts(run)
+
+
+def _thesis_artefacts(run: Run) -> DmpcResult:
+    from certify.dmpc.certificates import thesis_artefacts
+
+    return thesis_artefacts(run)
+
+
+def _corrected_artefacts(run: Run) -> DmpcResult:
+    from certify.dmpc.certificates import corrected_artefacts
+
+    return corrected_artefacts(run)
 
 
 def _tube_sim(result: RunResult, **kw: Any) -> Crosscheck:
@@ -104,18 +120,6 @@ def _corrected_sim(result: RunResult, **kw: Any) -> Crosscheck:
     return corrected_crosscheck(result, **kw)
 
 
-def _tube_switching(s: Scenario, certs: Sequence[Certificate]) -> list[Certificate]:
-    from certify.tube.switching import certify_switching_tube
-
-    return [certify_switching_tube(s, certs)]
-
-
-def _corrected_switching(s: Scenario, certs: Sequence[Certificate]) -> list[Certificate]:
-    from certify.dmpc.switching import certify_switching_corrected
-
-    return [certify_switching_corrected(s, certs)]
-
-
 _STATE_GAP = "max_(a,b) ‖x_a − x_b‖∞ (state units)"
 _PI_NORM = "‖Πx‖₂ (state units)"
 
@@ -125,17 +129,18 @@ SCHEMES: dict[str, Scheme] = {
         Scheme(
             key="tube",
             title="the centralised tube MPC",
-            certify=_tube,
+            producers=_tube,
+            artefacts=_tube_artefacts,
             crosscheck=_tube_sim,
             dask=False,
             disagreement=_STATE_GAP,
             docs="docs/certificates.md",
-            switching=_tube_switching,
         ),
         Scheme(
             key="dmpc-thesis",
             title="the distributed MPC (the thesis' Algorithm 2)",
-            certify=_dmpc,
+            producers=_thesis,
+            artefacts=_thesis_artefacts,
             crosscheck=_thesis_sim,
             dask=True,
             disagreement=_PI_NORM,
@@ -144,12 +149,12 @@ SCHEMES: dict[str, Scheme] = {
         Scheme(
             key="dmpc-corrected",
             title="the distributed MPC (corrected: reference tracking)",
-            certify=_corrected,
+            producers=_corrected,
+            artefacts=_corrected_artefacts,
             crosscheck=_corrected_sim,
             dask=True,
             disagreement=_PI_NORM,
             docs="docs/dmpc.md",
-            switching=_corrected_switching,
         ),
     )
 }

@@ -78,6 +78,68 @@ def test_the_producer_and_checker_registries_know_the_same_kinds() -> None:
         assert not set(rules.rules) & set(COMMON), f"{key}: a rule is defined twice"
 
 
+def _emittable(key: str) -> set[str]:
+    """Every id the catalogue can emit for a scheme: its own and audit lines, the lines
+    each extension adds to it, its switching theorem's, and the shared lines."""
+    from certify.trusted.extensions import _FACTS, _FAMILY_CLAIM, _GAIN_FACT, EXTENSIONS, SWITCHED
+    from certify.trusted.kinds import SCHEMES
+
+    k = SCHEMES[key]
+    out = {e.id for e in (*k.entries, *k.audit_before, *k.audit_after)}
+    out |= {e.id for x in EXTENSIONS.values() if key in x.lines for e in x.lines[key].entries}
+    out |= {e.id for e in SWITCHED[key].entries} if key in SWITCHED else set()
+    shared = {"graph.undirected", "graph.connected", "graph.spectrum", "system.controllable", "system.consensusable"}
+    shared |= {"gain.riccati", "gain.cost_bound"} | ({"system.semistable"} if k.semistable is not None else set())
+    return out | shared | {e.id for e in (*_FACTS, _GAIN_FACT, _FAMILY_CLAIM)}
+
+
+def test_the_catalogue_drives_the_producers_and_every_line_has_one() -> None:
+    """A producer for every line the catalogue can emit (the scheme's table, then the
+    shared one), no producer for a line it cannot, and a checker rule for every line."""
+    from certify.kinds import SCHEMES
+    from certify.producers import PRODUCERS
+    from certify.trusted.common.network import NETWORK_RULES
+    from certify.trusted.common.rules import RULES as COMMON
+    from certify.trusted.core import ids
+    from certify.trusted.extensions import EXTENSIONS
+    from certify.trusted.kinds import SCHEMES as CHECKED
+
+    every: set[str] = set()
+    for key, scheme in SCHEMES.items():
+        want = _emittable(key)
+        every |= want
+        own = scheme.producers()
+        assert not want - set(own) - set(PRODUCERS), f"{key}: lines without a producer"
+        assert set(own) <= want, f"{key}: producers of lines its catalogue never emits: {set(own) - want}"
+        assert not set(own) & set(PRODUCERS), f"{key}: a line produced twice"
+        rules = set(COMMON) | set(NETWORK_RULES) | set(CHECKED[key].rules)
+        rules |= {i for x in EXTENSIONS.values() for i in x.rules}
+        assert want - rules <= {"gain.as_published"}, f"{key}: lines without a checker rule"
+    assert set(PRODUCERS) <= every
+    assert set(ids.ALL) == every, "certify.trusted.core.ids names exactly the ids the catalogue can emit"
+    assert len(ids.ALL) == len(set(ids.ALL))
+
+
+def test_a_feature_is_an_extension_not_a_field_of_the_scheme() -> None:
+    """The scheme records carry no per-feature field; each extension says where its lines
+    go, and its checker rules are not also a scheme's."""
+    from dataclasses import fields
+
+    from certify.trusted.extensions import EXTENSIONS
+    from certify.trusted.kinds import SCHEMES, SchemeRules
+
+    names = {f.name for f in fields(SchemeRules)}
+    assert not names & {"states", "states_before", "state_premises", "absolute", "absolute_before", "switching"}
+    for x in EXTENSIONS.values():
+        for key, lines in x.lines.items():
+            own = {e.id for e in SCHEMES[key].entries}
+            assert lines.before in own | {""}, f"{x.key} on {key}: inserted before an unknown line"
+            assert set(lines.premises) <= own
+            assert {e.id for e in lines.entries} <= set(x.rules), f"{x.key} on {key}: a line without its rule"
+        for rules in (s.rules for s in SCHEMES.values()):
+            assert not set(rules) & set(x.rules), f"{x.key}: a rule is also a scheme's"
+
+
 def test_every_scheme_names_its_docs_and_the_dask_option_is_the_distributed_schemes() -> None:
     from certify.kinds import SCHEMES
 

@@ -9,6 +9,7 @@ import json
 from fractions import Fraction
 
 import networkx as nx
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -50,8 +51,15 @@ def _doc(edges, M, w="0.003", horizon=8, terminal=None, u=None):
     st.integers(1, 25),
 )
 def test_float_bounds_dominate_the_exact_supports_and_repeat_bit_for_bit(g, k, steps):
+    """Safe always; tight (within 10⁻⁶ relative) for a gain whose disagreement modes
+    A + λBK are Schur, the only gains the tube uses (gain.riccati proves it): with an
+    unstable mode Φˢ grows and its rigorous error bound with it, while the exact sums
+    cancel (found by Hypothesis: K = (−0.121, −0.305), 25 steps, 100 % excess)."""
     s = scenario_from_dict(_doc(sorted(g.edges()), g.number_of_nodes()))
     K = ((Fraction(k[0], 1000), Fraction(k[1], 1000)),)
+    A, BK = np.array(s.A, dtype=float), np.array(s.B, dtype=float) @ np.array(K, dtype=float)
+    lams = np.linalg.eigvalsh(nx.laplacian_matrix(g).toarray().astype(float))[1:]
+    schur = all(max(abs(np.linalg.eigvals(A + lam * BK))) < 0.999 for lam in lams)
     exact = support_increments(s, K, steps)
     upper = support_increments(s, K, steps, floats=True)
     assert len(upper) == len(exact)
@@ -60,7 +68,8 @@ def test_float_bounds_dominate_the_exact_supports_and_repeat_bit_for_bit(g, k, s
         for u, e in zip(row_u, row_e, strict=True):
             assert u >= e
             excess, total = excess + (u - e), total + e
-    assert excess <= Fraction(1, 10**6) * total + Fraction(1, 10**200)  # the sums σ_t are tight, not just safe
+    if schur:
+        assert excess <= Fraction(1, 10**6) * total + Fraction(1, 10**200)  # the sums σ_t are tight, not just safe
     assert support_increments(s, K, steps, floats=True) == upper
 
 

@@ -1,5 +1,5 @@
-"""Certificates of the distributed MPC with assumed neighbour trajectories (thesis Chapter 3)."""
+"""The distributed MPC's certificates (thesis Chapter 3 and the corrected variant)."""
 
-from certify.dmpc.certificates import DmpcResult, certify_dmpc, certify_dmpc_corrected
+from certify.dmpc.certificates import CORRECTED_PRODUCERS, THESIS_PRODUCERS, DmpcResult
 
-__all__ = ["DmpcResult", "certify_dmpc", "certify_dmpc_corrected"]
+__all__ = ["DmpcResult", "THESIS_PRODUCERS", "CORRECTED_PRODUCERS"]

@@ -24,6 +24,8 @@ import numpy as np
 from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status, issue, maker
 from certify.dmpc.search import k0_optimum, null_space
+from certify.producers import Producer, Run
+from certify.trusted.core.claims import Entry
 from certify.trusted.core.exact import (
     Matrix,
     definiteness_counterexample,
@@ -42,6 +44,7 @@ from certify.trusted.core.margins import search_margin
 from certify.trusted.core.pool import map_agents
 from certify.trusted.core.proofs import is_negative_definite, is_positive_definite
 from certify.trusted.core.scenario import Scenario
+from certify.trusted.dmpc.corrected import Reference
 from certify.trusted.dmpc.model import (
     LocalData,
     admissibility_margin,
@@ -60,7 +63,15 @@ from certify.trusted.dmpc.model import (
     tightening_margins,
 )
 
-__all__ = ["DmpcResult", "certify_dmpc", "certify_dmpc_corrected", "MAX_REFUTATION_DIM", "K1_MARGIN"]
+__all__ = [
+    "DmpcResult",
+    "THESIS_PRODUCERS",
+    "CORRECTED_PRODUCERS",
+    "thesis_artefacts",
+    "corrected_artefacts",
+    "MAX_REFUTATION_DIM",
+    "K1_MARGIN",
+]
 
 MAX_REFUTATION_DIM = 240
 """Largest (M−1)·n for which a failed endpoint check is refuted on D exactly."""
@@ -84,9 +95,8 @@ def _f(m: Any) -> np.ndarray:
 
 @dataclass(frozen=True, slots=True)
 class DmpcResult:
-    """The dmpc certificates and exact artefacts the cross-checks and reports use."""
+    """The exact artefacts of the dmpc certificates that the cross-checks and reports use."""
 
-    certificates: tuple[Certificate, ...]
     k0_plans: list[list[tuple[Fraction, ...]]] | None
     beta_max_sq: Fraction | None
 
@@ -639,67 +649,128 @@ def certify_terminal_set_as_published(s: Scenario) -> Certificate:
     )
 
 
-# ----------------------------------------------------------------- all of them
+# ----------------------------------------------------------------- the producers
 
 
-def _shared(s: Scenario, enc: SpectralEnclosure, say: Callable[[str], None]) -> tuple[list[Certificate], Fraction | None]:
-    """The four certificates both variants begin with."""
-    say("dmpc: S2, modes, terminal admissibility")
-    certs = [certify_s2_lyapunov(s), certify_mode_decrease(s, enc)]
-    adm, bmax2 = certify_terminal_admissible(s)
-    certs.append(adm)
-    certs.append(certify_inverse_optimality(s, enc))
-    return certs, bmax2
+def _admissible(run: Run) -> tuple[Certificate, Fraction | None]:
+    return run.memo("dmpc.admissible", lambda: certify_terminal_admissible(run.scenario))
 
 
-def certify_dmpc_corrected(s: Scenario, enc: SpectralEnclosure, *, progress: Any = None) -> DmpcResult:
-    """The corrected variant's certificates (docs/theory.md §6.5), with the audit finding
-    on the thesis' terminal set when ``audit``."""
-    from certify.dmpc.corrected import (
-        certify_convergence,
-        certify_initial_corrected,
-        certify_recursive_corrected,
-        certify_reference,
-        certify_state_bounds,
-    )
+def _s2(run: Run, e: Entry) -> Certificate:
+    run.say("dmpc: S2, modes, terminal admissibility")
+    return certify_s2_lyapunov(run.scenario)
+
+
+def _reference(run: Run) -> Reference:
     from certify.trusted.dmpc.corrected import reference
 
-    say = progress or (lambda _m: None)
-    certs, bmax2 = _shared(s, enc, say)
-    say("dmpc: the reference trajectory (exact)")
-    ref = reference(s)
-    certs.append(certify_reference(s, ref))
-    say("dmpc: local problems at k = 0 (reach the reference)")
-    init, plans = certify_initial_corrected(s, ref, say)
-    certs.append(init)
-    statuses = {c.id: c.status for c in certs}
-    certs.append(certify_recursive_corrected(statuses))
-    statuses["dmpc.recursive_feasibility"] = certs[-1].status
-    if s.rel_H is not None:  # Theorem Rₛ (R′ₛ): after the feasibility it rests on
-        decreasing = statuses.get("dmpc.mode_decrease") is Status.PASS
-        certs.append(certify_state_bounds(s, ref, decreasing))
-    certs.append(certify_convergence(statuses, init, plans))
-    if s.abs_H is not None:  # Theorem Rₐ (docs/theory.md §6.7)
-        from certify.dmpc.absolute import certify_absolute_corrected
+    def make() -> Reference:
+        run.say("dmpc: the reference trajectory (exact)")
+        return reference(run.scenario)
 
-        say("dmpc: absolute state bounds (the agreed trajectory)")
-        certs.append(certify_absolute_corrected(s, enc, ref, {c.id: c for c in certs}))
-    if s.audit:
-        certs.append(certify_terminal_set_as_published(s))
-    return DmpcResult(tuple(certs), plans, bmax2)
+    return run.memo("dmpc.reference", make)
 
 
-def certify_dmpc(s: Scenario, enc: SpectralEnclosure, *, progress: Any = None) -> DmpcResult:
-    """The thesis' variant's dmpc.* certificates (docs/theory.md §6), and the audit
-    findings with ``audit``."""
-    say = progress or (lambda _m: None)
-    certs, bmax2 = _shared(s, enc, say)
-    say("dmpc: tightened local input sets")
-    certs.append(certify_tightened_inputs(s))
-    say("dmpc: local problems at k = 0 and k = 1")
-    init, plans = certify_initial_feasibility(s, say)
-    certs.append(init)
-    certs.append(certify_recursive(s))
-    if s.audit:
-        certs.append(certify_terminal_set_as_published(s))
-    return DmpcResult(tuple(certs), plans, bmax2)
+Plans = list[list[tuple[Fraction, ...]]] | None
+
+
+def _initial_thesis(run: Run) -> tuple[Certificate, Plans]:
+    def make() -> tuple[Certificate, Plans]:
+        run.say("dmpc: local problems at k = 0 and k = 1")
+        return certify_initial_feasibility(run.scenario, run.say)
+
+    return run.memo("dmpc.initial", make)
+
+
+def _initial_corrected(run: Run) -> tuple[Certificate, Plans]:
+    from certify.dmpc.corrected import certify_initial_corrected
+
+    def make() -> tuple[Certificate, Plans]:
+        ref = _reference(run)
+        run.say("dmpc: local problems at k = 0 (reach the reference)")
+        return certify_initial_corrected(run.scenario, ref, run.say)
+
+    return run.memo("dmpc.initial", make)
+
+
+def _tightened(run: Run, e: Entry) -> Certificate:
+    run.say("dmpc: tightened local input sets")
+    return certify_tightened_inputs(run.scenario)
+
+
+def _recursive_corrected(run: Run, e: Entry) -> Certificate:
+    from certify.dmpc.corrected import certify_recursive_corrected
+
+    return certify_recursive_corrected(run.statuses())
+
+
+def _state_bounds(run: Run, e: Entry) -> Certificate:
+    from certify.dmpc.corrected import certify_state_bounds
+
+    return certify_state_bounds(run.scenario, _reference(run), run.passed("dmpc.mode_decrease"))
+
+
+def _convergence(run: Run, e: Entry) -> Certificate:
+    from certify.dmpc.corrected import certify_convergence
+
+    init, plans = _initial_corrected(run)
+    return certify_convergence(run.statuses(), init, plans)
+
+
+def _absolute(run: Run, e: Entry) -> Certificate:
+    from certify.dmpc.absolute import certify_absolute_corrected
+
+    run.say("dmpc: absolute state bounds (the agreed trajectory)")
+    return certify_absolute_corrected(run.scenario, run.gain_enclosure, _reference(run), run.certificates)
+
+
+def _switching(run: Run, e: Entry) -> Certificate:
+    from certify.dmpc.switching import certify_switching_corrected
+
+    return certify_switching_corrected(run.scenario, list(run.certificates.values()))
+
+
+def _reference_line(run: Run, e: Entry) -> Certificate:
+    from certify.dmpc.corrected import certify_reference
+
+    return certify_reference(run.scenario, _reference(run))
+
+
+_SHARED: dict[str, Producer] = {
+    "dmpc.s2_lyapunov": _s2,
+    "dmpc.mode_decrease": lambda run, e: certify_mode_decrease(run.scenario, run.gain_enclosure),
+    "dmpc.terminal_admissible": lambda run, e: _admissible(run)[0],
+    "dmpc.inverse_optimality": lambda run, e: certify_inverse_optimality(run.scenario, run.gain_enclosure),
+    "dmpc.terminal_set.as_published": lambda run, e: certify_terminal_set_as_published(run.scenario),
+}
+
+THESIS_PRODUCERS: dict[str, Producer] = {
+    **_SHARED,
+    "dmpc.tightened_inputs": _tightened,
+    "dmpc.initial_feasibility": lambda run, e: _initial_thesis(run)[0],
+    "dmpc.recursive_feasibility": lambda run, e: certify_recursive(run.scenario),
+}
+"""The thesis' variant's producers, by id (docs/theory.md §6)."""
+
+CORRECTED_PRODUCERS: dict[str, Producer] = {
+    **_SHARED,
+    "dmpc.reference": _reference_line,
+    "dmpc.initial_feasibility": lambda run, e: _initial_corrected(run)[0],
+    "dmpc.recursive_feasibility": _recursive_corrected,
+    "dmpc.state_bounds": _state_bounds,
+    "dmpc.convergence": _convergence,
+    "dmpc.absolute_states": _absolute,
+    "dmpc.switching": _switching,
+}
+"""The corrected variant's producers, by id (Theorem R, docs/theory.md §6.5): its own
+lines and those its extensions add (state bounds, absolute bounds, Theorem R′)."""
+
+
+def thesis_artefacts(run: Run) -> DmpcResult:
+    """What the thesis' variant's producers built, for the simulations and the report."""
+    return DmpcResult(_initial_thesis(run)[1], _admissible(run)[1])
+
+
+def corrected_artefacts(run: Run) -> DmpcResult:
+    """What the corrected variant's producers built, for the simulations and the report."""
+    return DmpcResult(_initial_corrected(run)[1], _admissible(run)[1])

@@ -35,6 +35,7 @@ from certify.trusted.core.errors import BundleError, MascertError, printable
 from certify.trusted.core.jsonio import certificates_sha256
 from certify.trusted.core.rules import Context, Refused, Verified, witness_chars_limit
 from certify.trusted.core.scenario import Scenario, scenario_from_dict, scenario_sha256
+from certify.trusted.extensions import applied
 from certify.trusted.kinds import scheme_of
 from certify.trusted.workload import check_workload
 
@@ -159,7 +160,11 @@ def _verify(s: Scenario, cert: dict[str, Any], ctx: Context, premises: tuple[str
     lists (``premises``) must have been re-verified PASS before it, whatever its own rule
     checks (a FAIL needs none: a refutation stands on its own witness)."""
     ident, status = cert["id"], cert["status"]
-    rule = COMMON.get(ident) or scheme_of(s).rules.get(ident)
+    rule = (
+        COMMON.get(ident)
+        or scheme_of(s).rules.get(ident)
+        or next((x.rules[ident] for x in applied(s) if ident in x.rules), None)
+    )
     if rule is None:
         return Finding(ident, False, "no exact checker exists for this id (fail closed)")
     unproved = [d for d in premises if ctx.verified.get(d) != "PASS"]

@@ -8,12 +8,14 @@ trusted base compares a protocol or variant name.  The producer side has its own
 registry (:mod:`certify.kinds`) with the same keys.
 
 Adding a variant is one record here, one there, its rules module and its docs section.
+A feature that adds lines to the schemes (a state bound, a network family) is an
+extension (:mod:`certify.trusted.extensions`), not a field here.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from certify.trusted.core.claims import Entry
 from certify.trusted.core.rules import Rule
@@ -52,22 +54,6 @@ class SchemeRules:
         scenario the exact methods could not finish.
     earlier_flags : str
         What to tell the owner of a bundle whose required flags an earlier release wrote.
-    states : tuple of Entry
-        The lines a relative state bound adds (docs/theory.md §5.6), inserted before
-        ``states_before``; empty when the scheme does not certify state bounds.
-    states_before : str
-        The id they are inserted before.
-    state_premises : mapping
-        Ids whose premises a state bound extends, with the premises it adds.
-    switching : tuple of Entry
-        With ``[network]`` and a switching mode whose members do not certify the family
-        one by one: the lines of a theorem that proves the scheme under switching (they
-        take network.scheme's place; empty: network.scheme, INCONCLUSIVE).
-    absolute : tuple of Entry
-        The lines an absolute state bound adds (docs/theory.md §5.7, §6.7), inserted before
-        ``absolute_before``.
-    absolute_before : str
-        The id they are inserted before; empty: after the scheme's own lines.
     """
 
     key: str
@@ -80,15 +66,6 @@ class SchemeRules:
     rules: Mapping[str, Rule]
     workload: Callable[[Scenario], None]
     earlier_flags: str = ""
-    states: tuple[Entry, ...] = ()
-    states_before: str = ""
-    state_premises: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
-    absolute: tuple[Entry, ...] = ()
-    absolute_before: str = ""
-    switching: tuple[Entry, ...] = ()
-    switched_lines: tuple[str, ...] = ()
-    """Lines that, under arbitrary switching, rest on the switching theorem (their claims
-    hold for every switching sequence)."""
 
 
 TUBE = SchemeRules(
@@ -114,20 +91,6 @@ TUBE = SchemeRules(
     audit_after=(Entry("tube.terminal.as_published", False, ("gain.riccati",)),),
     rules=TUBE_RULES,
     workload=check_tube,
-    states=(
-        Entry("tube.tightened_states", True, ("gain.riccati",)),
-        Entry("tube.terminal_states", True, ("tube.tightened_states", "tube.terminal_constraints")),
-    ),
-    states_before="tube.initial_feasibility",
-    absolute=(Entry("tube.absolute_states", True, ("tube.recursive_feasibility", "tube.initial_feasibility")),),
-    absolute_before="tube.consensus_mode",
-    switching=(
-        Entry("tube.switching", True, ("tube.terminal_constraints", "tube.terminal_invariance", "network.spectrum")),
-    ),
-    state_premises={
-        "tube.initial_feasibility": ("tube.tightened_states", "tube.terminal_states"),
-        "tube.recursive_feasibility": ("tube.tightened_states", "tube.terminal_states"),
-    },
 )
 
 _DMPC_SHARED = (
@@ -175,13 +138,6 @@ DMPC_CORRECTED = SchemeRules(
     audit_after=_DMPC_AUDIT,
     rules=CORRECTED_RULES,
     workload=check_corrected,
-    # Theorem Rₛ: Theorem R's premises and the initial plans, i.e. recursive and initial
-    # feasibility (under arbitrary switching, dmpc.switching's: the catalogue swaps them)
-    states=(Entry("dmpc.state_bounds", True, ("dmpc.recursive_feasibility", "dmpc.initial_feasibility")),),
-    states_before="dmpc.convergence",
-    absolute=(Entry("dmpc.absolute_states", True, ("dmpc.recursive_feasibility", "dmpc.initial_feasibility")),),
-    switching=(Entry("dmpc.switching", True, ("dmpc.mode_decrease", "network.spectrum", "dmpc.initial_feasibility")),),
-    switched_lines=("dmpc.state_bounds", "dmpc.absolute_states"),  # Theorems R′ₛ and R′ₐ (§13.5)
     earlier_flags=(
         " (the corrected variant now requires exactly Theorem R's premises, docs/theory.md §6.5; a "
         "bundle written by an earlier mascert needs a new run: certify run scenario.toml)"

@@ -1,5 +1,5 @@
-"""Certificates of the centralised tube-based robust MPC (thesis Chapter 2)."""
+"""The centralised tube MPC's certificates (thesis Chapter 2)."""
 
-from certify.tube.certificates import TubeResult, certify_tube
+from certify.tube.certificates import PRODUCERS, TubeResult
 
-__all__ = ["TubeResult", "certify_tube"]
+__all__ = ["TubeResult", "PRODUCERS"]

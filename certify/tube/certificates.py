@@ -26,9 +26,10 @@ from dataclasses import dataclass, replace
 from fractions import Fraction
 from typing import Any
 
-from certify.analysis.gain import GainResult
 from certify.analysis.modal import ModalContraction, modal_contraction
 from certify.certificate import Certificate, Status, issue
+from certify.producers import Producer, Run
+from certify.trusted.core.claims import Entry
 from certify.trusted.core.exact import format_rational, sqrt_upper
 from certify.trusted.core.roots import spectral_class
 from certify.trusted.core.scenario import Scenario
@@ -38,22 +39,11 @@ from certify.tube.initial import Plan, find_plan
 from certify.tube.polytope import NegativeBound
 from certify.tube.terminals import KINDS, POLYTOPE_DIM, Terminal, kinds_to_try
 
-__all__ = ["TubeResult", "Terminal", "certify_tube", "POLYTOPE_DIM", "TAIL_DIM"]
+__all__ = ["TubeResult", "Terminal", "PRODUCERS", "artefacts", "POLYTOPE_DIM", "TAIL_DIM"]
 
 TAIL_DIM = 16
 """Up to this M·n the disagreement bound uses the exact geometric tail; above, the modal
 contraction."""
-
-_NEEDS_GAIN = (
-    "tube.tightened_inputs",
-    "tube.terminal_constraints",
-    "tube.terminal_invariance",
-    "tube.terminal_nonempty",
-    "tube.initial_feasibility",
-    "tube.recursive_feasibility",
-    "tube.disagreement_bound",
-)
-"""The tube certificates that need a certified gain (tube.consensus_mode does not)."""
 
 
 def _fmt(q: Fraction) -> str:
@@ -66,9 +56,8 @@ def _undecided(ident: str, reason: str, **kw: Any) -> Certificate:
 
 @dataclass(frozen=True, slots=True)
 class TubeResult:
-    """The tube certificates and the exact artefacts the simulator and reports use."""
+    """The exact artefacts of the tube certificates that the simulator and reports use."""
 
-    certificates: tuple[Certificate, ...]
     model: TubeModel | None
     terminal: Terminal | None
     disagreement_bound: Fraction | None
@@ -365,11 +354,6 @@ def _farkas(tm: TubeModel, F: list[list[Fraction]], f: list[Fraction]) -> dict[s
 # ---------------------------------------------------------------- recursive feasibility
 
 
-def _states(s: Scenario) -> tuple[str, ...]:
-    """The state-bound certificates a scenario carries (Theorem S), none without a bound."""
-    return ("tube.tightened_states", "tube.terminal_states") if s.rel_H is not None else ()
-
-
 def certify_recursive(certs: dict[str, Certificate], states: tuple[str, ...] = ()) -> Certificate:
     """The conjunction of the tightening, (i) and (ii) (shift the plan, append 0), and with a
     state bound its tightening and (iii) (Theorem S)."""
@@ -472,70 +456,169 @@ def certify_consensus_mode(s: Scenario) -> Certificate:
     )
 
 
-def certify_tube(s: Scenario, gain: GainResult, *, progress: Callable[[str], None] | None = None) -> TubeResult:
-    """Every tube certificate of a scenario (the catalogue's tube part, in order)."""
-    from certify.tube.audit import certify_terminal_as_published
+# ---------------------------------------------------------------- the producers
 
-    say = progress or (lambda _m: None)
-    if gain.certificate.status is not Status.PASS or gain.K is None:
-        reason = "gain.riccati is not PASS: the tube construction needs a certified gain with Schur disagreement modes"
-        ids = list(_NEEDS_GAIN)
-        at = ids.index("tube.initial_feasibility")
-        ids[at:at] = _states(s)
-        if s.abs_H is not None:
-            ids.append("tube.absolute_states")
-        certs = [_undecided(ident, reason) for ident in ids]
-        certs.append(certify_consensus_mode(s))
-        if s.audit:
-            certs.append(_undecided("tube.terminal.as_published", "needs a certified gain (gain.riccati is not PASS)"))
-        return TubeResult(tuple(certs), None, None, None)
-    tm = TubeModel(s, gain.K)
-    tight = certify_tightened(tm, say=say)
-    mc = None
-    enc = gain.enclosure
-    if enc.lower is not None and enc.upper is not None:
-        say("common contraction of the disagreement modes (LMI, bisection on ρ)")
-        mc = modal_contraction(s.A, s.B, gain.K, enc.lower, enc.upper)
-        if mc is not None:
-            mc = replace(mc, enclosure=enc.witness())
-    t_term = time.perf_counter()
-    terminal: Terminal | None = None
-    negative = None
-    notes: list[str] = []
-    states_error = None
-    if s.rel_H is not None:  # Theorem S (docs/theory.md §5.6): τ first, the terminal search needs it
-        say("tightened relative state bounds")
+_NO_GAIN = "gain.riccati is not PASS: the tube construction needs a certified gain with Schur disagreement modes"
+
+
+def _model(run: Run) -> TubeModel | None:
+    """The exact tube model, None without a certified gain (the run's shared artefact)."""
+    gain = run.gain
+    ok = gain.certificate.status is Status.PASS and gain.K is not None
+    return run.memo("tube.model", lambda: TubeModel(run.scenario, gain.K) if ok and gain.K is not None else None)
+
+
+def _modal(run: Run) -> ModalContraction | None:
+    """The common contraction of the disagreement modes (LMI, bisection on ρ), when the
+    gain's enclosure is proved."""
+
+    def make() -> ModalContraction | None:
+        tm, enc = _model(run), run.gain.enclosure
+        if tm is None or enc.lower is None or enc.upper is None:
+            return None
+        run.say("common contraction of the disagreement modes (LMI, bisection on ρ)")
+        mc = modal_contraction(tm.s.A, tm.s.B, tm.K, enc.lower, enc.upper)
+        return replace(mc, enclosure=enc.witness()) if mc is not None else None
+
+    return run.memo("tube.modal", make)
+
+
+def _state_error(run: Run, tm: TubeModel) -> str | None:
+    """Why the tightened relative state bounds could not be computed (Theorem S,
+    docs/theory.md §5.6), None when they were (or the scenario has none)."""
+
+    def make() -> str | None:
+        if tm.s.rel_H is None:
+            return None
+        run.say("tightened relative state bounds")
         try:
             tm.state_tau  # noqa: B018 (computed and cached here)
         except (ValueError, OverflowError) as exc:  # the float bounds refused or overflowed
-            states_error = str(exc)
-    if tight.status is not Status.PASS:
-        notes = ["needs the tightened sets (tube.tightened_inputs is not PASS)"]
-    elif states_error is not None:
-        notes = [f"needs the tightened state bounds ({states_error[:200]})"]
-    else:
-        terminal, negative, notes = find_terminal(tm, mc, say=say)
-    out = [tight, *certify_terminal(tm, terminal, negative, notes, t_term)]
-    proved = terminal if terminal is not None and terminal.ok else None
-    if s.rel_H is not None:
-        from certify.tube.states import certify_terminal_states, certify_tightened_states
+            return str(exc)
+        return None
 
-        tight_states = certify_tightened_states(tm, states_error)
-        out += [tight_states, certify_terminal_states(tm, proved, tight_states.status is Status.PASS)]
-    byid = {c.id: c for c in out}
-    ready = all(byid[i].status is Status.PASS for i in ("tube.tightened_inputs", "tube.terminal_constraints", *_states(s)))
-    out.append(certify_initial(tm, proved, ready, say=say))
-    byid = {c.id: c for c in out}
-    out.append(certify_recursive(byid, _states(s)))
-    byid = {c.id: c for c in out}
-    dis, beta = certify_disagreement(tm, byid, mc, say=say)
-    out.append(dis)
-    if s.abs_H is not None:  # docs/theory.md §5.7
-        from certify.tube.absolute import certify_absolute_states
+    return run.memo("tube.state_error", make)
 
-        say("absolute state bounds")
-        out.append(certify_absolute_states(s, {c.id: c for c in out}))
-    out.append(certify_consensus_mode(s))
-    if s.audit:
-        out.append(certify_terminal_as_published(tm))
-    return TubeResult(tuple(out), tm, proved, beta, mc)
+
+def _terminal_lines(run: Run, tm: TubeModel) -> dict[str, Certificate]:
+    """tube.terminal_constraints, tube.terminal_invariance and tube.terminal_nonempty,
+    decided together by one terminal-set search."""
+
+    def make() -> dict[str, Certificate]:
+        _modal(run)
+        started = time.perf_counter()
+        error = _state_error(run, tm)  # τ first: the terminal search needs it
+        terminal: Terminal | None = None
+        negative = None
+        if not run.passed("tube.tightened_inputs"):
+            notes = ["needs the tightened sets (tube.tightened_inputs is not PASS)"]
+        elif error is not None:
+            notes = [f"needs the tightened state bounds ({error[:200]})"]
+        else:
+            terminal, negative, notes = find_terminal(tm, _modal(run), say=run.say)
+        run.memo("tube.terminal", lambda: terminal if terminal is not None and terminal.ok else None)
+        return {c.id: c for c in certify_terminal(tm, terminal, negative, notes, started)}
+
+    return run.memo("tube.terminal_lines", make)
+
+
+def _proved_terminal(run: Run, tm: TubeModel) -> Terminal | None:
+    _terminal_lines(run, tm)
+    got: Terminal | None = run.memo("tube.terminal", lambda: None)
+    return got
+
+
+Tubed = Callable[[Run, Entry, TubeModel], Certificate]
+
+
+def _with_model(produce: Tubed, reason: str = _NO_GAIN) -> Producer:
+    """A producer that needs the tube model: INCONCLUSIVE without a certified gain."""
+
+    def run_it(run: Run, e: Entry) -> Certificate:
+        tm = _model(run)
+        return _undecided(e.id, reason) if tm is None else produce(run, e, tm)
+
+    return run_it
+
+
+def _tightened(run: Run, e: Entry, tm: TubeModel) -> Certificate:
+    return certify_tightened(tm, say=run.say)
+
+
+def _terminal(run: Run, e: Entry, tm: TubeModel) -> Certificate:
+    return _terminal_lines(run, tm)[e.id]
+
+
+def _tightened_states(run: Run, e: Entry, tm: TubeModel) -> Certificate:
+    from certify.tube.states import certify_tightened_states
+
+    return certify_tightened_states(tm, _state_error(run, tm))
+
+
+def _terminal_states(run: Run, e: Entry, tm: TubeModel) -> Certificate:
+    from certify.tube.states import certify_terminal_states
+
+    return certify_terminal_states(tm, _proved_terminal(run, tm), run.passed("tube.tightened_states"))
+
+
+def _initial(run: Run, e: Entry, tm: TubeModel) -> Certificate:
+    ready = all(run.passed(i) for i in e.depends_on)  # the tightened sets and (i), and (iii) with state bounds
+    return certify_initial(tm, _proved_terminal(run, tm), ready, say=run.say)
+
+
+def _recursive(run: Run, e: Entry, tm: TubeModel) -> Certificate:
+    states = tuple(i for i in e.depends_on if i in ("tube.tightened_states", "tube.terminal_states"))
+    return certify_recursive(run.certificates, states)
+
+
+def _disagreement(run: Run, e: Entry, tm: TubeModel) -> Certificate:
+    cert, beta = certify_disagreement(tm, run.certificates, _modal(run), say=run.say)
+    run.memo("tube.beta", lambda: beta)
+    return cert
+
+
+def _absolute(run: Run, e: Entry, tm: TubeModel) -> Certificate:
+    from certify.tube.absolute import certify_absolute_states
+
+    run.say("absolute state bounds")
+    return certify_absolute_states(run.scenario, run.certificates)
+
+
+def _as_published(run: Run, e: Entry, tm: TubeModel) -> Certificate:
+    from certify.tube.audit import certify_terminal_as_published
+
+    return certify_terminal_as_published(tm)
+
+
+def _switching(run: Run, e: Entry) -> Certificate:
+    from certify.tube.switching import certify_switching_tube
+
+    return certify_switching_tube(run.scenario, list(run.certificates.values()))
+
+
+PRODUCERS: dict[str, Producer] = {
+    "tube.tightened_inputs": _with_model(_tightened),
+    "tube.terminal_constraints": _with_model(_terminal),
+    "tube.terminal_invariance": _with_model(_terminal),
+    "tube.terminal_nonempty": _with_model(_terminal),
+    "tube.tightened_states": _with_model(_tightened_states),
+    "tube.terminal_states": _with_model(_terminal_states),
+    "tube.initial_feasibility": _with_model(_initial),
+    "tube.recursive_feasibility": _with_model(_recursive),
+    "tube.disagreement_bound": _with_model(_disagreement),
+    "tube.absolute_states": _with_model(_absolute),
+    "tube.consensus_mode": lambda run, e: certify_consensus_mode(run.scenario),
+    "tube.terminal.as_published": _with_model(_as_published, "needs a certified gain (gain.riccati is not PASS)"),
+    "tube.switching": _switching,
+}
+"""The tube scheme's producers, by id: its own lines and those its extensions add (a
+relative or absolute state bound, Theorem T′ under switching)."""
+
+
+def artefacts(run: Run) -> TubeResult:
+    """What the tube's producers built, for the simulations and the report."""
+    beta: Fraction | None = run.memo("tube.beta", lambda: None)
+    tm = _model(run)
+    return TubeResult(
+        tm, _proved_terminal(run, tm) if tm is not None else None, beta, _modal(run) if tm is not None else None
+    )

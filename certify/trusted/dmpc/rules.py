@@ -62,7 +62,14 @@ from certify.trusted.dmpc.model import (
 )
 from certify.trusted.dmpc.switching import common_level, common_start, deviation_premise, spread_premise, switched
 
-__all__ = ["THESIS_RULES", "CORRECTED_RULES", "MAX_REFUTATION_DIM"]
+__all__ = [
+    "THESIS_RULES",
+    "CORRECTED_RULES",
+    "CORRECTED_STATE_RULES",
+    "CORRECTED_ABSOLUTE_RULES",
+    "CORRECTED_SWITCHING_RULES",
+    "MAX_REFUTATION_DIM",
+]
 
 MAX_REFUTATION_DIM = 240
 """Largest (M−1)·n for which a refutation vector on D is checked."""
@@ -548,11 +555,19 @@ THESIS_RULES: dict[str, Rule] = {
 CORRECTED_RULES: dict[str, Rule] = {
     **_SHARED,
     "dmpc.reference": Rule(_v_reference, _v_reference, _decide_reference),
-    "dmpc.state_bounds": Rule(_v_state_bounds, _f_state_bounds, _decide_state_bounds),
     "dmpc.initial_feasibility": Rule(_v_initial_corrected, _f_initial_corrected),
     "dmpc.recursive_feasibility": Rule(_v_recursive, None, _decide_recursive),
     "dmpc.convergence": Rule(_v_convergence, None, _decide_convergence),
-    "dmpc.absolute_states": Rule(_v_absolute, _f_absolute),
-    "dmpc.switching": Rule(_v_switching),
 }
 """The checker's rules for the corrected variant (Theorem R, theory.md §6.5)."""
+
+CORRECTED_STATE_RULES: dict[str, Rule] = {
+    "dmpc.state_bounds": Rule(_v_state_bounds, _f_state_bounds, _decide_state_bounds),
+}
+"""The rule of the relative state bound's line (Theorems Rₛ, R′ₛ; an extension's)."""
+
+CORRECTED_ABSOLUTE_RULES: dict[str, Rule] = {"dmpc.absolute_states": Rule(_v_absolute, _f_absolute)}
+"""The rule of the absolute state bound's line (Theorems Rₐ, R′ₐ; an extension's)."""
+
+CORRECTED_SWITCHING_RULES: dict[str, Rule] = {"dmpc.switching": Rule(_v_switching)}
+"""The rule of Theorem R′'s line (the network extension's)."""

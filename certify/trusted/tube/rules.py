@@ -53,7 +53,7 @@ from certify.trusted.tube.terminal import (
 from certify.trusted.tube.terminals import MAX_TERMINAL_ROWS, TerminalRules, terminal_rules
 from certify.trusted.tube.tightening import support_increments
 
-__all__ = ["RULES", "MAX_TERMINAL_ROWS", "MAX_NOMINAL_INDEX"]
+__all__ = ["RULES", "STATE_RULES", "ABSOLUTE_RULES", "SWITCHING_RULES", "MAX_TERMINAL_ROWS", "MAX_NOMINAL_INDEX"]
 
 MAX_NOMINAL_INDEX = 300
 """Largest admissible index of the thesis' nominal terminal set the checker rebuilds."""
@@ -438,13 +438,22 @@ RULES: dict[str, Rule] = {
     "tube.terminal_constraints": Rule(_v_terminal_constraints),
     "tube.terminal_invariance": Rule(_v_terminal_invariance),
     "tube.terminal_nonempty": Rule(_v_terminal_nonempty, _f_terminal_nonempty),
-    "tube.tightened_states": Rule(_v_tightened_states, _f_tightened_states),
-    "tube.terminal_states": Rule(_v_terminal_states),
     "tube.initial_feasibility": Rule(_v_initial, _f_initial),
     "tube.recursive_feasibility": Rule(_v_recursive, _f_recursive, _decide_recursive),
     "tube.disagreement_bound": Rule(_v_disagreement, None, _decide_disagreement),
     "tube.consensus_mode": Rule(_v_consensus_mode, None, _decide_consensus_mode),
     "tube.terminal.as_published": Rule(None, _f_terminal_as_published),
-    "tube.absolute_states": Rule(_v_absolute, _f_absolute),
-    "tube.switching": Rule(_v_switching, None, _decide_switching),
 }
+"""The checker's rules for the tube scheme's own lines (Theorem 2)."""
+
+STATE_RULES: dict[str, Rule] = {
+    "tube.tightened_states": Rule(_v_tightened_states, _f_tightened_states),
+    "tube.terminal_states": Rule(_v_terminal_states),
+}
+"""The rules of the relative state bound's lines (Theorem S; an extension's)."""
+
+ABSOLUTE_RULES: dict[str, Rule] = {"tube.absolute_states": Rule(_v_absolute, _f_absolute)}
+"""The rule of the absolute state bound's line (docs/theory.md §5.7; an extension's)."""
+
+SWITCHING_RULES: dict[str, Rule] = {"tube.switching": Rule(_v_switching, None, _decide_switching)}
+"""The rule of Theorem T′'s line (the network extension's)."""

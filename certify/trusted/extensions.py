@@ -1,0 +1,309 @@
+"""The registry of extensions, trusted side: each feature that adds certificates is one record.
+
+A scheme (:mod:`certify.trusted.kinds`) is the theorem a scenario rests on; an extension
+is a feature a scenario may add to it — a relative state bound, an absolute state bound,
+a family of networks — with its own theorem.  Like a reduction in cvxpy, which says
+whether it ``accepts`` a problem and what it ``apply``s, an :class:`Extension` says
+
+- which scenarios it applies to (:attr:`Extension.applies`) and the scenario fields it
+  reads (:attr:`Extension.fields`);
+- for each scheme, the catalogue lines it contributes, where they go and which of the
+  scheme's lines they add premises to (:class:`Lines`);
+- the checker's rules for those lines (:attr:`Extension.rules`);
+- how it rearranges the whole catalogue, when it does more than add lines
+  (:attr:`Extension.arrange`: the network's facts, the family's claim and the scope of
+  every line, docs/theory.md §13.7).
+
+The catalogue and the checker ask :func:`applied`; nothing else in the trusted base asks
+whether a scenario has a state bound or a network.  The producers have their own table
+(each scheme's ``producers``, keyed by the same ids).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+
+from certify.trusted.core import ids
+from certify.trusted.core.claims import Entry
+from certify.trusted.core.network import MODES
+from certify.trusted.core.rules import Rule
+from certify.trusted.core.scenario import Scenario
+from certify.trusted.dmpc.rules import CORRECTED_ABSOLUTE_RULES, CORRECTED_STATE_RULES, CORRECTED_SWITCHING_RULES
+from certify.trusted.kinds import SchemeRules
+from certify.trusted.tube.rules import ABSOLUTE_RULES, STATE_RULES, SWITCHING_RULES
+
+__all__ = ["Lines", "Extension", "EXTENSIONS", "applied", "insert_lines"]
+
+
+@dataclass(frozen=True, slots=True)
+class Lines:
+    """What an extension adds to one scheme's own catalogue lines.
+
+    Attributes
+    ----------
+    entries : tuple of Entry
+        The lines, in order.
+    before : str
+        The scheme's line they are inserted before; empty: after the scheme's own lines.
+    premises : mapping
+        The scheme's lines whose premises the extension extends, with what it adds (a
+        relative state bound makes the tube's feasibility rest on its tightening too).
+    """
+
+    entries: tuple[Entry, ...]
+    before: str = ""
+    premises: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+
+
+def insert_lines(entries: list[Entry], lines: Lines) -> list[Entry]:
+    """The scheme's lines with an extension's inserted and its premises added."""
+    out: list[Entry] = []
+    placed = False
+    for e in entries:
+        if e.id == lines.before:
+            out += lines.entries
+            placed = True
+        extra = lines.premises.get(e.id, ())
+        out.append(replace(e, depends_on=(*e.depends_on, *extra)) if extra else e)
+    return out if placed else out + list(lines.entries)
+
+
+Arrange = Callable[[Scenario, SchemeRules, list[Entry]], list[Entry]]
+
+
+@dataclass(frozen=True, slots=True)
+class Extension:
+    """One feature that adds certificates, as the trusted base knows it.
+
+    Attributes
+    ----------
+    key : str
+        The registry key, shared with the producers' table and the report's sections.
+    theorem : str
+        The results its lines rest on (docs/theory.md).
+    fields : tuple of str
+        The scenario fields that switch it on (``section.key``), for the docs and tests.
+    applies : callable
+        ``applies(s)``: whether a validated scenario has the feature.
+    lines : mapping
+        Per scheme key, the lines it adds to that scheme (:class:`Lines`); a scheme not
+        listed gets none (the reader refuses the feature there, saying why).
+    rules : mapping
+        The checker's rule for each id it contributes.
+    arrange : callable, optional
+        ``arrange(s, scheme, catalogue)``: the whole catalogue rearranged, for a
+        feature that places lines outside the scheme's own or changes their scope.
+    """
+
+    key: str
+    theorem: str
+    fields: tuple[str, ...]
+    applies: Callable[[Scenario], bool]
+    lines: Mapping[str, Lines]
+    rules: Mapping[str, Rule]
+    arrange: Arrange | None = None
+
+
+# ---------------------------------------------------------------- the network family
+
+_SCOPE_WORDS = {
+    "": "",
+    "agents": "",
+    "graph": " [for the scenario's graph, every link up]",
+    "graph-only": " [for the scenario's graph only: not claimed under switching]",
+    "members": " [for every member of the family]",
+    "switching": " [under every switching sequence among the members]",
+}
+"""What each scope adds to a claim under ``[network]``: the claim text says which graph or
+family it is for (docs/theory.md §13.7)."""
+
+_AGENT_LINES = ("system.",)
+_FAMILY_LINES = ("network.", ids.GAIN_RICCATI)
+_SWITCHED_LINES = (ids.GAIN_SWITCHING, ids.TUBE_SWITCHING, ids.DMPC_SWITCHING)
+
+_CLOSED_LOOP_LINES = frozenset(
+    {
+        ids.GAIN_COST_BOUND,
+        ids.TUBE_RECURSIVE_FEASIBILITY,
+        ids.TUBE_DISAGREEMENT_BOUND,
+        ids.TUBE_ABSOLUTE_STATES,
+        ids.DMPC_RECURSIVE_FEASIBILITY,
+        ids.DMPC_CONVERGENCE,
+    }
+)
+"""Lines whose claim is about the scenario's graph's closed loop over time: under arbitrary
+switching they are not claims about the deployed network (the switching theorem's is)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Switched:
+    """A scheme's theorem under switching (docs/theory.md §13.5, §13.6).
+
+    Attributes
+    ----------
+    entries : tuple of Entry
+        Its lines: they take network.scheme's place when the members do not certify the
+        family one by one.
+    lines : tuple of str
+        The scheme's (or its extensions') lines that rest on it under arbitrary switching.
+    """
+
+    entries: tuple[Entry, ...]
+    lines: tuple[str, ...] = ()
+
+
+SWITCHED: dict[str, Switched] = {
+    "tube": Switched(
+        (
+            Entry(
+                ids.TUBE_SWITCHING, True, (ids.TUBE_TERMINAL_CONSTRAINTS, ids.TUBE_TERMINAL_INVARIANCE, ids.NETWORK_SPECTRUM)
+            ),
+        )
+    ),
+    "dmpc-corrected": Switched(
+        (Entry(ids.DMPC_SWITCHING, True, (ids.DMPC_MODE_DECREASE, ids.NETWORK_SPECTRUM, ids.DMPC_INITIAL_FEASIBILITY)),),
+        (ids.DMPC_STATE_BOUNDS, ids.DMPC_ABSOLUTE_STATES),  # Theorems R′ₛ and R′ₐ (§13.5)
+    ),
+}
+"""Each scheme's switching theorem, by scheme key (a scheme not listed has none: under
+switching its family claim, network.scheme, is INCONCLUSIVE)."""
+
+_FACTS = (
+    Entry(ids.NETWORK_CONNECTED, True, (ids.GRAPH_CONNECTED,)),
+    Entry(ids.NETWORK_SPECTRUM, True, (ids.NETWORK_CONNECTED,)),
+)
+_GAIN_FACT = Entry(ids.GAIN_SWITCHING, False, (ids.GAIN_RICCATI, ids.NETWORK_SPECTRUM))
+_FAMILY_CLAIM = Entry(ids.NETWORK_SCHEME, True, (ids.NETWORK_CONNECTED, ids.NETWORK_SPECTRUM))
+
+
+def _arrange_network(s: Scenario, scheme: SchemeRules, entries: list[Entry]) -> list[Entry]:
+    """The catalogue of a ``[network]`` scenario (docs/theory.md §13): the family's facts
+    after the graph's, the linear protocol's common Lyapunov function after the gain's
+    lines (information: Theorem N), the family's claim after the scheme's own lines (the
+    members one by one, a switching theorem, or undecided), then every line's scope."""
+    assert s.network is not None
+    members = MODES[s.network.switching].members_certify
+    sw = SWITCHED.get(scheme.key)
+    claim = sw.entries if sw is not None and not members else (_FAMILY_CLAIM,)
+    last = {e.id for e in scheme.audit_after}
+    out: list[Entry] = []
+    placed = False
+    for e in entries:
+        if not placed and e.id in last:
+            out += claim  # the audit findings after the scheme's lines stay last
+            placed = True
+        out.append(e)
+        if e.id == ids.GRAPH_SPECTRUM:
+            out += _FACTS
+        elif e.id == ids.GAIN_COST_BOUND:
+            out.append(_GAIN_FACT)
+    if not placed:
+        out += claim
+    premises = sw.entries[0].depends_on if sw is not None else ()
+    return _scoped(out, members_certify=members, switched=sw.lines if sw is not None else (), premises=premises)
+
+
+def _scoped(
+    entries: list[Entry], *, members_certify: bool, switched: tuple[str, ...], premises: tuple[str, ...]
+) -> list[Entry]:
+    """The lines of a ``[network]`` scenario with their scope (docs/theory.md §13.7).
+
+    Facts of the agents hold whatever the links; network.* and the gain (proved on the
+    family's interval) hold for every member; the switching theorems and the lines that rest
+    on them (``switched``, whose premises become the switching theorem's, ``premises``:
+    Theorems R′ₛ and R′ₐ rest on Theorem R′, not on Theorem R) for every switching
+    sequence.  The other lines are proved for the scenario's graph.  With a static family
+    that graph is a member and network.scheme proves every member's lines in full, so
+    they stay required.  Under arbitrary switching a line about the scenario's graph's
+    closed loop (its feasibility over time, its disagreement bound, its cost) is not a
+    claim about the deployed network: it is kept as information, and the switching
+    theorem's line carries the claim."""
+    out = []
+    for e in entries:
+        if e.id.startswith(_AGENT_LINES):
+            scope = "agents"
+        elif e.id.startswith(_FAMILY_LINES):
+            scope = "members"
+        elif not members_certify and e.id in switched:
+            out.append(replace(e, scope="switching", depends_on=premises))
+            continue
+        elif e.id.startswith(_SWITCHED_LINES):
+            scope = "switching"
+        elif members_certify or e.id not in _CLOSED_LOOP_LINES:
+            scope = "graph"
+        else:
+            out.append(replace(e, required=False, scope="graph-only"))
+            continue
+        out.append(replace(e, scope=scope))
+    return out
+
+
+def scope_words(scope: str) -> str:
+    """What a line's scope adds to its claim (empty without ``[network]``)."""
+    return _SCOPE_WORDS[scope]
+
+
+# ---------------------------------------------------------------- the registry
+
+_RELATIVE = Extension(
+    key="relative_states",
+    theorem="Theorem S (tube, docs/theory.md §5.6), Theorem Rₛ (corrected, §6.6)",
+    fields=("bounds.relative_inf", "bounds.relative_H", "bounds.relative_h", "bounds.relative_pairs"),
+    applies=lambda s: s.rel_H is not None,
+    lines={
+        "tube": Lines(
+            (
+                Entry(ids.TUBE_TIGHTENED_STATES, True, (ids.GAIN_RICCATI,)),
+                Entry(ids.TUBE_TERMINAL_STATES, True, (ids.TUBE_TIGHTENED_STATES, ids.TUBE_TERMINAL_CONSTRAINTS)),
+            ),
+            before=ids.TUBE_INITIAL_FEASIBILITY,
+            premises={
+                ids.TUBE_INITIAL_FEASIBILITY: (ids.TUBE_TIGHTENED_STATES, ids.TUBE_TERMINAL_STATES),
+                ids.TUBE_RECURSIVE_FEASIBILITY: (ids.TUBE_TIGHTENED_STATES, ids.TUBE_TERMINAL_STATES),
+            },
+        ),
+        # Theorem Rₛ: Theorem R's premises and the initial plans, i.e. recursive and initial
+        # feasibility (under arbitrary switching, dmpc.switching's: the network swaps them)
+        "dmpc-corrected": Lines(
+            (Entry(ids.DMPC_STATE_BOUNDS, True, (ids.DMPC_RECURSIVE_FEASIBILITY, ids.DMPC_INITIAL_FEASIBILITY)),),
+            before=ids.DMPC_CONVERGENCE,
+        ),
+    },
+    rules={**STATE_RULES, **CORRECTED_STATE_RULES},
+)
+
+_ABSOLUTE = Extension(
+    key="absolute_states",
+    theorem="the absolute bounds of docs/theory.md §5.7 (tube) and Theorem Rₐ (corrected, §6.7)",
+    fields=("bounds.absolute_inf", "bounds.absolute_H", "bounds.absolute_h"),
+    applies=lambda s: s.abs_H is not None,
+    lines={
+        "tube": Lines(
+            (Entry(ids.TUBE_ABSOLUTE_STATES, True, (ids.TUBE_RECURSIVE_FEASIBILITY, ids.TUBE_INITIAL_FEASIBILITY)),),
+            before=ids.TUBE_CONSENSUS_MODE,
+        ),
+        "dmpc-corrected": Lines(
+            (Entry(ids.DMPC_ABSOLUTE_STATES, True, (ids.DMPC_RECURSIVE_FEASIBILITY, ids.DMPC_INITIAL_FEASIBILITY)),),
+        ),
+    },
+    rules={**ABSOLUTE_RULES, **CORRECTED_ABSOLUTE_RULES},
+)
+
+_NETWORK = Extension(
+    key="network",
+    theorem="Theorems N, R′, R′ₛ, R′ₐ and T′ and the cover-graph Lemma (docs/theory.md §13)",
+    fields=("network.failures", "network.topologies", "network.switching"),
+    applies=lambda s: s.network is not None,
+    lines={},
+    rules={**SWITCHING_RULES, **CORRECTED_SWITCHING_RULES},
+    arrange=_arrange_network,
+)
+
+EXTENSIONS: dict[str, Extension] = {e.key: e for e in (_RELATIVE, _ABSOLUTE, _NETWORK)}
+"""Every extension, by key, in the order the catalogue applies them."""
+
+
+def applied(s: Scenario) -> tuple[Extension, ...]:
+    """The extensions a validated scenario has, in the registry's order."""
+    return tuple(e for e in EXTENSIONS.values() if e.applies(s))
