@@ -14,6 +14,7 @@ import numpy as np
 
 from certify.certificate import Certificate, Status
 from certify.results import Contradiction, Crosscheck, RunResult
+from certify.trusted.core import ids
 from certify.trusted.core.network import MODES
 from certify.trusted.tube.model import mat_to_rows
 from protocols.tube_mpc import BOUND_TOLERANCE
@@ -130,7 +131,9 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
     d = problem_data(result)
     verts = _w_vertices(result)
     byid = {c.id: c for c in result.certificates}
-    feasible_claimed = all(byid[i].status is Status.PASS for i in ("tube.recursive_feasibility", "tube.initial_feasibility"))
+    feasible_claimed = all(
+        byid[i].status is Status.PASS for i in (ids.TUBE_RECURSIVE_FEASIBILITY, ids.TUBE_INITIAL_FEASIBILITY)
+    )
     bound = float(tube.disagreement_bound) if tube.disagreement_bound is not None else None
     x0 = np.array([float(v) for row in s.x0 for v in row])
     mpc = TubeMPC(d)
@@ -154,11 +157,11 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
             states = [x.reshape(s.agents, s.n) for x in traj.states]
             summ.update(_state_use(s, states))
             if s.abs_H is not None:
-                _absolute_check(s, states, summ, byid.get("tube.absolute_states"), contradictions, name)
+                _absolute_check(s, states, summ, byid.get(ids.TUBE_ABSOLUTE_STATES), contradictions, name)
         if feasible_claimed:
             for k, st in enumerate(traj.steps):
                 if not st.feasible:
-                    claim = "tube.initial_feasibility" if k == 0 else "tube.recursive_feasibility"
+                    claim = ids.TUBE_INITIAL_FEASIBILITY if k == 0 else ids.TUBE_RECURSIVE_FEASIBILITY
                     contradictions.append(Contradiction(name, k, claim, f"Problem 2 reported {st.status} at step {k}"))
                     break
                 if st.state_slack is not None and st.state_slack < -INPUT_TOLERANCE * state_scale:
@@ -166,7 +169,7 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
                         Contradiction(
                             name,
                             k,
-                            "tube.recursive_feasibility",
+                            ids.TUBE_RECURSIVE_FEASIBILITY,
                             f"a relative state bound is exceeded by {-st.state_slack:.3g}",
                         )
                     )
@@ -174,12 +177,12 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
                 if st.input_slack < -INPUT_TOLERANCE * scale:
                     contradictions.append(
                         Contradiction(
-                            name, k, "tube.tightened_inputs", f"an input leaves U by {-st.input_slack:.3g} at step {k}"
+                            name, k, ids.TUBE_TIGHTENED_INPUTS, f"an input leaves U by {-st.input_slack:.3g} at step {k}"
                         )
                     )
                     break
     if s.network is not None and not (stop is not None and stop()):
-        claimed = "tube.switching" in byid and byid["tube.switching"].status is Status.PASS
+        claimed = ids.TUBE_SWITCHING in byid and byid[ids.TUBE_SWITCHING].status is Status.PASS
         for name, got in _tube_switching(result, d, x0, mpc, verts, say, stop, claimed, contradictions).items():
             if "skipped" in got:
                 not_run[name] = got["skipped"]
@@ -313,7 +316,7 @@ def _tube_switching(
                     what = (
                         f"Problem 2 reported {st.status}" if not st.feasible else f"an input left U by {-st.input_slack:.3g}"
                     )
-                    contradictions.append(Contradiction(name, k, "tube.switching", f"{what} at step {k}"))
+                    contradictions.append(Contradiction(name, k, ids.TUBE_SWITCHING, f"{what} at step {k}"))
                     break
             if envelope is not None:  # Theorem T′'s bound at every step, not only in the limit
                 summ["switching_bound"] = envelope(len(traj.steps))
@@ -322,7 +325,10 @@ def _tube_switching(
                     if st.disagreement > bound * (1 + BOUND_TOLERANCE) + 1e-12:
                         contradictions.append(
                             Contradiction(
-                                name, k, "tube.switching", f"the disagreement {st.disagreement:.4g} exceeds T′'s {bound:.4g}"
+                                name,
+                                k,
+                                ids.TUBE_SWITCHING,
+                                f"the disagreement {st.disagreement:.4g} exceeds T′'s {bound:.4g}",
                             )
                         )
                         break
@@ -372,7 +378,7 @@ def _switching_envelope(result: RunResult) -> Any:
     """k ↦ Theorem T′'s bound on max ‖x_a(k) − x_b(k)‖∞ at step k (docs/theory.md §13.6):
     √(2 max(P⁻¹)_ii)·(ρᵏ√V(Πx(0)) + σ_W(1 − ρᵏ)/(1 − ρ)), from tube.switching's numbers
     (√(2 max(P⁻¹)_ii) = β′(1 − ρ)/σ_W); None when they are missing."""
-    c = next((c for c in result.certificates if c.id == "tube.switching"), None)
+    c = next((c for c in result.certificates if c.id == ids.TUBE_SWITCHING), None)
     if c is None or c.status is not Status.PASS:
         return None
     info = c.info
@@ -456,7 +462,7 @@ def dmpc_crosscheck(
     switched: dict[str, Any] = {}
     try:
         traj = simulate_dmpc(data, x0, steps=s.steps, engine=engine, control=_control(say, stop, "Algorithm 2"))
-        if s.network is not None and passed("network.connected"):
+        if s.network is not None and passed(ids.NETWORK_CONNECTED):
             for mode in SCHEDULES:
                 if stop is not None and stop():
                     break
@@ -477,7 +483,7 @@ def dmpc_crosscheck(
         input_violation=bool(summ["min_input_slack"] < -INPUT_TOLERANCE),
     )
     contradictions: list[Contradiction] = []
-    if passed("dmpc.initial_feasibility"):
+    if passed(ids.DMPC_INITIAL_FEASIBILITY):
         for st in traj.steps[:2]:
             if not st.feasible.all():
                 bad = [i + 1 for i in np.flatnonzero(~st.feasible)]
@@ -485,12 +491,12 @@ def dmpc_crosscheck(
                     Contradiction(
                         "undisturbed",
                         st.k,
-                        "dmpc.initial_feasibility",
+                        ids.DMPC_INITIAL_FEASIBILITY,
                         f"P_i of agent(s) {bad} reported {st.status[bad[0] - 1]} at k = {st.k}",
                     )
                 )
                 break
-    init = byid.get("dmpc.initial_feasibility")
+    init = byid.get(ids.DMPC_INITIAL_FEASIBILITY)
     if (
         init is not None
         and init.status is Status.FAIL
@@ -624,18 +630,18 @@ def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = 
     if s.rel_H is not None and s.rel_h is not None and traj.states:
         slack = _relative_slack(s, traj.states)
         summ["min_state_slack"] = slack
-        if passed("dmpc.state_bounds") and passed("dmpc.recursive_feasibility") and slack < -INPUT_TOLERANCE:
+        if passed(ids.DMPC_STATE_BOUNDS) and passed(ids.DMPC_RECURSIVE_FEASIBILITY) and slack < -INPUT_TOLERANCE:
             contradictions.append(
-                Contradiction("undisturbed", None, "dmpc.state_bounds", f"a relative state bound is off by {-slack:.3g}")
+                Contradiction("undisturbed", None, ids.DMPC_STATE_BOUNDS, f"a relative state bound is off by {-slack:.3g}")
             )
     if traj.states:
         summ.update(_state_use(s, traj.states))
     if s.abs_H is not None and traj.states:
-        absolute = next((c for c in result.certificates if c.id == "dmpc.absolute_states"), None)
+        absolute = next((c for c in result.certificates if c.id == ids.DMPC_ABSOLUTE_STATES), None)
         _absolute_check(s, traj.states, summ, absolute, contradictions, "undisturbed")
     for k, feas in enumerate(traj.feasible):
-        claim = "dmpc.initial_feasibility" if k == 0 else "dmpc.recursive_feasibility"
-        ok = passed("dmpc.initial_feasibility") and (k == 0 or passed("dmpc.recursive_feasibility"))
+        claim = ids.DMPC_INITIAL_FEASIBILITY if k == 0 else ids.DMPC_RECURSIVE_FEASIBILITY
+        ok = passed(ids.DMPC_INITIAL_FEASIBILITY) and (k == 0 or passed(ids.DMPC_RECURSIVE_FEASIBILITY))
         if ok and not feas.all():
             bad = [i + 1 for i in np.flatnonzero(~feas)]
             contradictions.append(
@@ -644,9 +650,9 @@ def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = 
                 )
             )
             break
-    if passed("dmpc.recursive_feasibility") and summ["input_violation"]:
-        contradictions.append(Contradiction("undisturbed", None, "dmpc.recursive_feasibility", "an input left U"))
-    conv = next((c for c in result.certificates if c.id == "dmpc.convergence"), None)
+    if passed(ids.DMPC_RECURSIVE_FEASIBILITY) and summ["input_violation"]:
+        contradictions.append(Contradiction("undisturbed", None, ids.DMPC_RECURSIVE_FEASIBILITY, "an input left U"))
+    conv = next((c for c in result.certificates if c.id == ids.DMPC_CONVERGENCE), None)
     if conv is not None and conv.status is Status.PASS:
         J = np.array([float(Fraction(v)) for v in conv.witness["J"]])
         tol = 1e-6 * (1 + J)
@@ -658,7 +664,7 @@ def _corrected_crosscheck(result: RunResult, passed: Any, say: Any, stop: Any = 
                     Contradiction(
                         "undisturbed",
                         k,
-                        "dmpc.convergence",
+                        ids.DMPC_CONVERGENCE,
                         f"agent {i + 1}: ‖x_i − r_i‖² = {tr[i]:.4g}, J_i*(k) = {cost[i]:.4g} > J_i = {J[i]:.4g}",
                     )
                 )
@@ -756,28 +762,28 @@ def _switched_corrected(
     if per and schedule.labels:  # the member of the step with the largest tracking error
         k = min(int(np.argmax(per)), len(schedule.labels) - 1)
         summ["worst_member"] = fam.describe(s.graph, schedule.labels[k])
-    conv = next((c for c in result.certificates if c.id == "dmpc.convergence"), None)
+    conv = next((c for c in result.certificates if c.id == ids.DMPC_CONVERGENCE), None)
     ok = conv is not None and conv.status is Status.PASS
     summ["tracking_bound"] = max(float(Fraction(v)) for v in conv.witness["J"]) if ok and conv is not None else None
     if s.rel_H is not None and s.rel_h is not None and traj.states:  # Theorem R′ₛ
         summ["min_state_slack"] = slack = _relative_slack(s, traj.states)
-        if passed("dmpc.state_bounds") and passed("dmpc.switching") and slack < -INPUT_TOLERANCE:
+        if passed(ids.DMPC_STATE_BOUNDS) and passed(ids.DMPC_SWITCHING) and slack < -INPUT_TOLERANCE:
             contradictions.append(
-                Contradiction(family, None, "dmpc.state_bounds", f"a relative state bound is off by {-slack:.3g}")
+                Contradiction(family, None, ids.DMPC_STATE_BOUNDS, f"a relative state bound is off by {-slack:.3g}")
             )
     if traj.states:
         summ.update(_state_use(s, traj.states))
     if s.abs_H is not None and traj.states:  # Theorem R′ₐ
-        absolute = next((c for c in result.certificates if c.id == "dmpc.absolute_states"), None)
-        _absolute_check(s, traj.states, summ, absolute if passed("dmpc.switching") else None, contradictions, family)
-    if passed("dmpc.switching"):
+        absolute = next((c for c in result.certificates if c.id == ids.DMPC_ABSOLUTE_STATES), None)
+        _absolute_check(s, traj.states, summ, absolute if passed(ids.DMPC_SWITCHING) else None, contradictions, family)
+    if passed(ids.DMPC_SWITCHING):
         bad = next((k for k, feas in enumerate(traj.feasible) if not feas.all()), None)
         if bad is not None:
             contradictions.append(
-                Contradiction(family, bad, "dmpc.switching", f"a local problem reported {traj.status[bad]}")
+                Contradiction(family, bad, ids.DMPC_SWITCHING, f"a local problem reported {traj.status[bad]}")
             )
         if summ["input_violation"]:
-            contradictions.append(Contradiction(family, None, "dmpc.switching", "an input left U"))
+            contradictions.append(Contradiction(family, None, ids.DMPC_SWITCHING, "an input left U"))
     return summ
 
 
@@ -861,13 +867,13 @@ def _linear_crosscheck(
         lin["V_increases"] = rises
         linear[name] = {k_: lin[k_] for k_ in ("steps", "lyapunov", "max_abs_u_per_step", "V_increases")}
         linear[name]["min_input_slack"] = float(min(lin["input_slack"]))
-        if passed("dmpc.mode_decrease") and rises:
-            contradictions.append(Contradiction(f"linear from {name}", rises[0], "dmpc.mode_decrease", "V increased"))
+        if passed(ids.DMPC_MODE_DECREASE) and rises:
+            contradictions.append(Contradiction(f"linear from {name}", rises[0], ids.DMPC_MODE_DECREASE, "V increased"))
         scale = float(np.abs(data.g).max())
         if (
             name == "boundary_of_omega"
-            and passed("dmpc.mode_decrease")
-            and passed("dmpc.terminal_admissible")
+            and passed(ids.DMPC_MODE_DECREASE)
+            and passed(ids.DMPC_TERMINAL_ADMISSIBLE)
             and min(lin["input_slack"]) < -INPUT_TOLERANCE * scale
         ):
             t_bad = int(np.argmin(lin["input_slack"]))
@@ -875,7 +881,7 @@ def _linear_crosscheck(
                 Contradiction(
                     "linear from ∂Ω",
                     t_bad,
-                    "dmpc.terminal_admissible",
+                    ids.DMPC_TERMINAL_ADMISSIBLE,
                     f"a linear input leaves U by {-min(lin['input_slack']):.3g} inside Ω",
                 )
             )
@@ -926,7 +932,7 @@ def network_crosscheck(result: RunResult, *, seed: int = 0) -> tuple[dict[str, A
     assert net is not None
     fam = net.family
     byid = {c.id: c for c in result.certificates}
-    gain = byid.get("gain.riccati")
+    gain = byid.get(ids.GAIN_RICCATI)
     if gain is None or gain.status is not Status.PASS:
         return {"skipped": "gain.riccati is not PASS: no P to measure the disagreement with"}, []
     M, n = s.agents, s.n
@@ -980,14 +986,14 @@ def network_crosscheck(result: RunResult, *, seed: int = 0) -> tuple[dict[str, A
             "schedule": [fam.name(s.graph, lab) for lab in sched],
             "ratios": [float(r) for r in ratios],
         }
-        sw = byid.get("gain.switching")
+        sw = byid.get(ids.GAIN_SWITCHING)
         if sw is not None and sw.status is Status.PASS and ratios and max(ratios) >= 1 + LYAPUNOV_TOLERANCE:
             assert worst is not None
             contradictions.append(
                 Contradiction(
                     f"network, {schedule} switching",
                     worst,
-                    "gain.switching",
+                    ids.GAIN_SWITCHING,
                     f"V grew by a factor {max(ratios):.6g} on {fam.describe(s.graph, sched[worst])}",
                 )
             )

@@ -17,6 +17,7 @@ from jinja2 import Environment, PackageLoader, select_autoescape
 
 import reports.figures as figures
 from certify.trusted.checker import passes_check
+from certify.trusted.core import ids
 
 __all__ = ["render_report", "write_report", "render_index", "write_index", "SECTIONS"]
 
@@ -147,9 +148,9 @@ def _network_notes(s: dict[str, Any], by: dict[str, dict[str, Any]], cc: dict[st
     net = s.get("network")
     if not net:
         return []
-    conn, fam = by.get("network.connected"), by.get("network.spectrum")
+    conn, fam = by.get(ids.NETWORK_CONNECTED), by.get(ids.NETWORK_SPECTRUM)
     # the family's claim: member by member, or a switching theorem in its place
-    line = next((i for i in ("network.scheme", "tube.switching", "dmpc.switching") if i in by), "network.scheme")
+    line = next((i for i in (ids.NETWORK_SCHEME, ids.TUBE_SWITCHING, ids.DMPC_SWITCHING) if i in by), ids.NETWORK_SCHEME)
     scheme = by.get(line)
     info = (fam or {}).get("info", {})
     what = (
@@ -207,7 +208,7 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
     fig: dict[str, Any] = {"network": figures.network(s["graph"], g)}
     if not fig["network"]:  # too big to draw: the degrees instead
         fig["network"] = figures.degree_histogram(g.get("degree_histogram") or {}, M)
-    spec = by.get("graph.spectrum")
+    spec = by.get(ids.GRAPH_SPECTRUM)
     sw = spec["witness"] if spec and spec["status"] == "PASS" else {}
     lam2, lam_max = g.get("algebraic_connectivity", 0.0), g.get("lambda_max", 0.0)
     if g.get("eigenvalues"):
@@ -218,11 +219,11 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
         )
     else:
         fig["spectrum"] = ""
-    fam = by.get("network.spectrum")
+    fam = by.get(ids.NETWORK_SPECTRUM)
     if fam and fam.get("info", {}).get("lambda2"):
         fw = fam["witness"] if fam["status"] == "PASS" else {}
         fig["family"] = figures.member_lambda2(fam["info"]["lambda2"], fw.get("lambda_lo"))
-    gain = by.get("gain.riccati")
+    gain = by.get(ids.GAIN_RICCATI)
     radii = (gain or {}).get("info", {}).get("mode_spectral_radii") or []
     fig["modes"] = figures.mode_radii(radii, (g.get("eigenvalues") or [None])[1:])
     notes: list[str] = _network_notes(s, by, b.get("crosscheck") or {})
@@ -248,7 +249,7 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
         ]
         u_h = [str(v) for v in box + box]
     labels = [_row_label(r) for r in u_rows]
-    tight = by.get("tube.tightened_inputs")
+    tight = by.get(ids.TUBE_TIGHTENED_INPUTS)
     if tight and tight["witness"].get("bounds"):
         bounds = [[float(Fraction(v)) for v in row] for row in tight["witness"]["bounds"]]
         per = len(labels)
@@ -256,7 +257,7 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
         fig["tightened"] = figures.tightened_bounds(
             bounds, [float(Fraction(v)) for v in u_h], lab, "Tightened input bounds U_t (tube.tightened_inputs)"
         )
-    dt = by.get("dmpc.tightened_inputs")
+    dt = by.get(ids.DMPC_TIGHTENED_INPUTS)
     if dt and dt.get("info", {}).get("bounds_by_case"):
         cases = dt["info"]["bounds_by_case"]
         cols, lab = [], []
@@ -268,7 +269,7 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
         fig["tightened"] = figures.tightened_bounds(
             rows, [float(Fraction(v)) for v in u_h], lab, "Tightened local input bounds (dmpc.tightened_inputs)"
         )
-    ts = by.get("tube.tightened_states")
+    ts = by.get(ids.TUBE_TIGHTENED_STATES)
     rel_rows = s["bounds"].get("relative_H")
     rel_h = s["bounds"].get("relative_h")
     if s["bounds"].get("relative_inf") is not None:
@@ -295,17 +296,17 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
             + f", the binding pair is agents {pair[0]} and {pair[1]}, "
             f"row {ts['witness'].get('row', '—')}."
         )
-    sb = by.get("dmpc.state_bounds")
+    sb = by.get(ids.DMPC_STATE_BOUNDS)
     if sb and (s.get("dmpc") or {}).get("rho"):
         rho = ", ".join(f"{float(Fraction(v)):.4g}" for v in s["dmpc"]["rho"])
         notes.append(
             f"Relative state bound (dmpc.state_bounds, {sb['status']}): every agent keeps |x_i − r_i| ≤ ρ = ({rho}) "
             "around its reference in its local problems (the scenario's rho, or the largest that Theorem Rₛ admits)."
         )
-    term = by.get("tube.terminal_constraints")
+    term = by.get(ids.TUBE_TERMINAL_CONSTRAINTS)
     tw = (term or {}).get("witness") or {}
     if tw.get("kind"):
-        inv = (by.get("tube.terminal_invariance") or {}).get("witness") or {}
+        inv = (by.get(ids.TUBE_TERMINAL_INVARIANCE) or {}).get("witness") or {}
         fig["terminal"] = figures.terminal_projection(
             {**inv, **tw}, M, n, f"Terminal set X_f ({tw['kind']}) projected on agent 1"
         )
@@ -315,7 +316,7 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
         kind = KINDS.get(str(tw["kind"]))
         if kind is not None:
             notes.append(kind.report_note(tw, info, M, n))
-    db = by.get("tube.disagreement_bound")
+    db = by.get(ids.TUBE_DISAGREEMENT_BOUND)
     if db:
         beta = _checked_float((db.get("witness") or {}).get("beta"))  # the witness is re-derived; info is not
         notes.append(
@@ -323,7 +324,7 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
             + (f"{beta:.4g}" if isinstance(beta, float) else "—")
             + "."
         )
-    ta = by.get("dmpc.terminal_admissible")
+    ta = by.get(ids.DMPC_TERMINAL_ADMISSIBLE)
     # the largest admissible β_s from the witness's β_max² (re-derived by certify check), never from info
     bmax_sq = _checked_float((ta or {}).get("witness", {}).get("beta_max_sq")) if ta else None
     bm = None if bmax_sq is None or bmax_sq < 0 else bmax_sq**0.5
@@ -385,7 +386,7 @@ def render_report(bundle: dict[str, Any], *, check_failures: list[tuple[str, str
     s = bundle["scenario"]
     required = [c for c in certs if c.get("required", True)]
     deciding = [c for c in required if c["status"] != "PASS"]
-    gain = by.get("gain.riccati")
+    gain = by.get(ids.GAIN_RICCATI)
     fig, notes = _figures(bundle, by)
     cc = bundle.get("crosscheck") or {}
     model = _model(bundle)
@@ -399,9 +400,9 @@ def render_report(bundle: dict[str, Any], *, check_failures: list[tuple[str, str
         required=required,
         deciding=deciding,
         alarms=cc.get("contradictions") or [],
-        spec=by.get("graph.spectrum"),
+        spec=by.get(ids.GRAPH_SPECTRUM),
         gain=gain,
-        cost=by.get("gain.cost_bound"),
+        cost=by.get(ids.GAIN_COST_BOUND),
         rounded={
             "K": _round((gain or {}).get("witness", {}).get("K")),
             "P": _round((gain or {}).get("witness", {}).get("P")),

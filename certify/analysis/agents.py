@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status, Timer, issue, maker
+from certify.trusted.core import ids
 from certify.trusted.core.exact import Matrix, charpoly, format_rational
 from certify.trusted.core.proofs import (
     controllability_matrix,
@@ -27,7 +28,7 @@ def certify_controllable(A: Matrix, B: Matrix) -> Certificate:
     with Timer() as t:
         ok = is_controllable(A, B)
     return issue(
-        "system.controllable",
+        ids.SYSTEM_CONTROLLABLE,
         Status.PASS if ok else Status.FAIL,
         method="exact rank over Q (Gauss–Jordan elimination)",
         witness={"controllability_matrix_columns": len(controllability_matrix(A, B)[0])},
@@ -41,7 +42,7 @@ def certify_semistable(A: Matrix) -> Certificate:
     with Timer() as t:
         ok, why = semistability(A)
     return issue(
-        "system.semistable",
+        ids.SYSTEM_SEMISTABLE,
         Status.PASS if ok else Status.FAIL,
         method="exact: p(1) = 0 ≠ p'(1), Schur–Cohn test of p(z)/(z − 1)",
         witness={"charpoly": [format_rational(c) for c in charpoly(A)]},
@@ -57,7 +58,7 @@ def certify_consensusable(A: Matrix, B: Matrix, enc: SpectralEnclosure) -> Certi
     in λM/λ2, so Π|λ_u| < (λ_hi + λ_lo)/(λ_hi − λ_lo) implies the condition.
     """
     done = maker(
-        "system.consensusable",
+        ids.SYSTEM_CONSENSUSABLE,
         method="rigorous Arb enclosure of the unstable eigenvalues against the certified spectrum enclosure",
     )
     with Timer() as t:

@@ -20,6 +20,7 @@ import numpy as np
 from certify.analysis.graph import SpectralEnclosure, spectral_enclosure
 from certify.certificate import Certificate, Status, Timer, maker
 from certify.design.tube import design_gain, lyapunov_lmi
+from certify.trusted.core import ids
 from certify.trusted.core.exact import Matrix, format_rational, is_schur, rationalise_matrix, zeros
 from certify.trusted.core.exact.poly import charpoly
 from certify.trusted.core.margins import search_margin
@@ -118,7 +119,7 @@ def certify_gain(
     R = s.R if s.R is not None else zeros(s.m, s.m)
     info: dict[str, Any] = {}  # filled in below: every outcome carries it
     notes: list[str] = []
-    done = maker("gain.riccati", info=info)
+    done = maker(ids.GAIN_RICCATI, info=info)
 
     if enc.lower is None or enc.upper is None:
         return GainResult(
@@ -244,7 +245,7 @@ def certify_gain(
 
 def certify_cost_bound(s: Scenario, gain: GainResult) -> Certificate:
     """gain.cost_bound: ρ = x0ᵀ((I − 11ᵀ/M)⊗P)x0 bounds the disagreement LQ cost."""
-    done = maker("gain.cost_bound", method="exact evaluation of the quadratic form with the certified P")
+    done = maker(ids.GAIN_COST_BOUND, method="exact evaluation of the quadratic form with the certified P")
     with Timer() as t:
         if gain.P is None or gain.certificate.status is not Status.PASS:
             return done(Status.INCONCLUSIVE, exact=False, reason="gain.riccati is not PASS")
@@ -259,7 +260,7 @@ def certify_lemma5_as_published(s: Scenario, gain: GainResult, lam2: float, lam_
     c²λM² − 2cλM = −γ < 0, so it reads AᵀPA − P ≺ −γ·X − λM Q ⪯ 0: A must be Schur.
     """
     done = maker(
-        "gain.as_published",
+        ids.GAIN_AS_PUBLISHED,
         method="the printed inequality implies AᵀPA − P ≺ 0 (Q ⪰ 0, X ⪰ 0), i.e. A Schur; exact Schur–Cohn test of A",
     )
     with Timer() as t:

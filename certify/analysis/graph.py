@@ -23,6 +23,7 @@ import networkx as nx
 import numpy as np
 
 from certify.certificate import Certificate, Status, Timer, issue
+from certify.trusted.core import ids
 from certify.trusted.core.exact import format_rational
 from certify.trusted.core.graph import Graph
 from certify.trusted.core.limits import MAX_EXACT_SPECTRUM_AGENTS
@@ -447,7 +448,7 @@ def certify_undirected(g: Graph) -> Certificate:
     with Timer() as t:
         ok = graph_is_simple(g)
     return issue(
-        "graph.undirected",
+        ids.GRAPH_UNDIRECTED,
         Status.PASS if ok else Status.FAIL,
         method="exact: every edge {i, j} once with i < j and a positive weight, so L = D − W has these properties",
         witness={},
@@ -467,7 +468,7 @@ def certify_connected(g: Graph) -> Certificate:
         assert g.separates(part)
         shown = [i + 1 for i in part[:20]] + (["…"] if len(part) > 20 else [])
         return issue(
-            "graph.connected",
+            ids.GRAPH_CONNECTED,
             Status.FAIL,
             method="a component S with no link to the rest: 1_S − |S|/M·1 ∈ ker L, so λ2 = 0",
             witness={"component": [i + 1 for i in part]},
@@ -478,7 +479,7 @@ def certify_connected(g: Graph) -> Certificate:
             elapsed=t.seconds,
         )
     return issue(
-        "graph.connected",
+        ids.GRAPH_CONNECTED,
         Status.PASS,
         method="breadth-first search reaches every agent; xᵀLx = Σ_ij w_ij(x_i − x_j)² with w > 0 vanishes only on "
         "vectors constant on each component, so λ2 > 0",
@@ -509,7 +510,7 @@ def certify_spectrum(g: Graph, analysis: GraphAnalysis, enc: SpectralEnclosure, 
         assert enc.lower is not None and enc.upper is not None
         witness = enc.witness()
     return issue(
-        "graph.spectrum",
+        ids.GRAPH_SPECTRUM,
         Status.PASS if ok else (Status.FAIL if not analysis.connected else Status.INCONCLUSIVE),
         exact=ok or not analysis.connected,
         method=_spectrum_method(enc),

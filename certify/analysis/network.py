@@ -21,6 +21,7 @@ from certify.analysis.graph import SpectralEnclosure, _extreme_eigenvalues, simp
 from certify.certificate import Certificate, Status, issue
 from certify.trusted.catalogue import catalogue
 from certify.trusted.common.members import PARALLEL_MEMBER_WORK, chunks, prove_lower
+from certify.trusted.core import ids
 from certify.trusted.core.exact import format_rational
 from certify.trusted.core.graph import Graph
 from certify.trusted.core.limits import MAX_EXACT_SPECTRUM_AGENTS
@@ -50,9 +51,9 @@ def certify_network_connected(g: Graph, net: Network) -> Certificate:
     ok, witness = fam.connected(g)
     info: dict[str, Any] = {"members": net.count(g), **fam.facts(g)}
     if ok:
-        return issue("network.connected", Status.PASS, t0, method=fam.method, witness=witness, info=info)
+        return issue(ids.NETWORK_CONNECTED, Status.PASS, t0, method=fam.method, witness=witness, info=info)
     why = fam.why_disconnected(g, witness)
-    return issue("network.connected", Status.FAIL, t0, method=fam.method, witness=witness, info=info, reason=why)
+    return issue(ids.NETWORK_CONNECTED, Status.FAIL, t0, method=fam.method, witness=witness, info=info, reason=why)
 
 
 def _member_lambda2(h: Graph) -> float:
@@ -80,7 +81,7 @@ def certify_network_spectrum(
     Returns the certificate and the family's enclosure (None when not proved)."""
     t0 = time.perf_counter()
     say = say or (lambda _m: None)
-    ident = "network.spectrum"
+    ident = ids.NETWORK_SPECTRUM
     if not connected:
         why = "a member is disconnected (network.connected FAIL): λ2 = 0"
         return issue(ident, Status.FAIL, t0, witness={}, reason=why), None
@@ -179,7 +180,7 @@ def _spectrum_pass(
     method = how_lo.get("lower_method") or ("inertia" if agents <= MAX_EXACT_SPECTRUM_AGENTS else "tree")
     enc = SpectralEnclosure(lo, hi, rel, 1, method, hi_method)
     witness = {"lambda_lo": format_rational(lo), **how_lo, "lambda_hi": format_rational(hi), "upper_method": hi_method}
-    cert = issue("network.spectrum", Status.PASS, t0, margin=float(lo / hi), method=how, witness=witness, info=info)
+    cert = issue(ids.NETWORK_SPECTRUM, Status.PASS, t0, margin=float(lo / hi), method=how, witness=witness, info=info)
     return cert, enc
 
 
@@ -187,7 +188,7 @@ def certify_gain_switching(gain: Certificate, spectrum: Certificate) -> Certific
     """Theorem N: gain.riccati on an interval containing network.spectrum's makes
     V = xᵀ((I − 11ᵀ/M)⊗P)x common to every member."""
     t0 = time.perf_counter()
-    ident = "gain.switching"
+    ident = ids.GAIN_SWITCHING
     if gain.status is not Status.PASS or spectrum.status is not Status.PASS:
         return issue(ident, Status.INCONCLUSIVE, t0, reason="needs gain.riccati and network.spectrum PASS")
     lo_g, hi_g = Fraction(gain.witness["lambda_lo"]), Fraction(gain.witness["lambda_hi"])
@@ -229,7 +230,7 @@ def certify_network_scheme(
     spawned processes (in the family's order, stopping at the first NOT CERTIFIED)."""
     t0 = time.perf_counter()
     say = say or (lambda _m: None)
-    ident = "network.scheme"
+    ident = ids.NETWORK_SCHEME
     net = s.network
     assert net is not None
     mode = MODES[net.switching]

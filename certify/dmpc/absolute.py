@@ -20,6 +20,7 @@ import numpy as np
 
 from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status, issue, start_fail
+from certify.trusted.core import ids
 from certify.trusted.core.exact import Matrix, format_rational, rationalise
 from certify.trusted.core.orbit import ORBIT_CASES, invariant_form, orbit_sup
 from certify.trusted.core.scenario import Scenario
@@ -131,7 +132,7 @@ def certify_absolute_corrected(
 ) -> Certificate:
     """Theorem Rₐ's condition, an exact refutation, or INCONCLUSIVE with the reason."""
     t0 = time.perf_counter()
-    ident = "dmpc.absolute_states"
+    ident = ids.DMPC_ABSOLUTE_STATES
     refuted = start_fail(ident, s, "absolute", t0)  # by x(0) itself, whatever the premises
     if refuted is not None:
         return refuted
@@ -143,7 +144,7 @@ def certify_absolute_corrected(
         return issue(ident, Status.INCONCLUSIVE, t0, reason=f"Theorem Rₐ needs {', '.join(missing)} PASS")
     if enc.lower is None or enc.upper is None:
         return issue(ident, Status.INCONCLUSIVE, t0, reason="no proved spectral enclosure (λ_lo bounds the deviation)")
-    J_max = max(Fraction(v) for v in certs["dmpc.initial_feasibility"].witness["J"])
+    J_max = max(Fraction(v) for v in certs[ids.DMPC_INITIAL_FEASIBILITY].witness["J"])
     m0 = mean_start(s)
     info: dict[str, Any] = {"J_max": float(J_max), "mean_start": [float(v) for v in m0]}
     got = _orbit(s, m0)

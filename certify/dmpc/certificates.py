@@ -25,6 +25,7 @@ from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status, issue, maker
 from certify.dmpc.search import k0_optimum, null_space
 from certify.producers import Producer, Run
+from certify.trusted.core import ids
 from certify.trusted.core.claims import Entry
 from certify.trusted.core.exact import (
     Matrix,
@@ -112,7 +113,7 @@ def certify_s2_lyapunov(s: Scenario) -> Certificate:
     """S2 ≻ 0 and S2 − AᵀS2A ⪰ 0 (information: the design rule of the thesis' [38])."""
     assert s.S2 is not None
     method = "exact LDLᵀ inertia of S2 and of S2 − AᵀS2A"
-    done = maker("dmpc.s2_lyapunov", method=method)
+    done = maker(ids.DMPC_S2_LYAPUNOV, method=method)
     D = lyapunov_defect(s.A, s.S2)
     if not is_positive_definite(s.S2):
         v = definiteness_counterexample(s.S2)
@@ -183,7 +184,7 @@ def _strictly_negative_direction(D: Matrix) -> tuple[Fraction, ...] | None:
 def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
     """F(λ) ≺ 0 at λ_lo and λ_hi (matrix-convex, so on the interval), S2 ≻ 0."""
     assert s.S2 is not None and s.K is not None
-    ident = "dmpc.mode_decrease"
+    ident = ids.DMPC_MODE_DECREASE
     method = "exact LDLᵀ at the endpoints (F is matrix-convex in λ when S2 ⪰ 0)"
     done = maker(ident, method=method)
     if enc.lower is None or enc.upper is None:
@@ -244,7 +245,7 @@ def certify_mode_decrease(s: Scenario, enc: SpectralEnclosure) -> Certificate:
 def certify_terminal_admissible(s: Scenario) -> tuple[Certificate, Fraction | None]:
     """β_s²·d_i·q_r ≤ g_r² for every degree and input row (docs/theory.md §6); largest β_s."""
     assert s.S2 is not None and s.K is not None and s.beta_s is not None
-    ident = "dmpc.terminal_admissible"
+    ident = ids.DMPC_TERMINAL_ADMISSIBLE
     method = "exact: the maximum of row r of u_i over Ω is β_s·√(L_ii·q_r)"
     done = maker(ident, method=method)
     if not is_positive_definite(s.S2):
@@ -291,7 +292,7 @@ def certify_terminal_admissible(s: Scenario) -> tuple[Certificate, Fraction | No
 def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certificate:
     """K = −R⁻¹BᵀS2A for a symmetric R ≻ λM·BᵀS2B (information)."""
     assert s.S2 is not None and s.K is not None
-    ident = "dmpc.inverse_optimality"
+    ident = ids.DMPC_INVERSE_OPTIMALITY
     Gm = matmul(matmul(transpose(s.B), s.S2), s.A)  # BᵀS2A, m × n
     H = matmul(matmul(transpose(s.B), s.S2), s.B)
     Kf, Gf, Hf = _f(s.K), _f(Gm), _f(H)
@@ -350,7 +351,7 @@ def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certifica
 def certify_tightened_inputs(s: Scenario) -> Certificate:
     """U_i ⊖ (d_iK·R_t ⊕ K·W_i) keeps 0 inside, per distinct (d_i, Ω_i), t = 0..N−2."""
     assert s.K is not None
-    ident = "dmpc.tightened_inputs"
+    ident = ids.DMPC_TIGHTENED_INPUTS
     method = (
         "exact: squared Euclidean norms, rational upper bounds of their square roots; one computation per distinct "
         "(d_i, Ω_i); deviations through A + d_iBK and neighbour error Σ_{j∈N_i}Δ_j (docs/theory.md §9.8)"
@@ -421,7 +422,7 @@ def certify_initial_feasibility(
     say = say or (lambda _m: None)
     from protocols.dmpc import DirectProblem, DmpcData, LocalProblem
 
-    ident = "dmpc.initial_feasibility"
+    ident = ids.DMPC_INITIAL_FEASIBILITY
     method = (
         "float Clarabel search; exact KKT (active set, multipliers ≥ 0) at k = 0; at k = 1 the phase-1 point of largest "
         "uniform relative slack, rationalised and checked exactly (margin: that slack, smallest over the agents)"
@@ -604,7 +605,7 @@ def _fl(v: Any) -> np.ndarray:
 def certify_recursive(s: Scenario) -> Certificate:
     """INCONCLUSIVE: no proved condition is checked in this version (docs/theory.md §6, §9.9)."""
     return issue(
-        "dmpc.recursive_feasibility",
+        ids.DMPC_RECURSIVE_FEASIBILITY,
         Status.INCONCLUSIVE,
         exact=False,
         method="none: no sufficient condition is proved (docs/dmpc.md)",
@@ -622,7 +623,7 @@ def certify_recursive(s: Scenario) -> Certificate:
 def certify_terminal_set_as_published(s: Scenario) -> Certificate:
     """docs/theory.md §9.10: x_i = 0 always lies in X_i^f, yet its linear input is unbounded."""
     assert s.K is not None and s.beta_s is not None
-    ident = "dmpc.terminal_set.as_published"
+    ident = ids.DMPC_TERMINAL_SET_AS_PUBLISHED
     done = maker(ident)
     nb = [s.graph.neighbours(a) for a in range(s.agents)]
     i = next(a for a in range(len(nb)) if nb[a])
@@ -668,7 +669,7 @@ def _reference(run: Run) -> Reference:
         run.say("dmpc: the reference trajectory (exact)")
         return reference(run.scenario)
 
-    return run.memo("dmpc.reference", make)
+    return run.memo(ids.DMPC_REFERENCE, make)
 
 
 Plans = list[list[tuple[Fraction, ...]]] | None
@@ -707,7 +708,7 @@ def _recursive_corrected(run: Run, e: Entry) -> Certificate:
 def _state_bounds(run: Run, e: Entry) -> Certificate:
     from certify.dmpc.corrected import certify_state_bounds
 
-    return certify_state_bounds(run.scenario, _reference(run), run.passed("dmpc.mode_decrease"))
+    return certify_state_bounds(run.scenario, _reference(run), run.passed(ids.DMPC_MODE_DECREASE))
 
 
 def _convergence(run: Run, e: Entry) -> Certificate:
@@ -737,30 +738,30 @@ def _reference_line(run: Run, e: Entry) -> Certificate:
 
 
 _SHARED: dict[str, Producer] = {
-    "dmpc.s2_lyapunov": _s2,
-    "dmpc.mode_decrease": lambda run, e: certify_mode_decrease(run.scenario, run.gain_enclosure),
-    "dmpc.terminal_admissible": lambda run, e: _admissible(run)[0],
-    "dmpc.inverse_optimality": lambda run, e: certify_inverse_optimality(run.scenario, run.gain_enclosure),
-    "dmpc.terminal_set.as_published": lambda run, e: certify_terminal_set_as_published(run.scenario),
+    ids.DMPC_S2_LYAPUNOV: _s2,
+    ids.DMPC_MODE_DECREASE: lambda run, e: certify_mode_decrease(run.scenario, run.gain_enclosure),
+    ids.DMPC_TERMINAL_ADMISSIBLE: lambda run, e: _admissible(run)[0],
+    ids.DMPC_INVERSE_OPTIMALITY: lambda run, e: certify_inverse_optimality(run.scenario, run.gain_enclosure),
+    ids.DMPC_TERMINAL_SET_AS_PUBLISHED: lambda run, e: certify_terminal_set_as_published(run.scenario),
 }
 
 THESIS_PRODUCERS: dict[str, Producer] = {
     **_SHARED,
-    "dmpc.tightened_inputs": _tightened,
-    "dmpc.initial_feasibility": lambda run, e: _initial_thesis(run)[0],
-    "dmpc.recursive_feasibility": lambda run, e: certify_recursive(run.scenario),
+    ids.DMPC_TIGHTENED_INPUTS: _tightened,
+    ids.DMPC_INITIAL_FEASIBILITY: lambda run, e: _initial_thesis(run)[0],
+    ids.DMPC_RECURSIVE_FEASIBILITY: lambda run, e: certify_recursive(run.scenario),
 }
 """The thesis' variant's producers, by id (docs/theory.md §6)."""
 
 CORRECTED_PRODUCERS: dict[str, Producer] = {
     **_SHARED,
-    "dmpc.reference": _reference_line,
-    "dmpc.initial_feasibility": lambda run, e: _initial_corrected(run)[0],
-    "dmpc.recursive_feasibility": _recursive_corrected,
-    "dmpc.state_bounds": _state_bounds,
-    "dmpc.convergence": _convergence,
-    "dmpc.absolute_states": _absolute,
-    "dmpc.switching": _switching,
+    ids.DMPC_REFERENCE: _reference_line,
+    ids.DMPC_INITIAL_FEASIBILITY: lambda run, e: _initial_corrected(run)[0],
+    ids.DMPC_RECURSIVE_FEASIBILITY: _recursive_corrected,
+    ids.DMPC_STATE_BOUNDS: _state_bounds,
+    ids.DMPC_CONVERGENCE: _convergence,
+    ids.DMPC_ABSOLUTE_STATES: _absolute,
+    ids.DMPC_SWITCHING: _switching,
 }
 """The corrected variant's producers, by id (Theorem R, docs/theory.md §6.5): its own
 lines and those its extensions add (state bounds, absolute bounds, Theorem R′)."""

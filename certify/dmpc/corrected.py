@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from certify.certificate import Certificate, Status, issue, start_fail
+from certify.trusted.core import ids
 from certify.trusted.core.exact import format_rational, rationalise
 from certify.trusted.core.pool import map_agents
 from certify.trusted.core.scenario import Scenario
@@ -56,7 +57,7 @@ def certify_reference(s: Scenario, ref: Reference) -> Certificate:
     """V(r(0)) = θ²·V(x(0)) ≤ β_s², decided exactly."""
     assert s.beta_s is not None and s.theta is not None
     t0 = time.perf_counter()
-    ident = "dmpc.reference"
+    ident = ids.DMPC_REFERENCE
     b2 = s.beta_s * s.beta_s
     margin = float(1 - ref.V0 / b2)
     status = Status.PASS if b2 >= ref.V0 else Status.FAIL
@@ -86,7 +87,7 @@ def certify_state_bounds(s: Scenario, ref: Reference, decreasing: bool) -> Certi
 
     assert s.rel_H is not None and s.rel_h is not None and s.rho is not None and s.S2 is not None
     t0 = time.perf_counter()
-    ident = "dmpc.state_bounds"
+    ident = ids.DMPC_STATE_BOUNDS
     refuted = start_fail(ident, s, "relative", t0)  # by x(0) itself
     if refuted is not None:
         return refuted
@@ -213,7 +214,7 @@ def certify_initial_corrected(
 ) -> tuple[Certificate, list[list[tuple[Fraction, ...]]] | None]:
     """Every agent's local problem at k = 0 has an exact plan, or one is refuted exactly."""
     t0 = time.perf_counter()
-    ident = "dmpc.initial_feasibility"
+    ident = ids.DMPC_INITIAL_FEASIBILITY
     method = (
         "float Clarabel search with bounds shrunk by 1e-6, rounded to 12 digits, corrected by the least-norm "
         "δ = Cᵀ(CCᵀ)⁻¹e so that x_i(N) = r_i(N) exactly, then every bound checked exactly (margin: the smallest "
@@ -313,13 +314,13 @@ def _refute(s: Scenario, ref: Reference, i: int, search: _Search, done: Callable
 
 # ----------------------------------------------------------------- recursive feasibility, convergence
 
-_PREMISES = ("dmpc.mode_decrease", "dmpc.terminal_admissible", "dmpc.reference")
+_PREMISES = (ids.DMPC_MODE_DECREASE, ids.DMPC_TERMINAL_ADMISSIBLE, ids.DMPC_REFERENCE)
 
 
 def certify_recursive_corrected(statuses: dict[str, Status]) -> Certificate:
     """PASS through Theorem R when its three premises are PASS."""
     t0 = time.perf_counter()
-    ident = "dmpc.recursive_feasibility"
+    ident = ids.DMPC_RECURSIVE_FEASIBILITY
     missing = [p for p in _PREMISES if statuses.get(p) is not Status.PASS]
     done = partial(issue, ident, started=t0)
     if missing:
@@ -336,8 +337,8 @@ def certify_convergence(
 ) -> Certificate:
     """Consensus on A^k x̄, with ‖x_i(k) − r_i(k)‖² ≤ J_i for every k."""
     t0 = time.perf_counter()
-    ident = "dmpc.convergence"
-    deps = ("dmpc.recursive_feasibility", "dmpc.initial_feasibility")
+    ident = ids.DMPC_CONVERGENCE
+    deps = (ids.DMPC_RECURSIVE_FEASIBILITY, ids.DMPC_INITIAL_FEASIBILITY)
     missing = [p for p in deps if statuses.get(p) is not Status.PASS]
     done = partial(issue, ident, started=t0)
     if missing or plans is None:

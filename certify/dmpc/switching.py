@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from fractions import Fraction
 
 from certify.certificate import Certificate, Status, issue
+from certify.trusted.core import ids
 from certify.trusted.core.exact import format_rational
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.dmpc.switching import common_level, common_start
@@ -19,13 +20,13 @@ def certify_switching_corrected(s: Scenario, certs: Sequence[Certificate]) -> Ce
     """PASS when Theorem R′'s premises hold: dmpc.mode_decrease on an interval containing
     network.spectrum's, dmpc.initial_feasibility, and V_c(r(0)) ≤ the largest admissible β_c²."""
     t0 = time.perf_counter()
-    ident = "dmpc.switching"
+    ident = ids.DMPC_SWITCHING
     by = {c.id: c for c in certs}
-    need = ("dmpc.mode_decrease", "network.spectrum", "dmpc.initial_feasibility")
+    need = (ids.DMPC_MODE_DECREASE, ids.NETWORK_SPECTRUM, ids.DMPC_INITIAL_FEASIBILITY)
     missing = [i for i in need if i not in by or by[i].status is not Status.PASS]
     if missing:
         return issue(ident, Status.INCONCLUSIVE, t0, reason=f"Theorem R′ needs {', '.join(missing)} PASS")
-    wm, wn = by["dmpc.mode_decrease"].witness, by["network.spectrum"].witness
+    wm, wn = by[ids.DMPC_MODE_DECREASE].witness, by[ids.NETWORK_SPECTRUM].witness
     if not (
         Fraction(wm["lambda_lo"]) <= Fraction(wn["lambda_lo"]) and Fraction(wn["lambda_hi"]) <= Fraction(wm["lambda_hi"])
     ):

@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
+from certify.trusted.core import ids
 from certify.trusted.core.claims import Entry
 from certify.trusted.core.rules import Rule
 from certify.trusted.core.scenario import Scenario
@@ -74,32 +75,32 @@ TUBE = SchemeRules(
     semistable=None,
     gain_required=True,
     entries=(
-        Entry("tube.tightened_inputs", True, ("gain.riccati",)),
-        Entry("tube.terminal_constraints", True, ("tube.tightened_inputs",)),
-        Entry("tube.terminal_invariance", True, ("tube.terminal_constraints",)),
-        Entry("tube.terminal_nonempty", True, ("tube.terminal_constraints",)),
-        Entry("tube.initial_feasibility", True, ("tube.tightened_inputs", "tube.terminal_constraints")),
+        Entry(ids.TUBE_TIGHTENED_INPUTS, True, (ids.GAIN_RICCATI,)),
+        Entry(ids.TUBE_TERMINAL_CONSTRAINTS, True, (ids.TUBE_TIGHTENED_INPUTS,)),
+        Entry(ids.TUBE_TERMINAL_INVARIANCE, True, (ids.TUBE_TERMINAL_CONSTRAINTS,)),
+        Entry(ids.TUBE_TERMINAL_NONEMPTY, True, (ids.TUBE_TERMINAL_CONSTRAINTS,)),
+        Entry(ids.TUBE_INITIAL_FEASIBILITY, True, (ids.TUBE_TIGHTENED_INPUTS, ids.TUBE_TERMINAL_CONSTRAINTS)),
         Entry(
-            "tube.recursive_feasibility",
+            ids.TUBE_RECURSIVE_FEASIBILITY,
             True,
-            ("tube.tightened_inputs", "tube.terminal_constraints", "tube.terminal_invariance"),
+            (ids.TUBE_TIGHTENED_INPUTS, ids.TUBE_TERMINAL_CONSTRAINTS, ids.TUBE_TERMINAL_INVARIANCE),
         ),
-        Entry("tube.disagreement_bound", True, ("tube.recursive_feasibility", "tube.initial_feasibility")),
-        Entry("tube.consensus_mode", False),
+        Entry(ids.TUBE_DISAGREEMENT_BOUND, True, (ids.TUBE_RECURSIVE_FEASIBILITY, ids.TUBE_INITIAL_FEASIBILITY)),
+        Entry(ids.TUBE_CONSENSUS_MODE, False),
     ),
-    audit_before=(Entry("gain.as_published", False),),
-    audit_after=(Entry("tube.terminal.as_published", False, ("gain.riccati",)),),
+    audit_before=(Entry(ids.GAIN_AS_PUBLISHED, False),),
+    audit_after=(Entry(ids.TUBE_TERMINAL_AS_PUBLISHED, False, (ids.GAIN_RICCATI,)),),
     rules=TUBE_RULES,
     workload=check_tube,
 )
 
 _DMPC_SHARED = (
-    Entry("dmpc.s2_lyapunov", False),
-    Entry("dmpc.mode_decrease", True, ("graph.spectrum",)),
-    Entry("dmpc.terminal_admissible", True),
-    Entry("dmpc.inverse_optimality", False, ("graph.spectrum",)),
+    Entry(ids.DMPC_S2_LYAPUNOV, False),
+    Entry(ids.DMPC_MODE_DECREASE, True, (ids.GRAPH_SPECTRUM,)),
+    Entry(ids.DMPC_TERMINAL_ADMISSIBLE, True),
+    Entry(ids.DMPC_INVERSE_OPTIMALITY, False, (ids.GRAPH_SPECTRUM,)),
 )
-_DMPC_AUDIT = (Entry("dmpc.terminal_set.as_published", False),)
+_DMPC_AUDIT = (Entry(ids.DMPC_TERMINAL_SET_AS_PUBLISHED, False),)
 
 DMPC_THESIS = SchemeRules(
     key="dmpc-thesis",
@@ -108,9 +109,9 @@ DMPC_THESIS = SchemeRules(
     gain_required=True,
     entries=(
         *_DMPC_SHARED,
-        Entry("dmpc.tightened_inputs", True),
-        Entry("dmpc.initial_feasibility", True, ("system.semistable",)),
-        Entry("dmpc.recursive_feasibility", True, ("dmpc.tightened_inputs", "dmpc.initial_feasibility")),
+        Entry(ids.DMPC_TIGHTENED_INPUTS, True),
+        Entry(ids.DMPC_INITIAL_FEASIBILITY, True, (ids.SYSTEM_SEMISTABLE,)),
+        Entry(ids.DMPC_RECURSIVE_FEASIBILITY, True, (ids.DMPC_TIGHTENED_INPUTS, ids.DMPC_INITIAL_FEASIBILITY)),
     ),
     audit_before=(),
     audit_after=_DMPC_AUDIT,
@@ -125,14 +126,14 @@ DMPC_CORRECTED = SchemeRules(
     gain_required=False,
     entries=(
         *_DMPC_SHARED,
-        Entry("dmpc.reference", True),
-        Entry("dmpc.initial_feasibility", True),
+        Entry(ids.DMPC_REFERENCE, True),
+        Entry(ids.DMPC_INITIAL_FEASIBILITY, True),
         Entry(
-            "dmpc.recursive_feasibility",
+            ids.DMPC_RECURSIVE_FEASIBILITY,
             True,
-            ("dmpc.mode_decrease", "dmpc.terminal_admissible", "dmpc.reference"),
+            (ids.DMPC_MODE_DECREASE, ids.DMPC_TERMINAL_ADMISSIBLE, ids.DMPC_REFERENCE),
         ),
-        Entry("dmpc.convergence", True, ("dmpc.recursive_feasibility", "dmpc.initial_feasibility")),
+        Entry(ids.DMPC_CONVERGENCE, True, (ids.DMPC_RECURSIVE_FEASIBILITY, ids.DMPC_INITIAL_FEASIBILITY)),
     ),
     audit_before=(),
     audit_after=_DMPC_AUDIT,

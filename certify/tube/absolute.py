@@ -15,6 +15,7 @@ from fractions import Fraction
 import numpy as np
 
 from certify.certificate import Certificate, Status, issue, start_fail
+from certify.trusted.core import ids
 from certify.trusted.core.exact import format_rational
 from certify.trusted.core.polytope import is_box, vertices
 from certify.trusted.core.scenario import Scenario
@@ -29,7 +30,7 @@ from certify.trusted.tube.absolute import (
 
 __all__ = ["certify_absolute_states"]
 
-_ID = "tube.absolute_states"
+_ID = ids.TUBE_ABSOLUTE_STATES
 
 
 def _fmt(q: Fraction) -> str:
@@ -113,13 +114,13 @@ def certify_absolute_states(s: Scenario, certs: dict[str, Certificate]) -> Certi
     if refuted is not None:
         return refuted
     if a_is_schur(s):
-        need = ("tube.recursive_feasibility", "tube.initial_feasibility")
+        need = (ids.TUBE_RECURSIVE_FEASIBILITY, ids.TUBE_INITIAL_FEASIBILITY)
         if not all(certs[i].status is Status.PASS for i in need):
             return issue(_ID, Status.INCONCLUSIVE, t0, reason="needs recursive and initial feasibility PASS")
         if (
             s.rel_H is None
-            or "tube.tightened_states" not in certs
-            or certs["tube.tightened_states"].status is not Status.PASS
+            or ids.TUBE_TIGHTENED_STATES not in certs
+            or certs[ids.TUBE_TIGHTENED_STATES].status is not Status.PASS
         ):
             return issue(
                 _ID,
@@ -164,7 +165,11 @@ def certify_absolute_states(s: Scenario, certs: dict[str, Certificate]) -> Certi
             reason="A is not Schur, so the agreed trajectory is not bounded by the inputs; the refutation by identical "
             "disturbances needs a start in agreement, and this x0 is not (docs/theory.md §5.7)",
         )
-    zero = ("tube.tightened_inputs", "tube.terminal_nonempty", *(("tube.tightened_states",) if s.rel_H is not None else ()))
+    zero = (
+        ids.TUBE_TIGHTENED_INPUTS,
+        ids.TUBE_TERMINAL_NONEMPTY,
+        *((ids.TUBE_TIGHTENED_STATES,) if s.rel_H is not None else ()),
+    )
     if not all(certs[i].status is Status.PASS for i in zero):
         return issue(_ID, Status.INCONCLUSIVE, t0, reason=f"the refutation needs {', '.join(zero)} PASS (c = 0 optimal)")
     for cycle in _candidates(s):

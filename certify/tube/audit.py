@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 from certify.certificate import Certificate, Status, maker
+from certify.trusted.core import ids
 from certify.trusted.core.exact import format_rational
 from certify.trusted.tube.model import TubeModel, fmat, mat_to_rows
 from sets import HPolytope, SetError, VerificationError, maximal_admissible_set
@@ -30,7 +31,7 @@ def certify_terminal_as_published(tm: TubeModel) -> Certificate:
     set X^f (constant U, no tightening), then X^f_N = X^f ⊖ R_N (Lemma 6) — tested against
     condition (ii).  Thesis errata 3 and 4."""
     N = tm.N
-    done = maker("tube.terminal.as_published")
+    done = maker(ids.TUBE_TERMINAL_AS_PUBLISHED)
     cylinder = (
         "in the full state space X^f is a cylinder along the consensus subspace and is not bounded "
         "(thesis error, docs/theory.md §9.3); it is computed here in disagreement coordinates"

@@ -29,6 +29,7 @@ from typing import Any
 from certify.analysis.modal import ModalContraction, modal_contraction
 from certify.certificate import Certificate, Status, issue
 from certify.producers import Producer, Run
+from certify.trusted.core import ids
 from certify.trusted.core.claims import Entry
 from certify.trusted.core.exact import format_rational, sqrt_upper
 from certify.trusted.core.roots import spectral_class
@@ -76,7 +77,7 @@ def certify_tightened(tm: TubeModel, *, say: Callable[[str], None]) -> Certifica
     try:
         bounds = [tm.tightened_bounds(t) for t in range(N + 1)]
     except (ValueError, OverflowError) as exc:  # the float bounds refused or overflowed
-        return issue("tube.tightened_inputs", Status.INCONCLUSIVE, t0, reason=str(exc)[:300])
+        return issue(ids.TUBE_TIGHTENED_INPUTS, Status.INCONCLUSIVE, t0, reason=str(exc)[:300])
     low = min((b, t, r) for t, row in enumerate(bounds) for r, b in enumerate(row))
     ok = low[0] > 0
     witness: dict[str, Any] = {"min_bounds": [_fmt(min(row)) for row in bounds]}
@@ -90,7 +91,7 @@ def certify_tightened(tm: TubeModel, *, say: Callable[[str], None]) -> Certifica
     )
     if not ok and not tm.sigma_exact:
         return issue(
-            "tube.tightened_inputs",
+            ids.TUBE_TIGHTENED_INPUTS,
             Status.INCONCLUSIVE,
             t0,
             method=how,
@@ -101,7 +102,7 @@ def certify_tightened(tm: TubeModel, *, say: Callable[[str], None]) -> Certifica
             ),
         )
     return issue(
-        "tube.tightened_inputs",
+        ids.TUBE_TIGHTENED_INPUTS,
         Status.PASS if ok else Status.FAIL,
         t0,
         margin=float(low[0]),
@@ -182,7 +183,7 @@ def certify_terminal(
         nonempty: Certificate
         if negative is not None and negative.exact is not None and negative.exact < 0:
             nonempty = issue(
-                "tube.terminal_nonempty",
+                ids.TUBE_TERMINAL_NONEMPTY,
                 Status.FAIL,
                 started,
                 method="exact tightened bound: every X_f with (i), (ii) keeps (L⊗K)Φ^j x ∈ U_{N+j}, "
@@ -201,14 +202,14 @@ def certify_terminal(
                 ),
             )
         else:
-            nonempty = issue("tube.terminal_nonempty", Status.INCONCLUSIVE, started, reason=reason)
+            nonempty = issue(ids.TUBE_TERMINAL_NONEMPTY, Status.INCONCLUSIVE, started, reason=reason)
         # the reason once, on the first line; the other two point to it
         see = "no terminal set was proved (why: tube.terminal_constraints)"
         if nonempty.status is Status.INCONCLUSIVE:
-            nonempty = issue("tube.terminal_nonempty", Status.INCONCLUSIVE, started, reason=see)
+            nonempty = issue(ids.TUBE_TERMINAL_NONEMPTY, Status.INCONCLUSIVE, started, reason=see)
         return [
-            issue("tube.terminal_constraints", Status.INCONCLUSIVE, started, reason=reason),
-            issue("tube.terminal_invariance", Status.INCONCLUSIVE, started, reason=see),
+            issue(ids.TUBE_TERMINAL_CONSTRAINTS, Status.INCONCLUSIVE, started, reason=reason),
+            issue(ids.TUBE_TERMINAL_INVARIANCE, Status.INCONCLUSIVE, started, reason=see),
             nonempty,
         ]
     info = {**terminal.info, "notes": notes}
@@ -220,7 +221,7 @@ def certify_terminal(
     later = time.perf_counter()  # the search and the proofs are charged to (i)
     return [
         issue(
-            "tube.terminal_constraints",
+            ids.TUBE_TERMINAL_CONSTRAINTS,
             Status.PASS if terminal.constraints_ok else Status.INCONCLUSIVE,
             started,
             method=f"{kind} terminal set; {how_i}",
@@ -229,7 +230,7 @@ def certify_terminal(
             info=info,
         ),
         issue(
-            "tube.terminal_invariance",
+            ids.TUBE_TERMINAL_INVARIANCE,
             Status.PASS if terminal.invariance_ok else Status.INCONCLUSIVE,
             later,
             margin=None
@@ -241,7 +242,7 @@ def certify_terminal(
             info=info,
         ),
         issue(
-            "tube.terminal_nonempty",
+            ids.TUBE_TERMINAL_NONEMPTY,
             Status.PASS if ok_n else (Status.FAIL if margin is not None else Status.INCONCLUSIVE),
             later,
             margin=float(margin) if margin is not None else None,
@@ -261,13 +262,13 @@ def certify_initial(tm: TubeModel, terminal: Terminal | None, ready: bool, *, sa
     """Problem 2 is feasible at x0: an exactly admissible rational plan."""
     t0 = time.perf_counter()
     if terminal is None or not ready:
-        return _undecided("tube.initial_feasibility", "needs the tightened sets and a proved terminal set")
+        return _undecided(ids.TUBE_INITIAL_FEASIBILITY, "needs the tightened sets and a proved terminal set")
     kind = KINDS[terminal.kind]
     got = find_plan(tm.s, tm.K, tm.tightened_bounds, terminal.data, kind, progress=say, state_tau=tm.state_tau)
     if isinstance(got, Plan):
         flat = [_fmt(v) for step in got.c for ci in step for v in ci]
         return issue(
-            "tube.initial_feasibility",
+            ids.TUBE_INITIAL_FEASIBILITY,
             Status.PASS,
             t0,
             margin=float(got.slack),
@@ -283,7 +284,7 @@ def certify_initial(tm: TubeModel, terminal: Terminal | None, ready: bool, *, sa
         far = _farkas(tm, F, f)
         if far is not None:
             return issue(
-                "tube.initial_feasibility",
+                ids.TUBE_INITIAL_FEASIBILITY,
                 Status.FAIL,
                 t0,
                 method="Farkas certificate y ≥ 0, Aᵀy = 0, bᵀy < 0 for Problem 2 at x0, verified exactly" + kind.enlarged,
@@ -291,7 +292,7 @@ def certify_initial(tm: TubeModel, terminal: Terminal | None, ready: bool, *, sa
                 reason="Problem 2 is infeasible at x0: x0 is too far from consensus for this horizon and these bounds"
                 + _state_rows_named(tm, far, len(F)),
             )
-    return issue("tube.initial_feasibility", Status.INCONCLUSIVE, t0, reason=got)
+    return issue(ids.TUBE_INITIAL_FEASIBILITY, Status.INCONCLUSIVE, t0, reason=got)
 
 
 def _state_rows_named(tm: TubeModel, far: dict[str, Any], terminal_rows: int) -> str:
@@ -357,13 +358,13 @@ def _farkas(tm: TubeModel, F: list[list[Fraction]], f: list[Fraction]) -> dict[s
 def certify_recursive(certs: dict[str, Certificate], states: tuple[str, ...] = ()) -> Certificate:
     """The conjunction of the tightening, (i) and (ii) (shift the plan, append 0), and with a
     state bound its tightening and (iii) (Theorem S)."""
-    needed = ("tube.tightened_inputs", "tube.terminal_constraints", "tube.terminal_invariance", *states)
+    needed = (ids.TUBE_TIGHTENED_INPUTS, ids.TUBE_TERMINAL_CONSTRAINTS, ids.TUBE_TERMINAL_INVARIANCE, *states)
     st = [certs[i].status for i in needed]
     ok = all(v is Status.PASS for v in st)
     failed = any(v is Status.FAIL for v in st)
     bad = [i for i, v in zip(needed, st, strict=True) if v is not Status.PASS]
     return issue(
-        "tube.recursive_feasibility",
+        ids.TUBE_RECURSIVE_FEASIBILITY,
         Status.PASS if ok else (Status.FAIL if failed else Status.INCONCLUSIVE),
         time.perf_counter(),
         exact=ok or failed,
@@ -381,20 +382,20 @@ def certify_disagreement(
 ) -> tuple[Certificate, Fraction | None]:
     """limsup max_{a,b} ‖x_a − x_b‖∞ ≤ β, given c(k) → 0."""
     t0 = time.perf_counter()
-    pre = ("tube.recursive_feasibility", "tube.initial_feasibility")
+    pre = (ids.TUBE_RECURSIVE_FEASIBILITY, ids.TUBE_INITIAL_FEASIBILITY)
     if not all(certs[i].status is Status.PASS for i in pre):
-        return _undecided("tube.disagreement_bound", "needs recursive and initial feasibility (c(k) → 0)"), None
+        return _undecided(ids.TUBE_DISAGREEMENT_BOUND, "needs recursive and initial feasibility (c(k) → 0)"), None
     say("disagreement bound")
     why_c = "c(k) → 0 (the cost Σ‖c‖² decreases by ‖c(0|k)‖² along the shifted plan), "
     if tm.M * tm.n <= TAIL_DIM:
         try:
             k, gamma = tm.contraction()
         except ArithmeticError as exc:
-            return _undecided("tube.disagreement_bound", str(exc)), None
+            return _undecided(ids.TUBE_DISAGREEMENT_BOUND, str(exc)), None
         per = [(tm.infinite_support_bound(e, TAIL_TERMS, k, gamma), a, b, i) for a, b, i, e in tm.disagreement_directions()]
         beta, *worst = max(per)
         return issue(
-            "tube.disagreement_bound",
+            ids.TUBE_DISAGREEMENT_BOUND,
             Status.PASS,
             t0,
             method=why_c + f"so the disagreement tends to R∞ = ⊕ Φ_D^s T W; β = max over pairs of Σ_{{s<{TAIL_TERMS}}} h_W "
@@ -410,11 +411,11 @@ def certify_disagreement(
             info={"beta": float(beta), "worst_pair": [w + 1 for w in worst]},
         ), beta
     if mc is None:
-        return _undecided("tube.disagreement_bound", "no common contraction of the modes was proved"), None
+        return _undecided(ids.TUBE_DISAGREEMENT_BOUND, "no common contraction of the modes was proved"), None
     beta_sq = disagreement_bound_sq(tm.s, mc.P, mc.rho)
     beta = sqrt_upper(beta_sq, bits=32)
     return issue(
-        "tube.disagreement_bound",
+        ids.TUBE_DISAGREEMENT_BOUND,
         Status.PASS,
         t0,
         method=why_c + "and V(Πx⁺) ≤ (ρ√V(Πx) + σ_W)², so limsup √V(Πx) ≤ σ_W/(1 − ρ); then |x_a − x_b|_i ≤ "
@@ -447,7 +448,7 @@ def certify_consensus_mode(s: Scenario) -> Certificate:
         ),
     }.get(kind, "the class of A could not be decided")
     return issue(
-        "tube.consensus_mode",
+        ids.TUBE_CONSENSUS_MODE,
         Status.PASS,
         t0,
         method=f"spectral class of A ({cls['method']})",
@@ -510,7 +511,7 @@ def _terminal_lines(run: Run, tm: TubeModel) -> dict[str, Certificate]:
         error = _state_error(run, tm)  # τ first: the terminal search needs it
         terminal: Terminal | None = None
         negative = None
-        if not run.passed("tube.tightened_inputs"):
+        if not run.passed(ids.TUBE_TIGHTENED_INPUTS):
             notes = ["needs the tightened sets (tube.tightened_inputs is not PASS)"]
         elif error is not None:
             notes = [f"needs the tightened state bounds ({error[:200]})"]
@@ -558,7 +559,7 @@ def _tightened_states(run: Run, e: Entry, tm: TubeModel) -> Certificate:
 def _terminal_states(run: Run, e: Entry, tm: TubeModel) -> Certificate:
     from certify.tube.states import certify_terminal_states
 
-    return certify_terminal_states(tm, _proved_terminal(run, tm), run.passed("tube.tightened_states"))
+    return certify_terminal_states(tm, _proved_terminal(run, tm), run.passed(ids.TUBE_TIGHTENED_STATES))
 
 
 def _initial(run: Run, e: Entry, tm: TubeModel) -> Certificate:
@@ -567,7 +568,7 @@ def _initial(run: Run, e: Entry, tm: TubeModel) -> Certificate:
 
 
 def _recursive(run: Run, e: Entry, tm: TubeModel) -> Certificate:
-    states = tuple(i for i in e.depends_on if i in ("tube.tightened_states", "tube.terminal_states"))
+    states = tuple(i for i in e.depends_on if i in (ids.TUBE_TIGHTENED_STATES, ids.TUBE_TERMINAL_STATES))
     return certify_recursive(run.certificates, states)
 
 
@@ -597,19 +598,19 @@ def _switching(run: Run, e: Entry) -> Certificate:
 
 
 PRODUCERS: dict[str, Producer] = {
-    "tube.tightened_inputs": _with_model(_tightened),
-    "tube.terminal_constraints": _with_model(_terminal),
-    "tube.terminal_invariance": _with_model(_terminal),
-    "tube.terminal_nonempty": _with_model(_terminal),
-    "tube.tightened_states": _with_model(_tightened_states),
-    "tube.terminal_states": _with_model(_terminal_states),
-    "tube.initial_feasibility": _with_model(_initial),
-    "tube.recursive_feasibility": _with_model(_recursive),
-    "tube.disagreement_bound": _with_model(_disagreement),
-    "tube.absolute_states": _with_model(_absolute),
-    "tube.consensus_mode": lambda run, e: certify_consensus_mode(run.scenario),
-    "tube.terminal.as_published": _with_model(_as_published, "needs a certified gain (gain.riccati is not PASS)"),
-    "tube.switching": _switching,
+    ids.TUBE_TIGHTENED_INPUTS: _with_model(_tightened),
+    ids.TUBE_TERMINAL_CONSTRAINTS: _with_model(_terminal),
+    ids.TUBE_TERMINAL_INVARIANCE: _with_model(_terminal),
+    ids.TUBE_TERMINAL_NONEMPTY: _with_model(_terminal),
+    ids.TUBE_TIGHTENED_STATES: _with_model(_tightened_states),
+    ids.TUBE_TERMINAL_STATES: _with_model(_terminal_states),
+    ids.TUBE_INITIAL_FEASIBILITY: _with_model(_initial),
+    ids.TUBE_RECURSIVE_FEASIBILITY: _with_model(_recursive),
+    ids.TUBE_DISAGREEMENT_BOUND: _with_model(_disagreement),
+    ids.TUBE_ABSOLUTE_STATES: _with_model(_absolute),
+    ids.TUBE_CONSENSUS_MODE: lambda run, e: certify_consensus_mode(run.scenario),
+    ids.TUBE_TERMINAL_AS_PUBLISHED: _with_model(_as_published, "needs a certified gain (gain.riccati is not PASS)"),
+    ids.TUBE_SWITCHING: _switching,
 }
 """The tube scheme's producers, by id: its own lines and those its extensions add (a
 relative or absolute state bound, Theorem T′ under switching)."""

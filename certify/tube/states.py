@@ -13,6 +13,7 @@ from fractions import Fraction
 from typing import Any
 
 from certify.certificate import Certificate, Status, issue
+from certify.trusted.core import ids
 from certify.trusted.core.exact import format_rational
 from certify.trusted.core.limits import MAX_EXACT_TIGHTENING_STATES
 from certify.trusted.tube.model import TubeModel
@@ -36,7 +37,7 @@ def certify_tightened_states(tm: TubeModel, error: str | None = None) -> Certifi
     (``error``: why the float bounds of the tightening could not be computed)."""
     t0 = time.perf_counter()
     if error is not None:
-        return issue("tube.tightened_states", Status.INCONCLUSIVE, t0, reason=error[:300])
+        return issue(ids.TUBE_TIGHTENED_STATES, Status.INCONCLUSIVE, t0, reason=error[:300])
     tau = tm.state_tau
     assert tau is not None and tm.s.rel_h is not None
     exact = exact_states(tm.s)
@@ -58,11 +59,13 @@ def certify_tightened_states(tm: TubeModel, error: str | None = None) -> Certifi
     )
     info = {"binding_pair": where["pair"], "row": where["row"], "room": float(room), "pairs": tm.s.pair_count}
     if room > 0:
-        return issue("tube.tightened_states", Status.PASS, t0, margin=float(room), method=method, witness=witness, info=info)
+        return issue(
+            ids.TUBE_TIGHTENED_STATES, Status.PASS, t0, margin=float(room), method=method, witness=witness, info=info
+        )
     step = first_empty_step(tm.s, tau, k)
     if not exact:
         return issue(
-            "tube.tightened_states",
+            ids.TUBE_TIGHTENED_STATES,
             Status.INCONCLUSIVE,
             t0,
             method=method,
@@ -74,7 +77,7 @@ def certify_tightened_states(tm: TubeModel, error: str | None = None) -> Certifi
             ),
         )
     return issue(
-        "tube.tightened_states",
+        ids.TUBE_TIGHTENED_STATES,
         Status.FAIL,
         t0,
         margin=float(room),
@@ -96,12 +99,12 @@ def certify_terminal_states(tm: TubeModel, terminal: Any, tight_ok: bool) -> Cer
     the state rows and each is bounded over X_f like an input row)."""
     t0 = time.perf_counter()
     if not tight_ok:
-        return issue("tube.terminal_states", Status.INCONCLUSIVE, t0, reason="needs tube.tightened_states PASS")
+        return issue(ids.TUBE_TERMINAL_STATES, Status.INCONCLUSIVE, t0, reason="needs tube.tightened_states PASS")
     if terminal is None:
-        return issue("tube.terminal_states", Status.INCONCLUSIVE, t0, reason="no terminal set was proved")
+        return issue(ids.TUBE_TERMINAL_STATES, Status.INCONCLUSIVE, t0, reason="no terminal set was proved")
     if not terminal.states_ok or terminal.states_margin is None:
         return issue(
-            "tube.terminal_states",
+            ids.TUBE_TERMINAL_STATES,
             Status.INCONCLUSIVE,
             t0,
             reason=f"condition (iii) was not proved for the {terminal.kind} terminal set found",
@@ -110,7 +113,7 @@ def certify_terminal_states(tm: TubeModel, terminal: Any, tight_ok: bool) -> Cer
     assert tau is not None
     k, _room = binding(tm.s, tau[tm.N])
     return issue(
-        "tube.terminal_states",
+        ids.TUBE_TERMINAL_STATES,
         Status.PASS,
         t0,
         margin=float(terminal.states_margin),

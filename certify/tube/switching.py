@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from fractions import Fraction
 
 from certify.certificate import Certificate, Status, issue
+from certify.trusted.core import ids
 from certify.trusted.core.exact import format_rational
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.tube.switching import switching_premises
@@ -21,7 +22,7 @@ def certify_switching_tube(s: Scenario, certs: Sequence[Certificate]) -> Certifi
     contraction on an interval containing network.spectrum's, σ_W² ≤ (1 − ρ)²α_s and
     V(Πx(0)) ≤ α_s; INCONCLUSIVE with the reason otherwise (the conditions are sufficient)."""
     t0 = time.perf_counter()
-    ident = "tube.switching"
+    ident = ids.TUBE_SWITCHING
 
     def undecided(why: str, **info: float) -> Certificate:
         return issue(ident, Status.INCONCLUSIVE, t0, reason=why, info=dict(info))
@@ -29,11 +30,11 @@ def certify_switching_tube(s: Scenario, certs: Sequence[Certificate]) -> Certifi
     if s.rel_H is not None or s.abs_H is not None:
         return undecided("Theorem T′ does not carry state bounds to switching for the tube scheme (docs/theory.md §13.6)")
     by = {c.id: c for c in certs}
-    need = ("gain.riccati", "tube.terminal_constraints", "tube.terminal_invariance", "network.spectrum")
+    need = (ids.GAIN_RICCATI, ids.TUBE_TERMINAL_CONSTRAINTS, ids.TUBE_TERMINAL_INVARIANCE, ids.NETWORK_SPECTRUM)
     missing = [i for i in need if i not in by or by[i].status is not Status.PASS]
     if missing:
         return undecided(f"Theorem T′ needs {', '.join(missing)} PASS")
-    w_con, w_inv = by["tube.terminal_constraints"].witness, by["tube.terminal_invariance"].witness
+    w_con, w_inv = by[ids.TUBE_TERMINAL_CONSTRAINTS].witness, by[ids.TUBE_TERMINAL_INVARIANCE].witness
     rules = TERMINALS[w_con["kind"]]
     got = rules.common_ellipsoid(s, rules.read(s, w_con), w_inv)
     if got is None:
@@ -43,10 +44,10 @@ def certify_switching_tube(s: Scenario, certs: Sequence[Certificate]) -> Certifi
             '(choose [mpc] terminal = "ellipsoid")'
         )
     P, alpha, rho, lo, hi = got
-    wn = by["network.spectrum"].witness
+    wn = by[ids.NETWORK_SPECTRUM].witness
     if not (lo <= Fraction(wn["lambda_lo"]) and Fraction(wn["lambda_hi"]) <= hi):
         return undecided("the terminal ellipsoid's contraction is not proved on the family's interval")
-    K = [[Fraction(v) for v in row] for row in by["gain.riccati"].witness["K"]]
+    K = [[Fraction(v) for v in row] for row in by[ids.GAIN_RICCATI].witness["K"]]
     pre = switching_premises(s, tuple(tuple(r) for r in K), P, alpha, rho)
     info = {"alpha_s": float(pre.alpha_s), "V0": float(pre.start), "sigma_W": float(pre.sigma_sq) ** 0.5, "rho": float(rho)}
     if not pre.disturbance_ok:

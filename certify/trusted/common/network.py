@@ -6,6 +6,7 @@ from typing import Any
 
 from certify.trusted.common.members import prove_lower
 from certify.trusted.common.rules import UPPER_METHODS, prove_upper
+from certify.trusted.core import ids
 from certify.trusted.core.limits import MAX_EXACT_SPECTRUM_AGENTS
 from certify.trusted.core.network import (
     MAX_SCHEME_MEMBERS,
@@ -73,7 +74,7 @@ def _member_lower(s: Scenario, w: dict[str, Any]) -> str:
 
 
 def _v_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    ctx.passed("network.connected")
+    ctx.passed(ids.NETWORK_CONNECTED)
     w = c["witness"]
     require(w.get("upper_method") in UPPER_METHODS, f"witness 'upper_method' must be one of {list(UPPER_METHODS)}")
     hi = rational(w, "lambda_hi")
@@ -86,17 +87,17 @@ def _v_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 def _decide_spectrum(s: Scenario, ctx: Context) -> str | None:
-    return "FAIL" if ctx.status("network.connected") == "FAIL" else None
+    return "FAIL" if ctx.status(ids.NETWORK_CONNECTED) == "FAIL" else None
 
 
 def _f_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    require(ctx.status("network.connected") == "FAIL", "FAIL needs network.connected FAIL (a member with λ2 = 0)")
+    require(ctx.status(ids.NETWORK_CONNECTED) == "FAIL", "FAIL needs network.connected FAIL (a member with λ2 = 0)")
     return Verified("a member is disconnected (network.connected FAIL), so no λ_lo > 0 lies below its λ2")
 
 
 def _v_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    wg = ctx.passed("gain.riccati")
-    wn = ctx.passed("network.spectrum")
+    wg = ctx.passed(ids.GAIN_RICCATI)
+    wn = ctx.passed(ids.NETWORK_SPECTRUM)
     require(c["witness"] == {}, "the claim is re-derived from gain.riccati and network.spectrum; the witness is empty")
     lo_g, hi_g = rational(wg, "lambda_lo"), rational(wg, "lambda_hi")
     lo_n, hi_n = rational(wn, "lambda_lo"), rational(wn, "lambda_hi")
@@ -126,7 +127,7 @@ def _member_job(
     except ValueError as exc:
         raise Refused(str(exc)) from None
     name = fam.describe(s.graph, label)
-    wg = ctx.passed("gain.riccati")
+    wg = ctx.passed(ids.GAIN_RICCATI)
     member = scenario_from_dict(member_document(s.canonical, fam, s.graph, label, wg["K"], wg["P"]))
     certs = entry["certificates"]
     require(isinstance(certs, list), "a member's certificates are not a list")
@@ -157,7 +158,7 @@ def _v_scheme(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     assert isinstance(entries, list)
     # the required flags are the catalogue's: the checker compares each with it (a mismatch
     # fails the bundle), and every line before this one has been verified already
-    required = [i for i, c in ctx.certificates.items() if c["required"] and i != "network.scheme"]
+    required = [i for i, c in ctx.certificates.items() if c["required"] and i != ids.NETWORK_SCHEME]
     open_ = [i for i in required if ctx.status(i) != "PASS"]
     require(not open_, f"the scenario's own graph is not certified ({', '.join(open_[:3])})")
     jobs = []
@@ -181,9 +182,9 @@ def _f_scheme(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 NETWORK_RULES: dict[str, Rule] = {
-    "network.connected": Rule(_v_connected, _f_connected, _decide_connected),
-    "network.spectrum": Rule(_v_spectrum, _f_spectrum, _decide_spectrum),
-    "gain.switching": Rule(_v_switching),
-    "network.scheme": Rule(_v_scheme, _f_scheme, _decide_scheme),
+    ids.NETWORK_CONNECTED: Rule(_v_connected, _f_connected, _decide_connected),
+    ids.NETWORK_SPECTRUM: Rule(_v_spectrum, _f_spectrum, _decide_spectrum),
+    ids.GAIN_SWITCHING: Rule(_v_switching),
+    ids.NETWORK_SCHEME: Rule(_v_scheme, _f_scheme, _decide_scheme),
 }
 """The checker's rules for ``[network]`` (every scheme)."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
+from certify.trusted.core import ids
 from certify.trusted.core.exact import Matrix, charpoly, format_rational, is_schur, zeros
 from certify.trusted.core.graph import Graph
 from certify.trusted.core.limits import MAX_EXACT_SPECTRUM_AGENTS
@@ -80,9 +81,9 @@ def _methods(w: dict[str, Any], ctx: Context) -> dict[str, Any]:
     complete proof of the same claim, so the choice is never trusted, only re-run."""
     if ("lower_method" in w) | ("upper_method" in w):  # both looked at: a stored method is never ignored
         return w
-    spec = ctx.certificates.get("graph.spectrum", {}).get("witness")
+    spec = ctx.certificates.get(ids.GRAPH_SPECTRUM, {}).get("witness")
     same = isinstance(spec, dict) and all(spec.get(k) == w.get(k) for k in ("lambda_lo", "lambda_hi"))
-    if same and ctx.status("graph.spectrum") == "PASS":
+    if same and ctx.status(ids.GRAPH_SPECTRUM) == "PASS":
         return spec  # type: ignore[return-value]
     return {}
 
@@ -141,11 +142,11 @@ def _v_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 def _decide_spectrum(s: Scenario, ctx: Context) -> str | None:
-    return "FAIL" if ctx.status("graph.connected") == "FAIL" else None
+    return "FAIL" if ctx.status(ids.GRAPH_CONNECTED) == "FAIL" else None
 
 
 def _f_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    require(ctx.status("graph.connected") == "FAIL", "FAIL needs graph.connected FAIL (λ2 = 0)")
+    require(ctx.status(ids.GRAPH_CONNECTED) == "FAIL", "FAIL needs graph.connected FAIL (λ2 = 0)")
     return Verified("λ2 = 0 (graph.connected FAIL), so no λ_lo > 0 lies below it")
 
 
@@ -180,7 +181,7 @@ def _v_semistable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 def _v_consensusable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     require(s.m == 1, "the criterion is stated for m = 1")
-    lo, hi = enclosure(s, ctx.passed("graph.spectrum"), ctx)
+    lo, hi = enclosure(s, ctx.passed(ids.GRAPH_SPECTRUM), ctx)
     w = c["witness"]
     if w.get("bound") == "inf":
         require(lo == hi, "bound 'inf' needs λ_lo = λ_hi")
@@ -243,11 +244,11 @@ def _f_riccati(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 def _decide_cost(s: Scenario, ctx: Context) -> str:
-    return "PASS" if ctx.status("gain.riccati") == "PASS" else "INCONCLUSIVE"
+    return "PASS" if ctx.status(ids.GAIN_RICCATI) == "PASS" else "INCONCLUSIVE"
 
 
 def _v_cost(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    P = matrix(ctx.passed("gain.riccati").get("P"), "gain.riccati's P", rows=s.n, cols=s.n)
+    P = matrix(ctx.passed(ids.GAIN_RICCATI).get("P"), "gain.riccati's P", rows=s.n, cols=s.n)
     require(rational(c["witness"], "rho") == disagreement_cost(s.x0, P), "ρ ≠ x0ᵀ((I − 11ᵀ/M)⊗P)x0")
     return Verified("ρ = x0ᵀ((I − 11ᵀ/M)⊗P)x0 recomputed exactly")
 
@@ -262,13 +263,13 @@ def _f_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 RULES: dict[str, Rule] = {
-    "graph.undirected": Rule(_v_undirected, _v_undirected, _decide_undirected),
-    "graph.connected": Rule(_v_connected, _f_connected, _decide_connected),
-    "graph.spectrum": Rule(_v_spectrum, _f_spectrum, _decide_spectrum),
-    "system.controllable": Rule(_v_controllable, _f_controllable, _decide_controllable),
-    "system.semistable": Rule(_v_semistable, _v_semistable, _decide_semistable),
-    "system.consensusable": Rule(_v_consensusable),
-    "gain.riccati": Rule(_v_riccati, _f_riccati),
-    "gain.cost_bound": Rule(_v_cost, None, _decide_cost),
-    "gain.as_published": Rule(None, _f_as_published, _decide_as_published),
+    ids.GRAPH_UNDIRECTED: Rule(_v_undirected, _v_undirected, _decide_undirected),
+    ids.GRAPH_CONNECTED: Rule(_v_connected, _f_connected, _decide_connected),
+    ids.GRAPH_SPECTRUM: Rule(_v_spectrum, _f_spectrum, _decide_spectrum),
+    ids.SYSTEM_CONTROLLABLE: Rule(_v_controllable, _f_controllable, _decide_controllable),
+    ids.SYSTEM_SEMISTABLE: Rule(_v_semistable, _v_semistable, _decide_semistable),
+    ids.SYSTEM_CONSENSUSABLE: Rule(_v_consensusable),
+    ids.GAIN_RICCATI: Rule(_v_riccati, _f_riccati),
+    ids.GAIN_COST_BOUND: Rule(_v_cost, None, _decide_cost),
+    ids.GAIN_AS_PUBLISHED: Rule(None, _f_as_published, _decide_as_published),
 }

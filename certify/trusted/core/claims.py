@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from certify.trusted.core import ids
 from certify.trusted.core.scenario import Scenario
 
 __all__ = ["Claim", "Entry", "claim", "statement"]
@@ -39,84 +40,86 @@ class Claim:
 
 
 _CLAIMS: dict[str, Claim] = {
-    "graph.undirected": Claim("Undirected simple graph", "L = Lᵀ, L·1 = 0, L_ij ≤ 0 for i ≠ j"),
-    "graph.connected": Claim("Connected graph", "λ2(L) > 0"),
-    "graph.spectrum": Claim("Laplacian spectrum enclosure", "0 < λ_lo < λ2 and λM ≤ λ_hi"),
-    "system.controllable": Claim("Controllable agent", "rank [B, AB, …, A^{n−1}B] = n"),
-    "system.semistable": Claim("Semi-stable agent", "every eigenvalue of A has |λ| < 1 except a simple λ = 1"),
-    "system.consensusable": Claim("Consensusable by a common gain (m = 1)", "Π|λ_u(A)| < (λM + λ2)/(λM − λ2)"),
-    "gain.riccati": Claim(
+    ids.GRAPH_UNDIRECTED: Claim("Undirected simple graph", "L = Lᵀ, L·1 = 0, L_ij ≤ 0 for i ≠ j"),
+    ids.GRAPH_CONNECTED: Claim("Connected graph", "λ2(L) > 0"),
+    ids.GRAPH_SPECTRUM: Claim("Laplacian spectrum enclosure", "0 < λ_lo < λ2 and λM ≤ λ_hi"),
+    ids.SYSTEM_CONTROLLABLE: Claim("Controllable agent", "rank [B, AB, …, A^{n−1}B] = n"),
+    ids.SYSTEM_SEMISTABLE: Claim("Semi-stable agent", "every eigenvalue of A has |λ| < 1 except a simple λ = 1"),
+    ids.SYSTEM_CONSENSUSABLE: Claim("Consensusable by a common gain (m = 1)", "Π|λ_u(A)| < (λM + λ2)/(λM − λ2)"),
+    ids.GAIN_RICCATI: Claim(
         "Consensus gain (modified Riccati inequality)",
         "P ≻ 0, M(λ_lo) ≺ 0, M(λ_hi) ≺ 0 with [λ2, λM] ⊆ [λ_lo, λ_hi], so every A + λ_iBK is Schur",
     ),
-    "gain.cost_bound": Claim("Disagreement cost bound", "J = Σ_k ‖x(k)‖²_{L⊗Q} + ‖u(k)‖²_{I⊗R} ≤ ρ = x0ᵀ((I − 11ᵀ/M)⊗P)x0"),
-    "dmpc.s2_lyapunov": Claim("Lyapunov weight S2", "S2 ≻ 0 and S2 − AᵀS2A ⪰ 0"),
-    "dmpc.mode_decrease": Claim(
+    ids.GAIN_COST_BOUND: Claim(
+        "Disagreement cost bound", "J = Σ_k ‖x(k)‖²_{L⊗Q} + ‖u(k)‖²_{I⊗R} ≤ ρ = x0ᵀ((I − 11ᵀ/M)⊗P)x0"
+    ),
+    ids.DMPC_S2_LYAPUNOV: Claim("Lyapunov weight S2", "S2 ≻ 0 and S2 − AᵀS2A ⪰ 0"),
+    ids.DMPC_MODE_DECREASE: Claim(
         "Decrease of V = xᵀ(L⊗S2)x",
         (
             "S2 ≻ 0 and (A + λBK)ᵀS2(A + λBK) − S2 ≺ 0 for λ ∈ [λ_lo, λ_hi] ⊇ [λ2, λM]: V strictly decreases on"
             " D under the linear protocol, so Ω = {x : xᵀ(L⊗S2)x ≤ β_s²} is invariant"
         ),
     ),
-    "dmpc.terminal_admissible": Claim(
+    ids.DMPC_TERMINAL_ADMISSIBLE: Claim(
         "Inputs of the linear protocol inside Ω",
         "β_s²·L_ii·(G_rK)S2⁻¹(G_rK)ᵀ ≤ g_r² for every agent i and input row r: u = (L⊗K)x ∈ U for every x ∈ Ω",
     ),
-    "dmpc.inverse_optimality": Claim("Inverse optimality of K", "K = −R⁻¹BᵀS2A for some symmetric R ≻ λM·BᵀS2B"),
-    "dmpc.tightened_inputs": Claim(
+    ids.DMPC_INVERSE_OPTIMALITY: Claim("Inverse optimality of K", "K = −R⁻¹BᵀS2A for some symmetric R ≻ λM·BᵀS2B"),
+    ids.DMPC_TIGHTENED_INPUTS: Claim(
         "Tightened local input sets",
         (
             "g_r − Ω_i(‖G_rK‖₂ + d_i·Σ_{s<t}‖G_rK(A + d_iBK)^{t−1−s}BK‖₂) > 0 for every agent, row r and t ="
             " 0..N−2, Ω_i = Σ_{j∈N_i} Δ_j"
         ),
     ),
-    "dmpc.terminal_set.as_published": Claim(
+    ids.DMPC_TERMINAL_SET_AS_PUBLISHED: Claim(
         "Local terminal set (as published)",
         (
             "the local terminal set X_i^f = {x_i : x_iᵀΣ_j S2(x_i − x̂_j(k+N|k)) ≤ β_s²/M} bounds the linear"
             " input (thesis §3.3)"
         ),
     ),
-    "dmpc.reference": Claim(
+    ids.DMPC_REFERENCE: Claim(
         "The reference starts inside Ω",
         "V(r(0)) = θ²·V(x(0)) ≤ β_s² for r(0) = 1⊗x̄ + θ(x(0) − 1⊗x̄), so the reference r(k+1) = Φr(k) stays in Ω",
     ),
-    "dmpc.convergence": Claim(
+    ids.DMPC_CONVERGENCE: Claim(
         "Convergence to consensus",
         (
             "‖x_i(k) − r_i(k)‖² ≤ J_i for every k and agent, x(k) − r(k) → 0 and r(k) − 1⊗A^k x̄ → 0: the agents"
             " reach consensus on the trajectory A^k x̄ of their initial average"
         ),
     ),
-    "dmpc.state_bounds": Claim(
+    ids.DMPC_STATE_BOUNDS: Claim(
         "Relative state bounds (Theorem Rₛ)",
         "H_r(x_i(k) − x_j(k)) ≤ h_r for every constrained pair and k: the reference's spread in Ω plus the local tubes",
     ),
-    "dmpc.absolute_states": Claim(
+    ids.DMPC_ABSOLUTE_STATES: Claim(
         "Absolute state bounds (Theorem Rₐ)",
         (
             "H_a x_i(k) ≤ h_a for every agent and k ≥ 0: the reference's mean A^k m₀, its deviation in Ω and the"
             " tracking error"
         ),
     ),
-    "network.connected": Claim(
+    ids.NETWORK_CONNECTED: Claim(
         "Every member of the network is connected", "κ(G) > k: no k failed links disconnect the agents"
     ),
-    "network.spectrum": Claim(
+    ids.NETWORK_SPECTRUM: Claim(
         "One spectral enclosure for every member", "0 < λ_lo < λ2 and λM ≤ λ_hi for every member of the family"
     ),
-    "gain.switching": Claim(
+    ids.GAIN_SWITCHING: Claim(
         "A Lyapunov function common to every member (Theorem N)",
         "V = xᵀ((I − 11ᵀ/M)⊗P)x decreases along the linear protocol for every member, under any switching",
     ),
-    "dmpc.switching": Claim(
+    ids.DMPC_SWITCHING: Claim(
         "The corrected scheme under any switching (Theorem R′)",
         (
             "under any switching among the members every Pᶜ_i(k) stays feasible, every input lies in U and the agents"
             " reach consensus on A^k x̄"
         ),
     ),
-    "tube.switching": Claim(
+    ids.TUBE_SWITCHING: Claim(
         "The tube scheme under any switching (Theorem T′)",
         (
             "under any switching among the members, from the start inside the common ellipsoid, Problem 2's optimum is"
@@ -124,38 +127,38 @@ _CLAIMS: dict[str, Claim] = {
             " limsup_k max_{a,b} ‖x_a(k) − x_b(k)‖∞ ≤ β′ = max_i √(2(P⁻¹)_ii)·σ_W/(1 − ρ)"
         ),
     ),
-    "network.scheme": Claim(
+    ids.NETWORK_SCHEME: Claim(
         "The scheme under the network's failures",
         (
             "every member of the family is certified in full with the deployed gain (its own certificates PASS,"
             " re-checked): whichever member occurs, the scheme's claims hold for it, with that member's own numbers"
         ),
     ),
-    "tube.tightened_inputs": Claim("Tightened input sets", "U_t = U ⊖ (L⊗K)R_t has 0 in its interior for t = 0..N"),
-    "tube.absolute_states": Claim(
+    ids.TUBE_TIGHTENED_INPUTS: Claim("Tightened input sets", "U_t = U ⊖ (L⊗K)R_t has 0 in its interior for t = 0..N"),
+    ids.TUBE_ABSOLUTE_STATES: Claim(
         "Absolute state bounds",
         "H_a x_i(k) ≤ h_a for every agent and every k ≥ 0 (the agreed trajectory and the deviations from it)",
     ),
-    "tube.tightened_states": Claim(
+    ids.TUBE_TIGHTENED_STATES: Claim(
         "Tightened relative state sets",
         "X_t = X_rel ⊖ R_t has 0 in its interior for t = 0..N: every constrained pair keeps room (Theorem S)",
     ),
-    "tube.terminal_states": Claim(
+    ids.TUBE_TERMINAL_STATES: Claim(
         "Terminal set inside the state bounds", "X_f ⊆ X_N: condition (iii) of Theorem S for every constrained pair"
     ),
-    "tube.terminal_constraints": Claim("Terminal set respects the tightened inputs", "(L⊗K) X_f ⊆ U_N"),
-    "tube.terminal_invariance": Claim("Robust invariance of the terminal set", "Φ X_f ⊕ Φ^N W ⊆ X_f"),
-    "tube.terminal_nonempty": Claim("Terminal set has 0 in its interior", "0 ∈ int X_f"),
-    "tube.initial_feasibility": Claim("Initial feasibility", "Problem 2 has an admissible c-sequence at x0"),
-    "tube.recursive_feasibility": Claim(
+    ids.TUBE_TERMINAL_CONSTRAINTS: Claim("Terminal set respects the tightened inputs", "(L⊗K) X_f ⊆ U_N"),
+    ids.TUBE_TERMINAL_INVARIANCE: Claim("Robust invariance of the terminal set", "Φ X_f ⊕ Φ^N W ⊆ X_f"),
+    ids.TUBE_TERMINAL_NONEMPTY: Claim("Terminal set has 0 in its interior", "0 ∈ int X_f"),
+    ids.TUBE_INITIAL_FEASIBILITY: Claim("Initial feasibility", "Problem 2 has an admissible c-sequence at x0"),
+    ids.TUBE_RECURSIVE_FEASIBILITY: Claim(
         "Recursive feasibility", "feasible at k ⇒ feasible at k+1 for every disturbance in W"
     ),
-    "tube.disagreement_bound": Claim("Asymptotic disagreement bound", "limsup_k max_{a,b} ‖x_a(k) − x_b(k)‖∞ ≤ β"),
-    "tube.consensus_mode": Claim("Consensus mode", "the agreed trajectory follows x⁺ = A x (Φ(1⊗c) = 1⊗Ac since L1 = 0)"),
-    "gain.as_published": Claim(
+    ids.TUBE_DISAGREEMENT_BOUND: Claim("Asymptotic disagreement bound", "limsup_k max_{a,b} ‖x_a(k) − x_b(k)‖∞ ≤ β"),
+    ids.TUBE_CONSENSUS_MODE: Claim("Consensus mode", "the agreed trajectory follows x⁺ = A x (Φ(1⊗c) = 1⊗Ac since L1 = 0)"),
+    ids.GAIN_AS_PUBLISHED: Claim(
         "Thesis Lemma 5 as printed", "AᵀPA + γ·AᵀPB(R+BᵀPB)⁻¹BᵀPA + λM·Q − P ≺ 0 (the printed sign) has a solution P ≻ 0"
     ),
-    "tube.terminal.as_published": Claim(
+    ids.TUBE_TERMINAL_AS_PUBLISHED: Claim(
         "Thesis terminal set X^f ⊖ R_N (Lemma 6)",
         "Φ X^f_N ⊕ Φ^N W ⊆ X^f_N for X^f_N = X^f ⊖ R_N, X^f the nominal maximal admissible set",
     ),
@@ -165,21 +168,21 @@ statement from it, the bundle must carry exactly this statement (``certify check
 compares), and the report shows it as the claim."""
 
 _VARIANT_CLAIMS: dict[tuple[str, str], Claim] = {
-    ("dmpc.initial_feasibility", "thesis"): Claim(
+    (ids.DMPC_INITIAL_FEASIBILITY, "thesis"): Claim(
         "Initial feasibility (k = 0 and k = 1)",
         (
             "at k = 0 every initialisation problem has the exact optimum recorded (KKT verified), and with the"
             " plans it broadcasts every P_i at k = 1 has an exactly feasible c-sequence"
         ),
     ),
-    ("dmpc.recursive_feasibility", "thesis"): Claim(
+    (ids.DMPC_RECURSIVE_FEASIBILITY, "thesis"): Claim(
         "Recursive feasibility of Algorithm 2", "if every P_i is feasible at k, every P_i is feasible at k + 1"
     ),
-    ("dmpc.initial_feasibility", "corrected"): Claim(
+    (ids.DMPC_INITIAL_FEASIBILITY, "corrected"): Claim(
         "Initial feasibility (the reference is reachable)",
         "for every agent i there are u_i(0..N−1) ∈ U with x_i(N) = r_i(N) exactly",
     ),
-    ("dmpc.recursive_feasibility", "corrected"): Claim(
+    (ids.DMPC_RECURSIVE_FEASIBILITY, "corrected"): Claim(
         "Recursive feasibility of the corrected scheme",
         "if every local problem is feasible at k, every local problem is feasible at k + 1",
     ),
@@ -188,11 +191,11 @@ _VARIANT_CLAIMS: dict[tuple[str, str], Claim] = {
 
 
 _LOCAL_START_STATEMENTS = {
-    "dmpc.reference": (
+    ids.DMPC_REFERENCE: (
         "V(r(0)) = θ²·V(x(0)) ≤ β_s² for r(0) = θ·x(0) (each agent scales its own state), so the reference "
         "r(k+1) = Φr(k) stays in Ω"
     ),
-    "dmpc.convergence": (
+    ids.DMPC_CONVERGENCE: (
         "‖x_i(k) − r_i(k)‖² ≤ J_i for every k and agent, x(k) − r(k) → 0 and r(k) − 1⊗A^k θx̄ → 0: the agents "
         "reach consensus on the trajectory A^k θx̄"
     ),
@@ -206,7 +209,7 @@ def claim(s: Scenario | None, ident: str) -> Claim:
     base = _CLAIMS.get(ident, Claim("", ""))
     if s is None:
         return base
-    if ident == "system.controllable":
+    if ident == ids.SYSTEM_CONTROLLABLE:
         return Claim(base.title, f"rank [B, AB, …, A^{s.n - 1}B] = {s.n}")
     if s.reference_start == "local" and ident in _LOCAL_START_STATEMENTS:
         return Claim(base.title, _LOCAL_START_STATEMENTS[ident])

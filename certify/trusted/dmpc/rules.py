@@ -6,6 +6,7 @@ from fractions import Fraction
 from typing import Any
 
 from certify.trusted.common.rules import enclosure
+from certify.trusted.core import ids
 from certify.trusted.core.exact import (
     Matrix,
     format_rational,
@@ -341,7 +342,7 @@ def _decide_recursive_thesis(s: Scenario, ctx: Context) -> str:
 
 # ----------------------------------------------------------------- the corrected variant (theory.md §6.5)
 
-_THEOREM_R = ("dmpc.mode_decrease", "dmpc.terminal_admissible", "dmpc.reference")
+_THEOREM_R = (ids.DMPC_MODE_DECREASE, ids.DMPC_TERMINAL_ADMISSIBLE, ids.DMPC_REFERENCE)
 
 
 def _reference(s: Scenario, ctx: Context) -> Reference:
@@ -378,12 +379,12 @@ def _state_margin(s: Scenario, ctx: Context) -> tuple[Fraction, int] | None:
 def _decide_state_bounds(s: Scenario, ctx: Context) -> str:
     if start_witness(s, "relative") is not None:
         return "FAIL"
-    ok = ctx.status("dmpc.mode_decrease") == "PASS" and _state_margin(s, ctx) is not None
+    ok = ctx.status(ids.DMPC_MODE_DECREASE) == "PASS" and _state_margin(s, ctx) is not None
     return "PASS" if ok else "INCONCLUSIVE"
 
 
 def _v_state_bounds(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    ctx.passed("dmpc.mode_decrease")  # S2 ≻ 0 and V(r(k)) ≤ V(r(0))
+    ctx.passed(ids.DMPC_MODE_DECREASE)  # S2 ≻ 0 and V(r(k)) ≤ V(r(0))
     _V0, R = spread_premise(s, Fraction(0))
     require(R is not None and c["witness"] == {"resistance_bound": format_rational(R)}, "the resistance bound differs")
     got = _state_margin(s, ctx)
@@ -450,13 +451,13 @@ def _v_recursive(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 def _decide_convergence(s: Scenario, ctx: Context) -> str:
-    deps = ("dmpc.recursive_feasibility", "dmpc.initial_feasibility")
+    deps = (ids.DMPC_RECURSIVE_FEASIBILITY, ids.DMPC_INITIAL_FEASIBILITY)
     return "PASS" if all(ctx.status(p) == "PASS" for p in deps) else "INCONCLUSIVE"
 
 
 def _v_convergence(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    ctx.passed("dmpc.recursive_feasibility")
-    ctx.passed("dmpc.initial_feasibility")
+    ctx.passed(ids.DMPC_RECURSIVE_FEASIBILITY)
+    ctx.passed(ids.DMPC_INITIAL_FEASIBILITY)
     J = rational_list(c["witness"].get("J"), "J", length=s.agents)
     require(ctx.cache.get("J") == J, "J differs from the exact costs of the initial plans")
     return Verified(f"consensus on A^k x̄ with ‖x_i(k) − r_i(k)‖² ≤ J_i ≤ {float(max(J)):.4g}")
@@ -473,7 +474,7 @@ def _j_max(ctx: Context) -> Fraction:
 def _v_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     # Theorem R (R′ under switching): V(r(k)) ≤ V(r(0)) (V_c), ‖x_i − r_i‖² ≤ J_i; the
     # catalogue's premises are checked before any rule
-    ctx.passed("dmpc.initial_feasibility")
+    ctx.passed(ids.DMPC_INITIAL_FEASIBILITY)
     assert s.abs_H is not None
     w = c["witness"]
     lo, _hi = enclosure(s, w, ctx)
@@ -495,8 +496,8 @@ def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     if (c.get("witness") or {}).get("step") == 0 and "agents" in (c.get("witness") or {}):
         require(refuted_at_start(s, c, "absolute"), "the witness is not the start's first violation of the absolute bound")
         return Verified(start_words(c["witness"], "absolute"))
-    ctx.passed("dmpc.recursive_feasibility")  # the tracking error ‖x_i − r_i‖² ≤ J_i holds
-    ctx.passed("dmpc.initial_feasibility")  # J_i: the tracking error the crossing must exceed
+    ctx.passed(ids.DMPC_RECURSIVE_FEASIBILITY)  # the tracking error ‖x_i − r_i‖² ≤ J_i holds
+    ctx.passed(ids.DMPC_INITIAL_FEASIBILITY)  # J_i: the tracking error the crossing must exceed
     assert s.abs_H is not None
     w = c["witness"]
     k = integer(w, "step", minimum=0, maximum=MAX_CROSSING_STEPS)
@@ -508,9 +509,9 @@ def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 def _v_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    wm = ctx.passed("dmpc.mode_decrease")  # S2 ≻ 0 and F(λ) ≺ 0 on the gain's interval
-    wn = ctx.passed("network.spectrum")  # every member's nonzero spectrum inside [λ_lo, λ_hi]
-    ctx.passed("dmpc.initial_feasibility")
+    wm = ctx.passed(ids.DMPC_MODE_DECREASE)  # S2 ≻ 0 and F(λ) ≺ 0 on the gain's interval
+    wn = ctx.passed(ids.NETWORK_SPECTRUM)  # every member's nonzero spectrum inside [λ_lo, λ_hi]
+    ctx.passed(ids.DMPC_INITIAL_FEASIBILITY)
     lo_m, hi_m = rational(wm, "lambda_lo"), rational(wm, "lambda_hi")
     lo_n, hi_n = rational(wn, "lambda_lo"), rational(wn, "lambda_hi")
     require(lo_m <= lo_n and hi_n <= hi_m, "dmpc.mode_decrease's interval does not contain the family's")
@@ -537,37 +538,37 @@ def _f_terminal_set_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -
 
 
 _SHARED: dict[str, Rule] = {
-    "dmpc.s2_lyapunov": Rule(_v_s2, _f_s2, _decide_s2),
-    "dmpc.mode_decrease": Rule(_v_mode_decrease, _f_mode_decrease),
-    "dmpc.terminal_admissible": Rule(_v_admissible, _f_admissible, _decide_admissible),
-    "dmpc.inverse_optimality": Rule(_v_inverse, _f_inverse),
-    "dmpc.terminal_set.as_published": Rule(None, _f_terminal_set_as_published),
+    ids.DMPC_S2_LYAPUNOV: Rule(_v_s2, _f_s2, _decide_s2),
+    ids.DMPC_MODE_DECREASE: Rule(_v_mode_decrease, _f_mode_decrease),
+    ids.DMPC_TERMINAL_ADMISSIBLE: Rule(_v_admissible, _f_admissible, _decide_admissible),
+    ids.DMPC_INVERSE_OPTIMALITY: Rule(_v_inverse, _f_inverse),
+    ids.DMPC_TERMINAL_SET_AS_PUBLISHED: Rule(None, _f_terminal_set_as_published),
 }
 
 THESIS_RULES: dict[str, Rule] = {
     **_SHARED,
-    "dmpc.tightened_inputs": Rule(_v_tightened, _f_tightened),
-    "dmpc.initial_feasibility": Rule(_v_initial, _f_initial),
-    "dmpc.recursive_feasibility": Rule(None, None, _decide_recursive_thesis),
+    ids.DMPC_TIGHTENED_INPUTS: Rule(_v_tightened, _f_tightened),
+    ids.DMPC_INITIAL_FEASIBILITY: Rule(_v_initial, _f_initial),
+    ids.DMPC_RECURSIVE_FEASIBILITY: Rule(None, None, _decide_recursive_thesis),
 }
 """The checker's rules for the thesis' distributed variant (Algorithm 2)."""
 
 CORRECTED_RULES: dict[str, Rule] = {
     **_SHARED,
-    "dmpc.reference": Rule(_v_reference, _v_reference, _decide_reference),
-    "dmpc.initial_feasibility": Rule(_v_initial_corrected, _f_initial_corrected),
-    "dmpc.recursive_feasibility": Rule(_v_recursive, None, _decide_recursive),
-    "dmpc.convergence": Rule(_v_convergence, None, _decide_convergence),
+    ids.DMPC_REFERENCE: Rule(_v_reference, _v_reference, _decide_reference),
+    ids.DMPC_INITIAL_FEASIBILITY: Rule(_v_initial_corrected, _f_initial_corrected),
+    ids.DMPC_RECURSIVE_FEASIBILITY: Rule(_v_recursive, None, _decide_recursive),
+    ids.DMPC_CONVERGENCE: Rule(_v_convergence, None, _decide_convergence),
 }
 """The checker's rules for the corrected variant (Theorem R, theory.md §6.5)."""
 
 CORRECTED_STATE_RULES: dict[str, Rule] = {
-    "dmpc.state_bounds": Rule(_v_state_bounds, _f_state_bounds, _decide_state_bounds),
+    ids.DMPC_STATE_BOUNDS: Rule(_v_state_bounds, _f_state_bounds, _decide_state_bounds),
 }
 """The rule of the relative state bound's line (Theorems Rₛ, R′ₛ; an extension's)."""
 
-CORRECTED_ABSOLUTE_RULES: dict[str, Rule] = {"dmpc.absolute_states": Rule(_v_absolute, _f_absolute)}
+CORRECTED_ABSOLUTE_RULES: dict[str, Rule] = {ids.DMPC_ABSOLUTE_STATES: Rule(_v_absolute, _f_absolute)}
 """The rule of the absolute state bound's line (Theorems Rₐ, R′ₐ; an extension's)."""
 
-CORRECTED_SWITCHING_RULES: dict[str, Rule] = {"dmpc.switching": Rule(_v_switching)}
+CORRECTED_SWITCHING_RULES: dict[str, Rule] = {ids.DMPC_SWITCHING: Rule(_v_switching)}
 """The rule of Theorem R′'s line (the network extension's)."""

@@ -13,6 +13,7 @@ from fractions import Fraction
 from typing import Any
 
 from certify.trusted.common.rules import enclosure, gain_data
+from certify.trusted.core import ids
 from certify.trusted.core.exact import format_rational, sqrt_upper
 from certify.trusted.core.lp import dual_from_json, verify_dual
 from certify.trusted.core.roots import spectral_class
@@ -61,7 +62,7 @@ MAX_NOMINAL_INDEX = 300
 
 def _model(s: Scenario, ctx: Context) -> TubeModel:
     if "tube_model" not in ctx.cache:
-        K, _P = gain_data(s, ctx.passed("gain.riccati"))
+        K, _P = gain_data(s, ctx.passed(ids.GAIN_RICCATI))
         ctx.cache["tube_model"] = TubeModel(s, K)
     tm: TubeModel = ctx.cache["tube_model"]
     return tm
@@ -110,7 +111,7 @@ def _terminal(s: Scenario, ctx: Context) -> tuple[TerminalRules, dict[str, Any]]
     """The terminal set of tube.terminal_constraints' witness, read and checked once:
     its kind's rules (:mod:`certify.trusted.tube.terminals`) and its exact data."""
     if "terminal" not in ctx.cache:
-        w = ctx.certificates["tube.terminal_constraints"]["witness"]
+        w = ctx.certificates[ids.TUBE_TERMINAL_CONSTRAINTS]["witness"]
         rules = terminal_rules(s, w.get("kind"))
         ctx.cache["terminal"] = (rules, rules.read(s, w))
     got: tuple[TerminalRules, dict[str, Any]] = ctx.cache["terminal"]
@@ -168,8 +169,8 @@ PLAN_CHARS = 120
 
 
 def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    ctx.passed("tube.tightened_inputs")
-    ctx.passed("tube.terminal_constraints")
+    ctx.passed(ids.TUBE_TIGHTENED_INPUTS)
+    ctx.passed(ids.TUBE_TERMINAL_CONSTRAINTS)
     tm = _model(s, ctx)
     rules, term = _terminal(s, ctx)
     N, M, m = s.horizon, s.agents, s.m
@@ -183,8 +184,8 @@ def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     require(slack >= 0, "an input bound of Problem 2 fails along the plan")
     require(rules.holds_at(s, term, disagreement_part(xs[N])), "x(N) leaves X_f")
     if s.rel_H is not None:
-        ctx.passed("tube.tightened_states")
-        ctx.passed("tube.terminal_states")
+        ctx.passed(ids.TUBE_TIGHTENED_STATES)
+        ctx.passed(ids.TUBE_TERMINAL_STATES)
         assert tm.state_tau is not None
         require(state_slack(s, xs, tm.state_tau) >= 0, "a tightened relative state bound fails along the plan")
     return Verified("the rational plan, simulated exactly from x0, keeps every input bound and ends in X_f", slack)
@@ -240,7 +241,7 @@ def _f_tightened_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verifie
 
 
 def _v_terminal_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    ctx.passed("tube.tightened_states")
+    ctx.passed(ids.TUBE_TIGHTENED_STATES)
     rules, term = _terminal(s, ctx)
     _same_kind(c["witness"], term)
     return rules.states(s, _model(s, ctx), term, c["witness"])
@@ -255,9 +256,9 @@ def _absolute_pass(s: Scenario) -> tuple[Fraction, int] | None:
 
 
 def _v_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    ctx.passed("tube.recursive_feasibility")
-    ctx.passed("tube.initial_feasibility")
-    ctx.passed("tube.tightened_states")
+    ctx.passed(ids.TUBE_RECURSIVE_FEASIBILITY)
+    ctx.passed(ids.TUBE_INITIAL_FEASIBILITY)
+    ctx.passed(ids.TUBE_TIGHTENED_STATES)
     require(a_is_schur(s), "A is not Schur: the mean's reach is not bounded by the inputs")
     require(c["witness"] == {}, "the claim is re-derived from the scenario alone; the witness is empty")
     got = _absolute_pass(s)
@@ -270,10 +271,10 @@ def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     if (c.get("witness") or {}).get("step") == 0 and "agents" in (c.get("witness") or {}):
         require(refuted_at_start(s, c, "absolute"), "the witness is not the start's first violation of the absolute bound")
         return Verified(start_words(c["witness"], "absolute"))
-    ctx.passed("tube.tightened_inputs")
-    ctx.passed("tube.terminal_nonempty")
+    ctx.passed(ids.TUBE_TIGHTENED_INPUTS)
+    ctx.passed(ids.TUBE_TERMINAL_NONEMPTY)
     if s.rel_H is not None:
-        ctx.passed("tube.tightened_states")
+        ctx.passed(ids.TUBE_TIGHTENED_STATES)
     require(not a_is_schur(s) and agreement_start(s), "the refutation needs A not Schur and a start in agreement")
     w = c["witness"]
     raw = w.get("w")
@@ -289,8 +290,8 @@ def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 # ---------------------------------------------------------------- recursive feasibility, disagreement
 
-_PREMISES = ("tube.tightened_inputs", "tube.terminal_constraints", "tube.terminal_invariance")
-_STATE_PREMISES = ("tube.tightened_states", "tube.terminal_states")
+_PREMISES = (ids.TUBE_TIGHTENED_INPUTS, ids.TUBE_TERMINAL_CONSTRAINTS, ids.TUBE_TERMINAL_INVARIANCE)
+_STATE_PREMISES = (ids.TUBE_TIGHTENED_STATES, ids.TUBE_TERMINAL_STATES)
 
 
 def _decide_recursive(s: Scenario, ctx: Context) -> str:
@@ -309,13 +310,13 @@ def _f_recursive(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 def _decide_disagreement(s: Scenario, ctx: Context) -> str | None:
-    ok = all(ctx.status(i) == "PASS" for i in ("tube.recursive_feasibility", "tube.initial_feasibility"))
+    ok = all(ctx.status(i) == "PASS" for i in (ids.TUBE_RECURSIVE_FEASIBILITY, ids.TUBE_INITIAL_FEASIBILITY))
     return None if ok else "INCONCLUSIVE"
 
 
 def _v_disagreement(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    ctx.passed("tube.recursive_feasibility")
-    ctx.passed("tube.initial_feasibility")
+    ctx.passed(ids.TUBE_RECURSIVE_FEASIBILITY)
+    ctx.passed(ids.TUBE_INITIAL_FEASIBILITY)
     w = c["witness"]
     tm = _model(s, ctx)
     if w.get("method") == "modal":
@@ -401,14 +402,16 @@ def _switching(s: Scenario, ctx: Context) -> tuple[SwitchingPremises | None, str
     the reason they do not apply)."""
     if s.rel_H is not None or s.abs_H is not None:
         return None, "state bounds are not carried to switching for the tube scheme"
-    if any(ctx.status(i) != "PASS" for i in ("tube.terminal_constraints", "tube.terminal_invariance", "network.spectrum")):
+    if any(
+        ctx.status(i) != "PASS" for i in (ids.TUBE_TERMINAL_CONSTRAINTS, ids.TUBE_TERMINAL_INVARIANCE, ids.NETWORK_SPECTRUM)
+    ):
         return None, "needs tube.terminal_constraints, tube.terminal_invariance and network.spectrum PASS"
     rules, term = _terminal(s, ctx)
-    got = rules.common_ellipsoid(s, term, ctx.certificates["tube.terminal_invariance"]["witness"])
+    got = rules.common_ellipsoid(s, term, ctx.certificates[ids.TUBE_TERMINAL_INVARIANCE]["witness"])
     if got is None:
         return None, "Theorem T′ rests on the modal ellipsoid terminal set"
     P, alpha, rho, lo, hi = got
-    wn = ctx.certificates["network.spectrum"]["witness"]
+    wn = ctx.certificates[ids.NETWORK_SPECTRUM]["witness"]
     if not (lo <= rational(wn, "lambda_lo") and rational(wn, "lambda_hi") <= hi):
         return None, "the terminal set's contraction is not proved on the family's interval"
     return switching_premises(s, _model(s, ctx).K, P, alpha, rho), ""
@@ -434,26 +437,26 @@ def _v_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 RULES: dict[str, Rule] = {
-    "tube.tightened_inputs": Rule(_v_tightened, _f_tightened),
-    "tube.terminal_constraints": Rule(_v_terminal_constraints),
-    "tube.terminal_invariance": Rule(_v_terminal_invariance),
-    "tube.terminal_nonempty": Rule(_v_terminal_nonempty, _f_terminal_nonempty),
-    "tube.initial_feasibility": Rule(_v_initial, _f_initial),
-    "tube.recursive_feasibility": Rule(_v_recursive, _f_recursive, _decide_recursive),
-    "tube.disagreement_bound": Rule(_v_disagreement, None, _decide_disagreement),
-    "tube.consensus_mode": Rule(_v_consensus_mode, None, _decide_consensus_mode),
-    "tube.terminal.as_published": Rule(None, _f_terminal_as_published),
+    ids.TUBE_TIGHTENED_INPUTS: Rule(_v_tightened, _f_tightened),
+    ids.TUBE_TERMINAL_CONSTRAINTS: Rule(_v_terminal_constraints),
+    ids.TUBE_TERMINAL_INVARIANCE: Rule(_v_terminal_invariance),
+    ids.TUBE_TERMINAL_NONEMPTY: Rule(_v_terminal_nonempty, _f_terminal_nonempty),
+    ids.TUBE_INITIAL_FEASIBILITY: Rule(_v_initial, _f_initial),
+    ids.TUBE_RECURSIVE_FEASIBILITY: Rule(_v_recursive, _f_recursive, _decide_recursive),
+    ids.TUBE_DISAGREEMENT_BOUND: Rule(_v_disagreement, None, _decide_disagreement),
+    ids.TUBE_CONSENSUS_MODE: Rule(_v_consensus_mode, None, _decide_consensus_mode),
+    ids.TUBE_TERMINAL_AS_PUBLISHED: Rule(None, _f_terminal_as_published),
 }
 """The checker's rules for the tube scheme's own lines (Theorem 2)."""
 
 STATE_RULES: dict[str, Rule] = {
-    "tube.tightened_states": Rule(_v_tightened_states, _f_tightened_states),
-    "tube.terminal_states": Rule(_v_terminal_states),
+    ids.TUBE_TIGHTENED_STATES: Rule(_v_tightened_states, _f_tightened_states),
+    ids.TUBE_TERMINAL_STATES: Rule(_v_terminal_states),
 }
 """The rules of the relative state bound's lines (Theorem S; an extension's)."""
 
-ABSOLUTE_RULES: dict[str, Rule] = {"tube.absolute_states": Rule(_v_absolute, _f_absolute)}
+ABSOLUTE_RULES: dict[str, Rule] = {ids.TUBE_ABSOLUTE_STATES: Rule(_v_absolute, _f_absolute)}
 """The rule of the absolute state bound's line (docs/theory.md §5.7; an extension's)."""
 
-SWITCHING_RULES: dict[str, Rule] = {"tube.switching": Rule(_v_switching, None, _decide_switching)}
+SWITCHING_RULES: dict[str, Rule] = {ids.TUBE_SWITCHING: Rule(_v_switching, None, _decide_switching)}
 """The rule of Theorem T′'s line (the network extension's)."""
