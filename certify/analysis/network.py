@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from fractions import Fraction
 from functools import partial
 from typing import Any
@@ -33,7 +33,7 @@ from certify.trusted.core.network import (
     member_document,
     member_proof_budget,
 )
-from certify.trusted.core.pool import default_workers, map_spawned
+from certify.trusted.core.pool import default_workers, map_spawned, spawned
 from certify.trusted.core.scenario import Scenario
 
 __all__ = ["certify_network_connected", "certify_network_spectrum", "certify_gain_switching", "certify_network_scheme"]
@@ -263,7 +263,7 @@ def certify_network_scheme(
     base_seconds = sum(c.elapsed for c in certs)
     w = default_workers() if len(labels) * base_seconds > PARALLEL_SCHEME_SECONDS else 1
     say(f"network: {len(labels)} other members" + (f" on {w} processes" if w > 1 else ""))
-    for label, (verdict, got) in zip(labels, _members_in_order(run, docs, w), strict=False):
+    for label, (verdict, got) in zip(labels, spawned(run, docs, workers=w), strict=False):
         shown = fam.describe(s.graph, label)
         say(f"network: member {shown}: {verdict}")
         # the evidence only: timings and float information would make the witness differ run to run
@@ -304,33 +304,3 @@ def certify_network_scheme(
 PARALLEL_SCHEME_SECONDS = 5.0
 """Members × the base graph's certificate seconds above which network.scheme certifies
 the members on spawned processes (each worker starts a fresh interpreter: seconds)."""
-
-
-def _members_in_order(
-    run: Callable[[str], tuple[str, list[dict[str, Any]]]], docs: list[str], workers: int
-) -> Iterator[tuple[str, list[dict[str, Any]]]]:
-    """``run`` over the members' documents, yielded in order; on ``workers`` spawned
-    processes when more than one (the consumer may stop early: the rest is cancelled)."""
-    if workers <= 1:
-        for doc in docs:
-            yield run(doc)
-        return
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-    from concurrent.futures.process import BrokenProcessPool
-
-    from certify.trusted.core.pool import _one_thread
-
-    ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_one_thread)
-    done = 0
-    try:
-        futures = [ex.submit(run, doc) for doc in docs]
-        for f in futures:
-            got = f.result()
-            done += 1
-            yield got
-    except BrokenProcessPool:  # a worker could not start: the rest runs here, the same results
-        for doc in docs[done:]:
-            yield run(doc)
-    finally:
-        ex.shutdown(wait=True, cancel_futures=True)

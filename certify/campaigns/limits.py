@@ -25,7 +25,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from certify.campaigns.sweep import _done, _executor, _set, _slug, run_point
+from certify.campaigns.sweep import executor, reusable_row, run_point, set_field, slug
 from certify.design import designed_from_dict
 from certify.trusted.checker import passes_check
 from certify.trusted.core.errors import ScenarioError
@@ -184,13 +184,13 @@ def _apply(base: dict[str, Any], p: Parameter, value: Fraction) -> dict[str, Any
         assert isinstance(old, list)  # made a list by _setup
         new = list(old)
         new[p.entry] = format_rational(value)
-        _set(doc, p.key, new)
+        set_field(doc, p.key, new)
     elif p.integer:
-        _set(doc, p.key, int(value))
+        set_field(doc, p.key, int(value))
     elif isinstance(old, list):
-        _set(doc, p.key, [format_rational(Fraction(str(v)) * value) for v in old])
+        set_field(doc, p.key, [format_rational(Fraction(str(v)) * value) for v in old])
     else:
-        _set(doc, p.key, _text(value, False))
+        set_field(doc, p.key, _text(value, False))
     return doc
 
 
@@ -236,14 +236,14 @@ class _Search:
             doc = _apply(self.base, self.p, v)
             text, shown = _text(v, self.p.integer), _shown(self.base, self.p, v)
             tag = self.p.key.split(".")[-1] + ("" if self.p.entry is None else str(self.p.entry))
-            doc["name"] = f"{self.base['name']}.{tag}-{_slug(text)}"[:100]
+            doc["name"] = f"{self.base['name']}.{tag}-{slug(text)}"[:100]
             try:
                 s = designed_from_dict(doc)
             except ScenarioError as exc:  # a value the reader refuses is a failing probe with the reason
                 self.done[v] = Probe(v, text, "INVALID", "", f"{exc.field}: {exc.message}", shown=shown)
                 continue
             probe = Probe(v, text, bundle=f"{s.name}/certificate.json", shown=shown)
-            row = _done(self.out, s.canonical)
+            row = reusable_row(self.out, s.canonical)
             if row is not None:
                 self._record(probe, row)
                 continue
@@ -362,7 +362,7 @@ def _setup(base_doc: dict[str, Any], vary: str) -> Parameter:
         size = dims.n if _PER_ENTRY[p.key] == "n" else dims.m
         if not isinstance(old, list):
             old = [old] * size
-            _set(base_doc, p.key, old)
+            set_field(base_doc, p.key, old)
         if p.entry is not None and not 0 <= p.entry < len(old):
             raise ScenarioError("--vary", f"{p.key} has entries [0] to [{len(old) - 1}], got [{p.entry}]")
         return p
@@ -408,7 +408,7 @@ def limits(
     lo, hi = _range(base, p, s, value_range, rel_tol)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
-    submit, close = _executor(mode, max(workers, 1), dask_processes) if workers > 1 or mode != "pool" else (_serial, _noop)
+    submit, close = executor(mode, max(workers, 1), dask_processes) if workers > 1 or mode != "pool" else (_serial, _noop)
     try:
         sr = _Search(base, p, folder, submit, say)
         span = f"[{_text(lo, p.integer)}, {_text(hi, p.integer)}]"
@@ -471,7 +471,7 @@ def region(
     rows = []
     for v in grid:
         doc = _apply(base, q, v)
-        doc["name"] = f"{base['name']}.{q.key.split('.')[-1]}-{_slug(_text(v, q.integer))}"[:100]
+        doc["name"] = f"{base['name']}.{q.key.split('.')[-1]}-{slug(_text(v, q.integer))}"[:100]
         say(f"{q.key} = {_text(v, q.integer)}")
         lim = limits(
             doc,

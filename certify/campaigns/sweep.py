@@ -43,8 +43,9 @@ from certify.design import designed_from_dict
 from certify.input.scenario import loads_document, read_scenario, read_text_file, refuse_tool_fields, scenario_from_dict
 from certify.trusted.checker import passes_check
 from certify.trusted.core.errors import ScenarioError
+from certify.trusted.core.pool import spawned
 
-__all__ = ["Grid", "load_grid", "run_point", "sweep", "RESULT_COLUMNS"]
+__all__ = ["Grid", "load_grid", "run_point", "sweep", "reusable_row", "executor", "set_field", "slug", "RESULT_COLUMNS"]
 
 RESULT_COLUMNS = (
     "index",
@@ -81,11 +82,11 @@ class Grid:
     no_report: bool
 
 
-def _slug(v: Any) -> str:
+def slug(v: Any) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", str(v))[:40]
 
 
-def _set(doc: dict[str, Any], path: str, value: Any) -> None:
+def set_field(doc: dict[str, Any], path: str, value: Any) -> None:
     keys = path.split(".")
     node = doc
     for k in keys[:-1]:
@@ -144,10 +145,10 @@ def load_grid(path: str | Path) -> Grid:
         doc = copy.deepcopy(bdoc)
         labels = []
         for (k, _), v in zip(axes, combo, strict=True):
-            _set(doc, k, copy.deepcopy(v))
+            set_field(doc, k, copy.deepcopy(v))
             labels.append(str(v))
         doc["name"] = "__".join(
-            [base_s.name] + [f"{k.split('.')[-1]}-{_slug(v)}" for (k, _), v in zip(axes, combo, strict=True)]
+            [base_s.name] + [f"{k.split('.')[-1]}-{slug(v)}" for (k, _), v in zip(axes, combo, strict=True)]
         )
         where = ", ".join(f"{k} = {v}" for (k, _), v in zip(axes, combo, strict=True))
         try:
@@ -247,7 +248,7 @@ def _row_from_bundle(bundle: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _done(out: Path, point: dict[str, Any]) -> dict[str, Any] | None:
+def reusable_row(out: Path, point: dict[str, Any]) -> dict[str, Any] | None:
     """The row of a point already certified with the same scenario hash, else None.
 
     A bundle found on disk is evidence, not a result: it is re-checked exactly (``certify
@@ -272,22 +273,23 @@ def _done(out: Path, point: dict[str, Any]) -> dict[str, Any] | None:
     return row
 
 
-def _executor(
+def _star(call: tuple[Callable[..., Any], tuple[Any, ...]]) -> Any:
+    """``fn(*args)`` for a spawned worker (module-level, so that it pickles)."""
+    fn, args = call
+    return fn(*args)
+
+
+def executor(
     mode: str, workers: int, dask_processes: bool
 ) -> tuple[Callable[..., Iterable[tuple[int, Any]]], Callable[[], None]]:
     """A ``submit_all(fn, jobs) → iterator of (index, result)`` and a closer."""
-    if mode == "pool":
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+    if mode == "pool":  # one result per job, in the jobs' order, on spawned processes
 
         def submit_all(fn: Callable[..., Any], jobs: list[tuple[int, tuple[Any, ...]]]) -> Iterable[tuple[int, Any]]:
-            futs = {ex.submit(fn, *args): i for i, args in jobs}
-            for f in as_completed(futs):
-                yield futs[f], f.result()
+            calls = [(fn, args) for _, args in jobs]
+            return zip((i for i, _ in jobs), spawned(_star, calls, workers=workers, what="points"), strict=True)
 
-        return submit_all, lambda: ex.shutdown(wait=True)
+        return submit_all, lambda: None
     from dask.distributed import Client, LocalCluster
     from dask.distributed import as_completed as das_completed
 
@@ -329,7 +331,7 @@ def sweep(
     rows: dict[int, dict[str, Any]] = {}
     jobs = []
     for i, pt in enumerate(grid.points):
-        done = _done(grid.out, pt)
+        done = reusable_row(grid.out, pt)
         if done is not None:
             rows[i] = done
         else:
@@ -340,7 +342,7 @@ def sweep(
         f"({mode}, {workers} workers)"
     )
     if jobs:
-        submit_all, close = _executor(mode, workers, dask_processes)
+        submit_all, close = executor(mode, workers, dask_processes)
         try:
             for k, (i, row) in enumerate(submit_all(run_point, jobs), start=1):
                 rows[i] = row

@@ -1,4 +1,4 @@
-"""Per-agent loops on a pool of forked processes, for the certificates and the checker.
+"""Process pools, in one place: per-agent loops on forked processes, and work on spawned ones.
 
 The initial-feasibility certificates solve one small problem per agent and check its
 answer exactly, and ``certify check`` re-checks one witness per agent; agents are
@@ -16,10 +16,10 @@ import builtins
 import multiprocessing as mp
 import os
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
-__all__ = ["map_agents", "map_spawned", "MIN_PARALLEL", "default_workers"]
+__all__ = ["map_agents", "spawned", "map_spawned", "MIN_PARALLEL", "default_workers"]
 
 MIN_PARALLEL = 200
 """Below this many agents the loop runs in this process (starting workers costs more)."""
@@ -111,6 +111,55 @@ def _one_thread() -> None:
         os.environ[key] = "1"
 
 
+def spawned(
+    fn: Callable[[Any], Any],
+    items: Sequence[Any],
+    *,
+    workers: int | None = None,
+    say: Callable[[str], None] | None = None,
+    what: str = "items",
+) -> Iterator[Any]:
+    """``fn(item)`` for every item, yielded in order, on ``workers`` *spawned* processes
+    (fresh interpreters: ``fn`` must be a module-level function and the items picklable).
+
+    The one pool of spawned processes: used where the work calls float linear algebra
+    (eigen and Cholesky solves), which forked children inherit in a state that can hang,
+    or runs a whole scenario (the members of a network, the points of a sweep or of a
+    limit search).  One item, or one worker, runs here.  The consumer may stop early: the
+    items not started are cancelled.  A pool that cannot start (e.g. a ``__main__`` that a
+    fresh interpreter cannot import) or breaks leaves the rest to this process, with the
+    same results.  Progress lines every 5 s."""
+    w = default_workers() if workers is None else workers
+    if w <= 1 or len(items) < 2:
+        for x in items:
+            yield fn(x)
+        return
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    done = 0
+    start = last = time.perf_counter()
+    ex = ProcessPoolExecutor(max_workers=w, mp_context=mp.get_context("spawn"), initializer=_one_thread)
+    try:
+        futures = [ex.submit(fn, x) for x in items]
+        for f in futures:
+            got = f.result()
+            done += 1
+            now = time.perf_counter()
+            if say is not None and now - last >= 5.0:
+                last = now
+                eta = (now - start) / done * (len(items) - done)
+                say(f"{what}: {done}/{len(items)} on {w} processes, about {eta:.0f} s left")
+            yield got
+    except (BrokenProcessPool, OSError):
+        if say is not None:
+            say(f"{what}: the worker processes failed to start; continuing in this process")
+        for x in items[done:]:
+            yield fn(x)
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+
+
 def map_spawned(
     fn: Callable[[Any], Any],
     items: list[Any],
@@ -119,31 +168,5 @@ def map_spawned(
     say: Callable[[str], None] | None = None,
     what: str = "items",
 ) -> list[Any]:
-    """``fn(item)`` for every item, in order, on ``workers`` *spawned* processes (fresh
-    interpreters: ``fn`` must be a module-level function and the items picklable).  Used
-    where the work calls float linear algebra (eigen and Cholesky solves), which forked
-    children inherit in a state that can hang; one item, or one worker, runs here."""
-    w = default_workers() if workers is None else workers
-    if w <= 1 or len(items) < 2:
-        return [fn(x) for x in items]
-    from concurrent.futures import ProcessPoolExecutor
-    from concurrent.futures.process import BrokenProcessPool
-
-    out: list[Any] = []
-    start = last = time.perf_counter()
-    try:
-        with ProcessPoolExecutor(max_workers=w, mp_context=mp.get_context("spawn"), initializer=_one_thread) as ex:
-            for i, got in enumerate(ex.map(fn, items)):
-                out.append(got)
-                now = time.perf_counter()
-                if say is not None and now - last >= 5.0:
-                    last = now
-                    eta = (now - start) / (i + 1) * (len(items) - i - 1)
-                    say(f"{what}: {i + 1}/{len(items)} on {w} processes, about {eta:.0f} s left")
-    except (BrokenProcessPool, OSError):
-        # a worker could not start (e.g. a __main__ that a fresh interpreter cannot import):
-        # the rest runs here, with the same results
-        if say is not None:
-            say(f"{what}: the worker processes failed to start; continuing in this process")
-        out += [fn(x) for x in items[len(out) :]]
-    return out
+    """Every result of :func:`spawned`, as a list."""
+    return list(spawned(fn, items, workers=workers, say=say, what=what))
