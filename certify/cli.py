@@ -156,17 +156,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if crosscheck.ran:
         for name, fam in crosscheck.families.items():
             print(
-                f"  simulation {name:12} steps {fam['steps']:4d}  infeasible {len(fam['infeasible_steps']):3d}  "
-                f"max|u| {fam['max_abs_u']:.4g}  tail disagreement {fam['tail_disagreement']:.3g}"
-                + (f" (bound {fam['disagreement_bound']:.3g})" if fam["disagreement_bound"] is not None else "")
-                + (f"  fallbacks {fam['fallback_agent_steps']}" if "fallback_agent_steps" in fam else "")
-                + (f"  max dev/Δ {fam['max_deviation_ratio']:.3g}" if "max_deviation_ratio" in fam else "")
-                + (f"  max ‖x−r‖² {max(fam['max_tracking_per_step']):.3g}" if "max_tracking_per_step" in fam else "")
-                + (f"  messages/step {fam['messages_per_step']}" if "messages_per_step" in fam else "")
-                + (f"  STOPPED at step {fam['stopped_at']} of {fam['requested_steps']}" if "stopped_at" in fam else "")
-                + (f"  members met {fam['members_met']}" if "members_met" in fam else "")
-                + ("  (information: no certificate claims this run)" if "information" in fam else "")
-                + (f"  (claimed by {fam['claimed_by']})" if "claimed_by" in fam else "")
+                f"  simulation {name:12} steps {fam.steps:4d}  infeasible {len(fam.infeasible_steps):3d}  "
+                f"max|u| {fam.max_abs_u:.4g}  tail disagreement {fam.tail_disagreement:.3g}"
+                + (f" (bound {fam.disagreement_bound:.3g})" if fam.disagreement_bound is not None else "")
+                + "".join(f"  {note}" for note in fam.notes)
+                + (f"  STOPPED at step {fam.stopped_at} of {fam.requested_steps}" if fam.stopped_at is not None else "")
+                + (f"  members met {fam.members_met}" if fam.members_met is not None else "")
+                + ("  (information: no certificate claims this run)" if fam.information is not None else "")
+                + (f"  (claimed by {fam.claimed_by})" if fam.claimed_by is not None else "")
             )
     print(f"\nverdict: {result.verdict.value}   ({time.perf_counter() - start:.2f} s)")
     print(f"bundle:  {path}")

@@ -15,7 +15,7 @@ if TYPE_CHECKING:
     from certify.dmpc.certificates import DmpcResult
     from certify.tube.certificates import TubeResult
 
-__all__ = ["RunResult", "Crosscheck", "Contradiction"]
+__all__ = ["RunResult", "Crosscheck", "Contradiction", "FamilyRun"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,6 +90,87 @@ class Contradiction:
 
 
 @dataclass(frozen=True, slots=True)
+class FamilyRun:
+    """One simulated family (a disturbance family, or a switching schedule): what the
+    command line and the tests read, typed, and the whole summary the bundle stores.
+
+    Attributes
+    ----------
+    steps : int
+        Steps simulated.
+    infeasible_steps : tuple of int
+        Steps at which a problem was infeasible.
+    max_abs_u : float
+        The largest input component seen.
+    disagreement : tuple of float
+        The disagreement per step (the scheme's measure, :attr:`Scheme.disagreement`).
+    tail_disagreement : float or None
+        Its largest value over the last fifth of the run.
+    disagreement_bound : float or None
+        The certified bound the run is held to, when a certificate claims one.
+    claimed_by : str or None
+        The certificate whose claim the run is evidence for, when it is not the scheme's
+        own (a switching theorem); None when the run is information (:attr:`information`).
+    information : str or None
+        Why no certificate claims this run (it is then information only).
+    members_met : int or None
+        Under switching: how many members of the family the run met.
+    stopped_at : int or None
+        The step the user stopped it at (of ``requested_steps``).
+    notes : tuple of str
+        Scheme-specific figures, in words, for the command line.
+    data : mapping
+        The summary as the bundle stores it.
+    """
+
+    steps: int
+    infeasible_steps: tuple[int, ...]
+    max_abs_u: float
+    disagreement: tuple[float, ...]
+    tail_disagreement: float | None
+    disagreement_bound: float | None
+    claimed_by: str | None
+    information: str | None
+    members_met: int | None
+    stopped_at: int | None
+    notes: tuple[str, ...]
+    data: Mapping[str, Any]
+
+    @classmethod
+    def of(cls, summary: Mapping[str, Any]) -> FamilyRun:
+        """The typed record of a simulator's summary (the bundle's form)."""
+        d = summary
+        notes = []
+        if "fallback_agent_steps" in d:
+            notes.append(f"fallbacks {d['fallback_agent_steps']}")
+        if "max_deviation_ratio" in d:
+            notes.append(f"max dev/Δ {d['max_deviation_ratio']:.3g}")
+        if "max_tracking_per_step" in d:
+            notes.append(f"max ‖x−r‖² {max(d['max_tracking_per_step']):.3g}")
+        if "messages_per_step" in d:
+            notes.append(f"messages/step {d['messages_per_step']}")
+        return cls(
+            steps=int(d["steps"]),
+            infeasible_steps=tuple(d.get("infeasible_steps", ())),
+            max_abs_u=float(d["max_abs_u"]),
+            disagreement=tuple(d.get("disagreement", ())),
+            tail_disagreement=d.get("tail_disagreement"),
+            disagreement_bound=d.get("disagreement_bound"),
+            claimed_by=d.get("claimed_by"),
+            information=d.get("information"),
+            members_met=d.get("members_met"),
+            stopped_at=d.get("stopped_at"),
+            notes=tuple(notes),
+            data=dict(d),
+        )
+
+    @property
+    def requested_steps(self) -> int:
+        """The steps asked for (more than :attr:`steps` when stopped)."""
+        return int(self.data.get("requested_steps", self.steps))
+
+
+@dataclass(frozen=True, slots=True)
 class Crosscheck:
     """The simulations of one run.
 
@@ -101,7 +182,7 @@ class Crosscheck:
     protocol : str
         The simulated protocol and its fallback, in words.
     families : mapping
-        Each simulation's summary (trajectory statistics, as stored in the bundle).
+        Each simulation, typed (:class:`FamilyRun`; its ``data`` is the bundle's summary).
     linear_protocol : mapping
         The linear protocol's summary.
     contradictions : tuple of Contradiction
@@ -114,7 +195,7 @@ class Crosscheck:
     ran: bool
     reason: str = ""
     protocol: str = ""
-    families: Mapping[str, dict[str, Any]] = field(default_factory=dict)
+    families: Mapping[str, FamilyRun] = field(default_factory=dict)
     linear_protocol: Mapping[str, Any] = field(default_factory=dict)
     contradictions: tuple[Contradiction, ...] = ()
     not_run: Mapping[str, str] = field(default_factory=dict)
@@ -132,7 +213,7 @@ class Crosscheck:
         out: dict[str, Any] = {
             "ran": True,
             "protocol": self.protocol,
-            "families": dict(self.families),
+            "families": {k: dict(v.data) for k, v in self.families.items()},
             "linear_protocol": dict(self.linear_protocol),
             "contradictions": [c.as_json() for c in self.contradictions],
         }

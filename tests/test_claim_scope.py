@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from certify.bundle import make_bundle
-from certify.crosscheck import _switching_envelope, tube_crosscheck
+from certify.crosscheck import tube_crosscheck
+from certify.crosscheck.tube import _switching_envelope
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario
 from certify.pipeline import run_certificates
@@ -179,7 +180,7 @@ def test_the_switched_runs_are_held_to_theorem_t_primes_bound_at_every_step(swit
     assert set(runs) == {"random switching", "burst switching", "adversarial switching", "spreading switching"}
     assert not cc.contradictions
     for run in runs.values():
-        assert all(dis <= bound(k) * (1 + 1e-6) for k, dis in enumerate(run["disagreement"]))
+        assert all(dis <= bound(k) * (1 + 1e-6) for k, dis in enumerate(run.disagreement))
     from dataclasses import replace
 
     certs = tuple(
@@ -208,9 +209,9 @@ def test_the_spreading_adversary_breaks_the_graphs_beta_but_not_theorem_t_primes
     beta = float(Fraction(next(c for c in r.certificates if c.id == "tube.disagreement_bound").witness["beta"]))
     cc = tube_crosscheck(r)
     run = cc.families["spreading switching"]
-    assert max(run["disagreement"]) > 1.3 * beta  # the old claim would have raised the alarm
+    assert max(run.disagreement) > 1.3 * beta  # the old claim would have raised the alarm
     bound = _switching_envelope(r)
-    assert not cc.contradictions and all(v <= bound(k) * (1 + 1e-6) for k, v in enumerate(run["disagreement"]))
+    assert not cc.contradictions and all(v <= bound(k) * (1 + 1e-6) for k, v in enumerate(run.disagreement))
 
 
 def test_a_network_bundle_written_before_the_scopes_says_how_to_rerun() -> None:
