@@ -18,6 +18,7 @@ from certify.analysis.graph import SpectralEnclosure, analyse_graph, spectral_en
 from certify.analysis.network import certify_network_connected, certify_network_spectrum
 from certify.certificate import Certificate, Status, Timer
 from certify.design import design
+from certify.extensions import features_of
 from certify.input.scenario import Draft
 from certify.kinds import scheme_of
 from certify.producers import PRODUCERS, Run
@@ -122,9 +123,11 @@ def run_certificates(loaded: Scenario | Draft, *, progress: Callable[[str], None
     s = design(loaded, enclosure=gain_enc if analysis.connected else None)
     scheme = scheme_of(s)
     run = Run(s, say, analysis, enc, t.seconds, gain_enc, gain_lam2, scheme.title, family, member_certificates)
-    own = scheme.producers()
+    tables = [scheme.producers()]  # the scheme's own, then its extensions', then the shared ones
+    tables += [f.producers().get(scheme.key, {}) for f in features_of(s) if f.producers is not None]
+    tables.append(PRODUCERS)
     for e in catalogue(s):
-        produce = own.get(e.id) or PRODUCERS[e.id]
+        produce = next(t[e.id] for t in tables if e.id in t)
         run.certificates[e.id] = settle(e, produce(run, e), run.passed)
     return RunResult(
         s,

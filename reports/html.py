@@ -16,6 +16,7 @@ from typing import Any
 from jinja2 import Environment, PackageLoader, select_autoescape
 
 import reports.figures as figures
+from certify.extensions import FEATURES
 from certify.trusted.checker import passes_check
 from certify.trusted.core import ids
 
@@ -341,7 +342,7 @@ def _figures(b: dict[str, Any], by: dict[str, dict[str, Any]]) -> tuple[dict[str
     sims = []
     if cc.get("ran"):
         u_box: list[float] | None = [float(Fraction(v)) for v in s["bounds"]["u_inf"]] if s["bounds"].get("u_inf") else None
-        for key, what in (("min_absolute_slack", "absolute"), ("min_state_slack", "relative")):
+        for key, what in (row for f in FEATURES.values() for row in f.report_rows):
             got = [v for fam in cc.get("families", {}).values() if isinstance(v := fam.get(key), int | float)]
             if got:
                 low = min(float(v) for v in got)

@@ -96,6 +96,7 @@ def _emittable(key: str) -> set[str]:
 def test_the_catalogue_drives_the_producers_and_every_line_has_one() -> None:
     """A producer for every line the catalogue can emit (the scheme's table, then the
     shared one), no producer for a line it cannot, and a checker rule for every line."""
+    from certify.extensions import FEATURES
     from certify.kinds import SCHEMES
     from certify.producers import PRODUCERS
     from certify.trusted.common.network import NETWORK_RULES
@@ -108,7 +109,13 @@ def test_the_catalogue_drives_the_producers_and_every_line_has_one() -> None:
     for key, scheme in SCHEMES.items():
         want = _emittable(key)
         every |= want
-        own = scheme.producers()
+        own = dict(scheme.producers())
+        for f in FEATURES.values():
+            theirs = f.producers().get(key, {}) if f.producers is not None else {}
+            assert not set(theirs) & set(own), f"{key}: {f.key} produces a line the scheme produces too"
+            lines = EXTENSIONS[f.key].lines.get(key)
+            assert set(theirs) <= {e.id for e in (lines.entries if lines else ())}, f"{f.key}: not its lines"
+            own |= theirs
         assert not want - set(own) - set(PRODUCERS), f"{key}: lines without a producer"
         assert set(own) <= want, f"{key}: producers of lines its catalogue never emits: {set(own) - want}"
         assert not set(own) & set(PRODUCERS), f"{key}: a line produced twice"
@@ -116,6 +123,7 @@ def test_the_catalogue_drives_the_producers_and_every_line_has_one() -> None:
         rules |= {i for x in EXTENSIONS.values() for i in x.rules}
         assert want - rules <= {"gain.as_published"}, f"{key}: lines without a checker rule"
     assert set(PRODUCERS) <= every
+    assert list(FEATURES) == list(EXTENSIONS), "each extension has one record on each side, in the same order"
     assert set(ids.ALL) == every, "certify.trusted.core.ids names exactly the ids the catalogue can emit"
     assert len(ids.ALL) == len(set(ids.ALL))
 

@@ -7,8 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from certify.certificate import Certificate, Status
-from certify.results import Contradiction, FamilyRun
+from certify.results import FamilyRun
 from certify.trusted.tube.model import mat_to_rows
 
 LYAPUNOV_TOLERANCE = 1e-9
@@ -43,9 +42,10 @@ def stopped(summ: dict[str, Any], ran: int, steps: int) -> None:
 
 
 def state_use(s: Any, states: list[np.ndarray]) -> dict[str, list[float]]:
-    """Per step, how much of each state bound the simulation uses: max over the constrained
-    pairs and rows of H_r(x_i − x_j)/h_r (``relative_use``) and over the agents and rows of
-    H_a x_i/h_a (``absolute_use``); 1 is the bound itself (``states``: agent × state arrays)."""
+    """Per step, how much of the relative state bound the simulation uses: max over the
+    constrained pairs and rows of H_r(x_i − x_j)/h_r (``relative_use``); 1 is the bound
+    itself (``states``: agent × state arrays).  An extension's own bound is recorded by its
+    run check (:func:`certify.extensions.check_runs`)."""
     out: dict[str, list[float]] = {}
     if s.rel_H is not None:
         H = np.array([[float(v) for v in r] for r in s.rel_H])
@@ -59,24 +59,7 @@ def state_use(s: Any, states: list[np.ndarray]) -> dict[str, list[float]]:
                 pairs = np.array(s.state_pairs)
                 use.append(float(((Y[pairs[:, 0]] - Y[pairs[:, 1]]) / h[None, :]).max()))
         out["relative_use"] = use
-    if s.abs_H is not None:
-        Ha = np.array([[float(v) for v in r] for r in s.abs_H])
-        ha = np.array([float(v) for v in s.abs_h])
-        out["absolute_use"] = [float(((X @ Ha.T) / ha[None, :]).max()) for X in states]
     return out
-
-
-def absolute_check(
-    s: Any, states: list[np.ndarray], summ: dict[str, Any], claim: Certificate | None, out: list[Contradiction], family: str
-) -> None:
-    """Record min over the steps, agents and rows of h_a − H_a x_i (``states``: agent × state
-    arrays), and a contradiction when the absolute bound's ``claim`` is PASS yet broken."""
-    Ha = np.array([[float(v) for v in r] for r in s.abs_H])
-    ha = np.array([float(v) for v in s.abs_h])
-    slack = min(float((ha[None, :] - X @ Ha.T).min()) for X in states)
-    summ["min_absolute_slack"] = slack
-    if claim is not None and claim.status is Status.PASS and slack < -INPUT_TOLERANCE * float(np.abs(ha).max()):
-        out.append(Contradiction(family, None, claim.id, f"an absolute state bound is off by {-slack:.3g}"))
 
 
 def relative_slack(s: Any, states: list[np.ndarray]) -> float:

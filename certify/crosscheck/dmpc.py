@@ -11,7 +11,6 @@ import numpy as np
 from certify.certificate import Status
 from certify.crosscheck.common import (
     INPUT_TOLERANCE,
-    absolute_check,
     dense_laplacian,
     relative_slack,
     runs,
@@ -20,6 +19,7 @@ from certify.crosscheck.common import (
     stopped,
 )
 from certify.crosscheck.network import SCHEDULES, MemberSchedule, linear_crosscheck
+from certify.extensions import check_runs
 from certify.results import Contradiction, Crosscheck, RunResult
 from certify.trusted.core import ids
 from certify.trusted.core.network import MODES
@@ -255,9 +255,7 @@ def _corrected_crosscheck(
             )
     if traj.states:
         summ.update(state_use(s, traj.states))
-    if s.abs_H is not None and traj.states:
-        absolute = next((c for c in result.certificates if c.id == ids.DMPC_ABSOLUTE_STATES), None)
-        absolute_check(s, traj.states, summ, absolute, contradictions, "undisturbed")
+    check_runs(s, traj.states, {c.id: c for c in result.certificates}, summ, contradictions, "undisturbed")
     for k, feas in enumerate(traj.feasible):
         claim = ids.DMPC_INITIAL_FEASIBILITY if k == 0 else ids.DMPC_RECURSIVE_FEASIBILITY
         ok = passed(ids.DMPC_INITIAL_FEASIBILITY) and (k == 0 or passed(ids.DMPC_RECURSIVE_FEASIBILITY))
@@ -394,9 +392,8 @@ def _switched_corrected(
             )
     if traj.states:
         summ.update(state_use(s, traj.states))
-    if s.abs_H is not None and traj.states:  # Theorem R′ₐ
-        absolute = next((c for c in result.certificates if c.id == ids.DMPC_ABSOLUTE_STATES), None)
-        absolute_check(s, traj.states, summ, absolute if passed(ids.DMPC_SWITCHING) else None, contradictions, family)
+    claims = {c.id: c for c in result.certificates} if passed(ids.DMPC_SWITCHING) else {}  # Theorems R′ₛ, R′ₐ
+    check_runs(s, traj.states, claims, summ, contradictions, family)
     if passed(ids.DMPC_SWITCHING):
         bad = next((k for k, feas in enumerate(traj.feasible) if not feas.all()), None)
         if bad is not None:

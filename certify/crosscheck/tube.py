@@ -8,8 +8,9 @@ from typing import Any
 import numpy as np
 
 from certify.certificate import Status
-from certify.crosscheck.common import INPUT_TOLERANCE, absolute_check, runs, state_use, step_control, stopped
+from certify.crosscheck.common import INPUT_TOLERANCE, runs, state_use, step_control, stopped
 from certify.crosscheck.network import SCHEDULES, MemberSchedule
+from certify.extensions import check_runs
 from certify.results import Contradiction, Crosscheck, RunResult
 from certify.trusted.core import ids
 from protocols.tube_mpc import BOUND_TOLERANCE
@@ -115,8 +116,7 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
         if traj.states:
             states = [x.reshape(s.agents, s.n) for x in traj.states]
             summ.update(state_use(s, states))
-            if s.abs_H is not None:
-                absolute_check(s, states, summ, byid.get(ids.TUBE_ABSOLUTE_STATES), contradictions, name)
+            check_runs(s, states, byid, summ, contradictions, name)
         if feasible_claimed:
             for k, st in enumerate(traj.steps):
                 if not st.feasible:

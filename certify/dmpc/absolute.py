@@ -20,7 +20,10 @@ import numpy as np
 
 from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status, issue, start_fail
+from certify.dmpc.certificates import run_reference
+from certify.producers import Producer, Run
 from certify.trusted.core import ids
+from certify.trusted.core.claims import Entry
 from certify.trusted.core.exact import Matrix, format_rational, rationalise
 from certify.trusted.core.orbit import ORBIT_CASES, invariant_form, orbit_sup
 from certify.trusted.core.scenario import Scenario
@@ -204,3 +207,13 @@ def certify_absolute_corrected(
         )
     )
     return issue(ident, Status.INCONCLUSIVE, t0, info=info, reason=why)
+
+
+def _produce(run: Run, e: Entry) -> Certificate:
+    run.say("dmpc: absolute state bounds (the agreed trajectory)")
+    return certify_absolute_corrected(run.scenario, run.gain_enclosure, run_reference(run), run.certificates)
+
+
+PRODUCERS: dict[str, Producer] = {ids.DMPC_ABSOLUTE_STATES: _produce}
+"""The absolute bound's producer for the corrected variant (its extension's,
+:mod:`certify.extensions`)."""

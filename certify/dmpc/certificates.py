@@ -70,6 +70,7 @@ __all__ = [
     "CORRECTED_PRODUCERS",
     "thesis_artefacts",
     "corrected_artefacts",
+    "run_reference",
     "MAX_REFUTATION_DIM",
     "K1_MARGIN",
 ]
@@ -662,7 +663,7 @@ def _s2(run: Run, e: Entry) -> Certificate:
     return certify_s2_lyapunov(run.scenario)
 
 
-def _reference(run: Run) -> Reference:
+def run_reference(run: Run) -> Reference:
     from certify.trusted.dmpc.corrected import reference
 
     def make() -> Reference:
@@ -687,7 +688,7 @@ def _initial_corrected(run: Run) -> tuple[Certificate, Plans]:
     from certify.dmpc.corrected import certify_initial_corrected
 
     def make() -> tuple[Certificate, Plans]:
-        ref = _reference(run)
+        ref = run_reference(run)
         run.say("dmpc: local problems at k = 0 (reach the reference)")
         return certify_initial_corrected(run.scenario, ref, run.say)
 
@@ -708,7 +709,7 @@ def _recursive_corrected(run: Run, e: Entry) -> Certificate:
 def _state_bounds(run: Run, e: Entry) -> Certificate:
     from certify.dmpc.corrected import certify_state_bounds
 
-    return certify_state_bounds(run.scenario, _reference(run), run.passed(ids.DMPC_MODE_DECREASE))
+    return certify_state_bounds(run.scenario, run_reference(run), run.passed(ids.DMPC_MODE_DECREASE))
 
 
 def _convergence(run: Run, e: Entry) -> Certificate:
@@ -716,13 +717,6 @@ def _convergence(run: Run, e: Entry) -> Certificate:
 
     init, plans = _initial_corrected(run)
     return certify_convergence(run.statuses(), init, plans)
-
-
-def _absolute(run: Run, e: Entry) -> Certificate:
-    from certify.dmpc.absolute import certify_absolute_corrected
-
-    run.say("dmpc: absolute state bounds (the agreed trajectory)")
-    return certify_absolute_corrected(run.scenario, run.gain_enclosure, _reference(run), run.certificates)
 
 
 def _switching(run: Run, e: Entry) -> Certificate:
@@ -734,7 +728,7 @@ def _switching(run: Run, e: Entry) -> Certificate:
 def _reference_line(run: Run, e: Entry) -> Certificate:
     from certify.dmpc.corrected import certify_reference
 
-    return certify_reference(run.scenario, _reference(run))
+    return certify_reference(run.scenario, run_reference(run))
 
 
 _SHARED: dict[str, Producer] = {
@@ -760,11 +754,11 @@ CORRECTED_PRODUCERS: dict[str, Producer] = {
     ids.DMPC_RECURSIVE_FEASIBILITY: _recursive_corrected,
     ids.DMPC_STATE_BOUNDS: _state_bounds,
     ids.DMPC_CONVERGENCE: _convergence,
-    ids.DMPC_ABSOLUTE_STATES: _absolute,
     ids.DMPC_SWITCHING: _switching,
 }
 """The corrected variant's producers, by id (Theorem R, docs/theory.md §6.5): its own
-lines and those its extensions add (state bounds, absolute bounds, Theorem R′)."""
+lines and those of the extensions that keep their producers here (the relative state
+bound, Theorem R′; the absolute bound's is in :mod:`certify.dmpc.absolute`)."""
 
 
 def thesis_artefacts(run: Run) -> DmpcResult:

@@ -16,12 +16,13 @@ from collections.abc import Iterable, Mapping
 from dataclasses import replace
 
 from certify.trusted.core import ids
-from certify.trusted.core.claims import Claim, Entry, claim, statement
+from certify.trusted.core.claims import Claim, Entry
+from certify.trusted.core.claims import claim as scheme_claim
 from certify.trusted.core.scenario import Scenario
-from certify.trusted.extensions import applied, insert_lines, scope_words
+from certify.trusted.extensions import applied, extension_claim, insert_lines, scope_words
 from certify.trusted.kinds import scheme_of
 
-__all__ = ["Claim", "Entry", "catalogue", "claim", "statement", "verdict_from"]
+__all__ = ["Claim", "Entry", "catalogue", "claim", "verdict_from"]
 
 
 _GRAPH = (
@@ -66,6 +67,13 @@ def catalogue(s: Scenario) -> tuple[Entry, ...]:
         if ext.arrange is not None:
             out = ext.arrange(s, k, out)
     return tuple(replace(e, statement=(c := claim(s, e.id)).statement + scope_words(e.scope), title=c.title) for e in out)
+
+
+def claim(s: Scenario | None, ident: str) -> Claim:
+    """The title and claim of certificate ``ident`` for scenario ``s`` (``None``: what any
+    scenario claims): an extension's line's from its record, a scheme's own from the one
+    table (:mod:`certify.trusted.core.claims`)."""
+    return extension_claim(ident) or scheme_claim(s, ident)
 
 
 def verdict_from(entries: Iterable[Entry], statuses: Mapping[str, str]) -> str:

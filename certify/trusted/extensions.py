@@ -25,15 +25,17 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 
 from certify.trusted.core import ids
-from certify.trusted.core.claims import Entry
+from certify.trusted.core.claims import Claim, Entry
 from certify.trusted.core.network import MODES
 from certify.trusted.core.rules import Rule
 from certify.trusted.core.scenario import Scenario
-from certify.trusted.dmpc.rules import CORRECTED_ABSOLUTE_RULES, CORRECTED_STATE_RULES, CORRECTED_SWITCHING_RULES
+from certify.trusted.dmpc.absolute import CORRECTED_ABSOLUTE_RULES
+from certify.trusted.dmpc.rules import CORRECTED_STATE_RULES, CORRECTED_SWITCHING_RULES
 from certify.trusted.kinds import SchemeRules
-from certify.trusted.tube.rules import ABSOLUTE_RULES, STATE_RULES, SWITCHING_RULES
+from certify.trusted.tube.absolute import ABSOLUTE_RULES
+from certify.trusted.tube.rules import STATE_RULES, SWITCHING_RULES
 
-__all__ = ["Lines", "Extension", "EXTENSIONS", "applied", "insert_lines"]
+__all__ = ["Lines", "Extension", "EXTENSIONS", "applied", "insert_lines", "extension_claim", "scope_words"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,6 +93,9 @@ class Extension:
         listed gets none (the reader refuses the feature there, saying why).
     rules : mapping
         The checker's rule for each id it contributes.
+    claims : mapping
+        The title and claim of each id it contributes (the bundle must carry exactly
+        these; :mod:`certify.trusted.core.claims` holds the schemes' own).
     arrange : callable, optional
         ``arrange(s, scheme, catalogue)``: the whole catalogue rearranged, for a
         feature that places lines outside the scheme's own or changes their scope.
@@ -102,6 +107,7 @@ class Extension:
     applies: Callable[[Scenario], bool]
     lines: Mapping[str, Lines]
     rules: Mapping[str, Rule]
+    claims: Mapping[str, Claim]
     arrange: Arrange | None = None
 
 
@@ -271,6 +277,19 @@ _RELATIVE = Extension(
         ),
     },
     rules={**STATE_RULES, **CORRECTED_STATE_RULES},
+    claims={
+        ids.TUBE_TIGHTENED_STATES: Claim(
+            "Tightened relative state sets",
+            "X_t = X_rel ⊖ R_t has 0 in its interior for t = 0..N: every constrained pair keeps room (Theorem S)",
+        ),
+        ids.TUBE_TERMINAL_STATES: Claim(
+            "Terminal set inside the state bounds", "X_f ⊆ X_N: condition (iii) of Theorem S for every constrained pair"
+        ),
+        ids.DMPC_STATE_BOUNDS: Claim(
+            "Relative state bounds (Theorem Rₛ)",
+            "H_r(x_i(k) − x_j(k)) ≤ h_r for every constrained pair and k: the reference's spread in Ω plus the local tubes",
+        ),
+    },
 )
 
 _ABSOLUTE = Extension(
@@ -288,6 +307,19 @@ _ABSOLUTE = Extension(
         ),
     },
     rules={**ABSOLUTE_RULES, **CORRECTED_ABSOLUTE_RULES},
+    claims={
+        ids.TUBE_ABSOLUTE_STATES: Claim(
+            "Absolute state bounds",
+            "H_a x_i(k) ≤ h_a for every agent and every k ≥ 0 (the agreed trajectory and the deviations from it)",
+        ),
+        ids.DMPC_ABSOLUTE_STATES: Claim(
+            "Absolute state bounds (Theorem Rₐ)",
+            (
+                "H_a x_i(k) ≤ h_a for every agent and k ≥ 0: the reference's mean A^k m₀, its deviation in Ω and the"
+                " tracking error"
+            ),
+        ),
+    },
 )
 
 _NETWORK = Extension(
@@ -297,11 +329,50 @@ _NETWORK = Extension(
     applies=lambda s: s.network is not None,
     lines={},
     rules={**SWITCHING_RULES, **CORRECTED_SWITCHING_RULES},
+    claims={
+        ids.NETWORK_CONNECTED: Claim(
+            "Every member of the network is connected", "κ(G) > k: no k failed links disconnect the agents"
+        ),
+        ids.NETWORK_SPECTRUM: Claim(
+            "One spectral enclosure for every member", "0 < λ_lo < λ2 and λM ≤ λ_hi for every member of the family"
+        ),
+        ids.GAIN_SWITCHING: Claim(
+            "A Lyapunov function common to every member (Theorem N)",
+            "V = xᵀ((I − 11ᵀ/M)⊗P)x decreases along the linear protocol for every member, under any switching",
+        ),
+        ids.DMPC_SWITCHING: Claim(
+            "The corrected scheme under any switching (Theorem R′)",
+            (
+                "under any switching among the members every Pᶜ_i(k) stays feasible, every input lies in U and the agents"
+                " reach consensus on A^k x̄"
+            ),
+        ),
+        ids.TUBE_SWITCHING: Claim(
+            "The tube scheme under any switching (Theorem T′)",
+            (
+                "under any switching among the members, from the start inside the common ellipsoid, Problem 2's optimum is"
+                " c = 0 at every step, every input lies in U, the disagreement stays in the ellipsoid and"
+                " limsup_k max_{a,b} ‖x_a(k) − x_b(k)‖∞ ≤ β′ = max_i √(2(P⁻¹)_ii)·σ_W/(1 − ρ)"
+            ),
+        ),
+        ids.NETWORK_SCHEME: Claim(
+            "The scheme under the network's failures",
+            (
+                "every member of the family is certified in full with the deployed gain (its own certificates PASS,"
+                " re-checked): whichever member occurs, the scheme's claims hold for it, with that member's own numbers"
+            ),
+        ),
+    },
     arrange=_arrange_network,
 )
 
 EXTENSIONS: dict[str, Extension] = {e.key: e for e in (_RELATIVE, _ABSOLUTE, _NETWORK)}
 """Every extension, by key, in the order the catalogue applies them."""
+
+
+def extension_claim(ident: str) -> Claim | None:
+    """The claim of a line an extension contributes (None for a scheme's own line)."""
+    return next((x.claims[ident] for x in EXTENSIONS.values() if ident in x.claims), None)
 
 
 def applied(s: Scenario) -> tuple[Extension, ...]:

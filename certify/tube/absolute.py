@@ -15,7 +15,9 @@ from fractions import Fraction
 import numpy as np
 
 from certify.certificate import Certificate, Status, issue, start_fail
+from certify.producers import Producer, Run
 from certify.trusted.core import ids
+from certify.trusted.core.claims import Entry
 from certify.trusted.core.exact import format_rational
 from certify.trusted.core.polytope import is_box, vertices
 from certify.trusted.core.scenario import Scenario
@@ -27,6 +29,8 @@ from certify.trusted.tube.absolute import (
     agreement_start,
     drift_crossing,
 )
+from certify.trusted.tube.model import TubeModel
+from certify.tube.certificates import with_model
 
 __all__ = ["certify_absolute_states"]
 
@@ -200,3 +204,12 @@ def certify_absolute_states(s: Scenario, certs: dict[str, Certificate]) -> Certi
         t0,
         reason=f"A is not Schur, but no disturbance cycle tried left the bound within {MAX_DRIFT_STEPS} steps",
     )
+
+
+def _produce(run: Run, e: Entry, tm: TubeModel) -> Certificate:
+    run.say("absolute state bounds")
+    return certify_absolute_states(run.scenario, run.certificates)
+
+
+PRODUCERS: dict[str, Producer] = {ids.TUBE_ABSOLUTE_STATES: with_model(_produce)}
+"""The absolute bound's producer for the tube scheme (its extension's, :mod:`certify.extensions`)."""

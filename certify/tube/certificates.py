@@ -40,7 +40,7 @@ from certify.tube.initial import Plan, find_plan
 from certify.tube.polytope import NegativeBound
 from certify.tube.terminals import KINDS, POLYTOPE_DIM, Terminal, kinds_to_try
 
-__all__ = ["TubeResult", "Terminal", "PRODUCERS", "artefacts", "POLYTOPE_DIM", "TAIL_DIM"]
+__all__ = ["TubeResult", "Terminal", "PRODUCERS", "artefacts", "with_model", "POLYTOPE_DIM", "TAIL_DIM"]
 
 TAIL_DIM = 16
 """Up to this M·n the disagreement bound uses the exact geometric tail; above, the modal
@@ -532,7 +532,7 @@ def _proved_terminal(run: Run, tm: TubeModel) -> Terminal | None:
 Tubed = Callable[[Run, Entry, TubeModel], Certificate]
 
 
-def _with_model(produce: Tubed, reason: str = _NO_GAIN) -> Producer:
+def with_model(produce: Tubed, reason: str = _NO_GAIN) -> Producer:
     """A producer that needs the tube model: INCONCLUSIVE without a certified gain."""
 
     def run_it(run: Run, e: Entry) -> Certificate:
@@ -578,13 +578,6 @@ def _disagreement(run: Run, e: Entry, tm: TubeModel) -> Certificate:
     return cert
 
 
-def _absolute(run: Run, e: Entry, tm: TubeModel) -> Certificate:
-    from certify.tube.absolute import certify_absolute_states
-
-    run.say("absolute state bounds")
-    return certify_absolute_states(run.scenario, run.certificates)
-
-
 def _as_published(run: Run, e: Entry, tm: TubeModel) -> Certificate:
     from certify.tube.audit import certify_terminal_as_published
 
@@ -598,22 +591,23 @@ def _switching(run: Run, e: Entry) -> Certificate:
 
 
 PRODUCERS: dict[str, Producer] = {
-    ids.TUBE_TIGHTENED_INPUTS: _with_model(_tightened),
-    ids.TUBE_TERMINAL_CONSTRAINTS: _with_model(_terminal),
-    ids.TUBE_TERMINAL_INVARIANCE: _with_model(_terminal),
-    ids.TUBE_TERMINAL_NONEMPTY: _with_model(_terminal),
-    ids.TUBE_TIGHTENED_STATES: _with_model(_tightened_states),
-    ids.TUBE_TERMINAL_STATES: _with_model(_terminal_states),
-    ids.TUBE_INITIAL_FEASIBILITY: _with_model(_initial),
-    ids.TUBE_RECURSIVE_FEASIBILITY: _with_model(_recursive),
-    ids.TUBE_DISAGREEMENT_BOUND: _with_model(_disagreement),
-    ids.TUBE_ABSOLUTE_STATES: _with_model(_absolute),
+    ids.TUBE_TIGHTENED_INPUTS: with_model(_tightened),
+    ids.TUBE_TERMINAL_CONSTRAINTS: with_model(_terminal),
+    ids.TUBE_TERMINAL_INVARIANCE: with_model(_terminal),
+    ids.TUBE_TERMINAL_NONEMPTY: with_model(_terminal),
+    ids.TUBE_TIGHTENED_STATES: with_model(_tightened_states),
+    ids.TUBE_TERMINAL_STATES: with_model(_terminal_states),
+    ids.TUBE_INITIAL_FEASIBILITY: with_model(_initial),
+    ids.TUBE_RECURSIVE_FEASIBILITY: with_model(_recursive),
+    ids.TUBE_DISAGREEMENT_BOUND: with_model(_disagreement),
     ids.TUBE_CONSENSUS_MODE: lambda run, e: certify_consensus_mode(run.scenario),
-    ids.TUBE_TERMINAL_AS_PUBLISHED: _with_model(_as_published, "needs a certified gain (gain.riccati is not PASS)"),
+    ids.TUBE_TERMINAL_AS_PUBLISHED: with_model(_as_published, "needs a certified gain (gain.riccati is not PASS)"),
     ids.TUBE_SWITCHING: _switching,
 }
-"""The tube scheme's producers, by id: its own lines and those its extensions add (a
-relative or absolute state bound, Theorem T′ under switching)."""
+"""The tube scheme's producers, by id: its own lines and those of the extensions that keep
+their producers here (the relative state bound, Theorem T′ under switching; an extension
+with a producer table of its own, as the absolute bound, registers it in
+:mod:`certify.extensions`)."""
 
 
 def artefacts(run: Run) -> TubeResult:

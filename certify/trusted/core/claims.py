@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from certify.trusted.core import ids
 from certify.trusted.core.scenario import Scenario
 
-__all__ = ["Claim", "Entry", "claim", "statement"]
+__all__ = ["Claim", "Entry", "claim"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,61 +91,7 @@ _CLAIMS: dict[str, Claim] = {
             " reach consensus on the trajectory A^k x̄ of their initial average"
         ),
     ),
-    ids.DMPC_STATE_BOUNDS: Claim(
-        "Relative state bounds (Theorem Rₛ)",
-        "H_r(x_i(k) − x_j(k)) ≤ h_r for every constrained pair and k: the reference's spread in Ω plus the local tubes",
-    ),
-    ids.DMPC_ABSOLUTE_STATES: Claim(
-        "Absolute state bounds (Theorem Rₐ)",
-        (
-            "H_a x_i(k) ≤ h_a for every agent and k ≥ 0: the reference's mean A^k m₀, its deviation in Ω and the"
-            " tracking error"
-        ),
-    ),
-    ids.NETWORK_CONNECTED: Claim(
-        "Every member of the network is connected", "κ(G) > k: no k failed links disconnect the agents"
-    ),
-    ids.NETWORK_SPECTRUM: Claim(
-        "One spectral enclosure for every member", "0 < λ_lo < λ2 and λM ≤ λ_hi for every member of the family"
-    ),
-    ids.GAIN_SWITCHING: Claim(
-        "A Lyapunov function common to every member (Theorem N)",
-        "V = xᵀ((I − 11ᵀ/M)⊗P)x decreases along the linear protocol for every member, under any switching",
-    ),
-    ids.DMPC_SWITCHING: Claim(
-        "The corrected scheme under any switching (Theorem R′)",
-        (
-            "under any switching among the members every Pᶜ_i(k) stays feasible, every input lies in U and the agents"
-            " reach consensus on A^k x̄"
-        ),
-    ),
-    ids.TUBE_SWITCHING: Claim(
-        "The tube scheme under any switching (Theorem T′)",
-        (
-            "under any switching among the members, from the start inside the common ellipsoid, Problem 2's optimum is"
-            " c = 0 at every step, every input lies in U, the disagreement stays in the ellipsoid and"
-            " limsup_k max_{a,b} ‖x_a(k) − x_b(k)‖∞ ≤ β′ = max_i √(2(P⁻¹)_ii)·σ_W/(1 − ρ)"
-        ),
-    ),
-    ids.NETWORK_SCHEME: Claim(
-        "The scheme under the network's failures",
-        (
-            "every member of the family is certified in full with the deployed gain (its own certificates PASS,"
-            " re-checked): whichever member occurs, the scheme's claims hold for it, with that member's own numbers"
-        ),
-    ),
     ids.TUBE_TIGHTENED_INPUTS: Claim("Tightened input sets", "U_t = U ⊖ (L⊗K)R_t has 0 in its interior for t = 0..N"),
-    ids.TUBE_ABSOLUTE_STATES: Claim(
-        "Absolute state bounds",
-        "H_a x_i(k) ≤ h_a for every agent and every k ≥ 0 (the agreed trajectory and the deviations from it)",
-    ),
-    ids.TUBE_TIGHTENED_STATES: Claim(
-        "Tightened relative state sets",
-        "X_t = X_rel ⊖ R_t has 0 in its interior for t = 0..N: every constrained pair keeps room (Theorem S)",
-    ),
-    ids.TUBE_TERMINAL_STATES: Claim(
-        "Terminal set inside the state bounds", "X_f ⊆ X_N: condition (iii) of Theorem S for every constrained pair"
-    ),
     ids.TUBE_TERMINAL_CONSTRAINTS: Claim("Terminal set respects the tightened inputs", "(L⊗K) X_f ⊆ U_N"),
     ids.TUBE_TERMINAL_INVARIANCE: Claim("Robust invariance of the terminal set", "Φ X_f ⊕ Φ^N W ⊆ X_f"),
     ids.TUBE_TERMINAL_NONEMPTY: Claim("Terminal set has 0 in its interior", "0 ∈ int X_f"),
@@ -214,8 +160,3 @@ def claim(s: Scenario | None, ident: str) -> Claim:
     if s.reference_start == "local" and ident in _LOCAL_START_STATEMENTS:
         return Claim(base.title, _LOCAL_START_STATEMENTS[ident])
     return _VARIANT_CLAIMS.get((ident, s.variant or ""), base)
-
-
-def statement(s: Scenario, ident: str) -> str:
-    """The claim of certificate ``ident`` for scenario ``s``."""
-    return claim(s, ident).statement

@@ -10,12 +10,27 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from fractions import Fraction
+from typing import Any
 
+from certify.trusted.common.rules import enclosure
+from certify.trusted.core import ids
 from certify.trusted.core.exact import solve, sqrt_upper
-from certify.trusted.core.orbit import orbit_point
+from certify.trusted.core.orbit import ORBIT_CASES, orbit_point, orbit_sup
+from certify.trusted.core.rules import Context, Rule, Verified, integer, matrix, require
 from certify.trusted.core.scenario import Scenario
+from certify.trusted.core.start import refuted_at_start, start_words
+from certify.trusted.dmpc.corrected import cached_reference, verified_j_max
+from certify.trusted.dmpc.switching import deviation_premise
 
-__all__ = ["MAX_CROSSING_STEPS", "mean_start", "tracking_bound", "absolute_rows", "absolute_margin", "refutes"]
+__all__ = [
+    "MAX_CROSSING_STEPS",
+    "mean_start",
+    "tracking_bound",
+    "absolute_rows",
+    "absolute_margin",
+    "refutes",
+    "CORRECTED_ABSOLUTE_RULES",
+]
 
 MAX_CROSSING_STEPS = 5000
 """Latest step at which a refutation is looked for and checked."""
@@ -80,3 +95,48 @@ def refutes(s: Scenario, k: int, r: int, J_max: Fraction) -> bool:
     if v * v > sum((c * c for c in a), Fraction(0)) * J_max:
         return True
     return s.rho is not None and v > _abs_dot(a, s.rho)
+
+
+# ---------------------------------------------------------------- the checker's rule
+
+
+def _v_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    # Theorem R (R′ under switching): V(r(k)) ≤ V(r(0)) (V_c), ‖x_i − r_i‖² ≤ J_i; the
+    # catalogue's premises are checked before any rule
+    ctx.passed(ids.DMPC_INITIAL_FEASIBILITY)
+    assert s.abs_H is not None
+    w = c["witness"]
+    lo, _hi = enclosure(s, w, ctx)
+    case = w.get("orbit")
+    require(case in ORBIT_CASES, f"witness 'orbit' must be one of {list(ORBIT_CASES)}")
+    P = matrix(w.get("P"), "witness P", rows=s.n, cols=s.n) if case == "quadratic" else None
+    m0 = mean_start(s)
+    sups = [orbit_sup(s.A, m0, a, case, P) for a in s.abs_H]
+    require(all(v is not None for v in sups), f"the {case} bound of the agreed trajectory does not apply")
+    V0, lam = deviation_premise(s, cached_reference(s, ctx).V0, lo)
+    rows = absolute_rows(s, [v for v in sups if v is not None], V0, lam, verified_j_max(ctx))
+    got = absolute_margin(rows)
+    require(got is not None, "a row's mean, deviation and tracking bounds exceed its limit")
+    assert got is not None
+    return Verified(f"Theorem Rₐ ({case} orbit): s_a ≥ 0 and s_a² ≥ V(r(0))(1 − 1/M)·aS2⁻¹aᵀ/λ_lo, exactly", got[0])
+
+
+def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    if (c.get("witness") or {}).get("step") == 0 and "agents" in (c.get("witness") or {}):
+        require(refuted_at_start(s, c, "absolute"), "the witness is not the start's first violation of the absolute bound")
+        return Verified(start_words(c["witness"], "absolute"))
+    ctx.passed(ids.DMPC_RECURSIVE_FEASIBILITY)  # the tracking error ‖x_i − r_i‖² ≤ J_i holds
+    ctx.passed(ids.DMPC_INITIAL_FEASIBILITY)  # J_i: the tracking error the crossing must exceed
+    assert s.abs_H is not None
+    w = c["witness"]
+    k = integer(w, "step", minimum=0, maximum=MAX_CROSSING_STEPS)
+    r = integer(w, "row", minimum=1, maximum=len(s.abs_H)) - 1
+    require(
+        refutes(s, k, r, verified_j_max(ctx)),
+        "the agreed trajectory does not leave the bound there by more than the tracking error",
+    )
+    return Verified(f"a·A^k m₀ − h_a exceeds the tracking error at step {k}, row {r + 1}: some agent leaves the bound")
+
+
+CORRECTED_ABSOLUTE_RULES: dict[str, Rule] = {ids.DMPC_ABSOLUTE_STATES: Rule(_v_absolute, _f_absolute)}
+"""The rule of the absolute state bound's line (Theorems Rₐ, R′ₐ; an extension's)."""

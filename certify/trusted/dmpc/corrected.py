@@ -25,9 +25,12 @@ import flint
 
 from certify.trusted.core.exact import Matrix, Vector, matmul, matvec, solve, transpose
 from certify.trusted.core.limits import MAX_REFERENCE_DIGITS
+from certify.trusted.core.rules import Context, require
 from certify.trusted.core.scenario import Scenario, disagreement_value
 
 __all__ = [
+    "cached_reference",
+    "verified_j_max",
     "Reference",
     "reference",
     "reference_digits",
@@ -315,3 +318,22 @@ def corrected_plan(s: Scenario, ref: Reference, i: int, u: Sequence[Vector], W: 
     d = [_fr(v) for v in (W * e).entries()]
     m = s.m
     return [tuple(u[t][a] + d[t * m + a] for a in range(m)) for t in range(s.horizon)]
+
+
+# ---------------------------------------------------------------- shared by the checker's rules
+
+
+def cached_reference(s: Scenario, ctx: Context) -> Reference:
+    """The exact reference of the scenario, computed once per check."""
+    if "reference" not in ctx.cache:
+        ctx.cache["reference"] = reference(s)
+    ref: Reference = ctx.cache["reference"]
+    return ref
+
+
+def verified_j_max(ctx: Context) -> Fraction:
+    """J̄ = max_i J_i, the exact costs of the initial plans verified by dmpc.initial_feasibility."""
+    J = ctx.cache.get("J")
+    require(J is not None, "the initial plans' costs J_i were not verified")
+    assert J is not None
+    return max(J)

@@ -22,7 +22,6 @@ from certify.trusted.core.exact import (
     transpose,
 )
 from certify.trusted.core.margins import bracket_holds
-from certify.trusted.core.orbit import ORBIT_CASES, orbit_sup
 from certify.trusted.core.pool import map_agents
 from certify.trusted.core.proofs import is_negative_definite, is_positive_definite, lambda_max_at_most
 from certify.trusted.core.rules import (
@@ -42,8 +41,13 @@ from certify.trusted.core.rules import (
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.core.spread import spread_margin, spread_rows
 from certify.trusted.core.start import refuted_at_start, start_witness, start_words
-from certify.trusted.dmpc.absolute import MAX_CROSSING_STEPS, absolute_margin, absolute_rows, mean_start, refutes
-from certify.trusted.dmpc.corrected import Reference, corrected_plan, correction_map, farkas_gap, plan_check, reference
+from certify.trusted.dmpc.corrected import (
+    cached_reference,
+    corrected_plan,
+    correction_map,
+    farkas_gap,
+    plan_check,
+)
 from certify.trusted.dmpc.model import (
     LocalData,
     admissibility_margin,
@@ -61,13 +65,12 @@ from certify.trusted.dmpc.model import (
     plan,
     tightening_margins,
 )
-from certify.trusted.dmpc.switching import common_level, common_start, deviation_premise, spread_premise, switched
+from certify.trusted.dmpc.switching import common_level, common_start, spread_premise, switched
 
 __all__ = [
     "THESIS_RULES",
     "CORRECTED_RULES",
     "CORRECTED_STATE_RULES",
-    "CORRECTED_ABSOLUTE_RULES",
     "CORRECTED_SWITCHING_RULES",
     "MAX_REFUTATION_DIM",
 ]
@@ -345,21 +348,14 @@ def _decide_recursive_thesis(s: Scenario, ctx: Context) -> str:
 _THEOREM_R = (ids.DMPC_MODE_DECREASE, ids.DMPC_TERMINAL_ADMISSIBLE, ids.DMPC_REFERENCE)
 
 
-def _reference(s: Scenario, ctx: Context) -> Reference:
-    if "reference" not in ctx.cache:
-        ctx.cache["reference"] = reference(s)
-    ref: Reference = ctx.cache["reference"]
-    return ref
-
-
 def _decide_reference(s: Scenario, ctx: Context) -> str:
     assert s.beta_s is not None
-    return "PASS" if s.beta_s * s.beta_s >= _reference(s, ctx).V0 else "FAIL"
+    return "PASS" if s.beta_s * s.beta_s >= cached_reference(s, ctx).V0 else "FAIL"
 
 
 def _v_reference(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     assert s.beta_s is not None and s.theta is not None
-    ref = _reference(s, ctx)
+    ref = cached_reference(s, ctx)
     require(rational(c["witness"], "V0") == ref.V0, "V0 differs from V(r(0)) computed here")
     require(
         c["witness"] == {"V0": format_rational(ref.V0), "theta": format_rational(s.theta)},
@@ -371,7 +367,7 @@ def _v_reference(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 def _state_margin(s: Scenario, ctx: Context) -> tuple[Fraction, int] | None:
     assert s.rel_H is not None and s.rel_h is not None and s.rho is not None and s.S2 is not None
-    V0, R = spread_premise(s, _reference(s, ctx).V0)
+    V0, R = spread_premise(s, cached_reference(s, ctx).V0)
     rows = spread_rows(s.rel_H, s.S2, V0, R) if R is not None else None
     return None if rows is None else spread_margin(s.rel_H, s.rel_h, rows, s.rho)
 
@@ -402,7 +398,7 @@ def _f_state_bounds(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 def _v_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     w = c["witness"]
-    ref = _reference(s, ctx)
+    ref = cached_reference(s, ctx)
     W = correction_map(s)
     require(W is not None, "[A^(N−1)B … B] is rank deficient, so no plan is corrected exactly")
     assert W is not None
@@ -429,7 +425,7 @@ def _f_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verifi
     require(w.get("refutation") == "farkas", "unknown refutation")
     i = integer(w, "agent", minimum=1, maximum=s.agents) - 1
     y = tuple(rational_list(w.get("y"), "y", length=s.n))
-    gap = farkas_gap(s, _reference(s, ctx), i, y)
+    gap = farkas_gap(s, cached_reference(s, ctx), i, y)
     require(gap is not None, "a Farkas refutation needs a box input set")
     assert gap is not None
     require(gap > 0, "yᵀ(r_i(N) − A^N x_i0) does not exceed the support of the reachable set")
@@ -461,51 +457,6 @@ def _v_convergence(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     J = rational_list(c["witness"].get("J"), "J", length=s.agents)
     require(ctx.cache.get("J") == J, "J differs from the exact costs of the initial plans")
     return Verified(f"consensus on A^k x̄ with ‖x_i(k) − r_i(k)‖² ≤ J_i ≤ {float(max(J)):.4g}")
-
-
-def _j_max(ctx: Context) -> Fraction:
-    """J̄ = max_i J_i, the exact costs of the initial plans verified by dmpc.initial_feasibility."""
-    J = ctx.cache.get("J")
-    require(J is not None, "the initial plans' costs J_i were not verified")
-    assert J is not None
-    return max(J)
-
-
-def _v_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    # Theorem R (R′ under switching): V(r(k)) ≤ V(r(0)) (V_c), ‖x_i − r_i‖² ≤ J_i; the
-    # catalogue's premises are checked before any rule
-    ctx.passed(ids.DMPC_INITIAL_FEASIBILITY)
-    assert s.abs_H is not None
-    w = c["witness"]
-    lo, _hi = enclosure(s, w, ctx)
-    case = w.get("orbit")
-    require(case in ORBIT_CASES, f"witness 'orbit' must be one of {list(ORBIT_CASES)}")
-    P = matrix(w.get("P"), "witness P", rows=s.n, cols=s.n) if case == "quadratic" else None
-    m0 = mean_start(s)
-    sups = [orbit_sup(s.A, m0, a, case, P) for a in s.abs_H]
-    require(all(v is not None for v in sups), f"the {case} bound of the agreed trajectory does not apply")
-    V0, lam = deviation_premise(s, _reference(s, ctx).V0, lo)
-    rows = absolute_rows(s, [v for v in sups if v is not None], V0, lam, _j_max(ctx))
-    got = absolute_margin(rows)
-    require(got is not None, "a row's mean, deviation and tracking bounds exceed its limit")
-    assert got is not None
-    return Verified(f"Theorem Rₐ ({case} orbit): s_a ≥ 0 and s_a² ≥ V(r(0))(1 − 1/M)·aS2⁻¹aᵀ/λ_lo, exactly", got[0])
-
-
-def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    if (c.get("witness") or {}).get("step") == 0 and "agents" in (c.get("witness") or {}):
-        require(refuted_at_start(s, c, "absolute"), "the witness is not the start's first violation of the absolute bound")
-        return Verified(start_words(c["witness"], "absolute"))
-    ctx.passed(ids.DMPC_RECURSIVE_FEASIBILITY)  # the tracking error ‖x_i − r_i‖² ≤ J_i holds
-    ctx.passed(ids.DMPC_INITIAL_FEASIBILITY)  # J_i: the tracking error the crossing must exceed
-    assert s.abs_H is not None
-    w = c["witness"]
-    k = integer(w, "step", minimum=0, maximum=MAX_CROSSING_STEPS)
-    r = integer(w, "row", minimum=1, maximum=len(s.abs_H)) - 1
-    require(
-        refutes(s, k, r, _j_max(ctx)), "the agreed trajectory does not leave the bound there by more than the tracking error"
-    )
-    return Verified(f"a·A^k m₀ − h_a exceeds the tracking error at step {k}, row {r + 1}: some agent leaves the bound")
 
 
 def _v_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
@@ -567,8 +518,6 @@ CORRECTED_STATE_RULES: dict[str, Rule] = {
 }
 """The rule of the relative state bound's line (Theorems Rₛ, R′ₛ; an extension's)."""
 
-CORRECTED_ABSOLUTE_RULES: dict[str, Rule] = {ids.DMPC_ABSOLUTE_STATES: Rule(_v_absolute, _f_absolute)}
-"""The rule of the absolute state bound's line (Theorems Rₐ, R′ₐ; an extension's)."""
 
 CORRECTED_SWITCHING_RULES: dict[str, Rule] = {ids.DMPC_SWITCHING: Rule(_v_switching)}
 """The rule of Theorem R′'s line (the network extension's)."""

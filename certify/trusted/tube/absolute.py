@@ -20,11 +20,15 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Sequence
 from fractions import Fraction
+from typing import Any
 
+from certify.trusted.core import ids
 from certify.trusted.core.exact import Matrix, charpoly, is_schur
 from certify.trusted.core.orbit import contraction, inf_norm, row_times
 from certify.trusted.core.polytope import is_box, vertices
+from certify.trusted.core.rules import Context, Rule, Verified, integer, rational_list, require
 from certify.trusted.core.scenario import Scenario
+from certify.trusted.core.start import refuted_at_start, start_words
 
 __all__ = [
     "MEAN_TERMS",
@@ -37,6 +41,7 @@ __all__ = [
     "absolute_rows",
     "drift_crossing",
     "in_disturbance_set",
+    "ABSOLUTE_RULES",
 ]
 
 MEAN_TERMS = 60
@@ -179,3 +184,51 @@ def drift_crossing(s: Scenario, cycle: Sequence[Sequence[Fraction]], steps: int)
         w = cycle[k % len(cycle)]
         x = [sum((s.A[i][j] * x[j] for j in range(n)), Fraction(0)) + w[i] for i in range(n)]
     return None
+
+
+# ---------------------------------------------------------------- the checker's rule
+
+
+def _absolute_pass(s: Scenario) -> tuple[Fraction, int] | None:
+    rows = absolute_rows(s)
+    if rows is None or not all(v <= b for v, b in rows):
+        return None
+    worst = min(range(len(rows)), key=lambda r: (rows[r][1] - rows[r][0]) / rows[r][1])
+    return min((b - v) / b for v, b in rows), worst
+
+
+def _v_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    ctx.passed(ids.TUBE_RECURSIVE_FEASIBILITY)
+    ctx.passed(ids.TUBE_INITIAL_FEASIBILITY)
+    ctx.passed(ids.TUBE_TIGHTENED_STATES)
+    require(a_is_schur(s), "A is not Schur: the mean's reach is not bounded by the inputs")
+    require(c["witness"] == {}, "the claim is re-derived from the scenario alone; the witness is empty")
+    got = _absolute_pass(s)
+    require(got is not None, "a row's mean-plus-deviation bound exceeds its limit")
+    assert got is not None
+    return Verified("sup_k H_a x̄(k) + the deviation the relative bound allows ≤ h_a, every row, exactly", got[0])
+
+
+def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    if (c.get("witness") or {}).get("step") == 0 and "agents" in (c.get("witness") or {}):
+        require(refuted_at_start(s, c, "absolute"), "the witness is not the start's first violation of the absolute bound")
+        return Verified(start_words(c["witness"], "absolute"))
+    ctx.passed(ids.TUBE_TIGHTENED_INPUTS)
+    ctx.passed(ids.TUBE_TERMINAL_NONEMPTY)
+    if s.rel_H is not None:
+        ctx.passed(ids.TUBE_TIGHTENED_STATES)
+    require(not a_is_schur(s) and agreement_start(s), "the refutation needs A not Schur and a start in agreement")
+    w = c["witness"]
+    raw = w.get("w")
+    require(isinstance(raw, list) and 1 <= len(raw) <= MAX_CYCLE, f"the disturbance cycle has 1 to {MAX_CYCLE} points")
+    assert isinstance(raw, list)
+    cycle = [tuple(rational_list(v, "w", length=s.n)) for v in raw]
+    require(all(in_disturbance_set(s, v) for v in cycle), "a disturbance of the cycle is not in W_i")
+    step = integer(w, "step", minimum=0, maximum=MAX_DRIFT_STEPS)
+    got = drift_crossing(s, cycle, step)
+    require(got is not None and got[0] == step and got[1] + 1 == w.get("row"), "the bound is not first left there")
+    return Verified(f"identical disturbances move the agreed state out of row {w.get('row')} at step {step}, exactly")
+
+
+ABSOLUTE_RULES: dict[str, Rule] = {ids.TUBE_ABSOLUTE_STATES: Rule(_v_absolute, _f_absolute)}
+"""The rule of the absolute state bound's line (docs/theory.md §5.7; an extension's)."""

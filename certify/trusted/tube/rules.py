@@ -19,16 +19,6 @@ from certify.trusted.core.lp import dual_from_json, verify_dual
 from certify.trusted.core.roots import spectral_class
 from certify.trusted.core.rules import Context, Refused, Rule, Verified, integer, matrix, rational, rational_list, require
 from certify.trusted.core.scenario import Scenario
-from certify.trusted.core.start import refuted_at_start, start_words
-from certify.trusted.tube.absolute import (
-    MAX_CYCLE,
-    MAX_DRIFT_STEPS,
-    a_is_schur,
-    absolute_rows,
-    agreement_start,
-    drift_crossing,
-    in_disturbance_set,
-)
 from certify.trusted.tube.model import (
     TAIL_TERMS,
     TubeModel,
@@ -54,7 +44,7 @@ from certify.trusted.tube.terminal import (
 from certify.trusted.tube.terminals import MAX_TERMINAL_ROWS, TerminalRules, terminal_rules
 from certify.trusted.tube.tightening import support_increments
 
-__all__ = ["RULES", "STATE_RULES", "ABSOLUTE_RULES", "SWITCHING_RULES", "MAX_TERMINAL_ROWS", "MAX_NOMINAL_INDEX"]
+__all__ = ["RULES", "STATE_RULES", "SWITCHING_RULES", "MAX_TERMINAL_ROWS", "MAX_NOMINAL_INDEX"]
 
 MAX_NOMINAL_INDEX = 300
 """Largest admissible index of the thesis' nominal terminal set the checker rebuilds."""
@@ -247,47 +237,6 @@ def _v_terminal_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified
     return rules.states(s, _model(s, ctx), term, c["witness"])
 
 
-def _absolute_pass(s: Scenario) -> tuple[Fraction, int] | None:
-    rows = absolute_rows(s)
-    if rows is None or not all(v <= b for v, b in rows):
-        return None
-    worst = min(range(len(rows)), key=lambda r: (rows[r][1] - rows[r][0]) / rows[r][1])
-    return min((b - v) / b for v, b in rows), worst
-
-
-def _v_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    ctx.passed(ids.TUBE_RECURSIVE_FEASIBILITY)
-    ctx.passed(ids.TUBE_INITIAL_FEASIBILITY)
-    ctx.passed(ids.TUBE_TIGHTENED_STATES)
-    require(a_is_schur(s), "A is not Schur: the mean's reach is not bounded by the inputs")
-    require(c["witness"] == {}, "the claim is re-derived from the scenario alone; the witness is empty")
-    got = _absolute_pass(s)
-    require(got is not None, "a row's mean-plus-deviation bound exceeds its limit")
-    assert got is not None
-    return Verified("sup_k H_a x̄(k) + the deviation the relative bound allows ≤ h_a, every row, exactly", got[0])
-
-
-def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    if (c.get("witness") or {}).get("step") == 0 and "agents" in (c.get("witness") or {}):
-        require(refuted_at_start(s, c, "absolute"), "the witness is not the start's first violation of the absolute bound")
-        return Verified(start_words(c["witness"], "absolute"))
-    ctx.passed(ids.TUBE_TIGHTENED_INPUTS)
-    ctx.passed(ids.TUBE_TERMINAL_NONEMPTY)
-    if s.rel_H is not None:
-        ctx.passed(ids.TUBE_TIGHTENED_STATES)
-    require(not a_is_schur(s) and agreement_start(s), "the refutation needs A not Schur and a start in agreement")
-    w = c["witness"]
-    raw = w.get("w")
-    require(isinstance(raw, list) and 1 <= len(raw) <= MAX_CYCLE, f"the disturbance cycle has 1 to {MAX_CYCLE} points")
-    assert isinstance(raw, list)
-    cycle = [tuple(rational_list(v, "w", length=s.n)) for v in raw]
-    require(all(in_disturbance_set(s, v) for v in cycle), "a disturbance of the cycle is not in W_i")
-    step = integer(w, "step", minimum=0, maximum=MAX_DRIFT_STEPS)
-    got = drift_crossing(s, cycle, step)
-    require(got is not None and got[0] == step and got[1] + 1 == w.get("row"), "the bound is not first left there")
-    return Verified(f"identical disturbances move the agreed state out of row {w.get('row')} at step {step}, exactly")
-
-
 # ---------------------------------------------------------------- recursive feasibility, disagreement
 
 _PREMISES = (ids.TUBE_TIGHTENED_INPUTS, ids.TUBE_TERMINAL_CONSTRAINTS, ids.TUBE_TERMINAL_INVARIANCE)
@@ -455,8 +404,6 @@ STATE_RULES: dict[str, Rule] = {
 }
 """The rules of the relative state bound's lines (Theorem S; an extension's)."""
 
-ABSOLUTE_RULES: dict[str, Rule] = {ids.TUBE_ABSOLUTE_STATES: Rule(_v_absolute, _f_absolute)}
-"""The rule of the absolute state bound's line (docs/theory.md §5.7; an extension's)."""
 
 SWITCHING_RULES: dict[str, Rule] = {ids.TUBE_SWITCHING: Rule(_v_switching, None, _decide_switching)}
 """The rule of Theorem T′'s line (the network extension's)."""

@@ -1,0 +1,134 @@
+"""The registry of extensions, producer side: what a feature that adds certificates brings
+to the run, the simulations and the report.
+
+Each record here has the key of one record of :mod:`certify.trusted.extensions` (which
+says where the feature's lines go, their premises, scope, claims and checker rules).  It
+may bring
+
+- its producers, per scheme key (``producers()``, imported on first use): the pipeline
+  asks the scheme's own table, then the applied extensions', then the shared one;
+- a check of every simulated run (``check_run``): what the run used of the feature's
+  bound and, when a certificate claims the run, the soundness alarm;
+- the report's lines (``report_rows``: a summary key and what it measures).
+
+An extension whose producers stay in a scheme's table (the relative bound's, which the
+tube's terminal search shares; the network's) has a record with nothing in it but its key.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from certify.certificate import Certificate, Status
+from certify.results import Contradiction
+from certify.trusted.core import ids
+from certify.trusted.core.scenario import Scenario
+from certify.trusted.extensions import EXTENSIONS
+
+if TYPE_CHECKING:
+    from certify.producers import Producer
+
+__all__ = ["Feature", "FEATURES", "features_of", "check_runs", "RUN_TOLERANCE"]
+
+RUN_TOLERANCE = 1e-6
+"""Relative slack below which a simulated state counts as outside a bound (as inputs do)."""
+
+RunCheck = Callable[[Scenario, list[np.ndarray], Mapping[str, Certificate], dict[str, Any], list[Contradiction], str], None]
+
+
+@dataclass(frozen=True, slots=True)
+class Feature:
+    """One extension, as the producers, the simulations and the report know it.
+
+    Attributes
+    ----------
+    key : str
+        The trusted registry's key.
+    producers : callable, optional
+        ``producers()``: per scheme key, the producers of the lines it adds there.
+    check_run : callable, optional
+        ``check_run(s, states, claims, summary, alarms, family)``: records in a run's
+        ``summary`` what the run (``states``: agent × state arrays per step) used of the
+        bound, and appends to ``alarms`` a contradiction when a certificate among
+        ``claims`` (those that claim this run, by id) is PASS yet the run breaks it.
+    report_rows : tuple of (str, str)
+        Summary keys the report turns into a line each, with what they measure.
+    """
+
+    key: str
+    producers: Callable[[], Mapping[str, Mapping[str, Producer]]] | None = None
+    check_run: RunCheck | None = None
+    report_rows: tuple[tuple[str, str], ...] = ()
+
+
+# ---------------------------------------------------------------- the absolute state bound
+
+
+def _absolute_producers() -> Mapping[str, Mapping[str, Producer]]:
+    from certify.dmpc.absolute import PRODUCERS as CORRECTED
+    from certify.tube.absolute import PRODUCERS as TUBE
+
+    return {"tube": TUBE, "dmpc-corrected": CORRECTED}
+
+
+def _absolute_run(
+    s: Scenario,
+    states: list[np.ndarray],
+    claims: Mapping[str, Certificate],
+    summ: dict[str, Any],
+    out: list[Contradiction],
+    family: str,
+) -> None:
+    """Per step the largest H_a x_i/h_a over the agents and rows (``absolute_use``; 1 is the
+    bound), the smallest slack h_a − H_a x_i (``min_absolute_slack``), and the alarm when
+    tube.absolute_states or dmpc.absolute_states claims the run and it leaves the bound."""
+    assert s.abs_H is not None and s.abs_h is not None
+    Ha = np.array([[float(v) for v in r] for r in s.abs_H])
+    ha = np.array([float(v) for v in s.abs_h])
+    summ["absolute_use"] = [float(((X @ Ha.T) / ha[None, :]).max()) for X in states]
+    slack = min(float((ha[None, :] - X @ Ha.T).min()) for X in states)
+    summ["min_absolute_slack"] = slack
+    claim = next((claims[i] for i in (ids.TUBE_ABSOLUTE_STATES, ids.DMPC_ABSOLUTE_STATES) if i in claims), None)
+    if claim is not None and claim.status is Status.PASS and slack < -RUN_TOLERANCE * float(np.abs(ha).max()):
+        out.append(Contradiction(family, None, claim.id, f"an absolute state bound is off by {-slack:.3g}"))
+
+
+FEATURES: dict[str, Feature] = {
+    f.key: f
+    for f in (
+        Feature("relative_states", report_rows=(("min_state_slack", "relative"),)),
+        Feature(
+            "absolute_states",
+            producers=_absolute_producers,
+            check_run=_absolute_run,
+            report_rows=(("min_absolute_slack", "absolute"),),
+        ),
+        Feature("network"),
+    )
+}
+"""Every extension's producer side, by the trusted registry's key (a test keeps the keys equal)."""
+
+
+def features_of(s: Scenario) -> tuple[Feature, ...]:
+    """The producer side of the extensions a scenario has, in the registry's order."""
+    return tuple(FEATURES[x.key] for x in EXTENSIONS.values() if x.applies(s))
+
+
+def check_runs(
+    s: Scenario,
+    states: list[np.ndarray],
+    claims: Mapping[str, Certificate],
+    summ: dict[str, Any],
+    out: list[Contradiction],
+    family: str,
+) -> None:
+    """Every applied extension's check of one simulated run (see :attr:`Feature.check_run`)."""
+    if not states:
+        return
+    for f in features_of(s):
+        if f.check_run is not None:
+            f.check_run(s, states, claims, summ, out, family)
