@@ -24,14 +24,19 @@ from __future__ import annotations
 
 import html
 import json
+import numbers
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
 from certify.input.scenario import Draft, loads_scenario, read_scenario, refuse_tool_fields
 from certify.input.scenario import Scenario as _ScenarioData
+from certify.trusted.checker import check_bundle
 from certify.trusted.core.errors import ScenarioError
+from certify.trusted.core.jsonio import read_json_file
+from certify.trusted.core.scenario import SECTION_KEYS
 
 __all__ = ["Scenario", "Bundle", "certify", "limits"]
 
@@ -58,7 +63,6 @@ def _num(v: Any) -> Any:
 
 def _field_sections() -> dict[str, str]:
     """Each key of a scenario file's sections, with its section (the reader's own table)."""
-    from certify.trusted.core.scenario import SECTION_KEYS
 
     return {key: section for section, keys in SECTION_KEYS.items() for key in keys if section != "initial"}
 
@@ -67,8 +71,6 @@ def _plain(v: Any, where: str) -> Any:
     """A value as a scenario document holds it: numpy arrays and scalars become lists and
     Python numbers, floats their shortest decimal text; anything else a ScenarioError
     naming ``where``."""
-    import numbers
-    from fractions import Fraction
 
     if isinstance(v, bool | str | Fraction):
         return v
@@ -113,7 +115,6 @@ def _sparse_section(lap: Any) -> dict[str, Any]:
     """A scipy sparse Laplacian as an edge list with weights (never densified): the
     off-diagonal entries symmetric and non-positive, every row summing to 0, each entry
     read as the exact rational of its shortest decimal text (as a float in a file)."""
-    from fractions import Fraction
 
     from scipy import sparse
 
@@ -382,7 +383,6 @@ class Bundle:
     @classmethod
     def load(cls, path: str | Path) -> Bundle:
         """A bundle from a ``certificate.json`` (strict JSON reading, as ``certify check``)."""
-        from certify.trusted.core.jsonio import read_json_file
 
         return cls(read_json_file(path))
 
@@ -404,7 +404,6 @@ class Bundle:
 
     def check(self) -> bool:
         """Re-verify the bundle exactly (what ``certify check`` runs); True iff it passes."""
-        from certify.trusted.checker import check_bundle
 
         return all(f.ok for f in check_bundle(self.data))
 

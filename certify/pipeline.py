@@ -9,6 +9,7 @@ same list on its own.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
@@ -24,6 +25,7 @@ from certify.kinds import scheme_of
 from certify.producers import PRODUCERS, Run
 from certify.results import RunResult
 from certify.trusted.catalogue import Entry, catalogue
+from certify.trusted.core.exact import format_rational
 from certify.trusted.core.scenario import Scenario
 
 __all__ = ["RunResult", "run_certificates", "settle", "conform_to_catalogue"]
@@ -64,8 +66,6 @@ def _agents_record(s: Scenario, cls: Any) -> dict[str, Any]:
     agents the rounded zero-order-hold model the certificates are about (docs/theory.md §2.7)."""
     out: dict[str, Any] = {"spectral_class": cls}
     if s.discretisation_distance is not None:
-        from certify.trusted.core.exact import format_rational
-
         out["discretised"] = {
             "dt": format_rational(s.dt) if s.dt is not None else None,
             "A": [[format_rational(v) for v in r] for r in s.A],
@@ -84,7 +84,6 @@ def member_certificates(doc_json: str) -> tuple[str, list[dict[str, Any]]]:
     """The verdict and certificates (as JSON) of one member's scenario (its canonical form
     as JSON text): network.scheme's unit of work, module-level so that a spawned worker
     can run it (docs/theory.md §13.4)."""
-    import json
 
     from certify.trusted.core.scenario import scenario_from_dict
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from contextlib import AbstractContextManager, nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from certify.input.scenario import Draft
@@ -68,8 +68,6 @@ def execute(
         with stoppable() if stoppable is not None else nullcontext(None) as stop:
             crosscheck = scheme.crosscheck(result, progress=progress, stop=stop, dask=dask, workers=workers)
         if result.scenario.network is not None and crosscheck.ran:
-            from dataclasses import replace
-
             from certify.crosscheck import network_crosscheck
 
             say = progress or (lambda _m: None)

@@ -17,8 +17,11 @@ from jinja2 import Environment, PackageLoader, select_autoescape
 
 import reports.figures as figures
 from certify.extensions import FEATURES
+from certify.trusted.catalogue import catalogue
 from certify.trusted.checker import passes_check
 from certify.trusted.core import ids
+from certify.trusted.core.errors import MascertError
+from certify.trusted.core.exact import format_rational
 
 __all__ = ["render_report", "write_report", "render_index", "write_index", "SECTIONS"]
 
@@ -77,7 +80,6 @@ def _checked_float(v: Any) -> float | None:
 def _disagreement_label(s: dict[str, Any]) -> str:
     """What the scheme's simulations plot as the disagreement (its registry entry)."""
     from certify.kinds import scheme_of
-    from certify.trusted.core.errors import MascertError
     from certify.trusted.core.scenario import scenario_from_dict
 
     try:
@@ -89,8 +91,6 @@ def _disagreement_label(s: dict[str, Any]) -> str:
 def _claims(s: dict[str, Any]) -> dict[str, str]:
     """What each certificate claims, from the catalogue of the bundle's scenario (never the
     bundle's own statement text); empty when the stored scenario does not validate."""
-    from certify.trusted.catalogue import catalogue
-    from certify.trusted.core.errors import MascertError
     from certify.trusted.core.scenario import scenario_from_dict
 
     try:
@@ -365,7 +365,6 @@ def _model(bundle: dict[str, Any]) -> dict[str, Any]:
     agents = bundle["scenario"]["agents"]
     if "A" in agents:
         return {"A": agents["A"], "B": agents["B"], "continuous": None}
-    from certify.trusted.core.exact import format_rational
     from certify.trusted.core.scenario import scenario_from_dict
 
     s = scenario_from_dict(bundle["scenario"])

@@ -23,6 +23,7 @@ import networkx as nx
 import numpy as np
 
 from certify.certificate import Certificate, Status, Timer, issue
+from certify.trusted.common import rump
 from certify.trusted.core import ids
 from certify.trusted.core.exact import format_rational
 from certify.trusted.core.graph import Graph
@@ -370,7 +371,6 @@ def _grounded_min(g: Graph, root: int) -> float:
 def _verified_enclosure(g: Graph, lam2: float, lam_max: float) -> SpectralEnclosure:
     """Rump's criterion: candidates for λ_lo from the tree-reduced and the grounded
     matrices, tightest first; λ_hi from λ_hi·I − L, else Gershgorin's 2·max degree."""
-    from certify.trusted.common import rump
 
     root = rump.centre(g)
     mu = _grounded_min(g, root)

@@ -23,6 +23,7 @@ monotone_w, monotone_u (tube)
 
 from __future__ import annotations
 
+import copy
 import math
 import sys
 import time
@@ -40,7 +41,10 @@ from hypothesis.errors import Flaky, HypothesisException
 
 from certify.campaigns.strategies import scenario_documents
 from certify.input.scenario import Scenario, scenario_from_dict, scenario_to_toml
+from certify.trusted.checker import check_bundle
+from certify.trusted.core.exact import format_rational
 from certify.trusted.core.forms import form_of
+from certify.trusted.core.scenario import graph_from_section
 
 __all__ = ["PROPERTIES", "CampaignResult", "run_campaign", "fuzz"]
 
@@ -64,7 +68,6 @@ class Outcome:
 
 def _evaluate(s: Scenario, *, sim: bool = False, check: bool = False) -> Outcome:
     from certify.run import execute
-    from certify.trusted.checker import check_bundle
 
     run = execute(s, command="certify fuzz", simulate=sim, not_simulated="fuzz")
     r, cc = run.result, run.crosscheck
@@ -83,7 +86,6 @@ def relabel(doc: dict[str, Any], perm: list[int]) -> dict[str, Any]:
     """Agent i becomes agent perm[i] (edges, weights, initial states and per-agent
     deviation bounds follow); ``doc`` is a canonical scenario or a document whose graph
     is given as edges or a Laplacian."""
-    from certify.trusted.core.scenario import graph_from_section
 
     out = _copy(doc)
     graph, _canon = graph_from_section(doc["graph"])
@@ -106,9 +108,6 @@ def transform_coordinates(doc: dict[str, Any], perm: list[int], signs: list[int]
     """x ↦ Sx with S a signed permutation: A ↦ SASᵀ, B ↦ SB, x0 ↦ Sx0, Q ↦ SQSᵀ,
     S2 ↦ SS2Sᵀ, K ↦ KSᵀ, the per-state w, relative and absolute bounds permuted (a box maps to
     a box)."""
-    from fractions import Fraction
-
-    from certify.trusted.core.exact import format_rational
 
     n = len(perm)
 
@@ -158,15 +157,11 @@ def transform_coordinates(doc: dict[str, Any], perm: list[int], signs: list[int]
 
 
 def _copy(doc: dict[str, Any]) -> dict[str, Any]:
-    import copy
 
     return copy.deepcopy(doc)
 
 
 def _scaled(doc: dict[str, Any], key: str, factor: Any) -> dict[str, Any]:
-    from fractions import Fraction
-
-    from certify.trusted.core.exact import format_rational
 
     d = _copy(doc)
     d["bounds"][key] = format_rational(Fraction(str(doc["bounds"][key])) * factor)

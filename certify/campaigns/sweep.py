@@ -44,6 +44,7 @@ from certify.input.scenario import loads_document, read_scenario, read_text_file
 from certify.trusted.checker import passes_check
 from certify.trusted.core.errors import ScenarioError
 from certify.trusted.core.pool import spawned
+from certify.trusted.core.scenario import graph_from_section
 
 __all__ = ["Grid", "load_grid", "run_point", "sweep", "reusable_row", "executor", "set_field", "slug", "RESULT_COLUMNS"]
 
@@ -176,7 +177,6 @@ def load_grid(path: str | Path) -> Grid:
 def _fit_x0(doc: dict[str, Any]) -> None:
     """Repeat x0's rows cyclically to the point's agent count (options.fit_x0)."""
     from certify.input.scenario import expand_graph
-    from certify.trusted.core.scenario import graph_from_section
 
     M = graph_from_section(expand_graph(doc["graph"]))[0].agents
     rows = doc["initial"]["x0"]

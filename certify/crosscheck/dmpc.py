@@ -23,6 +23,7 @@ from certify.extensions import check_runs
 from certify.results import Contradiction, Crosscheck, RunResult
 from certify.trusted.core import ids
 from certify.trusted.core.network import MODES
+from certify.trusted.dmpc.corrected import reference
 
 
 def _dmpc_premises(result: RunResult) -> tuple[Any, Any] | Crosscheck:
@@ -227,7 +228,6 @@ def _corrected_crosscheck(
     tracking error ‖x_i(k) − r_i(k)‖² or an optimal cost J_i*(k) above the certified J_i
     while dmpc.convergence is PASS.
     """
-    from certify.trusted.dmpc.corrected import reference
     from protocols.dmpc import DmpcData
     from protocols.dmpc_corrected import CorrectedData, simulate_corrected
 

@@ -15,9 +15,11 @@ is trusted: the certificates prove or refute it.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
 from certify.input.scenario import Draft
+from certify.trusted.core.errors import ScenarioError
 from certify.trusted.core.scenario import Scenario
 
 if TYPE_CHECKING:
@@ -52,12 +54,9 @@ def design(loaded: Scenario | Draft, *, enclosure: SpectralEnclosure | None = No
 def designed_from_dict(doc: object) -> Scenario:
     """Read a scenario document and design what it asks for (a convenience for callers
     that hold a document, such as grids and generated scenarios)."""
-    from collections.abc import Mapping
 
     from certify.input.scenario import read_scenario
 
     if not isinstance(doc, Mapping):
-        from certify.trusted.core.errors import ScenarioError
-
         raise ScenarioError("scenario", "expected a table (a mapping of sections)")
     return design(read_scenario(doc))

@@ -22,6 +22,7 @@ from certify.analysis.graph import SpectralEnclosure
 from certify.certificate import Certificate, Status, issue, start_fail
 from certify.dmpc.certificates import run_reference
 from certify.producers import Producer, Run
+from certify.trusted.catalogue import catalogue
 from certify.trusted.core import ids
 from certify.trusted.core.claims import Entry
 from certify.trusted.core.exact import Matrix, format_rational, rationalise
@@ -29,6 +30,7 @@ from certify.trusted.core.orbit import ORBIT_CASES, invariant_form, orbit_sup
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.dmpc.absolute import MAX_CROSSING_STEPS, absolute_margin, absolute_rows, mean_start, refutes
 from certify.trusted.dmpc.corrected import Reference
+from certify.trusted.dmpc.switching import deviation_premise, switched
 
 __all__ = ["certify_absolute_corrected", "invariant_form_search"]
 
@@ -139,7 +141,6 @@ def certify_absolute_corrected(
     refuted = start_fail(ident, s, "absolute", t0)  # by x(0) itself, whatever the premises
     if refuted is not None:
         return refuted
-    from certify.trusted.catalogue import catalogue
 
     premises = next(e.depends_on for e in catalogue(s) if e.id == ident)
     missing = [d for d in premises if d in certs and certs[d].status is not Status.PASS]
@@ -154,7 +155,6 @@ def certify_absolute_corrected(
     if got is not None:
         case, sups, P = got
         info.update(orbit=case, mean_bound=[float(v) for v in sups])
-        from certify.trusted.dmpc.switching import deviation_premise, switched
 
         V0, lam = deviation_premise(s, ref.V0, enc.lower)
         rows = absolute_rows(s, sups, V0, lam, J_max)

@@ -31,13 +31,16 @@ from certify.trusted.core.exact import (
     Matrix,
     definiteness_counterexample,
     format_rational,
+    inertia,
     is_symmetric,
+    ldl,
     matmul,
     matvec,
     neg,
     quad_form,
     rationalise,
     scale,
+    solve,
     sub,
     transpose,
 )
@@ -45,7 +48,7 @@ from certify.trusted.core.margins import search_margin
 from certify.trusted.core.pool import map_agents
 from certify.trusted.core.proofs import is_negative_definite, is_positive_definite
 from certify.trusted.core.scenario import Scenario
-from certify.trusted.dmpc.corrected import Reference
+from certify.trusted.dmpc.corrected import Reference, reference
 from certify.trusted.dmpc.model import (
     LocalData,
     admissibility_margin,
@@ -124,7 +127,6 @@ def certify_s2_lyapunov(s: Scenario) -> Certificate:
             witness={"refutation": "S2_not_pd", "x": _fvec(v)},
             reason=f"S2 is not positive definite: xᵀS2x = {float(quad_form(s.S2, v)):.3g} ≤ 0 for the witness x",
         )
-    from certify.trusted.core.exact import inertia
 
     _pos, negs, _zero = inertia(D)
     if negs == 0:
@@ -167,7 +169,6 @@ def _strictly_negative_direction(D: Matrix) -> tuple[Fraction, ...] | None:
         x = tuple(rationalise(float(v), digits=digits) for v in V[:, 0])
         if quad_form(D, x) < 0:
             return x
-    from certify.trusted.core.exact import ldl
 
     f = ldl(D)
     for idx, vals in f.blocks:
@@ -319,7 +320,6 @@ def certify_inverse_optimality(s: Scenario, enc: SpectralEnclosure) -> Certifica
                 ),
             )
     # consistent: R = −BᵀS2A·Kᵀ(KKᵀ)⁻¹ is the solution (unique when K has full row rank)
-    from certify.trusted.core.exact import solve
 
     KKt = matmul(s.K, transpose(s.K))
     try:
@@ -664,7 +664,6 @@ def _s2(run: Run, e: Entry) -> Certificate:
 
 
 def run_reference(run: Run) -> Reference:
-    from certify.trusted.dmpc.corrected import reference
 
     def make() -> Reference:
         run.say("dmpc: the reference trajectory (exact)")

@@ -25,6 +25,7 @@ from certify.trusted.core import ids
 from certify.trusted.core.exact import format_rational, rationalise
 from certify.trusted.core.pool import map_agents
 from certify.trusted.core.scenario import Scenario
+from certify.trusted.core.spread import spread_margin, spread_rows
 from certify.trusted.dmpc.corrected import (
     Reference,
     corrected_plan,
@@ -32,6 +33,7 @@ from certify.trusted.dmpc.corrected import (
     farkas_gap,
     plan_check,
 )
+from certify.trusted.dmpc.switching import spread_premise, switched
 from protocols.dmpc_corrected import CorrectedData, DirectTracking
 
 __all__ = [
@@ -82,8 +84,6 @@ def certify_state_bounds(s: Scenario, ref: Reference, decreasing: bool) -> Certi
     """Theorem Rₛ's condition (docs/theory.md §6.6): with the local tube ρ, every
     constrained pair keeps H_r(x_i − x_j) ≤ h_r, decided exactly from V(r(0)); it rests
     on dmpc.mode_decrease (``decreasing``: S2 ≻ 0 and V(r(k)) ≤ V(r(0)))."""
-    from certify.trusted.core.spread import spread_margin, spread_rows
-    from certify.trusted.dmpc.switching import spread_premise, switched
 
     assert s.rel_H is not None and s.rel_h is not None and s.rho is not None and s.S2 is not None
     t0 = time.perf_counter()

@@ -51,6 +51,7 @@ from certify.trusted.core.scenario import (
     FloatText,
     Scenario,
     canonical_json,
+    exact_number,
     scenario_sha256,
 )
 from certify.trusted.core.scenario import scenario_from_dict as validate_document
@@ -152,7 +153,6 @@ def _family_size(g: Mapping[str, Any]) -> tuple[int, dict[str, Any]]:
     if fam == "erdos_renyi":
         if "probability" not in g:
             raise ScenarioError("graph.probability", "required with family = 'erdos_renyi'")
-        from certify.trusted.core.scenario import exact_number
 
         p = exact_number(g["probability"], "graph.probability")
         if not 0 < p <= 1:

@@ -33,6 +33,7 @@ from certify.trusted.common.network import NETWORK_RULES
 from certify.trusted.common.rules import RULES
 from certify.trusted.core.errors import BundleError, MascertError, printable
 from certify.trusted.core.jsonio import certificates_sha256
+from certify.trusted.core.pool import default_workers, map_spawned
 from certify.trusted.core.rules import Context, Refused, Verified, witness_chars_limit
 from certify.trusted.core.scenario import Scenario, scenario_from_dict, scenario_sha256
 from certify.trusted.extensions import applied
@@ -274,7 +275,6 @@ def _recheck_job(job: tuple[dict[str, Any], list[Any], str]) -> list[Finding]:
 def _recheck_all(jobs: list[tuple[dict[str, Any], list[Any], str]]) -> list[list[Finding]]:
     """:func:`_recheck` over every member, in order; on spawned processes from
     PARALLEL_MEMBERS members on (the same findings: each member is checked on its own)."""
-    from certify.trusted.core.pool import default_workers, map_spawned
 
     w = default_workers() if len(jobs) >= PARALLEL_MEMBERS else 1
     return map_spawned(_recheck_job, jobs, workers=w, what="members re-checked")

@@ -28,6 +28,7 @@ from certify.trusted.tube.absolute import (
     absolute_rows,
     agreement_start,
     drift_crossing,
+    in_disturbance_set,
 )
 from certify.trusted.tube.model import TubeModel
 from certify.tube.certificates import with_model
@@ -110,7 +111,6 @@ def _float_crossing(s: Scenario, cycle: list[tuple[Fraction, ...]]) -> int | Non
 
 def certify_absolute_states(s: Scenario, certs: dict[str, Certificate]) -> Certificate:
     """Decide H_a x_i(k) ≤ h_a for every agent and time (the catalogue's premises first)."""
-    from certify.trusted.tube.absolute import in_disturbance_set
 
     t0 = time.perf_counter()
     assert s.abs_H is not None and s.abs_h is not None

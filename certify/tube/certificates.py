@@ -32,9 +32,11 @@ from certify.producers import Producer, Run
 from certify.trusted.core import ids
 from certify.trusted.core.claims import Entry
 from certify.trusted.core.exact import format_rational, sqrt_upper
+from certify.trusted.core.lp import DualWitness, verify_dual
 from certify.trusted.core.roots import spectral_class
 from certify.trusted.core.scenario import Scenario
-from certify.trusted.tube.model import TAIL_TERMS, TubeModel
+from certify.trusted.tube.model import TAIL_TERMS, TubeModel, initial_lp
+from certify.trusted.tube.states import state_rows
 from certify.trusted.tube.terminal import disagreement_bound_sq
 from certify.tube.initial import Plan, find_plan
 from certify.tube.polytope import NegativeBound
@@ -300,7 +302,6 @@ def _state_rows_named(tm: TubeModel, far: dict[str, Any], terminal_rows: int) ->
     of Problem 2 come as N input blocks, the terminal rows, then N blocks of state rows."""
     if tm.state_tau is None:
         return ""
-    from certify.trusted.tube.states import state_rows
 
     start = tm.N * len(tm.g) + terminal_rows
     rows = state_rows(tm.s)
@@ -320,8 +321,6 @@ def _farkas(tm: TubeModel, F: list[list[Fraction]], f: list[Fraction]) -> dict[s
     polytope {Fz ≤ f} (the terminal set, or one that contains it) as terminal constraint."""
     import numpy as np
 
-    from certify.trusted.core.lp import DualWitness, verify_dual
-    from certify.trusted.tube.model import initial_lp
     from sets._lp import LPStatus, maximize
     from sets.witness import rebuild_dual
 

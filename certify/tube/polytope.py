@@ -32,6 +32,7 @@ import numpy as np
 from certify.trusted.core.exact import format_rational
 from certify.trusted.core.lp import basis_dual
 from certify.trusted.tube.model import TubeModel, integer_rows, mat_to_rows
+from certify.trusted.tube.states import state_rows
 from certify.trusted.tube.terminal import box_from_bases, round_up, row_gaps
 from certify.trusted.tube.tightening import support_increments
 from sets._exact import independent_rows
@@ -177,8 +178,6 @@ def search_polytope(
             b = bounds(j)
             r = int(np.argmin(b))
             if r >= fm.g.size:  # a state row: no exact refutation of (i) from it, only the reason
-                from certify.trusted.tube.states import state_rows
-
                 i, k, row = state_rows(tm.s)[r - fm.g.size]
                 reason = (
                     f"the tightened relative bound, row {row + 1} for agents {i + 1} and {k + 1}, is {float(b[r]):.3g} ≤ 0 "
@@ -371,7 +370,6 @@ def prove_polytope(
     out.failures += [f"(i) input row {r}: not proved" for r, g in enumerate(gaps_i) if g is None or g < 0][:5]
     if tm.state_rows_D is not None and tm.state_tau is not None and tm.s.rel_h is not None:
         # (iii): each relative state row, from its step-0 record (outputs after the input rows)
-        from certify.trusted.tube.states import state_rows
 
         srows, den_s = tm.state_rows_D
         hs = [tm.s.rel_h[r] for _i, _j, r in state_rows(tm.s)]

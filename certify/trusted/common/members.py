@@ -7,6 +7,7 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
+from certify.trusted.common import rump
 from certify.trusted.core.graph import Graph
 from certify.trusted.core.network import Family, Label
 from certify.trusted.core.pool import default_workers, map_spawned
@@ -31,12 +32,7 @@ def prove_lower_chunk(job: tuple[Graph, Family, list[Label], Fraction, str]) -> 
     g, fam, labels, lo, method = job
     for label in labels:
         h = fam.graph(g, label)
-        if method == "inertia":
-            ok = lambda2_exceeds(h, lo)
-        else:
-            from certify.trusted.common import rump
-
-            ok = rump.lambda2_above(h, lo, "tree", 0)[0]
+        ok = lambda2_exceeds(h, lo) if method == "inertia" else rump.lambda2_above(h, lo, "tree", 0)[0]
         if not ok:
             return label
     return None

@@ -5,6 +5,7 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
+from certify.trusted.common import rump
 from certify.trusted.core import ids
 from certify.trusted.core.exact import Matrix, charpoly, format_rational, is_schur, zeros
 from certify.trusted.core.graph import Graph
@@ -95,7 +96,6 @@ def _prove_lower(s: Scenario, lo: Fraction, w: dict[str, Any]) -> str:
         require(s.agents <= MAX_EXACT_SPECTRUM_AGENTS, _TOO_BIG_FOR_INERTIA)
         require(lambda2_exceeds(s.graph, lo), f"λ_lo = {lo} is not proved below λ2")
         return "exact inertia"
-    from certify.trusted.common import rump  # floats only for big graphs, and only here
 
     root = integer(w, "root", minimum=1, maximum=s.agents) - 1 if method == "grounded" else 0
     ok, why = rump.lambda2_above(s.graph, lo, method, root)
@@ -115,7 +115,6 @@ def prove_upper(s: Scenario, hi: Fraction, w: dict[str, Any], graph: Graph | Non
         require(g.agents <= MAX_EXACT_SPECTRUM_AGENTS, _TOO_BIG_FOR_INERTIA)
         require(lambda_max_at_most(g, hi), f"λ_hi = {hi} is not proved ≥ λM")
         return "exact inertia"
-    from certify.trusted.common import rump
 
     ok, why = rump.lambda_max_below(g, hi)
     require(ok, f"λ_hi = {hi} is not proved above λM by Rump's criterion: {why}")

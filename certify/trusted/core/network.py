@@ -21,7 +21,7 @@ from itertools import combinations
 from typing import Any
 
 from certify.trusted.core.errors import ScenarioError
-from certify.trusted.core.exact import format_rational
+from certify.trusted.core.exact import format_rational, solve
 from certify.trusted.core.graph import Graph
 
 __all__ = [
@@ -551,7 +551,6 @@ def cut_disconnects(g: Graph, cut: Sequence[int]) -> bool:
 
 def input_quadratics(K: Any, S2: Any, G: Any) -> list[Fraction]:
     """q_r = (G_rK)S2⁻¹(G_rK)ᵀ for every row G_r of the input set (S2 nonsingular)."""
-    from certify.trusted.core.exact import solve
 
     n = len(S2)
     out = []

@@ -19,6 +19,8 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
+from certify.trusted.core.rules import Refused
+
 __all__ = ["map_agents", "spawned", "map_spawned", "MIN_PARALLEL", "default_workers"]
 
 MIN_PARALLEL = 200
@@ -41,7 +43,6 @@ def _reraise(name: str, message: str) -> None:
     """Raise in the parent what a worker raised: the checker's refusal as itself, a
     built-in error as its class, anything else as a ValueError naming it (every one of
     them ends a check as a failure)."""
-    from certify.trusted.core.rules import Refused
 
     if name == "Refused":
         raise Refused(message)

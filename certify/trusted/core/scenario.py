@@ -25,6 +25,7 @@ from fractions import Fraction
 from math import isqrt
 from typing import Any
 
+from certify.trusted.core.discretise import zero_order_hold
 from certify.trusted.core.errors import ScenarioError
 from certify.trusted.core.exact import Matrix, format_rational, from_rows, identity, inertia, is_symmetric, parse_rational
 from certify.trusted.core.forms import AUDITS, FORMS, Form, form_of
@@ -734,7 +735,6 @@ def _agents(doc: Mapping[str, Any]) -> tuple[Matrix, Matrix, dict[str, Any], Fra
         canon["dt"] = format_rational(dt)
     if not continuous:
         return A, B, canon, dt, None
-    from certify.trusted.core.discretise import zero_order_hold
 
     assert dt is not None
     try:

@@ -25,6 +25,7 @@ from certify.trusted.core.exact import (
     Vector,
     add,
     identity,
+    inertia,
     kron,
     matmul,
     matvec,
@@ -34,6 +35,7 @@ from certify.trusted.core.exact import (
     sub,
     transpose,
 )
+from certify.trusted.core.network import input_quadratics
 from certify.trusted.core.proofs import is_negative_definite, is_positive_definite
 from certify.trusted.core.scenario import Scenario
 
@@ -123,7 +125,6 @@ def mode_slack_holds(A: Matrix, B: Matrix, K: Matrix, S2: Matrix, lo: Fraction, 
 def admissibility_quantities(K: Matrix, S2: Matrix, G: Matrix) -> list[Fraction]:
     """q_r = (G_rK) S2⁻¹ (G_rK)ᵀ per input row r: the linear input row r of agent i over
     Ω = {x : xᵀ(L⊗S2)x ≤ β²} has maximum β·√(L_ii·q_r)."""
-    from certify.trusted.core.network import input_quadratics
 
     return input_quadratics(K, S2, G)
 
@@ -491,7 +492,6 @@ def lagrangian_minimum(
         return None
     if len(mu) != s.horizon or len(lam) != s.horizon or any(len(row) != len(s.u_H) for row in lam):
         return None
-    from certify.trusted.core.exact import inertia
 
     if inertia(s.S2)[1] != 0:  # ℓ must be convex: S2 ⪰ 0
         return None

@@ -24,10 +24,11 @@ from typing import Any
 
 import flint
 
-from certify.trusted.core.exact import Matrix
+from certify.trusted.core.exact import Matrix, solve
 from certify.trusted.core.limits import MAX_EXACT_TIGHTENING_STATES
 from certify.trusted.core.polytope import is_box, support_by_vertices, vertices
 from certify.trusted.core.scenario import Scenario
+from certify.trusted.tube.states import state_rows, state_tightening
 from certify.trusted.tube.tightening import tightening_sums
 
 __all__ = [
@@ -250,7 +251,6 @@ class TubeModel:
         """The relative state rows E⊗H in full coordinates (exact FLINT matrix); needs a bound."""
         s = self.s
         assert s.rel_H is not None
-        from certify.trusted.tube.states import state_rows
 
         M, n = self.M, self.n
         EH = [[Fraction(0)] * (M * n) for _ in state_rows(s)]
@@ -263,7 +263,6 @@ class TubeModel:
     @cached_property
     def state_h(self) -> list[Fraction]:
         """h_r of each stacked relative state row; needs a bound."""
-        from certify.trusted.tube.states import state_rows
 
         assert self.s.rel_h is not None
         return [self.s.rel_h[r] for _i, _j, r in state_rows(self.s)]
@@ -282,7 +281,6 @@ class TubeModel:
         without one."""
         if self.s.rel_H is None:
             return None
-        from certify.trusted.tube.states import state_tightening
 
         return state_tightening(self.s, self.K, self.N)
 
@@ -496,7 +494,6 @@ def initial_lp(
 
 def ellipsoid_support_sq(M: int, P: Matrix, alpha: Fraction, w: Sequence[Fraction]) -> Fraction:
     """α·Σ_i w_iᵀP⁻¹w_i, the square of the bound √(·) ≥ max {wᵀd : Σ_i d_iᵀPd_i ≤ α}, exactly."""
-    from certify.trusted.core.exact import solve
 
     n = len(P)
     Pinv = solve(P, tuple(tuple(Fraction(int(i == j)) for j in range(n)) for i in range(n)))

@@ -26,6 +26,8 @@ from certify.trusted.core.exact import Matrix
 from certify.trusted.core.limits import MAX_EXACT_TIGHTENING_STATES
 from certify.trusted.core.polytope import is_box
 from certify.trusted.core.scenario import Scenario
+from certify.trusted.tube.tightening import state_increments
+from certify.trusted.tube.tightening_float import MAX_FLOAT_WORK, not_applicable
 
 __all__ = [
     "MAX_STATE_ROW_WORK",
@@ -91,7 +93,6 @@ def check_state_workload(s: Scenario) -> None:
                 f"N = {s.horizon} steps is {work:.3g} operations, beyond the limit of {MAX_STATE_ROW_WORK:.3g}",
             )
         return
-    from certify.trusted.tube.tightening_float import MAX_FLOAT_WORK, not_applicable
 
     assert s.w_H is not None and s.w_h is not None
     why = not_applicable(s, p, N, box=is_box(s.w_H, s.w_h) is not None)
@@ -114,7 +115,6 @@ def state_tightening(s: Scenario, K: Matrix, t_max: int) -> list[list[Fraction]]
     ValueError, OverflowError
         From the float bounds (not applicable, or not finite).
     """
-    from certify.trusted.tube.tightening import state_increments
 
     rows = len(state_rows(s))
     out = [[Fraction(0)] * rows]

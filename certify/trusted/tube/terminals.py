@@ -24,6 +24,7 @@ from certify.trusted.core.limits import (
     MAX_TUBE_STATES,
     MAX_TUBE_STATES_ELLIPSOID,
 )
+from certify.trusted.core.polytope import is_box
 from certify.trusted.core.rules import Context, Refused, Verified, matrix, rational, rational_list, require
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.tube.model import TubeModel, ellipsoid_outer_rows, integer_rows, rows_hold
@@ -36,6 +37,7 @@ from certify.trusted.tube.terminal import (
     round_up,
     row_gaps,
 )
+from certify.trusted.tube.tightening_float import not_applicable
 
 __all__ = ["TerminalRules", "TERMINALS", "AUTO", "MAX_TERMINAL_ROWS", "POLYTOPE_BITS", "terminal_rules", "terminal_workload"]
 
@@ -299,9 +301,6 @@ class EllipsoidRules(TerminalRules):
                 f'with terminal = "ellipsoid" the certificates handle at most {MAX_TUBE_STATES_ELLIPSOID}',
             )
         if s.agents * s.n > MAX_EXACT_TIGHTENING_STATES:
-            from certify.trusted.core.polytope import is_box
-            from certify.trusted.tube.tightening_float import not_applicable
-
             assert s.w_H is not None and s.w_h is not None
             why = not_applicable(s, len(s.u_H), s.horizon, box=is_box(s.w_H, s.w_h) is not None)
             if why is not None:

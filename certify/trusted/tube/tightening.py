@@ -33,6 +33,7 @@ import flint
 from certify.trusted.core.exact import Matrix
 from certify.trusted.core.polytope import is_box, vertices
 from certify.trusted.core.scenario import Scenario
+from certify.trusted.tube.tightening_float import float_increments, float_pair_increments
 
 __all__ = ["state_increments", "support_increments", "tightening_sums"]
 
@@ -159,8 +160,6 @@ def _increments(
     # or a polytope whose vertices come in pairs ±v): propagate one of each pair
     uniq, which = _unique_rows(GK, symmetric)
     if floats:
-        from certify.trusted.tube.tightening_float import float_increments
-
         if box is None or not symmetric:
             raise ValueError("the rigorous float tightening needs a box disturbance set")
         BK = [[sum((s.B[i][a] * K[a][c] for a in range(m)), Fraction(0)) for c in range(n)] for i in range(n)]
@@ -247,8 +246,6 @@ def state_increments(s: Scenario, K: Matrix, steps: int, *, floats: bool = False
     pairs = list(s.state_pairs)
     p = len(uniq)
     if floats:
-        from certify.trusted.tube.tightening_float import float_pair_increments
-
         if box is None or not symmetric:
             raise ValueError("the rigorous float tightening needs a box disturbance set")
         st_f = _Steps(s, K, False)
