@@ -32,14 +32,14 @@ def _decide_connected(s: Scenario, ctx: Context) -> str:
     return "PASS" if _net(s).family.connected(s.graph)[0] else "FAIL"
 
 
-def _v_connected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_connected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     try:
         return Verified(_net(s).family.check_connected(s.graph, c["witness"]))
     except ValueError as exc:
         raise Refused(str(exc)) from None
 
 
-def _f_connected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_connected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     try:
         return Verified(_net(s).family.check_disconnected(s.graph, c["witness"]))
     except ValueError as exc:
@@ -73,7 +73,7 @@ def _member_lower(s: Scenario, w: dict[str, Any]) -> str:
     return f"Fiedler's bound with κ(G) − k = {kappa}"
 
 
-def _v_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     ctx.passed(ids.NETWORK_CONNECTED)
     w = c["witness"]
     require(w.get("upper_method") in UPPER_METHODS, f"witness 'upper_method' must be one of {list(UPPER_METHODS)}")
@@ -90,12 +90,12 @@ def _decide_spectrum(s: Scenario, ctx: Context) -> str | None:
     return "FAIL" if ctx.status(ids.NETWORK_CONNECTED) == "FAIL" else None
 
 
-def _f_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     require(ctx.status(ids.NETWORK_CONNECTED) == "FAIL", "FAIL needs network.connected FAIL (a member with λ2 = 0)")
     return Verified("a member is disconnected (network.connected FAIL), so no λ_lo > 0 lies below its λ2")
 
 
-def _v_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     wg = ctx.passed(ids.GAIN_RICCATI)
     wn = ctx.passed(ids.NETWORK_SPECTRUM)
     require(c["witness"] == {}, "the claim is re-derived from gain.riccati and network.spectrum; the witness is empty")
@@ -149,7 +149,7 @@ def _judge(name: str, findings: list[Any]) -> None:
         raise Refused(f"the member {name}: {bad[0].subject}: {bad[0].detail}")
 
 
-def _v_scheme(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_scheme(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     fam = _net(s).family
     entries = c["witness"].get("members")
     labels = list(fam.labels(s.graph))
@@ -171,7 +171,7 @@ def _v_scheme(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified(f"every one of the {len(labels)} members certified (each re-checked in full here)")
 
 
-def _f_scheme(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_scheme(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     entries = c["witness"].get("members")
     require(isinstance(entries, list) and len(entries) == 1, "a refutation holds one member")
     assert isinstance(entries, list)
@@ -182,9 +182,9 @@ def _f_scheme(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 NETWORK_RULES: dict[str, Rule] = {
-    ids.NETWORK_CONNECTED: Rule(_v_connected, _f_connected, _decide_connected),
-    ids.NETWORK_SPECTRUM: Rule(_v_spectrum, _f_spectrum, _decide_spectrum),
-    ids.GAIN_SWITCHING: Rule(_v_switching),
-    ids.NETWORK_SCHEME: Rule(_v_scheme, _f_scheme, _decide_scheme),
+    ids.NETWORK_CONNECTED: Rule(_pass_connected, _fail_connected, _decide_connected),
+    ids.NETWORK_SPECTRUM: Rule(_pass_spectrum, _fail_spectrum, _decide_spectrum),
+    ids.GAIN_SWITCHING: Rule(_pass_switching),
+    ids.NETWORK_SCHEME: Rule(_pass_scheme, _fail_scheme, _decide_scheme),
 }
 """The checker's rules for ``[network]`` (every scheme)."""

@@ -48,7 +48,7 @@ def _decide_undirected(s: Scenario, ctx: Context) -> str:
     return "PASS" if graph_is_simple(s.graph) else "FAIL"
 
 
-def _v_undirected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _reprove_undirected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("every edge once, i < j, positive weights: L symmetric, zero row sums, L_ij ≤ 0")
 
 
@@ -56,11 +56,11 @@ def _decide_connected(s: Scenario, ctx: Context) -> str:
     return "PASS" if s.graph.is_connected else "FAIL"
 
 
-def _v_connected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_connected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("breadth-first search reaches every agent, so λ2 > 0 (positive weights)")
 
 
-def _f_connected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_connected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     comp = c["witness"].get("component")
     require(isinstance(comp, list) and 0 < len(comp) < s.agents, "witness 'component' is missing or malformed")
     require(all(isinstance(i, int) and not isinstance(i, bool) for i in comp), "witness 'component' is not a list of agents")
@@ -134,7 +134,7 @@ def enclosure(s: Scenario, w: dict[str, Any], ctx: Context) -> tuple[Fraction, F
     return lo, hi
 
 
-def _v_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     lo, hi = enclosure(s, c["witness"], ctx)
     how_lo, how_hi = ctx.cache[f"enclosure:{lo}:{hi}"]
     return Verified(f"{float(lo):.6g} < λ2 ({how_lo}) and λM ≤ {float(hi):.6g} ({how_hi})")
@@ -144,7 +144,7 @@ def _decide_spectrum(s: Scenario, ctx: Context) -> str | None:
     return "FAIL" if ctx.status(ids.GRAPH_CONNECTED) == "FAIL" else None
 
 
-def _f_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_spectrum(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     require(ctx.status(ids.GRAPH_CONNECTED) == "FAIL", "FAIL needs graph.connected FAIL (λ2 = 0)")
     return Verified("λ2 = 0 (graph.connected FAIL), so no λ_lo > 0 lies below it")
 
@@ -158,12 +158,12 @@ def _controllability_witness(s: Scenario, c: dict[str, Any]) -> None:
     require(same, f"the witness must be {{'controllability_matrix_columns': {s.n * s.m}}} ([B, AB, …, A^(n−1)B] is n×nm)")
 
 
-def _v_controllable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_controllable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     _controllability_witness(s, c)
     return Verified("rank [B, AB, …, A^{n−1}B] = n over Q")
 
 
-def _f_controllable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_controllable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     _controllability_witness(s, c)
     return Verified("rank [B, AB, …, A^{n−1}B] < n over Q")
 
@@ -172,13 +172,13 @@ def _decide_semistable(s: Scenario, ctx: Context) -> str:
     return "PASS" if semistability(s.A)[0] else "FAIL"
 
 
-def _v_semistable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _reprove_semistable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     want = [format_rational(v) for v in charpoly(s.A)]
     require(c["witness"] == {"charpoly": want}, "the witness charpoly differs from det(zI − A) computed here")
     return Verified(semistability(s.A)[1])
 
 
-def _v_consensusable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_consensusable(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     require(s.m == 1, "the criterion is stated for m = 1")
     lo, hi = enclosure(s, ctx.passed(ids.GRAPH_SPECTRUM), ctx)
     w = c["witness"]
@@ -213,7 +213,7 @@ def _QR(s: Scenario) -> tuple[Matrix, Matrix]:
     return Q, R
 
 
-def _v_riccati(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_riccati(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     w = c["witness"]
     K, P = gain_data(s, w)
     lo, hi = enclosure(s, w, ctx)
@@ -231,7 +231,7 @@ def _v_riccati(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("P ≻ 0, M(λ_lo) ≺ 0, M(λ_hi) ≺ 0 by exact LDLᵀ (margin bracketed exactly)", m)
 
 
-def _f_riccati(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_riccati(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     w = c["witness"]
     require(w.get("refutation") == "disagreement_not_schur", "no exact refutation recorded")
     K = matrix(w.get("K"), "witness K", rows=s.m, cols=s.n)
@@ -242,11 +242,11 @@ def _f_riccati(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("Φ|_D is not Schur (exact Schur–Cohn test of its characteristic polynomial)")
 
 
-def _decide_cost(s: Scenario, ctx: Context) -> str:
+def _decide_cost_bound(s: Scenario, ctx: Context) -> str:
     return "PASS" if ctx.status(ids.GAIN_RICCATI) == "PASS" else "INCONCLUSIVE"
 
 
-def _v_cost(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_cost_bound(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     P = matrix(ctx.passed(ids.GAIN_RICCATI).get("P"), "gain.riccati's P", rows=s.n, cols=s.n)
     require(rational(c["witness"], "rho") == disagreement_cost(s.x0, P), "ρ ≠ x0ᵀ((I − 11ᵀ/M)⊗P)x0")
     return Verified("ρ = x0ᵀ((I − 11ᵀ/M)⊗P)x0 recomputed exactly")
@@ -256,19 +256,19 @@ def _decide_as_published(s: Scenario, ctx: Context) -> str:
     return "INCONCLUSIVE" if is_schur(charpoly(s.A)) else "FAIL"
 
 
-def _f_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     require(c["witness"] == {"A_schur": False}, "the witness of this refutation is {'A_schur': False}")
     return Verified("A is not Schur, so the printed Lemma 5 inequality has no solution")
 
 
 RULES: dict[str, Rule] = {
-    ids.GRAPH_UNDIRECTED: Rule(_v_undirected, _v_undirected, _decide_undirected),
-    ids.GRAPH_CONNECTED: Rule(_v_connected, _f_connected, _decide_connected),
-    ids.GRAPH_SPECTRUM: Rule(_v_spectrum, _f_spectrum, _decide_spectrum),
-    ids.SYSTEM_CONTROLLABLE: Rule(_v_controllable, _f_controllable, _decide_controllable),
-    ids.SYSTEM_SEMISTABLE: Rule(_v_semistable, _v_semistable, _decide_semistable),
-    ids.SYSTEM_CONSENSUSABLE: Rule(_v_consensusable),
-    ids.GAIN_RICCATI: Rule(_v_riccati, _f_riccati),
-    ids.GAIN_COST_BOUND: Rule(_v_cost, None, _decide_cost),
-    ids.GAIN_AS_PUBLISHED: Rule(None, _f_as_published, _decide_as_published),
+    ids.GRAPH_UNDIRECTED: Rule(_reprove_undirected, _reprove_undirected, _decide_undirected),
+    ids.GRAPH_CONNECTED: Rule(_pass_connected, _fail_connected, _decide_connected),
+    ids.GRAPH_SPECTRUM: Rule(_pass_spectrum, _fail_spectrum, _decide_spectrum),
+    ids.SYSTEM_CONTROLLABLE: Rule(_pass_controllable, _fail_controllable, _decide_controllable),
+    ids.SYSTEM_SEMISTABLE: Rule(_reprove_semistable, _reprove_semistable, _decide_semistable),
+    ids.SYSTEM_CONSENSUSABLE: Rule(_pass_consensusable),
+    ids.GAIN_RICCATI: Rule(_pass_riccati, _fail_riccati),
+    ids.GAIN_COST_BOUND: Rule(_pass_cost_bound, None, _decide_cost_bound),
+    ids.GAIN_AS_PUBLISHED: Rule(None, _fail_as_published, _decide_as_published),
 }

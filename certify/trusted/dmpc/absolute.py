@@ -100,7 +100,7 @@ def refutes(s: Scenario, k: int, r: int, J_max: Fraction) -> bool:
 # ---------------------------------------------------------------- the checker's rule
 
 
-def _v_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_absolute_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     # Theorem R (R′ under switching): V(r(k)) ≤ V(r(0)) (V_c), ‖x_i − r_i‖² ≤ J_i; the
     # catalogue's premises are checked before any rule
     ctx.passed(ids.DMPC_INITIAL_FEASIBILITY)
@@ -121,7 +121,7 @@ def _v_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified(f"Theorem Rₐ ({case} orbit): s_a ≥ 0 and s_a² ≥ V(r(0))(1 − 1/M)·aS2⁻¹aᵀ/λ_lo, exactly", got[0])
 
 
-def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_absolute_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     if (c.get("witness") or {}).get("step") == 0 and "agents" in (c.get("witness") or {}):
         require(refuted_at_start(s, c, "absolute"), "the witness is not the start's first violation of the absolute bound")
         return Verified(start_words(c["witness"], "absolute"))
@@ -138,5 +138,5 @@ def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified(f"a·A^k m₀ − h_a exceeds the tracking error at step {k}, row {r + 1}: some agent leaves the bound")
 
 
-CORRECTED_ABSOLUTE_RULES: dict[str, Rule] = {ids.DMPC_ABSOLUTE_STATES: Rule(_v_absolute, _f_absolute)}
+CORRECTED_ABSOLUTE_RULES: dict[str, Rule] = {ids.DMPC_ABSOLUTE_STATES: Rule(_pass_absolute_states, _fail_absolute_states)}
 """The rule of the absolute state bound's line (Theorems Rₐ, R′ₐ; an extension's)."""

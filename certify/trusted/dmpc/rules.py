@@ -95,17 +95,17 @@ def _s2_not_pd(s: Scenario, S2: Matrix, w: dict[str, Any]) -> Verified:
     return Verified("xᵀS2x ≤ 0: S2 is not positive definite")
 
 
-def _decide_s2(s: Scenario, ctx: Context) -> str:
+def _decide_s2_lyapunov(s: Scenario, ctx: Context) -> str:
     S2, _K, _b = _data(s)
     ok = is_positive_definite(S2) and inertia(lyapunov_defect(s.A, S2))[1] == 0
     return "PASS" if ok else "FAIL"
 
 
-def _v_s2(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_s2_lyapunov(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("S2 ≻ 0 and S2 − AᵀS2A ⪰ 0 by exact inertia")
 
 
-def _f_s2(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_s2_lyapunov(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     S2, _K, _b = _data(s)
     w = c["witness"]
     if w.get("refutation") == "S2_not_pd":
@@ -117,7 +117,7 @@ def _f_s2(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("S2 − AᵀS2A has a negative eigenvalue (exact inertia)")
 
 
-def _v_mode_decrease(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_mode_decrease(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     S2, K, _b = _data(s)
     lo, hi = enclosure(s, c["witness"], ctx)
     require(is_positive_definite(S2), "S2 is not positive definite")
@@ -133,7 +133,7 @@ def _v_mode_decrease(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("S2 ≻ 0, F(λ_lo) ≺ 0, F(λ_hi) ≺ 0 by exact LDLᵀ (margin bracketed exactly)", m)
 
 
-def _f_mode_decrease(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_mode_decrease(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     S2, K, _b = _data(s)
     w = c["witness"]
     if ("lambda_lo" in w) | ("lambda_hi" in w):  # the enclosure the run tried, re-proved like any other
@@ -157,7 +157,7 @@ def _admissible(s: Scenario) -> tuple[bool, Fraction | None, list[Fraction], int
     return bmax2 is None or beta * beta <= bmax2, bmax2, q, dmax
 
 
-def _decide_admissible(s: Scenario, ctx: Context) -> str:
+def _decide_terminal_admissible(s: Scenario, ctx: Context) -> str:
     return "PASS" if _admissible(s)[0] else "FAIL"
 
 
@@ -175,13 +175,13 @@ def _admissible_fields(s: Scenario, c: dict[str, Any], q: list[Fraction], dmax: 
     require(w.get("beta_max_sq") == want, "beta_max_sq differs from the largest admissible β_s² recomputed here")
 
 
-def _v_admissible(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_terminal_admissible(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     _ok, bmax2, q, dmax = _admissible(s)
     _admissible_fields(s, c, q, dmax, bmax2)
     return Verified("β_s²·d_max·(G_rK)S2⁻¹(G_rK)ᵀ ≤ g_r² for every row, exactly", _admissible_margin(s, c, bmax2))
 
 
-def _f_admissible(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_terminal_admissible(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     S2, K, beta = _data(s)
     w = c["witness"]
     if w.get("refutation") == "S2_not_pd":
@@ -204,7 +204,7 @@ def _f_admissible(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     )
 
 
-def _v_inverse(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_inverse_optimality(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     S2, K, _b = _data(s)
     w = c["witness"]
     R = matrix(w.get("R"), "witness R", rows=s.m, cols=s.m)
@@ -217,7 +217,7 @@ def _v_inverse(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("RK = −BᵀS2A and R ≻ λ_hi·BᵀS2B ⪰ λM·BᵀS2B exactly")
 
 
-def _f_inverse(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_inverse_optimality(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     S2, K, _b = _data(s)
     w = c["witness"]
     G = matmul(matmul(transpose(s.B), S2), s.A)
@@ -262,13 +262,13 @@ def _tightening(s: Scenario, c: dict[str, Any], *, upper: bool) -> tuple[Fractio
     return worst, refuted
 
 
-def _v_tightened(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_tightened_inputs(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     worst, _ = _tightening(s, c, upper=False)
     require(worst > 0, "a tightened bound is not positive")
     return Verified("every tightened local bound > 0 (rational upper bounds of the norms), per (d_i, Ω_i) case", worst)
 
 
-def _f_tightened(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_tightened_inputs(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     worst, refuted = _tightening(s, c, upper=True)
     require(refuted, "no tightened bound is proved ≤ 0")
     return Verified("a tightened bound is ≤ 0 (upper bound of the margin, exact)", worst)
@@ -309,7 +309,7 @@ def _rows(v: Any, count: int, what: str) -> list[Any]:
     return v
 
 
-def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_initial_feasibility_thesis(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     w = c["witness"]
     plans = _k0_plans(s, w)
     k1w = _rows(w.get("k1"), s.agents, "k1")
@@ -326,7 +326,7 @@ def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("k = 0 plans are the exact optima (KKT); every P_i at k = 1 holds exactly at the witness", min(slacks))
 
 
-def _f_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_initial_feasibility_thesis(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     w = c["witness"]
     require(w.get("refutation") == "lagrangian", "unknown refutation")
     plans = _k0_plans(s, w)
@@ -339,7 +339,7 @@ def _f_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified(f"P_{i + 1} at k = 1 is infeasible: min ℓ = {float(low):.3g} > 0 with multipliers ≥ 0", -low)
 
 
-def _decide_recursive_thesis(s: Scenario, ctx: Context) -> str:
+def _decide_recursive_feasibility_thesis(s: Scenario, ctx: Context) -> str:
     return "INCONCLUSIVE"  # no sufficient condition is proved for the thesis' variant (theory.md §9.9)
 
 
@@ -353,7 +353,7 @@ def _decide_reference(s: Scenario, ctx: Context) -> str:
     return "PASS" if s.beta_s * s.beta_s >= cached_reference(s, ctx).V0 else "FAIL"
 
 
-def _v_reference(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _reprove_reference(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     assert s.beta_s is not None and s.theta is not None
     ref = cached_reference(s, ctx)
     require(rational(c["witness"], "V0") == ref.V0, "V0 differs from V(r(0)) computed here")
@@ -379,7 +379,7 @@ def _decide_state_bounds(s: Scenario, ctx: Context) -> str:
     return "PASS" if ok else "INCONCLUSIVE"
 
 
-def _v_state_bounds(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_state_bounds(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     ctx.passed(ids.DMPC_MODE_DECREASE)  # S2 ≻ 0 and V(r(k)) ≤ V(r(0))
     _V0, R = spread_premise(s, Fraction(0))
     require(R is not None and c["witness"] == {"resistance_bound": format_rational(R)}, "the resistance bound differs")
@@ -391,12 +391,12 @@ def _v_state_bounds(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("Theorem Rₛ: s_r ≥ 0 and s_r² ≥ V(r(0))·R̄·H_rS2⁻¹H_rᵀ for every row, exactly", got[0])
 
 
-def _f_state_bounds(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_state_bounds(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     require(refuted_at_start(s, c, "relative"), "the witness is not the start's first violation of the relative bound")
     return Verified(start_words(c["witness"], "relative"))
 
 
-def _v_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_initial_feasibility_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     w = c["witness"]
     ref = cached_reference(s, ctx)
     W = correction_map(s)
@@ -420,7 +420,7 @@ def _v_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verifi
     return Verified("every agent's corrected plan keeps u ∈ U and ends exactly at r_i(N)", min(slacks))
 
 
-def _f_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_initial_feasibility_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     w = c["witness"]
     require(w.get("refutation") == "farkas", "unknown refutation")
     i = integer(w, "agent", minimum=1, maximum=s.agents) - 1
@@ -432,11 +432,11 @@ def _f_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verifi
     return Verified(f"agent {i + 1} cannot reach r_i(N): the Farkas gap is {float(gap):.4g} > 0", -gap)
 
 
-def _decide_recursive(s: Scenario, ctx: Context) -> str:
+def _decide_recursive_feasibility_corrected(s: Scenario, ctx: Context) -> str:
     return "PASS" if all(ctx.status(p) == "PASS" for p in _THEOREM_R) else "INCONCLUSIVE"
 
 
-def _v_recursive(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_recursive_feasibility(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     require(
         c["witness"] == {"theorem": "R", "premises": list(_THEOREM_R)},
         f"the witness names Theorem R and its premises {list(_THEOREM_R)}, nothing else",
@@ -451,7 +451,7 @@ def _decide_convergence(s: Scenario, ctx: Context) -> str:
     return "PASS" if all(ctx.status(p) == "PASS" for p in deps) else "INCONCLUSIVE"
 
 
-def _v_convergence(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_convergence(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     ctx.passed(ids.DMPC_RECURSIVE_FEASIBILITY)
     ctx.passed(ids.DMPC_INITIAL_FEASIBILITY)
     J = rational_list(c["witness"].get("J"), "J", length=s.agents)
@@ -459,7 +459,7 @@ def _v_convergence(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified(f"consensus on A^k x̄ with ‖x_i(k) − r_i(k)‖² ≤ J_i ≤ {float(max(J)):.4g}")
 
 
-def _v_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     wm = ctx.passed(ids.DMPC_MODE_DECREASE)  # S2 ≻ 0 and F(λ) ≺ 0 on the gain's interval
     wn = ctx.passed(ids.NETWORK_SPECTRUM)  # every member's nonzero spectrum inside [λ_lo, λ_hi]
     ctx.passed(ids.DMPC_INITIAL_FEASIBILITY)
@@ -474,7 +474,7 @@ def _v_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("Theorem R′: F ≺ 0 on the family's interval, V_c(r(0)) ≤ β_c², exactly", margin)
 
 
-def _f_terminal_set_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_terminal_set_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     _S2, K, _b = _data(s)
     w = c["witness"]
     i = integer(w, "agent", minimum=1, maximum=s.agents) - 1
@@ -489,35 +489,35 @@ def _f_terminal_set_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -
 
 
 _SHARED: dict[str, Rule] = {
-    ids.DMPC_S2_LYAPUNOV: Rule(_v_s2, _f_s2, _decide_s2),
-    ids.DMPC_MODE_DECREASE: Rule(_v_mode_decrease, _f_mode_decrease),
-    ids.DMPC_TERMINAL_ADMISSIBLE: Rule(_v_admissible, _f_admissible, _decide_admissible),
-    ids.DMPC_INVERSE_OPTIMALITY: Rule(_v_inverse, _f_inverse),
-    ids.DMPC_TERMINAL_SET_AS_PUBLISHED: Rule(None, _f_terminal_set_as_published),
+    ids.DMPC_S2_LYAPUNOV: Rule(_pass_s2_lyapunov, _fail_s2_lyapunov, _decide_s2_lyapunov),
+    ids.DMPC_MODE_DECREASE: Rule(_pass_mode_decrease, _fail_mode_decrease),
+    ids.DMPC_TERMINAL_ADMISSIBLE: Rule(_pass_terminal_admissible, _fail_terminal_admissible, _decide_terminal_admissible),
+    ids.DMPC_INVERSE_OPTIMALITY: Rule(_pass_inverse_optimality, _fail_inverse_optimality),
+    ids.DMPC_TERMINAL_SET_AS_PUBLISHED: Rule(None, _fail_terminal_set_as_published),
 }
 
 THESIS_RULES: dict[str, Rule] = {
     **_SHARED,
-    ids.DMPC_TIGHTENED_INPUTS: Rule(_v_tightened, _f_tightened),
-    ids.DMPC_INITIAL_FEASIBILITY: Rule(_v_initial, _f_initial),
-    ids.DMPC_RECURSIVE_FEASIBILITY: Rule(None, None, _decide_recursive_thesis),
+    ids.DMPC_TIGHTENED_INPUTS: Rule(_pass_tightened_inputs, _fail_tightened_inputs),
+    ids.DMPC_INITIAL_FEASIBILITY: Rule(_pass_initial_feasibility_thesis, _fail_initial_feasibility_thesis),
+    ids.DMPC_RECURSIVE_FEASIBILITY: Rule(None, None, _decide_recursive_feasibility_thesis),
 }
 """The checker's rules for the thesis' distributed variant (Algorithm 2)."""
 
 CORRECTED_RULES: dict[str, Rule] = {
     **_SHARED,
-    ids.DMPC_REFERENCE: Rule(_v_reference, _v_reference, _decide_reference),
-    ids.DMPC_INITIAL_FEASIBILITY: Rule(_v_initial_corrected, _f_initial_corrected),
-    ids.DMPC_RECURSIVE_FEASIBILITY: Rule(_v_recursive, None, _decide_recursive),
-    ids.DMPC_CONVERGENCE: Rule(_v_convergence, None, _decide_convergence),
+    ids.DMPC_REFERENCE: Rule(_reprove_reference, _reprove_reference, _decide_reference),
+    ids.DMPC_INITIAL_FEASIBILITY: Rule(_pass_initial_feasibility_corrected, _fail_initial_feasibility_corrected),
+    ids.DMPC_RECURSIVE_FEASIBILITY: Rule(_pass_recursive_feasibility, None, _decide_recursive_feasibility_corrected),
+    ids.DMPC_CONVERGENCE: Rule(_pass_convergence, None, _decide_convergence),
 }
 """The checker's rules for the corrected variant (Theorem R, theory.md §6.5)."""
 
 CORRECTED_STATE_RULES: dict[str, Rule] = {
-    ids.DMPC_STATE_BOUNDS: Rule(_v_state_bounds, _f_state_bounds, _decide_state_bounds),
+    ids.DMPC_STATE_BOUNDS: Rule(_pass_state_bounds, _fail_state_bounds, _decide_state_bounds),
 }
 """The rule of the relative state bound's line (Theorems Rₛ, R′ₛ; an extension's)."""
 
 
-CORRECTED_SWITCHING_RULES: dict[str, Rule] = {ids.DMPC_SWITCHING: Rule(_v_switching)}
+CORRECTED_SWITCHING_RULES: dict[str, Rule] = {ids.DMPC_SWITCHING: Rule(_pass_switching)}
 """The rule of Theorem R′'s line (the network extension's)."""

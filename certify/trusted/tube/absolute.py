@@ -197,7 +197,7 @@ def _absolute_pass(s: Scenario) -> tuple[Fraction, int] | None:
     return min((b - v) / b for v, b in rows), worst
 
 
-def _v_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_absolute_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     ctx.passed(ids.TUBE_RECURSIVE_FEASIBILITY)
     ctx.passed(ids.TUBE_INITIAL_FEASIBILITY)
     ctx.passed(ids.TUBE_TIGHTENED_STATES)
@@ -209,7 +209,7 @@ def _v_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("sup_k H_a x̄(k) + the deviation the relative bound allows ≤ h_a, every row, exactly", got[0])
 
 
-def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_absolute_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     if (c.get("witness") or {}).get("step") == 0 and "agents" in (c.get("witness") or {}):
         require(refuted_at_start(s, c, "absolute"), "the witness is not the start's first violation of the absolute bound")
         return Verified(start_words(c["witness"], "absolute"))
@@ -230,5 +230,5 @@ def _f_absolute(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified(f"identical disturbances move the agreed state out of row {w.get('row')} at step {step}, exactly")
 
 
-ABSOLUTE_RULES: dict[str, Rule] = {ids.TUBE_ABSOLUTE_STATES: Rule(_v_absolute, _f_absolute)}
+ABSOLUTE_RULES: dict[str, Rule] = {ids.TUBE_ABSOLUTE_STATES: Rule(_pass_absolute_states, _fail_absolute_states)}
 """The rule of the absolute state bound's line (docs/theory.md §5.7; an extension's)."""

@@ -81,13 +81,13 @@ def _bounds(s: Scenario, ctx: Context, c: dict[str, Any]) -> tuple[list[list[Fra
     return bounds, min(v for row in bounds for v in row)
 
 
-def _v_tightened(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_tightened_inputs(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     _b, low = _bounds(s, ctx, c)
     require(low > 0, "some U_t does not contain 0 in its interior")
     return Verified(f"U_0..U_{s.horizon} recomputed exactly, smallest bound {float(low):.6g} > 0", low)
 
 
-def _f_tightened(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_tightened_inputs(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     require(_model(s, ctx).sigma_exact, "the tightened bounds at this size are upper bounds, which prove no FAIL")
     _b, low = _bounds(s, ctx, c)
     require(low <= 0, "every tightened bound is positive")
@@ -108,7 +108,7 @@ def _terminal(s: Scenario, ctx: Context) -> tuple[TerminalRules, dict[str, Any]]
     return got
 
 
-def _v_terminal_constraints(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_terminal_constraints(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     rules, term = _terminal(s, ctx)
     return rules.constraints(s, _model(s, ctx), term, c)
 
@@ -117,7 +117,7 @@ def _same_kind(w: dict[str, Any], term: dict[str, Any]) -> None:
     require(w.get("kind") == term["kind"], "the kind differs from tube.terminal_constraints'")
 
 
-def _v_terminal_invariance(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_terminal_invariance(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     rules, term = _terminal(s, ctx)
     _same_kind(c["witness"], term)
     return rules.invariance(s, _model(s, ctx), term, c["witness"], ctx)
@@ -129,7 +129,7 @@ def _nonempty_margin(s: Scenario, c: dict[str, Any], ctx: Context) -> Fraction:
     return rules.interior_radius(s, _model(s, ctx), term, c["witness"])
 
 
-def _v_terminal_nonempty(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_terminal_nonempty(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     if c["witness"].get("refutation") == "negative_bound":
         raise Refused("a refutation is stored under a PASS")
     margin = _nonempty_margin(s, c, ctx)
@@ -137,7 +137,7 @@ def _v_terminal_nonempty(s: Scenario, c: dict[str, Any], ctx: Context) -> Verifi
     return Verified(f"0 ∈ int X_f: the ∞-ball of radius {float(margin):.6g} lies inside", margin)
 
 
-def _f_terminal_nonempty(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_terminal_nonempty(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     w = c["witness"]
     if w.get("refutation") == "negative_bound":
         tm = _model(s, ctx)
@@ -155,10 +155,10 @@ def _f_terminal_nonempty(s: Scenario, c: dict[str, Any], ctx: Context) -> Verifi
 # ---------------------------------------------------------------- initial feasibility
 
 PLAN_CHARS = 120
-"""Most characters of one entry of the tube's initial plan c (see :func:`_v_initial`)."""
+"""Most characters of one entry of the tube's initial plan c (see :func:`_pass_initial_feasibility`)."""
 
 
-def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_initial_feasibility(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     ctx.passed(ids.TUBE_TIGHTENED_INPUTS)
     ctx.passed(ids.TUBE_TERMINAL_CONSTRAINTS)
     tm = _model(s, ctx)
@@ -181,7 +181,7 @@ def _v_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("the rational plan, simulated exactly from x0, keeps every input bound and ends in X_f", slack)
 
 
-def _f_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_initial_feasibility(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     tm = _model(s, ctx)
     rules, term = _terminal(s, ctx)
     require(s.horizon * s.agents * s.m <= 400, "the exact LP of this size is not rebuilt")
@@ -215,13 +215,13 @@ def _state_binding(s: Scenario, c: dict[str, Any], ctx: Context) -> tuple[int, F
     return k, room, tau
 
 
-def _v_tightened_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_tightened_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     _k, room, _tau = _state_binding(s, c, ctx)
     require(room > 0, "some X_t does not contain 0 in its interior")
     return Verified(f"X_0..X_{s.horizon} recomputed exactly, least relative room {float(room):.6g} > 0", room)
 
 
-def _f_tightened_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_tightened_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     require(exact_states(s), "the tightened state bounds at this size are upper bounds, which prove no FAIL")
     k, room, tau = _state_binding(s, c, ctx)
     require(room <= 0, "every tightened relative state bound is positive")
@@ -230,7 +230,7 @@ def _f_tightened_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verifie
     return Verified(f"the tightened relative bound of the binding pair is ≤ 0 from step {step}", room)
 
 
-def _v_terminal_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_terminal_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     ctx.passed(ids.TUBE_TIGHTENED_STATES)
     rules, term = _terminal(s, ctx)
     _same_kind(c["witness"], term)
@@ -243,27 +243,27 @@ _PREMISES = (ids.TUBE_TIGHTENED_INPUTS, ids.TUBE_TERMINAL_CONSTRAINTS, ids.TUBE_
 _STATE_PREMISES = (ids.TUBE_TIGHTENED_STATES, ids.TUBE_TERMINAL_STATES)
 
 
-def _decide_recursive(s: Scenario, ctx: Context) -> str:
+def _decide_recursive_feasibility(s: Scenario, ctx: Context) -> str:
     st = [ctx.status(i) for i in (*_PREMISES, *(_STATE_PREMISES if s.rel_H is not None else ()))]
     if all(v == "PASS" for v in st):
         return "PASS"
     return "FAIL" if "FAIL" in st else "INCONCLUSIVE"
 
 
-def _v_recursive(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_recursive_feasibility(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("(i), (ii) and the tightening are PASS: the shifted sequence with 0 appended stays admissible")
 
 
-def _f_recursive(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_recursive_feasibility(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     return Verified("a premise of the argument is refuted (FAIL, re-verified on its own line)")
 
 
-def _decide_disagreement(s: Scenario, ctx: Context) -> str | None:
+def _decide_disagreement_bound(s: Scenario, ctx: Context) -> str | None:
     ok = all(ctx.status(i) == "PASS" for i in (ids.TUBE_RECURSIVE_FEASIBILITY, ids.TUBE_INITIAL_FEASIBILITY))
     return None if ok else "INCONCLUSIVE"
 
 
-def _v_disagreement(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_disagreement_bound(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     ctx.passed(ids.TUBE_RECURSIVE_FEASIBILITY)
     ctx.passed(ids.TUBE_INITIAL_FEASIBILITY)
     w = c["witness"]
@@ -298,7 +298,7 @@ def _v_disagreement(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 # ---------------------------------------------------------------- the published-design audit
 
 
-def _f_terminal_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _fail_terminal_as_published(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     tm = _model(s, ctx)
     w = c["witness"]
     idx = integer(w, "nominal_index", minimum=0, maximum=MAX_NOMINAL_INDEX)
@@ -340,7 +340,7 @@ def _decide_consensus_mode(s: Scenario, ctx: Context) -> str:
     return "PASS"
 
 
-def _v_consensus_mode(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_consensus_mode(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     kind = spectral_class(s.A)["class"]
     require(c["witness"].get("class") == kind, f"the spectral class of A is {kind}")
     return Verified(f"A is {kind}")
@@ -371,7 +371,7 @@ def _decide_switching(s: Scenario, ctx: Context) -> str:
     return "PASS" if got is not None and got.disturbance_ok and got.start_ok else "INCONCLUSIVE"
 
 
-def _v_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+def _pass_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     got, why = _switching(s, ctx)
     require(got is not None, why)
     assert got is not None
@@ -386,24 +386,26 @@ def _v_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
 
 
 RULES: dict[str, Rule] = {
-    ids.TUBE_TIGHTENED_INPUTS: Rule(_v_tightened, _f_tightened),
-    ids.TUBE_TERMINAL_CONSTRAINTS: Rule(_v_terminal_constraints),
-    ids.TUBE_TERMINAL_INVARIANCE: Rule(_v_terminal_invariance),
-    ids.TUBE_TERMINAL_NONEMPTY: Rule(_v_terminal_nonempty, _f_terminal_nonempty),
-    ids.TUBE_INITIAL_FEASIBILITY: Rule(_v_initial, _f_initial),
-    ids.TUBE_RECURSIVE_FEASIBILITY: Rule(_v_recursive, _f_recursive, _decide_recursive),
-    ids.TUBE_DISAGREEMENT_BOUND: Rule(_v_disagreement, None, _decide_disagreement),
-    ids.TUBE_CONSENSUS_MODE: Rule(_v_consensus_mode, None, _decide_consensus_mode),
-    ids.TUBE_TERMINAL_AS_PUBLISHED: Rule(None, _f_terminal_as_published),
+    ids.TUBE_TIGHTENED_INPUTS: Rule(_pass_tightened_inputs, _fail_tightened_inputs),
+    ids.TUBE_TERMINAL_CONSTRAINTS: Rule(_pass_terminal_constraints),
+    ids.TUBE_TERMINAL_INVARIANCE: Rule(_pass_terminal_invariance),
+    ids.TUBE_TERMINAL_NONEMPTY: Rule(_pass_terminal_nonempty, _fail_terminal_nonempty),
+    ids.TUBE_INITIAL_FEASIBILITY: Rule(_pass_initial_feasibility, _fail_initial_feasibility),
+    ids.TUBE_RECURSIVE_FEASIBILITY: Rule(
+        _pass_recursive_feasibility, _fail_recursive_feasibility, _decide_recursive_feasibility
+    ),
+    ids.TUBE_DISAGREEMENT_BOUND: Rule(_pass_disagreement_bound, None, _decide_disagreement_bound),
+    ids.TUBE_CONSENSUS_MODE: Rule(_pass_consensus_mode, None, _decide_consensus_mode),
+    ids.TUBE_TERMINAL_AS_PUBLISHED: Rule(None, _fail_terminal_as_published),
 }
 """The checker's rules for the tube scheme's own lines (Theorem 2)."""
 
 STATE_RULES: dict[str, Rule] = {
-    ids.TUBE_TIGHTENED_STATES: Rule(_v_tightened_states, _f_tightened_states),
-    ids.TUBE_TERMINAL_STATES: Rule(_v_terminal_states),
+    ids.TUBE_TIGHTENED_STATES: Rule(_pass_tightened_states, _fail_tightened_states),
+    ids.TUBE_TERMINAL_STATES: Rule(_pass_terminal_states),
 }
 """The rules of the relative state bound's lines (Theorem S; an extension's)."""
 
 
-SWITCHING_RULES: dict[str, Rule] = {ids.TUBE_SWITCHING: Rule(_v_switching, None, _decide_switching)}
+SWITCHING_RULES: dict[str, Rule] = {ids.TUBE_SWITCHING: Rule(_pass_switching, None, _decide_switching)}
 """The rule of Theorem T′'s line (the network extension's)."""
