@@ -86,9 +86,9 @@ def _absolute_run(
     """Per step the largest H_a x_i/h_a over the agents and rows (``absolute_use``; 1 is the
     bound), the smallest slack h_a − H_a x_i (``min_absolute_slack``), and the alarm when
     tube.absolute_states or dmpc.absolute_states claims the run and it leaves the bound."""
-    assert s.abs_H is not None and s.abs_h is not None
-    Ha = np.array([[float(v) for v in r] for r in s.abs_H])
-    ha = np.array([float(v) for v in s.abs_h])
+    assert s.absolute is not None
+    Ha = np.array([[float(v) for v in r] for r in s.absolute.H])
+    ha = np.array([float(v) for v in s.absolute.h])
     summ["absolute_use"] = [float(((X @ Ha.T) / ha[None, :]).max()) for X in states]
     slack = min(float((ha[None, :] - X @ Ha.T).min()) for X in states)
     summ["min_absolute_slack"] = slack

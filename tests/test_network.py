@@ -504,11 +504,11 @@ def test_state_bounds_under_switching_rest_on_the_common_set(switching_bounded) 
     ]
     assert by["dmpc.state_bounds"].witness == {"resistance_bound": "2"} and "R′ₛ" in by["dmpc.state_bounds"].method
     assert "R′ₐ" in by["dmpc.absolute_states"].method and by["dmpc.switching"].status is Status.PASS
-    assert s.rel_H is not None and s.rel_h is not None and s.rho is not None and s.S2 is not None
-    rows = spread_rows(s.rel_H, s.S2, common_start(s), Fraction(2))
-    assert rows is not None and spread_margin(s.rel_H, s.rel_h, rows, s.rho) is not None
+    assert s.relative is not None and s.rho is not None and s.S2 is not None
+    rows = spread_rows(s.relative.H, s.S2, common_start(s), Fraction(2))
+    assert rows is not None and spread_margin(s.relative.H, s.relative.h, rows, s.rho) is not None
     wider = tuple(v + Fraction(1, 10**6) for v in s.rho)
-    assert spread_margin(s.rel_H, s.rel_h, rows, wider) is None  # the default ρ is the largest
+    assert spread_margin(s.relative.H, s.relative.h, rows, wider) is None  # the default ρ is the largest
     assert all(f.ok for f in check_bundle(b))
     x = corrected_crosscheck(r).as_json()
     assert x["contradictions"] == []

@@ -61,7 +61,7 @@ def _premises_expected(table: Any, s: Any, ident: str) -> tuple[str, ...]:
     arbitrary = s.network is not None and s.network.switching == "arbitrary"
     if arbitrary and switched is not None:
         return switched
-    return base + (states if s.rel_H is not None else ())
+    return base + (states if s.relative is not None else ())
 
 
 @pytest.mark.parametrize(("name", "text"), _variants(), ids=[n for n, _ in _variants()])

@@ -164,7 +164,7 @@ def test_the_exact_tightening_is_the_float_support_sum(pairs: str) -> None:
     L = np.array(s.laplacian, dtype=float)
     M, n = s.agents, s.n
     Phi = np.kron(np.eye(M), A) + np.kron(L, B @ Kf)
-    H = np.array(s.rel_H, dtype=float)
+    H = np.array(s.relative.H, dtype=float)
     rows = state_rows(s)
     R = np.zeros((len(rows), M * n))
     for k, (i, j, r) in enumerate(rows):

@@ -47,13 +47,13 @@ def state_use(s: Any, states: list[np.ndarray]) -> dict[str, list[float]]:
     itself (``states``: agent × state arrays).  An extension's own bound is recorded by its
     run check (:func:`certify.extensions.check_runs`)."""
     out: dict[str, list[float]] = {}
-    if s.rel_H is not None:
-        H = np.array([[float(v) for v in r] for r in s.rel_H])
-        h = np.array([float(v) for v in s.rel_h])
+    if s.relative is not None:
+        H = np.array([[float(v) for v in r] for r in s.relative.H])
+        h = np.array([float(v) for v in s.relative.h])
         use = []
         for X in states:
             Y = X @ H.T  # agent × row
-            if s.relative_pairs == "all":
+            if s.relative.pairs == "all":
                 use.append(float(((Y.max(axis=0) - Y.min(axis=0)) / h).max()))
             else:
                 pairs = np.array(s.state_pairs)
@@ -65,10 +65,10 @@ def state_use(s: Any, states: list[np.ndarray]) -> dict[str, list[float]]:
 def relative_slack(s: Any, states: list[np.ndarray]) -> float:
     """min over the steps, the constrained pairs and the rows of h_r − H_r(x_i − x_j); for
     every pair, max_(i,j) H_r(x_i − x_j) = max_i H_rx_i − min_j H_rx_j, in O(M)."""
-    H = np.array([[float(v) for v in r] for r in s.rel_H])
-    h = np.array([float(v) for v in s.rel_h])
+    H = np.array([[float(v) for v in r] for r in s.relative.H])
+    h = np.array([float(v) for v in s.relative.h])
     worst = float("inf")
-    if s.relative_pairs == "all":
+    if s.relative.pairs == "all":
         for X in states:
             Y = X @ H.T  # agent × row
             worst = min(worst, float((h - (Y.max(axis=0) - Y.min(axis=0))).min()))

@@ -246,7 +246,7 @@ def _corrected_crosscheck(
     summ.update(family="undisturbed", disagreement_bound=None, tail_disagreement=float(max(tail)) if tail else None)
     summ["input_violation"] = bool(summ["min_input_slack"] < -INPUT_TOLERANCE)
     contradictions: list[Contradiction] = []
-    if s.rel_H is not None and s.rel_h is not None and traj.states:
+    if s.relative is not None and traj.states:
         slack = relative_slack(s, traj.states)
         summ["min_state_slack"] = slack
         if passed(ids.DMPC_STATE_BOUNDS) and passed(ids.DMPC_RECURSIVE_FEASIBILITY) and slack < -INPUT_TOLERANCE:
@@ -384,7 +384,7 @@ def _switched_corrected(
     conv = next((c for c in result.certificates if c.id == ids.DMPC_CONVERGENCE), None)
     ok = conv is not None and conv.status is Status.PASS
     summ["tracking_bound"] = max(float(Fraction(v)) for v in conv.witness["J"]) if ok and conv is not None else None
-    if s.rel_H is not None and s.rel_h is not None and traj.states:  # Theorem R′ₛ
+    if s.relative is not None and traj.states:  # Theorem R′ₛ
         summ["min_state_slack"] = slack = relative_slack(s, traj.states)
         if passed(ids.DMPC_STATE_BOUNDS) and passed(ids.DMPC_SWITCHING) and slack < -INPUT_TOLERANCE:
             contradictions.append(

@@ -60,7 +60,7 @@ def _state_data(result: RunResult) -> dict[str, Any]:
     """The relative state rows (E⊗H) and their tightened bounds h − τ_t, t = 0..N (float)."""
     s = result.scenario
     tube = result.tube
-    if s.rel_H is None or s.rel_h is None or tube is None or tube.model is None or tube.model.state_tau is None:
+    if s.relative is None or tube is None or tube.model is None or tube.model.state_tau is None:
         return {}
     from certify.tube.initial import float_state_rows
 

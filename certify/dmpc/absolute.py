@@ -95,12 +95,12 @@ def invariant_form_search(A: Matrix) -> Matrix | None:
 
 def _orbit(s: Scenario, m0: Sequence[Fraction]) -> tuple[str, list[Fraction], Matrix | None] | None:
     """The first orbit case that bounds every row, with the bounds and P."""
-    assert s.abs_H is not None
+    assert s.absolute is not None
     for case in ORBIT_CASES:
         P = invariant_form_search(s.A) if case == "quadratic" else None
         if case == "quadratic" and P is None:
             continue
-        sups = [orbit_sup(s.A, m0, a, case, P) for a in s.abs_H]
+        sups = [orbit_sup(s.A, m0, a, case, P) for a in s.absolute.H]
         if all(v is not None for v in sups):
             return case, [v for v in sups if v is not None], P
     return None
@@ -109,10 +109,10 @@ def _orbit(s: Scenario, m0: Sequence[Fraction]) -> tuple[str, list[Fraction], Ma
 def _crossing(s: Scenario, m0: Sequence[Fraction], J_max: Fraction) -> tuple[int, int] | None:
     """The first (step, row) found in floats at which a·Aᵏm₀ − h_a exceeds the tracking
     error, proved exactly (a few candidates are tried; None if none proves)."""
-    assert s.abs_H is not None and s.abs_h is not None
+    assert s.absolute is not None
     A = np.array([[float(v) for v in r] for r in s.A])
-    H = np.array([[float(v) for v in r] for r in s.abs_H])
-    h = np.array([float(v) for v in s.abs_h])
+    H = np.array([[float(v) for v in r] for r in s.absolute.H])
+    h = np.array([float(v) for v in s.absolute.h])
     track = np.sqrt((H * H).sum(axis=1) * float(J_max))
     if s.rho is not None:
         track = np.minimum(track, np.abs(H) @ np.array([float(v) for v in s.rho]))
@@ -183,7 +183,7 @@ def certify_absolute_corrected(
     crossing = _crossing(s, m0, J_max)
     if crossing is not None:
         k, r = crossing
-        assert s.abs_H is not None
+        assert s.absolute is not None
         return issue(
             ident,
             Status.FAIL,

@@ -85,7 +85,7 @@ def certify_state_bounds(s: Scenario, ref: Reference, decreasing: bool) -> Certi
     constrained pair keeps H_r(x_i − x_j) ≤ h_r, decided exactly from V(r(0)); it rests
     on dmpc.mode_decrease (``decreasing``: S2 ≻ 0 and V(r(k)) ≤ V(r(0)))."""
 
-    assert s.rel_H is not None and s.rel_h is not None and s.rho is not None and s.S2 is not None
+    assert s.relative is not None and s.rho is not None and s.S2 is not None
     t0 = time.perf_counter()
     ident = ids.DMPC_STATE_BOUNDS
     refuted = start_fail(ident, s, "relative", t0)  # by x(0) itself
@@ -94,19 +94,19 @@ def certify_state_bounds(s: Scenario, ref: Reference, decreasing: bool) -> Certi
     if not decreasing:
         return issue(ident, Status.INCONCLUSIVE, t0, reason="needs dmpc.mode_decrease PASS (S2 ≻ 0 and V decreasing)")
     V0, R = spread_premise(s, ref.V0)
-    rows = spread_rows(s.rel_H, s.S2, V0, R) if R is not None else None
+    rows = spread_rows(s.relative.H, s.S2, V0, R) if R is not None else None
     if R is None or rows is None:
         return issue(
             ident, Status.INCONCLUSIVE, t0, reason="S2 is not positive definite: the reference's spread is not bounded by V"
         )
-    got = spread_margin(s.rel_H, s.rel_h, rows, s.rho)
+    got = spread_margin(s.relative.H, s.relative.h, rows, s.rho)
     method = (
         "exact: with s_r = h_r − 2|H_r|·ρ, s_r ≥ 0 and s_r² ≥ V(r(0))·R̄·H_rS2⁻¹H_rᵀ for every row, R̄ ≥ the "
         + (
             "effective resistance of an edge (1/w)"
-            if s.relative_pairs == "edges"
+            if s.relative.pairs == "edges"
             else "path resistance of each listed pair"
-            if isinstance(s.relative_pairs, tuple)
+            if isinstance(s.relative.pairs, tuple)
             else "graph distance of any pair (2·ecc)"
         )
         + f", over {s.pairs_label}"

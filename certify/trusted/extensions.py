@@ -256,7 +256,7 @@ _RELATIVE = Extension(
     key="relative_states",
     theorem="Theorem S (tube, docs/theory.md §5.6), Theorem Rₛ (corrected, §6.6)",
     fields=("bounds.relative_inf", "bounds.relative_H", "bounds.relative_h", "bounds.relative_pairs"),
-    applies=lambda s: s.rel_H is not None,
+    applies=lambda s: s.relative is not None,
     lines={
         "tube": Lines(
             (
@@ -296,7 +296,7 @@ _ABSOLUTE = Extension(
     key="absolute_states",
     theorem="the absolute bounds of docs/theory.md §5.7 (tube) and Theorem Rₐ (corrected, §6.7)",
     fields=("bounds.absolute_inf", "bounds.absolute_H", "bounds.absolute_h"),
-    applies=lambda s: s.abs_H is not None,
+    applies=lambda s: s.absolute is not None,
     lines={
         "tube": Lines(
             (Entry(ids.TUBE_ABSOLUTE_STATES, True, (ids.TUBE_RECURSIVE_FEASIBILITY, ids.TUBE_INITIAL_FEASIBILITY)),),

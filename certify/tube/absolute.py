@@ -93,10 +93,10 @@ def _orbit(A: tuple[tuple[Fraction, ...], ...], w: tuple[Fraction, ...]) -> list
 def _float_crossing(s: Scenario, cycle: list[tuple[Fraction, ...]]) -> int | None:
     """The first step at which the float agreed trajectory leaves the bound (None within
     MAX_DRIFT_STEPS, or when it overflows): where the exact simulation has to look."""
-    assert s.abs_H is not None and s.abs_h is not None
+    assert s.absolute is not None
     A = np.array([[float(v) for v in r] for r in s.A])
-    H = np.array([[float(v) for v in r] for r in s.abs_H])
-    h = np.array([float(v) for v in s.abs_h])
+    H = np.array([[float(v) for v in r] for r in s.absolute.H])
+    h = np.array([float(v) for v in s.absolute.h])
     W = [np.array([float(v) for v in w]) for w in cycle]
     x = np.array([float(v) for v in s.x0[0]])
     with np.errstate(all="ignore"):
@@ -113,7 +113,7 @@ def certify_absolute_states(s: Scenario, certs: dict[str, Certificate]) -> Certi
     """Decide H_a x_i(k) ≤ h_a for every agent and time (the catalogue's premises first)."""
 
     t0 = time.perf_counter()
-    assert s.abs_H is not None and s.abs_h is not None
+    assert s.absolute is not None
     refuted = start_fail(_ID, s, "absolute", t0)  # by x(0) itself, whatever the premises
     if refuted is not None:
         return refuted
@@ -122,7 +122,7 @@ def certify_absolute_states(s: Scenario, certs: dict[str, Certificate]) -> Certi
         if not all(certs[i].status is Status.PASS for i in need):
             return issue(_ID, Status.INCONCLUSIVE, t0, reason="needs recursive and initial feasibility PASS")
         if (
-            s.rel_H is None
+            s.relative is None
             or ids.TUBE_TIGHTENED_STATES not in certs
             or certs[ids.TUBE_TIGHTENED_STATES].status is not Status.PASS
         ):
@@ -172,7 +172,7 @@ def certify_absolute_states(s: Scenario, certs: dict[str, Certificate]) -> Certi
     zero = (
         ids.TUBE_TIGHTENED_INPUTS,
         ids.TUBE_TERMINAL_NONEMPTY,
-        *((ids.TUBE_TIGHTENED_STATES,) if s.rel_H is not None else ()),
+        *((ids.TUBE_TIGHTENED_STATES,) if s.relative is not None else ()),
     )
     if not all(certs[i].status is Status.PASS for i in zero):
         return issue(_ID, Status.INCONCLUSIVE, t0, reason=f"the refutation needs {', '.join(zero)} PASS (c = 0 optimal)")

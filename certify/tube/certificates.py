@@ -171,7 +171,7 @@ def _what_to_try(tm: TubeModel) -> list[str]:
         out.append(
             f"by step N the disturbance already uses {used:.0%} of the input bound (the tightening is linear in w_inf: "
             f"w_inf/2 uses {used / 2:.0%})"
-            + (", and a relative state bound's tightening grows with every step" if s.rel_H is not None else "")
+            + (", and a relative state bound's tightening grows with every step" if s.relative is not None else "")
         )
     return out
 
@@ -488,7 +488,7 @@ def _state_error(run: Run, tm: TubeModel) -> str | None:
     docs/theory.md §5.6), None when they were (or the scenario has none)."""
 
     def make() -> str | None:
-        if tm.s.rel_H is None:
+        if tm.s.relative is None:
             return None
         run.say("tightened relative state bounds")
         try:

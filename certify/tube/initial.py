@@ -76,27 +76,27 @@ def float_state_rows(s: Scenario) -> tuple[Any, np.ndarray]:
     their bounds h_r (one per pair and row of H, in :func:`state_rows` order)."""
     import scipy.sparse as sp
 
-    assert s.rel_H is not None and s.rel_h is not None
+    assert s.relative is not None
     rows = state_rows(s)
     n = s.n
     data, ri, ci = [], [], []
     for k, (i, j, r) in enumerate(rows):
         for c in range(n):
-            v = float(s.rel_H[r][c])
+            v = float(s.relative.H[r][c])
             if v:
                 data += [v, -v]
                 ri += [k, k]
                 ci += [i * n + c, j * n + c]
     EH = sp.csr_matrix((data, (ri, ci)), shape=(len(rows), s.agents * n))
-    return EH, np.array([float(s.rel_h[r]) for _i, _j, r in rows])
+    return EH, np.array([float(s.relative.h[r]) for _i, _j, r in rows])
 
 
 def _state_rows(s: Scenario, X: Any, tau: list[list[Fraction]], mu: float) -> list[Any]:
     """Problem 2's relative state rows, (E⊗H)x(t) ≤ 1⊗h − τ_t for t = 0..N−1, the bounds
     shrunk by ``mu``·max h (X holds the disagreement states; the rows see only them)."""
-    assert s.rel_h is not None
+    assert s.relative is not None
     EH, h = float_state_rows(s)
-    cut = mu * float(max(s.rel_h))
+    cut = mu * float(max(s.relative.h))
     return [EH @ X[t] <= h - np.array([float(v) for v in tau[t]]) - cut for t in range(s.horizon)]
 
 

@@ -368,11 +368,11 @@ def prove_polytope(
     out.first, gaps_i = _prove_rows(lp, F, f, out.box, gcd, den_i, uN, guesses_i)
     out.first_ok = all(g is not None and g >= 0 for g in gaps_i)
     out.failures += [f"(i) input row {r}: not proved" for r, g in enumerate(gaps_i) if g is None or g < 0][:5]
-    if tm.state_rows_D is not None and tm.state_tau is not None and tm.s.rel_h is not None:
+    if tm.state_rows_D is not None and tm.state_tau is not None and tm.s.relative is not None:
         # (iii): each relative state row, from its step-0 record (outputs after the input rows)
 
         srows, den_s = tm.state_rows_D
-        hs = [tm.s.rel_h[r] for _i, _j, r in state_rows(tm.s)]
+        hs = [tm.s.relative.h[r] for _i, _j, r in state_rows(tm.s)]
         betas_s = [h - t for h, t in zip(hs, tm.state_tau[tm.N], strict=True)]
         guesses_s = []
         for k in range(len(srows)):

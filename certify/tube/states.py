@@ -39,7 +39,7 @@ def certify_tightened_states(tm: TubeModel, error: str | None = None) -> Certifi
     if error is not None:
         return issue(ids.TUBE_TIGHTENED_STATES, Status.INCONCLUSIVE, t0, reason=error[:300])
     tau = tm.state_tau
-    assert tau is not None and tm.s.rel_h is not None
+    assert tau is not None and tm.s.relative is not None
     exact = exact_states(tm.s)
     k, room = binding(tm.s, tau[tm.N])
     where = _pair(tm, k)
@@ -87,7 +87,7 @@ def certify_tightened_states(tm: TubeModel, error: str | None = None) -> Certifi
         reason=(
             f"the disturbance's reach moves agents {where['pair'][0]} and {where['pair'][1]} apart by up to "
             f"{float(tau[tm.N][k]):.4g} in row {where['row']} of the relative bound by step {step}, reaching the bound "
-            f"{float(tm.s.rel_h[r]):.4g}: X_{step} loses 0 from its interior, so the scheme's tightened problem cannot "
+            f"{float(tm.s.relative.h[r]):.4g}: X_{step} loses 0 from its interior, so the scheme's tightened problem cannot "
             "keep this bound near agreement (a looser bound, a smaller disturbance or a shorter horizon)"
         ),
     )

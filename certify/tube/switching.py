@@ -27,7 +27,7 @@ def certify_switching_tube(s: Scenario, certs: Sequence[Certificate]) -> Certifi
     def undecided(why: str, **info: float) -> Certificate:
         return issue(ident, Status.INCONCLUSIVE, t0, reason=why, info=dict(info))
 
-    if s.rel_H is not None or s.abs_H is not None:
+    if s.relative is not None or s.absolute is not None:
         return undecided("Theorem T′ does not carry state bounds to switching for the tube scheme (docs/theory.md §13.6)")
     by = {c.id: c for c in certs}
     need = (ids.GAIN_RICCATI, ids.TUBE_TERMINAL_CONSTRAINTS, ids.TUBE_TERMINAL_INVARIANCE, ids.NETWORK_SPECTRUM)

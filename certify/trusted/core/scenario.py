@@ -54,6 +54,8 @@ from certify.trusted.core.spread import SWITCHED_PAIR_FACTOR, Pairs, default_rho
 
 __all__ = [
     "Scenario",
+    "RelativeBound",
+    "AbsoluteBound",
     "FloatText",
     "exact_number",
     "graph_from_section",
@@ -128,6 +130,42 @@ _MAX_DESCRIPTION = 10_000
 
 
 @dataclass(frozen=True, slots=True)
+class RelativeBound:
+    """A relative state bound H(x_i − x_j) ≤ h for every constrained pair, at every step.
+
+    Attributes
+    ----------
+    H : Matrix
+        Its rows (a box |x_i − x_j| ≤ d gives ±e_c per state).
+    h : tuple of Fraction
+        Their bounds, positive.
+    pairs : Pairs
+        ``"edges"`` (the edges of ``[graph]``, whatever the member or switching step),
+        ``"all"`` (every pair), or an explicit tuple of 0-based pairs (i, j), i < j.
+    """
+
+    H: Matrix
+    h: tuple[Fraction, ...]
+    pairs: Pairs
+
+
+@dataclass(frozen=True, slots=True)
+class AbsoluteBound:
+    """An absolute state bound H_a x_i ≤ h_a for every agent, at every step.
+
+    Attributes
+    ----------
+    H : Matrix
+        Its rows.
+    h : tuple of Fraction
+        Their bounds, positive.
+    """
+
+    H: Matrix
+    h: tuple[Fraction, ...]
+
+
+@dataclass(frozen=True, slots=True)
 class Scenario:
     """A validated scenario; all numbers exact.
 
@@ -147,15 +185,10 @@ class Scenario:
     u_is_box: bool
     w_H: Matrix | None
     w_h: tuple[Fraction, ...] | None
-    rel_H: Matrix | None
-    """Rows H of the relative state bound H(x_i − x_j) ≤ h (None: no state bound)."""
-    rel_h: tuple[Fraction, ...] | None
-    relative_pairs: Pairs
-    """"edges" (the edges of ``[graph]``, whatever the member or switching step), "all"
-    (every pair), or an explicit tuple of 0-based pairs (i, j), i < j."""
-    abs_H: Matrix | None
-    """Rows H_a of the absolute state bound H_a x_i ≤ h_a, every agent (None: no bound)."""
-    abs_h: tuple[Fraction, ...] | None
+    relative: RelativeBound | None
+    """The relative state bound (None: none; docs/theory.md §5.6)."""
+    absolute: AbsoluteBound | None
+    """The absolute state bound (None: none; docs/theory.md §5.7)."""
     Q: Matrix | None
     R: Matrix | None
     epsilon: Fraction | None
@@ -207,22 +240,22 @@ class Scenario:
     def pair_count(self) -> int:
         """How many pairs a relative state bound constrains (0 without one), without
         listing them."""
-        if self.rel_H is None:
+        if self.relative is None:
             return 0
-        M = self.agents
-        if isinstance(self.relative_pairs, tuple):
-            return len(self.relative_pairs)
-        return M * (M - 1) // 2 if self.relative_pairs == "all" else len(self.graph.edges)
+        M, pairs = self.agents, self.relative.pairs
+        if isinstance(pairs, tuple):
+            return len(pairs)
+        return M * (M - 1) // 2 if pairs == "all" else len(self.graph.edges)
 
     @property
     def state_pairs(self) -> tuple[tuple[int, int], ...]:
         """The constrained pairs (i, j), i < j, 0-based: the edges of the scenario's graph,
         every pair, or the listed ones; empty without a relative state bound."""
-        if self.rel_H is None:
+        if self.relative is None:
             return ()
-        if isinstance(self.relative_pairs, tuple):
-            return self.relative_pairs
-        if self.relative_pairs == "all":
+        if isinstance(self.relative.pairs, tuple):
+            return self.relative.pairs
+        if self.relative.pairs == "all":
             M = self.agents
             return tuple((i, j) for i in range(M) for j in range(i + 1, M))
         return tuple(sorted((min(i, j), max(i, j)) for i, j in self.graph.edges))
@@ -230,11 +263,12 @@ class Scenario:
     @property
     def pairs_label(self) -> str:
         """The constrained pairs in words, for claims and reports."""
-        if isinstance(self.relative_pairs, tuple):
-            shown = ", ".join(f"({i + 1}, {j + 1})" for i, j in self.relative_pairs[:8])
-            more = f", … ({len(self.relative_pairs)} pairs)" if len(self.relative_pairs) > 8 else ""
+        pairs = self.relative.pairs if self.relative is not None else "edges"
+        if isinstance(pairs, tuple):
+            shown = ", ".join(f"({i + 1}, {j + 1})" for i, j in pairs[:8])
+            more = f", … ({len(pairs)} pairs)" if len(pairs) > 8 else ""
             return f"the listed pairs {shown}{more}"
-        return "every pair of agents" if self.relative_pairs == "all" else "the edges of the scenario's graph"
+        return "every pair of agents" if pairs == "all" else "the edges of the scenario's graph"
 
     @property
     def laplacian(self) -> Matrix:
@@ -654,11 +688,8 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         u_is_box=u_box,
         w_H=w_H,
         w_h=w_h,
-        rel_H=rel_H,
-        rel_h=rel_h,
-        relative_pairs=pairs,
-        abs_H=abs_H,
-        abs_h=abs_h,
+        relative=RelativeBound(rel_H, rel_h, pairs) if rel_H is not None and rel_h is not None else None,
+        absolute=AbsoluteBound(abs_H, abs_h) if abs_H is not None and abs_h is not None else None,
         Q=Q,
         R=R,
         epsilon=epsilon,

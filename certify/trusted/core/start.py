@@ -48,11 +48,11 @@ def relative_start_violation(s: Scenario) -> tuple[int, int, int] | None:
 
     For every pair the largest H_r(x_i − x_j) over i < j is found in one pass a row: the
     largest H_rx_i before each j, less H_rx_j."""
-    if s.rel_H is None or s.rel_h is None:
+    if s.relative is None:
         return None
-    values = [[_dot(row, x) for x in s.x0] for row in s.rel_H]
-    if s.relative_pairs == "all":
-        for r, (vals, h) in enumerate(zip(values, s.rel_h, strict=True)):
+    values = [[_dot(row, x) for x in s.x0] for row in s.relative.H]
+    if s.relative.pairs == "all":
+        for r, (vals, h) in enumerate(zip(values, s.relative.h, strict=True)):
             lead = 0
             for j in range(1, len(vals)):
                 if vals[lead] - vals[j] > h:
@@ -61,7 +61,7 @@ def relative_start_violation(s: Scenario) -> tuple[int, int, int] | None:
                     lead = j
         return None
     for i, j in s.state_pairs:
-        for r, (vals, h) in enumerate(zip(values, s.rel_h, strict=True)):
+        for r, (vals, h) in enumerate(zip(values, s.relative.h, strict=True)):
             if vals[i] - vals[j] > h:
                 return i, j, r
     return None
@@ -69,10 +69,10 @@ def relative_start_violation(s: Scenario) -> tuple[int, int, int] | None:
 
 def absolute_start_violation(s: Scenario) -> tuple[int, int] | None:
     """(i, r), 0-based, of the first agent and row with H_a x_i(0) > h_a, or None."""
-    if s.abs_H is None or s.abs_h is None:
+    if s.absolute is None:
         return None
     for i, x in enumerate(s.x0):
-        for r, (row, h) in enumerate(zip(s.abs_H, s.abs_h, strict=True)):
+        for r, (row, h) in enumerate(zip(s.absolute.H, s.absolute.h, strict=True)):
             if _dot(row, x) > h:
                 return i, r
     return None

@@ -61,9 +61,9 @@ def absolute_rows(
     """For each row a of H_a, with μ_a = ``sups[r]``: (s_a, need_a) with s_a = h_a − μ_a −
     tracking bound and need_a = V(r(0))·(1 − 1/M)·aS2⁻¹aᵀ/λ_lo; the row holds when s_a ≥ 0
     and s_a² ≥ need_a (Theorem Rₐ)."""
-    assert s.abs_H is not None and s.abs_h is not None and s.S2 is not None
+    assert s.absolute is not None and s.S2 is not None
     out = []
-    for a, h, mu in zip(s.abs_H, s.abs_h, sups, strict=True):
+    for a, h, mu in zip(s.absolute.H, s.absolute.h, sups, strict=True):
         y = solve(s.S2, tuple((v,) for v in a))
         q = sum((x * r[0] for x, r in zip(a, y, strict=True)), Fraction(0))
         need = V0 * (1 - Fraction(1, s.agents)) * q / lam_lo
@@ -86,8 +86,8 @@ def absolute_margin(rows: Sequence[tuple[Fraction, Fraction]]) -> tuple[Fraction
 def refutes(s: Scenario, k: int, r: int, J_max: Fraction) -> bool:
     """Whether row r is broken at step k by some agent: with v = a·Aᵏm₀ − h_a > 0, v² > ‖a‖²·J̄
     or v > |a|·ρ (the refutation of §6.7, exact)."""
-    assert s.abs_H is not None and s.abs_h is not None
-    a, h = s.abs_H[r], s.abs_h[r]
+    assert s.absolute is not None
+    a, h = s.absolute.H[r], s.absolute.h[r]
     x = orbit_point(s.A, mean_start(s), k)
     v = sum((p * q for p, q in zip(a, x, strict=True)), Fraction(0)) - h
     if v <= 0:
@@ -104,14 +104,14 @@ def _pass_absolute_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verif
     # Theorem R (R′ under switching): V(r(k)) ≤ V(r(0)) (V_c), ‖x_i − r_i‖² ≤ J_i; the
     # catalogue's premises are checked before any rule
     ctx.passed(ids.DMPC_INITIAL_FEASIBILITY)
-    assert s.abs_H is not None
+    assert s.absolute is not None
     w = c["witness"]
     lo, _hi = enclosure(s, w, ctx)
     case = w.get("orbit")
     require(case in ORBIT_CASES, f"witness 'orbit' must be one of {list(ORBIT_CASES)}")
     P = matrix(w.get("P"), "witness P", rows=s.n, cols=s.n) if case == "quadratic" else None
     m0 = mean_start(s)
-    sups = [orbit_sup(s.A, m0, a, case, P) for a in s.abs_H]
+    sups = [orbit_sup(s.A, m0, a, case, P) for a in s.absolute.H]
     require(all(v is not None for v in sups), f"the {case} bound of the agreed trajectory does not apply")
     V0, lam = deviation_premise(s, cached_reference(s, ctx).V0, lo)
     rows = absolute_rows(s, [v for v in sups if v is not None], V0, lam, verified_j_max(ctx))
@@ -127,10 +127,10 @@ def _fail_absolute_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verif
         return Verified(start_words(c["witness"], "absolute"))
     ctx.passed(ids.DMPC_RECURSIVE_FEASIBILITY)  # the tracking error ‖x_i − r_i‖² ≤ J_i holds
     ctx.passed(ids.DMPC_INITIAL_FEASIBILITY)  # J_i: the tracking error the crossing must exceed
-    assert s.abs_H is not None
+    assert s.absolute is not None
     w = c["witness"]
     k = integer(w, "step", minimum=0, maximum=MAX_CROSSING_STEPS)
-    r = integer(w, "row", minimum=1, maximum=len(s.abs_H)) - 1
+    r = integer(w, "row", minimum=1, maximum=len(s.absolute.H)) - 1
     require(
         refutes(s, k, r, verified_j_max(ctx)),
         "the agreed trajectory does not leave the bound there by more than the tracking error",

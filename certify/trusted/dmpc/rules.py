@@ -366,10 +366,10 @@ def _reprove_reference(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified
 
 
 def _state_margin(s: Scenario, ctx: Context) -> tuple[Fraction, int] | None:
-    assert s.rel_H is not None and s.rel_h is not None and s.rho is not None and s.S2 is not None
+    assert s.relative is not None and s.rho is not None and s.S2 is not None
     V0, R = spread_premise(s, cached_reference(s, ctx).V0)
-    rows = spread_rows(s.rel_H, s.S2, V0, R) if R is not None else None
-    return None if rows is None else spread_margin(s.rel_H, s.rel_h, rows, s.rho)
+    rows = spread_rows(s.relative.H, s.S2, V0, R) if R is not None else None
+    return None if rows is None else spread_margin(s.relative.H, s.relative.h, rows, s.rho)
 
 
 def _decide_state_bounds(s: Scenario, ctx: Context) -> str:

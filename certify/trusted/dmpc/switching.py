@@ -28,7 +28,7 @@ def spread_premise(s: Scenario, V0: Fraction) -> tuple[Fraction, Fraction | None
     graph (Theorem Rₛ), or under switching V_c(r(0)) and ‖e_i − e_j‖² = 2 (Theorem R′ₛ)."""
     if switched(s):
         return common_start(s), SWITCHED_PAIR_FACTOR
-    return V0, resistance_bound(s.graph, s.relative_pairs)
+    return V0, resistance_bound(s.graph, s.relative.pairs if s.relative is not None else "edges")
 
 
 def deviation_premise(s: Scenario, V0: Fraction, lam_lo: Fraction) -> tuple[Fraction, Fraction]:

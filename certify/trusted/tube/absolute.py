@@ -135,13 +135,13 @@ def _distance_sums(s: Scenario) -> list[int]:
 def deviation_bound(s: Scenario) -> list[Fraction] | None:
     """D_c ≥ |x_ic − x̄_c| for every agent and time, from the relative bound (None without
     one): d_c the box around the relative polytope, times max_i (1/M)Σ_j dist(i, j)."""
-    if s.rel_H is None or s.rel_h is None:
+    if s.relative is None:
         return None
     sums = _distance_sums(s)
     if min(sums) < 0:
         return None
-    box = is_box(s.rel_H, s.rel_h)
-    d = list(box) if box is not None else [max(abs(v[c]) for v in vertices(s.rel_H, s.rel_h)) for c in range(s.n)]
+    box = is_box(s.relative.H, s.relative.h)
+    d = list(box) if box is not None else [max(abs(v[c]) for v in vertices(s.relative.H, s.relative.h)) for c in range(s.n)]
     factor = Fraction(max(sums), s.agents)
     return [factor * dc for dc in d]
 
@@ -149,12 +149,12 @@ def deviation_bound(s: Scenario) -> list[Fraction] | None:
 def absolute_rows(s: Scenario) -> list[tuple[Fraction, Fraction]] | None:
     """For each row r of H_a: (mean bound + deviation bound, h_r); None when a bound is not
     available (no relative bound, no contraction of A)."""
-    assert s.abs_H is not None and s.abs_h is not None
+    assert s.absolute is not None
     dev = deviation_bound(s)
     if dev is None:
         return None
     out = []
-    for row, b in zip(s.abs_H, s.abs_h, strict=True):
+    for row, b in zip(s.absolute.H, s.absolute.h, strict=True):
         mb = mean_bound(s, row)
         if mb is None:
             return None
@@ -174,11 +174,11 @@ def drift_crossing(s: Scenario, cycle: Sequence[Sequence[Fraction]], steps: int)
     """Simulate x̄(k+1) = Ax̄(k) + w_{k mod p} exactly from the agreed start, the identical
     disturbance of every agent cycling through ``cycle`` (points of W_1), for at most
     ``steps`` steps: (first step k with H_a x̄(k) ≤ h_a broken, the row), or None."""
-    assert s.abs_H is not None and s.abs_h is not None
+    assert s.absolute is not None
     x = list(s.x0[0])
     n = s.n
     for k in range(steps + 1):
-        for r, (row, b) in enumerate(zip(s.abs_H, s.abs_h, strict=True)):
+        for r, (row, b) in enumerate(zip(s.absolute.H, s.absolute.h, strict=True)):
             if sum((a * v for a, v in zip(row, x, strict=True)), Fraction(0)) > b:
                 return k, r
         w = cycle[k % len(cycle)]
@@ -215,7 +215,7 @@ def _fail_absolute_states(s: Scenario, c: dict[str, Any], ctx: Context) -> Verif
         return Verified(start_words(c["witness"], "absolute"))
     ctx.passed(ids.TUBE_TIGHTENED_INPUTS)
     ctx.passed(ids.TUBE_TERMINAL_NONEMPTY)
-    if s.rel_H is not None:
+    if s.relative is not None:
         ctx.passed(ids.TUBE_TIGHTENED_STATES)
     require(not a_is_schur(s) and agreement_start(s), "the refutation needs A not Schur and a start in agreement")
     w = c["witness"]

@@ -250,28 +250,28 @@ class TubeModel:
     def state_EH(self) -> Any:
         """The relative state rows E⊗H in full coordinates (exact FLINT matrix); needs a bound."""
         s = self.s
-        assert s.rel_H is not None
+        assert s.relative is not None
 
         M, n = self.M, self.n
         EH = [[Fraction(0)] * (M * n) for _ in state_rows(s)]
         for k, (i, j, r) in enumerate(state_rows(s)):
             for c in range(n):
-                EH[k][i * n + c] = s.rel_H[r][c]
-                EH[k][j * n + c] = -s.rel_H[r][c]
+                EH[k][i * n + c] = s.relative.H[r][c]
+                EH[k][j * n + c] = -s.relative.H[r][c]
         return fmat(EH)
 
     @cached_property
     def state_h(self) -> list[Fraction]:
         """h_r of each stacked relative state row; needs a bound."""
 
-        assert self.s.rel_h is not None
-        return [self.s.rel_h[r] for _i, _j, r in state_rows(self.s)]
+        assert self.s.relative is not None
+        return [self.s.relative.h[r] for _i, _j, r in state_rows(self.s)]
 
     @cached_property
     def state_rows_D(self) -> tuple[list[list[int]], int] | None:
         """The relative state rows (E⊗H)(V⊗I) in disagreement coordinates, as integer
         numerators over one denominator (None without a relative state bound)."""
-        if self.s.rel_H is None:
+        if self.s.relative is None:
             return None
         return integer_rows(self.state_EH * self.VI)
 
@@ -279,7 +279,7 @@ class TubeModel:
     def state_tau(self) -> list[list[Fraction]] | None:
         """τ_t, t = 0..N, of the relative state bound (docs/theory.md §5.6), exactly; None
         without one."""
-        if self.s.rel_H is None:
+        if self.s.relative is None:
             return None
 
         return state_tightening(self.s, self.K, self.N)

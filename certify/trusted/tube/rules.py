@@ -173,7 +173,7 @@ def _pass_initial_feasibility(s: Scenario, c: dict[str, Any], ctx: Context) -> V
     slack = input_slack(s, us, tm.tightened_bounds)
     require(slack >= 0, "an input bound of Problem 2 fails along the plan")
     require(rules.holds_at(s, term, disagreement_part(xs[N])), "x(N) leaves X_f")
-    if s.rel_H is not None:
+    if s.relative is not None:
         ctx.passed(ids.TUBE_TIGHTENED_STATES)
         ctx.passed(ids.TUBE_TERMINAL_STATES)
         assert tm.state_tau is not None
@@ -202,7 +202,7 @@ def _state_binding(s: Scenario, c: dict[str, Any], ctx: Context) -> tuple[int, F
     """The binding row recomputed here, checked against the witness's pair, row and τ_N."""
     tm = _model(s, ctx)
     tau = tm.state_tau
-    assert tau is not None and s.rel_h is not None
+    assert tau is not None and s.relative is not None
     k, room = binding(s, tau[s.horizon])
     i, j, r = state_rows(s)[k]
     w = c["witness"]
@@ -244,7 +244,7 @@ _STATE_PREMISES = (ids.TUBE_TIGHTENED_STATES, ids.TUBE_TERMINAL_STATES)
 
 
 def _decide_recursive_feasibility(s: Scenario, ctx: Context) -> str:
-    st = [ctx.status(i) for i in (*_PREMISES, *(_STATE_PREMISES if s.rel_H is not None else ()))]
+    st = [ctx.status(i) for i in (*_PREMISES, *(_STATE_PREMISES if s.relative is not None else ()))]
     if all(v == "PASS" for v in st):
         return "PASS"
     return "FAIL" if "FAIL" in st else "INCONCLUSIVE"
@@ -349,7 +349,7 @@ def _pass_consensus_mode(s: Scenario, c: dict[str, Any], ctx: Context) -> Verifi
 def _switching(s: Scenario, ctx: Context) -> tuple[SwitchingPremises | None, str]:
     """Theorem T′'s premises from the verified terminal set, gain and family (or None with
     the reason they do not apply)."""
-    if s.rel_H is not None or s.abs_H is not None:
+    if s.relative is not None or s.absolute is not None:
         return None, "state bounds are not carried to switching for the tube scheme"
     if any(
         ctx.status(i) != "PASS" for i in (ids.TUBE_TERMINAL_CONSTRAINTS, ids.TUBE_TERMINAL_INVARIANCE, ids.NETWORK_SPECTRUM)

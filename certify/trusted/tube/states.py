@@ -61,8 +61,8 @@ def _fr(v: Any) -> Fraction:
 
 def state_rows(s: Scenario) -> list[tuple[int, int, int]]:
     """(i, j, r) of every stacked state row, in order: pair by pair, row r of H within."""
-    assert s.rel_H is not None
-    return [(i, j, r) for i, j in s.state_pairs for r in range(len(s.rel_H))]
+    assert s.relative is not None
+    return [(i, j, r) for i, j in s.state_pairs for r in range(len(s.relative.H))]
 
 
 def exact_states(s: Scenario) -> bool:
@@ -79,11 +79,11 @@ def check_state_workload(s: Scenario) -> None:
     ScenarioError
         naming bounds.relative_pairs (or the bound) with the size.
     """
-    if s.rel_H is None:
+    if s.relative is None:
         return
     M, n, N = s.agents, s.n, max(s.horizon, 1)
-    p = len(s.rel_H)
-    key = "bounds.relative_pairs" if s.relative_pairs == "all" else "bounds.relative_inf"
+    p = len(s.relative.H)
+    key = "bounds.relative_pairs" if s.relative.pairs == "all" else "bounds.relative_inf"
     if exact_states(s):
         work = N * (s.pair_count * p * M * n + M * M * p * n * n)
         if work > MAX_STATE_ROW_WORK:
@@ -126,9 +126,9 @@ def state_tightening(s: Scenario, K: Matrix, t_max: int) -> list[list[Fraction]]
 
 def binding(s: Scenario, tau: Sequence[Fraction]) -> tuple[int, Fraction]:
     """(stacked row, relative room (h_r − τ)/h_r) of the row with the least room."""
-    assert s.rel_h is not None
+    assert s.relative is not None
     rows = state_rows(s)
-    rooms = [(s.rel_h[r] - t) / s.rel_h[r] for (_i, _j, r), t in zip(rows, tau, strict=True)]
+    rooms = [(s.relative.h[r] - t) / s.relative.h[r] for (_i, _j, r), t in zip(rows, tau, strict=True)]
     k = min(range(len(rooms)), key=lambda q: (rooms[q], q))
     return k, rooms[k]
 
@@ -139,33 +139,33 @@ def ellipsoid_state_margin(
     """Condition (iii) for X_f = {x : Σ_i (Πx)_iᵀP(Πx)_i ≤ α} (docs/theory.md §5.6): for each
     row r of H, its binding pair's stacked row k (largest τ_N), the room s_r = h_r − τ_N[k]
     and the squared support q_r = 2α·H_rP⁻¹H_rᵀ; (iii) holds iff s_r ≥ 0 and s_r² ≥ q_r."""
-    assert s.rel_H is not None and s.rel_h is not None
+    assert s.relative is not None
     rows = state_rows(s)
     n = s.n
     Pq = flint.fmpq_mat(n, n, [_q(v) for row in P for v in row])
     out = []
-    for r, Hr in enumerate(s.rel_H):
+    for r, Hr in enumerate(s.relative.H):
         ks = [k for k, (_i, _j, rr) in enumerate(rows) if rr == r]
         k = max(ks, key=lambda q: (tau_N[q], -q))
         y = Pq.solve(flint.fmpq_mat(n, 1, [_q(v) for v in Hr]))
         q = 2 * alpha * sum((Hr[c] * _fr(y[c, 0]) for c in range(n)), Fraction(0))
-        out.append((k, s.rel_h[r] - tau_N[k], q))
+        out.append((k, s.relative.h[r] - tau_N[k], q))
     return out
 
 
 def state_slack(s: Scenario, xs: Sequence[Sequence[Sequence[Fraction]]], tau: Sequence[Sequence[Fraction]]) -> Fraction:
     """min over t = 0..N−1 and the stacked state rows of (h_r − τ_t) − H_r(x_i(t) − x_j(t)),
     exactly (negative: a state row of Problem 2 is broken)."""
-    assert s.rel_H is not None and s.rel_h is not None
+    assert s.relative is not None
     rows = state_rows(s)
     worst: Fraction | None = None
     for t in range(s.horizon):
         x = xs[t]
         for k, (i, j, r) in enumerate(rows):
             v = (
-                s.rel_h[r]
+                s.relative.h[r]
                 - tau[t][k]
-                - sum((a * (p - q) for a, p, q in zip(s.rel_H[r], x[i], x[j], strict=True)), Fraction(0))
+                - sum((a * (p - q) for a, p, q in zip(s.relative.H[r], x[i], x[j], strict=True)), Fraction(0))
             )
             worst = v if worst is None else min(worst, v)
     return worst if worst is not None else Fraction(0)
@@ -173,9 +173,9 @@ def state_slack(s: Scenario, xs: Sequence[Sequence[Sequence[Fraction]]], tau: Se
 
 def first_empty_step(s: Scenario, tau: Sequence[Sequence[Fraction]], k: int) -> int | None:
     """The first t at which the tightened bound of stacked row k is ≤ 0 (None if none)."""
-    assert s.rel_h is not None
+    assert s.relative is not None
     r = state_rows(s)[k][2]
-    return next((t for t, row in enumerate(tau) if s.rel_h[r] - row[k] <= 0), None)
+    return next((t for t, row in enumerate(tau) if s.relative.h[r] - row[k] <= 0), None)
 
 
 def state_alpha_cap(s: Scenario, tau_N: Sequence[Fraction], P: Matrix) -> Fraction | None:
@@ -200,14 +200,14 @@ def terminal_state_margin(rows: Sequence[tuple[int, Fraction, Fraction]]) -> Fra
 
 def least_bounds(s: Scenario, tau: Sequence[Sequence[Fraction]]) -> list[list[Fraction]]:
     """For t = 0..N and each row r of H, the least tightened bound h_r − τ_t over the pairs."""
-    assert s.rel_H is not None and s.rel_h is not None
+    assert s.relative is not None
     rows = state_rows(s)
     out = []
     for step in tau:
-        least: list[Fraction | None] = [None] * len(s.rel_H)
+        least: list[Fraction | None] = [None] * len(s.relative.H)
         for (_i, _j, r), t in zip(rows, step, strict=True):
-            v = s.rel_h[r] - t
+            v = s.relative.h[r] - t
             if least[r] is None or v < least[r]:  # type: ignore[operator]
                 least[r] = v
-        out.append([v if v is not None else s.rel_h[r] for r, v in enumerate(least)])
+        out.append([v if v is not None else s.relative.h[r] for r, v in enumerate(least)])
     return out

@@ -186,13 +186,15 @@ class PolytopeRules(TerminalRules):
         F, f = term["F"], term["f"]
         got = tm.state_rows_D
         require(got is not None and tm.state_tau is not None, "the scenario has no relative state bound")
-        assert got is not None and tm.state_tau is not None and s.rel_h is not None
+        assert got is not None and tm.state_tau is not None and s.relative is not None
         rows, den = got
         wits = _row_witnesses(w.get("rows"), len(rows), len(F), len(F[0]))
-        betas = [s.rel_h[r] - t for (_i, _j, r), t in zip(state_rows(s), tm.state_tau[s.horizon], strict=True)]
+        betas = [s.relative.h[r] - t for (_i, _j, r), t in zip(state_rows(s), tm.state_tau[s.horizon], strict=True)]
         gaps = row_gaps(F, f, term["box"], rows, den, betas, wits)
         _all_proved(gaps, "state row")
-        room = min(g / b for g, b in zip(gaps, [s.rel_h[r] for _i, _j, r in state_rows(s)], strict=True) if g is not None)
+        room = min(
+            g / b for g, b in zip(gaps, [s.relative.h[r] for _i, _j, r in state_rows(s)], strict=True) if g is not None
+        )
         return Verified(f"{len(rows)} state rows bounded over X_f by h_r − τ_N (safe bounds, proved box)", room)
 
     def interior_radius(self, s: Scenario, tm: TubeModel, term: dict[str, Any], w: dict[str, Any]) -> Fraction:

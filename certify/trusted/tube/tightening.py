@@ -240,9 +240,9 @@ def state_increments(s: Scenario, K: Matrix, steps: int, *, floats: bool = False
     step is one small product per agent plus (pairs · p · M · n) for the differences, against
     (pairs · p) · (Mn)² for the dense rows.  Exact, or with ``floats`` (box W, unweighted
     graph) rigorous upper bounds from :mod:`certify.trusted.tube.tightening_float`."""
-    assert s.rel_H is not None
+    assert s.relative is not None
     box, verts, symmetric = _w_shape(s)
-    uniq, which = _unique_rows(s.rel_H, symmetric)
+    uniq, which = _unique_rows(s.relative.H, symmetric)
     pairs = list(s.state_pairs)
     p = len(uniq)
     if floats:
@@ -252,7 +252,7 @@ def state_increments(s: Scenario, K: Matrix, steps: int, *, floats: bool = False
         h = float_pair_increments(s, uniq, st_f.BK, box, steps, pairs)
     else:
         h = _propagate_pairs(s, K, uniq, box, verts, steps, pairs)
-    return [[step[q * p + which[r]] for q in range(len(pairs)) for r in range(len(s.rel_H))] for step in h]
+    return [[step[q * p + which[r]] for q in range(len(pairs)) for r in range(len(s.relative.H))] for step in h]
 
 
 def _propagate_pairs(
