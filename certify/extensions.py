@@ -9,7 +9,8 @@ may bring
   asks the scheme's own table, then the applied extensions', then the shared one;
 - a check of every simulated run (``check_run``): what the run used of the feature's
   bound and, when a certificate claims the run, the soundness alarm;
-- the report's lines (``report_rows``: a summary key and what it measures).
+- the report's lines (``report_rows``: a summary key and what it measures) and its
+  per-step figure (``use_key``: the summary key of the share of the bound each step used).
 
 An extension whose producers stay in a scheme's table (the relative bound's, which the
 tube's terminal search shares; the network's) has a record with nothing in it but its key.
@@ -57,12 +58,16 @@ class Feature:
         ``claims`` (those that claim this run, by id) is PASS yet the run breaks it.
     report_rows : tuple of (str, str)
         Summary keys the report turns into a line each, with what they measure.
+    use_key : str
+        The summary key of the share of its bound each step used (the report draws it
+        against 1); empty when it has none.
     """
 
     key: str
     producers: Callable[[], Mapping[str, Mapping[str, Producer]]] | None = None
     check_run: RunCheck | None = None
     report_rows: tuple[tuple[str, str], ...] = ()
+    use_key: str = ""
 
 
 # ---------------------------------------------------------------- the absolute state bound
@@ -100,12 +105,13 @@ def _absolute_run(
 FEATURES: dict[str, Feature] = {
     f.key: f
     for f in (
-        Feature("relative_states", report_rows=(("min_state_slack", "relative"),)),
+        Feature("relative_states", report_rows=(("min_state_slack", "relative"),), use_key="relative_use"),
         Feature(
             "absolute_states",
             producers=_absolute_producers,
             check_run=_absolute_run,
             report_rows=(("min_absolute_slack", "absolute"),),
+            use_key="absolute_use",
         ),
         Feature("network"),
     )

@@ -20,6 +20,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import networkx as nx  # noqa: E402
 import numpy as np  # noqa: E402
 
+from certify.extensions import FEATURES
+
 __all__ = [
     "network",
     "spectrum",
@@ -335,7 +337,7 @@ def simulation(
     axes[1].set_title("Disagreement (log scale)")
     fig.suptitle(name)
     out.append(_svg(fig))
-    uses = [(key, what) for key, what in (("relative_use", "relative"), ("absolute_use", "absolute")) if fam.get(key)]
+    uses = [(f.use_key, f.report_rows[0][1]) for f in FEATURES.values() if f.use_key and fam.get(f.use_key)]
     if uses:
         fig, ax = plt.subplots(figsize=(9.5, 2.6), layout="constrained")
         for (key, what), color in zip(uses, ("#2c5aa0", "#8e44ad"), strict=False):
