@@ -70,6 +70,65 @@ class Feature:
     use_key: str = ""
 
 
+# ---------------------------------------------------------------- the relative state bound
+
+
+def _relative_slack(s: Scenario, states: list[np.ndarray]) -> float:
+    """min over the steps, the constrained pairs and the rows of h_r − H_r(x_i − x_j); for
+    every pair, max_(i,j) H_r(x_i − x_j) = max_i H_rx_i − min_j H_rx_j, in O(M)."""
+    assert s.relative is not None
+    H = np.array([[float(v) for v in r] for r in s.relative.H])
+    h = np.array([float(v) for v in s.relative.h])
+    worst = float("inf")
+    if s.relative.pairs == "all":
+        for X in states:
+            Y = X @ H.T  # agent × row
+            worst = min(worst, float((h - (Y.max(axis=0) - Y.min(axis=0))).min()))
+        return worst
+    pairs = np.array(s.state_pairs)
+    for X in states:
+        D = X[pairs[:, 0]] - X[pairs[:, 1]]  # one row per pair
+        worst = min(worst, float((h[None, :] - D @ H.T).min()))
+    return worst
+
+
+def _relative_use(s: Scenario, states: list[np.ndarray]) -> list[float]:
+    """Per step, max over the constrained pairs and rows of H_r(x_i − x_j)/h_r (1 is the bound)."""
+    assert s.relative is not None
+    H = np.array([[float(v) for v in r] for r in s.relative.H])
+    h = np.array([float(v) for v in s.relative.h])
+    use = []
+    for X in states:
+        Y = X @ H.T  # agent × row
+        if s.relative.pairs == "all":
+            use.append(float(((Y.max(axis=0) - Y.min(axis=0)) / h).max()))
+        else:
+            pairs = np.array(s.state_pairs)
+            use.append(float(((Y[pairs[:, 0]] - Y[pairs[:, 1]]) / h[None, :]).max()))
+    return use
+
+
+def _relative_run(
+    s: Scenario,
+    states: list[np.ndarray],
+    claims: Mapping[str, Certificate],
+    summ: dict[str, Any],
+    out: list[Contradiction],
+    family: str,
+) -> None:
+    """The share of the relative bound each step used (``relative_use``), the smallest slack
+    (``min_state_slack``, unless the simulator recorded its own per-step value: the tube's
+    QP rows), and the alarm when dmpc.state_bounds claims the run (Theorems Rₛ, R′ₛ; a PASS
+    rests on its premises, so it is PASS only with them) and the run leaves the bound.  The
+    tube's alarm is raised step by step by its simulation, against its QP's rows."""
+    summ["relative_use"] = _relative_use(s, states)
+    slack = _relative_slack(s, states)
+    summ.setdefault("min_state_slack", slack)
+    claim = claims.get(ids.DMPC_STATE_BOUNDS)
+    if claim is not None and claim.status is Status.PASS and slack < -RUN_TOLERANCE:
+        out.append(Contradiction(family, None, claim.id, f"a relative state bound is off by {-slack:.3g}"))
+
+
 # ---------------------------------------------------------------- the absolute state bound
 
 
@@ -105,7 +164,12 @@ def _absolute_run(
 FEATURES: dict[str, Feature] = {
     f.key: f
     for f in (
-        Feature("relative_states", report_rows=(("min_state_slack", "relative"),), use_key="relative_use"),
+        Feature(
+            "relative_states",
+            check_run=_relative_run,
+            report_rows=(("min_state_slack", "relative"),),
+            use_key="relative_use",
+        ),
         Feature(
             "absolute_states",
             producers=_absolute_producers,

@@ -41,45 +41,6 @@ def stopped(summ: dict[str, Any], ran: int, steps: int) -> None:
         summ["requested_steps"] = steps
 
 
-def state_use(s: Any, states: list[np.ndarray]) -> dict[str, list[float]]:
-    """Per step, how much of the relative state bound the simulation uses: max over the
-    constrained pairs and rows of H_r(x_i − x_j)/h_r (``relative_use``); 1 is the bound
-    itself (``states``: agent × state arrays).  An extension's own bound is recorded by its
-    run check (:func:`certify.extensions.check_runs`)."""
-    out: dict[str, list[float]] = {}
-    if s.relative is not None:
-        H = np.array([[float(v) for v in r] for r in s.relative.H])
-        h = np.array([float(v) for v in s.relative.h])
-        use = []
-        for X in states:
-            Y = X @ H.T  # agent × row
-            if s.relative.pairs == "all":
-                use.append(float(((Y.max(axis=0) - Y.min(axis=0)) / h).max()))
-            else:
-                pairs = np.array(s.state_pairs)
-                use.append(float(((Y[pairs[:, 0]] - Y[pairs[:, 1]]) / h[None, :]).max()))
-        out["relative_use"] = use
-    return out
-
-
-def relative_slack(s: Any, states: list[np.ndarray]) -> float:
-    """min over the steps, the constrained pairs and the rows of h_r − H_r(x_i − x_j); for
-    every pair, max_(i,j) H_r(x_i − x_j) = max_i H_rx_i − min_j H_rx_j, in O(M)."""
-    H = np.array([[float(v) for v in r] for r in s.relative.H])
-    h = np.array([float(v) for v in s.relative.h])
-    worst = float("inf")
-    if s.relative.pairs == "all":
-        for X in states:
-            Y = X @ H.T  # agent × row
-            worst = min(worst, float((h - (Y.max(axis=0) - Y.min(axis=0))).min()))
-        return worst
-    pairs = np.array(s.state_pairs)
-    for X in states:
-        D = X[pairs[:, 0]] - X[pairs[:, 1]]  # one row per pair
-        worst = min(worst, float((h[None, :] - D @ H.T).min()))
-    return worst
-
-
 def dense_laplacian(g: Any) -> np.ndarray:
     """A member's Laplacian as a dense float matrix (the families searched are small)."""
     L = np.zeros((g.agents, g.agents))

@@ -12,9 +12,7 @@ from certify.certificate import Status
 from certify.crosscheck.common import (
     INPUT_TOLERANCE,
     dense_laplacian,
-    relative_slack,
     runs,
-    state_use,
     step_control,
     stopped,
 )
@@ -246,15 +244,6 @@ def _corrected_crosscheck(
     summ.update(family="undisturbed", disagreement_bound=None, tail_disagreement=float(max(tail)) if tail else None)
     summ["input_violation"] = bool(summ["min_input_slack"] < -INPUT_TOLERANCE)
     contradictions: list[Contradiction] = []
-    if s.relative is not None and traj.states:
-        slack = relative_slack(s, traj.states)
-        summ["min_state_slack"] = slack
-        if passed(ids.DMPC_STATE_BOUNDS) and passed(ids.DMPC_RECURSIVE_FEASIBILITY) and slack < -INPUT_TOLERANCE:
-            contradictions.append(
-                Contradiction("undisturbed", None, ids.DMPC_STATE_BOUNDS, f"a relative state bound is off by {-slack:.3g}")
-            )
-    if traj.states:
-        summ.update(state_use(s, traj.states))
     check_runs(s, traj.states, {c.id: c for c in result.certificates}, summ, contradictions, "undisturbed")
     for k, feas in enumerate(traj.feasible):
         claim = ids.DMPC_INITIAL_FEASIBILITY if k == 0 else ids.DMPC_RECURSIVE_FEASIBILITY
@@ -384,14 +373,6 @@ def _switched_corrected(
     conv = next((c for c in result.certificates if c.id == ids.DMPC_CONVERGENCE), None)
     ok = conv is not None and conv.status is Status.PASS
     summ["tracking_bound"] = max(float(Fraction(v)) for v in conv.witness["J"]) if ok and conv is not None else None
-    if s.relative is not None and traj.states:  # Theorem R′ₛ
-        summ["min_state_slack"] = slack = relative_slack(s, traj.states)
-        if passed(ids.DMPC_STATE_BOUNDS) and passed(ids.DMPC_SWITCHING) and slack < -INPUT_TOLERANCE:
-            contradictions.append(
-                Contradiction(family, None, ids.DMPC_STATE_BOUNDS, f"a relative state bound is off by {-slack:.3g}")
-            )
-    if traj.states:
-        summ.update(state_use(s, traj.states))
     claims = {c.id: c for c in result.certificates} if passed(ids.DMPC_SWITCHING) else {}  # Theorems R′ₛ, R′ₐ
     check_runs(s, traj.states, claims, summ, contradictions, family)
     if passed(ids.DMPC_SWITCHING):

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from certify.certificate import Status
-from certify.crosscheck.common import INPUT_TOLERANCE, runs, state_use, step_control, stopped
+from certify.crosscheck.common import INPUT_TOLERANCE, runs, step_control, stopped
 from certify.crosscheck.network import SCHEDULES, MemberSchedule
 from certify.extensions import check_runs
 from certify.results import Contradiction, Crosscheck, RunResult
@@ -115,7 +115,6 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
         families[name] = summ
         if traj.states:
             states = [x.reshape(s.agents, s.n) for x in traj.states]
-            summ.update(state_use(s, states))
             check_runs(s, states, byid, summ, contradictions, name)
         if feasible_claimed:
             for k, st in enumerate(traj.steps):
