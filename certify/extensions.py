@@ -73,39 +73,22 @@ class Feature:
 # ---------------------------------------------------------------- the relative state bound
 
 
-def _relative_slack(s: Scenario, states: list[np.ndarray]) -> float:
-    """min over the steps, the constrained pairs and the rows of h_r − H_r(x_i − x_j); for
-    every pair, max_(i,j) H_r(x_i − x_j) = max_i H_rx_i − min_j H_rx_j, in O(M)."""
+def _relative_measures(s: Scenario, states: list[np.ndarray]) -> tuple[list[float], float]:
+    """In one pass over the steps: per step the largest H_r(x_i − x_j)/h_r over the
+    constrained pairs and rows (1 is the bound), and the smallest slack h_r − H_r(x_i − x_j)
+    over every step; for every pair, max_(i,j) H_r(x_i − x_j) = max_i H_rx_i − min_j H_rx_j,
+    in O(M)."""
     assert s.relative is not None
     H = np.array([[float(v) for v in r] for r in s.relative.H])
     h = np.array([float(v) for v in s.relative.h])
-    worst = float("inf")
-    if s.relative.pairs == "all":
-        for X in states:
-            Y = X @ H.T  # agent × row
-            worst = min(worst, float((h - (Y.max(axis=0) - Y.min(axis=0))).min()))
-        return worst
-    pairs = np.array(s.state_pairs)
-    for X in states:
-        D = X[pairs[:, 0]] - X[pairs[:, 1]]  # one row per pair
-        worst = min(worst, float((h[None, :] - D @ H.T).min()))
-    return worst
-
-
-def _relative_use(s: Scenario, states: list[np.ndarray]) -> list[float]:
-    """Per step, max over the constrained pairs and rows of H_r(x_i − x_j)/h_r (1 is the bound)."""
-    assert s.relative is not None
-    H = np.array([[float(v) for v in r] for r in s.relative.H])
-    h = np.array([float(v) for v in s.relative.h])
-    use = []
+    pairs = None if s.relative.pairs == "all" else np.array(s.state_pairs)
+    use, worst = [], float("inf")
     for X in states:
         Y = X @ H.T  # agent × row
-        if s.relative.pairs == "all":
-            use.append(float(((Y.max(axis=0) - Y.min(axis=0)) / h).max()))
-        else:
-            pairs = np.array(s.state_pairs)
-            use.append(float(((Y[pairs[:, 0]] - Y[pairs[:, 1]]) / h[None, :]).max()))
-    return use
+        spread = (Y.max(axis=0) - Y.min(axis=0))[None, :] if pairs is None else Y[pairs[:, 0]] - Y[pairs[:, 1]]
+        use.append(float((spread / h[None, :]).max()))
+        worst = min(worst, float((h[None, :] - spread).min()))
+    return use, worst
 
 
 def _relative_run(
@@ -121,8 +104,7 @@ def _relative_run(
     QP rows), and the alarm when dmpc.state_bounds claims the run (Theorems Rₛ, R′ₛ; a PASS
     rests on its premises, so it is PASS only with them) and the run leaves the bound.  The
     tube's alarm is raised step by step by its simulation, against its QP's rows."""
-    summ["relative_use"] = _relative_use(s, states)
-    slack = _relative_slack(s, states)
+    summ["relative_use"], slack = _relative_measures(s, states)
     summ.setdefault("min_state_slack", slack)
     claim = claims.get(ids.DMPC_STATE_BOUNDS)
     if claim is not None and claim.status is Status.PASS and slack < -RUN_TOLERANCE:
