@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import time
 import tomllib
+from fractions import Fraction
 
 import networkx as nx
 import numpy as np
@@ -52,6 +53,9 @@ def main() -> None:
     ap.add_argument(
         "--corrected", type=int, nargs="*", default=[10, 100, 1000], help="3-regular sizes for the corrected scheme"
     )
+    ap.add_argument(
+        "--disturbed", type=int, nargs="*", default=[100, 1000, 10000], help="3-regular sizes, disturbed against not"
+    )
     args = ap.parse_args()
     print(
         f"{'graph':10} {'M':>5} {'verdict':>14} {'graph+gain s':>12} {'dmpc local s':>12} {'init feas s':>11} "
@@ -80,6 +84,8 @@ def main() -> None:
             )
     if args.corrected:
         corrected_table(args.corrected, args.steps)
+    if args.disturbed:
+        disturbed_table(args.disturbed)
     if args.dask_agents:
         dask_table(args.dask_agents, args.steps)
 
@@ -135,6 +141,46 @@ def corrected_table(sizes: list[int], steps: int) -> None:
         print(
             f"{M:6d} {r.verdict.value:>14} {float(s.theta or 0):9.6f} {run:7.1f} {init:7.1f} {1000 * init / M:8.1f} "
             f"{check:7.1f}{'' if ok else '!'} {step:7.2f} {thesis:12.1f} {run / thesis:10.2f}",
+            flush=True,
+        )
+
+
+def disturbed_table(sizes: list[int], w: str = "0.001") -> None:
+    """The corrected scheme with disturbed agents (Theorem R_w, docs/theory.md §6.8) against
+    the same scenario undisturbed, measured in the same process: the certificates and
+    certify check.  The local tube is n-dimensional, so the ratio should stay near 1."""
+    from certify.bundle import make_bundle
+    from certify.results import Crosscheck
+    from certify.trusted.checker import check_bundle
+
+    print(f"\nCorrected scheme, |w|∞ ≤ {w} against undisturbed (N = 30), random 3-regular graphs")
+    print(
+        f"{'M':>6} {'undisturbed':>14} {'disturbed':>14} {'run s':>7} {'run w s':>7} {'ratio':>6} "
+        f"{'check s':>7} {'check w s':>9} {'ratio':>6} {'ζ':>9}"
+    )
+    for M0 in sizes:
+        M = M0 + M0 % 2
+        times = []
+        for dist in (False, True):
+            doc = _document("3-regular", M, 0, "bench_disturbed")
+            doc["dmpc"] = {"variant": "corrected", "S2": doc["dmpc"]["S2"], "beta_s": "9/10"}
+            doc["mpc"] = {"horizon": 30}
+            if dist:
+                doc["bounds"]["w_inf"] = w
+            s = scenario_from_dict(doc)
+            t = time.perf_counter()
+            r = run_certificates(s)
+            run = time.perf_counter() - t
+            b = make_bundle(r, crosscheck=Crosscheck.skipped("bench"), command="bench")
+            t = time.perf_counter()
+            ok = all(f.ok for f in check_bundle(b))
+            check = time.perf_counter() - t
+            conv = next(c for c in r.certificates if c.id == "dmpc.convergence")
+            times.append((r.verdict.value + ("" if ok else "!"), run, check, conv.witness.get("zeta")))
+        (v0, r0, c0, _), (v1, r1, c1, z) = times
+        zeta = f"{float(Fraction(z)):9.4g}" if z else f"{'—':>9}"
+        print(
+            f"{M:6d} {v0:>14} {v1:>14} {r0:7.1f} {r1:7.1f} {r1 / r0:6.2f} {c0:7.1f} {c1:9.1f} {c1 / c0:6.2f} {zeta}",
             flush=True,
         )
 

@@ -6,7 +6,9 @@ says where the feature's lines go, their premises, scope, claims and checker rul
 may bring
 
 - its producers, per scheme key (``producers()``, imported on first use): the pipeline
-  asks the scheme's own table, then the applied extensions', then the shared one;
+  asks the applied extensions' tables, then the scheme's own, then the shared one (an
+  extension produces the lines it adds and those it restates, as the disturbance does the
+  corrected variant's feasibility and convergence lines);
 - a check of every simulated run (``check_run``): what the run used of the feature's
   bound and, when a certificate claims the run, the soundness alarm;
 - the report's lines (``report_rows``: a summary key and what it measures) and its
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -143,6 +146,50 @@ def _absolute_run(
         out.append(Contradiction(family, None, claim.id, f"an absolute state bound is off by {-slack:.3g}"))
 
 
+# ---------------------------------------------------------------- the disturbance (corrected scheme)
+
+
+def _disturbance_producers() -> Mapping[str, Mapping[str, Producer]]:
+    from certify.dmpc.disturbance import PRODUCERS
+
+    return {"dmpc-corrected": PRODUCERS}
+
+
+def _disturbance_run(
+    s: Scenario,
+    states: list[np.ndarray],
+    claims: Mapping[str, Certificate],
+    summ: dict[str, Any],
+    out: list[Contradiction],
+    family: str,
+) -> None:
+    """Per step the largest ‖x_i − x_j‖∞ over every pair (max − min per state, O(M)) against
+    Theorem R_w's bound at that step, ζ + 2√J̄ + the reference's own spread (the simulator
+    records it as ``reference_spread``): ``tube_use`` (1 is the bound), and the alarm when
+    dmpc.convergence claims the run and it leaves the bound."""
+    spread = [float((X.max(axis=0) - X.min(axis=0)).max()) for X in states]
+    summ["max_disagreement_inf"] = max(spread)
+    claim = claims.get(ids.DMPC_CONVERGENCE)
+    ref = summ.get("reference_spread")
+    if claim is None or claim.status is not Status.PASS or not ref:
+        return
+    zeta = float(Fraction(claim.witness["zeta"]))
+    root = max(float(Fraction(v)) for v in claim.witness["J"]) ** 0.5
+    bound = [zeta + 2 * root + r for r in ref]
+    summ["tube_use"] = [d / b if b > 0 else 0.0 for d, b in zip(spread, bound, strict=False)]
+    summ["ultimate_bound"] = zeta
+    over = next((k for k, (d, b) in enumerate(zip(spread, bound, strict=False)) if d > b * (1 + RUN_TOLERANCE)), None)
+    if over is not None:
+        out.append(
+            Contradiction(
+                family,
+                over,
+                claim.id,
+                f"max ‖x_i − x_j‖∞ = {spread[over]:.4g} exceeds ζ + 2√J̄ + the reference's spread = {bound[over]:.4g}",
+            )
+        )
+
+
 FEATURES: dict[str, Feature] = {
     f.key: f
     for f in (
@@ -160,6 +207,7 @@ FEATURES: dict[str, Feature] = {
             use_key="absolute_use",
         ),
         Feature("network"),
+        Feature("disturbance", producers=_disturbance_producers, check_run=_disturbance_run),
     )
 }
 """Every extension's producer side, by the trusted registry's key (a test keeps the keys equal)."""

@@ -1,8 +1,9 @@
 """scenario → graph analysis → design → certificates: the one place that decides what a run certifies.
 
 The list of certificates is the scenario's catalogue (:mod:`certify.trusted.catalogue`):
-the run walks it and calls the producer registered for each line's id (the scheme's own
-table, then the shared one, :mod:`certify.producers`), so it emits exactly those ids, in
+the run walks it and calls the producer registered for each line's id (the applied
+extensions' tables, then the scheme's own, then the shared one, :mod:`certify.producers`;
+an extension that restates a scheme's line produces it), so it emits exactly those ids, in
 that order, with the catalogue's ``required`` flags and premises; the checker derives the
 same list on its own.
 """
@@ -122,9 +123,10 @@ def run_certificates(loaded: Scenario | Draft, *, progress: Callable[[str], None
     s = design(loaded, enclosure=gain_enc if analysis.connected else None)
     scheme = scheme_of(s)
     run = Run(s, say, analysis, enc, t.seconds, gain_enc, gain_lam2, scheme.title, family, member_certificates)
-    tables = [scheme.producers()]  # the scheme's own, then its extensions', then the shared ones
-    tables += [f.producers().get(scheme.key, {}) for f in features_of(s) if f.producers is not None]
-    tables.append(PRODUCERS)
+    # the extensions' first (a line an extension restates is its producer's), then the
+    # scheme's own, then the shared ones
+    tables = [f.producers().get(scheme.key, {}) for f in features_of(s) if f.producers is not None]
+    tables += [scheme.producers(), PRODUCERS]
     for e in catalogue(s):
         produce = next(t[e.id] for t in tables if e.id in t)
         run.certificates[e.id] = settle(e, produce(run, e), run.passed)

@@ -22,7 +22,7 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -30,7 +30,37 @@ import numpy as np
 from protocols.control import StepControl
 from protocols.tube_mpc import series
 
-__all__ = ["CorrectedData", "TrackingProblem", "DirectTracking", "CorrectedTrajectory", "simulate_corrected"]
+__all__ = [
+    "TubeData",
+    "CorrectedData",
+    "TrackingProblem",
+    "DirectTracking",
+    "TubeTracking",
+    "CorrectedTrajectory",
+    "simulate_corrected",
+]
+
+Disturbance = Callable[[int, np.ndarray, np.ndarray], np.ndarray]
+"""(step k, states X (M × n), tube errors x_i − z_i (M × n)) ↦ disturbances (M × n)."""
+
+
+@dataclass(frozen=True)
+class TubeData:
+    """The local tube of the disturbed scheme (docs/theory.md §6.8), in floats.
+
+    ``K_e`` (m × n) the ancillary gain; ``E`` (n × s·n) = (1 − α)⁻¹[I, Φ_e, …, Φ_eˢ⁻¹], so
+    that Z = {Eω : ω_i ∈ W}; ``F``, ``f`` the rows of W; ``g`` the true input bounds (the
+    local problems use the tightened ones, :attr:`CorrectedData.g`)."""
+
+    K_e: np.ndarray
+    E: np.ndarray
+    F: np.ndarray
+    f: np.ndarray
+    g: np.ndarray
+
+    @property
+    def terms(self) -> int:
+        return self.E.shape[1] // self.E.shape[0]
 
 
 @dataclass(frozen=True)
@@ -47,6 +77,7 @@ class CorrectedData:
     neighbours: tuple[tuple[int, ...], ...]
     edges: tuple[tuple[int, int], ...]
     rho: np.ndarray | None = None  # the local tube |x_i − r_i| ≤ ρ per state (with a relative state bound)
+    tube: TubeData | None = None  # disturbed agents: g holds the tightened bounds ḡ
 
     @property
     def agents(self) -> int:
@@ -57,8 +88,14 @@ class CorrectedData:
         """From a validated ``variant = "corrected"`` scenario."""
         from protocols.dmpc import float_matrices
 
+        m = float_matrices(s)
         return cls(
-            **float_matrices(s),
+            m["A"],
+            m["B"],
+            m["K"],
+            m["S2"],
+            m["G"],
+            m["g"],
             horizon=s.horizon,
             neighbours=tuple(s.graph.neighbours(i) for i in range(s.agents)),
             edges=tuple(s.graph.edges),
@@ -171,6 +208,63 @@ class DirectTracking:
 
 
 @dataclass
+class TubeTracking:
+    """Agent i's problem Pʷ_i(k) of docs/theory.md §6.8, posed directly for Clarabel: the
+    nominal start z(0) = x(0) − Eω with ω_i ∈ W (so x(0) − z(0) ∈ Z), nominal inputs
+    v(t) with Gv ≤ ḡ, z(N) = r(N).  The variables are (v, ω); the nominal states are
+    z = P_x(x(0) − Eω) + P_u v."""
+
+    def __init__(self, data: CorrectedData) -> None:
+        import scipy.sparse as sp
+
+        from protocols.dmpc import clarabel_solve
+
+        assert data.tube is not None
+        self._solve = clarabel_solve
+        tube = data.tube
+        N, n, m = data.horizon, data.A.shape[0], data.B.shape[1]
+        s = tube.terms
+        self.data, self.N, self.n, self.m, self.s = data, N, n, m, s
+        base = DirectTracking(data)
+        self.Px, self.Pu = base.Px, base.Pu
+        PxE = base.Px @ tube.E  # ((N+1)n × sn)
+        Mt = np.hstack([base.Pt, -PxE[: N * n]])
+        sel = np.hstack([np.eye(N * m), np.zeros((N * m, s * n))])
+        reg = np.diag(np.r_[np.zeros(N * m), np.full(s * n, 1e-9)])
+        self.Mt, self.sel = Mt, sel
+        self.P = sp.csc_matrix(sp.triu(2.0 * (Mt.T @ Mt + sel.T @ sel + reg)))
+        term = np.hstack([base.PuN, -PxE[N * n :]])
+        inputs = np.hstack([np.kron(np.eye(N), data.G), np.zeros((N * data.G.shape[0], s * n))])
+        wrows = np.hstack([np.zeros((s * tube.F.shape[0], N * m)), np.kron(np.eye(s), tube.F)])
+        self.A = sp.csc_matrix(np.vstack([term, inputs, wrows]))
+        self.b_ineq = np.concatenate([np.tile(data.g, N), np.tile(tube.f, s)])
+        assert data.tube is not None
+        self.E = tube.E
+
+    def solve(
+        self, x0: np.ndarray, r: np.ndarray, nu: np.ndarray
+    ) -> tuple[str, np.ndarray | None, np.ndarray | None, float, float]:
+        """(status, nominal inputs or None, nominal start or None, optimal cost, seconds)."""
+        import clarabel
+
+        N, n = self.N, self.n
+        t0 = time.perf_counter()
+        free = self.Px @ x0
+        c = free[: N * n] - r[:N].ravel()
+        q = 2.0 * (self.Mt.T @ c - self.sel.T @ nu.ravel())
+        b = np.concatenate([r[N] - free[N * n :], self.b_ineq])
+        cones = [clarabel.ZeroConeT(n), clarabel.NonnegativeConeT(self.b_ineq.size)]
+        status, y = self._solve(self.P, q, self.A, b, cones)
+        dt = time.perf_counter() - t0
+        if y is None:
+            return status, None, None, float("nan"), dt
+        v = y[: N * self.m]
+        z0 = x0 - self.E @ y[N * self.m :]
+        cost = float(np.sum((self.Mt @ y + c) ** 2) + np.sum((v - nu.ravel()) ** 2))
+        return status, v.reshape(N, self.m), z0, cost, dt
+
+
+@dataclass
 class CorrectedTrajectory:
     """A simulated run; ``states[k]`` is x(k) (M × n)."""
 
@@ -185,6 +279,8 @@ class CorrectedTrajectory:
     lyapunov: list[float] = field(default_factory=list)
     messages: list[int] = field(default_factory=list)
     solve_time: list[float] = field(default_factory=list)
+    reference_spread: list[float] = field(default_factory=list)  # max_(i,j) ‖r_i(k) − r_j(k)‖∞
+    tube_error: list[float] = field(default_factory=list)  # max_i ‖x_i(k) − z_i*(k|k)‖∞ (disturbed runs)
 
     def summary(self) -> dict[str, Any]:
         """Cross-check summary (the keys the thesis' variant reports, where they apply)."""
@@ -210,6 +306,8 @@ class CorrectedTrajectory:
             "inputs": series(self.inputs),
             "messages": self.messages,
             "feasible": series([f.astype(float) for f in self.feasible]),
+            "reference_spread": self.reference_spread,
+            **({"max_tube_error": float(max(self.tube_error))} if self.tube_error else {}),
         }
 
 
@@ -230,6 +328,7 @@ def simulate_corrected(
     steps: int,
     control: StepControl | None = None,
     neighbours_at: Callable[[int, np.ndarray], Sequence[Sequence[int]]] | None = None,
+    disturbance: Disturbance | None = None,
 ) -> CorrectedTrajectory:
     """Run the corrected scheme for ``steps`` steps.
 
@@ -237,14 +336,20 @@ def simulate_corrected(
     k = 0, as the certificate computed them (exactly, then rounded to floats).
     ``neighbours_at(k, ends)``: the neighbour lists of the network at step k (a failure
     schedule; ``ends`` the M × n reference points r_i(k+N) about to be extended, for an
-    adversary); each reference extension then uses the links up when it is computed."""
+    adversary); each reference extension then uses the links up when it is computed.
+    With a local tube (``data.tube``, disturbed agents) every agent solves Pʷ_i(k) instead,
+    applies u_i = v_i(k|k) + K_e(x_i − z_i(k|k)) and is disturbed by ``disturbance`` (the
+    tracking error recorded is then the nominal one, ‖z_i*(k|k) − r_i(k)‖²)."""
     M, N = data.agents, data.horizon
     X = np.array(x0, dtype=float).reshape(M, -1)
     R = [np.array(r[i], dtype=float) for i in range(M)]
     NU = [np.array(nu[i], dtype=float) for i in range(M)]
+    tube = data.tube
     prob = DirectTracking(data)
+    tprob = TubeTracking(data) if tube is not None else None
+    g_true = data.g if tube is None else tube.g
     traj = CorrectedTrajectory()
-    scale = float(np.abs(data.g).max())
+    scale = float(np.abs(g_true).max())
     for k in range(steps):
         if control is not None and not control.proceed(k, steps):
             break
@@ -252,29 +357,44 @@ def simulate_corrected(
         dis, V = _diagnostics(data, X)
         traj.disagreement.append(dis)
         traj.lyapunov.append(V)
+        ends = np.array([R[i][0] for i in range(M)])
+        traj.reference_spread.append(float((ends.max(axis=0) - ends.min(axis=0)).max()))
         U = np.zeros((M, data.B.shape[1]))
+        errs = np.zeros_like(X)
         feas = np.ones(M, dtype=bool)
         stat, track, cost, times = [], np.zeros(M), np.full(M, np.nan), []
         for i in range(M):
             track[i] = float(np.sum((X[i] - R[i][0]) ** 2))
-            st, u, J, dt = prob.solve(X[i], R[i], NU[i])
+            z0 = None
+            if tprob is not None:
+                st, u, z0, J, dt = tprob.solve(X[i], R[i], NU[i])
+            else:
+                st, u, J, dt = prob.solve(X[i], R[i], NU[i])
             times.append(dt)
             stat.append(st)
             if u is None:
                 feas[i] = False
-                lo, hi = _box(data)
+                lo, hi = _box(replace(data, g=g_true))
                 U[i] = np.clip(NU[i][0], lo, hi) if lo is not None else 0.0
             else:
                 U[i] = u[0]
                 cost[i] = J
+                if z0 is not None and tube is not None:  # the tube's feedback on the nominal start
+                    errs[i] = X[i] - z0
+                    U[i] = u[0] + tube.K_e @ errs[i]
+                    track[i] = float(np.sum((z0 - R[i][0]) ** 2))
         traj.inputs.append(U)
         traj.feasible.append(feas)
         traj.status.append(stat)
         traj.tracking.append(track)
         traj.cost.append(cost)
-        traj.input_slack.append(np.array([float((data.g - data.G @ U[i]).min()) / scale for i in range(M)]))
+        traj.input_slack.append(np.array([float((g_true - data.G @ U[i]).min()) / scale for i in range(M)]))
         traj.solve_time.append(float(np.mean(times)))
+        if tube is not None:
+            traj.tube_error.append(float(np.abs(errs).max()))
         X = X @ data.A.T + U @ data.B.T
+        if disturbance is not None:
+            X = X + disturbance(k, X, errs)
         # one broadcast round: r_j(k+N) to every neighbour, then the next reference point
         nbrs = data.neighbours if neighbours_at is None else neighbours_at(k, np.array([R[i][N] for i in range(M)]))
         inbox = [[R[j][N] for j in nbrs[i]] for i in range(M)]

@@ -112,9 +112,11 @@ def test_the_catalogue_drives_the_producers_and_every_line_has_one() -> None:
         own = dict(scheme.producers())
         for f in FEATURES.values():
             theirs = f.producers().get(key, {}) if f.producers is not None else {}
-            assert not set(theirs) & set(own), f"{key}: {f.key} produces a line the scheme produces too"
+            restated = set(EXTENSIONS[f.key].restates)  # an extension's producer replaces these
+            assert not (set(theirs) & set(own)) - restated, f"{key}: {f.key} produces a line the scheme produces too"
             lines = EXTENSIONS[f.key].lines.get(key)
-            assert set(theirs) <= {e.id for e in (lines.entries if lines else ())}, f"{f.key}: not its lines"
+            mine = {e.id for e in (lines.entries if lines else ())}
+            assert set(theirs) <= mine | restated, f"{f.key}: not its lines"
             own |= theirs
         assert not want - set(own) - set(PRODUCERS), f"{key}: lines without a producer"
         assert set(own) <= want, f"{key}: producers of lines its catalogue never emits: {set(own) - want}"
@@ -144,8 +146,9 @@ def test_a_feature_is_an_extension_not_a_field_of_the_scheme() -> None:
             assert lines.before in own | {""}, f"{x.key} on {key}: inserted before an unknown line"
             assert set(lines.premises) <= own
             assert {e.id for e in lines.entries} <= set(x.rules), f"{x.key} on {key}: a line without its rule"
+        assert set(x.restates) <= set(x.rules), f"{x.key}: a restated line without its rule"
         for rules in (s.rules for s in SCHEMES.values()):
-            assert not set(rules) & set(x.rules), f"{x.key}: a rule is also a scheme's"
+            assert not (set(rules) & set(x.rules)) - set(x.restates), f"{x.key}: a rule is also a scheme's"
 
 
 def test_every_scheme_names_its_docs_and_the_dask_option_is_the_distributed_schemes() -> None:

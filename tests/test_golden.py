@@ -39,6 +39,7 @@ NEW_SINCE_THE_REDESIGN = {
     "oscillators_topologies",
     "oscillators_switching",
     "dmpc5_designed_switching",
+    "dmpc5_designed_disturbed",
 }
 """Examples of a feature added after 786a25c (relative state bounds, docs/theory.md §5.6):
 they have no bundle from before, and their fingerprints were written when they were added."""

@@ -21,6 +21,7 @@ from certify.pipeline import run_certificates
 from certify.results import Crosscheck
 from certify.trusted.catalogue import catalogue
 from certify.trusted.checker import check_bundle
+from certify.trusted.dmpc.disturbance import disturbed
 
 THEORY = Path(__file__).resolve().parents[1] / "docs" / "theory.md"
 
@@ -33,14 +34,14 @@ def _table() -> dict[str, tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...
     out = {}
     for line in part.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) != 5 or not cells[0].startswith("`"):
+        if len(cells) != 6 or not cells[0].startswith("`"):
             continue
         ident = re.sub(r"`([^`]+)`(?: \((\w+)\))?", lambda m: m[1] + (f"/{m[2]}" if m[2] else ""), cells[0])
 
         def ids(cell: str) -> tuple[str, ...]:
             return tuple(re.findall(r"`([^`]+)`", cell))
 
-        out[ident] = (ids(cells[2]), ids(cells[3]), ids(cells[4]) or None)
+        out[ident] = (ids(cells[2]), ids(cells[3]), ids(cells[4]) or None, ids(cells[5]))
     return out
 
 
@@ -57,11 +58,11 @@ def _variants() -> list[tuple[str, str]]:
 
 def _premises_expected(table: Any, s: Any, ident: str) -> tuple[str, ...]:
     key = f"{ident}/{s.variant}" if f"{ident}/{s.variant}" in table else ident
-    base, states, switched = table[key]
+    base, states, switched, tube = table[key]
     arbitrary = s.network is not None and s.network.switching == "arbitrary"
     if arbitrary and switched is not None:
         return switched
-    return base + (states if s.relative is not None else ())
+    return base + (states if s.relative is not None else ()) + (tube if disturbed(s) else ())
 
 
 @pytest.mark.parametrize(("name", "text"), _variants(), ids=[n for n, _ in _variants()])

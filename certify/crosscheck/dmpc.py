@@ -231,55 +231,35 @@ def _corrected_crosscheck(
 
     s = result.scenario
     data = CorrectedData.from_scenario(s)
+    tube_cert = next((c for c in result.certificates if c.id == ids.DMPC_LOCAL_TUBE), None)
+    if tube_cert is not None and tube_cert.status is Status.PASS:
+        data = _with_tube(s, data, tube_cert.witness)
     ref = reference(s)
     M, N = s.agents, s.horizon
     r = np.array([ref.r.floats(i, 0, N + 1) for i in range(M)])
     nu = np.array([ref.nu.floats(i, 0, N) for i in range(M)])
     x0 = np.array([[float(v) for v in row] for row in s.x0])
-    say(f"simulating the corrected scheme ({s.steps} steps, {M} agents)")
-    traj = simulate_corrected(data, x0, r, nu, steps=s.steps, control=step_control(say, stop, "the corrected scheme"))
-    summ = traj.summary()
-    stopped(summ, len(traj.inputs), s.steps)
-    tail = summ["disagreement"][int(0.8 * len(summ["disagreement"])) :]
-    summ.update(family="undisturbed", disagreement_bound=None, tail_disagreement=float(max(tail)) if tail else None)
-    summ["input_violation"] = bool(summ["min_input_slack"] < -INPUT_TOLERANCE)
     contradictions: list[Contradiction] = []
-    check_runs(s, traj.states, {c.id: c for c in result.certificates}, summ, contradictions, "undisturbed")
-    for k, feas in enumerate(traj.feasible):
-        claim = ids.DMPC_INITIAL_FEASIBILITY if k == 0 else ids.DMPC_RECURSIVE_FEASIBILITY
-        ok = passed(ids.DMPC_INITIAL_FEASIBILITY) and (k == 0 or passed(ids.DMPC_RECURSIVE_FEASIBILITY))
-        if ok and not feas.all():
-            bad = [i + 1 for i in np.flatnonzero(~feas)]
-            contradictions.append(
-                Contradiction(
-                    "undisturbed", k, claim, f"the local problem of agent(s) {bad[:5]} reported {traj.status[k][bad[0] - 1]}"
-                )
-            )
-            break
-    if passed(ids.DMPC_RECURSIVE_FEASIBILITY) and summ["input_violation"]:
-        contradictions.append(Contradiction("undisturbed", None, ids.DMPC_RECURSIVE_FEASIBILITY, "an input left U"))
-    conv = next((c for c in result.certificates if c.id == ids.DMPC_CONVERGENCE), None)
-    if conv is not None and conv.status is Status.PASS:
-        J = np.array([float(Fraction(v)) for v in conv.witness["J"]])
-        tol = 1e-6 * (1 + J)
-        for k, (tr, cost) in enumerate(zip(traj.tracking, traj.cost, strict=True)):
-            over = np.flatnonzero((tr > J + tol) | (np.nan_to_num(cost, nan=0.0) > J + tol))
-            if over.size:
-                i = int(over[0])
-                contradictions.append(
-                    Contradiction(
-                        "undisturbed",
-                        k,
-                        ids.DMPC_CONVERGENCE,
-                        f"agent {i + 1}: ‖x_i − r_i‖² = {tr[i]:.4g}, J_i*(k) = {cost[i]:.4g} > J_i = {J[i]:.4g}",
-                    )
-                )
-                break
-    summ["tracking_bound"] = float(J.max()) if conv is not None and conv.status is Status.PASS else None
-    if serial_note:  # --dask runs the thesis' local problems; this scheme ran here
-        summ["engine"] = {"dask": None, "note": "--dask given; simulated serially"}
-    families = {"undisturbed": summ}
+    families: dict[str, dict[str, Any]] = {}
     not_run: dict[str, str] = {}
+    if tube_cert is not None and data.tube is None:
+        not_run["disturbed runs"] = "dmpc.local_tube is not PASS: there is no proved tube to simulate the scheme with"
+    names = list(s.disturbances) if data.tube is not None else ["undisturbed"]
+    for name in names:
+        dist = None if name == "undisturbed" else _disturbance(s, data, name)
+        say(f"simulating the corrected scheme ({s.steps} steps, {M} agents, {name})")
+        traj = simulate_corrected(
+            data, x0, r, nu, steps=s.steps, control=step_control(say, stop, "the corrected scheme"), disturbance=dist
+        )
+        summ = traj.summary()
+        stopped(summ, len(traj.inputs), s.steps)
+        tail = summ["disagreement"][int(0.8 * len(summ["disagreement"])) :]
+        summ.update(family=name, disagreement_bound=None, tail_disagreement=float(max(tail)) if tail else None)
+        _corrected_alarms(result, passed, name, traj, summ, contradictions)
+        families[name] = summ
+    if serial_note:  # --dask runs the thesis' local problems; this scheme ran here
+        for summ in families.values():
+            summ["engine"] = {"dask": None, "note": "--dask given; simulated serially"}
     if s.network is not None and not MODES[s.network.switching].members_certify:  # a run meets several members
         for mode in SCHEDULES:
             got = _switched_corrected(result, data, x0, r, nu, passed, contradictions, say, stop, mode)
@@ -299,6 +279,99 @@ def _corrected_crosscheck(
         contradictions=tuple(contradictions),
         not_run=not_run,
     )
+
+
+def _corrected_alarms(
+    result: RunResult,
+    passed: Any,
+    family: str,
+    traj: Any,
+    summ: dict[str, Any],
+    contradictions: list[Contradiction],
+) -> None:
+    """The contradictions of one corrected run (see :func:`_corrected_crosscheck`)."""
+    s = result.scenario
+    summ["input_violation"] = bool(summ["min_input_slack"] < -INPUT_TOLERANCE)
+    check_runs(s, traj.states, {c.id: c for c in result.certificates}, summ, contradictions, family)
+    for k, feas in enumerate(traj.feasible):
+        claim = ids.DMPC_INITIAL_FEASIBILITY if k == 0 else ids.DMPC_RECURSIVE_FEASIBILITY
+        ok = passed(ids.DMPC_INITIAL_FEASIBILITY) and (k == 0 or passed(ids.DMPC_RECURSIVE_FEASIBILITY))
+        if ok and not feas.all():
+            bad = [i + 1 for i in np.flatnonzero(~feas)]
+            contradictions.append(
+                Contradiction(
+                    family, k, claim, f"the local problem of agent(s) {bad[:5]} reported {traj.status[k][bad[0] - 1]}"
+                )
+            )
+            break
+    if passed(ids.DMPC_RECURSIVE_FEASIBILITY) and summ["input_violation"]:
+        contradictions.append(Contradiction(family, None, ids.DMPC_RECURSIVE_FEASIBILITY, "an input left U"))
+    conv = next((c for c in result.certificates if c.id == ids.DMPC_CONVERGENCE), None)
+    certified = conv is not None and conv.status is Status.PASS
+    if conv is not None and certified:
+        J = np.array([float(Fraction(v)) for v in conv.witness["J"]])
+        tol = 1e-6 * (1 + J)
+        for k, (tr, cost) in enumerate(zip(traj.tracking, traj.cost, strict=True)):
+            over = np.flatnonzero((tr > J + tol) | (np.nan_to_num(cost, nan=0.0) > J + tol))
+            if over.size:
+                i = int(over[0])
+                contradictions.append(
+                    Contradiction(
+                        family,
+                        k,
+                        ids.DMPC_CONVERGENCE,
+                        f"agent {i + 1}: the tracking error {tr[i]:.4g} or J_i*(k) = {cost[i]:.4g} exceeds J_i = {J[i]:.4g}",
+                    )
+                )
+                break
+        summ["tracking_bound"] = float(J.max())
+    else:
+        summ["tracking_bound"] = None
+
+
+def _with_tube(s: Any, data: Any, w: dict[str, Any]) -> Any:
+    """The float data of the disturbed scheme from dmpc.local_tube's witness: the local
+    problems use ḡ, the tube Z = (1 − α)⁻¹⊕_(i<s)Φ_eⁱW is written as Eω."""
+    from dataclasses import replace
+
+    from protocols.dmpc_corrected import TubeData
+
+    K = np.array([[float(Fraction(v)) for v in row] for row in w["K_e"]])
+    Phi = data.A + data.B @ K
+    steps, alpha = int(w["s"]), float(Fraction(w["alpha"]))
+    powers = [np.eye(s.n)]
+    for _ in range(steps - 1):
+        powers.append(Phi @ powers[-1])
+    E = np.hstack(powers) / (1.0 - alpha)
+    F = np.array([[float(v) for v in row] for row in s.w_H])
+    f = np.array([float(v) for v in s.w_h])
+    g_bar = np.array([float(Fraction(v)) for v in w["g_bar"]])
+    return replace(data, g=g_bar, tube=TubeData(K, E, F, f, data.g))
+
+
+def _disturbance(s: Any, data: Any, name: str) -> Any:
+    """Random (uniform in W), vertex (a random vertex per step) or adversarial: the vertex
+    of W that pushes each agent's tube error Φ_e e outward, or, while the error is still
+    zero, agents of odd and even index in opposite directions (neighbours apart)."""
+    from certify.trusted.core.polytope import vertices
+    from protocols.disturbances import make_family
+
+    M, n = s.agents, s.n
+    V = np.array([[float(v) for v in p] for p in vertices(s.w_H, s.w_h)])
+    if name != "adversarial":
+        fam = make_family(name, agents=M, vertices=V, seed=s.seed)
+        return lambda k, X, errs: np.asarray(fam(k, X.ravel())).reshape(M, n)
+    tube = data.tube
+    Phi = data.A + data.B @ tube.K_e
+    sign = np.where(np.arange(M) % 2 == 0, 1.0, -1.0)[:, None] * np.ones((M, n))
+
+    def push(k: int, X: np.ndarray, errs: np.ndarray) -> np.ndarray:
+        d = errs @ Phi.T
+        small = np.abs(d).max(axis=1) < 1e-12
+        d[small] = sign[small]
+        return np.asarray(V[np.argmax(d @ V.T, axis=1)])
+
+    return push
 
 
 def _switched_corrected(

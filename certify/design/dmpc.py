@@ -44,6 +44,7 @@ from certify.trusted.core.exact import format_rational, rationalise, rationalise
 from certify.trusted.core.forms import form_of
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.core.scenario import scenario_from_dict as validate_document
+from certify.trusted.dmpc.disturbance import disturbed, nominal
 
 if TYPE_CHECKING:
     from certify.analysis.graph import SpectralEnclosure
@@ -155,6 +156,7 @@ def design_dmpc(draft: Draft, enc: SpectralEnclosure | None = None) -> dict[str,
     """
     from certify.analysis.graph import analyse_graph, spectral_enclosure
     from certify.dmpc.certificates import certify_terminal_admissible
+    from certify.dmpc.disturbance import design_local_tube
 
     doc, s0 = draft.document, draft.placeholder
     given = doc["design"]
@@ -183,7 +185,12 @@ def design_dmpc(draft: Draft, enc: SpectralEnclosure | None = None) -> dict[str,
     provenance: dict[str, Any] = {"construction": CONSTRUCTION, "S2_K": "designed"}
     s1 = validate_document({**doc, "design": design, "dmpc": {"beta_s": 1, **unit_delta(doc), **dm}})
     if "beta_s" not in dm:
-        _cert, bmax2 = certify_terminal_admissible(s1)
+        # with disturbed agents the reference's inputs must fit the tightened set Ū (Theorem
+        # R_w's (b_w)); when the local tube leaves no room, dmpc.local_tube says why
+        tube = design_local_tube(s1) if disturbed(s1) else None
+        _cert, bmax2 = certify_terminal_admissible(
+            nominal(s1, tube.g_bar) if tube is not None and tube.g_bar is not None else s1
+        )
         if bmax2 is None or bmax2 <= 0:
             raise ScenarioError("dmpc.beta_s", "omitted, and the designed gain admits no positive β_s")
         beta = rationalise(math.sqrt(float(bmax2 * BETA_SAFETY**2)) * (1 - 1e-9), digits=6)

@@ -73,7 +73,7 @@ def claim(s: Scenario | None, ident: str) -> Claim:
     """The title and claim of certificate ``ident`` for scenario ``s`` (``None``: what any
     scenario claims): an extension's line's from its record, a scheme's own from the one
     table (:mod:`certify.trusted.core.claims`)."""
-    return extension_claim(ident) or scheme_claim(s, ident)
+    return extension_claim(ident, s) or scheme_claim(s, ident)
 
 
 def verdict_from(entries: Iterable[Entry], statuses: Mapping[str, str]) -> str:

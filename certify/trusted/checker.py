@@ -36,7 +36,7 @@ from certify.trusted.core.jsonio import certificates_sha256
 from certify.trusted.core.pool import default_workers, map_spawned
 from certify.trusted.core.rules import Context, Refused, Verified, witness_chars_limit
 from certify.trusted.core.scenario import Scenario, scenario_from_dict, scenario_sha256
-from certify.trusted.extensions import applied
+from certify.trusted.extensions import applied, overriding_rule
 from certify.trusted.kinds import scheme_of
 from certify.trusted.workload import check_workload
 
@@ -162,7 +162,8 @@ def _verify(s: Scenario, cert: dict[str, Any], ctx: Context, premises: tuple[str
     checks (a FAIL needs none: a refutation stands on its own witness)."""
     ident, status = cert["id"], cert["status"]
     rule = (
-        COMMON.get(ident)
+        overriding_rule(s, ident)
+        or COMMON.get(ident)
         or scheme_of(s).rules.get(ident)
         or next((x.rules[ident] for x in applied(s) if ident in x.rules), None)
     )

@@ -30,12 +30,22 @@ from certify.trusted.core.network import MODES
 from certify.trusted.core.rules import Rule
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.dmpc.absolute import CORRECTED_ABSOLUTE_RULES
+from certify.trusted.dmpc.disturbance import DISTURBANCE_RULES, disturbed
 from certify.trusted.dmpc.rules import CORRECTED_STATE_RULES, CORRECTED_SWITCHING_RULES
 from certify.trusted.kinds import SchemeRules
 from certify.trusted.tube.absolute import ABSOLUTE_RULES
 from certify.trusted.tube.rules import STATE_RULES, SWITCHING_RULES
 
-__all__ = ["Lines", "Extension", "EXTENSIONS", "applied", "insert_lines", "extension_claim", "scope_words"]
+__all__ = [
+    "Lines",
+    "Extension",
+    "EXTENSIONS",
+    "applied",
+    "insert_lines",
+    "extension_claim",
+    "scope_words",
+    "overriding_rule",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,6 +109,10 @@ class Extension:
     arrange : callable, optional
         ``arrange(s, scheme, catalogue)``: the whole catalogue rearranged, for a
         feature that places lines outside the scheme's own or changes their scope.
+    restates : mapping
+        The scheme's lines whose claim the feature changes when it applies, with their
+        new title and claim (the disturbance's: convergence to a tube, not to the
+        reference); their rules, in ``rules``, then take the scheme's place.
     """
 
     key: str
@@ -109,6 +123,7 @@ class Extension:
     rules: Mapping[str, Rule]
     claims: Mapping[str, Claim]
     arrange: Arrange | None = None
+    restates: Mapping[str, Claim] = field(default_factory=dict)
 
 
 # ---------------------------------------------------------------- the network family
@@ -366,15 +381,81 @@ _NETWORK = Extension(
     arrange=_arrange_network,
 )
 
-EXTENSIONS: dict[str, Extension] = {e.key: e for e in (_RELATIVE, _ABSOLUTE, _NETWORK)}
+_DISTURBANCE = Extension(
+    key="disturbance",
+    theorem="Theorem R_w (corrected, docs/theory.md §6.8)",
+    fields=("bounds.w_inf", "bounds.w_H", "bounds.w_h", "dmpc.K_local"),
+    applies=disturbed,
+    lines={
+        # Theorem R_w: (d) the local tube, and (b_w), the initial plans and the feasibility
+        # over Ū = U ⊖ K_eZ, so they rest on the tube's proof of ḡ
+        "dmpc-corrected": Lines(
+            (Entry(ids.DMPC_LOCAL_TUBE, True, ()),),
+            before=ids.DMPC_TERMINAL_ADMISSIBLE,
+            premises={
+                ids.DMPC_TERMINAL_ADMISSIBLE: (ids.DMPC_LOCAL_TUBE,),
+                ids.DMPC_INITIAL_FEASIBILITY: (ids.DMPC_LOCAL_TUBE,),
+                ids.DMPC_RECURSIVE_FEASIBILITY: (ids.DMPC_LOCAL_TUBE,),
+                ids.DMPC_CONVERGENCE: (ids.DMPC_LOCAL_TUBE,),
+            },
+        ),
+    },
+    rules=DISTURBANCE_RULES,
+    claims={
+        ids.DMPC_LOCAL_TUBE: Claim(
+            "Local tubes around the reference",
+            (
+                "Φ_e = A + BK_e with Z = (1 − α)⁻¹⊕_(i<s)Φ_eⁱW: Φ_eˢW ⊆ αW, α < 1, so Φ_eZ ⊕ W ⊆ Z; and the tightened "
+                "input set {Gv ≤ ḡ} ⊆ U ⊖ K_eZ has 0 in its interior"
+            ),
+        ),
+    },
+    restates={
+        ids.DMPC_TERMINAL_ADMISSIBLE: Claim(
+            "Inputs of the linear protocol inside Ω, with room for the tube",
+            "β_s²·L_ii·(G_rK)S2⁻¹(G_rK)ᵀ ≤ ḡ_r² for every agent i and input row r: u = (L⊗K)x ∈ U ⊖ K_eZ for every x ∈ Ω",
+        ),
+        ids.DMPC_INITIAL_FEASIBILITY: Claim(
+            "Initial feasibility (the reference is reachable inside the tube)",
+            (
+                "for every agent i there are v_i(0..N−1) with Gv ≤ ḡ and z_i(N) = r_i(N) exactly from the nominal start "
+                "z_i(0) = x_i(0)"
+            ),
+        ),
+        ids.DMPC_RECURSIVE_FEASIBILITY: Claim(
+            "Recursive feasibility of the corrected scheme under every disturbance",
+            "if every local problem is feasible at k, every local problem is feasible at k + 1 for every w(k) ∈ Wᴹ",
+        ),
+        ids.DMPC_CONVERGENCE: Claim(
+            "Convergence to a neighbourhood of consensus",
+            (
+                "for every disturbance sequence in W, every input lies in U, x_i(k) − r_i(k) ∈ Z ⊕ {‖e‖₂ ≤ √J_i} for "
+                "every k and agent, the nominal tracking error tends to 0, and limsup_k max_(i,j) ‖x_i(k) − x_j(k)‖∞ ≤ ζ"
+            ),
+        ),
+    },
+)
+
+EXTENSIONS: dict[str, Extension] = {e.key: e for e in (_RELATIVE, _ABSOLUTE, _NETWORK, _DISTURBANCE)}
 """Every extension, by key, in the order the catalogue applies them."""
 
 
-def extension_claim(ident: str) -> Claim | None:
-    """The claim of a line an extension contributes (None for a scheme's own line)."""
+def extension_claim(ident: str, s: Scenario | None = None) -> Claim | None:
+    """The claim of a line an extension contributes, or of a scheme's line that an
+    extension applied to ``s`` restates (None for a scheme's own line as it stands)."""
+    if s is not None:
+        got = next((x.restates[ident] for x in applied(s) if ident in x.restates), None)
+        if got is not None:
+            return got
     return next((x.claims[ident] for x in EXTENSIONS.values() if ident in x.claims), None)
 
 
 def applied(s: Scenario) -> tuple[Extension, ...]:
     """The extensions a validated scenario has, in the registry's order."""
     return tuple(e for e in EXTENSIONS.values() if e.applies(s))
+
+
+def overriding_rule(s: Scenario, ident: str) -> Rule | None:
+    """The rule of an extension applied to ``s`` that takes the place of the scheme's for
+    a line it restates (None: the scheme's rule stands)."""
+    return next((x.rules[ident] for x in applied(s) if ident in x.restates), None)

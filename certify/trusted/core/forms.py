@@ -39,7 +39,11 @@ class Form:
         The scenario's ``protocol`` and ``dmpc.variant`` values that select it.
     disturbed : bool
         The scheme is robust to a disturbance: ``bounds.w_*`` is required and the
-        simulations draw disturbance families; otherwise both are refused.
+        simulations draw disturbance families; otherwise both are refused, unless
+    disturbance_optional : bool
+        a disturbance bound may be given: with one, the scheme is certified for disturbed
+        agents (the corrected variant's local tubes, docs/theory.md §6.8) and the
+        simulations draw the families; without one, it is undisturbed.
     terminal_choice : bool
         ``mpc.terminal`` chooses the terminal-set kind (the distributed schemes have
         their own terminal sets and refuse the key).
@@ -80,6 +84,7 @@ class Form:
     reference: bool = False
     relative_states: str = ""
     absolute_states: str = _ABSOLUTE_NOT_YET
+    disturbance_optional: bool = False
 
 
 FORMS: tuple[Form, ...] = (
@@ -117,6 +122,7 @@ FORMS: tuple[Form, ...] = (
             "theta": 'only for variant = "corrected" (it scales the reference trajectory)',
             "rho": 'only for variant = "corrected" (the radius of its local tubes around the reference)',
             "reference_start": 'only for variant = "corrected" (the thesis\' variant has no reference)',
+            "K_local": 'only for variant = "corrected" with a disturbance bound (the gain of its local tubes)',
         },
     ),
     Form(
@@ -133,6 +139,7 @@ FORMS: tuple[Form, ...] = (
         refused={"delta": 'variant = "corrected" has no deviation bound (its local problems track a reference); remove it'},
         reference=True,
         absolute_states="",
+        disturbance_optional=True,
     ),
 )
 """Every form, the default variant of each protocol first."""

@@ -38,6 +38,7 @@ __all__ = [
     "DMPC_CONVERGENCE",
     "DMPC_INITIAL_FEASIBILITY",
     "DMPC_INVERSE_OPTIMALITY",
+    "DMPC_LOCAL_TUBE",
     "DMPC_MODE_DECREASE",
     "DMPC_RECURSIVE_FEASIBILITY",
     "DMPC_REFERENCE",
@@ -92,6 +93,7 @@ DMPC_ABSOLUTE_STATES = "dmpc.absolute_states"
 DMPC_CONVERGENCE = "dmpc.convergence"
 DMPC_INITIAL_FEASIBILITY = "dmpc.initial_feasibility"
 DMPC_INVERSE_OPTIMALITY = "dmpc.inverse_optimality"
+DMPC_LOCAL_TUBE = "dmpc.local_tube"
 DMPC_MODE_DECREASE = "dmpc.mode_decrease"
 DMPC_RECURSIVE_FEASIBILITY = "dmpc.recursive_feasibility"
 DMPC_REFERENCE = "dmpc.reference"
@@ -133,6 +135,7 @@ ALL: tuple[str, ...] = (
     DMPC_CONVERGENCE,
     DMPC_INITIAL_FEASIBILITY,
     DMPC_INVERSE_OPTIMALITY,
+    DMPC_LOCAL_TUBE,
     DMPC_MODE_DECREASE,
     DMPC_RECURSIVE_FEASIBILITY,
     DMPC_REFERENCE,

@@ -112,7 +112,7 @@ SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "design": ("Q", "R", "epsilon", "K", "P", "generated_from"),
     "mpc": ("horizon", "terminal"),
     "initial": ("x0",),
-    "dmpc": ("variant", "S2", "beta_s", "delta", "theta", "reference_start", "rho"),
+    "dmpc": ("variant", "S2", "beta_s", "delta", "theta", "reference_start", "rho", "K_local"),
     "simulation": ("steps", "disturbances", "seed"),
     "network": ("failures", "switching", "topologies"),
 }
@@ -220,6 +220,10 @@ class Scenario:
     discretisation_distance: Fraction | None = None
     """For continuous-time agents (Ac, Bc, dt): a rigorous upper bound of the largest
     distance between an entry of the rounded A, B and the exact zero-order hold (§2.7)."""
+    K_local: Matrix | None = None
+    """The corrected variant's ancillary gain K_e of its local tubes, when the scenario
+    gives it (``[dmpc] K_local``; otherwise it is designed and carried by the certificate,
+    docs/theory.md §6.8)."""
 
     @property
     def n(self) -> int:
@@ -658,7 +662,10 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         common = (K, u_H, u_h, network.family.largest_row_sq(graph))
     S2, beta, delta, variant, theta, dmpc_canon = _dmpc(doc, form, n, size, graph, x0, common)
     rho = _tube_radius(doc, form, S2, theta, graph, x0, rel_H, rel_h, pairs, dmpc_canon, common is not None)
-    steps, dist, seed = _simulation(doc, form)
+    K_local = _local_gain(doc, form, n, m, w_H is not None, dmpc_canon)
+    if w_H is not None and not form.disturbed:
+        _disturbed_alone(rel_H is not None, abs_H is not None, network is not None)
+    steps, dist, seed = _simulation(doc, form, w_H is not None)
     canonical: dict[str, Any] = {
         "name": name,
         "description": description,
@@ -713,6 +720,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         network=network,
         dt=dt,
         discretisation_distance=zoh,
+        K_local=K_local,
     )
 
 
@@ -786,9 +794,11 @@ def _bounds(
     w = _polytope(bounds, "w", n, "the disturbance")
     if form.disturbed and w is None:
         raise ScenarioError("bounds.w_inf", "missing: the tube scheme needs a disturbance bound")
-    if not form.disturbed and w is not None:
+    if not form.disturbed and not form.disturbance_optional and w is not None:
         raise ScenarioError(
-            "bounds.w_inf", f'not used by protocol = "{form.protocol}" (the distributed scheme is undisturbed); remove it'
+            "bounds.w_inf",
+            f'not used by protocol = "{form.protocol}" with variant = "{form.variant}" (its scheme is undisturbed; '
+            '[dmpc] variant = "corrected" certifies disturbed agents); remove it',
         )
     u_H, u_h, u_box, u_canon = u
     if w is None:
@@ -1083,15 +1093,44 @@ def _tube_radius(
     return rho
 
 
-def _simulation(doc: Mapping[str, Any], form: Form) -> tuple[int, list[str], int]:
+_NOT_YET_DISTURBED = (
+    "is not yet certified together with a disturbance bound in the distributed scheme (Theorems R_w,s, R_w,a and "
+    "R′_w of docs/theory.md §6.8 are proved, their certificates are not built yet): remove one of the two"
+)
+
+
+def _local_gain(doc: Mapping[str, Any], form: Form, n: int, m: int, disturbed: bool, canon: dict[str, Any]) -> Matrix | None:
+    """``[dmpc] K_local``, the gain of the local tubes (docs/theory.md §6.8), when given."""
+    sec = doc.get(form.section) if form.section is not None else None
+    if not isinstance(sec, Mapping) or "K_local" not in sec:
+        return None
+    if not disturbed:
+        raise ScenarioError(f"{form.section}.K_local", "goes with a disturbance bound (bounds.w_inf or w_H, w_h)")
+    K = _matrix(sec["K_local"], f"{form.section}.K_local", max_rows=MAX_STATE_DIM, max_cols=MAX_STATE_DIM)
+    _shape(K, f"{form.section}.K_local", m, n, f"B is {n}×{m}")
+    canon["K_local"] = _fmt_matrix(K)
+    return K
+
+
+def _disturbed_alone(relative: bool, absolute: bool, network: bool) -> None:
+    """Refuse what the disturbed distributed scheme does not certify yet, naming the field."""
+    if relative:
+        raise ScenarioError("bounds.relative_inf", f"a relative state bound {_NOT_YET_DISTURBED}")
+    if absolute:
+        raise ScenarioError("bounds.absolute_inf", f"an absolute state bound {_NOT_YET_DISTURBED}")
+    if network:
+        raise ScenarioError("[network]", f"a network family {_NOT_YET_DISTURBED}")
+
+
+def _simulation(doc: Mapping[str, Any], form: Form, disturbed: bool) -> tuple[int, list[str], int]:
     sim = _section(doc, "simulation", required=False) or {}
     steps = _integer(sim.get("steps", 60), "simulation.steps", minimum=1, maximum=MAX_STEPS)
-    if not form.disturbed and sim.get("disturbances"):
+    if not disturbed and sim.get("disturbances"):
         raise ScenarioError(
             "simulation.disturbances",
-            f'not used by protocol = "{form.protocol}" (the distributed scheme is undisturbed); remove it',
+            f'not used by protocol = "{form.protocol}" without a disturbance bound (the scheme is undisturbed); remove it',
         )
-    dist = sim.get("disturbances", list(DISTURBANCE_FAMILIES) if form.disturbed else [])
+    dist = sim.get("disturbances", list(DISTURBANCE_FAMILIES) if disturbed else [])
     if not isinstance(dist, list) or not all(isinstance(d, str) for d in dist):
         raise ScenarioError("simulation.disturbances", "expected a list of family names")
     for i, d in enumerate(dist):

@@ -73,6 +73,7 @@ __all__ = [
     "CORRECTED_STATE_RULES",
     "CORRECTED_SWITCHING_RULES",
     "MAX_REFUTATION_DIM",
+    "theorem_rule",
 ]
 
 MAX_REFUTATION_DIM = 240
@@ -432,18 +433,26 @@ def _fail_initial_feasibility_corrected(s: Scenario, c: dict[str, Any], ctx: Con
     return Verified(f"agent {i + 1} cannot reach r_i(N): the Farkas gap is {float(gap):.4g} > 0", -gap)
 
 
-def _decide_recursive_feasibility_corrected(s: Scenario, ctx: Context) -> str:
-    return "PASS" if all(ctx.status(p) == "PASS" for p in _THEOREM_R) else "INCONCLUSIVE"
+_COUNT = {3: "three", 4: "four"}
 
 
-def _pass_recursive_feasibility(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-    require(
-        c["witness"] == {"theorem": "R", "premises": list(_THEOREM_R)},
-        f"the witness names Theorem R and its premises {list(_THEOREM_R)}, nothing else",
-    )
-    for p in _THEOREM_R:
-        ctx.passed(p)
-    return Verified("Theorem R: its three premises are re-verified PASS")
+def theorem_rule(name: str, premises: tuple[str, ...]) -> Rule:
+    """The rule of a line that is PASS through Theorem ``name`` exactly when its premises
+    are: decided from them, and a PASS names the theorem and its premises, nothing else."""
+
+    def decide(s: Scenario, ctx: Context) -> str:
+        return "PASS" if all(ctx.status(p) == "PASS" for p in premises) else "INCONCLUSIVE"
+
+    def on_pass(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+        require(
+            c["witness"] == {"theorem": name, "premises": list(premises)},
+            f"the witness names Theorem {name} and its premises {list(premises)}, nothing else",
+        )
+        for p in premises:
+            ctx.passed(p)
+        return Verified(f"Theorem {name}: its {_COUNT.get(len(premises), len(premises))} premises are re-verified PASS")
+
+    return Rule(on_pass, None, decide)
 
 
 def _decide_convergence(s: Scenario, ctx: Context) -> str:
@@ -508,7 +517,7 @@ CORRECTED_RULES: dict[str, Rule] = {
     **_SHARED,
     ids.DMPC_REFERENCE: Rule(_reprove_reference, _reprove_reference, _decide_reference),
     ids.DMPC_INITIAL_FEASIBILITY: Rule(_pass_initial_feasibility_corrected, _fail_initial_feasibility_corrected),
-    ids.DMPC_RECURSIVE_FEASIBILITY: Rule(_pass_recursive_feasibility, None, _decide_recursive_feasibility_corrected),
+    ids.DMPC_RECURSIVE_FEASIBILITY: theorem_rule("R", _THEOREM_R),
     ids.DMPC_CONVERGENCE: Rule(_pass_convergence, None, _decide_convergence),
 }
 """The checker's rules for the corrected variant (Theorem R, theory.md §6.5)."""

@@ -1,0 +1,300 @@
+"""Exact model and checker rules of the corrected scheme with disturbed agents (Theorem R_w,
+docs/theory.md §6.8).
+
+Every agent keeps its state in a rigid tube around a nominal trajectory: an ancillary gain
+K_e, Φ_e = A + BK_e, and the set
+
+    Z = F(α, s) = (1 − α)⁻¹ ⊕_{i<s} Φ_eⁱ W,    proved robustly invariant by Φ_eˢW ⊆ αW, α < 1
+
+(docs/theory.md §6.8, Lemma F).  Z is n-dimensional and the same for every agent, and it
+is never enumerated: its support function is the finite sum
+h_Z(d) = (1 − α)⁻¹ Σ_{i<s} h_W((Φ_eⁱ)ᵀd), exact for an exact W.  From it come the tightened
+input bounds ḡ_r ≤ g_r − h_Z(K_eᵀG_rᵀ) (U ⊖ K_eZ ⊇ {Gv ≤ ḡ}), the widest axis of
+Z ⊕ (−Z) (the ultimate disagreement ζ), and the Farkas term of a refuted initial
+problem.  Theorem R_w's premises (b_w) and the initial plans are Theorem R's with ḡ in
+place of g, so the corrected variant's rules serve them on the *nominal* scenario
+(:func:`nominal`), the one whose input bounds are ḡ.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from fractions import Fraction
+from typing import Any
+
+from certify.trusted.core import ids
+from certify.trusted.core.exact import Matrix, charpoly, format_rational, is_schur, matmul, matvec, transpose
+from certify.trusted.core.forms import form_named
+from certify.trusted.core.polytope import is_box, support_by_vertices, vertices
+from certify.trusted.core.rules import (
+    Context,
+    Refused,
+    Rule,
+    Verified,
+    integer,
+    matrix,
+    rational,
+    rational_list,
+    require,
+)
+from certify.trusted.core.scenario import Scenario
+from certify.trusted.dmpc.corrected import cached_reference, farkas_gap, verified_j_max
+from certify.trusted.dmpc.rules import CORRECTED_RULES, theorem_rule
+
+__all__ = [
+    "MAX_TUBE_STEPS",
+    "LocalTube",
+    "disturbed",
+    "w_support",
+    "closed_loop",
+    "alpha_needed",
+    "tightened_bounds",
+    "tube_width",
+    "reach_lower_bound",
+    "nominal",
+    "DISTURBANCE_RULES",
+]
+
+MAX_TUBE_STEPS = 200
+"""Largest number s of Minkowski terms in Z = F(α, s) a witness may ask for (the exact
+powers Φ_eⁱ, i < s, are formed)."""
+
+_LINE = ids.DMPC_LOCAL_TUBE
+
+
+def disturbed(s: Scenario) -> bool:
+    """The scenario bounds a disturbance for a scheme whose disturbance is optional (the
+    corrected variant: Theorem R_w applies)."""
+    return s.w_H is not None and form_named(s.protocol, s.variant).disturbance_optional
+
+
+def w_support(s: Scenario, d: Sequence[Fraction]) -> Fraction:
+    """h_W(d) for one agent's disturbance set, exact: a weighted 1-norm for a symmetric box,
+    else the largest dᵀv over the vertices of W."""
+    assert s.w_H is not None and s.w_h is not None
+    box = is_box(s.w_H, s.w_h)
+    if box is not None:
+        return sum((abs(x) * b for x, b in zip(d, box, strict=True)), Fraction(0))
+    return support_by_vertices(_w_vertices(s), d)
+
+
+_VERTICES: dict[int, tuple[Scenario, list[tuple[Fraction, ...]]]] = {}
+
+
+def _w_vertices(s: Scenario) -> list[tuple[Fraction, ...]]:
+    hit = _VERTICES.get(id(s))
+    if hit is not None and hit[0] is s:
+        return hit[1]
+    assert s.w_H is not None and s.w_h is not None
+    V = vertices(s.w_H, s.w_h)
+    _VERTICES.clear()
+    _VERTICES[id(s)] = (s, V)
+    return V
+
+
+def closed_loop(s: Scenario, K: Matrix) -> Matrix:
+    """Φ_e = A + BK_e."""
+    BK = matmul(s.B, K)
+    return tuple(tuple(a + b for a, b in zip(ra, rb, strict=True)) for ra, rb in zip(s.A, BK, strict=True))
+
+
+@dataclass(frozen=True, slots=True)
+class LocalTube:
+    """Z = F(α, s) for the ancillary gain ``K`` (m × n): the exact powers Φ_eⁱ, i < s, and
+    the support function of Z."""
+
+    K: Matrix
+    steps: int
+    alpha: Fraction
+    powers: tuple[Matrix, ...]
+
+    @classmethod
+    def of(cls, s: Scenario, K: Matrix, steps: int, alpha: Fraction) -> LocalTube:
+        """The powers Φ_eⁱ, i ≤ steps (the last, Φ_eˢ, is kept for the proof of α)."""
+        Phi = closed_loop(s, K)
+        eye = tuple(tuple(Fraction(int(a == b)) for b in range(s.n)) for a in range(s.n))
+        powers = [eye]
+        for _ in range(steps):
+            powers.append(matmul(Phi, powers[-1]))
+        return cls(K, steps, alpha, tuple(powers))
+
+    def support(self, s: Scenario, d: Sequence[Fraction]) -> Fraction:
+        """h_Z(d) = (1 − α)⁻¹ Σ_{i<s} h_W((Φ_eⁱ)ᵀd), exact."""
+        total = sum((w_support(s, matvec(transpose(P), tuple(d))) for P in self.powers[: self.steps]), Fraction(0))
+        return total / (1 - self.alpha)
+
+    def gain_support(self, s: Scenario, row: Sequence[Fraction]) -> Fraction:
+        """h_Z(K_eᵀ G_rᵀ): how much of input row ``row`` the tube's feedback may use."""
+        return self.support(s, matvec(transpose(self.K), tuple(row)))
+
+
+def alpha_needed(s: Scenario, tube: LocalTube) -> Fraction:
+    """The smallest α with Φ_eˢW ⊆ αW: max_j h_W((Φ_eˢ)ᵀf_j)/g_j over the rows of W
+    (every g_j > 0, as the reader requires)."""
+    assert s.w_H is not None and s.w_h is not None
+    Ps = transpose(tube.powers[tube.steps])
+    return max(w_support(s, matvec(Ps, tuple(f))) / g for f, g in zip(s.w_H, s.w_h, strict=True))
+
+
+def tightened_bounds(s: Scenario, tube: LocalTube) -> list[Fraction]:
+    """g_r − h_Z(K_eᵀG_rᵀ) for every input row, exact: U ⊖ K_eZ = {Gv ≤ these}."""
+    return [g - tube.gain_support(s, row) for row, g in zip(s.u_H, s.u_h, strict=True)]
+
+
+def tube_width(s: Scenario, tube: LocalTube) -> Fraction:
+    """ζ = max_c [h_Z(e_c) + h_Z(−e_c)]: the largest ∞-norm of Z ⊕ (−Z)."""
+    n = s.n
+
+    def e(c: int, sign: int) -> tuple[Fraction, ...]:
+        return tuple(Fraction(sign * int(k == c)) for k in range(n))
+
+    return max(tube.support(s, e(c, 1)) + tube.support(s, e(c, -1)) for c in range(n))
+
+
+def reach_lower_bound(s: Scenario, tube: LocalTube, row: Sequence[Fraction], count: int) -> Fraction:
+    """Σ_{i<count} h_W((Φ_eⁱ)ᵀK_eᵀG_rᵀ): every robustly invariant set of Φ_e contains
+    ⊕_{i<count} Φ_eⁱW, so its tightening of row r is at least this much."""
+    d = matvec(transpose(tube.K), tuple(row))
+    return sum((w_support(s, matvec(transpose(P), d)) for P in tube.powers[:count]), Fraction(0))
+
+
+def nominal(s: Scenario, g_bar: Sequence[Fraction]) -> Scenario:
+    """The scenario whose input bounds are ḡ: Theorem R_w's premises (b_w) and its initial
+    plans are Theorem R's for it (docs/theory.md §6.8)."""
+    return replace(s, u_h=tuple(g_bar))
+
+
+# ---------------------------------------------------------------- the checker's rules
+
+
+def _tube(s: Scenario, w: dict[str, Any]) -> LocalTube:
+    K = matrix(w.get("K_e"), "witness K_e", rows=s.m, cols=s.n)
+    if s.K_local is not None:
+        require(s.K_local == K, "K_e differs from the scenario's dmpc.K_local")
+    steps = integer(w, "s", minimum=1, maximum=MAX_TUBE_STEPS)
+    alpha = rational(w, "alpha")
+    require(0 <= alpha < 1, "α must lie in [0, 1)")
+    return LocalTube.of(s, K, steps, alpha)
+
+
+def _pass_local_tube(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    w = c["witness"]
+    tube = _tube(s, w)
+    require(alpha_needed(s, tube) <= tube.alpha, "Φ_eˢW ⊆ αW fails for a row of W: Z is not proved invariant")
+    g_bar = rational_list(w.get("g_bar"), "g_bar", length=len(s.u_h))
+    exact = tightened_bounds(s, tube)
+    for r, (gb, ge) in enumerate(zip(g_bar, exact, strict=True)):
+        require(gb <= ge, f"ḡ_{r + 1} exceeds g_{r + 1} − h_Z(K_eᵀG_{r + 1}ᵀ)")
+        require(gb > 0, f"ḡ_{r + 1} is not positive: 0 is not inside the tightened input set")
+    zeta = rational(w, "zeta")
+    require(zeta >= tube_width(s, tube), "ζ is below the widest axis of Z ⊕ (−Z)")
+    ctx.cache["local_tube"] = (tube, g_bar, zeta)
+    margin = min(gb / g for gb, g in zip(g_bar, s.u_h, strict=True))
+    return Verified(
+        f"Φ_eˢW ⊆ αW (s = {tube.steps}, α = {float(tube.alpha):.3g}) and ḡ > 0 with ḡ ≤ g − h_Z(K_eᵀGᵀ), exactly",
+        margin,
+    )
+
+
+def _fail_local_tube(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    w = c["witness"]
+    require(w.get("refutation") == "input_row", "unknown refutation")
+    K = matrix(w.get("K_e"), "witness K_e", rows=s.m, cols=s.n)
+    if s.K_local is not None:
+        require(s.K_local == K, "K_e differs from the scenario's dmpc.K_local")
+    count = integer(w, "terms", minimum=1, maximum=MAX_TUBE_STEPS)
+    r = integer(w, "row", minimum=1, maximum=len(s.u_H)) - 1
+    # Φ_e Schur: every closed invariant set then contains F∞ ⊇ ⊕_(i<count) Φ_eⁱW (Lemma F)
+    require(is_schur(charpoly(closed_loop(s, K))), "Φ_e = A + BK_e is not proved Schur, so Lemma F's bound is not used")
+    tube = LocalTube.of(s, K, count, Fraction(0))
+    used = reach_lower_bound(s, tube, s.u_H[r], count)
+    require(used >= s.u_h[r], f"Σ_(i<{count}) h_W((Φ_eⁱ)ᵀK_eᵀG_rᵀ) is below g_r: row {r + 1} keeps room")
+    return Verified(
+        f"every invariant set of Φ_e contains ⊕_(i<{count}) Φ_eⁱW, whose feedback uses all of input row {r + 1}",
+        s.u_h[r] - used,
+    )
+
+
+def _verified_tube(ctx: Context) -> tuple[LocalTube, list[Fraction], Fraction]:
+    got = ctx.cache.get("local_tube")
+    if got is None:
+        raise Refused("dmpc.local_tube is not re-verified PASS: the tightened input bounds ḡ are not proved")
+    tube: tuple[LocalTube, list[Fraction], Fraction] = got
+    return tube
+
+
+Verifier = Callable[[Scenario, dict[str, Any], Context], Verified]
+
+
+def _on_nominal(rule: Verifier | None) -> Verifier | None:
+    """A corrected-variant rule applied to the nominal scenario (input bounds ḡ)."""
+    if rule is None:
+        return None
+    inner = rule
+
+    def wrapped(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+        return inner(nominal(s, _verified_tube(ctx)[1]), c, ctx)
+
+    return wrapped
+
+
+def _decide_admissible(s: Scenario, ctx: Context) -> str | None:
+    decide = CORRECTED_RULES[ids.DMPC_TERMINAL_ADMISSIBLE].decide
+    assert decide is not None
+    got = ctx.cache.get("local_tube")
+    return "INCONCLUSIVE" if got is None else decide(nominal(s, got[1]), ctx)
+
+
+def _fail_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    """A refutation of Pʷ_i(0) itself: the nominal start ranges over x_i(0) ⊕ (−Z), so the
+    gap of the undisturbed Farkas vector must exceed h_Z(−(Aᵀ)ᴺy) as well."""
+    tube, g_bar, _zeta = _verified_tube(ctx)
+    w = c["witness"]
+    require(w.get("refutation") == "farkas", "unknown refutation")
+    i = integer(w, "agent", minimum=1, maximum=s.agents) - 1
+    y = tuple(rational_list(w.get("y"), "y", length=s.n))
+    nom = nominal(s, g_bar)
+    gap = farkas_gap(nom, cached_reference(s, ctx), i, y)
+    require(gap is not None, "a Farkas refutation needs a box input set")
+    assert gap is not None
+    z = tuple(-v for v in y)
+    At = transpose(s.A)
+    for _ in range(s.horizon):
+        z = matvec(At, z)
+    gap -= tube.support(s, z)
+    require(gap > 0, "the Farkas gap does not exceed the nominal start's freedom h_Z(−(Aᵀ)ᴺy)")
+    return Verified(f"agent {i + 1}: no nominal start in x_i(0) ⊕ (−Z) reaches r_i(N) (gap {float(gap):.4g})", -gap)
+
+
+_THEOREM_RW = (ids.DMPC_MODE_DECREASE, ids.DMPC_TERMINAL_ADMISSIBLE, ids.DMPC_REFERENCE, ids.DMPC_LOCAL_TUBE)
+
+
+def _pass_convergence(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    ctx.passed(ids.DMPC_RECURSIVE_FEASIBILITY)
+    ctx.passed(ids.DMPC_INITIAL_FEASIBILITY)
+    _tube_, _g, zeta = _verified_tube(ctx)
+    w = c["witness"]
+    J = rational_list(w.get("J"), "J", length=s.agents)
+    require(ctx.cache.get("J") == J, "J differs from the exact costs of the initial plans")
+    require(rational(w, "zeta") == zeta, "ζ differs from dmpc.local_tube's")
+    return Verified(
+        f"x_i(k) − r_i(k) ∈ Z ⊕ B(√J_i) with J_i ≤ {float(verified_j_max(ctx)):.4g}; limsup disagreement ≤ ζ = "
+        f"{format_rational(zeta)}"
+    )
+
+
+_ADMISSIBLE = CORRECTED_RULES[ids.DMPC_TERMINAL_ADMISSIBLE]
+_INITIAL = CORRECTED_RULES[ids.DMPC_INITIAL_FEASIBILITY]
+
+DISTURBANCE_RULES: dict[str, Rule] = {
+    _LINE: Rule(_pass_local_tube, _fail_local_tube),
+    ids.DMPC_TERMINAL_ADMISSIBLE: Rule(
+        _on_nominal(_ADMISSIBLE.on_pass), _on_nominal(_ADMISSIBLE.on_fail), _decide_admissible
+    ),
+    ids.DMPC_INITIAL_FEASIBILITY: Rule(_on_nominal(_INITIAL.on_pass), _fail_initial),
+    ids.DMPC_RECURSIVE_FEASIBILITY: theorem_rule("R_w", _THEOREM_RW),
+    ids.DMPC_CONVERGENCE: Rule(_pass_convergence, None, CORRECTED_RULES[ids.DMPC_CONVERGENCE].decide),
+}
+"""The disturbance extension's rules: its own line, and the corrected variant's lines that
+Theorem R_w restates (they take the scheme's place when the extension applies)."""
