@@ -210,9 +210,10 @@ class DirectTracking:
 @dataclass
 class TubeTracking:
     """Agent i's problem Pʷ_i(k) of docs/theory.md §6.8, posed directly for Clarabel: the
-    nominal start z(0) = x(0) − Eω with ω_i ∈ W (so x(0) − z(0) ∈ Z), nominal inputs
-    v(t) with Gv ≤ ḡ, z(N) = r(N).  The variables are (v, ω); the nominal states are
-    z = P_x(x(0) − Eω) + P_u v."""
+    nominal start z(0) = x(0) − e with e = Eω, ω_i ∈ W (so x(0) − z(0) ∈ Z), nominal
+    inputs v(t) with Gv ≤ ḡ, z(N) = r(N).  The variables are (v, e, ω): the cost sees v and
+    e only (z = P_x(x(0) − e) + P_u v), ω enters sparse linear rows, so the solve stays
+    small whatever the number s of terms of Z."""
 
     def __init__(self, data: CorrectedData) -> None:
         import scipy.sparse as sp
@@ -227,19 +228,25 @@ class TubeTracking:
         self.data, self.N, self.n, self.m, self.s = data, N, n, m, s
         base = DirectTracking(data)
         self.Px, self.Pu = base.Px, base.Pu
-        PxE = base.Px @ tube.E  # ((N+1)n × sn)
-        Mt = np.hstack([base.Pt, -PxE[: N * n]])
-        sel = np.hstack([np.eye(N * m), np.zeros((N * m, s * n))])
-        reg = np.diag(np.r_[np.zeros(N * m), np.full(s * n, 1e-9)])
+        Mt = np.hstack([base.Pt, -base.Px[: N * n]])  # (v, e) ↦ nominal states at t < N
+        sel = np.hstack([np.eye(N * m), np.zeros((N * m, n))])
         self.Mt, self.sel = Mt, sel
-        self.P = sp.csc_matrix(sp.triu(2.0 * (Mt.T @ Mt + sel.T @ sel + reg)))
-        term = np.hstack([base.PuN, -PxE[N * n :]])
-        inputs = np.hstack([np.kron(np.eye(N), data.G), np.zeros((N * data.G.shape[0], s * n))])
-        wrows = np.hstack([np.zeros((s * tube.F.shape[0], N * m)), np.kron(np.eye(s), tube.F)])
-        self.A = sp.csc_matrix(np.vstack([term, inputs, wrows]))
+        H = 2.0 * (Mt.T @ Mt + sel.T @ sel)
+        self.P = sp.csc_matrix(sp.triu(sp.block_diag([sp.csc_matrix(H), sp.eye(s * n) * 1e-9])))
+        AN = base.Px[N * n :]
+        G = data.G
+        rows = [
+            sp.hstack([sp.csc_matrix(base.PuN), sp.csc_matrix(-AN), sp.csc_matrix((n, s * n))]),  # z(N) = r(N)
+            sp.hstack([sp.csc_matrix((n, N * m)), sp.eye(n), sp.csc_matrix(-tube.E)]),  # e = Eω
+            sp.hstack([sp.kron(sp.eye(N), sp.csc_matrix(G)), sp.csc_matrix((N * G.shape[0], n + s * n))]),
+            sp.hstack([sp.csc_matrix((s * tube.F.shape[0], N * m + n)), sp.kron(sp.eye(s), sp.csc_matrix(tube.F))]),
+        ]
+        if data.rho is not None:  # the nominal tube ±(z(t) − r(t)) ≤ ρ − ẑ, t = 0..N (Theorem R_w,s)
+            Z = sp.csc_matrix(np.hstack([base.Pu, -base.Px, np.zeros(((N + 1) * n, s * n))]))
+            rows += [Z, -Z]
+        self.A = sp.csc_matrix(sp.vstack(rows))
         self.b_ineq = np.concatenate([np.tile(data.g, N), np.tile(tube.f, s)])
-        assert data.tube is not None
-        self.E = tube.E
+        self.tube_rows = 0 if data.rho is None else 2 * (N + 1) * n
 
     def solve(
         self, x0: np.ndarray, r: np.ndarray, nu: np.ndarray
@@ -247,21 +254,26 @@ class TubeTracking:
         """(status, nominal inputs or None, nominal start or None, optimal cost, seconds)."""
         import clarabel
 
-        N, n = self.N, self.n
+        N, n, m, s = self.N, self.n, self.m, self.s
         t0 = time.perf_counter()
         free = self.Px @ x0
         c = free[: N * n] - r[:N].ravel()
-        q = 2.0 * (self.Mt.T @ c - self.sel.T @ nu.ravel())
-        b = np.concatenate([r[N] - free[N * n :], self.b_ineq])
-        cones = [clarabel.ZeroConeT(n), clarabel.NonnegativeConeT(self.b_ineq.size)]
+        q = np.concatenate([2.0 * (self.Mt.T @ c - self.sel.T @ nu.ravel()), np.zeros(s * n)])
+        b = np.concatenate([r[N] - free[N * n :], np.zeros(n), self.b_ineq])
+        if self.tube_rows:
+            assert self.data.rho is not None
+            rad = np.tile(self.data.rho, N + 1)
+            off = r.ravel() - free
+            b = np.concatenate([b, rad + off, rad - off])
+        cones = [clarabel.ZeroConeT(2 * n), clarabel.NonnegativeConeT(self.b_ineq.size + self.tube_rows)]
         status, y = self._solve(self.P, q, self.A, b, cones)
         dt = time.perf_counter() - t0
         if y is None:
             return status, None, None, float("nan"), dt
-        v = y[: N * self.m]
-        z0 = x0 - self.E @ y[N * self.m :]
-        cost = float(np.sum((self.Mt @ y + c) ** 2) + np.sum((v - nu.ravel()) ** 2))
-        return status, v.reshape(N, self.m), z0, cost, dt
+        v, e = y[: N * m], y[N * m : N * m + n]
+        ve = y[: N * m + n]
+        cost = float(np.sum((self.Mt @ ve + c) ** 2) + np.sum((v - nu.ravel()) ** 2))
+        return status, v.reshape(N, m), x0 - e, cost, dt
 
 
 @dataclass

@@ -252,8 +252,7 @@ def test_convergence_cannot_claim_a_smaller_tube_than_proved(disturbed):
     ("edit", "field"),
     [
         (lambda t: t.replace('variant = "corrected"', 'variant = "thesis"\nS2 = [[1]]'), "dmpc"),
-        (lambda t: t.replace("w_inf = 0.002", "w_inf = 0.002\nrelative_inf = 4"), "bounds.relative_inf"),
-        (lambda t: t.replace("w_inf = 0.002", "w_inf = 0.002\nx_inf = 4"), "bounds.absolute_inf"),
+        (lambda t: t.replace("w_inf = 0.002", "w_inf = 0.002\nx_inf = 4"), "bounds.x_inf"),
         (lambda t: t.replace('variant = "corrected"', 'variant = "corrected"\nK_local = [[1, 2]]'), "dmpc.K_local"),
         (
             lambda t: t.replace("w_inf = 0.002\n", "").replace(
@@ -320,3 +319,97 @@ def test_certified_disturbed_runs_stay_feasible_inside_u_and_the_tube(doc, horiz
         assert fam["infeasible_steps"] == [] and not fam["input_violation"]
         assert max(fam["tube_use"]) <= 1 + 1e-6
         assert np.isfinite(fam["final_disagreement"])
+
+
+# ----------------------------------------------------------------- state bounds and switching (R_w,s, R′_w)
+
+
+def _spacing(w: str = "0.002", extra: str = "") -> str:
+    text = example_text("dmpc5_designed_spacing")
+    text = "\n".join(line for line in text.splitlines() if not line.startswith("x_inf"))
+    return text.replace("u_inf = 0.3", f"u_inf = 0.3\nw_inf = {w}").replace(
+        'variant = "corrected"', 'variant = "corrected"' + extra
+    )
+
+
+def test_relative_bounds_under_disturbance_are_certified_and_hold_in_every_run():
+    """Theorem R_w,s: the nominal plans keep |z − r| ≤ ρ − ẑ, so the measured states keep
+    |x − r| ≤ ρ and every constrained pair its bound, under every disturbance drawn."""
+    r = run_certificates(loads_scenario(_spacing()))
+    by = _by(r)
+    assert r.verdict is Verdict.CERTIFIED
+    assert by["dmpc.state_bounds"].status is Status.PASS
+    assert "disturbance" in by["dmpc.state_bounds"].statement
+    s = r.scenario
+    reach = [Fraction(v) for v in by["dmpc.local_tube"].witness["z_hat"]]
+    assert s.rho is not None and all(z <= p for z, p in zip(reach, s.rho, strict=True))
+    assert _failed(_bundle(r)) == []
+    x = corrected_crosscheck(r).as_json()
+    assert x["contradictions"] == []
+    for fam in x["families"].values():
+        assert fam["min_state_slack"] >= 0 and fam["infeasible_steps"] == []
+
+
+def test_a_radius_below_the_tubes_reach_is_not_certified():
+    """ρ < ẑ: no nominal tube is left; the state bound and the initial plans are
+    INCONCLUSIVE with the state named, and a forged PASS is refused."""
+    r = run_certificates(loads_scenario(_spacing(extra="\nrho = 0.001")))
+    by = _by(r)
+    assert by["dmpc.state_bounds"].status is Status.INCONCLUSIVE
+    assert "ẑ_1" in by["dmpc.state_bounds"].reason
+    assert by["dmpc.initial_feasibility"].status is Status.INCONCLUSIVE
+    assert r.verdict is Verdict.INCONCLUSIVE
+    b = _bundle(r)
+    assert _failed(b) == []
+    cert = next(c for c in b["certificates"] if c["id"] == "dmpc.state_bounds")
+    cert.update(status="PASS", reason="", exact=True, witness={"resistance_bound": "1"})
+    b["certificates_sha256"] = certificates_sha256(b["certificates"])
+    assert "dmpc.state_bounds" in _failed(b)
+
+
+def test_a_forged_reach_is_refused():
+    r = run_certificates(loads_scenario(_spacing()))
+    b = _bundle(r)
+    cert = next(c for c in b["certificates"] if c["id"] == "dmpc.local_tube")
+    cert["witness"]["z_hat"] = [str(Fraction(v) / 2) for v in cert["witness"]["z_hat"]]
+    b["certificates_sha256"] = certificates_sha256(b["certificates"])
+    assert "dmpc.local_tube" in _failed(b)
+
+
+def test_disturbed_agents_under_arbitrary_switching_are_certified_by_theorem_r_prime_w():
+    """Theorem R′_w: (b′) with ḡ on the common level set; the designer picks θ for it; the
+    switching line rests on the local tube, and the switched runs are disturbed too."""
+    text = example_text("dmpc5_designed_switching").replace("u_inf = 0.3", "u_inf = 0.3\nw_inf = 0.002")
+    r = run_certificates(loads_scenario(text))
+    by = _by(r)
+    assert r.verdict is Verdict.CERTIFIED
+    sw = by["dmpc.switching"]
+    assert sw.status is Status.PASS and "dmpc.local_tube" in sw.depends_on
+    assert "R′_w" in sw.title
+    # the level is the tightened one: β_c² from ḡ is below β_c² from g
+    plain = run_certificates(loads_scenario(example_text("dmpc5_designed_switching")))
+    assert Fraction(sw.witness["beta_c_sq"]) < Fraction(_by(plain)["dmpc.switching"].witness["beta_c_sq"])
+    assert _failed(_bundle(r)) == []
+
+
+def test_a_given_local_gain_is_the_one_proved(disturbed):
+    """dmpc.K_local: the tube is proved for the given K_e, and a witness with another K_e is
+    refused; a K_e that does not stabilise the agent leaves the tube unproved."""
+    K = _by(disturbed)["dmpc.local_tube"].witness["K_e"]
+    rows = ", ".join("[" + ", ".join(f'"{v}"' for v in row) + "]" for row in K)
+    text = example_text(NAME).replace('variant = "corrected"', f'variant = "corrected"\nK_local = [{rows}]')
+    r = run_certificates(loads_scenario(text))
+    assert r.verdict is Verdict.CERTIFIED
+    assert _by(r)["dmpc.local_tube"].witness["K_e"] == K
+    b = _bundle(r)
+    cert = next(c for c in b["certificates"] if c["id"] == "dmpc.local_tube")
+    cert["witness"]["K_e"] = [[str(Fraction(v) * Fraction(101, 100)) for v in row] for row in K]
+    b["certificates_sha256"] = certificates_sha256(b["certificates"])
+    assert "dmpc.local_tube" in _failed(b)
+    zero = ", ".join("[" + ", ".join("0" for _ in row) + "]" for row in K)
+    unstable = example_text(NAME).replace('variant = "corrected"', f'variant = "corrected"\nK_local = [{zero}]')
+    unstable = unstable.replace("[0.1, 0.1, 0.6, 0.1, 0.1]", "[0.1, 0.1, 1.2, 0.1, 0.1]")
+    u = run_certificates(loads_scenario(unstable))
+    assert _by(u)["dmpc.local_tube"].status is Status.INCONCLUSIVE
+    assert "contract" in _by(u)["dmpc.local_tube"].reason
+    assert u.verdict is not Verdict.CERTIFIED

@@ -51,6 +51,10 @@ def _variants() -> list[tuple[str, str]]:
     out = [(n, example_text(n)) for n in example_names()]
     switching = example_text("dmpc5_designed_switching").replace("u_inf = 0.3", "u_inf = 0.3\nrelative_inf = 4\nx_inf = 4")
     out.append(("dmpc5_designed_switching+bounds", switching))
+    disturbed = example_text("dmpc5_designed_switching").replace(
+        "u_inf = 0.3", "u_inf = 0.3\nrelative_inf = 4\nw_inf = 0.002"
+    )
+    out.append(("dmpc5_designed_switching+disturbed", disturbed))
     stable = example_text("stable").replace("w_inf = 0.003", "w_inf = 0.003\nrelative_inf = [0.5, 0.5]\nx_inf = [2, 2]")
     out.append(("stable+bounds", stable))
     return out

@@ -346,7 +346,10 @@ def _with_tube(s: Any, data: Any, w: dict[str, Any]) -> Any:
     F = np.array([[float(v) for v in row] for row in s.w_H])
     f = np.array([float(v) for v in s.w_h])
     g_bar = np.array([float(Fraction(v)) for v in w["g_bar"]])
-    return replace(data, g=g_bar, tube=TubeData(K, E, F, f, data.g))
+    rho = data.rho  # with a relative bound the nominal tube is ρ − ẑ (Theorem R_w,s)
+    if rho is not None:
+        rho = rho - np.array([float(Fraction(v)) for v in w["z_hat"]])
+    return replace(data, g=g_bar, rho=rho, tube=TubeData(K, E, F, f, data.g))
 
 
 def _disturbance(s: Any, data: Any, name: str) -> Any:
@@ -388,8 +391,9 @@ def _switched_corrected(
 ) -> dict[str, Any]:
     """The corrected scheme under a schedule of the family's members (``mode``: a fresh
     member at each step, or in bursts; :class:`MemberSchedule`), every reference extension computed with the
-    links up at that step (docs/theory.md §13.5).  While dmpc.switching is PASS, an
-    infeasible local problem or an input outside U is a contradiction (Theorem R′)."""
+    links up at that step (docs/theory.md §13.5); disturbed agents (a local tube) draw a
+    random vertex of W per agent and step.  While dmpc.switching is PASS, an infeasible
+    local problem or an input outside U is a contradiction (Theorems R′, R′_w)."""
     from protocols.dmpc_corrected import simulate_corrected
 
     s = result.scenario
@@ -432,6 +436,7 @@ def _switched_corrected(
         steps=s.steps,
         control=step_control(say, stop, "the corrected scheme, switching"),
         neighbours_at=neighbours_at,
+        disturbance=None if data.tube is None else _disturbance(s, data, "vertex"),
     )
     summ = traj.summary()
     tail = summ["disagreement"][int(0.8 * len(summ["disagreement"])) :]

@@ -114,6 +114,30 @@ def _lmi(s: Scenario, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray] | s
     return np.linalg.inv(Yv), Z.value @ np.linalg.inv(Yv)
 
 
+def _switched_theta(s: Scenario, dm: dict[str, Any]) -> Fraction | None:
+    """θ under arbitrary switching with disturbed agents, when the scenario leaves it out:
+    the reader's default fits the common level set of U, Theorem R′_w needs that of the
+    tightened Ū (docs/theory.md §6.8), so the largest 6-decimal θ meeting both."""
+    from certify.dmpc.disturbance import design_local_tube
+    from certify.trusted.core.network import MODES, common_level_sq
+    from certify.trusted.core.proofs import disagreement_cost
+    from certify.trusted.core.scenario import auto_theta, auto_theta_sq, disagreement_value
+
+    if "theta" in dm or not disturbed(s) or s.network is None or MODES[s.network.switching].members_certify:
+        return None
+    tube = design_local_tube(s)
+    assert s.S2 is not None and s.K is not None
+    if tube.g_bar is None:
+        return None
+    beta = Fraction(str(dm["beta_s"])) if "beta_s" in dm else s.beta_s
+    assert beta is not None
+    theta = auto_theta(disagreement_value(s.graph, s.S2, s.x0), beta)
+    level = common_level_sq(s.K, s.S2, s.u_H, tube.g_bar, s.network.family.largest_row_sq(s.graph))
+    if level is not None:
+        theta = min(theta, auto_theta_sq(disagreement_cost(s.x0, s.S2), level))
+    return theta
+
+
 def _largest_delta(s: Scenario) -> Fraction | None:
     """The largest Δ (to 1 %) for which dmpc.tightened_inputs holds, by bisection on the
     exact certificate (the tightening grows with Δ)."""
@@ -198,6 +222,10 @@ def design_dmpc(draft: Draft, enc: SpectralEnclosure | None = None) -> dict[str,
             beta = beta * Fraction(999, 1000)
         dm["beta_s"] = format_rational(beta)
         provenance["beta_s"] = "9/10 of the largest admissible"
+    theta = _switched_theta(s1, dm)
+    if theta is not None:
+        dm["theta"] = format_rational(theta)
+        provenance["theta"] = "the largest 6-decimal θ for Ω and for the common level set of the tightened inputs"
     if "delta" not in dm and not form_of(doc).reference:
         s2 = replace(s1, beta_s=Fraction(str(dm["beta_s"])) if isinstance(dm["beta_s"], str) else s1.beta_s)
         dmax = _largest_delta(s2)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 from functools import partial
 
@@ -40,6 +40,7 @@ from certify.trusted.dmpc.disturbance import (
     nominal,
     reach_lower_bound,
     tightened_bounds,
+    tube_reach,
     tube_width,
 )
 
@@ -65,6 +66,7 @@ class TubeDesign:
     g_exact: list[Fraction] | None = None
     g_bar: list[Fraction] | None = None
     zeta: Fraction | None = None
+    reach: list[Fraction] | None = None
     why: str = ""
 
 
@@ -171,6 +173,7 @@ def design_local_tube(s: Scenario) -> TubeDesign:
                 exact,
                 [_round_down(g) for g in exact] if ok else None,
                 _round_up(tube_width(s, tube)),
+                [_round_up(z) for z in tube_reach(s, tube)],
             )
     _DESIGNS.clear()
     _DESIGNS[id(s)] = (s, got)
@@ -238,6 +241,7 @@ def certify_local_tube(s: Scenario) -> Certificate:
             "alpha": format_rational(tube.alpha),
             "g_bar": [format_rational(v) for v in d.g_bar],
             "zeta": format_rational(d.zeta),
+            "z_hat": [format_rational(v) for v in d.reach or []],
         },
         info=info,
     )
@@ -249,7 +253,7 @@ def nominal_scenario(run: Run) -> Scenario | None:
         return None
     d = design_local_tube(run.scenario)
     assert d.g_bar is not None
-    return run.memo("dmpc.nominal", lambda: nominal(run.scenario, d.g_bar or []))
+    return run.memo("dmpc.nominal", lambda: nominal(run.scenario, d.g_bar or [], d.reach))
 
 
 def _needs_tube(ident: str) -> Certificate:
@@ -274,6 +278,9 @@ def _initial(run: Run, e: Entry) -> Certificate:
     nom = nominal_scenario(run)
     if nom is None:
         return _needs_tube(e.id)
+    short = _reach_beyond_rho(run.scenario)
+    if short:
+        return issue(e.id, Status.INCONCLUSIVE, reason=short)
     ref = run_reference(run)
 
     def make() -> tuple[Certificate, list[list[tuple[Fraction, ...]]] | None]:
@@ -297,7 +304,7 @@ def _refute_with_tube(s: Scenario, ref: Reference, cert: Certificate) -> Certifi
     At = transpose(s.A)
     for _ in range(s.horizon):
         z = matvec(At, z)
-    ref_gap = farkas_gap(nominal(s, d.g_bar), ref, int(cert.witness["agent"]) - 1, y)
+    ref_gap = farkas_gap(nominal(s, d.g_bar, d.reach), ref, int(cert.witness["agent"]) - 1, y)
     assert ref_gap is not None
     left = ref_gap - d.tube.support(s, z)
     if left <= 0:
@@ -364,12 +371,54 @@ def _convergence(run: Run, e: Entry) -> Certificate:
     )
 
 
+def _reach_beyond_rho(s: Scenario) -> str:
+    """Why Theorem R_w,s cannot hold its tube (ρ < ẑ on a state), or empty."""
+    d = design_local_tube(s)
+    if s.rho is None or d.reach is None:
+        return ""
+    bad = [c for c, (r, z) in enumerate(zip(s.rho, d.reach, strict=True)) if r < z]
+    if not bad:
+        return ""
+    c = bad[0]
+    return (
+        f"the local tube radius ρ_{c + 1} = {float(s.rho[c]):.4g} is below Z's reach ẑ_{c + 1} = {float(d.reach[c]):.4g}"
+        " along that state: no nominal tube ρ − ẑ is left (Theorem R_w,s). What helps: a larger rho (a looser state "
+        "bound, a start nearer agreement), or a smaller disturbance"
+    )
+
+
+def _state_bounds(run: Run, e: Entry) -> Certificate:
+    from certify.dmpc.corrected import certify_state_bounds
+
+    if not run.passed(ids.DMPC_LOCAL_TUBE):
+        return _needs_tube(e.id)
+    got = certify_state_bounds(run.scenario, run_reference(run), run.passed(ids.DMPC_MODE_DECREASE))
+    short = _reach_beyond_rho(run.scenario)
+    if got.status is Status.PASS and short:
+        return issue(e.id, Status.INCONCLUSIVE, method=got.method, info=got.info, reason=short)
+    return got
+
+
+def _switching(run: Run, e: Entry) -> Certificate:
+    from certify.dmpc.switching import certify_switching_corrected
+
+    nom = nominal_scenario(run)
+    if nom is None:
+        return _needs_tube(e.id)
+    got = certify_switching_corrected(nom, list(run.certificates.values()))
+    if got.status is Status.PASS:
+        return replace(got, method="Theorem R′_w (docs/theory.md §6.8): " + got.method + " (b′) with the tightened ḡ")
+    return got
+
+
 PRODUCERS: dict[str, Producer] = {
     ids.DMPC_LOCAL_TUBE: _local_tube,
     ids.DMPC_TERMINAL_ADMISSIBLE: _admissible,
     ids.DMPC_INITIAL_FEASIBILITY: _initial,
     ids.DMPC_RECURSIVE_FEASIBILITY: _recursive,
     ids.DMPC_CONVERGENCE: _convergence,
+    ids.DMPC_SWITCHING: _switching,
+    ids.DMPC_STATE_BOUNDS: _state_bounds,
 }
 """The disturbance's producers for the corrected variant: its own line and the lines
 Theorem R_w restates (they take the scheme's place)."""

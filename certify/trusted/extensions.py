@@ -61,11 +61,16 @@ class Lines:
     premises : mapping
         The scheme's lines whose premises the extension extends, with what it adds (a
         relative state bound makes the tube's feasibility rest on its tightening too).
+    switching : tuple of str
+        What the scheme's switching theorem (its lines in ``SWITCHED``) also rests on
+        when the extension applies (the disturbance: the local tube, Theorem R′_w); the
+        lines that rest on the theorem keep its own premises, which rest on these.
     """
 
     entries: tuple[Entry, ...]
     before: str = ""
     premises: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    switching: tuple[str, ...] = ()
 
 
 def insert_lines(entries: list[Entry], lines: Lines) -> list[Entry]:
@@ -139,7 +144,7 @@ _SCOPE_WORDS = {
 """What each scope adds to a claim under ``[network]``: the claim text says which graph or
 family it is for (docs/theory.md §13.7)."""
 
-_AGENT_LINES = ("system.",)
+_AGENT_LINES = ("system.", ids.DMPC_LOCAL_TUBE)
 _FAMILY_LINES = ("network.", ids.GAIN_RICCATI)
 _SWITCHED_LINES = (ids.GAIN_SWITCHING, ids.TUBE_SWITCHING, ids.DMPC_SWITCHING)
 
@@ -206,6 +211,10 @@ def _arrange_network(s: Scenario, scheme: SchemeRules, entries: list[Entry]) -> 
     assert s.network is not None
     members = MODES[s.network.switching].members_certify
     sw = SWITCHED.get(scheme.key)
+    premises = sw.entries[0].depends_on if sw is not None else ()  # of the lines that rest on the theorem
+    also = tuple(p for x in applied(s) if (lines := x.lines.get(scheme.key)) is not None for p in lines.switching)
+    if sw is not None and also:
+        sw = replace(sw, entries=tuple(replace(e, depends_on=(*e.depends_on, *also)) for e in sw.entries))
     claim = sw.entries if sw is not None and not members else (_FAMILY_CLAIM,)
     last = {e.id for e in scheme.audit_after}
     out: list[Entry] = []
@@ -221,7 +230,6 @@ def _arrange_network(s: Scenario, scheme: SchemeRules, entries: list[Entry]) -> 
             out.append(_GAIN_FACT)
     if not placed:
         out += claim
-    premises = sw.entries[0].depends_on if sw is not None else ()
     return _scoped(out, members_certify=members, switched=sw.lines if sw is not None else (), premises=premises)
 
 
@@ -310,7 +318,7 @@ _RELATIVE = Extension(
 _ABSOLUTE = Extension(
     key="absolute_states",
     theorem="the absolute bounds of docs/theory.md §5.7 (tube) and Theorem Rₐ (corrected, §6.7)",
-    fields=("bounds.absolute_inf", "bounds.absolute_H", "bounds.absolute_h"),
+    fields=("bounds.x_inf", "bounds.x_H", "bounds.x_h"),
     applies=lambda s: s.absolute is not None,
     lines={
         "tube": Lines(
@@ -398,6 +406,7 @@ _DISTURBANCE = Extension(
                 ids.DMPC_RECURSIVE_FEASIBILITY: (ids.DMPC_LOCAL_TUBE,),
                 ids.DMPC_CONVERGENCE: (ids.DMPC_LOCAL_TUBE,),
             },
+            switching=(ids.DMPC_LOCAL_TUBE,),
         ),
     },
     rules=DISTURBANCE_RULES,
@@ -425,6 +434,20 @@ _DISTURBANCE = Extension(
         ids.DMPC_RECURSIVE_FEASIBILITY: Claim(
             "Recursive feasibility of the corrected scheme under every disturbance",
             "if every local problem is feasible at k, every local problem is feasible at k + 1 for every w(k) ∈ Wᴹ",
+        ),
+        ids.DMPC_STATE_BOUNDS: Claim(
+            "Relative state bounds under every disturbance (Theorem R_w,s)",
+            (
+                "H_r(x_i(k) − x_j(k)) ≤ h_r for every constrained pair, k and disturbance in W: the reference's spread in"
+                " Ω plus the local tubes ρ, which hold Z (reach ẑ ≤ ρ) around the nominal tube ρ − ẑ"
+            ),
+        ),
+        ids.DMPC_SWITCHING: Claim(
+            "The corrected scheme under any switching, with disturbed agents (Theorem R′_w)",
+            (
+                "under any switching among the members and every disturbance in W, every Pʷ_i(k) stays feasible, every "
+                "input lies in U, x_i(k) − r_i(k) ∈ Z ⊕ {‖e‖₂ ≤ √J_i} and limsup_k max_(i,j) ‖x_i(k) − x_j(k)‖∞ ≤ ζ"
+            ),
         ),
         ids.DMPC_CONVERGENCE: Claim(
             "Convergence to a neighbourhood of consensus",

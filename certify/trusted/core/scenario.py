@@ -664,7 +664,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     rho = _tube_radius(doc, form, S2, theta, graph, x0, rel_H, rel_h, pairs, dmpc_canon, common is not None)
     K_local = _local_gain(doc, form, n, m, w_H is not None, dmpc_canon)
     if w_H is not None and not form.disturbed:
-        _disturbed_alone(rel_H is not None, abs_H is not None, network is not None)
+        _disturbed_alone(abs_H is not None, doc)
     steps, dist, seed = _simulation(doc, form, w_H is not None)
     canonical: dict[str, Any] = {
         "name": name,
@@ -1094,8 +1094,8 @@ def _tube_radius(
 
 
 _NOT_YET_DISTURBED = (
-    "is not yet certified together with a disturbance bound in the distributed scheme (Theorems R_w,s, R_w,a and "
-    "R′_w of docs/theory.md §6.8 are proved, their certificates are not built yet): remove one of the two"
+    "is not yet certified together with a disturbance bound in the distributed scheme (Theorem R_w,a of "
+    "docs/theory.md §6.8 is proved, its certificate is not built yet): remove one of the two"
 )
 
 
@@ -1112,14 +1112,11 @@ def _local_gain(doc: Mapping[str, Any], form: Form, n: int, m: int, disturbed: b
     return K
 
 
-def _disturbed_alone(relative: bool, absolute: bool, network: bool) -> None:
+def _disturbed_alone(absolute: bool, doc: Mapping[str, Any]) -> None:
     """Refuse what the disturbed distributed scheme does not certify yet, naming the field."""
-    if relative:
-        raise ScenarioError("bounds.relative_inf", f"a relative state bound {_NOT_YET_DISTURBED}")
     if absolute:
-        raise ScenarioError("bounds.absolute_inf", f"an absolute state bound {_NOT_YET_DISTURBED}")
-    if network:
-        raise ScenarioError("[network]", f"a network family {_NOT_YET_DISTURBED}")
+        field_ = "bounds.x_inf" if "x_inf" in (doc.get("bounds") or {}) else "bounds.x_H"
+        raise ScenarioError(field_, f"an absolute state bound {_NOT_YET_DISTURBED}")
 
 
 def _simulation(doc: Mapping[str, Any], form: Form, disturbed: bool) -> tuple[int, list[str], int]:

@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from fractions import Fraction
-from typing import Any
+from typing import Any, TypeVar
 
 from certify.trusted.core import ids
 from certify.trusted.core.exact import Matrix, charpoly, format_rational, is_schur, matmul, matvec, transpose
@@ -40,7 +40,7 @@ from certify.trusted.core.rules import (
 )
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.dmpc.corrected import cached_reference, farkas_gap, verified_j_max
-from certify.trusted.dmpc.rules import CORRECTED_RULES, theorem_rule
+from certify.trusted.dmpc.rules import CORRECTED_RULES, CORRECTED_STATE_RULES, CORRECTED_SWITCHING_RULES, theorem_rule
 
 __all__ = [
     "MAX_TUBE_STEPS",
@@ -51,6 +51,8 @@ __all__ = [
     "alpha_needed",
     "tightened_bounds",
     "tube_width",
+    "tube_reach",
+    "VerifiedTube",
     "reach_lower_bound",
     "nominal",
     "DISTURBANCE_RULES",
@@ -152,6 +154,16 @@ def tube_width(s: Scenario, tube: LocalTube) -> Fraction:
     return max(tube.support(s, e(c, 1)) + tube.support(s, e(c, -1)) for c in range(n))
 
 
+def tube_reach(s: Scenario, tube: LocalTube) -> list[Fraction]:
+    """ẑ_c = max(h_Z(e_c), h_Z(−e_c)): how far Z reaches along each state axis."""
+    n = s.n
+    out = []
+    for c in range(n):
+        e = tuple(Fraction(int(k == c)) for k in range(n))
+        out.append(max(tube.support(s, e), tube.support(s, tuple(-v for v in e))))
+    return out
+
+
 def reach_lower_bound(s: Scenario, tube: LocalTube, row: Sequence[Fraction], count: int) -> Fraction:
     """Σ_{i<count} h_W((Φ_eⁱ)ᵀK_eᵀG_rᵀ): every robustly invariant set of Φ_e contains
     ⊕_{i<count} Φ_eⁱW, so its tightening of row r is at least this much."""
@@ -159,13 +171,23 @@ def reach_lower_bound(s: Scenario, tube: LocalTube, row: Sequence[Fraction], cou
     return sum((w_support(s, matvec(transpose(P), d)) for P in tube.powers[:count]), Fraction(0))
 
 
-def nominal(s: Scenario, g_bar: Sequence[Fraction]) -> Scenario:
-    """The scenario whose input bounds are ḡ: Theorem R_w's premises (b_w) and its initial
-    plans are Theorem R's for it (docs/theory.md §6.8)."""
+def nominal(s: Scenario, g_bar: Sequence[Fraction], reach: Sequence[Fraction] | None = None) -> Scenario:
+    """The scenario whose input bounds are ḡ and, with a relative state bound, whose local
+    tube radius is ρ − ẑ (``reach`` = ẑ): Theorem R_w's premises (b_w) and its initial
+    plans are Theorem R's (Rₛ's) for it (docs/theory.md §6.8)."""
+    if s.rho is not None and reach is not None:
+        return replace(s, u_h=tuple(g_bar), rho=tuple(r - z for r, z in zip(s.rho, reach, strict=True)))
     return replace(s, u_h=tuple(g_bar))
 
 
 # ---------------------------------------------------------------- the checker's rules
+
+T = TypeVar("T")
+
+
+def _given(f: T | None) -> T:
+    assert f is not None
+    return f
 
 
 def _tube(s: Scenario, w: dict[str, Any]) -> LocalTube:
@@ -189,7 +211,9 @@ def _pass_local_tube(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
         require(gb > 0, f"ḡ_{r + 1} is not positive: 0 is not inside the tightened input set")
     zeta = rational(w, "zeta")
     require(zeta >= tube_width(s, tube), "ζ is below the widest axis of Z ⊕ (−Z)")
-    ctx.cache["local_tube"] = (tube, g_bar, zeta)
+    reach = rational_list(w.get("z_hat"), "z_hat", length=s.n)
+    require(all(a >= b for a, b in zip(reach, tube_reach(s, tube), strict=True)), "ẑ is below the reach of Z along an axis")
+    ctx.cache["local_tube"] = VerifiedTube(tube, g_bar, zeta, reach)
     margin = min(gb / g for gb, g in zip(g_bar, s.u_h, strict=True))
     return Verified(
         f"Φ_eˢW ⊆ αW (s = {tube.steps}, α = {float(tube.alpha):.3g}) and ḡ > 0 with ḡ ≤ g − h_Z(K_eᵀGᵀ), exactly",
@@ -216,11 +240,24 @@ def _fail_local_tube(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     )
 
 
-def _verified_tube(ctx: Context) -> tuple[LocalTube, list[Fraction], Fraction]:
+@dataclass(frozen=True, slots=True)
+class VerifiedTube:
+    """What a re-verified dmpc.local_tube proves: Z, ḡ, ζ and ẑ."""
+
+    tube: LocalTube
+    g_bar: list[Fraction]
+    zeta: Fraction
+    reach: list[Fraction]
+
+    def nominal(self, s: Scenario) -> Scenario:
+        return nominal(s, self.g_bar, self.reach)
+
+
+def _verified_tube(ctx: Context) -> VerifiedTube:
     got = ctx.cache.get("local_tube")
     if got is None:
         raise Refused("dmpc.local_tube is not re-verified PASS: the tightened input bounds ḡ are not proved")
-    tube: tuple[LocalTube, list[Fraction], Fraction] = got
+    tube: VerifiedTube = got
     return tube
 
 
@@ -234,7 +271,7 @@ def _on_nominal(rule: Verifier | None) -> Verifier | None:
     inner = rule
 
     def wrapped(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
-        return inner(nominal(s, _verified_tube(ctx)[1]), c, ctx)
+        return inner(_verified_tube(ctx).nominal(s), c, ctx)
 
     return wrapped
 
@@ -242,19 +279,19 @@ def _on_nominal(rule: Verifier | None) -> Verifier | None:
 def _decide_admissible(s: Scenario, ctx: Context) -> str | None:
     decide = CORRECTED_RULES[ids.DMPC_TERMINAL_ADMISSIBLE].decide
     assert decide is not None
-    got = ctx.cache.get("local_tube")
-    return "INCONCLUSIVE" if got is None else decide(nominal(s, got[1]), ctx)
+    got: VerifiedTube | None = ctx.cache.get("local_tube")
+    return "INCONCLUSIVE" if got is None else decide(got.nominal(s), ctx)
 
 
 def _fail_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     """A refutation of Pʷ_i(0) itself: the nominal start ranges over x_i(0) ⊕ (−Z), so the
     gap of the undisturbed Farkas vector must exceed h_Z(−(Aᵀ)ᴺy) as well."""
-    tube, g_bar, _zeta = _verified_tube(ctx)
+    vt = _verified_tube(ctx)
     w = c["witness"]
     require(w.get("refutation") == "farkas", "unknown refutation")
     i = integer(w, "agent", minimum=1, maximum=s.agents) - 1
     y = tuple(rational_list(w.get("y"), "y", length=s.n))
-    nom = nominal(s, g_bar)
+    nom = vt.nominal(s)
     gap = farkas_gap(nom, cached_reference(s, ctx), i, y)
     require(gap is not None, "a Farkas refutation needs a box input set")
     assert gap is not None
@@ -262,7 +299,7 @@ def _fail_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     At = transpose(s.A)
     for _ in range(s.horizon):
         z = matvec(At, z)
-    gap -= tube.support(s, z)
+    gap -= vt.tube.support(s, z)
     require(gap > 0, "the Farkas gap does not exceed the nominal start's freedom h_Z(−(Aᵀ)ᴺy)")
     return Verified(f"agent {i + 1}: no nominal start in x_i(0) ⊕ (−Z) reaches r_i(N) (gap {float(gap):.4g})", -gap)
 
@@ -273,7 +310,7 @@ _THEOREM_RW = (ids.DMPC_MODE_DECREASE, ids.DMPC_TERMINAL_ADMISSIBLE, ids.DMPC_RE
 def _pass_convergence(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     ctx.passed(ids.DMPC_RECURSIVE_FEASIBILITY)
     ctx.passed(ids.DMPC_INITIAL_FEASIBILITY)
-    _tube_, _g, zeta = _verified_tube(ctx)
+    zeta = _verified_tube(ctx).zeta
     w = c["witness"]
     J = rational_list(w.get("J"), "J", length=s.agents)
     require(ctx.cache.get("J") == J, "J differs from the exact costs of the initial plans")
@@ -284,6 +321,37 @@ def _pass_convergence(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     )
 
 
+def _pass_switching(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    """Theorem R′_w: Theorem R′'s conditions for the nominal scenario, (b′) with ḡ."""
+    ctx.passed(ids.DMPC_LOCAL_TUBE)
+    return _SWITCHING(_verified_tube(ctx).nominal(s), c, ctx)
+
+
+def _pass_state_bounds(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    """Theorem R_w,s: Theorem Rₛ's condition with the radius ρ (the measured state keeps
+    |x_i − r_i| ≤ ẑ + (ρ − ẑ)), and ρ ≥ ẑ so that the nominal tube ρ − ẑ exists."""
+    assert s.rho is not None
+    reach = _verified_tube(ctx).reach
+    bad = next((k for k, (r, z) in enumerate(zip(s.rho, reach, strict=True)) if r < z), None)
+    require(bad is None, f"ρ_{(bad or 0) + 1} is below Z's reach ẑ: there is no nominal tube ρ − ẑ")
+    return _STATES(s, c, ctx)
+
+
+def _decide_state_bounds(s: Scenario, ctx: Context) -> str | None:
+    got = _DECIDE_STATES(s, ctx)
+    vt: VerifiedTube | None = ctx.cache.get("local_tube")
+    if got != "PASS":
+        return got
+    assert s.rho is not None
+    ok = vt is not None and all(r >= z for r, z in zip(s.rho, vt.reach, strict=True))
+    return "PASS" if ok else "INCONCLUSIVE"
+
+
+_STATES = _given(CORRECTED_STATE_RULES[ids.DMPC_STATE_BOUNDS].on_pass)
+_DECIDE_STATES = _given(CORRECTED_STATE_RULES[ids.DMPC_STATE_BOUNDS].decide)
+
+
+_SWITCHING = _given(CORRECTED_SWITCHING_RULES[ids.DMPC_SWITCHING].on_pass)
 _ADMISSIBLE = CORRECTED_RULES[ids.DMPC_TERMINAL_ADMISSIBLE]
 _INITIAL = CORRECTED_RULES[ids.DMPC_INITIAL_FEASIBILITY]
 
@@ -295,6 +363,12 @@ DISTURBANCE_RULES: dict[str, Rule] = {
     ids.DMPC_INITIAL_FEASIBILITY: Rule(_on_nominal(_INITIAL.on_pass), _fail_initial),
     ids.DMPC_RECURSIVE_FEASIBILITY: theorem_rule("R_w", _THEOREM_RW),
     ids.DMPC_CONVERGENCE: Rule(_pass_convergence, None, CORRECTED_RULES[ids.DMPC_CONVERGENCE].decide),
+    ids.DMPC_SWITCHING: Rule(_pass_switching),
+    ids.DMPC_STATE_BOUNDS: Rule(
+        _pass_state_bounds,
+        CORRECTED_STATE_RULES[ids.DMPC_STATE_BOUNDS].on_fail,
+        _decide_state_bounds,
+    ),
 }
 """The disturbance extension's rules: its own line, and the corrected variant's lines that
 Theorem R_w restates (they take the scheme's place when the extension applies)."""
