@@ -26,7 +26,7 @@ from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
 from certify.results import Crosscheck
 from certify.trusted.checker import check_bundle
-from certify.trusted.core.exact import matvec, transpose
+from certify.trusted.core.exact import matvec, sqrt_upper, transpose
 from certify.trusted.core.jsonio import certificates_sha256
 from certify.trusted.dmpc.disturbance import (
     LocalTube,
@@ -252,7 +252,6 @@ def test_convergence_cannot_claim_a_smaller_tube_than_proved(disturbed):
     ("edit", "field"),
     [
         (lambda t: t.replace('variant = "corrected"', 'variant = "thesis"\nS2 = [[1]]'), "dmpc"),
-        (lambda t: t.replace("w_inf = 0.002", "w_inf = 0.002\nx_inf = 4"), "bounds.x_inf"),
         (lambda t: t.replace('variant = "corrected"', 'variant = "corrected"\nK_local = [[1, 2]]'), "dmpc.K_local"),
         (
             lambda t: t.replace("w_inf = 0.002\n", "").replace(
@@ -413,3 +412,34 @@ def test_a_given_local_gain_is_the_one_proved(disturbed):
     assert _by(u)["dmpc.local_tube"].status is Status.INCONCLUSIVE
     assert "contract" in _by(u)["dmpc.local_tube"].reason
     assert u.verdict is not Verdict.CERTIFIED
+
+
+def test_absolute_bounds_under_disturbance_pay_for_the_tube():
+    """Theorem R_w,a: the tracking term gains h_Z(aᵀ) (capped by |a|·ρ), so each row's room
+    is smaller than without the tube; a bundle claiming the undisturbed design's margin is
+    refused."""
+    from certify.trusted.dmpc.absolute import tracking_bound
+
+    text = example_text("dmpc5_designed_spacing")
+    plain = run_certificates(loads_scenario(text))
+    r = run_certificates(loads_scenario(text.replace("u_inf = 0.3", "u_inf = 0.3\nw_inf = 0.002")))
+    got, was = _by(r)["dmpc.absolute_states"], _by(plain)["dmpc.absolute_states"]
+    assert r.verdict is Verdict.CERTIFIED and got.status is Status.PASS and "R_w,a" in got.title
+    s = r.scenario
+    d = design_local_tube(s)
+    assert d.tube is not None and s.absolute is not None and s.rho is not None
+    J = max(Fraction(v) for v in _by(r)["dmpc.initial_feasibility"].witness["J"])
+    for a in s.absolute.H:
+        with_tube = tracking_bound(s, a, J, lambda d_: d.tube.support(s, d_))  # type: ignore[union-attr]
+        assert with_tube >= tracking_bound(s, a, J)
+        root = sqrt_upper(sum((v * v for v in a), Fraction(0)) * J)
+        assert with_tube == min(
+            d.tube.support(s, a) + root, sum((abs(x) * p for x, p in zip(a, s.rho, strict=True)), Fraction(0))
+        )
+    assert got.margin != was.margin
+    b = _bundle(r)
+    assert _failed(b) == []
+    cert = next(c for c in b["certificates"] if c["id"] == "dmpc.absolute_states")
+    cert["margin"] = was.margin
+    b["certificates_sha256"] = certificates_sha256(b["certificates"])
+    assert "dmpc.absolute_states" in _failed(b)

@@ -28,7 +28,14 @@ from certify.trusted.core.claims import Entry
 from certify.trusted.core.exact import Matrix, format_rational, rationalise
 from certify.trusted.core.orbit import ORBIT_CASES, invariant_form, orbit_sup
 from certify.trusted.core.scenario import Scenario
-from certify.trusted.dmpc.absolute import MAX_CROSSING_STEPS, absolute_margin, absolute_rows, mean_start, refutes
+from certify.trusted.dmpc.absolute import (
+    MAX_CROSSING_STEPS,
+    Support,
+    absolute_margin,
+    absolute_rows,
+    mean_start,
+    refutes,
+)
 from certify.trusted.dmpc.corrected import Reference
 from certify.trusted.dmpc.switching import deviation_premise, switched
 
@@ -106,7 +113,7 @@ def _orbit(s: Scenario, m0: Sequence[Fraction]) -> tuple[str, list[Fraction], Ma
     return None
 
 
-def _crossing(s: Scenario, m0: Sequence[Fraction], J_max: Fraction) -> tuple[int, int] | None:
+def _crossing(s: Scenario, m0: Sequence[Fraction], J_max: Fraction, tube: Support | None = None) -> tuple[int, int] | None:
     """The first (step, row) found in floats at which a·Aᵏm₀ − h_a exceeds the tracking
     error, proved exactly (a few candidates are tried; None if none proves)."""
     assert s.absolute is not None
@@ -114,6 +121,8 @@ def _crossing(s: Scenario, m0: Sequence[Fraction], J_max: Fraction) -> tuple[int
     H = np.array([[float(v) for v in r] for r in s.absolute.H])
     h = np.array([float(v) for v in s.absolute.h])
     track = np.sqrt((H * H).sum(axis=1) * float(J_max))
+    if tube is not None:  # the disturbed agents' tube pulls the mean by up to h_Z(−aᵀ)
+        track = track + np.array([float(tube(tuple(-v for v in a))) for a in s.absolute.H])
     if s.rho is not None:
         track = np.minimum(track, np.abs(H) @ np.array([float(v) for v in s.rho]))
     x = np.array([float(v) for v in m0])
@@ -124,7 +133,7 @@ def _crossing(s: Scenario, m0: Sequence[Fraction], J_max: Fraction) -> tuple[int
             return None
         for r in np.flatnonzero(gap > 1e-9 * (1 + np.abs(h))):
             tried += 1
-            if refutes(s, k, int(r), J_max):
+            if refutes(s, k, int(r), J_max, tube):
                 return k, int(r)
             if tried >= 3:
                 return None
@@ -133,9 +142,14 @@ def _crossing(s: Scenario, m0: Sequence[Fraction], J_max: Fraction) -> tuple[int
 
 
 def certify_absolute_corrected(
-    s: Scenario, enc: SpectralEnclosure, ref: Reference, certs: Mapping[str, Certificate]
+    s: Scenario,
+    enc: SpectralEnclosure,
+    ref: Reference,
+    certs: Mapping[str, Certificate],
+    tube: Support | None = None,
 ) -> Certificate:
-    """Theorem Rₐ's condition, an exact refutation, or INCONCLUSIVE with the reason."""
+    """Theorem Rₐ's condition, an exact refutation, or INCONCLUSIVE with the reason; with
+    disturbed agents (``tube`` = h_Z of their local tube) Theorem R_w,a's."""
     t0 = time.perf_counter()
     ident = ids.DMPC_ABSOLUTE_STATES
     refuted = start_fail(ident, s, "absolute", t0)  # by x(0) itself, whatever the premises
@@ -157,7 +171,7 @@ def certify_absolute_corrected(
         info.update(orbit=case, mean_bound=[float(v) for v in sups])
 
         V0, lam = deviation_premise(s, ref.V0, enc.lower)
-        rows = absolute_rows(s, sups, V0, lam, J_max)
+        rows = absolute_rows(s, sups, V0, lam, J_max, tube)
         margin = absolute_margin(rows)
         if margin is not None:
             witness: dict[str, Any] = {**enc.witness(), "orbit": case}
@@ -180,7 +194,7 @@ def certify_absolute_corrected(
                 witness=witness,
                 info=info,
             )
-    crossing = _crossing(s, m0, J_max)
+    crossing = _crossing(s, m0, J_max, tube)
     if crossing is not None:
         k, r = crossing
         assert s.absolute is not None

@@ -399,6 +399,17 @@ def _state_bounds(run: Run, e: Entry) -> Certificate:
     return got
 
 
+def _absolute(run: Run, e: Entry) -> Certificate:
+    from certify.dmpc.absolute import certify_absolute_corrected
+
+    d = design_local_tube(run.scenario)
+    if not run.passed(ids.DMPC_LOCAL_TUBE) or d.tube is None:
+        return _needs_tube(e.id)
+    run.say("dmpc: absolute state bounds (the agreed trajectory, the tubes)")
+    support = partial(d.tube.support, run.scenario)
+    return certify_absolute_corrected(run.scenario, run.gain_enclosure, run_reference(run), run.certificates, support)
+
+
 def _switching(run: Run, e: Entry) -> Certificate:
     from certify.dmpc.switching import certify_switching_corrected
 
@@ -419,6 +430,7 @@ PRODUCERS: dict[str, Producer] = {
     ids.DMPC_CONVERGENCE: _convergence,
     ids.DMPC_SWITCHING: _switching,
     ids.DMPC_STATE_BOUNDS: _state_bounds,
+    ids.DMPC_ABSOLUTE_STATES: _absolute,
 }
 """The disturbance's producers for the corrected variant: its own line and the lines
 Theorem R_w restates (they take the scheme's place)."""

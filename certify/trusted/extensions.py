@@ -442,6 +442,13 @@ _DISTURBANCE = Extension(
                 " Ω plus the local tubes ρ, which hold Z (reach ẑ ≤ ρ) around the nominal tube ρ − ẑ"
             ),
         ),
+        ids.DMPC_ABSOLUTE_STATES: Claim(
+            "Absolute state bounds under every disturbance (Theorem R_w,a)",
+            (
+                "H_a x_i(k) ≤ h_a for every agent, k ≥ 0 and disturbance in W: the reference's mean A^k m₀, its deviation"
+                " in Ω and the tracking error h_Z(aᵀ) + ‖a‖√J̄ (or |a|·ρ)"
+            ),
+        ),
         ids.DMPC_SWITCHING: Claim(
             "The corrected scheme under any switching, with disturbed agents (Theorem R′_w)",
             (

@@ -663,8 +663,6 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     S2, beta, delta, variant, theta, dmpc_canon = _dmpc(doc, form, n, size, graph, x0, common)
     rho = _tube_radius(doc, form, S2, theta, graph, x0, rel_H, rel_h, pairs, dmpc_canon, common is not None)
     K_local = _local_gain(doc, form, n, m, w_H is not None, dmpc_canon)
-    if w_H is not None and not form.disturbed:
-        _disturbed_alone(abs_H is not None, doc)
     steps, dist, seed = _simulation(doc, form, w_H is not None)
     canonical: dict[str, Any] = {
         "name": name,
@@ -1093,12 +1091,6 @@ def _tube_radius(
     return rho
 
 
-_NOT_YET_DISTURBED = (
-    "is not yet certified together with a disturbance bound in the distributed scheme (Theorem R_w,a of "
-    "docs/theory.md §6.8 is proved, its certificate is not built yet): remove one of the two"
-)
-
-
 def _local_gain(doc: Mapping[str, Any], form: Form, n: int, m: int, disturbed: bool, canon: dict[str, Any]) -> Matrix | None:
     """``[dmpc] K_local``, the gain of the local tubes (docs/theory.md §6.8), when given."""
     sec = doc.get(form.section) if form.section is not None else None
@@ -1110,13 +1102,6 @@ def _local_gain(doc: Mapping[str, Any], form: Form, n: int, m: int, disturbed: b
     _shape(K, f"{form.section}.K_local", m, n, f"B is {n}×{m}")
     canon["K_local"] = _fmt_matrix(K)
     return K
-
-
-def _disturbed_alone(absolute: bool, doc: Mapping[str, Any]) -> None:
-    """Refuse what the disturbed distributed scheme does not certify yet, naming the field."""
-    if absolute:
-        field_ = "bounds.x_inf" if "x_inf" in (doc.get("bounds") or {}) else "bounds.x_H"
-        raise ScenarioError(field_, f"an absolute state bound {_NOT_YET_DISTURBED}")
 
 
 def _simulation(doc: Mapping[str, Any], form: Form, disturbed: bool) -> tuple[int, list[str], int]:

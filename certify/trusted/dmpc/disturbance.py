@@ -21,6 +21,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from fractions import Fraction
+from functools import partial
 from typing import Any, TypeVar
 
 from certify.trusted.core import ids
@@ -39,6 +40,7 @@ from certify.trusted.core.rules import (
     require,
 )
 from certify.trusted.core.scenario import Scenario
+from certify.trusted.dmpc.absolute import fail_absolute, pass_absolute
 from certify.trusted.dmpc.corrected import cached_reference, farkas_gap, verified_j_max
 from certify.trusted.dmpc.rules import CORRECTED_RULES, CORRECTED_STATE_RULES, CORRECTED_SWITCHING_RULES, theorem_rule
 
@@ -364,6 +366,10 @@ DISTURBANCE_RULES: dict[str, Rule] = {
     ids.DMPC_RECURSIVE_FEASIBILITY: theorem_rule("R_w", _THEOREM_RW),
     ids.DMPC_CONVERGENCE: Rule(_pass_convergence, None, CORRECTED_RULES[ids.DMPC_CONVERGENCE].decide),
     ids.DMPC_SWITCHING: Rule(_pass_switching),
+    ids.DMPC_ABSOLUTE_STATES: Rule(
+        lambda s, c, ctx: pass_absolute(s, c, ctx, partial(_verified_tube(ctx).tube.support, s)),
+        lambda s, c, ctx: fail_absolute(s, c, ctx, partial(_verified_tube(ctx).tube.support, s)),
+    ),
     ids.DMPC_STATE_BOUNDS: Rule(
         _pass_state_bounds,
         CORRECTED_STATE_RULES[ids.DMPC_STATE_BOUNDS].on_fail,
