@@ -190,6 +190,15 @@ def _disturbance_run(
         )
 
 
+# ---------------------------------------------------------------- model error (Theorem H)
+
+
+def _uncertainty_producers() -> Mapping[str, Mapping[str, Producer]]:
+    from certify.producers import theorem_h
+
+    return {"tube": {ids.MODEL_UNCERTAINTY: theorem_h}, "dmpc-corrected": {ids.MODEL_UNCERTAINTY: theorem_h}}
+
+
 FEATURES: dict[str, Feature] = {
     f.key: f
     for f in (
@@ -208,6 +217,7 @@ FEATURES: dict[str, Feature] = {
         ),
         Feature("network"),
         Feature("disturbance", producers=_disturbance_producers, check_run=_disturbance_run),
+        Feature("uncertainty", producers=_uncertainty_producers),
     )
 }
 """Every extension's producer side, by the trusted registry's key (a test keeps the keys equal)."""

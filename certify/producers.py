@@ -138,6 +138,30 @@ def _network_scheme(run: Run, e: Entry) -> Certificate:
     return certify_network_scheme(s, certs, run.gain.certificate, run.scheme_title, run.members, run.say)
 
 
+def theorem_h(run: Run, e: Entry) -> Certificate:
+    """model.uncertainty (Theorem H, docs/theory.md §15): W̃ from the bounds, PASS when the
+    lines it rests on are (``e``'s premises: the pipeline settles it against them)."""
+    from certify.certificate import issue
+    from certify.trusted.common.uncertainty import lumped_witness
+
+    s = run.scenario
+    assert s.uncertainty is not None
+    missing = [p for p in e.depends_on if not run.passed(p)]
+    info = {"w_tilde": [float(v) for v in s.uncertainty.lumped]}
+    if missing:
+        return issue(e.id, Status.INCONCLUSIVE, info=info, reason=f"Theorem H needs {', '.join(missing)} PASS")
+    return issue(
+        e.id,
+        Status.PASS,
+        method=(
+            "Theorem H: |ΔA x + ΔB u + w|_c ≤ ŵ_c + (A_abs x̂)_c + (B_abs û)_c while x ∈ X and u ∈ U, exactly; the "
+            "lines it rests on proved for that box"
+        ),
+        witness=lumped_witness(s),
+        info=info,
+    )
+
+
 PRODUCERS: Mapping[str, Producer] = {
     ids.GRAPH_UNDIRECTED: lambda run, e: certify_undirected(run.scenario.graph),
     ids.GRAPH_CONNECTED: lambda run, e: certify_connected(run.scenario.graph),

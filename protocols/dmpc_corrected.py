@@ -341,6 +341,7 @@ def simulate_corrected(
     control: StepControl | None = None,
     neighbours_at: Callable[[int, np.ndarray], Sequence[Sequence[int]]] | None = None,
     disturbance: Disturbance | None = None,
+    fleet: Callable[[int, np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> CorrectedTrajectory:
     """Run the corrected scheme for ``steps`` steps.
 
@@ -351,7 +352,8 @@ def simulate_corrected(
     adversary); each reference extension then uses the links up when it is computed.
     With a local tube (``data.tube``, disturbed agents) every agent solves Pʷ_i(k) instead,
     applies u_i = v_i(k|k) + K_e(x_i − z_i(k|k)) and is disturbed by ``disturbance`` (the
-    tracking error recorded is then the nominal one, ‖z_i*(k|k) − r_i(k)‖²)."""
+    tracking error recorded is then the nominal one, ‖z_i*(k|k) − r_i(k)‖²).  ``fleet(k, X,
+    U)``: the agents' model errors (Theorem H, :mod:`protocols.fleets`), added to the step."""
     M, N = data.agents, data.horizon
     X = np.array(x0, dtype=float).reshape(M, -1)
     R = [np.array(r[i], dtype=float) for i in range(M)]
@@ -404,7 +406,10 @@ def simulate_corrected(
         traj.solve_time.append(float(np.mean(times)))
         if tube is not None:
             traj.tube_error.append(float(np.abs(errs).max()))
+        Xk = X
         X = X @ data.A.T + U @ data.B.T
+        if fleet is not None:
+            X = X + fleet(k, Xk, U)
         if disturbance is not None:
             X = X + disturbance(k, X, errs)
         # one broadcast round: r_j(k+N) to every neighbour, then the next reference point

@@ -246,13 +246,18 @@ def simulate(
     mpc: TubeMPC | None = None,
     control: StepControl | None = None,
     plant_at: Callable[[int, np.ndarray, np.ndarray], tuple[Any, Any]] | None = None,
+    fleet: Callable[[int, np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> Trajectory:
     """Algorithm 1 in closed loop with x⁺ = Φx + (I⊗B)c + w (``control``: progress, and a
     stop before any step, keeping the steps run).
 
     ``plant_at(k, Πx, c)``: the (Φ_σ, L_σ⊗K) of the network at step k (a failure schedule):
     the controller plans with the scenario's graph, the feedback and the plant run on the
-    links that are up, u = (L_σ⊗K)x + c and x⁺ = Φ_σx + (I⊗B)c + w."""
+    links that are up, u = (L_σ⊗K)x + c and x⁺ = Φ_σx + (I⊗B)c + w.
+
+    ``fleet(k, X, U)``: the agents' model errors ΔA_i x_i + ΔB_i u_i (M × n; Theorem H,
+    :mod:`protocols.fleets`), added to the step: the plant runs the true models, the
+    controller the nominal one."""
     mpc = mpc or TubeMPC(d)
     traj = Trajectory(family)
     x = np.array(x0, dtype=float)
@@ -282,6 +287,8 @@ def simulate(
             StepRecord(feasible, status, u, c, slack, _disagreement(dev, d.agents, d.n), elapsed, _state_slack(d, dev))
         )
         w = disturbance(k, dev)  # type: ignore[operator]  # the rows it reads vanish on C
+        if fleet is not None:
+            w = w + fleet(k, x.reshape(d.agents, d.n), u.reshape(d.agents, -1)).ravel()
         x = Phi @ x + d.Bbig @ c + w
         # projected again every step: a rounding error along the consensus subspace would
         # otherwise grow with an unstable A (2.47^88 · 1e-17 ≈ 1e17 was seen) and swamp Πx

@@ -81,11 +81,12 @@ def test_the_producer_and_checker_registries_know_the_same_kinds() -> None:
 def _emittable(key: str) -> set[str]:
     """Every id the catalogue can emit for a scheme: its own and audit lines, the lines
     each extension adds to it, its switching theorem's, and the shared lines."""
-    from certify.trusted.extensions import _FACTS, _FAMILY_CLAIM, _GAIN_FACT, EXTENSIONS, SWITCHED
+    from certify.trusted.extensions import _FACTS, _FAMILY_CLAIM, _GAIN_FACT, _H_PREMISES, EXTENSIONS, SWITCHED
     from certify.trusted.kinds import SCHEMES
 
     k = SCHEMES[key]
     out = {e.id for e in (*k.entries, *k.audit_before, *k.audit_after)}
+    out |= {"model.uncertainty"} if key in _H_PREMISES else set()  # Theorem H's closing line
     out |= {e.id for x in EXTENSIONS.values() if key in x.lines for e in x.lines[key].entries}
     out |= {e.id for e in SWITCHED[key].entries} if key in SWITCHED else set()
     shared = {"graph.undirected", "graph.connected", "graph.spectrum", "system.controllable", "system.consensusable"}
@@ -116,7 +117,8 @@ def test_the_catalogue_drives_the_producers_and_every_line_has_one() -> None:
             assert not (set(theirs) & set(own)) - restated, f"{key}: {f.key} produces a line the scheme produces too"
             lines = EXTENSIONS[f.key].lines.get(key)
             mine = {e.id for e in (lines.entries if lines else ())}
-            assert set(theirs) <= mine | restated, f"{f.key}: not its lines"
+            placed = set(EXTENSIONS[f.key].claims)  # lines its ``arrange`` places (model.uncertainty)
+            assert set(theirs) <= mine | restated | placed, f"{f.key}: not its lines"
             own |= theirs
         assert not want - set(own) - set(PRODUCERS), f"{key}: lines without a producer"
         assert set(own) <= want, f"{key}: producers of lines its catalogue never emits: {set(own) - want}"

@@ -40,6 +40,8 @@ NEW_SINCE_THE_REDESIGN = {
     "oscillators_switching",
     "dmpc5_designed_switching",
     "dmpc5_designed_disturbed",
+    "platoon6_spacing_uncertain",
+    "platoon6_spacing_uncertain_too_much",
 }
 """Examples of a feature added after 786a25c (relative state bounds, docs/theory.md §5.6):
 they have no bundle from before, and their fingerprints were written when they were added."""

@@ -57,12 +57,18 @@ def _variants() -> list[tuple[str, str]]:
     out.append(("dmpc5_designed_switching+disturbed", disturbed))
     stable = example_text("stable").replace("w_inf = 0.003", "w_inf = 0.003\nrelative_inf = [0.5, 0.5]\nx_inf = [2, 2]")
     out.append(("stable+bounds", stable))
+    out.append(("stable+bounds+model error", stable + "\n[uncertainty]\nA_rel = 0.001\n"))
+    spacing = example_text("dmpc5_designed_spacing") + "\n[uncertainty]\nA_rel = 0.0001\nB_rel = 0.01\n"
+    out.append(("dmpc5_designed_spacing+model error", spacing))
     return out
 
 
 def _premises_expected(table: Any, s: Any, ident: str) -> tuple[str, ...]:
-    key = f"{ident}/{s.variant}" if f"{ident}/{s.variant}" in table else ident
+    variant = "tube" if ident == "model.uncertainty" and s.protocol == "tube" else s.variant
+    key = f"{ident}/{variant}" if f"{ident}/{variant}" in table else ident
     base, states, switched, tube = table[key]
+    if ident == "model.uncertainty" and s.uncertainty.needs_states:  # Theorem H bounds ΔA·x by X
+        base = (*base, "tube.absolute_states" if s.protocol == "tube" else "dmpc.absolute_states")
     arbitrary = s.network is not None and s.network.switching == "arbitrary"
     if arbitrary and switched is not None:
         return switched
@@ -75,7 +81,8 @@ def test_every_lines_premises_are_its_theorems(name: str, text: str) -> None:
     s = loads_scenario(text)
     s = getattr(s, "placeholder", s)
     for e in catalogue(s):
-        assert e.id in table or f"{e.id}/{s.variant}" in table, f"{e.id} is not in docs/theory.md §14"
+        variant = "tube" if e.id == "model.uncertainty" and s.protocol == "tube" else s.variant
+        assert e.id in table or f"{e.id}/{variant}" in table, f"{e.id} is not in docs/theory.md §14"
         assert e.depends_on == _premises_expected(table, s, e.id), (name, e.id)
 
 
@@ -87,6 +94,7 @@ def test_the_table_names_only_lines_that_exist() -> None:
         s = getattr(s, "placeholder", s)
         seen |= {e.id for e in catalogue(s)}
         seen |= {f"{e.id}/{s.variant}" for e in catalogue(s)}
+        seen |= {f"{e.id}/tube" for e in catalogue(s) if s.protocol == "tube"}
     assert set(_table()) <= seen
 
 

@@ -61,6 +61,9 @@ PARAMETERS: dict[str, Parameter] = {
         Parameter("mpc.horizon", "smaller", True, "the horizon N"),
         Parameter("initial.scale", "larger", False, "the factor s on x0's disagreement: x_i(0) = x̄ + s(x_i(0) − x̄)"),
         Parameter("network.failures", "larger", True, "the number of links that may be down"),
+        Parameter("uncertainty.B_rel", "larger", False, "the relative model error in B: |ΔB| ≤ δ·|B| (Theorem H)"),
+        Parameter("uncertainty.A_rel", "larger", False, "the relative model error in A: |ΔA| ≤ α·|A| (Theorem H)"),
+        Parameter("uncertainty.scale", "larger", False, "the factor on the model-error bounds A_abs, B_abs"),
     )
 }
 """Every parameter, with the direction in which the scheme gets harder to certify."""
@@ -213,6 +216,8 @@ def _default_range(base: Mapping[str, Any], p: Parameter, scenario: Any) -> tupl
         return Fraction(0), Fraction(max(len(scenario.graph.edges) - 1, 0))
     if p.key == "initial.scale":
         return Fraction(1, 64), Fraction(64)
+    if p.key in ("uncertainty.B_rel", "uncertainty.A_rel") and _get(base, p.key) is None:
+        return Fraction(1, 1000), Fraction(2)  # a relative error from 0.1 % to 200 %
     return v / 64, v * 64
 
 

@@ -53,3 +53,36 @@ def dense_laplacian(g: Any) -> np.ndarray:
 def runs(families: dict[str, dict[str, Any]]) -> dict[str, FamilyRun]:
     """The simulators' summaries as typed records (the bundle keeps each summary whole)."""
     return {name: FamilyRun.of(summ) for name, summ in families.items()}
+
+
+def fleet_for(s: Any, family: str) -> Any:
+    """The true models a run of ``family`` simulates (Theorem H, docs/theory.md §15): None
+    without ``[uncertainty]``; a heterogeneous fleet's own models; else a random fleet
+    inside the bounds, and for the adversarial family the error switching to the pushing
+    vertex at every step."""
+    from protocols.fleets import model_fleet, random_fleet, switching_fleet
+
+    u = s.uncertainty
+    if u is None:
+        return None
+    A_abs, B_abs = np.array(u.A_abs, dtype=float), np.array(u.B_abs, dtype=float)
+    if u.models:
+        A, B = np.array(s.A, dtype=float), np.array(s.B, dtype=float)
+        return model_fleet(A, B, [(np.array(a, dtype=float), np.array(b, dtype=float)) for a, b in u.models])
+    if family.startswith("adversarial"):
+        return switching_fleet(A_abs, B_abs)
+    return random_fleet(A_abs, B_abs, s.agents, s.seed)
+
+
+def true_w_vertices(s: Any) -> np.ndarray | None:
+    """With ``[uncertainty]`` the vertices of the W the scenario gave (the scheme certifies
+    with the lumped box W̃; the runs draw from W and add the model error), one zero vertex
+    when it gave none; None without ``[uncertainty]``."""
+    from certify.trusted.core.polytope import vertices
+
+    u = s.uncertainty
+    if u is None:
+        return None
+    if u.w_H is None or u.w_h is None:
+        return np.zeros((1, s.n))
+    return np.array([[float(v) for v in p] for p in vertices(u.w_H, u.w_h)])

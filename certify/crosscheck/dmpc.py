@@ -12,9 +12,11 @@ from certify.certificate import Status
 from certify.crosscheck.common import (
     INPUT_TOLERANCE,
     dense_laplacian,
+    fleet_for,
     runs,
     step_control,
     stopped,
+    true_w_vertices,
 )
 from certify.crosscheck.network import SCHEDULES, MemberSchedule, linear_crosscheck
 from certify.extensions import check_runs
@@ -249,7 +251,14 @@ def _corrected_crosscheck(
         dist = None if name == "undisturbed" else _disturbance(s, data, name)
         say(f"simulating the corrected scheme ({s.steps} steps, {M} agents, {name})")
         traj = simulate_corrected(
-            data, x0, r, nu, steps=s.steps, control=step_control(say, stop, "the corrected scheme"), disturbance=dist
+            data,
+            x0,
+            r,
+            nu,
+            steps=s.steps,
+            control=step_control(say, stop, "the corrected scheme"),
+            disturbance=dist,
+            fleet=fleet_for(s, name),
         )
         summ = traj.summary()
         stopped(summ, len(traj.inputs), s.steps)
@@ -360,7 +369,8 @@ def _disturbance(s: Any, data: Any, name: str) -> Any:
     from protocols.disturbances import make_family
 
     M, n = s.agents, s.n
-    V = np.array([[float(v) for v in p] for p in vertices(s.w_H, s.w_h)])
+    true = true_w_vertices(s)  # with model error: the W the scenario gave (W̃ is the certificates')
+    V = true if true is not None else np.array([[float(v) for v in p] for p in vertices(s.w_H, s.w_h)])
     if name != "adversarial":
         fam = make_family(name, agents=M, vertices=V, seed=s.seed)
         return lambda k, X, errs: np.asarray(fam(k, X.ravel())).reshape(M, n)

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from certify.certificate import Status
-from certify.crosscheck.common import INPUT_TOLERANCE, runs, step_control, stopped
+from certify.crosscheck.common import INPUT_TOLERANCE, fleet_for, runs, step_control, stopped, true_w_vertices
 from certify.crosscheck.network import SCHEDULES, MemberSchedule
 from certify.extensions import check_runs
 from certify.results import Contradiction, Crosscheck, RunResult
@@ -73,6 +73,11 @@ def _state_data(result: RunResult) -> dict[str, Any]:
 
 
 def _w_vertices(result: RunResult) -> np.ndarray:
+    """The vertices the runs draw disturbances from: W's (with model error, the W the
+    scenario gave, not the lumped W̃ the certificates use)."""
+    true = true_w_vertices(result.scenario)
+    if true is not None:
+        return true
     tube = result.tube
     assert tube is not None and tube.model is not None
     return np.array(tube.model.w_vertices, dtype=float)
@@ -109,7 +114,7 @@ def tube_crosscheck(result: RunResult, *, progress: Any = None, stop: Any = None
         say(f"simulating Algorithm 1, {name} disturbances ({s.steps} steps)")
         fam = make_family(name, agents=d.agents, vertices=verts, seed=s.seed, next_input_rows=d.G @ d.LK, phi=d.Phi)
         ctl = step_control(say, stop, f"Algorithm 1, {name} disturbances")
-        traj = simulate(d, x0, fam, steps=s.steps, family=name, mpc=mpc, control=ctl)
+        traj = simulate(d, x0, fam, steps=s.steps, family=name, mpc=mpc, control=ctl, fleet=fleet_for(s, name))
         summ = traj.summary(bound)
         stopped(summ, len(traj.steps), s.steps)
         families[name] = summ

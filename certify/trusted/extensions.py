@@ -24,6 +24,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 
+from certify.trusted.common.uncertainty import UNCERTAINTY_RULES
 from certify.trusted.core import ids
 from certify.trusted.core.claims import Claim, Entry
 from certify.trusted.core.network import MODES
@@ -466,7 +467,43 @@ _DISTURBANCE = Extension(
     },
 )
 
-EXTENSIONS: dict[str, Extension] = {e.key: e for e in (_RELATIVE, _ABSOLUTE, _NETWORK, _DISTURBANCE)}
+_H_PREMISES = {
+    "tube": ((ids.TUBE_INITIAL_FEASIBILITY, ids.TUBE_RECURSIVE_FEASIBILITY), ids.TUBE_ABSOLUTE_STATES),
+    "dmpc-corrected": ((ids.DMPC_INITIAL_FEASIBILITY, ids.DMPC_RECURSIVE_FEASIBILITY), ids.DMPC_ABSOLUTE_STATES),
+}
+"""Theorem H's premises per scheme: the feasibility lines (inputs in U), and the absolute
+state bound (states in X) when the error in A enters."""
+
+
+def _arrange_uncertainty(s: Scenario, scheme: SchemeRules, entries: list[Entry]) -> list[Entry]:
+    """model.uncertainty closes the catalogue, resting on Theorem H's premises."""
+    assert s.uncertainty is not None
+    feasibility, states = _H_PREMISES[scheme.key]
+    premises = (*feasibility, states) if s.uncertainty.needs_states else feasibility
+    return [*entries, Entry(ids.MODEL_UNCERTAINTY, True, premises)]
+
+
+_UNCERTAINTY = Extension(
+    key="uncertainty",
+    theorem="Theorem H (docs/theory.md §15)",
+    fields=("uncertainty.A_abs", "uncertainty.B_abs", "uncertainty.A_rel", "uncertainty.B_rel", "uncertainty.scale"),
+    applies=lambda s: s.uncertainty is not None,
+    lines={},
+    rules=UNCERTAINTY_RULES,
+    claims={
+        ids.MODEL_UNCERTAINTY: Claim(
+            "Every agent model within the bounds (Theorem H)",
+            (
+                "for every fleet with |A_i(k) − A| ≤ A_abs and |B_i(k) − B| ≤ B_abs entrywise (per agent, changing in time)"
+                " and every disturbance in W, the model error and the disturbance lie in the box W̃ the certificates"
+                " were proved for, so their claims hold for the fleet"
+            ),
+        ),
+    },
+    arrange=_arrange_uncertainty,
+)
+
+EXTENSIONS: dict[str, Extension] = {e.key: e for e in (_RELATIVE, _ABSOLUTE, _NETWORK, _DISTURBANCE, _UNCERTAINTY)}
 """Every extension, by key, in the order the catalogue applies them."""
 
 

@@ -48,6 +48,7 @@ __all__ = [
     "DMPC_TERMINAL_ADMISSIBLE",
     "DMPC_TERMINAL_SET_AS_PUBLISHED",
     "DMPC_TIGHTENED_INPUTS",
+    "MODEL_UNCERTAINTY",
     "ALL",
 ]
 
@@ -104,6 +105,9 @@ DMPC_TERMINAL_ADMISSIBLE = "dmpc.terminal_admissible"
 DMPC_TERMINAL_SET_AS_PUBLISHED = "dmpc.terminal_set.as_published"
 DMPC_TIGHTENED_INPUTS = "dmpc.tightened_inputs"
 
+# model
+MODEL_UNCERTAINTY = "model.uncertainty"
+
 ALL: tuple[str, ...] = (
     GRAPH_CONNECTED,
     GRAPH_SPECTRUM,
@@ -145,5 +149,6 @@ ALL: tuple[str, ...] = (
     DMPC_TERMINAL_ADMISSIBLE,
     DMPC_TERMINAL_SET_AS_PUBLISHED,
     DMPC_TIGHTENED_INPUTS,
+    MODEL_UNCERTAINTY,
 )
-"""Every id, grouped by room (graph, network, system, gain, tube, dmpc)."""
+"""Every id, grouped by room (graph, network, system, gain, tube, dmpc, model)."""

@@ -51,6 +51,7 @@ from certify.trusted.core.network import MODES, Network, common_level_sq, read_n
 from certify.trusted.core.polytope import enumeration_size, recession_direction
 from certify.trusted.core.proofs import disagreement_cost
 from certify.trusted.core.spread import SWITCHED_PAIR_FACTOR, Pairs, default_rho, resistance_bound, spread_rows
+from certify.trusted.core.uncertainty import Uncertainty, entry_bounds, lumped_box
 
 __all__ = [
     "Scenario",
@@ -78,6 +79,7 @@ RELATIVE_PAIRS = ("edges", "all")
 """θ chosen automatically is rounded down to this many decimal places."""
 _NAME = re.compile(r"[A-Za-z0-9_.-]{1,100}")
 TOP_LEVEL_KEYS = (
+    "uncertainty",
     "name",
     "description",
     "protocol",
@@ -115,6 +117,7 @@ SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "dmpc": ("variant", "S2", "beta_s", "delta", "theta", "reference_start", "rho", "K_local"),
     "simulation": ("steps", "disturbances", "seed"),
     "network": ("failures", "switching", "topologies"),
+    "uncertainty": ("A_abs", "B_abs", "A_rel", "B_rel", "scale"),
 }
 """The keys each section accepts (``graph`` has its own forms)."""
 
@@ -220,6 +223,9 @@ class Scenario:
     discretisation_distance: Fraction | None = None
     """For continuous-time agents (Ac, Bc, dt): a rigorous upper bound of the largest
     distance between an entry of the rounded A, B and the exact zero-order hold (§2.7)."""
+    uncertainty: Uncertainty | None = None
+    """The model-error bounds (``[uncertainty]``, Theorem H of docs/theory.md §15); then
+    ``w_H``, ``w_h`` are the lumped disturbance box W̃ the scheme certifies with."""
     K_local: Matrix | None = None
     """The corrected variant's ancillary gain K_e of its local tubes, when the scenario
     gives it (``[dmpc] K_local``; otherwise it is designed and carried by the certificate,
@@ -663,6 +669,10 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     S2, beta, delta, variant, theta, dmpc_canon = _dmpc(doc, form, n, size, graph, x0, common)
     rho = _tube_radius(doc, form, S2, theta, graph, x0, rel_H, rel_h, pairs, dmpc_canon, common is not None)
     K_local = _local_gain(doc, form, n, m, w_H is not None, dmpc_canon)
+    uncertainty, unc_canon = _uncertainty(doc, form, A, B, u_H, u_h, w_H, w_h, abs_H, abs_h, network)
+    if uncertainty is not None and any(uncertainty.lumped):  # Theorem H: the scheme certifies with W̃
+        w_H = tuple(tuple(Fraction(s * int(r == c)) for c in range(n)) for s in (1, -1) for r in range(n))
+        w_h = uncertainty.lumped * 2
     steps, dist, seed = _simulation(doc, form, w_H is not None)
     canonical: dict[str, Any] = {
         "name": name,
@@ -681,6 +691,8 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         canonical[form.section] = dmpc_canon
     if network is not None:
         canonical["network"] = network_canon
+    if uncertainty is not None:
+        canonical["uncertainty"] = unc_canon
     return Scenario(
         name=name,
         description=description,
@@ -719,6 +731,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         dt=dt,
         discretisation_distance=zoh,
         K_local=K_local,
+        uncertainty=uncertainty,
     )
 
 
@@ -1089,6 +1102,79 @@ def _tube_radius(
         rho = default_rho(rel_H, rel_h, rows)
     canon["rho"] = [format_rational(v) for v in rho]
     return rho
+
+
+def _uncertainty(
+    doc: Mapping[str, Any],
+    form: Form,
+    A: Matrix,
+    B: Matrix,
+    u_H: Matrix,
+    u_h: tuple[Fraction, ...],
+    w_H: Matrix | None,
+    w_h: tuple[Fraction, ...] | None,
+    abs_H: Matrix | None,
+    abs_h: tuple[Fraction, ...] | None,
+    network: Network | None,
+) -> tuple[Uncertainty | None, dict[str, Any]]:
+    """``[uncertainty]``: the entrywise bounds of the agents' model error and the lumped
+    disturbance box W̃ of Lemma H (docs/theory.md §15)."""
+    sec = _section(doc, "uncertainty", required=False)
+    if sec is None:
+        return None, {}
+    if not (form.disturbed or form.disturbance_optional):
+        raise ScenarioError(
+            "[uncertainty]",
+            f'not certified by protocol = "{form.protocol}" with variant = "{form.variant}" (its scheme is '
+            'undisturbed); [dmpc] variant = "corrected" tolerates model error as a disturbance',
+        )
+    if network is not None and not MODES[network.switching].members_certify:
+        raise ScenarioError(
+            "[uncertainty]",
+            'not yet certified under switching = "arbitrary" (Theorem H cites the feasibility lines, which the '
+            'switching theorem carries there); use switching = "static"',
+        )
+    n, m = len(A), len(B[0])
+    canon: dict[str, Any] = {}
+
+    def bound(key: str, rel: str, nominal: Matrix, rows: int, cols: int) -> Matrix:
+        if key in sec and rel in sec:
+            raise ScenarioError(f"uncertainty.{rel}", f"give {key} or {rel}, not both")
+        if key in sec:
+            M = _matrix(sec[key], f"uncertainty.{key}", max_rows=MAX_STATE_DIM, max_cols=MAX_STATE_DIM)
+            _shape(M, f"uncertainty.{key}", rows, cols, f"{'A' if key == 'A_abs' else 'B'} is {rows}×{cols}")
+            for r, row in enumerate(M):
+                for c, v in enumerate(row):
+                    if v < 0:
+                        raise ScenarioError(f"uncertainty.{key}[{r}][{c}]", f"must be nonnegative, got {format_rational(v)}")
+            canon[key] = _fmt_matrix(M)
+            return M
+        if rel in sec:
+            d = exact_number(sec[rel], f"uncertainty.{rel}")
+            if d < 0:
+                raise ScenarioError(f"uncertainty.{rel}", f"must be nonnegative, got {format_rational(d)}")
+            canon[rel] = format_rational(d)
+            return tuple(tuple(d * abs(v) for v in row) for row in nominal)
+        return tuple(tuple(Fraction(0) for _ in range(cols)) for _ in range(rows))
+
+    A_abs = bound("A_abs", "A_rel", A, n, n)
+    B_abs = bound("B_abs", "B_rel", B, n, m)
+    scale = _positive(sec["scale"], "uncertainty.scale") if "scale" in sec else Fraction(1)
+    if "scale" in sec:
+        canon["scale"] = format_rational(scale)
+    A_abs = tuple(tuple(scale * v for v in row) for row in A_abs)
+    B_abs = tuple(tuple(scale * v for v in row) for row in B_abs)
+    needs_states = any(v for row in A_abs for v in row)
+    if needs_states and (abs_H is None or abs_h is None):
+        raise ScenarioError(
+            "uncertainty.A_abs" if "A_abs" in sec else "uncertainty.A_rel",
+            "an error in A enters as ΔA·x, which is bounded only with a proved absolute state bound: give bounds.x_inf "
+            "(or x_H, x_h), or bound the error in B alone (docs/theory.md §15)",
+        )
+    w_hat = entry_bounds(w_H, w_h) if w_H is not None and w_h is not None else [Fraction(0)] * n
+    x_hat = entry_bounds(abs_H, abs_h) if abs_H is not None and abs_h is not None else [Fraction(0)] * n
+    lumped = lumped_box(A_abs, B_abs, w_hat, x_hat, entry_bounds(u_H, u_h))
+    return Uncertainty(A_abs, B_abs, w_H, w_h, lumped), canon
 
 
 def _local_gain(doc: Mapping[str, Any], form: Form, n: int, m: int, disturbed: bool, canon: dict[str, Any]) -> Matrix | None:
