@@ -216,3 +216,47 @@ def test_certified_uncertain_fleets_stay_inside_u_and_the_bounds(doc, b_rel):
     assert x["contradictions"] == [], x["contradictions"]
     for fam in x["families"].values():
         assert fam["min_input_slack"] >= -1e-9
+
+
+# ----------------------------------------------------------------- a heterogeneous fleet
+
+
+def test_a_heterogeneous_fleet_is_certified_with_its_largest_deviations():
+    r = run_certificates(loads_scenario(example_text("platoon6_fleet")))
+    s = r.scenario
+    assert r.verdict is Verdict.CERTIFIED
+    assert s.uncertainty is not None and len(s.uncertainty.models) == s.agents
+    want = [[max(abs(Bi[row][0] - s.B[row][0]) for _, Bi in s.uncertainty.models)] for row in range(s.n)]
+    assert [list(r_) for r_ in s.uncertainty.B_abs] == want
+    assert not s.uncertainty.needs_states  # every A_i is the nominal A
+    w = _by(r)["model.uncertainty"].witness
+    assert w["B_abs"] == [["1/2500"], ["1/125"]]  # 8 % of |B| = (0.005, 0.1)
+    assert _failed(_bundle(r)) == []
+
+
+def test_the_nominal_of_a_fleet_is_its_midpoint_when_omitted():
+    text = example_text("platoon6_fleet").replace("A = [[1, 0.1], [0, 1]]\nB = [[0.005], [0.1]]\n", "", 1)
+    s = loads_scenario(text)
+    s = getattr(s, "placeholder", s)
+    Bs = [Bi for _, Bi in s.uncertainty.models]
+    for row in range(s.n):
+        col = [b[row][0] for b in Bs]
+        assert s.B[row][0] == (max(col) + min(col)) / 2
+
+
+@pytest.mark.parametrize(
+    ("edit", "field"),
+    [
+        (lambda t: t.replace("    {A = [[1, 0.1], [0, 1]], B = [[0.005], [0.1]]},\n]", "]", 1), "agents.models"),
+        (lambda t: t.replace("B = [[0.00475], [0.095]]", "B = [[0.00475, 1], [0.095, 1]]"), "agents.models[1].B"),
+        (lambda t: t.replace("B = [[0.00475], [0.095]]", "B = [[0.00475], [0.095]], C = 1"), "agents.models[1]"),
+        (lambda t: t + "\n[uncertainty]\nB_rel = 0.1\n", "[uncertainty]"),
+        (lambda t: t.replace("models = [", "models = 3\nx = [", 1), "agents"),
+    ],
+)
+def test_bad_fleets_name_the_field(tmp_path, capsys, edit, field):
+    path = tmp_path / "bad.toml"
+    path.write_text(edit(example_text("platoon6_fleet")), encoding="utf-8")
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert field in err and "Traceback" not in err

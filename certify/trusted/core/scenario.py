@@ -95,7 +95,7 @@ TOP_LEVEL_KEYS = (
     "simulation",
 )
 SECTION_KEYS: dict[str, tuple[str, ...]] = {
-    "agents": ("A", "B", "Ac", "Bc", "dt"),
+    "agents": ("A", "B", "Ac", "Bc", "dt", "models"),
     "bounds": (
         "u_inf",
         "u_H",
@@ -626,7 +626,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     name, description, audit = _header(doc)
     form = form_of(doc)
     protocol = form.protocol
-    A, B, agents_canon, dt, zoh = _agents(doc)
+    A, B, agents_canon, dt, zoh, fleet = _agents(doc)
     n, m = len(A), len(B[0])
     graph_sec = _section(doc, "graph", required=True)
     assert graph_sec is not None
@@ -669,7 +669,9 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
     S2, beta, delta, variant, theta, dmpc_canon = _dmpc(doc, form, n, size, graph, x0, common)
     rho = _tube_radius(doc, form, S2, theta, graph, x0, rel_H, rel_h, pairs, dmpc_canon, common is not None)
     K_local = _local_gain(doc, form, n, m, w_H is not None, dmpc_canon)
-    uncertainty, unc_canon = _uncertainty(doc, form, A, B, u_H, u_h, w_H, w_h, abs_H, abs_h, network)
+    if fleet and len(fleet) != size:
+        raise ScenarioError("agents.models", f"{len(fleet)} models for {size} agents: give one per agent")
+    uncertainty, unc_canon = _uncertainty(doc, form, A, B, u_H, u_h, w_H, w_h, abs_H, abs_h, network, fleet)
     if uncertainty is not None and any(uncertainty.lumped):  # Theorem H: the scheme certifies with W̃
         w_H = tuple(tuple(Fraction(s * int(r == c)) for c in range(n)) for s in (1, -1) for r in range(n))
         w_h = uncertainty.lumped * 2
@@ -691,7 +693,7 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         canonical[form.section] = dmpc_canon
     if network is not None:
         canonical["network"] = network_canon
-    if uncertainty is not None:
+    if uncertainty is not None and unc_canon:
         canonical["uncertainty"] = unc_canon
     return Scenario(
         name=name,
@@ -753,12 +755,60 @@ def _header(doc: Mapping[str, Any]) -> tuple[str, str, str]:
     return name, description, audit
 
 
-def _agents(doc: Mapping[str, Any]) -> tuple[Matrix, Matrix, dict[str, Any], Fraction | None, Fraction | None]:
-    """(A, B, the section's canonical form, dt, the discretisation's distance bound): the
-    agents as given (A, B, with an optional sampling period dt), or continuous-time
-    (Ac, Bc, dt) discretised by a rigorous zero-order hold (docs/theory.md §2.7)."""
+Fleet = tuple[tuple[Matrix, Matrix], ...]
+
+
+def _models(agents: dict[str, Any]) -> Fleet:
+    """``agents.models``: a heterogeneous fleet, one {A = …, B = …} per agent (discrete time),
+    all of one shape."""
+    raw = agents["models"]
+    if not isinstance(raw, list) or not raw:
+        raise ScenarioError("agents.models", "expected a non-empty list of tables {A = [[...]], B = [[...]]}")
+    if len(raw) > MAX_AGENTS:
+        raise ScenarioError("agents.models", f"{len(raw)} models, beyond the limit of {MAX_AGENTS} agents")
+    if "Ac" in agents or "Bc" in agents:
+        raise ScenarioError("agents.models", "a fleet's models are discrete-time (A, B): give A and B, not Ac, Bc")
+    out: list[tuple[Matrix, Matrix]] = []
+    for i, m in enumerate(raw):
+        where = f"agents.models[{i}]"
+        if not isinstance(m, dict):
+            raise ScenarioError(where, f"expected a table {{A = [[...]], B = [[...]]}}, got {type(m).__name__}")
+        _no_unknown(m, ("A", "B"), where)
+        for k in ("A", "B"):
+            if k not in m:
+                raise ScenarioError(f"{where}.{k}", "missing")
+        Ai = _matrix(m["A"], f"{where}.A", max_rows=MAX_STATE_DIM, max_cols=MAX_STATE_DIM)
+        Bi = _matrix(m["B"], f"{where}.B", max_rows=MAX_STATE_DIM, max_cols=MAX_INPUT_DIM)
+        if out:
+            _shape(Ai, f"{where}.A", len(out[0][0]), len(out[0][0]), "the first model's A")
+            _shape(Bi, f"{where}.B", len(out[0][1]), len(out[0][1][0]), "the first model's B")
+        elif len(Ai) != len(Ai[0]) or len(Bi) != len(Ai):
+            raise ScenarioError(f"{where}.B", f"has {len(Bi)} rows; A is {_dims(Ai)}")
+        out.append((Ai, Bi))
+    return tuple(out)
+
+
+def _midpoint(ms: list[Matrix]) -> list[list[str]]:
+    rows, cols = len(ms[0]), len(ms[0][0])
+    return [
+        [format_rational((max(m[r][c] for m in ms) + min(m[r][c] for m in ms)) / 2) for c in range(cols)]
+        for r in range(rows)
+    ]
+
+
+def _agents(doc: Mapping[str, Any]) -> tuple[Matrix, Matrix, dict[str, Any], Fraction | None, Fraction | None, Fleet]:
+    """(A, B, the section's canonical form, dt, the discretisation's distance bound, a
+    heterogeneous fleet's models): the agents as given (A, B, with an optional sampling
+    period dt), or continuous-time (Ac, Bc, dt) discretised by a rigorous zero-order hold
+    (docs/theory.md §2.7); with ``models`` (A, B) is the nominal, the entrywise midpoint
+    when omitted (docs/theory.md §15)."""
     agents = _section(doc, "agents", required=True)
     assert agents is not None
+    fleet: Fleet = ()
+    if "models" in agents:
+        fleet = _models(agents)
+        if "A" not in agents and "B" not in agents:
+            agents = {**agents, "A": _midpoint([a for a, _ in fleet]), "B": _midpoint([b for _, b in fleet])}
     continuous = "Ac" in agents or "Bc" in agents
     names = ("Ac", "Bc", "dt") if continuous else ("A", "B")
     if continuous and ("A" in agents or "B" in agents):
@@ -783,15 +833,19 @@ def _agents(doc: Mapping[str, Any]) -> tuple[Matrix, Matrix, dict[str, Any], Fra
     canon: dict[str, Any] = {a: _fmt_matrix(A), b: _fmt_matrix(B)}
     if dt is not None:
         canon["dt"] = format_rational(dt)
+    if fleet:
+        _shape(fleet[0][0], "agents.models[0].A", n, n, f"A is {n}×{n}")
+        _shape(fleet[0][1], "agents.models[0].B", n, len(B[0]), f"B is {_dims(B)}")
+        canon["models"] = [{"A": _fmt_matrix(Ai), "B": _fmt_matrix(Bi)} for Ai, Bi in fleet]
     if not continuous:
-        return A, B, canon, dt, None
+        return A, B, canon, dt, None, fleet
 
     assert dt is not None
     try:
         Ad, Bd, distance = zero_order_hold(A, B, dt)
     except ValueError as exc:
         raise ScenarioError("agents.Ac", f"the zero-order hold is refused: {exc}") from None
-    return Ad, Bd, canon, dt, distance
+    return Ad, Bd, canon, dt, distance, fleet
 
 
 def _bounds(
@@ -1116,26 +1170,32 @@ def _uncertainty(
     abs_H: Matrix | None,
     abs_h: tuple[Fraction, ...] | None,
     network: Network | None,
+    fleet: Fleet = (),
 ) -> tuple[Uncertainty | None, dict[str, Any]]:
-    """``[uncertainty]``: the entrywise bounds of the agents' model error and the lumped
-    disturbance box W̃ of Lemma H (docs/theory.md §15)."""
-    sec = _section(doc, "uncertainty", required=False)
-    if sec is None:
+    """``[uncertainty]`` (or a heterogeneous fleet's ``agents.models``): the entrywise bounds
+    of the agents' model error and the lumped disturbance box W̃ of Lemma H (docs/theory.md
+    §15)."""
+    given = _section(doc, "uncertainty", required=False)
+    if given is None and not fleet:
         return None, {}
+    if given is not None and fleet:
+        raise ScenarioError("[uncertainty]", "give a fleet's models (agents.models) or bounds on the error, not both")
+    where = "agents.models" if fleet else "[uncertainty]"
     if not (form.disturbed or form.disturbance_optional):
         raise ScenarioError(
-            "[uncertainty]",
+            where,
             f'not certified by protocol = "{form.protocol}" with variant = "{form.variant}" (its scheme is '
             'undisturbed); [dmpc] variant = "corrected" tolerates model error as a disturbance',
         )
     if network is not None and not MODES[network.switching].members_certify:
         raise ScenarioError(
-            "[uncertainty]",
+            where,
             'not yet certified under switching = "arbitrary" (Theorem H cites the feasibility lines, which the '
             'switching theorem carries there); use switching = "static"',
         )
     n, m = len(A), len(B[0])
     canon: dict[str, Any] = {}
+    sec: dict[str, Any] = given or {}
 
     def bound(key: str, rel: str, nominal: Matrix, rows: int, cols: int) -> Matrix:
         if key in sec and rel in sec:
@@ -1157,8 +1217,12 @@ def _uncertainty(
             return tuple(tuple(d * abs(v) for v in row) for row in nominal)
         return tuple(tuple(Fraction(0) for _ in range(cols)) for _ in range(rows))
 
-    A_abs = bound("A_abs", "A_rel", A, n, n)
-    B_abs = bound("B_abs", "B_rel", B, n, m)
+    if fleet:  # the entrywise largest deviations from the nominal
+        A_abs = tuple(tuple(max(abs(Ai[r][c] - A[r][c]) for Ai, _ in fleet) for c in range(n)) for r in range(n))
+        B_abs = tuple(tuple(max(abs(Bi[r][c] - B[r][c]) for _, Bi in fleet) for c in range(m)) for r in range(n))
+    else:
+        A_abs = bound("A_abs", "A_rel", A, n, n)
+        B_abs = bound("B_abs", "B_rel", B, n, m)
     scale = _positive(sec["scale"], "uncertainty.scale") if "scale" in sec else Fraction(1)
     if "scale" in sec:
         canon["scale"] = format_rational(scale)
@@ -1167,14 +1231,14 @@ def _uncertainty(
     needs_states = any(v for row in A_abs for v in row)
     if needs_states and (abs_H is None or abs_h is None):
         raise ScenarioError(
-            "uncertainty.A_abs" if "A_abs" in sec else "uncertainty.A_rel",
+            "agents.models" if fleet else "uncertainty.A_abs" if "A_abs" in sec else "uncertainty.A_rel",
             "an error in A enters as ΔA·x, which is bounded only with a proved absolute state bound: give bounds.x_inf "
             "(or x_H, x_h), or bound the error in B alone (docs/theory.md §15)",
         )
     w_hat = entry_bounds(w_H, w_h) if w_H is not None and w_h is not None else [Fraction(0)] * n
     x_hat = entry_bounds(abs_H, abs_h) if abs_H is not None and abs_h is not None else [Fraction(0)] * n
     lumped = lumped_box(A_abs, B_abs, w_hat, x_hat, entry_bounds(u_H, u_h))
-    return Uncertainty(A_abs, B_abs, w_H, w_h, lumped), canon
+    return Uncertainty(A_abs, B_abs, w_H, w_h, lumped, fleet), canon
 
 
 def _local_gain(doc: Mapping[str, Any], form: Form, n: int, m: int, disturbed: bool, canon: dict[str, Any]) -> Matrix | None:
