@@ -39,6 +39,7 @@ bench: $(STAMP)
 	$(VENV)/bin/python bench/bench_graphs.py
 	$(VENV)/bin/python bench/bench_dmpc.py
 	$(VENV)/bin/python bench/bench_campaigns.py
+	$(VENV)/bin/python bench/bench_uncertainty.py
 
 docs: $(STAMP)
 	$(PIP) install --quiet 'sphinx>=8' 'myst-parser>=4' 'numpydoc>=1.8'

@@ -215,13 +215,16 @@ class TubeTracking:
     e only (z = P_x(x(0) − e) + P_u v), ω enters sparse linear rows, so the solve stays
     small whatever the number s of terms of Z."""
 
-    def __init__(self, data: CorrectedData) -> None:
+    def __init__(self, data: CorrectedData, margin: float = 0.0) -> None:
         import scipy.sparse as sp
 
         from protocols.dmpc import clarabel_solve
 
         assert data.tube is not None
         self._solve = clarabel_solve
+        self.margin = margin
+        self.last_omega: np.ndarray | None = None
+        """ω of the last solve (s × n): x(0) − z(0) = Eω, every ω_t ∈ W."""
         tube = data.tube
         N, n, m = data.horizon, data.A.shape[0], data.B.shape[1]
         s = tube.terms
@@ -245,7 +248,7 @@ class TubeTracking:
             Z = sp.csc_matrix(np.hstack([base.Pu, -base.Px, np.zeros(((N + 1) * n, s * n))]))
             rows += [Z, -Z]
         self.A = sp.csc_matrix(sp.vstack(rows))
-        self.b_ineq = np.concatenate([np.tile(data.g, N), np.tile(tube.f, s)])
+        self.b_ineq = (1.0 - margin) * np.concatenate([np.tile(data.g, N), np.tile(tube.f, s)])
         self.tube_rows = 0 if data.rho is None else 2 * (N + 1) * n
 
     def solve(
@@ -262,7 +265,7 @@ class TubeTracking:
         b = np.concatenate([r[N] - free[N * n :], np.zeros(n), self.b_ineq])
         if self.tube_rows:
             assert self.data.rho is not None
-            rad = np.tile(self.data.rho, N + 1)
+            rad = (1.0 - self.margin) * np.tile(self.data.rho, N + 1)
             off = r.ravel() - free
             b = np.concatenate([b, rad + off, rad - off])
         cones = [clarabel.ZeroConeT(2 * n), clarabel.NonnegativeConeT(self.b_ineq.size + self.tube_rows)]
@@ -271,6 +274,7 @@ class TubeTracking:
         if y is None:
             return status, None, None, float("nan"), dt
         v, e = y[: N * m], y[N * m : N * m + n]
+        self.last_omega = y[N * m + n :].reshape(s, n)
         ve = y[: N * m + n]
         cost = float(np.sum((self.Mt @ ve + c) ** 2) + np.sum((v - nu.ravel()) ** 2))
         return status, v.reshape(N, m), x0 - e, cost, dt

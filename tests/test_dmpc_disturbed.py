@@ -443,3 +443,26 @@ def test_absolute_bounds_under_disturbance_pay_for_the_tube():
     cert["margin"] = was.margin
     b["certificates_sha256"] = certificates_sha256(b["certificates"])
     assert "dmpc.absolute_states" in _failed(b)
+
+
+def test_a_start_moved_inside_the_tube_certifies_what_x0_alone_cannot():
+    """w = 0.02: from z_i(0) = x_i(0) some agents cannot reach r_i(N) with inputs in Ū; Pʷ_i(0)
+    lets the nominal start move in x_i(0) ⊕ (−Z), and the witness carries ω (every row in
+    W) so that the checker forms z_i(0) = x_i(0) − Eω exactly.  A forged ω is refused."""
+    r = run_certificates(loads_scenario(_with_w(example_text(NAME), "0.02")))
+    init = _by(r)["dmpc.initial_feasibility"]
+    assert r.verdict is Verdict.CERTIFIED and init.status is Status.PASS
+    starts = init.witness["starts"]
+    assert starts and init.info["moved_starts"] == len(starts)
+    b = _bundle(r)
+    assert _failed(b) == []
+    cert = next(c for c in b["certificates"] if c["id"] == "dmpc.initial_feasibility")
+    agent, omega = cert["witness"]["starts"][0]
+    cert["witness"]["starts"][0] = [agent, [[str(Fraction(v) * 3) for v in row] for row in omega]]  # outside W
+    b["certificates_sha256"] = certificates_sha256(b["certificates"])
+    assert "dmpc.initial_feasibility" in _failed(b)
+    b = _bundle(r)
+    cert = next(c for c in b["certificates"] if c["id"] == "dmpc.initial_feasibility")
+    cert["witness"]["starts"] = cert["witness"]["starts"][1:]  # that agent from x_i(0): its plan breaks
+    b["certificates_sha256"] = certificates_sha256(b["certificates"])
+    assert "dmpc.initial_feasibility" in _failed(b)

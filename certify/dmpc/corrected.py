@@ -42,6 +42,7 @@ __all__ = [
     "certify_initial_corrected",
     "certify_recursive_corrected",
     "certify_convergence",
+    "LocalPlan",
 ]
 
 PLAN_MARGIN = 1e-6
@@ -207,12 +208,19 @@ class LocalPlan:
     exact: list[tuple[Fraction, ...]] | None = None
     slack: Fraction | None = None
     cost: Fraction | None = None
+    start: list[list[str]] | None = None
+    """ω of a nominal start moved into x_i(0) ⊕ (−Z) (disturbed agents), when not x_i(0)."""
 
 
 def certify_initial_corrected(
-    s: Scenario, ref: Reference, say: Callable[[str], None] | None = None
+    s: Scenario,
+    ref: Reference,
+    say: Callable[[str], None] | None = None,
+    rescue: Callable[[int], LocalPlan] | None = None,
 ) -> tuple[Certificate, list[list[tuple[Fraction, ...]]] | None]:
-    """Every agent's local problem at k = 0 has an exact plan, or one is refuted exactly."""
+    """Every agent's local problem at k = 0 has an exact plan, or one is refuted exactly.
+    ``rescue(i)``: another try for an agent whose plan from x_i(0) fails (disturbed agents:
+    a nominal start moved inside the tube, docs/theory.md §6.8)."""
     t0 = time.perf_counter()
     ident = ids.DMPC_INITIAL_FEASIBILITY
     method = (
@@ -246,15 +254,16 @@ def certify_initial_corrected(
             search().set(s, ref, i)
             uf = search().plan()
         if uf is None:
-            return LocalPlan(solved=False)
+            return LocalPlan(solved=False) if rescue is None else rescue(i)
         u_rat = [tuple(rationalise(float(v), digits=12) for v in row) for row in uf]
         u = corrected_plan(s, ref, i, u_rat, W)
         bad, slack, cost = plan_check(s, ref, i, u)
         if bad:
-            return LocalPlan(solved=True, broken=", ".join(bad[:3]))
+            return LocalPlan(solved=True, broken=", ".join(bad[:3])) if rescue is None else rescue(i)
         return LocalPlan(True, "", [[_fmt(v) for v in row] for row in u_rat], u, slack, cost)
 
     plans: list[list[tuple[Fraction, ...]]] = []
+    starts: list[list[Any]] = []
     rounded: list[list[list[str]]] = []
     slacks: list[Fraction] = []
     costs: list[Fraction] = []
@@ -268,15 +277,17 @@ def certify_initial_corrected(
         assert out.rounded is not None and out.exact is not None and out.slack is not None and out.cost is not None
         rounded.append(out.rounded)
         plans.append(out.exact)
+        if out.start is not None:
+            starts.append([i + 1, out.start])
         slacks.append(out.slack)
         costs.append(out.cost)
     margin = min(slacks)
-    return done(
-        Status.PASS,
-        margin=float(margin),
-        witness={"plans": rounded, "J": [_fmt(c) for c in costs]},
-        info={"J_max": float(max(costs)), "slack_min": float(margin)},
-    ), plans
+    witness: dict[str, Any] = {"plans": rounded, "J": [_fmt(c) for c in costs]}
+    info: dict[str, Any] = {"J_max": float(max(costs)), "slack_min": float(margin)}
+    if starts:
+        witness["starts"] = starts
+        info["moved_starts"] = len(starts)
+    return done(Status.PASS, margin=float(margin), witness=witness, info=info), plans
 
 
 def _refute(s: Scenario, ref: Reference, i: int, search: _Search, done: Callable[..., Certificate]) -> Certificate:

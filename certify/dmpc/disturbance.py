@@ -24,22 +24,24 @@ import scipy.linalg
 
 from certify.certificate import Certificate, Status, issue
 from certify.dmpc.certificates import certify_terminal_admissible, run_reference
-from certify.dmpc.corrected import certify_initial_corrected
+from certify.dmpc.corrected import PLAN_MARGIN, LocalPlan, certify_initial_corrected
 from certify.producers import Producer, Run
 from certify.trusted.core import ids
 from certify.trusted.core.claims import Entry
 from certify.trusted.core.exact import Matrix, charpoly, format_rational, is_schur, matvec, rationalise, transpose
 from certify.trusted.core.polytope import is_box, vertices
 from certify.trusted.core.scenario import Scenario
-from certify.trusted.dmpc.corrected import Reference, farkas_gap
+from certify.trusted.dmpc.corrected import Reference, corrected_plan, correction_map, farkas_gap, plan_check
 from certify.trusted.dmpc.disturbance import (
     MAX_TUBE_STEPS,
     LocalTube,
     alpha_needed,
     closed_loop,
+    in_w,
     nominal,
     reach_lower_bound,
     tightened_bounds,
+    tube_point,
     tube_reach,
     tube_width,
 )
@@ -285,13 +287,64 @@ def _initial(run: Run, e: Entry) -> Certificate:
 
     def make() -> tuple[Certificate, list[list[tuple[Fraction, ...]]] | None]:
         run.say("dmpc: local problems at k = 0 (reach the reference inside the tube)")
-        cert, plans = certify_initial_corrected(nom, ref, run.say)
+        cert, plans = certify_initial_corrected(nom, ref, run.say, _rescue(run.scenario, nom, ref))
         if cert.status is not Status.FAIL:
             return cert, plans
         return _refute_with_tube(run.scenario, ref, cert), None
 
     cert, _plans = run.memo("dmpc.initial", make)
     return cert
+
+
+def _rescue(s: Scenario, nom: Scenario, ref: Reference) -> Callable[[int], LocalPlan]:
+    """Another try for an agent whose plan from z_i(0) = x_i(0) fails: Pʷ_i(0) with its
+    nominal start free in x_i(0) ⊕ (−Z), searched in floats with every bound shrunk by
+    PLAN_MARGIN, ω rounded and checked in W exactly, z_i(0) = x_i(0) − Eω formed exactly and
+    the inputs corrected to end at r_i(N) from it (docs/theory.md §6.8)."""
+    from protocols.dmpc_corrected import CorrectedData, TubeData, TubeTracking
+
+    d = design_local_tube(s)
+    assert d.tube is not None
+    tube = d.tube
+    Phi = _floats(closed_loop(s, tube.K))
+    powers = [np.eye(s.n)]
+    for _ in range(tube.steps - 1):
+        powers.append(Phi @ powers[-1])
+    E = np.hstack(powers) / (1.0 - float(tube.alpha))
+    assert s.w_H is not None and s.w_h is not None
+    data = CorrectedData.from_scenario(nom)
+    data = replace(data, tube=TubeData(_floats(tube.K), E, _floats(s.w_H), np.array([float(v) for v in s.w_h]), data.g))
+    W = correction_map(nom)
+    box = is_box(s.w_H, s.w_h)
+    problem: list[TubeTracking] = []  # compiled on first need, in the process that needs it
+
+    def rescue(i: int) -> LocalPlan:
+        if not problem:
+            problem.append(TubeTracking(data, PLAN_MARGIN))
+        prob = problem[0]
+        N = s.horizon
+        _st, v, _z0, _J, _dt = prob.solve(
+            np.array([float(x) for x in s.x0[i]]), np.array(ref.r.floats(i, 0, N + 1)), np.array(ref.nu.floats(i, 0, N))
+        )
+        if v is None or prob.last_omega is None or W is None:
+            return LocalPlan(solved=False)
+        omega = [tuple(rationalise(float(x), digits=12) for x in row) for row in prob.last_omega]
+        if box is not None:  # clamp into the box, exactly
+            omega = [tuple(min(max(x, -b), b) for x, b in zip(row, box, strict=True)) for row in omega]
+        if not all(in_w(s, row) for row in omega):
+            return LocalPlan(solved=True, broken="a row of ω outside W after rounding")
+        e = tube_point(tube, omega)
+        z0 = tuple(x - ev for x, ev in zip(s.x0[i], e, strict=True))
+        u_rat = [tuple(rationalise(float(x), digits=12) for x in row) for row in v]
+        u = corrected_plan(nom, ref, i, u_rat, W, z0)
+        bad, slack, cost = plan_check(nom, ref, i, u, x0=z0)
+        if bad:
+            return LocalPlan(solved=True, broken=", ".join(bad[:3]) + " (from a moved nominal start)")
+        rounded = [[format_rational(x) for x in row] for row in u_rat]
+        start = [[format_rational(x) for x in row] for row in omega]
+        return LocalPlan(True, "", rounded, u, slack, cost, start)
+
+    return rescue
 
 
 def _refute_with_tube(s: Scenario, ref: Reference, cert: Certificate) -> Certificate:

@@ -309,11 +309,14 @@ def correction_map(s: Scenario) -> Any:
     return flint.fmpq_mat([[_q(v) for v in row] for row in W])
 
 
-def corrected_plan(s: Scenario, ref: Reference, i: int, u: Sequence[Vector], W: Any) -> list[Vector]:
+def corrected_plan(
+    s: Scenario, ref: Reference, i: int, u: Sequence[Vector], W: Any, x0: Vector | None = None
+) -> list[Vector]:
     """The plan u + δ with δ = W·(r_i(N) − x(N)): the least-norm change that makes the
-    terminal equality hold exactly (x(N) is affine in vec(u), and C·W = I)."""
+    terminal equality hold exactly (x(N) is affine in vec(u), and C·W = I), from ``x0``
+    (by default x_i(0))."""
     N = s.horizon
-    X = _predict(s, tuple(s.x0[i]), u)
+    X = _predict(s, tuple(s.x0[i]) if x0 is None else tuple(x0), u)
     e = ref.r.column(i, N, N + 1) - flint.fmpq_mat(s.n, 1, X.entries()[N * s.n :])
     d = [_fr(v) for v in (W * e).entries()]
     m = s.m

@@ -38,11 +38,19 @@ from certify.trusted.core.rules import (
     rational,
     rational_list,
     require,
+    shared_denominator,
+    witness_chars_limit,
 )
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.dmpc.absolute import fail_absolute, pass_absolute
 from certify.trusted.dmpc.corrected import cached_reference, farkas_gap, verified_j_max
-from certify.trusted.dmpc.rules import CORRECTED_RULES, CORRECTED_STATE_RULES, CORRECTED_SWITCHING_RULES, theorem_rule
+from certify.trusted.dmpc.rules import (
+    CORRECTED_RULES,
+    CORRECTED_STATE_RULES,
+    CORRECTED_SWITCHING_RULES,
+    pass_initial_corrected,
+    theorem_rule,
+)
 
 __all__ = [
     "MAX_TUBE_STEPS",
@@ -54,6 +62,8 @@ __all__ = [
     "tightened_bounds",
     "tube_width",
     "tube_reach",
+    "tube_point",
+    "in_w",
     "VerifiedTube",
     "reach_lower_bound",
     "nominal",
@@ -171,6 +181,24 @@ def reach_lower_bound(s: Scenario, tube: LocalTube, row: Sequence[Fraction], cou
     ⊕_{i<count} Φ_eⁱW, so its tightening of row r is at least this much."""
     d = matvec(transpose(tube.K), tuple(row))
     return sum((w_support(s, matvec(transpose(P), d)) for P in tube.powers[:count]), Fraction(0))
+
+
+def in_w(s: Scenario, w: Sequence[Fraction]) -> bool:
+    """w ∈ W, exactly."""
+    assert s.w_H is not None and s.w_h is not None
+    return all(
+        sum((a * b for a, b in zip(row, w, strict=True)), Fraction(0)) <= h for row, h in zip(s.w_H, s.w_h, strict=True)
+    )
+
+
+def tube_point(tube: LocalTube, omega: Sequence[Sequence[Fraction]]) -> tuple[Fraction, ...]:
+    """e = (1 − α)⁻¹ Σ_(t<s) Φ_eᵗω_t: a point of Z when every ω_t ∈ W (Lemma F)."""
+    n = len(tube.powers[0])
+    e = [Fraction(0)] * n
+    for P, w in zip(tube.powers[: tube.steps], omega, strict=True):
+        for a, v in enumerate(matvec(P, tuple(w))):
+            e[a] += v
+    return tuple(v / (1 - tube.alpha) for v in e)
 
 
 def nominal(s: Scenario, g_bar: Sequence[Fraction], reach: Sequence[Fraction] | None = None) -> Scenario:
@@ -354,15 +382,45 @@ _DECIDE_STATES = _given(CORRECTED_STATE_RULES[ids.DMPC_STATE_BOUNDS].decide)
 
 
 _SWITCHING = _given(CORRECTED_SWITCHING_RULES[ids.DMPC_SWITCHING].on_pass)
+
+
+def _starts(s: Scenario, vt: VerifiedTube, w: dict[str, Any]) -> dict[int, tuple[Fraction, ...]]:
+    """The nominal starts z_i(0) = x_i(0) − e_i of the agents the witness moves (``starts``:
+    [agent, ω] with every ω_t ∈ W, so e_i ∈ Z), exactly."""
+    raw = w.get("starts", [])
+    require(isinstance(raw, list) and len(raw) <= s.agents, "starts is not a list of [agent, ω]")
+    out: dict[int, tuple[Fraction, ...]] = {}
+    limit = witness_chars_limit(s)
+    for k, entry in enumerate(raw):
+        require(isinstance(entry, list) and len(entry) == 2, f"starts[{k}] is not [agent, ω]")
+        i = integer({"agent": entry[0]}, "agent", minimum=1, maximum=s.agents) - 1
+        require(i not in out, f"agent {i + 1} has two starts")
+        rows = entry[1]
+        require(isinstance(rows, list) and len(rows) == vt.tube.steps, f"agent {i + 1}: ω needs {vt.tube.steps} rows")
+        omega = [tuple(rational_list(r, "ω", length=s.n)) for r in rows]
+        shared_denominator((v for r in omega for v in r), f"agent {i + 1}: ω", limit)
+        require(all(in_w(s, r) for r in omega), f"agent {i + 1}: a row of ω is outside W")
+        e = tube_point(vt.tube, omega)
+        out[i] = tuple(x - v for x, v in zip(s.x0[i], e, strict=True))
+    return out
+
+
+def _pass_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    """The plans of Pʷ_i(0) on the nominal scenario, from x_i(0) or from a start the
+    witness moves into x_i(0) ⊕ (−Z)."""
+    vt = _verified_tube(ctx)
+    starts = _starts(s, vt, c["witness"])
+    return pass_initial_corrected(vt.nominal(s), c, ctx, starts.get if starts else None)
+
+
 _ADMISSIBLE = CORRECTED_RULES[ids.DMPC_TERMINAL_ADMISSIBLE]
-_INITIAL = CORRECTED_RULES[ids.DMPC_INITIAL_FEASIBILITY]
 
 DISTURBANCE_RULES: dict[str, Rule] = {
     _LINE: Rule(_pass_local_tube, _fail_local_tube),
     ids.DMPC_TERMINAL_ADMISSIBLE: Rule(
         _on_nominal(_ADMISSIBLE.on_pass), _on_nominal(_ADMISSIBLE.on_fail), _decide_admissible
     ),
-    ids.DMPC_INITIAL_FEASIBILITY: Rule(_on_nominal(_INITIAL.on_pass), _fail_initial),
+    ids.DMPC_INITIAL_FEASIBILITY: Rule(_pass_initial, _fail_initial),
     ids.DMPC_RECURSIVE_FEASIBILITY: theorem_rule("R_w", _THEOREM_RW),
     ids.DMPC_CONVERGENCE: Rule(_pass_convergence, None, CORRECTED_RULES[ids.DMPC_CONVERGENCE].decide),
     ids.DMPC_SWITCHING: Rule(_pass_switching),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from fractions import Fraction
 from typing import Any
 
@@ -74,6 +75,8 @@ __all__ = [
     "CORRECTED_SWITCHING_RULES",
     "MAX_REFUTATION_DIM",
     "theorem_rule",
+    "pass_initial_corrected",
+    "Start",
 ]
 
 MAX_REFUTATION_DIM = 240
@@ -397,7 +400,13 @@ def _fail_state_bounds(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified
     return Verified(start_words(c["witness"], "relative"))
 
 
-def _pass_initial_feasibility_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+Start = Callable[[int], "tuple[Fraction, ...] | None"]
+"""The nominal start of agent i's initial plan when it is not x_i(0) (docs/theory.md §6.8)."""
+
+
+def pass_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context, start: Start | None = None) -> Verified:
+    """Every agent's plan, rounded as stored, corrected to end exactly at r_i(N) from its
+    start (x_i(0), or ``start(i)``), checked exactly; the costs J_i are cached."""
     w = c["witness"]
     ref = cached_reference(s, ctx)
     W = correction_map(s)
@@ -410,7 +419,8 @@ def _pass_initial_feasibility_corrected(s: Scenario, c: dict[str, Any], ctx: Con
     def one(i: int) -> tuple[Fraction, Fraction]:
         u = [tuple(rational_list(row, "u", length=s.m)) for row in _rows(raw[i], s.horizon, f"agent {i + 1}: plan")]
         shared_denominator((v for ut in u for v in ut), f"agent {i + 1}: plan", limit)
-        bad, slack, cost = plan_check(s, ref, i, corrected_plan(s, ref, i, u, W))
+        x0 = None if start is None else start(i)
+        bad, slack, cost = plan_check(s, ref, i, corrected_plan(s, ref, i, u, W, x0), x0=x0)
         require(not bad, f"agent {i + 1}: the corrected plan breaks {', '.join(bad[:3])}")
         require(cost == stored_J[i], f"agent {i + 1}: J differs from the plan's exact cost")
         return slack, cost
@@ -419,6 +429,10 @@ def _pass_initial_feasibility_corrected(s: Scenario, c: dict[str, Any], ctx: Con
     slacks, costs = [p[0] for p in pairs], [p[1] for p in pairs]
     ctx.cache["J"] = costs
     return Verified("every agent's corrected plan keeps u ∈ U and ends exactly at r_i(N)", min(slacks))
+
+
+def _pass_initial_feasibility_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
+    return pass_initial_corrected(s, c, ctx)
 
 
 def _fail_initial_feasibility_corrected(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
