@@ -2,7 +2,7 @@
 scenario without it, measured in the same run (printed, not asserted).
 
 The tube scheme on platoons of M double integrators on a path (platoon6_spacing's agents and
-bounds, x0 spread evenly), with ±10 % actuator gain (``B_rel = 0.1``); the corrected
+bounds, x0 spread evenly), with ±2 % actuator gain (``B_rel = 0.02``); the corrected
 distributed scheme on random 3-regular graphs (dmpc5's agents, β_s = 9/10), with
 ``B_rel = 0.01`` and no other disturbance, so the uncertain run is also the first disturbed
 one.  Model error only changes the disturbance set, so the ratio should stay near 1 for the
@@ -38,15 +38,15 @@ def _timed(doc: dict) -> tuple[str, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--tube", type=int, nargs="*", default=[6, 12, 24])
+    ap.add_argument("--tube", type=int, nargs="*", default=[6, 8, 10, 12])
     ap.add_argument("--dmpc", type=int, nargs="*", default=[100, 1000])
     args = ap.parse_args()
-    print("Tube scheme, platoon on a path, B_rel = 0.1 against nominal (same run)")
+    print("Tube scheme, platoon on a path, B_rel = 0.02 against nominal (same run)")
     print(f"{'M':>5} {'nominal':>14} {'uncertain':>14} {'nominal s':>9} {'uncertain s':>11} {'ratio':>6}")
     for M in args.tube:
         base = _platoon(M)
         unc = copy.deepcopy(base)
-        unc["uncertainty"] = {"B_rel": "0.1"}
+        unc["uncertainty"] = {"B_rel": "0.02"}
         (v0, t0), (v1, t1) = _timed(base), _timed(unc)
         print(f"{M:5d} {v0:>14} {v1:>14} {t0:9.1f} {t1:11.1f} {t1 / t0:6.2f}", flush=True)
     if args.dmpc:

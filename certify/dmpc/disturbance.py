@@ -366,8 +366,9 @@ def _refute_with_tube(s: Scenario, ref: Reference, cert: Certificate) -> Certifi
             Status.INCONCLUSIVE,
             method=cert.method,
             reason=(
-                f"agent {cert.witness['agent']}: no plan from z_i(0) = x_i(0) reaches r_i(N) with inputs in ḡ, but "
-                "another nominal start in x_i(0) ⊕ (−Z) is not refuted"
+                f"agent {cert.witness['agent']}: no plan was found, from z_i(0) = x_i(0) or from a start moved inside "
+                "the tube, that reaches r_i(N) with inputs in ḡ, and the Farkas vector does not refute every start in "
+                "x_i(0) ⊕ (−Z)"
             ),
         )
     return issue(
