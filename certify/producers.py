@@ -26,7 +26,8 @@ from certify.analysis.graph import (
     certify_undirected,
 )
 from certify.analysis.network import certify_gain_switching, certify_network_scheme
-from certify.certificate import Certificate, Status
+from certify.certificate import Certificate, Status, issue
+from certify.trusted.common.uncertainty import lumped_witness
 from certify.trusted.core import ids
 from certify.trusted.core.claims import Entry
 from certify.trusted.core.scenario import Scenario
@@ -141,9 +142,6 @@ def _network_scheme(run: Run, e: Entry) -> Certificate:
 def theorem_h(run: Run, e: Entry) -> Certificate:
     """model.uncertainty (Theorem H, docs/theory.md §15): W̃ from the bounds, PASS when the
     lines it rests on are (``e``'s premises: the pipeline settles it against them)."""
-    from certify.certificate import issue
-    from certify.trusted.common.uncertainty import lumped_witness
-
     s = run.scenario
     assert s.uncertainty is not None
     missing = [p for p in e.depends_on if not run.passed(p)]

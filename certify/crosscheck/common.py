@@ -8,7 +8,9 @@ from typing import Any
 import numpy as np
 
 from certify.results import FamilyRun
+from certify.trusted.core.polytope import vertices
 from certify.trusted.tube.model import mat_to_rows
+from protocols.fleets import model_fleet, random_fleet, switching_fleet
 
 LYAPUNOV_TOLERANCE = 1e-9
 
@@ -60,8 +62,6 @@ def fleet_for(s: Any, family: str) -> Any:
     without ``[uncertainty]``; a heterogeneous fleet's own models; else a random fleet
     inside the bounds, and for the adversarial family the error switching to the pushing
     vertex at every step."""
-    from protocols.fleets import model_fleet, random_fleet, switching_fleet
-
     u = s.uncertainty
     if u is None:
         return None
@@ -78,8 +78,6 @@ def true_w_vertices(s: Any) -> np.ndarray | None:
     """With ``[uncertainty]`` the vertices of the W the scenario gave (the scheme certifies
     with the lumped box W̃; the runs draw from W and add the model error), one zero vertex
     when it gave none; None without ``[uncertainty]``."""
-    from certify.trusted.core.polytope import vertices
-
     u = s.uncertainty
     if u is None:
         return None

@@ -3,6 +3,7 @@ variant, static and under switching of a ``[network]`` (Theorems R, R′)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from fractions import Fraction
 from typing import Any
 
@@ -23,7 +24,10 @@ from certify.extensions import check_runs
 from certify.results import Contradiction, Crosscheck, RunResult
 from certify.trusted.core import ids
 from certify.trusted.core.network import MODES
+from certify.trusted.core.polytope import vertices
 from certify.trusted.dmpc.corrected import reference
+from protocols.disturbances import make_family
+from protocols.dmpc_corrected import TubeData
 
 
 def _dmpc_premises(result: RunResult) -> tuple[Any, Any] | Crosscheck:
@@ -341,10 +345,6 @@ def _corrected_alarms(
 def _with_tube(s: Any, data: Any, w: dict[str, Any]) -> Any:
     """The float data of the disturbed scheme from dmpc.local_tube's witness: the local
     problems use ḡ, the tube Z = (1 − α)⁻¹⊕_(i<s)Φ_eⁱW is written as Eω."""
-    from dataclasses import replace
-
-    from protocols.dmpc_corrected import TubeData
-
     K = np.array([[float(Fraction(v)) for v in row] for row in w["K_e"]])
     Phi = data.A + data.B @ K
     steps, alpha = int(w["s"]), float(Fraction(w["alpha"]))
@@ -365,9 +365,6 @@ def _disturbance(s: Any, data: Any, name: str) -> Any:
     """Random (uniform in W), vertex (a random vertex per step) or adversarial: the vertex
     of W that pushes each agent's tube error Φ_e e outward, or, while the error is still
     zero, agents of odd and even index in opposite directions (neighbours apart)."""
-    from certify.trusted.core.polytope import vertices
-    from protocols.disturbances import make_family
-
     M, n = s.agents, s.n
     true = true_w_vertices(s)  # with model error: the W the scenario gave (W̃ is the certificates')
     V = true if true is not None else np.array([[float(v) for v in p] for p in vertices(s.w_H, s.w_h)])

@@ -42,7 +42,9 @@ from certify.input.scenario import Draft, unit_delta
 from certify.trusted.core.errors import ScenarioError
 from certify.trusted.core.exact import format_rational, rationalise, rationalise_matrix
 from certify.trusted.core.forms import form_of
-from certify.trusted.core.scenario import Scenario
+from certify.trusted.core.network import MODES, common_level_sq
+from certify.trusted.core.proofs import disagreement_cost
+from certify.trusted.core.scenario import Scenario, auto_theta, auto_theta_sq, disagreement_value
 from certify.trusted.core.scenario import scenario_from_dict as validate_document
 from certify.trusted.dmpc.disturbance import disturbed, nominal
 
@@ -119,9 +121,6 @@ def _switched_theta(s: Scenario, dm: dict[str, Any]) -> Fraction | None:
     the reader's default fits the common level set of U, Theorem R′_w needs that of the
     tightened Ū (docs/theory.md §6.8), so the largest 6-decimal θ meeting both."""
     from certify.dmpc.disturbance import design_local_tube
-    from certify.trusted.core.network import MODES, common_level_sq
-    from certify.trusted.core.proofs import disagreement_cost
-    from certify.trusted.core.scenario import auto_theta, auto_theta_sq, disagreement_value
 
     if "theta" in dm or not disturbed(s) or s.network is None or MODES[s.network.switching].members_certify:
         return None

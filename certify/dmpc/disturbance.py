@@ -23,8 +23,10 @@ import numpy as np
 import scipy.linalg
 
 from certify.certificate import Certificate, Status, issue
+from certify.dmpc.absolute import certify_absolute_corrected
 from certify.dmpc.certificates import certify_terminal_admissible, run_reference
-from certify.dmpc.corrected import PLAN_MARGIN, LocalPlan, certify_initial_corrected
+from certify.dmpc.corrected import PLAN_MARGIN, LocalPlan, certify_initial_corrected, certify_state_bounds
+from certify.dmpc.switching import certify_switching_corrected
 from certify.producers import Producer, Run
 from certify.trusted.core import ids
 from certify.trusted.core.claims import Entry
@@ -45,6 +47,7 @@ from certify.trusted.dmpc.disturbance import (
     tube_reach,
     tube_width,
 )
+from protocols.dmpc_corrected import CorrectedData, TubeData, TubeTracking
 
 __all__ = ["ALPHA_TARGET", "TubeDesign", "design_local_tube", "PRODUCERS", "nominal_scenario"]
 
@@ -301,8 +304,6 @@ def _rescue(s: Scenario, nom: Scenario, ref: Reference) -> Callable[[int], Local
     nominal start free in x_i(0) ⊕ (−Z), searched in floats with every bound shrunk by
     PLAN_MARGIN, ω rounded and checked in W exactly, z_i(0) = x_i(0) − Eω formed exactly and
     the inputs corrected to end at r_i(N) from it (docs/theory.md §6.8)."""
-    from protocols.dmpc_corrected import CorrectedData, TubeData, TubeTracking
-
     d = design_local_tube(s)
     assert d.tube is not None
     tube = d.tube
@@ -442,8 +443,6 @@ def _reach_beyond_rho(s: Scenario) -> str:
 
 
 def _state_bounds(run: Run, e: Entry) -> Certificate:
-    from certify.dmpc.corrected import certify_state_bounds
-
     if not run.passed(ids.DMPC_LOCAL_TUBE):
         return _needs_tube(e.id)
     got = certify_state_bounds(run.scenario, run_reference(run), run.passed(ids.DMPC_MODE_DECREASE))
@@ -454,8 +453,6 @@ def _state_bounds(run: Run, e: Entry) -> Certificate:
 
 
 def _absolute(run: Run, e: Entry) -> Certificate:
-    from certify.dmpc.absolute import certify_absolute_corrected
-
     d = design_local_tube(run.scenario)
     if not run.passed(ids.DMPC_LOCAL_TUBE) or d.tube is None:
         return _needs_tube(e.id)
@@ -465,8 +462,6 @@ def _absolute(run: Run, e: Entry) -> Certificate:
 
 
 def _switching(run: Run, e: Entry) -> Certificate:
-    from certify.dmpc.switching import certify_switching_corrected
-
     nom = nominal_scenario(run)
     if nom is None:
         return _needs_tube(e.id)

@@ -1158,6 +1158,29 @@ def _tube_radius(
     return rho
 
 
+def _error_bound(sec: Mapping[str, Any], key: str, rel: str, nominal: Matrix, canon: dict[str, Any]) -> Matrix:
+    """``uncertainty.A_abs`` (``B_abs``), or ``A_rel`` (``B_rel``) times |A| (|B|), or 0."""
+    rows, cols = len(nominal), len(nominal[0])
+    if key in sec and rel in sec:
+        raise ScenarioError(f"uncertainty.{rel}", f"give {key} or {rel}, not both")
+    if key in sec:
+        M = _matrix(sec[key], f"uncertainty.{key}", max_rows=MAX_STATE_DIM, max_cols=MAX_STATE_DIM)
+        _shape(M, f"uncertainty.{key}", rows, cols, f"{'A' if key == 'A_abs' else 'B'} is {rows}×{cols}")
+        for r, row in enumerate(M):
+            for c, v in enumerate(row):
+                if v < 0:
+                    raise ScenarioError(f"uncertainty.{key}[{r}][{c}]", f"must be nonnegative, got {format_rational(v)}")
+        canon[key] = _fmt_matrix(M)
+        return M
+    if rel in sec:
+        d = exact_number(sec[rel], f"uncertainty.{rel}")
+        if d < 0:
+            raise ScenarioError(f"uncertainty.{rel}", f"must be nonnegative, got {format_rational(d)}")
+        canon[rel] = format_rational(d)
+        return tuple(tuple(d * abs(v) for v in row) for row in nominal)
+    return tuple(tuple(Fraction(0) for _ in range(cols)) for _ in range(rows))
+
+
 def _uncertainty(
     doc: Mapping[str, Any],
     form: Form,
@@ -1197,32 +1220,12 @@ def _uncertainty(
     canon: dict[str, Any] = {}
     sec: dict[str, Any] = given or {}
 
-    def bound(key: str, rel: str, nominal: Matrix, rows: int, cols: int) -> Matrix:
-        if key in sec and rel in sec:
-            raise ScenarioError(f"uncertainty.{rel}", f"give {key} or {rel}, not both")
-        if key in sec:
-            M = _matrix(sec[key], f"uncertainty.{key}", max_rows=MAX_STATE_DIM, max_cols=MAX_STATE_DIM)
-            _shape(M, f"uncertainty.{key}", rows, cols, f"{'A' if key == 'A_abs' else 'B'} is {rows}×{cols}")
-            for r, row in enumerate(M):
-                for c, v in enumerate(row):
-                    if v < 0:
-                        raise ScenarioError(f"uncertainty.{key}[{r}][{c}]", f"must be nonnegative, got {format_rational(v)}")
-            canon[key] = _fmt_matrix(M)
-            return M
-        if rel in sec:
-            d = exact_number(sec[rel], f"uncertainty.{rel}")
-            if d < 0:
-                raise ScenarioError(f"uncertainty.{rel}", f"must be nonnegative, got {format_rational(d)}")
-            canon[rel] = format_rational(d)
-            return tuple(tuple(d * abs(v) for v in row) for row in nominal)
-        return tuple(tuple(Fraction(0) for _ in range(cols)) for _ in range(rows))
-
     if fleet:  # the entrywise largest deviations from the nominal
         A_abs = tuple(tuple(max(abs(Ai[r][c] - A[r][c]) for Ai, _ in fleet) for c in range(n)) for r in range(n))
         B_abs = tuple(tuple(max(abs(Bi[r][c] - B[r][c]) for _, Bi in fleet) for c in range(m)) for r in range(n))
     else:
-        A_abs = bound("A_abs", "A_rel", A, n, n)
-        B_abs = bound("B_abs", "B_rel", B, n, m)
+        A_abs = _error_bound(sec, "A_abs", "A_rel", A, canon)
+        B_abs = _error_bound(sec, "B_abs", "B_rel", B, canon)
     scale = _positive(sec["scale"], "uncertainty.scale") if "scale" in sec else Fraction(1)
     if "scale" in sec:
         canon["scale"] = format_rational(scale)
