@@ -43,6 +43,7 @@ NEW_SINCE_THE_REDESIGN = {
     "platoon6_spacing_uncertain",
     "platoon6_spacing_uncertain_too_much",
     "platoon6_fleet",
+    "quadrotors_altitude_uncertain",
 }
 """Examples of a feature added after 786a25c (relative state bounds, docs/theory.md §5.6):
 they have no bundle from before, and their fingerprints were written when they were added."""

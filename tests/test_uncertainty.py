@@ -260,3 +260,28 @@ def test_bad_fleets_name_the_field(tmp_path, capsys, edit, field):
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert field in err and "Traceback" not in err
+
+
+def test_the_python_interface_takes_the_bounds_and_the_fleet():
+    """Scenario.from_arrays takes [uncertainty]'s keys and agents.models as the file does."""
+    from certify.api import Scenario
+
+    A, B = np.array([[1, 0.1], [0, 1]]), np.array([[0.005], [0.1]])
+    kw: dict[str, Any] = {
+        "A": A,
+        "B": B,
+        "graph": [[1, 2], [2, 3]],
+        "u_inf": 1,
+        "w_inf": 0.001,
+        "Q": np.eye(2),
+        "R": np.eye(1),
+        "epsilon": 1e-3,
+        "horizon": 10,
+        "x0": np.zeros((3, 2)),
+    }
+    s = Scenario.from_arrays(**kw, B_rel=0.1).data
+    assert getattr(s, "placeholder", s).uncertainty.lumped == (Fraction(3, 2000), Fraction(11, 1000))
+    fleet = [{"A": A, "B": B * f} for f in (1.0, 1.25, 0.75)]
+    s = Scenario.from_arrays(**kw, models=fleet).data
+    u = getattr(s, "placeholder", s).uncertainty
+    assert len(u.models) == 3 and u.B_abs[1][0] == Fraction(1, 40)  # |0.125 − 0.1| (floats read by their decimal text)
