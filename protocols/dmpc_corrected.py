@@ -62,6 +62,26 @@ class TubeData:
     def terms(self) -> int:
         return self.E.shape[1] // self.E.shape[0]
 
+    @classmethod
+    def of(
+        cls,
+        A: np.ndarray,
+        B: np.ndarray,
+        K_e: np.ndarray,
+        steps: int,
+        alpha: float,
+        F: np.ndarray,
+        f: np.ndarray,
+        g: np.ndarray,
+    ) -> TubeData:
+        """The tube Z = (1 − α)⁻¹⊕_(t<s)Φ_eᵗW of a proved (K_e, s, α): E from the powers of
+        Φ_e = A + BK_e."""
+        Phi = A + B @ K_e
+        powers = [np.eye(A.shape[0])]
+        for _ in range(steps - 1):
+            powers.append(Phi @ powers[-1])
+        return cls(K_e, np.hstack(powers) / (1.0 - alpha), F, f, g)
+
 
 @dataclass(frozen=True)
 class CorrectedData:

@@ -346,19 +346,14 @@ def _with_tube(s: Any, data: Any, w: dict[str, Any]) -> Any:
     """The float data of the disturbed scheme from dmpc.local_tube's witness: the local
     problems use ḡ, the tube Z = (1 − α)⁻¹⊕_(i<s)Φ_eⁱW is written as Eω."""
     K = np.array([[float(Fraction(v)) for v in row] for row in w["K_e"]])
-    Phi = data.A + data.B @ K
-    steps, alpha = int(w["s"]), float(Fraction(w["alpha"]))
-    powers = [np.eye(s.n)]
-    for _ in range(steps - 1):
-        powers.append(Phi @ powers[-1])
-    E = np.hstack(powers) / (1.0 - alpha)
     F = np.array([[float(v) for v in row] for row in s.w_H])
     f = np.array([float(v) for v in s.w_h])
+    tube = TubeData.of(data.A, data.B, K, int(w["s"]), float(Fraction(w["alpha"])), F, f, data.g)
     g_bar = np.array([float(Fraction(v)) for v in w["g_bar"]])
     rho = data.rho  # with a relative bound the nominal tube is ρ − ẑ (Theorem R_w,s)
     if rho is not None:
         rho = rho - np.array([float(Fraction(v)) for v in w["z_hat"]])
-    return replace(data, g=g_bar, rho=rho, tube=TubeData(K, E, F, f, data.g))
+    return replace(data, g=g_bar, rho=rho, tube=tube)
 
 
 def _disturbance(s: Any, data: Any, name: str) -> Any:

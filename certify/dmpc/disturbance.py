@@ -30,10 +30,10 @@ from certify.dmpc.switching import certify_switching_corrected
 from certify.producers import Producer, Run
 from certify.trusted.core import ids
 from certify.trusted.core.claims import Entry
-from certify.trusted.core.exact import Matrix, charpoly, format_rational, is_schur, matvec, rationalise, transpose
+from certify.trusted.core.exact import Matrix, charpoly, format_rational, is_schur, rationalise
 from certify.trusted.core.polytope import is_box, vertices
 from certify.trusted.core.scenario import Scenario
-from certify.trusted.dmpc.corrected import Reference, corrected_plan, correction_map, farkas_gap, plan_check
+from certify.trusted.dmpc.corrected import Reference, corrected_plan, correction_map, plan_check
 from certify.trusted.dmpc.disturbance import (
     MAX_TUBE_STEPS,
     LocalTube,
@@ -43,6 +43,7 @@ from certify.trusted.dmpc.disturbance import (
     nominal,
     reach_lower_bound,
     tightened_bounds,
+    tube_farkas_gap,
     tube_point,
     tube_reach,
     tube_width,
@@ -307,14 +308,10 @@ def _rescue(s: Scenario, nom: Scenario, ref: Reference) -> Callable[[int], Local
     d = design_local_tube(s)
     assert d.tube is not None
     tube = d.tube
-    Phi = _floats(closed_loop(s, tube.K))
-    powers = [np.eye(s.n)]
-    for _ in range(tube.steps - 1):
-        powers.append(Phi @ powers[-1])
-    E = np.hstack(powers) / (1.0 - float(tube.alpha))
     assert s.w_H is not None and s.w_h is not None
     data = CorrectedData.from_scenario(nom)
-    data = replace(data, tube=TubeData(_floats(tube.K), E, _floats(s.w_H), np.array([float(v) for v in s.w_h]), data.g))
+    F, f = _floats(s.w_H), np.array([float(v) for v in s.w_h])
+    data = replace(data, tube=TubeData.of(data.A, data.B, _floats(tube.K), tube.steps, float(tube.alpha), F, f, data.g))
     W = correction_map(nom)
     box = is_box(s.w_H, s.w_h)
     problem: list[TubeTracking] = []  # compiled on first need, in the process that needs it
@@ -354,13 +351,8 @@ def _refute_with_tube(s: Scenario, ref: Reference, cert: Certificate) -> Certifi
     d = design_local_tube(s)
     assert d.tube is not None and d.g_bar is not None
     y = tuple(Fraction(v) for v in cert.witness["y"])
-    z = tuple(-v for v in y)
-    At = transpose(s.A)
-    for _ in range(s.horizon):
-        z = matvec(At, z)
-    ref_gap = farkas_gap(nominal(s, d.g_bar, d.reach), ref, int(cert.witness["agent"]) - 1, y)
-    assert ref_gap is not None
-    left = ref_gap - d.tube.support(s, z)
+    left = tube_farkas_gap(s, d.tube, nominal(s, d.g_bar, d.reach), ref, int(cert.witness["agent"]) - 1, y)
+    assert left is not None
     if left <= 0:
         return issue(
             ids.DMPC_INITIAL_FEASIBILITY,

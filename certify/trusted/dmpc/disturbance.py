@@ -63,6 +63,7 @@ __all__ = [
     "tube_width",
     "tube_reach",
     "tube_point",
+    "tube_farkas_gap",
     "in_w",
     "VerifiedTube",
     "reach_lower_bound",
@@ -201,6 +202,20 @@ def tube_point(tube: LocalTube, omega: Sequence[Sequence[Fraction]]) -> tuple[Fr
     return tuple(v / (1 - tube.alpha) for v in e)
 
 
+def tube_farkas_gap(s: Scenario, tube: LocalTube, nom: Scenario, ref: Any, i: int, y: Sequence[Fraction]) -> Fraction | None:
+    """The Farkas gap of agent i's initial problem over every nominal start in
+    x_i(0) ⊕ (−Z): the undisturbed gap for the nominal scenario ``nom`` less
+    h_Z(−(Aᵀ)ᴺy), how far the start may move along y (None without a box U)."""
+    gap = farkas_gap(nom, ref, i, tuple(y))
+    if gap is None:
+        return None
+    z = tuple(-v for v in y)
+    At = transpose(s.A)
+    for _ in range(s.horizon):
+        z = matvec(At, z)
+    return gap - tube.support(s, z)
+
+
 def nominal(s: Scenario, g_bar: Sequence[Fraction], reach: Sequence[Fraction] | None = None) -> Scenario:
     """The scenario whose input bounds are ḡ and, with a relative state bound, whose local
     tube radius is ρ − ẑ (``reach`` = ẑ): Theorem R_w's premises (b_w) and its initial
@@ -321,15 +336,9 @@ def _fail_initial(s: Scenario, c: dict[str, Any], ctx: Context) -> Verified:
     require(w.get("refutation") == "farkas", "unknown refutation")
     i = integer(w, "agent", minimum=1, maximum=s.agents) - 1
     y = tuple(rational_list(w.get("y"), "y", length=s.n))
-    nom = vt.nominal(s)
-    gap = farkas_gap(nom, cached_reference(s, ctx), i, y)
+    gap = tube_farkas_gap(s, vt.tube, vt.nominal(s), cached_reference(s, ctx), i, y)
     require(gap is not None, "a Farkas refutation needs a box input set")
     assert gap is not None
-    z = tuple(-v for v in y)
-    At = transpose(s.A)
-    for _ in range(s.horizon):
-        z = matvec(At, z)
-    gap -= vt.tube.support(s, z)
     require(gap > 0, "the Farkas gap does not exceed the nominal start's freedom h_Z(−(Aᵀ)ᴺy)")
     return Verified(f"agent {i + 1}: no nominal start in x_i(0) ⊕ (−Z) reaches r_i(N) (gap {float(gap):.4g})", -gap)
 
