@@ -668,13 +668,13 @@ def scenario_from_dict(doc: Mapping[str, Any]) -> Scenario:
         common = (K, u_H, u_h, network.family.largest_row_sq(graph))
     S2, beta, delta, variant, theta, dmpc_canon = _dmpc(doc, form, n, size, graph, x0, common)
     rho = _tube_radius(doc, form, S2, theta, graph, x0, rel_H, rel_h, pairs, dmpc_canon, common is not None)
-    K_local = _local_gain(doc, form, n, m, w_H is not None, dmpc_canon)
     if fleet and len(fleet) != size:
         raise ScenarioError("agents.models", f"{len(fleet)} models for {size} agents: give one per agent")
     uncertainty, unc_canon = _uncertainty(doc, form, A, B, u_H, u_h, w_H, w_h, abs_H, abs_h, network, fleet)
     if uncertainty is not None and any(uncertainty.lumped):  # Theorem H: the scheme certifies with W̃
         w_H = tuple(tuple(Fraction(s * int(r == c)) for c in range(n)) for s in (1, -1) for r in range(n))
         w_h = uncertainty.lumped * 2
+    K_local = _local_gain(doc, form, n, m, w_H is not None, dmpc_canon)
     steps, dist, seed = _simulation(doc, form, w_H is not None)
     canonical: dict[str, Any] = {
         "name": name,
