@@ -26,7 +26,7 @@ from certify.pipeline import run_certificates
 from certify.results import Crosscheck
 from certify.trusted.checker import check_bundle
 from certify.trusted.core.jsonio import certificates_sha256
-from certify.trusted.core.uncertainty import lumped_box
+from certify.trusted.core.uncertainty import INTERIOR_FRACTION, lumped_box
 from protocols.fleets import random_fleet, switching_fleet
 
 DEEP = os.environ.get("HYPOTHESIS_PROFILE") == "deep"
@@ -78,10 +78,15 @@ def test_lemma_h_the_lumped_disturbance_lies_in_the_box(a_abs, b_abs, w_hat, x_h
     for c in range(2):
         lumped = w[c] + dA[c][0] * x[0] + dA[c][1] * x[1] + dB[c][0] * u[0]
         assert abs(lumped) <= box[c]
-    # the box is attained: the pushing vertex reaches it
+    # the box is attained by the pushing vertex, except that a coordinate nothing reaches gets
+    # a sliver of the smallest other width (W̃ needs an interior)
+    reach = [w_hat[c] + A_abs[c][0] * x_hat[0] + A_abs[c][1] * x_hat[1] + B_abs[c][0] * u_hat[0] for c in range(2)]
+    positive = [v for v in reach if v > 0]
     for c in range(2):
-        reach = w_hat[c] + A_abs[c][0] * x_hat[0] + A_abs[c][1] * x_hat[1] + B_abs[c][0] * u_hat[0]
-        assert reach == box[c]
+        if reach[c] > 0 or not positive:
+            assert box[c] == reach[c]
+        else:
+            assert box[c] == min(positive) * INTERIOR_FRACTION > 0
 
 
 def test_the_pushing_fleet_attains_the_model_error_bound():
@@ -285,3 +290,39 @@ def test_the_python_interface_takes_the_bounds_and_the_fleet():
     s = Scenario.from_arrays(**kw, models=fleet).data
     u = getattr(s, "placeholder", s).uncertainty
     assert len(u.models) == 3 and u.B_abs[1][0] == Fraction(1, 40)  # |0.125 − 0.1| (floats read by their decimal text)
+
+
+def _corrected_with_error(doc: dict[str, Any], horizon: int, b_rel: Fraction) -> dict[str, Any]:
+    doc = copy.deepcopy(doc)
+    doc["dmpc"] = {"variant": "corrected", "S2": doc["dmpc"]["S2"], "beta_s": doc["dmpc"]["beta_s"]}
+    doc["mpc"] = {"horizon": horizon}
+    doc["uncertainty"] = {"B_rel": str(b_rel)}
+    doc["simulation"] = {"steps": 40, "seed": 0}
+    return doc
+
+
+@settings(max_examples=40 if DEEP else 4, deadline=None, suppress_health_check=list(HealthCheck))
+@given(
+    scenario_documents("dmpc", max_agents=4, steps=40),
+    st.integers(4, 12),
+    st.sampled_from([Fraction(1, 200), Fraction(1, 50), Fraction(1, 20)]),
+)
+def test_certified_uncertain_distributed_fleets_stay_inside_u(doc, horizon, b_rel):
+    """The distributed scheme's law: random semi-stable agents and graphs with a relative
+    actuator error and no other disturbance (the corrected variant's local tubes take the
+    lumped W̃): CERTIFIED ⇒ the runs on a random fleet and on the pushing fleet stay
+    feasible, inside U and within Theorem R_w's bound at every step."""
+    try:
+        s = scenario_from_dict(_corrected_with_error(doc, horizon, b_rel))
+    except Exception as exc:  # a drawn combination the reader refuses is not this law's concern
+        note(str(exc))
+        return
+    r = run_certificates(s)
+    event(r.verdict.value)
+    if r.verdict is not Verdict.CERTIFIED:
+        return
+    assert _failed(_bundle(r)) == []
+    x = corrected_crosscheck(r).as_json()
+    assert x["contradictions"] == [], x["contradictions"]
+    for fam in x["families"].values():
+        assert fam["infeasible_steps"] == [] and not fam["input_violation"]

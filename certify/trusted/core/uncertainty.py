@@ -20,7 +20,12 @@ from fractions import Fraction
 from certify.trusted.core.exact import Matrix
 from certify.trusted.core.polytope import is_box, vertices
 
-__all__ = ["Uncertainty", "entry_bounds", "lumped_box"]
+__all__ = ["Uncertainty", "entry_bounds", "lumped_box", "INTERIOR_FRACTION"]
+
+INTERIOR_FRACTION = Fraction(1, 10**6)
+"""A state that no disturbance and no model error reaches gets this fraction of the smallest
+other half-width, so that W̃ has an interior (the local tube's test Φ_eˢW ⊆ αW needs one);
+a larger W̃ only makes the certificates cover more."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,10 +70,15 @@ def entry_bounds(H: Matrix, h: Sequence[Fraction]) -> list[Fraction]:
 def lumped_box(
     A_abs: Matrix, B_abs: Matrix, w_hat: Sequence[Fraction], x_hat: Sequence[Fraction], u_hat: Sequence[Fraction]
 ) -> tuple[Fraction, ...]:
-    """The half-widths ŵ_c + (A_abs x̂)_c + (B_abs û)_c of W̃ (Lemma H)."""
+    """The half-widths ŵ_c + (A_abs x̂)_c + (B_abs û)_c of W̃ (Lemma H); a zero one, when the
+    others are not, becomes :data:`INTERIOR_FRACTION` of the smallest positive one."""
     out = []
     for c, w in enumerate(w_hat):
         a = sum((A_abs[c][j] * x_hat[j] for j in range(len(x_hat))), Fraction(0))
         b = sum((B_abs[c][j] * u_hat[j] for j in range(len(u_hat))), Fraction(0))
         out.append(w + a + b)
+    positive = [v for v in out if v > 0]
+    if positive and len(positive) < len(out):  # a state no error reaches: W̃ still needs an interior
+        floor = min(positive) * INTERIOR_FRACTION
+        out = [v if v > 0 else floor for v in out]
     return tuple(out)

@@ -236,6 +236,8 @@ def _given(f: T | None) -> T:
 
 
 def _tube(s: Scenario, w: dict[str, Any]) -> LocalTube:
+    assert s.w_h is not None
+    require(all(g > 0 for g in s.w_h), "W has no interior (a row with h = 0): the tube's test needs one")
     K = matrix(w.get("K_e"), "witness K_e", rows=s.m, cols=s.n)
     if s.K_local is not None:
         require(s.K_local == K, "K_e differs from the scenario's dmpc.K_local")
