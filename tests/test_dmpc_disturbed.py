@@ -26,6 +26,7 @@ from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
 from certify.results import Crosscheck
 from certify.trusted.checker import check_bundle
+from certify.trusted.core.errors import ScenarioError
 from certify.trusted.core.exact import matvec, sqrt_upper, transpose
 from certify.trusted.core.jsonio import certificates_sha256
 from certify.trusted.dmpc.disturbance import (
@@ -303,7 +304,7 @@ def test_certified_disturbed_runs_stay_feasible_inside_u_and_the_tube(doc, horiz
     Theorem R_w's bound at every step."""
     try:
         s = scenario_from_dict(_disturbed_doc(doc, horizon, w))
-    except Exception as exc:  # a drawn W the reader refuses is not this law's concern
+    except ScenarioError as exc:  # a drawn W the reader refuses is not this law's concern
         note(str(exc))
         return
     r = run_certificates(s)

@@ -25,6 +25,7 @@ from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
 from certify.results import Crosscheck
 from certify.trusted.checker import check_bundle
+from certify.trusted.core.errors import ScenarioError
 from certify.trusted.core.jsonio import certificates_sha256
 from certify.trusted.core.uncertainty import INTERIOR_FRACTION, lumped_box
 from protocols.fleets import random_fleet, switching_fleet
@@ -196,6 +197,25 @@ def test_the_thesis_variant_and_arbitrary_switching_refuse_model_error(tmp_path,
 # ----------------------------------------------------------------- the soundness law
 
 
+def _certified_runs(doc: dict[str, Any], crosscheck: Any) -> dict[str, Any] | None:
+    """The simulated runs of a drawn scenario when it is CERTIFIED (re-checked, no
+    contradiction), else None; a drawn combination the reader refuses is not the laws'
+    concern, anything else the reader raises fails the test."""
+    try:
+        s = scenario_from_dict(doc)
+    except ScenarioError as exc:
+        note(str(exc))
+        return None
+    r = run_certificates(s)
+    event(r.verdict.value)
+    if r.verdict is not Verdict.CERTIFIED:
+        return None
+    assert _failed(_bundle(r)) == []
+    x: dict[str, Any] = crosscheck(r).as_json()
+    assert x["contradictions"] == [], x["contradictions"]
+    return x
+
+
 @settings(max_examples=60 if DEEP else 6, deadline=None, suppress_health_check=list(HealthCheck))
 @given(
     scenario_documents("tube", max_agents=4, steps=40),
@@ -207,19 +227,8 @@ def test_certified_uncertain_fleets_stay_inside_u_and_the_bounds(doc, b_rel):
     disturbances) stay feasible, inside U and within the disagreement bound."""
     doc = copy.deepcopy(doc)
     doc["uncertainty"] = {"B_rel": str(b_rel)}
-    try:
-        s = scenario_from_dict(doc)
-    except Exception as exc:  # a drawn combination the reader refuses is not this law's concern
-        note(str(exc))
-        return
-    r = run_certificates(s)
-    event(r.verdict.value)
-    if r.verdict is not Verdict.CERTIFIED:
-        return
-    assert _failed(_bundle(r)) == []
-    x = tube_crosscheck(r).as_json()
-    assert x["contradictions"] == [], x["contradictions"]
-    for fam in x["families"].values():
+    x = _certified_runs(doc, tube_crosscheck)
+    for fam in (x or {}).get("families", {}).values():
         assert fam["min_input_slack"] >= -1e-9
 
 
@@ -312,17 +321,6 @@ def test_certified_uncertain_distributed_fleets_stay_inside_u(doc, horizon, b_re
     actuator error and no other disturbance (the corrected variant's local tubes take the
     lumped W̃): CERTIFIED ⇒ the runs on a random fleet and on the pushing fleet stay
     feasible, inside U and within Theorem R_w's bound at every step."""
-    try:
-        s = scenario_from_dict(_corrected_with_error(doc, horizon, b_rel))
-    except Exception as exc:  # a drawn combination the reader refuses is not this law's concern
-        note(str(exc))
-        return
-    r = run_certificates(s)
-    event(r.verdict.value)
-    if r.verdict is not Verdict.CERTIFIED:
-        return
-    assert _failed(_bundle(r)) == []
-    x = corrected_crosscheck(r).as_json()
-    assert x["contradictions"] == [], x["contradictions"]
-    for fam in x["families"].values():
+    x = _certified_runs(_corrected_with_error(doc, horizon, b_rel), corrected_crosscheck)
+    for fam in (x or {}).get("families", {}).values():
         assert fam["infeasible_steps"] == [] and not fam["input_violation"]

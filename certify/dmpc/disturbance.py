@@ -30,7 +30,7 @@ from certify.dmpc.switching import certify_switching_corrected
 from certify.producers import Producer, Run
 from certify.trusted.core import ids
 from certify.trusted.core.claims import Entry
-from certify.trusted.core.exact import Matrix, charpoly, format_rational, is_schur, rationalise
+from certify.trusted.core.exact import Matrix, charpoly, format_rational, is_schur, matvec, rationalise, transpose
 from certify.trusted.core.polytope import is_box, vertices
 from certify.trusted.core.scenario import Scenario
 from certify.trusted.dmpc.corrected import Reference, corrected_plan, correction_map, plan_check
@@ -41,7 +41,6 @@ from certify.trusted.dmpc.disturbance import (
     closed_loop,
     in_w,
     nominal,
-    reach_lower_bound,
     tightened_bounds,
     tube_farkas_gap,
     tube_point,
@@ -213,7 +212,8 @@ def certify_local_tube(s: Scenario) -> Certificate:
     }
     if d.g_bar is None:
         r = next(k for k, g in enumerate(d.g_exact) if g <= 0)
-        count = next((c for c in range(1, tube.steps + 1) if reach_lower_bound(s, tube, s.u_H[r], c) >= s.u_h[r]), None)
+        sums = tube.partial_sums(s, matvec(transpose(tube.K), tuple(s.u_H[r])))  # ⊕_(i<k) Φ_eⁱW's use of row r
+        count = next((k + 1 for k, v in enumerate(sums) if v >= s.u_h[r]), None)
         if count is None or not is_schur(charpoly(closed_loop(s, d.K))):
             return done(
                 Status.INCONCLUSIVE,
@@ -223,7 +223,7 @@ def certify_local_tube(s: Scenario) -> Certificate:
                     f"⊕_(i<{tube.steps}) Φ_eⁱW does not: a tighter Z (smaller α) or another K_e may leave room"
                 ),
             )
-        used = reach_lower_bound(s, tube, s.u_H[r], count)
+        used = sums[count - 1]
         return done(
             Status.FAIL,
             margin=float(s.u_h[r] - used),

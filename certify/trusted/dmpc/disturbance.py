@@ -134,10 +134,17 @@ class LocalTube:
             powers.append(matmul(Phi, powers[-1]))
         return cls(K, steps, alpha, tuple(powers))
 
+    def partial_sums(self, s: Scenario, d: Sequence[Fraction]) -> list[Fraction]:
+        """Σ_{i<k} h_W((Φ_eⁱ)ᵀd) for k = 1..s: the support of ⊕_{i<k} Φ_eⁱW along d, exact."""
+        out, total = [], Fraction(0)
+        for P in self.powers[: self.steps]:
+            total += w_support(s, matvec(transpose(P), tuple(d)))
+            out.append(total)
+        return out
+
     def support(self, s: Scenario, d: Sequence[Fraction]) -> Fraction:
         """h_Z(d) = (1 − α)⁻¹ Σ_{i<s} h_W((Φ_eⁱ)ᵀd), exact."""
-        total = sum((w_support(s, matvec(transpose(P), tuple(d))) for P in self.powers[: self.steps]), Fraction(0))
-        return total / (1 - self.alpha)
+        return self.partial_sums(s, d)[-1] / (1 - self.alpha)
 
     def gain_support(self, s: Scenario, row: Sequence[Fraction]) -> Fraction:
         """h_Z(K_eᵀ G_rᵀ): how much of input row ``row`` the tube's feedback may use."""
@@ -180,8 +187,7 @@ def tube_reach(s: Scenario, tube: LocalTube) -> list[Fraction]:
 def reach_lower_bound(s: Scenario, tube: LocalTube, row: Sequence[Fraction], count: int) -> Fraction:
     """Σ_{i<count} h_W((Φ_eⁱ)ᵀK_eᵀG_rᵀ): every robustly invariant set of Φ_e contains
     ⊕_{i<count} Φ_eⁱW, so its tightening of row r is at least this much."""
-    d = matvec(transpose(tube.K), tuple(row))
-    return sum((w_support(s, matvec(transpose(P), d)) for P in tube.powers[:count]), Fraction(0))
+    return tube.partial_sums(s, matvec(transpose(tube.K), tuple(row)))[count - 1]
 
 
 def in_w(s: Scenario, w: Sequence[Fraction]) -> bool:
