@@ -145,8 +145,11 @@ class FamilyRun:
             notes.append(f"fallbacks {d['fallback_agent_steps']}")
         if "max_deviation_ratio" in d:
             notes.append(f"max dev/Δ {d['max_deviation_ratio']:.3g}")
-        if "max_tracking_per_step" in d:
-            notes.append(f"max ‖x−r‖² {max(d['max_tracking_per_step']):.3g}")
+        if "max_tracking_per_step" in d:  # with a local tube the tracked state is the nominal z
+            which = "z" if "max_tube_error" in d else "x"
+            notes.append(f"max ‖{which}−r‖² {max(d['max_tracking_per_step']):.3g}")
+        if "max_tube_error" in d:
+            notes.append(f"max ‖x−z‖∞ {d['max_tube_error']:.3g}")
         if "messages_per_step" in d:
             notes.append(f"messages/step {d['messages_per_step']}")
         return cls(
