@@ -702,6 +702,7 @@ def test_the_members_proofs_on_spawned_processes_equal_the_serial_ones(monkeypat
     good, bad = Fraction(lam * 0.99), Fraction(lam * 1.01)
     serial = (netmod.prove_lower(g, fam, good, "inertia"), netmod.prove_lower(g, fam, bad, "inertia"))
     monkeypatch.setattr(netmod, "PARALLEL_MEMBER_WORK", 10)
+    monkeypatch.setattr(netmod, "PARALLEL_DOWNDATE_WORK", 10)
     monkeypatch.setenv("MASCERT_WORKERS", "2")
     pooled = (netmod.prove_lower(g, fam, good, "inertia"), netmod.prove_lower(g, fam, bad, "inertia"))
     assert serial == pooled and serial[0] is None and serial[1] is not None
@@ -962,6 +963,9 @@ def test_the_member_budget_follows_the_work() -> None:
 
     assert member_proof_budget(12) == 10_000 and member_proof_budget(1000) == 2000 == member_proof_budget(10**5)
     assert member_proof_budget(400) == 5000
+    # a family of downdates (failures = k) affords ten times the work
+    assert member_proof_budget(1000, True) == 10_000 and member_proof_budget(4000, True) == 5000
+    assert member_proof_budget(10**5, True) == 2000
     g = _graph(nx.circulant_graph(12, [1, 2, 3]))  # 36 links, three down: 1 + 36 + 630 + 7140 members
     net = Network(Failures(3), "arbitrary")
     a = analyse_graph(g)

@@ -187,6 +187,25 @@ def _rayleigh_top(L: Any, iterations: int = 60) -> float | None:
     return top if np.isfinite(top) and top > 0 else None
 
 
+def lambda2_estimate(g: Graph) -> float:
+    """λ2 of a connected graph (float, to place a proof): 1/the top eigenvalue of L⁺ on 1⊥
+    (Lanczos on a sparse Cholesky of the grounded Laplacian), 0.0 when it is not found."""
+    from scipy.sparse.linalg import LinearOperator
+
+    M = g.agents
+    _L, factor, keep = _grounded_solver(g, 0)
+
+    def pinv(b: np.ndarray) -> np.ndarray:
+        b = np.asarray(b).ravel()
+        b = b - b.mean()
+        x = np.zeros(M)
+        x[keep] = factor(b[keep])
+        return x - x.mean()
+
+    top = _top_eigenvalue(LinearOperator((M, M), matvec=pinv, dtype=float))
+    return 1.0 / top if top else 0.0
+
+
 def _extreme_eigenvalues(g: Graph) -> tuple[float, float]:
     """λ2 and λM of a connected graph (floats, to place the proofs).
 

@@ -17,13 +17,13 @@ from typing import Any
 
 import numpy as np
 
-from certify.analysis.graph import SpectralEnclosure, _extreme_eigenvalues, simplest_between
+from certify.analysis.graph import SpectralEnclosure, lambda2_estimate, simplest_between, sparse_laplacian
 from certify.certificate import Certificate, Status, issue
 from certify.trusted.catalogue import catalogue
 from certify.trusted.common.members import PARALLEL_MEMBER_WORK, chunks, prove_lower
 from certify.trusted.core import ids
 from certify.trusted.core.exact import format_rational
-from certify.trusted.core.graph import Graph
+from certify.trusted.core.graph import DENSE_LIMIT, Graph
 from certify.trusted.core.limits import MAX_EXACT_SPECTRUM_AGENTS
 from certify.trusted.core.network import (
     MAX_SCHEME_MEMBERS,
@@ -57,19 +57,71 @@ def certify_network_connected(g: Graph, net: Network) -> Certificate:
 
 
 def _member_lambda2(h: Graph) -> float:
+    """A member's λ2 in floats (only to choose λ_lo, which is then proved)."""
     if h.agents <= MAX_EXACT_SPECTRUM_AGENTS:
         L = np.zeros((h.agents, h.agents))
         for i, row in enumerate(h.laplacian_rows()):
             for j, v in row.items():
                 L[i, j] = float(v)
         return float(np.linalg.eigvalsh(L)[1])
-    return _extreme_eigenvalues(h)[0]
+    return lambda2_estimate(h)
 
 
 def _lambda2_chunk(job: tuple[Graph, Any, list[tuple[int, ...]]]) -> list[float]:
-    """The float λ2 of each member of a chunk (module-level: a spawned worker runs it)."""
+    """The float λ2 of each member of a chunk (module-level: a spawned worker runs it).
+    A member that is the scenario's graph less some links is the base graph's float
+    Laplacian with those entries rewritten (the same matrix :func:`_member_lambda2`
+    builds, without rebuilding the graph)."""
     g, fam, labels = job
-    return [_member_lambda2(fam.graph(g, label)) for label in labels]
+    removed = [fam.removed(g, label) for label in labels]
+    if g.agents > MAX_EXACT_SPECTRUM_AGENTS or any(r is None for r in removed):
+        return [_member_lambda2(fam.graph(g, label)) for label in labels]
+    base = np.zeros((g.agents, g.agents))
+    for i, row in enumerate(g.laplacian_rows()):
+        for j, v in row.items():
+            base[i, j] = float(v)
+    out = []
+    for links in removed:
+        assert links is not None
+        L = base.copy()
+        lost: dict[int, Fraction] = {}
+        for e in links:
+            a, b = g.edges[e]
+            L[a, b] = L[b, a] = 0.0
+            lost[a] = lost.get(a, Fraction(0)) + g.weight(e)
+            lost[b] = lost.get(b, Fraction(0)) + g.weight(e)
+        for i, w in lost.items():
+            L[i, i] = float(g.degrees[i] - w)
+        out.append(float(np.linalg.eigvalsh(L)[1]))
+    return out
+
+
+def _secular_lambda2(g: Graph, fam: Any, labels: list[tuple[int, ...]]) -> list[float] | None:
+    """Every member's float λ2 at once when each lost at most one link and the graph is of
+    dense size: from L_G = VΛVᵀ, the member without link e = (a, b) of weight w has λ2 =
+    min(λ2(G), the root in (0, λ2(G)) of 1 − w·Σ_{i≥2} z_i²/(λ_i − μ)), z = Vᵀ(e_a − e_b)
+    (interlacing; bisection, all links together).  None when the case does not apply."""
+    removed = [fam.removed(g, label) for label in labels]
+    if g.agents > DENSE_LIMIT or any(r is None or len(r) > 1 for r in removed):
+        return None
+    L = sparse_laplacian(g).toarray()
+    lam, V = np.linalg.eigh(L)
+    links = sorted({r[0] for r in removed if r})
+    if not links:
+        return [float(lam[1])] * len(labels)
+    a = np.array([g.edges[e][0] for e in links])
+    b = np.array([g.edges[e][1] for e in links])
+    w = np.array([float(g.weight(e)) for e in links])
+    Z2 = (V[a, 1:] - V[b, 1:]) ** 2  # links × (M − 1)
+    lo, hi = np.zeros(len(links)), np.full(len(links), lam[1])
+    for _ in range(64):
+        mid = (lo + hi) / 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = 1.0 - w * np.sum(Z2 / (lam[None, 1:] - mid[:, None]), axis=1)
+        pos = f > 0  # left of the root: the root is above mid
+        lo, hi = np.where(pos, mid, lo), np.where(pos, hi, mid)
+    root = dict(zip(links, lo.tolist(), strict=True))
+    return [root[r[0]] if r else float(lam[1]) for r in removed]
 
 
 def certify_network_spectrum(
@@ -95,7 +147,7 @@ def certify_network_spectrum(
     if upper is None:
         return issue(ident, Status.INCONCLUSIVE, t0, reason="λM of the members' cover graph is not proved"), None
     lam2: list[float] = []
-    budget = member_proof_budget(g.agents)
+    budget = member_proof_budget(g.agents, fam.downdates)
     if count <= budget:
         say(f"network: λ2 of {count} members")
         worst: float | None = None
@@ -103,7 +155,10 @@ def certify_network_spectrum(
         labels = list(fam.labels(g))
         w = default_workers() if count * g.agents > PARALLEL_MEMBER_WORK else 1
         jobs = [(g, fam, part) for part in chunks(labels, w)]
-        lam2 = [v for part in map_spawned(_lambda2_chunk, jobs, workers=w, say=say, what="member λ2 (chunks)") for v in part]
+        secular = _secular_lambda2(g, fam, labels) if g.agents > MAX_EXACT_SPECTRUM_AGENTS else None
+        lam2 = secular or [
+            v for part in map_spawned(_lambda2_chunk, jobs, workers=w, say=say, what="member λ2 (chunks)") for v in part
+        ]
         for label, v in zip(labels, lam2, strict=True):
             if worst is None or v < worst:
                 worst, worst_label = v, label

@@ -54,7 +54,7 @@ def _member_lower(s: Scenario, w: dict[str, Any]) -> str:
     fam = net.family
     if how == "members":
         count = net.count(s.graph)
-        budget = member_proof_budget(s.agents)
+        budget = member_proof_budget(s.agents, fam.downdates)
         require(count <= budget, f"{count} members are more than the {budget} proved one by one")
         method = w.get("lower_method")
         want = "inertia" if s.agents <= MAX_EXACT_SPECTRUM_AGENTS else "tree"

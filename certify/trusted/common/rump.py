@@ -53,6 +53,7 @@ from certify.trusted.core.graph import Graph
 __all__ = [
     "METHODS_LOWER",
     "centre",
+    "float_solver",
     "floating_point_ok",
     "lambda2_above",
     "lambda_max_below",
@@ -276,6 +277,27 @@ def _positive_definite(A: Any, CholmodError: Any, analyze: Any) -> tuple[bool, s
     except (CholmodError, Warning) as exc:
         return False, f"the floating-point Cholesky of A − cI stopped ({str(exc)[:80]})"
     return True, ""
+
+
+def float_solver(g: Graph, sigma: Fraction) -> Any:
+    """x ≈ (L − σI)⁻¹b in binary64 by a sparse LU (SuperLU), for the downdate test's
+    guesses on large graphs (common/downdate.py: the guesses are proved exactly, so this
+    solve is not part of any proof); None when the factorisation fails."""
+    import numpy as np
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import splu
+
+    n = g.agents
+    rows = [e[0] for e in g.edges] + [e[1] for e in g.edges]
+    cols = [e[1] for e in g.edges] + [e[0] for e in g.edges]
+    w = [float(g.weight(k)) for k in range(len(g.edges))] * 2
+    W = sp.coo_matrix((w, (rows, cols)), shape=(n, n)).tocsc()
+    A = (sp.diags(np.asarray(W.sum(axis=1)).ravel() - float(sigma)) - W).tocsc()
+    try:
+        lu = splu(A)
+    except RuntimeError:
+        return None
+    return lambda b: lu.solve(np.asarray(b, dtype=float)).tolist()
 
 
 def centre(g: Graph) -> int:

@@ -35,6 +35,7 @@ __all__ = [
     "Switching",
     "MAX_MEMBER_PROOFS",
     "MEMBER_PROOF_WORK",
+    "DOWNDATE_PROOF_WORK",
     "member_proof_budget",
     "MAX_SCHEME_MEMBERS",
     "member_document",
@@ -90,14 +91,21 @@ bound), on graphs of at most MEMBER_PROOF_WORK / MAX_MEMBER_PROOFS agents; see
 :func:`member_proof_budget`."""
 
 MEMBER_PROOF_WORK = 2 * 10**6
-"""Members × agents proved one by one at most (1500 members of 1000 agents: 48 s on two
-workers), and never fewer than 2000 members."""
+"""Members × agents proved one by one at most, each factored on its own (a list of
+topologies), and never fewer than 2000 members."""
+
+DOWNDATE_PROOF_WORK = 2 * 10**7
+"""Members × agents proved at most when every member is the scenario's graph less some
+links (failures = k): each member is then a downdate of one factorisation (§13.2,
+Proposition 13.2a; 1500 members of 1000 agents: about 3 s in one process)."""
 
 
-def member_proof_budget(agents: int) -> int:
+def member_proof_budget(agents: int, downdate: bool = False) -> int:
     """The most members proved one by one on a graph of ``agents`` agents:
-    min(MAX_MEMBER_PROOFS, max(2000, MEMBER_PROOF_WORK // agents))."""
-    return min(MAX_MEMBER_PROOFS, max(2000, MEMBER_PROOF_WORK // max(agents, 1)))
+    min(MAX_MEMBER_PROOFS, max(2000, WORK // agents)), WORK being DOWNDATE_PROOF_WORK for
+    a family of downdates and MEMBER_PROOF_WORK otherwise."""
+    work = DOWNDATE_PROOF_WORK if downdate else MEMBER_PROOF_WORK
+    return min(MAX_MEMBER_PROOFS, max(2000, work // max(agents, 1)))
 
 
 PI_LOWER = Fraction(314159, 100000)
@@ -126,6 +134,8 @@ class Failures:
 
     k: int
     key = "failures"
+    downdates = True
+    """Every member is the scenario's graph less some links (:meth:`removed`)."""
 
     def count(self, g: Graph) -> int:
         """Σ_{i≤k} C(|E|, i) (computed, never enumerated)."""
@@ -141,6 +151,11 @@ class Failures:
     def cover(self, g: Graph) -> Graph:
         """A graph whose Laplacian dominates every member's: the scenario's own (§13.2)."""
         return g
+
+    def removed(self, g: Graph, label: Label) -> tuple[int, ...] | None:
+        """The links whose removal from the scenario's graph gives the member (the
+        downdate of §13.2): its label."""
+        return label
 
     def largest_row_sq(self, g: Graph) -> Fraction:
         """max over members and agents of ‖l_i‖² = d_i² + Σ_j w_ij²: the scenario's graph's,
@@ -235,6 +250,7 @@ class Topologies:
 
     graphs: tuple[Graph, ...]
     key = "topologies"
+    downdates = False
 
     def count(self, g: Graph) -> int:
         return 1 + len(self.graphs)
@@ -258,6 +274,10 @@ class Topologies:
 
     def largest_row_sq(self, g: Graph) -> Fraction:
         return max(h.row_norm_sq(i) for h in (g, *self.graphs) for i in range(g.agents))
+
+    def removed(self, g: Graph, label: Label) -> tuple[int, ...] | None:
+        """None: a listed graph is proved on its own, not as a downdate."""
+        return None
 
     def fiedler_connectivity(self, g: Graph) -> int | None:
         return None  # every member is proved on its own (at most MAX_TOPOLOGIES + 1)

@@ -29,7 +29,7 @@ import flint
 
 from certify.trusted.core.exact.linalg import Matrix, Vector, quad_form, shape
 
-__all__ = ["LDL", "ldl", "inertia", "definiteness_counterexample", "inertia_sparse"]
+__all__ = ["LDL", "ldl", "inertia", "definiteness_counterexample", "inertia_sparse", "float_solver"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -302,3 +302,38 @@ def definiteness_counterexample(a: Matrix) -> Vector | None:
     if quad_form(a, x) > 0 or not any(x):  # pragma: no cover - guaranteed by algebra
         raise AssertionError("LDLᵀ counterexample failed its exact re-check")
     return x
+
+
+def float_solver(rows: Sequence[dict[int, Fraction]]) -> Any:
+    """A solve x ≈ A⁻¹b in binary64 for a nonsingular symmetric matrix given as sparse
+    rows: the same elimination on floats, then forward, block-diagonal and back
+    substitution.  Only for guesses that are then proved exactly (its rounding is not
+    analysed); None when a pivot is zero in floats."""
+    work = [{j: float(v) for j, v in r.items()} for r in rows]
+    blocks, lower = _eliminate(work, keep_factors=True)
+    cols: dict[int, list[tuple[int, float]]] = {}
+    for (i, k), v in lower.items():
+        cols.setdefault(k, []).append((i, v))
+    for idx, vals in blocks:
+        if (vals == 0) if len(idx) == 1 else (vals[0] * vals[2] == vals[1] * vals[1]):
+            return None
+
+    def solve(b: Sequence[float]) -> list[float]:
+        y = list(b)
+        for idx, _ in blocks:  # L y = b
+            for k in idx:
+                for i, v in cols.get(k, ()):
+                    y[i] -= v * y[k]
+        for idx, vals in blocks:  # D z = y, in place
+            if len(idx) == 1:
+                y[idx[0]] /= vals
+            else:
+                (k, j), (a, c_, d) = idx, vals
+                det = a * d - c_ * c_
+                y[k], y[j] = (d * y[k] - c_ * y[j]) / det, (a * y[j] - c_ * y[k]) / det
+        for idx, _ in reversed(blocks):  # Lᵀ x = z
+            for k in idx:
+                y[k] -= sum(v * y[i] for i, v in cols.get(k, ()))
+        return y
+
+    return solve
