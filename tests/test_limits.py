@@ -113,11 +113,15 @@ def test_monotonicity_is_checked_not_assumed() -> None:
     def verdict(v: Fraction) -> str:
         return "CERTIFIED" if v <= 1 or Fraction(79, 10) <= v <= Fraction(81, 10) else "INCONCLUSIVE"
 
-    lim = _bracket(_Fake(verdict), Fraction(1, 64), Fraction(64), 0.01, 7)  # a 7-section meets the island at 8
+    lim = _bracket(
+        _Fake(verdict), Fraction(1, 64), Fraction(64), 0.01, lambda _s, _n: 7
+    )  # a 7-section meets the island at 8
     assert lim.certified is not None and lim.failing is not None
     assert lim.certified.value <= 1 < lim.failing.value <= lim.certified.value * Fraction(101, 100)
     assert not lim.monotone and "not monotone" in lim.note and "= 8 is CERTIFIED" in lim.note
-    plain = _bracket(_Fake(lambda v: "CERTIFIED" if v <= 1 else "NOT CERTIFIED"), Fraction(1, 64), Fraction(64), 0.01, 1)
+    plain = _bracket(
+        _Fake(lambda v: "CERTIFIED" if v <= 1 else "NOT CERTIFIED"), Fraction(1, 64), Fraction(64), 0.01, lambda *_: 1
+    )
     assert plain.monotone and plain.certified is not None and plain.failing is not None
     assert plain.certified.value <= 1 < plain.failing.value
 
@@ -201,10 +205,14 @@ def test_the_notes_say_what_the_ends_are() -> None:
     """A refused end is said to be refused (not "not certified"), and N = 1 certified is
     the shortest horizon there is, not "a limit beyond mpc.horizon = 1"."""
     refused = _bracket(
-        _Fake(lambda v: "INVALID" if v < Fraction(1, 10**6) else "CERTIFIED"), Fraction(1, 10**9), Fraction(1), 0.01, 1
+        _Fake(lambda v: "INVALID" if v < Fraction(1, 10**6) else "CERTIFIED"),
+        Fraction(1, 10**9),
+        Fraction(1),
+        0.01,
+        lambda *_: 1,
     )
     assert "was refused as input" in refused.note and "not certified even" not in refused.note
-    short = _bracket(_Fake(lambda v: "CERTIFIED", "mpc.horizon"), Fraction(1), Fraction(8), 0.01, 1)
+    short = _bracket(_Fake(lambda v: "CERTIFIED", "mpc.horizon"), Fraction(1), Fraction(8), 0.01, lambda *_: 1)
     assert short.certified is not None and short.certified.value == 1
     assert "shortest horizon there is" in short.note and "beyond" not in short.note
 
@@ -236,3 +244,24 @@ def test_one_entry_of_a_bound_is_varied_in_the_scenarios_units(tmp_path: Path) -
     with pytest.raises(ScenarioError) as err:
         limits(platoon, "bounds.relative_inf[2]", out=tmp_path / "bad", progress=lambda _m: None)
     assert err.value.field == "--vary" and "[0] to [1]" in err.value.message
+
+
+def test_a_pool_starts_only_for_probes_that_pay_for_it(monkeypatch) -> None:
+    """Probes shorter than POOL_WORTH_SECONDS stay in this process (a bisection, as with one
+    worker); longer ones widen the search to one point per worker."""
+    from certify.campaigns import sweep
+
+    asked: list[tuple[float, int]] = []
+
+    def widen(seconds: float, remaining: int) -> int:
+        asked.append((seconds, remaining))
+        return 1 if not sweep.worth_a_pool(seconds, remaining, 2) else 2
+
+    lim = _bracket(_Fake(lambda v: "CERTIFIED" if v <= 1 else "INCONCLUSIVE"), Fraction(1, 64), Fraction(64), 0.01, widen)
+    assert len(asked) == 1 and asked[0][0] < sweep.POOL_WORTH_SECONDS  # the fake probes take no time
+    serial = _bracket(
+        _Fake(lambda v: "CERTIFIED" if v <= 1 else "INCONCLUSIVE"), Fraction(1, 64), Fraction(64), 0.01, lambda *_: 1
+    )
+    assert [p.value for p in lim.probes] == [p.value for p in serial.probes]
+    assert not sweep.worth_a_pool(1.0, 10, 2) and sweep.worth_a_pool(sweep.POOL_WORTH_SECONDS, 2, 2)
+    assert not sweep.worth_a_pool(60.0, 10, 1) and not sweep.worth_a_pool(60.0, 1, 2)

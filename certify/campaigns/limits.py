@@ -19,13 +19,22 @@ import json
 import math
 import re
 import sys
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from certify.campaigns.sweep import executor, reusable_row, run_point, set_field, slug
+from certify.campaigns.sweep import (
+    executor,
+    reusable_row,
+    run_point,
+    serial_executor,
+    set_field,
+    slug,
+    worth_a_pool,
+)
 from certify.design import designed_from_dict
 from certify.trusted.checker import passes_check
 from certify.trusted.core.errors import ScenarioError
@@ -232,6 +241,8 @@ class _Search:
     submit: Callable[..., Any]
     say: Callable[[str], None]
     done: dict[Fraction, Probe] = field(default_factory=dict)
+    ran: int = 0
+    """Probes certified by this search (not refused as input, not found on disk)."""
 
     def probe(self, values: list[Fraction]) -> None:
         jobs, fresh = [], []
@@ -256,6 +267,7 @@ class _Search:
             jobs.append((len(fresh) - 1, (json.dumps(s.canonical), str(self.out), True, True)))
         if jobs:
             for i, row in self.submit(run_point, jobs):
+                self.ran += 1
                 self._record(fresh[i], row)
 
     def _record(self, probe: Probe, row: Mapping[str, Any]) -> None:
@@ -290,11 +302,16 @@ def _converged(good: Fraction, bad: Fraction, rel_tol: float, integer: bool) -> 
     return scale == 0 or abs(bad - good) <= Fraction(rel_tol) * scale
 
 
-def _bracket(sr: _Search, lo: Fraction, hi: Fraction, rel_tol: float, workers: int) -> Limit:
+def _bracket(sr: _Search, lo: Fraction, hi: Fraction, rel_tol: float, widen: Callable[[float, int], int]) -> Limit:
+    """The bracket search; ``widen(seconds per probe, probes left about)`` says, once the
+    two ends are probed, how many points each later round probes together."""
     p = sr.p
     larger = p.better == "larger"
     easy, hard = (lo, hi) if larger else (hi, lo)
+    t0 = time.perf_counter()
     sr.probe([easy, hard])
+    per_probe = (time.perf_counter() - t0) / sr.ran if sr.ran else 0.0
+    workers = 1
     out = Limit(p.name, p.better, None, None)
     if sr.done[easy].verdict == "INVALID":
         out.failing = sr.done[easy]
@@ -313,6 +330,7 @@ def _bracket(sr: _Search, lo: Fraction, hi: Fraction, rel_tol: float, workers: i
         out.note = f"certified across the range: the limit lies beyond {p.name} = {sr.done[hard].label}"
     else:
         good, bad = easy, hard
+        workers = widen(per_probe, 2)  # at least one more round of two points
         for _round in range(200):
             if _converged(good, bad, rel_tol, p.integer):
                 break
@@ -413,14 +431,28 @@ def limits(
     lo, hi = _range(base, p, s, value_range, rel_tol)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
-    submit, close = executor(mode, max(workers, 1), dask_processes) if workers > 1 or mode != "pool" else (_serial, _noop)
+    # the pool mode starts its processes only once the two ends, probed here, show that a
+    # probe takes long enough for them to pay (sweep.POOL_WORTH_SECONDS)
+    submit, close = executor(mode, max(workers, 1), dask_processes) if mode != "pool" else serial_executor()
+    closers = [close]
+
+    def widen(seconds: float, remaining: int) -> int:
+        if mode != "pool" or not worth_a_pool(seconds, remaining, workers):
+            if mode == "pool" and workers > 1:
+                say(f"  probes take {seconds:.1f} s: one at a time, here (a pool starts for probes of a few seconds)")
+            return workers if mode != "pool" else 1
+        sr.submit, close_pool = executor(mode, workers, dask_processes)
+        closers.append(close_pool)
+        return workers
+
     try:
         sr = _Search(base, p, folder, submit, say)
         span = f"[{_text(lo, p.integer)}, {_text(hi, p.integer)}]"
         say(f"certify limits: {p.name} ({p.meaning}) in {span}, {p.better} is better")
-        got = _bracket(sr, lo, hi, rel_tol, workers)
+        got = _bracket(sr, lo, hi, rel_tol, widen)
     finally:
-        close()
+        for c in closers:
+            c()
     _recheck_ends(got, folder, say)
     _write(folder, got.as_json())
     return got
@@ -513,15 +545,6 @@ def _range(
     if lo < 0 or (lo == 0 and not p.integer and p.key != "initial.scale"):
         raise ScenarioError("--range", f"{p.key} must stay positive")
     return lo, hi
-
-
-def _serial(fn: Callable[..., Any], jobs: list[tuple[int, tuple[Any, ...]]]) -> Any:
-    for i, args in jobs:
-        yield i, fn(*args)
-
-
-def _noop() -> None:
-    return None
 
 
 def _write(folder: Path, data: dict[str, Any]) -> None:

@@ -43,7 +43,7 @@ from certify.design import designed_from_dict
 from certify.input.scenario import loads_document, read_scenario, read_text_file, refuse_tool_fields, scenario_from_dict
 from certify.trusted.checker import passes_check
 from certify.trusted.core.errors import ScenarioError
-from certify.trusted.core.pool import spawned
+from certify.trusted.core.pool import SpawnPool
 from certify.trusted.core.scenario import graph_from_section
 
 __all__ = ["Grid", "load_grid", "run_point", "sweep", "reusable_row", "executor", "set_field", "slug", "RESULT_COLUMNS"]
@@ -279,17 +279,44 @@ def _star(call: tuple[Callable[..., Any], tuple[Any, ...]]) -> Any:
     return fn(*args)
 
 
+POOL_WORTH_SECONDS = 4.0
+"""A pool of spawned processes starts only for points (or probes) measured to take at least
+this long each: a spawned worker is ready for its first point about 3 s after it starts (a
+fresh interpreter importing the pipeline and its solvers, measured on the CI machine), so
+shorter points run faster here, one at a time."""
+
+
+def worth_a_pool(seconds_per_point: float, remaining: int, workers: int) -> bool:
+    """Whether ``remaining`` points of about ``seconds_per_point`` each gain from a pool."""
+    return workers > 1 and remaining >= 2 and seconds_per_point >= POOL_WORTH_SECONDS
+
+
+def _serial(fn: Callable[..., Any], jobs: list[tuple[int, tuple[Any, ...]]]) -> Iterable[tuple[int, Any]]:
+    """The executor of one process: each job here, in order."""
+    return ((i, fn(*args)) for i, args in jobs)
+
+
+def _noop() -> None:
+    return None
+
+
+def serial_executor() -> tuple[Callable[..., Iterable[tuple[int, Any]]], Callable[[], None]]:
+    """The ``(submit_all, close)`` pair of :func:`executor` for this process alone."""
+    return _serial, _noop
+
+
 def executor(
     mode: str, workers: int, dask_processes: bool
 ) -> tuple[Callable[..., Iterable[tuple[int, Any]]], Callable[[], None]]:
     """A ``submit_all(fn, jobs) → iterator of (index, result)`` and a closer."""
-    if mode == "pool":  # one result per job, in the jobs' order, on spawned processes
+    if mode == "pool":  # one result per job, in the jobs' order, on one set of spawned processes
+        pool = SpawnPool(workers, what="points")
 
         def submit_all(fn: Callable[..., Any], jobs: list[tuple[int, tuple[Any, ...]]]) -> Iterable[tuple[int, Any]]:
             calls = [(fn, args) for _, args in jobs]
-            return zip((i for i, _ in jobs), spawned(_star, calls, workers=workers, what="points"), strict=True)
+            return zip((i for i, _ in jobs), pool.map(_star, calls), strict=True)
 
-        return submit_all, lambda: None
+        return submit_all, pool.close
     from dask.distributed import Client, LocalCluster
     from dask.distributed import as_completed as das_completed
 
@@ -342,12 +369,19 @@ def sweep(
         f"({mode}, {workers} workers)"
     )
     if jobs:
-        submit_all, close = executor(mode, workers, dask_processes)
+        first: list[tuple[int, dict[str, Any]]] = []
+        if mode == "pool" and workers > 1:  # measure one point here before starting a pool
+            first = [(jobs[0][0], run_point(*jobs[0][1]))]
+            jobs = jobs[1:]
+            if not worth_a_pool(float(first[0][1]["wall_seconds"]), len(jobs), workers):
+                say(f"  points take {first[0][1]['wall_seconds']:.1f} s: run here, one at a time (see POOL_WORTH_SECONDS)")
+                workers = 1
+        submit_all, close = executor(mode, workers, dask_processes) if workers > 1 or mode != "pool" else (_serial, _noop)
         try:
-            for k, (i, row) in enumerate(submit_all(run_point, jobs), start=1):
+            for k, (i, row) in enumerate(itertools.chain(first, submit_all(run_point, jobs)), start=1):
                 rows[i] = row
                 say(
-                    f"  [{k}/{len(jobs)}] {row['name']}: {row.get('verdict') or row['status']} "
+                    f"  [{k}/{len(jobs) + len(first)}] {row['name']}: {row.get('verdict') or row['status']} "
                     f"({row['wall_seconds']:.1f} s){'  ' + row['error'] if row['error'] else ''}"
                 )
         finally:

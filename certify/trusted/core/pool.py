@@ -21,7 +21,7 @@ from typing import Any
 
 from certify.trusted.core.rules import Refused
 
-__all__ = ["map_agents", "spawned", "map_spawned", "MIN_PARALLEL", "default_workers"]
+__all__ = ["map_agents", "SpawnPool", "spawned", "map_spawned", "MIN_PARALLEL", "default_workers"]
 
 MIN_PARALLEL = 200
 """Below this many agents the loop runs in this process (starting workers costs more)."""
@@ -112,6 +112,72 @@ def _one_thread() -> None:
         os.environ[key] = "1"
 
 
+class SpawnPool:
+    """Spawned worker processes kept for a whole run (fresh interpreters: each pays its
+    imports once, not once per batch), started on first use.
+
+    :meth:`map` yields ``fn(item)`` for every item, in order; the consumer may stop early,
+    and the items not started are then cancelled.  One item, or one worker, runs here.  A
+    pool that cannot start (e.g. a ``__main__`` that a fresh interpreter cannot import) or
+    breaks leaves the rest to this process, with the same results, and stays in this
+    process for the rest of the run.  Progress lines every 5 s."""
+
+    def __init__(self, workers: int | None = None, *, say: Callable[[str], None] | None = None, what: str = "items"):
+        self.workers = default_workers() if workers is None else workers
+        self.say, self.what = say, what
+        self._ex: Any = None
+        self._broken = False
+
+    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[Any]:
+        """``fn(item)`` for every item, in order (``fn`` module-level, items picklable)."""
+        if self.workers <= 1 or len(items) < 2 or self._broken:
+            for x in items:
+                yield fn(x)
+            return
+        from concurrent.futures import ProcessPoolExecutor
+        from concurrent.futures.process import BrokenProcessPool
+
+        if self._ex is None:
+            ctx = mp.get_context("spawn")
+            self._ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_one_thread)
+        done = 0
+        start = last = time.perf_counter()
+        futures: list[Any] = []
+        try:
+            futures = [self._ex.submit(fn, x) for x in items]
+            for f in futures:
+                got = f.result()
+                done += 1
+                now = time.perf_counter()
+                if self.say is not None and now - last >= 5.0:
+                    last = now
+                    eta = (now - start) / done * (len(items) - done)
+                    self.say(f"{self.what}: {done}/{len(items)} on {self.workers} processes, about {eta:.0f} s left")
+                yield got
+        except (BrokenProcessPool, OSError):
+            if self.say is not None:
+                self.say(f"{self.what}: the worker processes failed to start; continuing in this process")
+            self._broken = True
+            self.close()
+            for x in items[done:]:
+                yield fn(x)
+        finally:
+            for f in futures:
+                f.cancel()
+
+    def close(self) -> None:
+        """Stop the workers (waiting for the ones running)."""
+        if self._ex is not None:
+            self._ex.shutdown(wait=True, cancel_futures=True)
+            self._ex = None
+
+    def __enter__(self) -> SpawnPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
 def spawned(
     fn: Callable[[Any], Any],
     items: Sequence[Any],
@@ -121,44 +187,15 @@ def spawned(
     what: str = "items",
 ) -> Iterator[Any]:
     """``fn(item)`` for every item, yielded in order, on ``workers`` *spawned* processes
-    (fresh interpreters: ``fn`` must be a module-level function and the items picklable).
+    that live for this call (:class:`SpawnPool`; ``fn`` must be a module-level function and
+    the items picklable).
 
     The one pool of spawned processes: used where the work calls float linear algebra
     (eigen and Cholesky solves), which forked children inherit in a state that can hang,
     or runs a whole scenario (the members of a network, the points of a sweep or of a
-    limit search).  One item, or one worker, runs here.  The consumer may stop early: the
-    items not started are cancelled.  A pool that cannot start (e.g. a ``__main__`` that a
-    fresh interpreter cannot import) or breaks leaves the rest to this process, with the
-    same results.  Progress lines every 5 s."""
-    w = default_workers() if workers is None else workers
-    if w <= 1 or len(items) < 2:
-        for x in items:
-            yield fn(x)
-        return
-    from concurrent.futures import ProcessPoolExecutor
-    from concurrent.futures.process import BrokenProcessPool
-
-    done = 0
-    start = last = time.perf_counter()
-    ex = ProcessPoolExecutor(max_workers=w, mp_context=mp.get_context("spawn"), initializer=_one_thread)
-    try:
-        futures = [ex.submit(fn, x) for x in items]
-        for f in futures:
-            got = f.result()
-            done += 1
-            now = time.perf_counter()
-            if say is not None and now - last >= 5.0:
-                last = now
-                eta = (now - start) / done * (len(items) - done)
-                say(f"{what}: {done}/{len(items)} on {w} processes, about {eta:.0f} s left")
-            yield got
-    except (BrokenProcessPool, OSError):
-        if say is not None:
-            say(f"{what}: the worker processes failed to start; continuing in this process")
-        for x in items[done:]:
-            yield fn(x)
-    finally:
-        ex.shutdown(wait=True, cancel_futures=True)
+    limit search; a search that sends several batches keeps one :class:`SpawnPool`)."""
+    with SpawnPool(workers, say=say, what=what) as pool:
+        yield from pool.map(fn, items)
 
 
 def map_spawned(
