@@ -96,7 +96,11 @@ def test_every_orbit_bound_lies_above_the_simulated_orbit(rows, m, a):
     stoch = tuple(tuple((F(1) if i == j else F(0)) * F(1, 2) + A[i][j] / 2 for j in range(3)) for i in range(3))
     for M_ in (A, stoch):
         m0, av = [F(v) for v in m], [F(v) for v in a]
-        values = [sum((p * q for p, q in zip(av, orbit_point(M_, m0, k), strict=True)), F(0)) for k in range(0, 300, 7)]
+        x, values = m0, []
+        for k in range(300):  # a·Aᵏm at every 7th step, walking the orbit once
+            if k % 7 == 0:
+                values.append(sum((p * q for p, q in zip(av, x, strict=True)), F(0)))
+            x = orbit_point(M_, x, 1)
         for case in ("periodic", "schur"):
             mu = orbit_sup(M_, m0, av, case)
             if mu is not None:

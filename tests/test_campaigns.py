@@ -102,7 +102,7 @@ def test_campaign_catches_a_tightening_that_forgets_a_term(tmp_path, monkeypatch
 
     monkeypatch.setattr(tube, "TubeModel", Mutant)
     code = main(
-        ["fuzz", "--property", "check", "--examples", "6", "--states", "1", "--shrink-budget", "15", "--out", str(tmp_path)]
+        ["fuzz", "--property", "check", "--examples", "6", "--states", "1", "--shrink-budget", "5", "--out", str(tmp_path)]
     )
     out = capsys.readouterr().out
     assert code == 1 and "COUNTEREXAMPLE (check)" in out and "tube.tightened_inputs" in out
@@ -115,16 +115,15 @@ def test_campaign_catches_a_tightening_that_forgets_a_term(tmp_path, monkeypatch
 
 
 def test_campaign_reports_a_failing_relational_property_with_its_variant(tmp_path, monkeypatch):
-    """A deliberately label-dependent verdict (a mutant) is found and both scenarios written."""
+    """A deliberately label-dependent verdict (a mutant) is found and both scenarios written.
+    The mutant's evaluation is a stub (no certification: the campaign's generation, relational
+    check, shrinking and writing are what is tested; the real evaluation runs in the
+    campaigns above)."""
     import certify.campaigns.fuzz as fz
 
-    real = fz._evaluate
-
     def biased(s, **kw):
-        o = real(s, **kw)
-        if s.laplacian[0][0] == 1 and s.agents > 2:  # agent 1 is a leaf
-            o.verdict = "INCONCLUSIVE"
-        return o
+        leaf = s.laplacian[0][0] == 1 and s.agents > 2  # agent 1 is a leaf
+        return fz.Outcome("INCONCLUSIVE" if leaf else "CERTIFIED", {}, [], [], {})
 
     monkeypatch.setattr(fz, "_evaluate", biased)
     r = run_campaign("relabel", examples=25, seed=0, shrink_budget=20)

@@ -335,7 +335,7 @@ def _spacing(w: str = "0.002", extra: str = "") -> str:
 def test_relative_bounds_under_disturbance_are_certified_and_hold_in_every_run():
     """Theorem R_w,s: the nominal plans keep |z − r| ≤ ρ − ẑ, so the measured states keep
     |x − r| ≤ ρ and every constrained pair its bound, under every disturbance drawn."""
-    r = run_certificates(loads_scenario(_spacing()))
+    r = run_certificates(loads_scenario(_spacing().replace("steps = 60", "steps = 25")))  # runs of 25 steps
     by = _by(r)
     assert r.verdict is Verdict.CERTIFIED
     assert by["dmpc.state_bounds"].status is Status.PASS

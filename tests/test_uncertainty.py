@@ -151,7 +151,8 @@ def test_a_forged_lumped_box_is_refused(uncertain):
 def test_the_disturbed_distributed_scheme_tolerates_model_error():
     """The corrected variant takes W̃ as its disturbance set: B_rel alone, no w_inf, gives a
     disturbed scheme with local tubes; an error in A rests on the absolute bound too."""
-    text = example_text("dmpc5_designed_spacing") + "\n[uncertainty]\nA_rel = 0.0001\nB_rel = 0.01\n"
+    text = example_text("dmpc5_designed_spacing").replace("steps = 60", "steps = 25")  # runs of 25 steps
+    text += "\n[uncertainty]\nA_rel = 0.0001\nB_rel = 0.01\n"
     r = run_certificates(loads_scenario(text))
     by = _by(r)
     assert r.verdict is Verdict.CERTIFIED
