@@ -75,6 +75,10 @@ class SearchedSet:
     successor: dict[int, tuple[Implied, float]] = field(default_factory=dict)
     first: dict[int, tuple[Implied, float]] = field(default_factory=dict)
     lps: int = 0
+    cut: tuple[np.ndarray, int, int] | None = None
+    """A float point of the set before the last kept step that violates one of that step's
+    rows (the point, the step, the output row): the evidence that the step is needed,
+    which an exact proof of minimality can pull inside and re-check."""
 
 
 def _sparse(duals: np.ndarray) -> dict[int, float]:
@@ -119,6 +123,7 @@ def admissible_search(
     # they violated): a row one of them violates cuts, and needs no LP
     pool = np.zeros((0, d))
     index, stopped = -1, "max_steps"
+    cut: tuple[np.ndarray, int, int] | None = None
 
     def keep(j: int, r: int, vn: np.ndarray, bn: float, nrm: float) -> None:
         nonlocal pool
@@ -148,6 +153,10 @@ def admissible_search(
         # it is not, and then the step's rows are kept without LPs (a redundant row
         # costs the later LPs a little, an LP per row costs far more)
         cuts = bool(pool.shape[0]) and bool(((pool @ V.T).max(axis=0) > bn + tol).any())
+        if cuts:  # the most violating known point, for the minimality proof
+            excess = pool @ V.T - bn[None, :]
+            ci, ck = np.unravel_index(int(np.argmax(excess)), excess.shape)
+            cut = (pool[int(ci)].copy(), j, live[int(ck)])
         proved: dict[int, Implied] = {}
         if not cuts and session.rows:
             slack = bn - ((pool @ V.T).max(axis=0) if pool.shape[0] else np.zeros(len(live)))
@@ -159,6 +168,8 @@ def admissible_search(
                     proved[int(k)] = Implied(_sparse(res.duals))
                     continue
                 cuts = True
+                if res.x is not None and res.value is not None and res.value > bn[k] + tol:
+                    cut = (np.array(res.x, dtype=float), j, live[int(k)])
                 if res.x is not None and float(V[k] @ res.x) > 0:
                     back = res.x * (bn[k] / float(V[k] @ res.x)) * (1 - 1e-9)
                     pool = np.vstack([pool[-(POOL - 1) :], back[None, :]]) if pool.size else back[None, :]
@@ -190,6 +201,8 @@ def admissible_search(
         stopped=stopped,
         lps=lps,
     )
+    final = index if index >= 0 else max(step_of, default=0)
+    out.cut = cut if cut is not None and cut[1] == final else None
     for i, (j, r) in enumerate(zip(step_of, out_of, strict=True)):
         nxt = implied.get((j + 1, r))
         if nxt is not None:

@@ -216,6 +216,13 @@ class HPolytope(ConvexSet):
 
         return _fmpq_mat(self.H)
 
+    @cached_property
+    def _Hq_rows(self) -> list[list[Any]]:
+        """H's rows as lists of FLINT rationals (to assemble sub-matrices without
+        converting Python rationals again)."""
+        flat, n = self._Hq.entries(), self.dim
+        return [flat[i * n : (i + 1) * n] for i in range(self.rows)]
+
     def _feasible(self, x: Sequence[Fraction]) -> bool:
         """Hx ≤ h exactly (FLINT)."""
         if self.rows == 0:

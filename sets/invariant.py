@@ -159,8 +159,10 @@ def _basis_dual(P: HPolytope, r: list[Fraction], active: tuple[int, ...]) -> Dua
     if len(active) != n:
         return None
     B = list(active)
+    Hrows = P._Hq_rows
     try:
-        y = _fmpq_mat([P.H[i] for i in B]).transpose().solve(_fmpq_mat([[v] for v in r]))
+        HB = flint.fmpq_mat(n, n, [v for i in B for v in Hrows[i]])
+        y = HB.transpose().solve(_fmpq_mat([[v] for v in r]))
     except ZeroDivisionError:
         return None
     ys = {B[k]: Fraction(int(y[k, 0].p), int(y[k, 0].q)) for k in range(n)}
@@ -168,7 +170,7 @@ def _basis_dual(P: HPolytope, r: list[Fraction], active: tuple[int, ...]) -> Dua
         return None
     ys = {i: v for i, v in ys.items() if v != 0}
     w = DualWitness(ys, sum((v * P.h[i] for i, v in ys.items()), Fraction(0)))
-    return w if verify_dual(P.H, P.h, r, w) else None
+    return w if verify_dual(P.H, P.h, r, w, rows_q=Hrows) else None
 
 
 def _dot(r: Sequence[Fraction], x: Sequence[Fraction]) -> Fraction:
@@ -202,22 +204,34 @@ def _as_lp(res: Any) -> Any:
     return LPResult(res.status, res.x, res.value, res.duals, res.active, "")
 
 
+WARM_ROWS = 256
+"""From this many rows on, the rows proved implied share one warm-started LP session (at
+3200 rows: 64 LPs in 4 s instead of 12 s) and the minimality point is the float search's
+own cutting point pulled exactly inside (no LP per row of the last step); below, each LP
+starts afresh and the minimality point comes from LPs, as the exact loop without the
+search finds them (cheap there, and the witnesses and the point are then exactly that
+loop's)."""
+
+
 def _implied(P: HPolytope, rows: list[list[Fraction]], rhs: list[Fraction]) -> list[DualWitness] | None:
     """Exact witnesses that every row holds on P, or None at the first row that cannot be
     proved (float LP first; exact rebuild only where floats say it holds).
 
-    The multipliers of the LP's optimal basis are tried first (:func:`_basis_dual`): when
-    they are nonnegative they are exactly the witness :func:`sets.witness.rebuild_dual`
-    returns (its exact pivots start from them, and its first candidate is that basis), so
-    the answer is unchanged while the check of the basis' vertex against every row of P
-    is saved."""
+    On a polytope of WARM_ROWS rows or more the LPs share one warm-started session
+    (:class:`sets.session.LPSession`: the dual form, one basis of size dim however many
+    rows P has, each new objective a change of its right-hand side); smaller ones are
+    solved afresh, each from its own start.  The multipliers of the LP's optimal basis are tried first
+    (:func:`_basis_dual`): when they are nonnegative they are exactly the witness
+    :func:`sets.witness.rebuild_dual` returns (its exact pivots start from them, and its
+    first candidate is that basis), so the check of the basis' vertex against every row of
+    P is saved."""
     import numpy as np
 
     from sets._lp import LPStatus, maximize
     from sets.witness import rebuild_dual
 
+    sess = None
     s = P._scale
-    Hs, hs = P._Hf / s[:, None], P._hf / s
     out = []
     for r, b in zip(rows, rhs, strict=True):
         if all(v == 0 for v in r):
@@ -225,14 +239,19 @@ def _implied(P: HPolytope, rows: list[list[Fraction]], rhs: list[Fraction]) -> l
                 return None
             out.append(DualWitness({}, Fraction(0)))
             continue
-        lp = maximize(np.array([float(v) for v in r]), Hs, hs)
+        rf = np.array([float(v) for v in r])
+        if P.rows >= WARM_ROWS:
+            sess = sess or _session(P)
+            lp: Any = sess.maximize(rf)
+        else:
+            lp = maximize(rf, P._Hf / s[:, None], P._hf / s)
         if lp.status is not LPStatus.OPTIMAL or lp.value is None:
             return None
         if lp.value > float(b) + 1e-7 * (1 + abs(float(b))):
             return None
         w = _basis_dual(P, r, lp.active)
         if w is None:
-            w = rebuild_dual(P.H, P.h, r, lp, row_scale=s, Hq=P._Hq)
+            w = rebuild_dual(P.H, P.h, r, lp if P.rows < WARM_ROWS else _as_lp(lp), row_scale=s, Hq=P._Hq)
         if w is None or w.bound > b:
             return None
         out.append(w)
@@ -355,7 +374,7 @@ def maximal_admissible_set(
     if not constant:
         assert limit is not None
         limit_set = maximal_admissible_set(Phi_q, C_q, limit, max_steps=max_steps)
-    start = _searched_index(Phi_q, C_q, Yt(0), max_steps) if constant and search else 0
+    start, hint = _searched_index(Phi_q, C_q, Yt(0), max_steps) if constant and search else (0, None)
     rows: list[list[Fraction]] = []
     rhs: list[Fraction] = []
     step_slices: list[tuple[int, int]] = []
@@ -423,7 +442,10 @@ def maximal_admissible_set(
         minimality = None
         if index > 0:
             lo, hi = step_slices[index]
-            minimality = _violator(HPolytope(rows[:lo], rhs[:lo], dim=n), rows[lo:hi], rhs[lo:hi])
+            fast = hint is not None and index == start and P.rows >= WARM_ROWS
+            minimality = _cut_point(P, lo, rows[lo:hi], rhs[lo:hi], hint) if fast else None
+            if minimality is None:
+                minimality = _violator(HPolytope(rows[:lo], rhs[:lo], dim=n), rows[lo:hi], rhs[lo:hi])
         if constant and minimality is None and index > 0 and start > 0:
             # no exact point shows the searched index minimal: if the rows before it already
             # imply its step's rows, the exact loop stops earlier, so run it from the start
@@ -439,9 +461,11 @@ def maximal_admissible_set(
     raise VerificationError(f"no proof of finite determination within {max_steps} steps")
 
 
-def _searched_index(Phi: Mat, C: Mat, Y: HPolytope, max_steps: int) -> int:
+def _searched_index(Phi: Mat, C: Mat, Y: HPolytope, max_steps: int) -> tuple[int, tuple[Any, int] | None]:
     """The determination index the float Gilbert–Tan search finds for the constant Y, or
-    0 (start the exact loop at the beginning) when the search does not end by redundancy."""
+    0 (start the exact loop at the beginning) when the search does not end by redundancy;
+    with the search's float point showing that the index's step cuts (the point and the
+    row's position within its step), when it has one."""
     import numpy as np
 
     from sets.admissible_search import admissible_search
@@ -450,7 +474,30 @@ def _searched_index(Phi: Mat, C: Mat, Y: HPolytope, max_steps: int) -> int:
     g = np.array([float(v) for v in Y.h])
     out = G @ np.array([[float(v) for v in r] for r in C])
     found = admissible_search(np.array([[float(v) for v in r] for r in Phi]), out, lambda _j: g, max_steps=max_steps)
-    return found.index if found.stopped == "redundant" else 0
+    if found.stopped != "redundant":
+        return 0, None
+    return found.index, ((found.cut[0], found.cut[2]) if found.cut is not None else None)
+
+
+def _cut_point(
+    P: HPolytope, lo: int, rows: list[list[Fraction]], rhs: list[Fraction], hint: tuple[Any, int]
+) -> tuple[Fraction, ...] | None:
+    """The search's float point pulled exactly inside the first ``lo`` rows of P (scaled
+    towards 0, :func:`_pulled_inside`), kept when it violates the hinted row of the next
+    step exactly: the minimality point without an LP.  None otherwise."""
+    xf, k = hint
+    if not 0 <= k < len(rows) or lo == 0 or any(v <= 0 for v in P.h[:lo]):
+        return None
+    xr = [Fraction(float(v)) for v in xf]
+    Hx = (P._Hq * flint.fmpq_mat(len(xr), 1, [flint.fmpq(v.numerator, v.denominator) for v in xr])).entries()
+    mu = Fraction(1)
+    for i in range(lo):
+        hx = Hx[i]
+        if hx > 0:
+            ratio = P.h[i] / Fraction(int(hx.p), int(hx.q))
+            mu = min(mu, ratio)
+    x = tuple(mu * v for v in xr)
+    return x if _dot(rows[k], x) > rhs[k] else None
 
 
 def _lowered(

@@ -45,15 +45,34 @@ class DualWitness:
         return {"y": {str(i): q(v) for i, v in sorted(self.y.items())}, "bound": q(self.bound)}
 
 
-def verify_dual(H: Mat, h: Sequence[Fraction], a: Sequence[Fraction], w: DualWitness, beta: Fraction | None = None) -> bool:
+def verify_dual(
+    H: Mat,
+    h: Sequence[Fraction],
+    a: Sequence[Fraction],
+    w: DualWitness,
+    beta: Fraction | None = None,
+    *,
+    rows_q: Sequence[Sequence[Any]] | None = None,
+) -> bool:
     """Exact check of weak duality: y ≥ 0 on rows of H, Hᵀy = a, hᵀy = w.bound and (if
-    given) w.bound ≤ β."""
+    given) w.bound ≤ β.  ``rows_q``: H's rows as FLINT rationals, when the caller has them
+    (the same values; only the conversion is saved)."""
     if any(v < 0 or not 0 <= i < len(H) for i, v in w.y.items()):
         return False
     n = len(a)
     if any(len(H[i]) != n for i in w.y):
         return False
-    if any(sum((v * H[i][k] for i, v in w.y.items() if v), Fraction(0)) != a[k] for k in range(n)):
+    support = [i for i, v in w.y.items() if v]
+    if support:  # Hᵀy = a on the support, as one exact FLINT product
+        if rows_q is not None:
+            rows = flint.fmpq_mat(len(support), n, [v for i in support for v in rows_q[i]])
+        else:
+            rows = _fmpq_mat([H[i] for i in support])
+        y = _fmpq_mat([[w.y[i] for i in support]])
+        got = (y * rows).entries()
+        if any(g != flint.fmpq(q.numerator, q.denominator) for g, q in zip(got, (Fraction(v) for v in a), strict=True)):
+            return False
+    elif any(v != 0 for v in a):
         return False
     if sum((v * h[i] for i, v in w.y.items()), Fraction(0)) != w.bound:
         return False

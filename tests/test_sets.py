@@ -405,3 +405,33 @@ def test_independent_rows_is_the_greedy_choice_over_the_whole_order(rows, rnd):
         if np.linalg.matrix_rank(np.array([rows[k] for k in [*kept, i]], dtype=float)) > len(kept):
             kept.append(i)
     assert independent_rows(q, order) == kept
+
+
+def test_a_large_admissible_set_proved_with_warm_lps_and_the_searchs_cut_point():
+    """Past WARM_ROWS rows the proof shares one warm LP session and takes its minimality
+    point from the float search: the index and rows equal the exact loop's from the start,
+    the point is exact (inside the rows before the last step, outside a row of it), and
+    every recorded proof re-verifies."""
+    import sys
+    from pathlib import Path
+
+    from sets import HPolytope, maximal_admissible_set
+    from sets.invariant import WARM_ROWS
+
+    sys.path.insert(0, str(Path(__file__).parents[1] / "bench"))
+    from bench_sets import _system
+
+    m = 16
+    Phi, C = _system(m)
+    Y = HPolytope(
+        [[int(i == j) for j in range(m)] for i in range(m)] + [[-int(i == j) for j in range(m)] for i in range(m)],
+        [F(1, 10)] * (2 * m),
+    )
+    fast = maximal_admissible_set(Phi, C, Y)
+    slow = maximal_admissible_set(Phi, C, Y, search=False)
+    assert fast.polytope.rows >= WARM_ROWS and fast.index == slow.index
+    assert fast.polytope.H == slow.polytope.H and fast.polytope.h == slow.polytope.h
+    assert fast.minimality is not None and fast.verify()
+    cut = fast.polytope.rows - fast.rows_per_step
+    before = HPolytope(list(fast.polytope.H[:cut]), list(fast.polytope.h[:cut]), dim=fast.polytope.dim)
+    assert before.contains(fast.minimality) and not fast.polytope.contains(fast.minimality)
