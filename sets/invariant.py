@@ -442,8 +442,8 @@ def maximal_admissible_set(
         minimality = None
         if index > 0:
             lo, hi = step_slices[index]
-            fast = hint is not None and index == start and P.rows >= WARM_ROWS
-            minimality = _cut_point(P, lo, rows[lo:hi], rhs[lo:hi], hint) if fast else None
+            fast = index == start and P.rows >= WARM_ROWS
+            minimality = _cut_point(P, lo, rows[lo:hi], rhs[lo:hi], hint) if fast and hint is not None else None
             if minimality is None:
                 minimality = _violator(HPolytope(rows[:lo], rhs[:lo], dim=n), rows[lo:hi], rhs[lo:hi])
         if constant and minimality is None and index > 0 and start > 0:
