@@ -379,3 +379,81 @@ def test_the_direct_tracking_problem_is_the_cvxpy_problem(designed, seed, shrink
     assert (got is None) == (want is None)
     if got is not None:
         assert np.abs(got - want).max() < 1e-3
+
+
+@pytest.fixture(scope="module")
+def _plan_cases():
+    """Two corrected scenarios (with and without the local tube ρ), their exact references
+    over a few more steps than N, and each agent's certified initial plan."""
+    from certify.trusted.dmpc.corrected import reference
+
+    out = []
+    for name in ("dmpc5_designed", "dmpc5_designed_spacing"):
+        r = run_certificates(loads_scenario(example_text(name)))
+        s = r.scenario
+        plans = next(c for c in r.certificates if c.id == "dmpc.initial_feasibility").witness["plans"]
+        u0 = [[tuple(Fraction(v) for v in row) for row in plan] for plan in plans]
+        out.append((s, reference(s, s.horizon + 3), u0))
+    return out
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.data())
+def test_the_integer_plan_check_decides_as_the_rational_one(_plan_cases, data) -> None:
+    """plan_check (integers over common denominators) returns exactly what
+    plan_check_rational (FLINT rationals) returns — the broken constraints in order, the
+    slack and the cost — for certified plans, perturbed ones that break input rows, the
+    terminal equality or the tube, later starts and other initial states."""
+    import flint
+
+    from certify.trusted.dmpc.corrected import plan_check, plan_check_rational, plan_states
+
+    s, ref, plans = data.draw(st.sampled_from(_plan_cases))
+    i = data.draw(st.integers(0, s.agents - 1))
+    u = [list(row) for row in plans[i]]
+    certified = data.draw(st.booleans())  # the certified plan as the checker corrects it, or a variation
+    for _ in range(0 if certified else data.draw(st.integers(0, 3))):  # perturb entries, some far outside U
+        t, a = data.draw(st.integers(0, s.horizon - 1)), data.draw(st.integers(0, s.m - 1))
+        u[t][a] += Fraction(data.draw(st.integers(-400, 400)), data.draw(st.integers(1, 997)))
+    start = 0 if certified else data.draw(st.integers(0, 3))
+    x0 = None
+    if not certified and data.draw(st.booleans()):
+        x0 = tuple(Fraction(data.draw(st.integers(-50, 50)), 100) for _ in range(s.n))
+    plan = [tuple(row) for row in u]
+    if certified or data.draw(st.booleans()):  # the checker's correction: x(N) = r_i(N) exactly
+        from certify.trusted.dmpc.corrected import corrected_plan, correction_map
+
+        if start == 0:
+            W = correction_map(s)
+            plan = corrected_plan(s, ref, i, plan, W, x0)
+            # the integer correction equals δ = W·(r_i(N) − x(N)) in FLINT rationals
+            xN = plan_states(s, tuple(s.x0[i]) if x0 is None else x0, [tuple(r) for r in u])[-1]
+            e = flint.fmpq_mat(
+                s.n,
+                1,
+                [
+                    flint.fmpq(v.numerator, v.denominator)
+                    for v in (a - b for a, b in zip(ref.r[s.horizon][i], xN, strict=True))
+                ],
+            )
+            d = [Fraction(int(v.p), int(v.q)) for v in (W * e).entries()]
+            want_plan = [tuple(u[t][a] + d[t * s.m + a] for a in range(s.m)) for t in range(s.horizon)]
+            assert plan == want_plan
+    got = plan_check(s, ref, i, plan, start=start, x0=x0)
+    want = plan_check_rational(s, ref, i, plan, start=start, x0=x0)
+    event("feasible" if not want[0] else "broken")
+    assert got == want
+
+
+def test_the_checkers_corrected_check_is_the_check_of_the_corrected_plan(_plan_cases) -> None:
+    """corrected_check (the correction kept in integers) decides each certified plan, and a
+    perturbed one, exactly as plan_check of corrected_plan's rational plan does."""
+    from certify.trusted.dmpc.corrected import corrected_check, corrected_plan, correction_map, plan_check
+
+    for s, ref, plans in _plan_cases:
+        W = correction_map(s)
+        for i in range(s.agents):
+            u = plans[i]
+            bent = [tuple(v + Fraction(i + 1, 7) for v in row) for row in u]  # far outside U on some rows
+            for plan in (u, bent):
+                assert corrected_check(s, ref, i, plan, W) == plan_check(s, ref, i, corrected_plan(s, ref, i, plan, W))

@@ -37,6 +37,8 @@ __all__ = [
     "plan_states",
     "plan_check",
     "farkas_gap",
+    "plan_check_rational",
+    "corrected_check",
     "box_bounds",
     "reachability_matrix",
     "correction_map",
@@ -227,6 +229,110 @@ def plan_check(
 
     Returns the broken constraints (empty: feasible), the smallest relative input slack
     min (g_r − G_r u)/g_r, and the cost J = Σ_t ‖x(t) − r_i(t)‖² + ‖u(t) − ν_i(t)‖².
+
+    Computed in integers over one denominator per quantity (the predicted states over the
+    predictor's and the inputs' common denominator, the reference over its last time's,
+    which every earlier one divides): no rational is normalised until the cost, one per
+    input row for the slack, and every comparison cross-multiplied.  The rational form of
+    the same decisions is :func:`plan_check_rational` (the two agree exactly; tested).
+    """
+    if any(v == 0 for v in s.u_h):
+        return plan_check_rational(s, ref, i, u, start=start, x0=x0)
+    first = tuple(s.x0[i]) if x0 is None else tuple(x0)
+    uflat = [Fraction(v) for ut in u for v in ut]
+    du = lcm(*(v.denominator for v in uflat)) if uflat else 1
+    return _check_integers(s, ref, i, first, [v.numerator * (du // v.denominator) for v in uflat], du, start)
+
+
+def corrected_check(
+    s: Scenario, ref: Reference, i: int, u: Sequence[Vector], W: Any, x0: Vector | None = None
+) -> tuple[list[str], Fraction, Fraction]:
+    """:func:`plan_check` of :func:`corrected_plan`'s plan at time 0, without writing the
+    corrected plan as rationals: u + δ = (u·D/d_u + δ·D/(wL))/D over one denominator."""
+    if any(v == 0 for v in s.u_h):
+        return plan_check_rational(s, ref, i, corrected_plan(s, ref, i, u, W, x0), x0=x0)
+    first = tuple(s.x0[i]) if x0 is None else tuple(x0)
+    uflat = [Fraction(v) for ut in u for v in ut]
+    dn, den_d = _correction(s, ref, i, first, uflat, W)
+    du0 = lcm(*(v.denominator for v in uflat)) if uflat else 1
+    D = lcm(du0, den_d)
+    un = [v.numerator * (D // v.denominator) + d * (D // den_d) for v, d in zip(uflat, dn, strict=True)]
+    return _check_integers(s, ref, i, first, un, D, 0)
+
+
+def _check_integers(
+    s: Scenario, ref: Reference, i: int, first: tuple[Fraction, ...], un: list[int], du: int, start: int
+) -> tuple[list[str], Fraction, Fraction]:
+    """The decisions of :func:`plan_check` for the plan vec u = un/du (du > 0)."""
+    g = s.u_h
+    N, n, m, p = s.horizon, s.n, s.m, len(s.u_H)
+    _predictor(s)
+    _s, _P, _G, Pz, den = _PREDICTORS[id(s)]
+    dv = lcm(du, *(v.denominator for v in first))
+    col = flint.fmpz_mat(
+        n + N * m, 1, [*(v.numerator * (dv // v.denominator) for v in first), *(v * (dv // du) for v in un)]
+    )
+    Xn = [int(v) for v in (Pz * col).entries()]  # x = Xn / q
+    q = den * dv
+    # the reference over the denominator of its last time (D_t divides D_{t+1})
+    top = ref.r.den[start + N]
+    L = lcm(q, top)
+    fx, fr = L // q, L // top
+    dxn = []
+    for t in range(N + 1):
+        scale = top // ref.r.den[start + t]
+        row = ref.r.num[start + t][i]
+        dxn += [Xn[t * n + a] * fx - row[a] * scale * fr for a in range(n)]
+    cost_x = sum(v * v for v in dxn[: N * n])
+    # inputs against ν over the denominator of ν's last time
+    nutop = ref.nu.den[start + N - 1]
+    Lu = lcm(du, nutop)
+    fu, fn = Lu // du, Lu // nutop
+    cost_u = 0
+    for t in range(N):
+        scale = nutop // ref.nu.den[start + t]
+        row = ref.nu.num[start + t][i]
+        for a in range(m):
+            d = un[t * m + a] * fu - row[a] * scale * fn
+            cost_u += d * d
+    cost = Fraction(cost_x, L * L) + Fraction(cost_u, Lu * Lu)
+    # input rows: v_{t,r} = G_r u(t) = S_{t,r} / (gden·du); rel = (g_r − v)/g_r
+    gden = lcm(*(v.denominator for row in s.u_H for v in row))
+    Gi = [[int(v * gden) for v in row] for row in s.u_H]
+    Dv = gden * du
+    worst: list[int | None] = [None] * p  # the S giving each row's smallest relative slack
+    bad: list[str] = []
+    for t in range(N):
+        ut = un[t * m : (t + 1) * m]
+        for r in range(p):
+            S = sum(c * x for c, x in zip(Gi[r], ut, strict=True))
+            gn, gd = g[r].numerator, g[r].denominator
+            if (S * gd > gn * Dv) if gn > 0 else (S * gd < gn * Dv):
+                bad.append(f"input row {r + 1} at t = {t}")
+            w = worst[r]
+            if w is None or (w < S if gn > 0 else w > S):
+                worst[r] = S
+    rels = [1 - Fraction(w, Dv) / g[r] for r, w in enumerate(worst) if w is not None]
+    slack = min([*rels, Fraction(1)])
+    Xt = Xn[N * n :]
+    if any(Xt[a] * top != ref.r.num[start + N][i][a] * q for a in range(n)):
+        bad.append("terminal equality x(N) = r_i(N)")
+    if s.rho is not None:  # the local tube |x(t) − r_i(t)| ≤ ρ for t = 0..N (docs/theory.md §6.6)
+        rho = s.rho
+        out = [k for k, v in enumerate(dxn) if abs(v) * rho[k % n].denominator > rho[k % n].numerator * L]
+        if out:
+            bad.append(f"the local tube at t = {out[0] // n}, state {out[0] % n + 1}")
+    return bad, slack, cost
+
+
+def plan_check_rational(
+    s: Scenario, ref: Reference, i: int, u: Sequence[Vector], *, start: int = 0, x0: Vector | None = None
+) -> tuple[list[str], Fraction, Fraction]:
+    """:func:`plan_check` in FLINT rationals throughout (the reference form, and the one used
+    when an input bound g_r is 0): the same decisions, slack and cost.
+
+    Returns the broken constraints (empty: feasible), the smallest relative input slack
+    min (g_r − G_r u)/g_r, and the cost J = Σ_t ‖x(t) − r_i(t)‖² + ‖u(t) − ν_i(t)‖².
     """
     N, n = s.horizon, s.n
     _P, GN = _predictor(s)
@@ -309,18 +415,53 @@ def correction_map(s: Scenario) -> Any:
     return flint.fmpq_mat([[_q(v) for v in row] for row in W])
 
 
+_CORRECTIONS: dict[int, tuple[Any, list[list[int]], int]] = {}
+
+
+def _integer_map(W: Any) -> tuple[list[list[int]], int]:
+    """W as integers over one denominator: (rows of W·w, w), kept for the last W seen."""
+    hit = _CORRECTIONS.get(id(W))
+    if hit is not None and hit[0] is W:
+        return hit[1], hit[2]
+    rows, cols = W.nrows(), W.ncols()
+    flat = W.entries()
+    w = lcm(*(int(v.q) for v in flat)) if flat else 1
+    Wz = [[int(flat[r * cols + c].p) * (w // int(flat[r * cols + c].q)) for c in range(cols)] for r in range(rows)]
+    _CORRECTIONS.clear()
+    _CORRECTIONS[id(W)] = (W, Wz, w)
+    return Wz, w
+
+
 def corrected_plan(
     s: Scenario, ref: Reference, i: int, u: Sequence[Vector], W: Any, x0: Vector | None = None
 ) -> list[Vector]:
     """The plan u + δ with δ = W·(r_i(N) − x(N)): the least-norm change that makes the
     terminal equality hold exactly (x(N) is affine in vec(u), and C·W = I), from ``x0``
-    (by default x_i(0))."""
-    N = s.horizon
-    X = _predict(s, tuple(s.x0[i]) if x0 is None else tuple(x0), u)
-    e = ref.r.column(i, N, N + 1) - flint.fmpq_mat(s.n, 1, X.entries()[N * s.n :])
-    d = [_fr(v) for v in (W * e).entries()]
-    m = s.m
-    return [tuple(u[t][a] + d[t * m + a] for a in range(m)) for t in range(s.horizon)]
+    (by default x_i(0)).  In integers: x(N) over the predictor's and the plan's common
+    denominator, r_i(N) over its own, W over one; one rational per entry of the result."""
+    N, m = s.horizon, s.m
+    first = tuple(s.x0[i]) if x0 is None else tuple(x0)
+    dn, dd = _correction(s, ref, i, first, [Fraction(v) for ut in u for v in ut], W)
+    return [tuple(u[t][a] + Fraction(dn[t * m + a], dd) for a in range(m)) for t in range(N)]
+
+
+def _correction(
+    s: Scenario, ref: Reference, i: int, first: tuple[Fraction, ...], uflat: list[Fraction], W: Any
+) -> tuple[list[int], int]:
+    """δ = W·(r_i(N) − x(N)) as integers over one positive denominator."""
+    N, n = s.horizon, s.n
+    _predictor(s)
+    _s, _P, _G, Pz, den = _PREDICTORS[id(s)]
+    vals = [*first, *uflat]
+    dv = lcm(*(v.denominator for v in vals))
+    col = flint.fmpz_mat(len(vals), 1, [v.numerator * (dv // v.denominator) for v in vals])
+    XN = [int(v) for v in (Pz * col).entries()[N * n :]]  # x(N) = XN / q
+    q = den * dv
+    top = ref.r.den[N]
+    L = lcm(q, top)
+    e = [ref.r.num[N][i][a] * (L // top) - XN[a] * (L // q) for a in range(n)]  # r_i(N) − x(N) = e / L
+    Wz, w = _integer_map(W)
+    return [sum(c * x for c, x in zip(row, e, strict=True)) for row in Wz], w * L
 
 
 # ---------------------------------------------------------------- shared by the checker's rules

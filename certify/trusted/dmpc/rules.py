@@ -44,10 +44,9 @@ from certify.trusted.core.spread import spread_margin, spread_rows
 from certify.trusted.core.start import refuted_at_start, start_witness, start_words
 from certify.trusted.dmpc.corrected import (
     cached_reference,
-    corrected_plan,
+    corrected_check,
     correction_map,
     farkas_gap,
-    plan_check,
 )
 from certify.trusted.dmpc.model import (
     LocalData,
@@ -420,7 +419,7 @@ def pass_initial_corrected(s: Scenario, c: dict[str, Any], ctx: Context, start: 
         u = [tuple(rational_list(row, "u", length=s.m)) for row in _rows(raw[i], s.horizon, f"agent {i + 1}: plan")]
         shared_denominator((v for ut in u for v in ut), f"agent {i + 1}: plan", limit)
         x0 = None if start is None else start(i)
-        bad, slack, cost = plan_check(s, ref, i, corrected_plan(s, ref, i, u, W, x0), x0=x0)
+        bad, slack, cost = corrected_check(s, ref, i, u, W, x0)
         require(not bad, f"agent {i + 1}: the corrected plan breaks {', '.join(bad[:3])}")
         require(cost == stored_J[i], f"agent {i + 1}: J differs from the plan's exact cost")
         return slack, cost
