@@ -115,56 +115,83 @@ def certify_gain(
     s: Scenario, enc: SpectralEnclosure, lam2: float, lam_max: float, eigenvalues: tuple[float, ...]
 ) -> GainResult:
     """gain.riccati (docs/theory.md §4): design or take K, find or take P, prove exactly."""
+    info: dict[str, Any] = {}  # filled in below: every outcome carries it
+    done = maker(ids.GAIN_RICCATI, info=info)
+    if enc.lower is None or enc.upper is None:
+        why = "no proved spectrum enclosure (see graph.spectrum)"
+        return GainResult(done(Status.INCONCLUSIVE, reason=why, exact=False), None, None, enc)
+    start = _gain_and_candidates(s, enc, lam2, lam_max, info)
+    if isinstance(start, str):
+        failed = done(Status.INCONCLUSIVE, exact=False, reason=start, method="modified Riccati iteration")
+        return GainResult(failed, None, None, enc)
+    K, P_candidates, method = start
+    info["mode_spectral_radii"] = mode_spectral_radii(s.A, s.B, K, eigenvalues)
+    notes: list[str] = []
+    found, current = _prove_some_P(s, K, P_candidates, enc, lam2, lam_max, info, notes)
+    if notes:
+        info["notes"] = notes
+    if found is not None:
+        label, P = found
+        assert current.lower is not None and current.upper is not None
+        Q, R = _weights(s)
+        witness = {
+            "K": [[format_rational(v) for v in r] for r in K],
+            "P": [[format_rational(v) for v in r] for r in P],
+            **current.witness(),
+            "P_source": label,
+        }
+        margin = _float_or_none(_margin(s, K, P, Q, R, current))
+        return GainResult(done(Status.PASS, margin=margin, method=method, witness=witness), K, P, current)
+    return GainResult(_not_proved(s, K, method, info, notes, eigenvalues, done), K, None, current)
+
+
+def _weights(s: Scenario) -> tuple[Matrix, Matrix]:
+    """Q and R of the Riccati inequality (zero when the scenario gives K without them)."""
     Q = s.Q if s.Q is not None else zeros(s.n, s.n)
     R = s.R if s.R is not None else zeros(s.m, s.m)
-    info: dict[str, Any] = {}  # filled in below: every outcome carries it
-    notes: list[str] = []
-    done = maker(ids.GAIN_RICCATI, info=info)
+    return Q, R
 
-    if enc.lower is None or enc.upper is None:
-        return GainResult(
-            done(Status.INCONCLUSIVE, reason="no proved spectrum enclosure (see graph.spectrum)", exact=False),
-            None,
-            None,
-            enc,
-        )
-    a, b = _f(s.A), _f(s.B)
+
+def _gain_and_candidates(
+    s: Scenario, enc: SpectralEnclosure, lam2: float, lam_max: float, info: dict[str, Any]
+) -> tuple[Matrix, list[tuple[str, Matrix]], str] | str:
+    """K (designed, or the scenario's), the P to try first, and the method; or why the
+    design failed."""
     K: Matrix | None = s.K
-    P_candidates: list[tuple[str, Matrix]] = []
-    method = ""
-    if K is None:
-        assert s.epsilon is not None and s.Q is not None and s.R is not None
-        # a verified (wider) enclosure: design for the proved interval itself, so that
-        # M(λ) ≺ 0 holds at its ends by construction (f(λ) ≤ −γ on [λ_lo, λ_hi])
-        lo_d, hi_d = lam2, lam_max
-        if enc.lower is not None and enc.upper is not None and enc.lower_method != "inertia":
-            lo_d, hi_d = float(enc.lower), float(enc.upper)
-            info["designed_on"] = "the proved enclosure [λ_lo, λ_hi]"
-        try:
-            d = design_gain(a, b, _f(s.Q), _f(s.R), float(s.epsilon), lo_d, hi_d)
-        except (ArithmeticError, np.linalg.LinAlgError) as exc:
-            return GainResult(
-                done(
-                    Status.INCONCLUSIVE,
-                    exact=False,
-                    reason=f"gain design failed: {exc}",
-                    method="modified Riccati iteration",
-                ),
-                None,
-                None,
-                enc,
-            )
-        K = rationalise_matrix(d.K.tolist(), digits=10)
-        P_candidates.append(("designed", rationalise_matrix(d.P.tolist(), digits=14, symmetric=True)))
-        info.update(c=d.c, gamma=d.gamma, riccati_iterations=d.iterations, riccati_residual=d.residual)
-        method = "modified Riccati iteration (float), rationalised P and K, exact LDLᵀ proofs"
-    elif s.P is not None:
-        P_candidates.append(("given", s.P))
-        method = "given P and K, exact LDLᵀ proofs"
-    else:
-        method = "LMI for P (cvxpy + Clarabel) for the given K, exact LDLᵀ proofs"
-    info["mode_spectral_radii"] = mode_spectral_radii(s.A, s.B, K, eigenvalues)
+    if K is not None:
+        if s.P is not None:
+            return K, [("given", s.P)], "given P and K, exact LDLᵀ proofs"
+        return K, [], "LMI for P (cvxpy + Clarabel) for the given K, exact LDLᵀ proofs"
+    assert s.epsilon is not None and s.Q is not None and s.R is not None
+    # a verified (wider) enclosure: design for the proved interval itself, so that
+    # M(λ) ≺ 0 holds at its ends by construction (f(λ) ≤ −γ on [λ_lo, λ_hi])
+    lo_d, hi_d = lam2, lam_max
+    if enc.lower is not None and enc.upper is not None and enc.lower_method != "inertia":
+        lo_d, hi_d = float(enc.lower), float(enc.upper)
+        info["designed_on"] = "the proved enclosure [λ_lo, λ_hi]"
+    try:
+        d = design_gain(_f(s.A), _f(s.B), _f(s.Q), _f(s.R), float(s.epsilon), lo_d, hi_d)
+    except (ArithmeticError, np.linalg.LinAlgError) as exc:
+        return f"gain design failed: {exc}"
+    K = rationalise_matrix(d.K.tolist(), digits=10)
+    info.update(c=d.c, gamma=d.gamma, riccati_iterations=d.iterations, riccati_residual=d.residual)
+    P = rationalise_matrix(d.P.tolist(), digits=14, symmetric=True)
+    return K, [("designed", P)], "modified Riccati iteration (float), rationalised P and K, exact LDLᵀ proofs"
 
+
+def _prove_some_P(
+    s: Scenario,
+    K: Matrix,
+    P_candidates: list[tuple[str, Matrix]],
+    enc: SpectralEnclosure,
+    lam2: float,
+    lam_max: float,
+    info: dict[str, Any],
+    notes: list[str],
+) -> tuple[tuple[str, Matrix] | None, SpectralEnclosure]:
+    """The first candidate P proved for K on the enclosure, trying the LMI's P for a given
+    K and then enclosures 1000 times tighter; (None, the last enclosure) when none is."""
+    Q, R = _weights(s)
     rel = enc.rel_width
     current = enc
     tried_lmi = False
@@ -172,75 +199,62 @@ def certify_gain(
         for label, P in P_candidates:
             failure = _proof(s, K, P, Q, R, current)
             if failure is None:
-                assert current.lower is not None and current.upper is not None
-                if notes:
-                    info["notes"] = notes
-                return GainResult(
-                    done(
-                        Status.PASS,
-                        margin=_float_or_none(_margin(s, K, P, Q, R, current)),
-                        method=method,
-                        witness={
-                            "K": [[format_rational(v) for v in r] for r in K],
-                            "P": [[format_rational(v) for v in r] for r in P],
-                            **current.witness(),
-                            "P_source": label,
-                        },
-                    ),
-                    K,
-                    P,
-                    current,
-                )
+                return (label, P), current
             if label == "given" and not any(n.startswith("given P") for n in notes):
                 notes.append(f"given P rejected: {failure}")
         if not tried_lmi and (s.K is not None):
             tried_lmi = True
             assert current.lower is not None and current.upper is not None
+            a, b = _f(s.A), _f(s.B)
             P_f, status = lyapunov_lmi(a, b, _f(K), _f(Q), _f(R), (float(current.lower), float(current.upper)))
             info["lmi_status"] = status
             if P_f is not None:
                 P_candidates += [("lmi", rationalise_matrix(p.tolist(), digits=14, symmetric=True)) for p in P_f]
                 continue
         if rel / 1000 < _MIN_REL_WIDTH:
-            break
+            return None, current
         rel /= 1000
         tighter = spectral_enclosure(s.graph, lam2, lam_max, rel_width=rel)
         if tighter.lower is None or tighter.upper is None:
-            break
+            return None, current
         current = tighter
         if s.K is not None and not P_candidates:
             tried_lmi = False
-    if notes:
-        info["notes"] = notes
+
+
+def _not_proved(
+    s: Scenario,
+    K: Matrix,
+    method: str,
+    info: dict[str, Any],
+    notes: list[str],
+    eigenvalues: tuple[float, ...],
+    done: Any,
+) -> Certificate:
+    """FAIL when the disagreement modes are refuted exactly (no P can certify K), else
+    INCONCLUSIVE with what was tried."""
     refuted, how = _refute_modes(s, K)
     if refuted:
         radii = info["mode_spectral_radii"]
         worst = max(range(len(radii)), key=lambda i: radii[i])
-        return GainResult(
-            done(
-                Status.FAIL,
-                method=how,
-                witness={
-                    "K": [[format_rational(v) for v in r] for r in K],
-                    "refutation": "disagreement_not_schur",
-                },
-                reason=(
-                    "the disagreement modes are not Schur: det(zI − Φ|_D) has a root with |z| ≥ 1 "
-                    f"(exact Schur–Cohn), e.g. ρ(A + λ_{worst + 2}BK) ≈ {radii[worst]:.6g} "
-                    f"for λ_{worst + 2} ≈ {eigenvalues[worst]:.6g}; no P can certify this K"
-                    + (f"; {'; '.join(notes)}" if notes else "")
-                ),
+        return done(
+            Status.FAIL,
+            method=how,
+            witness={"K": [[format_rational(v) for v in r] for r in K], "refutation": "disagreement_not_schur"},
+            reason=(
+                "the disagreement modes are not Schur: det(zI − Φ|_D) has a root with |z| ≥ 1 "
+                f"(exact Schur–Cohn), e.g. ρ(A + λ_{worst + 2}BK) ≈ {radii[worst]:.6g} "
+                f"for λ_{worst + 2} ≈ {eigenvalues[worst]:.6g}; no P can certify this K"
+                + (f"; {'; '.join(notes)}" if notes else "")
             ),
-            K,
-            None,
-            current,
         )
     reason = "no P was proved: " + "; ".join(notes or ["the exact checks failed at every enclosure width tried"])
     if refuted is None:
         reason += f"; {how}"
     elif s.K is not None:
         reason += "; the modes are Schur (exact), but no common P for [λ_lo, λ_hi] was found"
-    return GainResult(done(Status.INCONCLUSIVE, exact=False, method=method, reason=reason), K, None, current)
+    result: Certificate = done(Status.INCONCLUSIVE, exact=False, method=method, reason=reason)
+    return result
 
 
 def certify_cost_bound(s: Scenario, gain: GainResult) -> Certificate:
