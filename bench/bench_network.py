@@ -65,9 +65,13 @@ def _members(sizes: list[int]) -> None:
             seconds[label] = time.perf_counter() - t0
         count = net.count(g)
         fam_s = seconds["pool"]
+        from certify.trusted.common.members import PARALLEL_DOWNDATE_WORK
+
+        pooled = count * M > PARALLEL_DOWNDATE_WORK  # below: both rows ran in this process
         print(
             f"{M:6d} {count:8d} {spec.witness.get('lower', spec.status.value):8} {base:7.2f} {seconds['serial']:9.2f} "
-            f"{fam_s:7.2f} {count / fam_s:10.1f} {fam_s / base:8.1f} {seconds['serial'] / fam_s:7.2f}",
+            f"{fam_s:7.2f} {count / fam_s:10.1f} {fam_s / base:8.1f} "
+            + (f"{seconds['serial'] / fam_s:7.2f}" if pooled else "   (one process: below the pool threshold)"),
             flush=True,
         )
 
