@@ -3,6 +3,7 @@ switching of a ``[network]`` (Theorem T′'s per-step envelope, the spreading ad
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -184,32 +185,13 @@ def _tube_switching(
     an infeasible Problem 2 or an input outside U is a contradiction; otherwise no
     certificate claims the run (a static member is certified with its own sets from k = 0)
     and what it meets is recorded as information."""
-    import scipy.sparse as sp
-
     from protocols import make_family, simulate
 
     s = result.scenario
     net = s.network
     assert net is not None and result.tube is not None and result.tube.model is not None
     fam = net.family
-    K = np.array([[float(v) for v in r] for r in result.tube.model.K])
-    A = np.array([[float(v) for v in r] for r in s.A])
-    B = np.array([[float(v) for v in r] for r in s.B])
-    eye = sp.identity(s.agents, format="csr")
-    cache: dict[tuple[int, ...], tuple[Any, Any]] = {}
-
-    def mats(label: tuple[int, ...]) -> tuple[Any, Any]:
-        if label not in cache:
-            rows = fam.graph(s.graph, label).laplacian_rows()
-            L = sp.csr_matrix(
-                (
-                    [float(v) for r in rows for v in r.values()],
-                    ([i for i, r in enumerate(rows) for _ in r], [j for r in rows for j in r]),
-                ),
-                shape=(s.agents, s.agents),
-            )
-            cache[label] = ((sp.kron(eye, A) + sp.kron(L, B @ K)).tocsr(), sp.kron(L, K, format="csr"))
-        return cache[label]
+    mats = _member_matrices(result)
 
     family = list(fam.labels(s.graph)) if net.count(s.graph) <= 200 else None
     powers: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
@@ -272,29 +254,7 @@ def _tube_switching(
             worst_member=fam.describe(s.graph, met[worst]) if worst is not None else None,
         )
         if claimed and contradictions is not None:
-            summ["claimed_by"] = "tube.switching (Theorem T′)"
-            scale = float(np.abs(d.g).max())
-            for k, st in enumerate(traj.steps):
-                if not st.feasible or st.input_slack < -INPUT_TOLERANCE * scale:
-                    what = (
-                        f"Problem 2 reported {st.status}" if not st.feasible else f"an input left U by {-st.input_slack:.3g}"
-                    )
-                    contradictions.append(Contradiction(name, k, ids.TUBE_SWITCHING, f"{what} at step {k}"))
-                    break
-            if envelope is not None:  # Theorem T′'s bound at every step, not only in the limit
-                summ["switching_bound"] = envelope(len(traj.steps))
-                for k, st in enumerate(traj.steps):
-                    bound = envelope(k)
-                    if st.disagreement > bound * (1 + BOUND_TOLERANCE) + 1e-12:
-                        contradictions.append(
-                            Contradiction(
-                                name,
-                                k,
-                                ids.TUBE_SWITCHING,
-                                f"the disagreement {st.disagreement:.4g} exceeds T′'s {bound:.4g}",
-                            )
-                        )
-                        break
+            _hold_to_theorem_t_prime(name, traj, d, envelope, contradictions, summ)
         else:
             summ["information"] = (
                 "Algorithm 1 plans with the scenario's graph; the links of each step's member carry the feedback. "
@@ -302,6 +262,63 @@ def _tube_switching(
             )
         out[name] = summ
     return out
+
+
+def _member_matrices(result: RunResult) -> Callable[[tuple[int, ...]], tuple[Any, Any]]:
+    """label ↦ (I⊗A + L_σ⊗BK, L_σ⊗K) of a member, as sparse float matrices, built once each."""
+    import scipy.sparse as sp
+
+    s = result.scenario
+    assert s.network is not None and result.tube is not None and result.tube.model is not None
+    fam = s.network.family
+    K = np.array([[float(v) for v in r] for r in result.tube.model.K])
+    A = np.array([[float(v) for v in r] for r in s.A])
+    B = np.array([[float(v) for v in r] for r in s.B])
+    eye = sp.identity(s.agents, format="csr")
+    cache: dict[tuple[int, ...], tuple[Any, Any]] = {}
+
+    def mats(label: tuple[int, ...]) -> tuple[Any, Any]:
+        if label not in cache:
+            rows = fam.graph(s.graph, label).laplacian_rows()
+            L = sp.csr_matrix(
+                (
+                    [float(v) for r in rows for v in r.values()],
+                    ([i for i, r in enumerate(rows) for _ in r], [j for r in rows for j in r]),
+                ),
+                shape=(s.agents, s.agents),
+            )
+            cache[label] = ((sp.kron(eye, A) + sp.kron(L, B @ K)).tocsr(), sp.kron(L, K, format="csr"))
+        return cache[label]
+
+    return mats
+
+
+def _hold_to_theorem_t_prime(
+    name: str,
+    traj: Any,
+    d: Any,
+    envelope: Callable[[int], float] | None,
+    contradictions: list[Contradiction],
+    summ: dict[str, Any],
+) -> None:
+    """A switched run claimed by tube.switching: an infeasible Problem 2 or an input outside
+    U is a contradiction, and so is a step whose disagreement exceeds Theorem T′'s bound."""
+    summ["claimed_by"] = "tube.switching (Theorem T′)"
+    scale = float(np.abs(d.g).max())
+    for k, st in enumerate(traj.steps):
+        if not st.feasible or st.input_slack < -INPUT_TOLERANCE * scale:
+            what = f"Problem 2 reported {st.status}" if not st.feasible else f"an input left U by {-st.input_slack:.3g}"
+            contradictions.append(Contradiction(name, k, ids.TUBE_SWITCHING, f"{what} at step {k}"))
+            break
+    if envelope is None:
+        return
+    summ["switching_bound"] = envelope(len(traj.steps))  # T′'s bound at every step, not only in the limit
+    for k, st in enumerate(traj.steps):
+        bound = envelope(k)
+        if st.disagreement > bound * (1 + BOUND_TOLERANCE) + 1e-12:
+            why = f"the disagreement {st.disagreement:.4g} exceeds T′'s {bound:.4g}"
+            contradictions.append(Contradiction(name, k, ids.TUBE_SWITCHING, why))
+            break
 
 
 LOOKAHEAD = 50
