@@ -209,28 +209,16 @@ def lambda2_estimate(g: Graph) -> float:
 def _extreme_eigenvalues(g: Graph) -> tuple[float, float]:
     """λ2 and λM of a connected graph (floats, to place the proofs).
 
-    λ2 is 1/the top eigenvalue of the pseudo-inverse L⁺ on 1⊥, applied by a sparse
-    Cholesky of the grounded Laplacian (Lanczos converges at the rate λ2/λ3, fast even on
-    long paths where λ2 ≈ 10⁻⁷); λM by Lanczos on L itself.
+    λ2 is 1/the top eigenvalue of the pseudo-inverse L⁺ on 1⊥ (:func:`lambda2_estimate`:
+    Lanczos converges at the rate λ2/λ3, fast even on long paths where λ2 ≈ 10⁻⁷); λM by
+    Lanczos on L itself.
     """
-    from scipy.sparse.linalg import LinearOperator
-
-    M = g.agents
-    L, factor, keep = _grounded_solver(g, 0)
-
-    def pinv(b: np.ndarray) -> np.ndarray:
-        b = np.asarray(b).ravel()
-        b = b - b.mean()
-        x = np.zeros(M)
-        x[keep] = factor(b[keep])
-        return x - x.mean()
-
-    top = _top_eigenvalue(LinearOperator((M, M), matvec=pinv, dtype=float))
-    lam_max = _rayleigh_top(L)
+    lam2 = lambda2_estimate(g)
+    lam_max = _rayleigh_top(sparse_laplacian(g).tocsr())
     gershgorin = 2.0 * float(max(g.degrees))
     # the estimates only place the proofs: Gershgorin's bound stands in for a λM that
     # Lanczos could not separate, and a λ2 it could not find leaves the enclosure unproved
-    return (1.0 / top if top else 0.0), (min(lam_max, gershgorin) if lam_max else gershgorin)
+    return lam2, (min(lam_max, gershgorin) if lam_max else gershgorin)
 
 
 def spectral_density(
