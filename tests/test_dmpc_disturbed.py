@@ -5,7 +5,6 @@ condition, forged witnesses, bad input, and the soundness law under Hypothesis."
 from __future__ import annotations
 
 import copy
-import json
 import os
 from fractions import Fraction
 from typing import Any
@@ -14,8 +13,10 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, event, given, note, settings
 from hypothesis import strategies as st
+from results import bundle_of as _bundle
+from results import by_id as _by
+from results import failed_subjects as _failed
 
-from certify.bundle import make_bundle
 from certify.campaigns.strategies import scenario_documents
 from certify.certificate import Status, Verdict
 from certify.cli import main
@@ -24,8 +25,6 @@ from certify.dmpc.disturbance import design_local_tube
 from certify.input.examples import example_text
 from certify.input.scenario import loads_scenario, scenario_from_dict
 from certify.pipeline import run_certificates
-from certify.results import Crosscheck
-from certify.trusted.checker import check_bundle
 from certify.trusted.core.errors import ScenarioError
 from certify.trusted.core.exact import matvec, sqrt_upper, transpose
 from certify.trusted.core.jsonio import certificates_sha256
@@ -40,18 +39,6 @@ from certify.trusted.dmpc.disturbance import (
 
 DEEP = os.environ.get("HYPOTHESIS_PROFILE") == "deep"
 NAME = "dmpc5_designed_disturbed"
-
-
-def _by(result: Any) -> dict[str, Any]:
-    return {c.id: c for c in result.certificates}
-
-
-def _bundle(result: Any) -> dict[str, Any]:
-    return json.loads(json.dumps(make_bundle(result, crosscheck=Crosscheck.skipped("t"), command="t")))
-
-
-def _failed(bundle: dict[str, Any]) -> list[str]:
-    return [f.subject for f in check_bundle(bundle) if not f.ok]
 
 
 def _with_w(text: str, w: str) -> str:
