@@ -124,3 +124,14 @@ def test_the_members_float_lambda2_by_the_secular_equation_matches_each_eigenval
     want = [_lambda2(member_graph(g, c)) for c in labels]
     assert np.allclose(got, want, rtol=1e-9, atol=1e-12)
     assert _secular_lambda2(g, Failures(2), list(Failures(2).labels(g))) is None
+
+
+def test_a_sigma_beyond_binary64_falls_back_to_each_members_own_proof() -> None:
+    """A forged λ_lo of 10⁴⁰⁰ has no float guess: no downdate is set up (no overflow
+    escapes), and the members' own proofs refuse it."""
+    from certify.trusted.common.members import prove_lower
+
+    g = Graph(6, tuple(sorted((i, (i + 1) % 6) if i < 5 else (0, 5) for i in range(6))))
+    huge = Fraction(10**400)
+    assert prepare(g, huge, "inertia") is None and prepare(g, huge, "tree") is None
+    assert prove_lower(g, Failures(1), huge, "inertia") is not None

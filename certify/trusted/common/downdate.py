@@ -154,7 +154,10 @@ def prepare(g: Graph, sigma: Fraction, method: str, keep: bool = False) -> Downd
     """
     if g.agents < _MIN_AGENTS or sigma <= 0:
         return None
-    solve = float_solver(g.laplacian_rows(sigma)) if method == "inertia" else rump.float_solver(g, sigma)
+    try:  # a σ or a weight beyond binary64 has no float guess: the members are proved on their own
+        solve = float_solver(g.laplacian_rows(sigma)) if method == "inertia" else rump.float_solver(g, sigma)
+    except OverflowError:
+        return None
     if solve is None:
         return None
     gap = _gap_estimate(solve, g.agents)
